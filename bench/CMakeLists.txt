@@ -1,0 +1,12 @@
+# Benchmarks: Google Benchmark or plain harnesses. Figures and the commands that produced them
+# go into bench/BENCHMARKS.md. Comparisons run side by side in one process (ratios), because
+# these machines are shared and noisy.
+function(metaroom_bench name)
+  cmake_parse_arguments(B "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${B_SOURCES})
+  target_link_libraries(${name} PRIVATE ${B_LIBS} benchmark::benchmark)
+  target_compile_definitions(${name} PRIVATE
+    METAROOM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    METAROOM_REAL_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real")
+  metaroom_target(${name})
+endfunction()

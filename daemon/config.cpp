@@ -1,0 +1,300 @@
+#include "daemon/config.hpp"
+
+#include <toml++/toml.h>
+
+#include <cmath>
+#include <fstream>
+#include <initializer_list>
+#include <set>
+#include <sstream>
+
+namespace metaroom::daemon {
+
+ConfigError::ConfigError(std::string key, int line, const std::string& message)
+    : std::runtime_error(message), key_(std::move(key)), line_(line) {}
+
+namespace {
+
+int line_of(const toml::source_region& region) { return static_cast<int>(region.begin.line); }
+
+std::string format_real(double v) {
+  std::ostringstream os;
+  os.precision(10);
+  os << v;
+  return os.str();
+}
+
+// Binder walks the config's fields once per use: when it has a parsed table it reads each key
+// into its field (checking type and range), and it always records the resolved value. So one
+// field list (bind() below) defines parsing, validation, unknown-key detection and the start-up
+// log.
+class Binder {
+ public:
+  Binder(const toml::table* root, std::string source) : root_(root), source_(std::move(source)) {}
+
+  template <class Body>
+  void section(const char* name, Body&& body) {
+    prefix_ = name;
+    table_ = nullptr;
+    consumed_.clear();
+    sections_.insert(name);
+    if (root_) {
+      if (const toml::node* node = root_->get(name)) {
+        if (!node->is_table())
+          fail(name, line_of(node->source()), "must be a table ([" + std::string(name) + "])");
+        table_ = node->as_table();
+      }
+    }
+    body();
+    if (table_) {
+      for (auto&& [key, value] : *table_) {
+        if (!consumed_.count(std::string(key.str()))) {
+          fail(prefix_ + "." + std::string(key.str()), line_of(key.source()), "unknown key");
+        }
+      }
+    }
+  }
+
+  void real(const char* key, double& field, double lo, double hi) {
+    if (const toml::node* node = lookup(key)) {
+      double v = 0.0;
+      if (auto i = node->as_integer()) {
+        v = static_cast<double>(i->get());
+      } else if (auto f = node->as_floating_point()) {
+        v = f->get();
+      } else {
+        fail(dotted(key), line_of(node->source()), "must be a number");
+      }
+      if (!std::isfinite(v) || v < lo || v > hi) {
+        fail(dotted(key), line_of(node->source()),
+             "is " + format_real(v) + ", must be in [" + format_real(lo) + ", " + format_real(hi) +
+                 "]");
+      }
+      field = v;
+    }
+    record(key, format_real(field));
+  }
+
+  void integer(const char* key, int& field, int lo, int hi) {
+    if (const toml::node* node = lookup(key)) {
+      auto i = node->as_integer();
+      if (!i) fail(dotted(key), line_of(node->source()), "must be an integer");
+      const std::int64_t v = i->get();
+      if (v < lo || v > hi) {
+        fail(dotted(key), line_of(node->source()),
+             "is " + std::to_string(v) + ", must be in [" + std::to_string(lo) + ", " +
+                 std::to_string(hi) + "]");
+      }
+      field = static_cast<int>(v);
+    }
+    record(key, std::to_string(field));
+  }
+
+  void text(const char* key, std::string& field) {
+    if (const toml::node* node = lookup(key)) {
+      auto s = node->as_string();
+      if (!s) fail(dotted(key), line_of(node->source()), "must be a string");
+      field = s->get();
+    }
+    record(key, "\"" + field + "\"");
+  }
+
+  void choice(const char* key, std::string& field, std::initializer_list<const char*> options) {
+    const toml::node* node = lookup(key);
+    text(key, field);
+    for (const char* option : options) {
+      if (field == option) return;
+    }
+    std::string list;
+    for (const char* option : options) list += (list.empty() ? "" : ", ") + std::string(option);
+    fail(dotted(key), node ? line_of(node->source()) : 0,
+         "is \"" + field + "\", must be one of: " + list);
+  }
+
+  void finish() {
+    if (!root_) return;
+    for (auto&& [key, value] : *root_) {
+      if (!sections_.count(std::string(key.str()))) {
+        fail(std::string(key.str()), line_of(key.source()), "unknown section or key");
+      }
+    }
+  }
+
+  std::vector<std::pair<std::string, std::string>> values() && { return std::move(values_); }
+
+ private:
+  const toml::node* lookup(const char* key) {
+    consumed_.insert(key);
+    return table_ ? table_->get(key) : nullptr;
+  }
+  std::string dotted(const char* key) const { return prefix_ + "." + key; }
+  void record(const char* key, std::string value) {
+    values_.emplace_back(dotted(key), std::move(value));
+  }
+  [[noreturn]] void fail(const std::string& key, int line, const std::string& what) const {
+    throw ConfigError(key, line, source_ + ":" + std::to_string(line) + ": " + key + " " + what);
+  }
+
+  const toml::table* root_;
+  std::string source_;
+  const toml::table* table_ = nullptr;
+  std::string prefix_;
+  std::set<std::string> consumed_;
+  std::set<std::string> sections_;
+  std::vector<std::pair<std::string, std::string>> values_;
+};
+
+constexpr double kHuge = 1e9;
+
+// The one list of every key: its section, name, type and valid range.
+void bind(Binder& b, DaemonConfig& c) {
+  b.section("log", [&] {
+    b.choice("level", c.log.level, {"trace", "debug", "info", "warn", "error", "critical", "off"});
+  });
+  b.section("store", [&] {
+    b.text("path", c.store.path);
+    b.choice("synchronous", c.store.synchronous, {"full", "normal"});
+    b.integer("busy_timeout_ms", c.store.busy_timeout_ms, 0, 600000);
+  });
+  b.section("dds", [&] {
+    b.integer("domain_id", c.dds.domain_id, 0, 232);
+    b.text("config_file", c.dds.config_file);
+  });
+  b.section("ingest", [&] {
+    b.real("sweep_timeout", c.ingest.sweep_timeout, 0.1, 86400.0);
+    b.integer("max_frames", c.ingest.max_frames, 1, 1024);
+    b.integer("max_width", c.ingest.max_width, 1, 8192);
+    b.integer("max_height", c.ingest.max_height, 1, 8192);
+    b.integer("max_pending_sweeps", c.ingest.max_pending_sweeps, 1, 1024);
+  });
+  b.section("processing", [&] {
+    b.integer("queue_capacity", c.processing.queue_capacity, 1, 100000);
+    b.integer("workers", c.processing.workers, 1, 64);
+  });
+
+  auto& core = c.core;
+  b.section("observation", [&] {
+    auto& p = core.observation;
+    b.real("voxel_leaf", p.voxel_leaf, 0.001, 1.0);
+    b.real("min_range", p.min_range, 0.0, 100.0);
+    b.real("max_range", p.max_range, 0.1, 100.0);
+    b.real("icp_max_correspondence", p.icp_max_correspondence, 0.001, 5.0);
+    b.integer("icp_max_iterations", p.icp_max_iterations, 0, 10000);
+    b.real("icp_max_translation", p.icp_max_translation, 0.0, 10.0);
+    b.real("icp_max_rotation", p.icp_max_rotation, 0.0, 3.1416);
+    b.real("icp_max_fitness", p.icp_max_fitness, 0.0, 1.0);
+    b.integer("outlier_mean_k", p.outlier_mean_k, 0, 1000);
+    b.real("outlier_stddev", p.outlier_stddev, 0.0, 100.0);
+  });
+  b.section("room_bounds", [&] {
+    auto& p = core.room_bounds;
+    b.real("height_bin", p.height_bin, 0.001, 1.0);
+    b.real("plane_distance", p.plane_distance, 0.001, 1.0);
+    b.integer("max_walls", p.max_walls, 0, 100);
+    b.integer("min_wall_points", p.min_wall_points, 1, 100000000);
+    b.real("max_wall_tilt", p.max_wall_tilt, 0.0, 1.5708);
+    b.real("crop_margin", p.crop_margin, 0.0, 10.0);
+    b.real("fallback_range", p.fallback_range, 0.1, 1000.0);
+  });
+  b.section("registration", [&] {
+    auto& p = core.registration;
+    b.choice("method", p.method, {"ndt", "gicp", "icp_plane"});
+    b.real("source_voxel", p.source_voxel, 0.0, 5.0);
+    b.real("ndt_resolution", p.ndt_resolution, 0.01, 10.0);
+    b.real("ndt_step", p.ndt_step, 0.001, 10.0);
+    b.real("epsilon", p.epsilon, 0.0, 1.0);
+    b.integer("max_iterations", p.max_iterations, 1, 10000);
+    b.real("max_correspondence", p.max_correspondence, 0.001, 10.0);
+    b.real("max_fitness", p.max_fitness, 0.0, kHuge);
+    b.real("max_translation", p.max_translation, 0.0, 100.0);
+    b.real("max_rotation", p.max_rotation, 0.0, 3.1416);
+  });
+  b.section("difference", [&] { b.real("distance", core.difference.distance, 1e-4, 1.0); });
+  b.section("clustering", [&] {
+    auto& p = core.clustering;
+    b.real("tolerance", p.tolerance, 1e-4, 1.0);
+    b.integer("min_points", p.min_points, 1, 100000000);
+    b.integer("max_points", p.max_points, 1, 1000000000);
+  });
+  b.section("occlusion", [&] {
+    auto& p = core.occlusion;
+    b.real("angular_bin", p.angular_bin, 1e-4, 0.5);
+    b.real("range_margin", p.range_margin, 0.0, 5.0);
+    b.real("min_free_fraction", p.min_free_fraction, 0.0, 1.0);
+  });
+  b.section("sliding_window", [&] {
+    auto& p = core.sliding_window;
+    b.integer("window", p.window, 1, 1000);
+    b.real("min_fraction", p.min_fraction, 0.0, 1.0);
+    b.real("centroid_distance", p.centroid_distance, 0.0, 10.0);
+    b.real("max_vfh_distance", p.max_vfh_distance, 0.0, 2.0);
+    b.integer("min_points", p.min_points, 1, 100000000);
+  });
+  b.section("dynamic_clusters", [&] {
+    auto& p = core.dynamic_clusters;
+    b.real("tolerance", p.tolerance, 1e-4, 1.0);
+    b.integer("min_points", p.min_points, 1, 100000000);
+    b.integer("max_points", p.max_points, 1, 1000000000);
+    b.real("max_range", p.max_range, 0.1, 1000.0);
+    b.real("max_planar_fraction", p.max_planar_fraction, 0.0, 1.0);
+    b.real("plane_distance", p.plane_distance, 1e-4, 1.0);
+  });
+  b.finish();
+}
+
+void check_relations(const DaemonConfig& c, std::string_view source) {
+  const auto& o = c.core.observation;
+  if (o.min_range >= o.max_range) {
+    throw ConfigError(
+        "observation.min_range", 0,
+        std::string(source) + ": observation.min_range must be below observation.max_range");
+  }
+  const auto& d = c.core.dynamic_clusters;
+  if (d.min_points > d.max_points) {
+    throw ConfigError(
+        "dynamic_clusters.min_points", 0,
+        std::string(source) + ": dynamic_clusters.min_points must not exceed max_points");
+  }
+  const auto& k = c.core.clustering;
+  if (k.min_points > k.max_points) {
+    throw ConfigError("clustering.min_points", 0,
+                      std::string(source) + ": clustering.min_points must not exceed max_points");
+  }
+}
+
+}  // namespace
+
+DaemonConfig parse_config(std::string_view toml_text, std::string_view source) {
+  toml::table root;
+  try {
+    root = toml::parse(toml_text, source);
+  } catch (const toml::parse_error& e) {
+    const int line = line_of(e.source());
+    throw ConfigError(
+        "", line,
+        std::string(source) + ":" + std::to_string(line) + ": " + std::string(e.description()));
+  }
+  DaemonConfig config;
+  Binder binder(&root, std::string(source));
+  bind(binder, config);
+  check_relations(config, source);
+  return config;
+}
+
+DaemonConfig load_config(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConfigError("", 0, path + ": cannot open config file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw ConfigError("", 0, path + ": cannot read config file");
+  return parse_config(text.str(), path);
+}
+
+std::vector<std::pair<std::string, std::string>> describe(const DaemonConfig& config) {
+  DaemonConfig copy = config;
+  Binder binder(nullptr, "");
+  bind(binder, copy);
+  return std::move(binder).values();
+}
+
+}  // namespace metaroom::daemon

@@ -1,0 +1,79 @@
+#pragma once
+// metaroomd's configuration: a TOML file mapped one to one onto per-stage parameter structs.
+// Every key has a default in its struct, so an empty file (or none) is a valid config.
+// config/metaroomd.toml documents every key with its default and unit.
+
+#include "core/params.hpp"
+
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+namespace metaroom::daemon {
+
+/// [log]
+struct LogParams {
+  std::string level = "info";  ///< trace, debug, info, warn, error, critical, off
+};
+
+/// [store]
+struct StoreParams {
+  std::string path = "var/metaroom.db";  ///< SQLite database file; relative to the working dir
+  std::string synchronous = "full";  ///< "full" (fsync per commit: acks are durable) or "normal"
+  int busy_timeout_ms = 5000;        ///< readers and writer wait this long for a lock [ms]
+};
+
+/// [dds]
+struct DdsParams {
+  int domain_id = 0;             ///< DDS domain [0, 232]
+  std::string config_file = "";  ///< Cyclone DDS XML; empty: the embedded loopback config
+};
+
+/// [ingest]
+struct IngestParams {
+  double sweep_timeout = 60.0;  ///< an incomplete sweep is dropped after this [s]
+  int max_frames = 64;          ///< frames per sweep at most [count]
+  int max_width = 1920;         ///< frame width at most [px]
+  int max_height = 1080;        ///< frame height at most [px]
+  int max_pending_sweeps = 8;   ///< sweeps being assembled at once at most [count]
+};
+
+/// [processing]
+struct ProcessingParams {
+  int queue_capacity = 16;  ///< stored sweeps waiting for processing at most [count]
+  int workers = 2;          ///< processing threads; one room is never processed by two [count]
+};
+
+struct DaemonConfig {
+  LogParams log;
+  StoreParams store;
+  DdsParams dds;
+  IngestParams ingest;
+  ProcessingParams processing;
+  CoreParams core;
+};
+
+/// A config error that names the key (dotted, "store.path") and its line (0 when unknown).
+class ConfigError : public std::runtime_error {
+ public:
+  ConfigError(std::string key, int line, const std::string& message);
+  const std::string& key() const { return key_; }
+  int line() const { return line_; }
+
+ private:
+  std::string key_;
+  int line_;
+};
+
+/// Parses TOML text; `source` names it in errors. Throws ConfigError.
+DaemonConfig parse_config(std::string_view toml_text, std::string_view source = "<config>");
+
+/// Reads and parses a file. Throws ConfigError (also when the file cannot be read).
+DaemonConfig load_config(const std::string& path);
+
+/// Every resolved value as ("section.key", "value"), in file order, for the start-up log.
+std::vector<std::pair<std::string, std::string>> describe(const DaemonConfig& config);
+
+}  // namespace metaroom::daemon

@@ -1,0 +1,1 @@
+# metaroom_storage: the SQLite observation store (arrives with the Observation store issue).

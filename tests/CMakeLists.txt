@@ -1,0 +1,24 @@
+# One <module>_test.cpp per module. metaroom_test(NAME SOURCES ... LIBS ...) builds one
+# GoogleTest binary and registers its tests with ctest (gtest_discover_tests).
+include(GoogleTest)
+
+function(metaroom_test name)
+  cmake_parse_arguments(T "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    METAROOM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    METAROOM_BINARY_DIR="${PROJECT_BINARY_DIR}"
+    METAROOM_REAL_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real")
+  metaroom_target(${name})
+  if(NOT T_TIMEOUT)
+    set(T_TIMEOUT 300)
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+    PROPERTIES TIMEOUT ${T_TIMEOUT} LABELS "${T_LABELS}")
+endfunction()
+
+metaroom_test(cloud_test SOURCES cloud_test.cpp LIBS metaroom_core)
+metaroom_test(config_test SOURCES config_test.cpp LIBS metaroom_daemon_lib)
+metaroom_test(proto_test SOURCES proto_test.cpp LIBS metaroom_proto)
+metaroom_test(time_arg_test SOURCES time_arg_test.cpp LIBS metaroom_client)

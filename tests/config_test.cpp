@@ -1,0 +1,150 @@
+// Config parsing: the shipped file documents exactly the keys the code knows, with their
+// defaults; bad files are errors that name the key and the line.
+
+#include "daemon/config.hpp"
+
+#include <gtest/gtest.h>
+#include <toml++/toml.h>
+
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <string>
+
+namespace {
+
+using metaroom::daemon::ConfigError;
+using metaroom::daemon::DaemonConfig;
+using metaroom::daemon::describe;
+using metaroom::daemon::load_config;
+using metaroom::daemon::parse_config;
+
+const std::string kShipped = std::string(METAROOM_SOURCE_DIR) + "/config/metaroomd.toml";
+
+// Parses `text` expecting a ConfigError; returns it.
+ConfigError error_of(const std::string& text) {
+  try {
+    parse_config(text, "test.toml");
+  } catch (const ConfigError& e) {
+    return e;
+  }
+  ADD_FAILURE() << "no error for:\n" << text;
+  return ConfigError("", -1, "");
+}
+
+TEST(Config, AnEmptyFileGivesTheDefaults) {
+  EXPECT_EQ(describe(parse_config("")), describe(DaemonConfig{}));
+}
+
+TEST(Config, TheShippedFileStatesExactlyTheDefaults) {
+  const DaemonConfig shipped = load_config(kShipped);
+  EXPECT_EQ(describe(shipped), describe(DaemonConfig{}));
+}
+
+TEST(Config, TheShippedFileDocumentsEveryKeyTheCodeKnows) {
+  const toml::table root = toml::parse_file(kShipped);
+  std::set<std::string> in_file;
+  for (auto&& [section, node] : root) {
+    ASSERT_TRUE(node.is_table()) << section;
+    for (auto&& [key, value] : *node.as_table())
+      in_file.insert(std::string(section.str()) + "." + std::string(key.str()));
+  }
+  std::set<std::string> in_code;
+  for (const auto& [key, value] : describe(DaemonConfig{})) in_code.insert(key);
+  EXPECT_EQ(in_file, in_code);
+}
+
+TEST(Config, ValuesInTheFileOverrideTheDefaults) {
+  const DaemonConfig c = parse_config(R"(
+[store]
+path = "/tmp/x.db"
+[registration]
+method = "gicp"
+max_iterations = 50
+[difference]
+distance = 1      # an integer is accepted where a real is expected
+)");
+  EXPECT_EQ(c.store.path, "/tmp/x.db");
+  EXPECT_EQ(c.core.registration.method, "gicp");
+  EXPECT_EQ(c.core.registration.max_iterations, 50);
+  EXPECT_DOUBLE_EQ(c.core.difference.distance, 1.0);
+  EXPECT_DOUBLE_EQ(c.core.observation.voxel_leaf, 0.01);
+}
+
+TEST(Config, AnUnknownKeyIsNamedWithItsLine) {
+  const auto e = error_of("[store]\npath = \"a.db\"\npaht = \"b.db\"\n");
+  EXPECT_EQ(e.key(), "store.paht");
+  EXPECT_EQ(e.line(), 3);
+  EXPECT_NE(std::string(e.what()).find("test.toml:3"), std::string::npos) << e.what();
+  EXPECT_NE(std::string(e.what()).find("unknown key"), std::string::npos) << e.what();
+}
+
+TEST(Config, AnUnknownSectionIsNamedWithItsLine) {
+  const auto e = error_of("\n\n[stroe]\npath = \"a.db\"\n");
+  EXPECT_EQ(e.key(), "stroe");
+  EXPECT_EQ(e.line(), 3);
+}
+
+TEST(Config, AWrongTypeIsNamedWithItsLine) {
+  auto e = error_of("[observation]\nvoxel_leaf = \"one centimetre\"\n");
+  EXPECT_EQ(e.key(), "observation.voxel_leaf");
+  EXPECT_EQ(e.line(), 2);
+  EXPECT_NE(std::string(e.what()).find("must be a number"), std::string::npos) << e.what();
+
+  e = error_of("[processing]\nworkers = 1.5\n");
+  EXPECT_EQ(e.key(), "processing.workers");
+  EXPECT_NE(std::string(e.what()).find("must be an integer"), std::string::npos) << e.what();
+
+  e = error_of("store = 3\n");
+  EXPECT_EQ(e.key(), "store");
+  EXPECT_EQ(e.line(), 1);
+}
+
+TEST(Config, AnOutOfRangeValueIsNamedWithItsLineAndRange) {
+  auto e = error_of("[difference]\n\ndistance = -0.01\n");
+  EXPECT_EQ(e.key(), "difference.distance");
+  EXPECT_EQ(e.line(), 3);
+  EXPECT_NE(std::string(e.what()).find("must be in ["), std::string::npos) << e.what();
+
+  e = error_of("[dds]\ndomain_id = 233\n");
+  EXPECT_EQ(e.key(), "dds.domain_id");
+
+  e = error_of("[registration]\nmethod = \"icp\"\n");
+  EXPECT_EQ(e.key(), "registration.method");
+  EXPECT_EQ(e.line(), 2);
+  EXPECT_NE(std::string(e.what()).find("ndt, gicp, icp_plane"), std::string::npos) << e.what();
+
+  e = error_of("[observation]\nvoxel_leaf = nan\n");
+  EXPECT_EQ(e.key(), "observation.voxel_leaf");
+}
+
+TEST(Config, ContradictoryValuesAreErrors) {
+  const auto e = error_of("[observation]\nmin_range = 5.0\nmax_range = 4.0\n");
+  EXPECT_EQ(e.key(), "observation.min_range");
+}
+
+TEST(Config, ATomlSyntaxErrorGivesItsLine) {
+  const auto e = error_of("[store]\npath = \"unterminated\n");
+  EXPECT_EQ(e.line(), 2);
+  EXPECT_NE(std::string(e.what()).find("test.toml:2"), std::string::npos) << e.what();
+}
+
+TEST(Config, AMissingFileIsAClearError) {
+  try {
+    load_config("/nonexistent/metaroomd.toml");
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/metaroomd.toml: cannot open"),
+              std::string::npos);
+  }
+}
+
+TEST(Config, DescribeListsEverySectionInFileOrder) {
+  const auto values = describe(DaemonConfig{});
+  ASSERT_FALSE(values.empty());
+  EXPECT_EQ(values.front().first, "log.level");
+  EXPECT_EQ(values.front().second, "\"info\"");
+  EXPECT_EQ(values.back().first, "dynamic_clusters.plane_distance");
+}
+
+}  // namespace
