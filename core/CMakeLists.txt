@@ -1,8 +1,12 @@
 # metaroom_core: the algorithms. Pure: PCL, Eigen, the standard library; never DDS, SQLite,
-# logging sinks or files. PCL is PRIVATE so that its headers never reach our users' compiles.
+# logging sinks or files. PCL is linked PUBLIC for the adapters, but core headers other than
+# pcl_adapters.hpp must not include PCL, so that PCL headers only reach the .cpp files that ask.
 add_library(metaroom_core
   cloud.cpp
+  pcl_adapters.cpp
 )
 target_include_directories(metaroom_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(metaroom_core PUBLIC Eigen3::Eigen)
+target_link_libraries(metaroom_core PUBLIC Eigen3::Eigen ${PCL_LIBRARIES})
+target_include_directories(metaroom_core SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
+target_compile_definitions(metaroom_core PUBLIC ${PCL_DEFINITIONS})
 metaroom_target(metaroom_core)

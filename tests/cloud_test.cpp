@@ -1,4 +1,5 @@
 #include "core/cloud.hpp"
+#include "core/pcl_adapters.hpp"
 
 #include <gtest/gtest.h>
 
@@ -60,6 +61,16 @@ TEST(Cloud, BoundsAndCentroidMatchHandComputedValues) {
   EXPECT_EQ(b.max, Eigen::Vector3f(1, 2, 0));
   EXPECT_TRUE(metaroom::centroid(three_points()).isApprox(Eigen::Vector3f(1.f / 3, 2.f / 3, 0)));
   EXPECT_FALSE(metaroom::bounds(PointCloud{}).valid);
+}
+
+TEST(Cloud, PclAdaptersRoundTripPositionsColoursAndOrigin) {
+  PointCloud c = three_points();
+  c.sensor_origin = Eigen::Vector3f(0.5f, -1.f, 1.6f);
+  const PointCloud back = metaroom::from_pcl(*metaroom::to_pcl_xyzrgb(c));
+  EXPECT_EQ(back.xyz, c.xyz);
+  EXPECT_EQ(back.rgb, c.rgb);
+  EXPECT_EQ(back.sensor_origin, c.sensor_origin);
+  EXPECT_EQ(metaroom::from_pcl(*metaroom::to_pcl_xyz(c)).xyz, c.xyz);
 }
 
 }  // namespace
