@@ -4,6 +4,10 @@
 add_library(metaroom_core
   cloud.cpp
   pcl_adapters.cpp
+  observation.cpp
+  registration.cpp
+  room_bounds.cpp
+  voxel_grid.cpp
 )
 target_include_directories(metaroom_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(metaroom_core PUBLIC Eigen3::Eigen ${PCL_LIBRARIES})

@@ -1,0 +1,41 @@
+#pragma once
+// Stage 3 (paper IV-B): registration of a new observation to the meta-room. NDT (the paper's and
+// the reference's choice), generalized ICP and point-to-plane ICP are behind
+// RegistrationParams::method. Unlike the reference, convergence and plausibility are checked:
+// a result that did not converge, fits badly or moves the guess implausibly far is reported as
+// failed, with the reason.
+
+#include "core/cloud.hpp"
+#include "core/params.hpp"
+
+#include <Eigen/Geometry>
+
+#include <cstddef>
+#include <string>
+
+namespace metaroom {
+
+struct RegistrationResult {
+  bool converged = false;  ///< the method converged AND the result is plausible
+  double fitness = 0.0;    ///< mean squared distance of inlier correspondences [m^2]
+  Eigen::Isometry3d T_target_source = Eigen::Isometry3d::Identity();
+  int iterations = 0;
+  double seconds = 0.0;
+  std::string failure;                  ///< why not converged (empty when converged)
+  std::string method;                   ///< the method that ran
+  bool method_converged = false;        ///< what the PCL method itself reported
+  double correction_translation = 0.0;  ///< |t| of guess^-1 * result [m]
+  double correction_rotation = 0.0;     ///< angle of guess^-1 * result [rad]
+  double inlier_fraction = 0.0;   ///< source points with a target within max_correspondence [0,1]
+  std::size_t source_points = 0;  ///< after downsampling [count]
+  std::size_t target_points = 0;  ///< after downsampling [count]
+};
+
+/// Finds T_target_source such that T_target_source * source lies on target, starting from the
+/// guess. Bad input (empty, too few points, non-finite guess, unknown method) is reported in
+/// `failure`, never thrown.
+RegistrationResult register_clouds(const PointCloud& source, const PointCloud& target,
+                                   const Eigen::Isometry3d& T_target_source_guess,
+                                   const RegistrationParams& params);
+
+}  // namespace metaroom

@@ -1,0 +1,58 @@
+#pragma once
+// Stage 2 (paper IV-A): the room's bounding primitives. Floor and ceiling come from a height
+// histogram (z up in the map frame); wall planes from RANSAC on points between them, constrained
+// to be vertical; a wall is bounding when (almost) all other primitives lie on one side of it.
+// The bounding walls give a convex room polygon; points outside it (seen through doors and
+// windows) are cropped from every observation. Computed once, kept with the meta-room.
+
+#include "core/cloud.hpp"
+#include "core/params.hpp"
+
+#include <Eigen/Core>
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace metaroom {
+
+struct RoomBounds {
+  double floor_z = 0.0;                  ///< [m], map frame (z up)
+  double ceiling_z = 0.0;                ///< [m], map frame (z up)
+  std::vector<Eigen::Vector4d> walls;    ///< bounding wall planes n.p + d = 0, n points inward
+  std::vector<Eigen::Vector2d> polygon;  ///< convex room polygon in x-y, counter-clockwise [m]
+  bool from_walls = false;               ///< false: fallback range cut-off around `centre`
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();  ///< [m]
+  double fallback_range = 0.0;                       ///< [m], used when !from_walls
+};
+
+struct RoomBoundsResult {
+  RoomBounds bounds;
+  bool walls_found = false;
+  std::string note;                 ///< what happened (why the fallback, when it was used)
+  bool floor_found = false;         ///< a floor peak was found in the height histogram
+  bool ceiling_found = false;       ///< a ceiling peak was found in the height histogram
+  std::size_t wall_candidates = 0;  ///< vertical planes extracted [count]
+  std::size_t bounding_walls = 0;   ///< of those, bounding [count]
+  double seconds = 0.0;             ///< [s]
+};
+
+/// Computes the room bounds of an observation (map frame, z up). `cloud_map.sensor_origin` is
+/// the centre used for the fallback and must lie inside the room.
+RoomBoundsResult compute_room_bounds(const PointCloud& cloud_map, const RoomBoundsParams& params);
+
+struct CropResult {
+  PointCloud inside;
+  std::size_t outside = 0;  ///< points removed [count]
+};
+
+/// Keeps the points inside the room: within the polygon grown by params.crop_margin (or within
+/// bounds.fallback_range + crop_margin of bounds.centre, horizontally), and between floor and
+/// ceiling grown by the margin. Channels and sensor origin are kept.
+CropResult crop_to_room(const PointCloud& cloud_map, const RoomBounds& bounds,
+                        const RoomBoundsParams& params);
+
+/// True when (x, y) is inside `bounds` grown by `margin` [m].
+bool inside_room(const RoomBounds& bounds, double x, double y, double margin);
+
+}  // namespace metaroom
