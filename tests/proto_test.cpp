@@ -10,9 +10,12 @@
 #include <chrono>
 #include <cstring>
 #include <fstream>
+#include <map>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <thread>
+#include <vector>
 
 namespace {
 
@@ -28,8 +31,83 @@ dds_domainid_t private_domain() { return static_cast<dds_domainid_t>(100 + getpi
 
 TEST(Proto, TopicNamesFollowTheRos2Convention) {
   EXPECT_STREQ(METAROOM_TOPIC_SWEEP_ACKS, "rt/metaroom/sweep_acks");
+  EXPECT_STREQ(METAROOM_TOPIC_SWEEP_FRAMES, "rt/metaroom/sweep_frames");
+  EXPECT_STREQ(METAROOM_TOPIC_OBSERVATIONS, "rt/metaroom/observations");
+  EXPECT_STREQ(METAROOM_TOPIC_DYNAMIC_OBJECTS, "rt/metaroom/dynamic_objects");
+  EXPECT_STREQ(METAROOM_TOPIC_ANOMALIES, "rt/metaroom/anomalies");
+  EXPECT_STREQ(METAROOM_TOPIC_QUERY_REQUESTS, "rt/metaroom/query_requests");
+  EXPECT_STREQ(METAROOM_TOPIC_QUERY_REPLIES, "rt/metaroom/query_replies");
   EXPECT_STREQ(metaroom_msgs_msg_dds__SweepAck__desc.m_typename,
                "metaroom_msgs::msg::dds_::SweepAck_");
+}
+
+// Each generated type is named pkg::msg::dds_::Msg_ and none has a key (ROS 2 topics are
+// keyless, so a keyed type would not match a ROS 2 endpoint).
+TEST(Proto, EveryTypeIsNamedTheRos2WayAndIsKeyless) {
+  const std::vector<std::pair<const dds_topic_descriptor_t*, std::string>> types = {
+      {&metaroom_msgs_msg_dds__SweepFrame__desc, "SweepFrame"},
+      {&metaroom_msgs_msg_dds__SweepAck__desc, "SweepAck"},
+      {&metaroom_msgs_msg_dds__ObservationProcessed__desc, "ObservationProcessed"},
+      {&metaroom_msgs_msg_dds__DynamicObject__desc, "DynamicObject"},
+      {&metaroom_msgs_msg_dds__Anomaly__desc, "Anomaly"},
+      {&metaroom_msgs_msg_dds__QueryRequest__desc, "QueryRequest"},
+      {&metaroom_msgs_msg_dds__QueryReply__desc, "QueryReply"},
+  };
+  for (const auto& [desc, name] : types) {
+    EXPECT_EQ(std::string(desc->m_typename), "metaroom_msgs::msg::dds_::" + name + "_");
+    EXPECT_EQ(desc->m_nkeys, 0u) << name;
+  }
+}
+
+// Member names of every struct in the IDL, in order ("name" of "type name;" / "type name[16];").
+std::map<std::string, std::vector<std::string>> idl_members(const std::string& idl) {
+  std::map<std::string, std::vector<std::string>> out;
+  std::istringstream in(idl);
+  std::string line, current;
+  const std::regex struct_re(R"(^\s*struct\s+(\w+)_\s*\{)");
+  const std::regex member_re(R"(^\s*[\w:<>, ]+\s+(\w+)(\[\d+\])?\s*;)");
+  std::smatch m;
+  while (std::getline(in, line)) {
+    line = line.substr(0, line.find("//"));
+    if (std::regex_search(line, m, struct_re)) {
+      current = m[1];
+      out[current];
+    } else if (line.find("};") != std::string::npos) {
+      current.clear();
+    } else if (!current.empty() && std::regex_search(line, m, member_re)) {
+      out[current].push_back(m[1]);
+    }
+  }
+  return out;
+}
+
+// Field names of a ROS 2 .msg file in order (constants "uint8 X=1" and comments skipped).
+std::vector<std::string> msg_fields(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    line = line.substr(0, line.find('#'));
+    std::istringstream words(line);
+    std::string type, name;
+    if (words >> type >> name && name.find('=') == std::string::npos) out.push_back(name);
+  }
+  return out;
+}
+
+TEST(Proto, TheRos2MsgFilesMatchTheIdlFieldForField) {
+  const auto structs =
+      idl_members(read_file(std::string(METAROOM_SOURCE_DIR) + "/proto/metaroom_msgs.idl"));
+  ASSERT_GE(structs.size(), 12u);
+  for (const auto& [name, members] : structs) {
+    const std::string msg =
+        read_file(std::string(METAROOM_SOURCE_DIR) + "/proto/ros/" + name + ".msg");
+    ASSERT_FALSE(msg.empty()) << "proto/ros/" << name << ".msg is missing";
+    EXPECT_EQ(msg_fields(msg), members) << name;
+    for (const auto& field : members)
+      EXPECT_TRUE(std::regex_match(field, std::regex("[a-z][a-z0-9_]*")))
+          << name << "." << field << " is not a valid ROS 2 field name";
+  }
 }
 
 TEST(Proto, SweepAckRoundTripsThroughCycloneDdsOnLoopback) {
