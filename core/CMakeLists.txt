@@ -8,6 +8,9 @@ add_library(metaroom_core
   registration.cpp
   room_bounds.cpp
   voxel_grid.cpp
+  sorted_grid.cpp
+  difference.cpp
+  clustering.cpp
 )
 target_include_directories(metaroom_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(metaroom_core PUBLIC Eigen3::Eigen ${PCL_LIBRARIES})

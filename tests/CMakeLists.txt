@@ -26,3 +26,6 @@ metaroom_test(metaroomd_cli_test SOURCES metaroomd_cli_test.cpp)
 target_compile_definitions(metaroomd_cli_test PRIVATE METAROOMD_PATH="$<TARGET_FILE:metaroomd>")
 add_dependencies(metaroomd_cli_test metaroomd)
 metaroom_test(time_arg_test SOURCES time_arg_test.cpp LIBS metaroom_client)
+# Engineer A: the meta-room update (issue 4, stages 4-8).
+metaroom_test(difference_test SOURCES difference_test.cpp LIBS metaroom_core)
+metaroom_test(clustering_test SOURCES clustering_test.cpp LIBS metaroom_core)

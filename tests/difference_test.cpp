@@ -1,0 +1,188 @@
+#include "core/difference.hpp"
+#include "core/pcl_adapters.hpp"
+#include "core/sorted_grid.hpp"
+
+#include <gtest/gtest.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/segmentation/segment_differences.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+
+namespace {
+
+using metaroom::DifferenceParams;
+using metaroom::PointCloud;
+
+PointCloud random_cloud(std::size_t n, float extent, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(0.f, extent);
+  PointCloud c;
+  for (std::size_t i = 0; i < n; ++i) c.xyz.emplace_back(u(rng), u(rng), u(rng));
+  return c;
+}
+
+/// Eq. (1) by brute force, with the arithmetic PCL uses (float squared distance vs d*d).
+std::vector<std::size_t> brute_force(const PointCloud& p, const PointCloud& q, double d) {
+  std::vector<std::size_t> s;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (!p.xyz[i].allFinite()) continue;
+    bool near = false;
+    for (const auto& b : q.xyz) {
+      if (!b.allFinite()) continue;
+      if (static_cast<double>(metaroom::detail::squared_distance(p.xyz[i], b)) <= d * d) {
+        near = true;
+        break;
+      }
+    }
+    if (!near) s.push_back(i);
+  }
+  return s;
+}
+
+std::vector<std::size_t> pcl_difference(const PointCloud& p, const PointCloud& q, double d) {
+  auto pp = metaroom::to_pcl_xyz(p);
+  auto qq = metaroom::to_pcl_xyz(q);
+  // Label each P point by its index in a copy, so the output can be mapped back.
+  pcl::PointCloud<pcl::PointXYZL>::Ptr pl(new pcl::PointCloud<pcl::PointXYZL>);
+  pcl::PointCloud<pcl::PointXYZL>::Ptr ql(new pcl::PointCloud<pcl::PointXYZL>);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    pcl::PointXYZL a;
+    a.getVector3fMap() = p.xyz[i];
+    a.label = static_cast<std::uint32_t>(i);
+    pl->push_back(a);
+  }
+  for (const auto& b : q.xyz) {
+    pcl::PointXYZL a;
+    a.getVector3fMap() = b;
+    ql->push_back(a);
+  }
+  pcl::SegmentDifferences<pcl::PointXYZL> sd;
+  sd.setInputCloud(pl);
+  sd.setTargetCloud(ql);
+  sd.setSearchMethod(
+      pcl::search::KdTree<pcl::PointXYZL>::Ptr(new pcl::search::KdTree<pcl::PointXYZL>));
+  sd.setDistanceThreshold(d * d);  // PCL compares squared distances
+  pcl::PointCloud<pcl::PointXYZL> out;
+  sd.segment(out);
+  std::vector<std::size_t> s;
+  for (const auto& a : out) s.push_back(a.label);
+  return s;
+}
+
+TEST(Difference, MatchesBruteForceOnRandomClouds) {
+  for (std::uint32_t seed = 1; seed <= 5; ++seed) {
+    const PointCloud p = random_cloud(3000, 0.25f, seed);
+    const PointCloud q = random_cloud(3000, 0.25f, seed + 100);
+    DifferenceParams params;
+    params.distance = 0.01;
+    const auto r = metaroom::difference(p, q, params);
+    ASSERT_TRUE(r.ok) << r.failure;
+    const auto expected = brute_force(p, q, params.distance);
+    EXPECT_EQ(r.indices, expected) << "seed " << seed;
+    // Both outcomes occur, so the test means something.
+    EXPECT_GT(expected.size(), 100u);
+    EXPECT_LT(expected.size(), p.size() - 100u);
+  }
+}
+
+TEST(Difference, MatchesPclSegmentDifferencesGivenTheSquaredThreshold) {
+  const PointCloud p = random_cloud(20000, 0.5f, 7);
+  const PointCloud q = random_cloud(20000, 0.5f, 8);
+  DifferenceParams params;
+  params.distance = 0.01;
+  const auto r = metaroom::difference(p, q, params);
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.indices, pcl_difference(p, q, params.distance));
+}
+
+TEST(Difference, IsExactOnPointsAtTheThresholdDistance) {
+  // A lattice of spacing d and Q shifted by exactly d along each axis in turn: every pair sits on
+  // the threshold, where float rounding decides; brute force with the same arithmetic must agree.
+  const double d = 0.01;
+  PointCloud p;
+  for (int i = 0; i < 20; ++i)
+    for (int j = 0; j < 20; ++j)
+      for (int k = 0; k < 5; ++k)
+        p.xyz.emplace_back(static_cast<float>(i * d + 1.3), static_cast<float>(j * d - 0.7),
+                           static_cast<float>(k * d * 1.7));
+  for (int axis = 0; axis < 3; ++axis) {
+    PointCloud q;
+    for (auto v : p.xyz) {
+      v[axis] += static_cast<float>(d);
+      q.xyz.push_back(v);
+    }
+    DifferenceParams params;
+    params.distance = d;
+    const auto r = metaroom::difference(p, q, params);
+    ASSERT_TRUE(r.ok);
+    EXPECT_EQ(r.indices, brute_force(p, q, d)) << "axis " << axis;
+    EXPECT_EQ(r.indices, pcl_difference(p, q, d)) << "axis " << axis;
+  }
+}
+
+TEST(Difference, UsesATrueDistanceNotASquaredOne) {
+  // Two points 2 cm apart: outside a 1 cm threshold, inside the reference's effective 3.2 cm.
+  PointCloud p, q;
+  p.xyz = {{0, 0, 0}};
+  q.xyz = {{0.02f, 0, 0}};
+  DifferenceParams params;
+  params.distance = 0.01;
+  EXPECT_EQ(metaroom::difference(p, q, params).indices.size(), 1u);
+  params.distance = 0.03;
+  EXPECT_TRUE(metaroom::difference(p, q, params).indices.empty());
+}
+
+TEST(Difference, EmptyAndFarCloudsAndNonFinitePoints) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  PointCloud p;
+  p.xyz = {{0, 0, 0}, {nan, 0, 0}, {100, 100, 100}, {0.005f, 0, 0}};
+  PointCloud q;
+  q.xyz = {{0, 0, 0.001f}, {nan, nan, nan}};
+  DifferenceParams params;
+  const auto r = metaroom::difference(p, q, params);
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.indices, (std::vector<std::size_t>{2}));
+  EXPECT_EQ(r.p_non_finite, 1u);
+  EXPECT_EQ(r.q_non_finite, 1u);
+  // Against an empty Q every finite point is different.
+  const auto all = metaroom::difference(p, PointCloud{}, params);
+  EXPECT_EQ(all.indices, (std::vector<std::size_t>{0, 2, 3}));
+  EXPECT_TRUE(metaroom::difference(PointCloud{}, q, params).indices.empty());
+}
+
+TEST(Difference, KeepsChannelsInTheDifferenceCloud) {
+  PointCloud p;
+  p.xyz = {{0, 0, 0}, {1, 0, 0}};
+  p.rgb = {0x112233, 0x445566};
+  p.label = {4, 5};
+  p.sensor_origin = {1, 2, 3};
+  PointCloud q;
+  q.xyz = {{0, 0, 0}};
+  const PointCloud s = metaroom::difference_cloud(p, q, DifferenceParams{});
+  ASSERT_EQ(s.size(), 1u);
+  EXPECT_EQ(s.rgb[0], 0x445566u);
+  EXPECT_EQ(s.label[0], 5u);
+  EXPECT_EQ(s.sensor_origin, p.sensor_origin);
+}
+
+TEST(Difference, RejectsBadThresholdsAndHugeExtentsWithAClearError) {
+  PointCloud p = random_cloud(10, 1.f, 1);
+  DifferenceParams params;
+  for (double bad : {0.0, -0.01, std::numeric_limits<double>::quiet_NaN(),
+                     std::numeric_limits<double>::infinity()}) {
+    params.distance = bad;
+    const auto r = metaroom::difference(p, p, params);
+    EXPECT_FALSE(r.ok);
+    EXPECT_NE(r.failure.find("distance"), std::string::npos);
+  }
+  params.distance = 1e-9;
+  PointCloud q;
+  q.xyz = {{-1e6f, -1e6f, -1e6f}, {1e6f, 1e6f, 1e6f}};
+  const auto r = metaroom::difference(p, q, params);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.failure.find("extent"), std::string::npos);
+}
+
+}  // namespace
