@@ -1,12 +1,30 @@
-# metaroom_daemon_lib: config, logging, ingest, pipeline, query service (everything but main);
+# metaroom_dds: the DDS plumbing shared by metaroomd, metaroomctl and metaroom-sim (RAII
+#   wrappers, QoS, the embedded loopback config, SweepFrame/SweepAck conversion). No storage.
+# metaroom_daemon_lib: config, logging, ingest, pipeline (everything but main);
 # metaroomd: the executable.
+file(READ "${PROJECT_SOURCE_DIR}/config/cyclonedds.xml" CYCLONE_XML)
+configure_file(dds_config.cpp.in "${CMAKE_CURRENT_BINARY_DIR}/dds_config.cpp" @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
+             "${PROJECT_SOURCE_DIR}/config/cyclonedds.xml")
+
+add_library(metaroom_dds
+  dds_entity.cpp
+  dds_sweep_frame.cpp
+  "${CMAKE_CURRENT_BINARY_DIR}/dds_config.cpp"
+)
+target_include_directories(metaroom_dds PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(metaroom_dds PUBLIC metaroom_proto metaroom_core CycloneDDS::ddsc)
+metaroom_target(metaroom_dds)
+
 add_library(metaroom_daemon_lib
   config.cpp
   logging.cpp
+  ingest_validate.cpp
+  ingest_assembler.cpp
 )
 target_include_directories(metaroom_daemon_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(metaroom_daemon_lib
-  PUBLIC metaroom_core spdlog::spdlog
+  PUBLIC metaroom_core metaroom_dds spdlog::spdlog
   PRIVATE tomlplusplus::tomlplusplus)
 metaroom_target(metaroom_daemon_lib)
 
