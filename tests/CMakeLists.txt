@@ -29,3 +29,4 @@ metaroom_test(time_arg_test SOURCES time_arg_test.cpp LIBS metaroom_client)
 # Engineer A: the meta-room update (issue 4, stages 4-8).
 metaroom_test(difference_test SOURCES difference_test.cpp LIBS metaroom_core)
 metaroom_test(clustering_test SOURCES clustering_test.cpp LIBS metaroom_core)
+metaroom_test(ingest_test SOURCES ingest_test.cpp LIBS metaroom_daemon_lib)
