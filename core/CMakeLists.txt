@@ -11,6 +11,11 @@ add_library(metaroom_core
   sorted_grid.cpp
   difference.cpp
   clustering.cpp
+  assignment.cpp
+  track.cpp
+  object_class.cpp
+  pickup.cpp
+  reidentification.cpp
 )
 target_include_directories(metaroom_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(metaroom_core PUBLIC Eigen3::Eigen ${PCL_LIBRARIES})

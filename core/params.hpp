@@ -89,6 +89,88 @@ struct DynamicClusterParams {
   double plane_distance = 0.02;      ///< RANSAC distance for the planarity test [m]
 };
 
+/// Objects 1: re-identification of dynamic clusters into tracks (meta-rooms paper, end of VI;
+/// issue 7). Each cue is a cost normalised so that 1 is "one tolerance off"; the total is a
+/// weighted sum, and the assignment per observation is global (Hungarian).
+struct ReidParams {
+  double proximity_radius = 1.0;  ///< centroid distance that costs 1 (paper: 1 m radius) [m]
+  double max_distance = 3.0;      ///< same-room candidates farther than this never match [m]
+  double height_tolerance = 0.15;  ///< top-above-floor difference that costs 1 [m]
+  double width_tolerance = 0.20;   ///< horizontal-width difference that costs 1 [m]
+  double count_tolerance = 1.5;    ///< |ln(n_view / n_model)| that costs 1 [-]
+  double weight_proximity = 1.0;   ///< weight of the proximity cue [-]
+  double weight_height = 1.0;      ///< weight of the height cue [-]
+  double weight_width = 0.5;       ///< weight of the width cue [-]
+  double weight_count = 0.25;      ///< weight of the point-count cue [-]
+  double weight_colour = 2.0;      ///< weight of the colour histogram (Bhattacharyya) [-]
+  double weight_vfh = 0.0;         ///< weight of the VFH shape cue (0: VFH not computed) [-]
+  double new_track_cost = 2.5;     ///< a cluster starts a new track when matches cost more [-]
+  double other_room_cost = 1.5;    ///< replaces the proximity cue for tracks of other rooms [-]
+  int close_after_misses = 10;     ///< unseen in this many observations of its room: closed [count]
+  double close_after_seconds = 1209600.0;  ///< or unseen this long: closed [s] (14 days)
+  int model_views = 8;             ///< views a track's model (meta-object) keeps at most [count]
+  double presence_distance = 0.03;  ///< an unmatched track's points this close to the observation
+                                    ///< count as still there (absorbed into the structure) [m]
+  double presence_fraction = 0.7;   ///< share of its points that must be there [0,1]
+};
+
+/// Objects 2: static / semi_dynamic / dynamic from a track's history (semi-dynamic paper's
+/// classes, learned; docs/objects.md states the rule).
+struct ObjectClassParams {
+  int min_visits = 3;              ///< fewer observations of its room: prior or unknown [count]
+  double move_distance = 0.25;     ///< a centroid shift beyond this between sightings is a move [m]
+  double dynamic_presence = 0.35;  ///< presence rate below this: dynamic [0,1]
+  double static_presence = 0.8;    ///< never moved and present at least this often: static [0,1]
+  double dynamic_move_rate = 0.8;  ///< moved at least this often between sightings: dynamic [0,1]
+  std::string dynamic_kinds = "person,people,human";  ///< detector classes with a dynamic prior
+  std::string semi_dynamic_kinds =
+      "chair,box,bag,backpack,bicycle,cart,laptop,monitor,cup,bottle";  ///< semi_dynamic prior
+  std::string static_kinds = "table,desk,shelf,cupboard,cabinet,sofa,couch";  ///< static prior
+};
+
+/// Objects 3: pick up or leave (object-identification paper, seeds/002 section 6): logistic
+/// regression on the ten oriented-box features, batch gradient descent on standardised features.
+struct PickupParams {
+  double learning_rate = 0.5;  ///< gradient step on the mean log-loss [-]
+  int iterations = 3000;       ///< batch gradient descent iterations [count]
+  double l2 = 0.001;           ///< L2 penalty on the weights, not the bias [-]
+  double threshold = 0.5;      ///< probability at or above which the object is picked up [0,1]
+};
+
+/// Objects 4: change report between two observations of a room (seeds/002 sections 4-5) and the
+/// navigation goal for each new or moved object.
+struct ChangeReportParams {
+  double difference_distance = 0.04;  ///< one-way background subtraction (paper: 4 cm) [m]
+  double cluster_tolerance = 0.03;    ///< single-linkage clustering distance (paper: 3 cm) [m]
+  int min_points = 400;               ///< smaller clusters are noise (paper: 400) [count]
+  int max_points = 2000000;           ///< larger clusters are not objects [count]
+  double moved_distance = 3.0;  ///< a vanished cluster this close with a similar box: "moved" [m]
+  double moved_box_tolerance = 0.25;  ///< relative side-length difference still "similar" [-]
+  double standoff = 0.5;              ///< goal distance from the object's box edge [m]
+  double robot_radius = 0.3;          ///< footprint radius kept clear of obstacles [m]
+  double grid_resolution = 0.05;      ///< 2D occupancy cell [m]
+  double obstacle_min_height = 0.05;  ///< points higher above the floor are obstacles [m]
+  double obstacle_max_height = 1.8;   ///< points higher than this do not block the robot [m]
+  int goal_headings = 36;             ///< candidate goal directions around the object [count]
+};
+
+/// Objects 5: anomalies: (a) part of a converged meta-room removed with strong evidence,
+/// (b) an object where its history gives it low likelihood.
+struct AnomalyParams {
+  int min_metaroom_observations = 5;  ///< (a) the meta-room is converged after this many [count]
+  double removed_tolerance = 0.03;    ///< (a) clustering of the missing meta-room points [m]
+  int removed_min_points = 300;       ///< (a) smaller missing parts are not reported [count]
+  double removed_min_seen_through = 0.6;  ///< (a) share of the part the sweep saw through [0,1]
+  double angular_bin = 0.00873;       ///< (a) spherical bin around the sensor [rad]
+  double range_margin = 0.05;         ///< (a) a ray must pass this far beyond a point [m]
+  double missing_distance = 0.04;     ///< (a) a meta-room point with no observation point this
+                                      ///< close is missing [m]
+  int min_history = 8;                ///< (b) sightings needed before a place is unusual [count]
+  double place_radius = 1.0;          ///< (b) sightings within this radius share a place [m]
+  double min_room_probability = 0.10;   ///< (b) smoothed p(room | object) below this: anomaly [0,1]
+  double min_place_probability = 0.05;  ///< (b) smoothed p(place | object, room) below this [0,1]
+};
+
 /// Every core stage's parameters together, as the pipeline takes them.
 struct CoreParams {
   ObservationParams observation;
@@ -99,6 +181,11 @@ struct CoreParams {
   OcclusionParams occlusion;
   SlidingWindowParams sliding_window;
   DynamicClusterParams dynamic_clusters;
+  ReidParams reid;
+  ObjectClassParams object_class;
+  PickupParams pickup;
+  ChangeReportParams change_report;
+  AnomalyParams anomaly;
 };
 
 }  // namespace metaroom

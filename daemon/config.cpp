@@ -173,6 +173,74 @@ void bind(Binder& b, DaemonConfig& c) {
   });
 
   auto& core = c.core;
+  b.section("reid", [&] {
+    auto& p = core.reid;
+    b.real("proximity_radius", p.proximity_radius, 0.01, 100.0);
+    b.real("max_distance", p.max_distance, 0.0, 1000.0);
+    b.real("height_tolerance", p.height_tolerance, 0.001, 10.0);
+    b.real("width_tolerance", p.width_tolerance, 0.001, 10.0);
+    b.real("count_tolerance", p.count_tolerance, 0.001, 100.0);
+    b.real("weight_proximity", p.weight_proximity, 0.0, 100.0);
+    b.real("weight_height", p.weight_height, 0.0, 100.0);
+    b.real("weight_width", p.weight_width, 0.0, 100.0);
+    b.real("weight_count", p.weight_count, 0.0, 100.0);
+    b.real("weight_colour", p.weight_colour, 0.0, 100.0);
+    b.real("weight_vfh", p.weight_vfh, 0.0, 100.0);
+    b.real("new_track_cost", p.new_track_cost, 0.0, 1000.0);
+    b.real("other_room_cost", p.other_room_cost, 0.0, kHuge);
+    b.integer("close_after_misses", p.close_after_misses, 1, 1000000);
+    b.real("close_after_seconds", p.close_after_seconds, 0.0, kHuge);
+    b.integer("model_views", p.model_views, 1, 1000);
+    b.real("presence_distance", p.presence_distance, 0.001, 1.0);
+    b.real("presence_fraction", p.presence_fraction, 0.0, 1.0);
+  });
+  b.section("object_class", [&] {
+    auto& p = core.object_class;
+    b.integer("min_visits", p.min_visits, 1, 1000000);
+    b.real("move_distance", p.move_distance, 0.0, 100.0);
+    b.real("dynamic_presence", p.dynamic_presence, 0.0, 1.0);
+    b.real("static_presence", p.static_presence, 0.0, 1.0);
+    b.real("dynamic_move_rate", p.dynamic_move_rate, 0.0, 1.0);
+    b.text("dynamic_kinds", p.dynamic_kinds);
+    b.text("semi_dynamic_kinds", p.semi_dynamic_kinds);
+    b.text("static_kinds", p.static_kinds);
+  });
+  b.section("pickup", [&] {
+    auto& p = core.pickup;
+    b.real("learning_rate", p.learning_rate, 1e-6, 100.0);
+    b.integer("iterations", p.iterations, 1, 10000000);
+    b.real("l2", p.l2, 0.0, 1000.0);
+    b.real("threshold", p.threshold, 0.0, 1.0);
+  });
+  b.section("change_report", [&] {
+    auto& p = core.change_report;
+    b.real("difference_distance", p.difference_distance, 1e-4, 1.0);
+    b.real("cluster_tolerance", p.cluster_tolerance, 1e-4, 1.0);
+    b.integer("min_points", p.min_points, 1, 100000000);
+    b.integer("max_points", p.max_points, 1, 1000000000);
+    b.real("moved_distance", p.moved_distance, 0.0, 1000.0);
+    b.real("moved_box_tolerance", p.moved_box_tolerance, 0.0, 10.0);
+    b.real("standoff", p.standoff, 0.0, 10.0);
+    b.real("robot_radius", p.robot_radius, 0.0, 10.0);
+    b.real("grid_resolution", p.grid_resolution, 0.005, 1.0);
+    b.real("obstacle_min_height", p.obstacle_min_height, 0.0, 10.0);
+    b.real("obstacle_max_height", p.obstacle_max_height, 0.0, 100.0);
+    b.integer("goal_headings", p.goal_headings, 1, 3600);
+  });
+  b.section("anomaly", [&] {
+    auto& p = core.anomaly;
+    b.integer("min_metaroom_observations", p.min_metaroom_observations, 0, 1000000);
+    b.real("removed_tolerance", p.removed_tolerance, 1e-4, 1.0);
+    b.integer("removed_min_points", p.removed_min_points, 1, 100000000);
+    b.real("removed_min_seen_through", p.removed_min_seen_through, 0.0, 1.0);
+    b.real("angular_bin", p.angular_bin, 1e-4, 0.5);
+    b.real("range_margin", p.range_margin, 0.0, 5.0);
+    b.real("missing_distance", p.missing_distance, 1e-4, 1.0);
+    b.integer("min_history", p.min_history, 1, 1000000);
+    b.real("place_radius", p.place_radius, 0.01, 100.0);
+    b.real("min_room_probability", p.min_room_probability, 0.0, 1.0);
+    b.real("min_place_probability", p.min_place_probability, 0.0, 1.0);
+  });
   b.section("observation", [&] {
     auto& p = core.observation;
     b.real("voxel_leaf", p.voxel_leaf, 0.001, 1.0);

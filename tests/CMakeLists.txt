@@ -30,3 +30,8 @@ metaroom_test(time_arg_test SOURCES time_arg_test.cpp LIBS metaroom_client)
 metaroom_test(difference_test SOURCES difference_test.cpp LIBS metaroom_core)
 metaroom_test(clustering_test SOURCES clustering_test.cpp LIBS metaroom_core)
 metaroom_test(ingest_test SOURCES ingest_test.cpp LIBS metaroom_daemon_lib)
+# Objects over time (issue 7): re-identification, classes, pick-up, change reports, anomalies.
+metaroom_test(assignment_test SOURCES assignment_test.cpp LIBS metaroom_core)
+metaroom_test(reidentification_test SOURCES reidentification_test.cpp LIBS metaroom_core)
+metaroom_test(object_class_test SOURCES object_class_test.cpp LIBS metaroom_core)
+metaroom_test(pickup_test SOURCES pickup_test.cpp LIBS metaroom_core)

@@ -1,0 +1,305 @@
+// Re-identification: synthetic objects (box surfaces with a colour) seen across observations,
+// checked against their ground-truth identities; the global assignment, the track model, other
+// rooms, presence as structure, closing, and bad input.
+
+#include "core/reidentification.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+#include <random>
+
+namespace {
+
+using namespace metaroom;
+
+// The visible surface of an axis-aligned box standing on the floor (z = 0), sampled on a 2 cm
+// grid with 3 mm noise; `top_fraction` < 1 hides the upper part (a partial view).
+PointCloud box_cloud(double x, double y, Eigen::Vector3d sides, std::uint32_t rgb,
+                     std::uint64_t seed, double top_fraction = 1.0) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<float> noise(0.0f, 0.003f);
+  PointCloud c;
+  const double step = 0.02;
+  const double h = sides.z() * top_fraction;
+  auto add = [&](double px, double py, double pz) {
+    c.xyz.emplace_back(static_cast<float>(px) + noise(rng), static_cast<float>(py) + noise(rng),
+                       static_cast<float>(pz) + noise(rng));
+    c.rgb.push_back(rgb);
+  };
+  const double hx = sides.x() / 2, hy = sides.y() / 2;
+  for (double z = 0.0; z <= h; z += step) {
+    for (double u = -hx; u <= hx; u += step) {
+      add(x + u, y - hy, z);
+      add(x + u, y + hy, z);
+    }
+    for (double v = -hy; v <= hy; v += step) {
+      add(x - hx, y + v, z);
+      add(x + hx, y + v, z);
+    }
+  }
+  if (top_fraction >= 1.0) {
+    for (double u = -hx; u <= hx; u += step)
+      for (double v = -hy; v <= hy; v += step) add(x + u, y + v, sides.z());
+  }
+  return c;
+}
+
+struct Thing {
+  Eigen::Vector3d sides;
+  std::uint32_t rgb;
+};
+
+const std::vector<Thing> kThings = {
+    {{0.5, 0.5, 0.9}, 0xc02020},   // red chair-sized
+    {{0.5, 0.5, 0.9}, 0x2040c0},   // blue chair-sized
+    {{0.3, 0.4, 0.45}, 0x20a040},  // green box
+    {{1.2, 0.6, 0.75}, 0x806040},  // brown table-sized
+    {{0.4, 0.4, 1.7}, 0xd0d0d0},   // grey tall thing
+};
+
+ReidInput observation(const std::string& room, std::int64_t t) {
+  ReidInput in;
+  in.room = room;
+  in.stamp_ns = t * 86400LL * 1000000000LL;  // one observation a day
+  return in;
+}
+
+TEST(Reidentification, ObjectsMovingUpToTwoMetresKeepTheirIdentities) {
+  std::mt19937_64 rng(21);
+  std::uniform_real_distribution<double> angle(0.0, 2 * M_PI), dist(0.0, 2.0);
+  std::vector<Eigen::Vector2d> pos = {{0, 0}, {3, 0}, {0, 3}, {3, 3}, {6, 1.5}};
+  TrackSet tracks;
+  std::map<std::int64_t, std::map<int, int>> votes;  // track -> truth -> views
+  int views = 0;
+  for (int day = 0; day < 12; ++day) {
+    ReidInput in = observation("office", day);
+    std::vector<int> truth;
+    for (std::size_t k = 0; k < kThings.size(); ++k) {
+      if (day > 0 && (day + static_cast<int>(k)) % 4 == 0) {  // moves on some days
+        const double a = angle(rng), d = dist(rng);
+        pos[k] += Eigen::Vector2d(std::cos(a), std::sin(a)) * d;
+      }
+      in.views.push_back({box_cloud(pos[k].x(), pos[k].y(), kThings[k].sides, kThings[k].rgb,
+                                    static_cast<std::uint64_t>(day * 10 + static_cast<int>(k))),
+                          ""});
+      truth.push_back(static_cast<int>(k));
+    }
+    const ReidResult r = reidentify(tracks, in, ReidParams{});
+    ASSERT_TRUE(r.ok) << r.failure;
+    ASSERT_EQ(r.matches.size(), truth.size());
+    for (std::size_t i = 0; i < truth.size(); ++i) ++votes[r.matches[i].track_id][truth[i]];
+    views += static_cast<int>(truth.size());
+  }
+  // Every track holds one object, and every object is one track.
+  EXPECT_EQ(tracks.tracks.size(), kThings.size());
+  for (const auto& [id, truths] : votes) EXPECT_EQ(truths.size(), 1u) << "track " << id;
+  for (const auto& t : tracks.tracks) {
+    EXPECT_EQ(t.sightings(), 12);
+    EXPECT_EQ(t.visits, 12);
+    EXPECT_TRUE(t.open);
+  }
+  EXPECT_EQ(views, 60);
+}
+
+TEST(Reidentification, TheAssignmentIsGlobalNotGreedy) {
+  // Two identical objects 0.9 m apart both move +0.6 m in x: greedily the first new view would
+  // go to the second object (0.3 m away); the global optimum keeps both identities.
+  const Thing& same = kThings[0];
+  TrackSet tracks;
+  ReidInput a = observation("office", 0);
+  a.views.push_back({box_cloud(0.0, 0.0, same.sides, same.rgb, 1), ""});
+  a.views.push_back({box_cloud(0.9, 0.0, same.sides, same.rgb, 2), ""});
+  ASSERT_TRUE(reidentify(tracks, a, ReidParams{}).ok);
+  ReidInput b = observation("office", 1);
+  b.views.push_back({box_cloud(0.6, 0.0, same.sides, same.rgb, 3), ""});
+  b.views.push_back({box_cloud(1.5, 0.0, same.sides, same.rgb, 4), ""});
+  const auto r = reidentify(tracks, b, ReidParams{});
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.matches[0].track_id, tracks.tracks[0].id);
+  EXPECT_EQ(r.matches[1].track_id, tracks.tracks[1].id);
+  EXPECT_TRUE(r.new_tracks.empty());
+}
+
+TEST(Reidentification, AViewIsComparedWithTheWholeModelNotOnlyTheLastView) {
+  const Thing& chair = kThings[0];
+  ReidParams p;
+  TrackSet tracks;
+  ReidInput a = observation("office", 0);
+  a.views.push_back({box_cloud(0, 0, chair.sides, chair.rgb, 1), ""});
+  ASSERT_TRUE(reidentify(tracks, a, p).ok);
+  ReidInput b = observation("office", 1);  // the top 30 % not seen (in shadow)
+  b.views.push_back({box_cloud(0.3, 0, chair.sides, chair.rgb, 2, 0.7), ""});
+  ASSERT_TRUE(reidentify(tracks, b, p).ok);
+  ASSERT_EQ(tracks.tracks.size(), 1u);
+  ASSERT_EQ(tracks.tracks[0].views.size(), 2u);
+  // Full view again, 1.3 m away: against the partial view alone the height cue costs 1.8 and the
+  // match would fail; the model's full view makes it cheap.
+  ViewDescriptor full = describe_view(box_cloud(1.6, 0, chair.sides, chair.rgb, 3), 0.0, false);
+  Track last_only = tracks.tracks[0];
+  last_only.views.erase(last_only.views.begin());
+  EXPECT_GT(match_cost(full, last_only, true, p).total, p.new_track_cost);
+  const CueCosts with_model = match_cost(full, tracks.tracks[0], true, p);
+  EXPECT_LT(with_model.height, 0.2);
+  ReidInput c = observation("office", 2);
+  c.views.push_back({box_cloud(1.6, 0, chair.sides, chair.rgb, 3), ""});
+  const auto r = reidentify(tracks, c, p);
+  ASSERT_TRUE(r.ok);
+  EXPECT_FALSE(r.matches[0].new_track);
+  EXPECT_EQ(r.matches[0].track_id, tracks.tracks[0].id);
+}
+
+TEST(Reidentification, SomethingNewStartsATrack) {
+  TrackSet tracks;
+  ReidInput a = observation("office", 0);
+  a.views.push_back({box_cloud(0, 0, kThings[0].sides, kThings[0].rgb, 1), "chair"});
+  ASSERT_TRUE(reidentify(tracks, a, ReidParams{}).ok);
+  ReidInput b = observation("office", 1);
+  b.views.push_back({box_cloud(0.2, 0, kThings[0].sides, kThings[0].rgb, 2), "chair"});
+  b.views.push_back({box_cloud(0.5, 1.0, kThings[4].sides, kThings[4].rgb, 3), "person"});
+  const auto r = reidentify(tracks, b, ReidParams{});
+  ASSERT_TRUE(r.ok);
+  EXPECT_FALSE(r.matches[0].new_track);
+  EXPECT_TRUE(r.matches[1].new_track);
+  EXPECT_EQ(r.new_tracks, std::vector<std::int64_t>{r.matches[1].track_id});
+  EXPECT_EQ(tracks.find(r.matches[1].track_id)->kind, "person");
+  EXPECT_EQ(tracks.find(r.matches[0].track_id)->kind, "chair");
+}
+
+TEST(Reidentification, ObjectsThatTravelAreFoundInOtherRooms) {
+  TrackSet tracks;
+  ReidInput a = observation("office", 0);
+  a.views.push_back({box_cloud(0, 0, kThings[2].sides, kThings[2].rgb, 1), ""});
+  ASSERT_TRUE(reidentify(tracks, a, ReidParams{}).ok);
+  ReidInput b = observation("kitchen", 1);
+  b.views.push_back({box_cloud(20, 5, kThings[2].sides, kThings[2].rgb, 2), ""});
+  b.views.push_back({box_cloud(22, 5, kThings[3].sides, kThings[3].rgb, 3), ""});
+  const auto r = reidentify(tracks, b, ReidParams{});
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.matches[0].track_id, tracks.tracks[0].id);
+  EXPECT_TRUE(r.matches[0].other_room);
+  EXPECT_TRUE(r.matches[1].new_track);
+  const Track& t = tracks.tracks[0];
+  ASSERT_EQ(t.trajectory.size(), 2u);
+  EXPECT_EQ(t.trajectory[0].room, "office");
+  EXPECT_EQ(t.trajectory[1].room, "kitchen");
+  EXPECT_EQ(t.room, "kitchen");
+  EXPECT_NEAR(t.trajectory[1].centroid.x(), 20.0, 0.05);
+}
+
+TEST(Reidentification, AnObjectAbsorbedIntoTheStructureIsStillPresent) {
+  TrackSet tracks;
+  ReidInput a = observation("office", 0);
+  const PointCloud cloud = box_cloud(1, 1, kThings[3].sides, kThings[3].rgb, 1);
+  a.views.push_back({cloud, ""});
+  ASSERT_TRUE(reidentify(tracks, a, ReidParams{}).ok);
+  // Next time it is not a dynamic cluster any more (the meta-room has it), but it is there.
+  ReidInput b = observation("office", 1);
+  const PointCloud room_with_it = box_cloud(1, 1, kThings[3].sides, kThings[3].rgb, 2);
+  b.observation = &room_with_it;
+  const auto r = reidentify(tracks, b, ReidParams{});
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.present_as_structure, std::vector<std::int64_t>{tracks.tracks[0].id});
+  EXPECT_EQ(tracks.tracks[0].sightings(), 2);
+  EXPECT_TRUE(tracks.tracks[0].trajectory.back().as_structure);
+  EXPECT_EQ(tracks.tracks[0].misses, 0);
+  // Gone: the observation has no points there.
+  ReidInput c = observation("office", 2);
+  const PointCloud empty_room = box_cloud(4, 4, kThings[2].sides, kThings[2].rgb, 3);
+  c.observation = &empty_room;
+  const auto gone = reidentify(tracks, c, ReidParams{});
+  EXPECT_TRUE(gone.present_as_structure.empty());
+  EXPECT_EQ(tracks.tracks[0].misses, 1);
+}
+
+TEST(Reidentification, TracksUnseenForAWhileAreClosedAndNeverMatchedAgain) {
+  ReidParams p;
+  p.close_after_misses = 3;
+  TrackSet tracks;
+  ReidInput a = observation("office", 0);
+  a.views.push_back({box_cloud(0, 0, kThings[1].sides, kThings[1].rgb, 1), ""});
+  ASSERT_TRUE(reidentify(tracks, a, p).ok);
+  for (int day = 1; day <= 3; ++day) {
+    const auto r = reidentify(tracks, observation("office", day), p);
+    ASSERT_TRUE(r.ok);
+    EXPECT_EQ(tracks.tracks[0].open, day < 3) << day;
+    if (day == 3) {
+      EXPECT_EQ(r.closed, std::vector<std::int64_t>{tracks.tracks[0].id});
+    }
+  }
+  // Other rooms' observations do not count as misses, but time does.
+  ReidInput b = observation("office", 4);
+  b.views.push_back({box_cloud(0, 0, kThings[1].sides, kThings[1].rgb, 2), ""});
+  const auto r = reidentify(tracks, b, p);
+  EXPECT_TRUE(r.matches[0].new_track);
+  EXPECT_EQ(tracks.tracks.size(), 2u);
+  for (int day = 5; day < 8; ++day) ASSERT_TRUE(reidentify(tracks, observation("lab", day), p).ok);
+  EXPECT_TRUE(tracks.tracks[1].open);
+  const auto late = reidentify(tracks, observation("lab", 4 + 15), p);  // 15 days > 14
+  EXPECT_EQ(late.closed, std::vector<std::int64_t>{tracks.tracks[1].id});
+  EXPECT_FALSE(tracks.tracks[1].open);
+}
+
+TEST(Reidentification, TheModelKeepsAtMostModelViews) {
+  ReidParams p;
+  p.model_views = 3;
+  TrackSet tracks;
+  for (int day = 0; day < 6; ++day) {
+    ReidInput in = observation("office", day);
+    in.views.push_back({box_cloud(0.1 * day, 0, kThings[0].sides, kThings[0].rgb,
+                                  static_cast<std::uint64_t>(day), day % 2 ? 0.8 : 1.0),
+                        ""});
+    ASSERT_TRUE(reidentify(tracks, in, p).ok);
+  }
+  ASSERT_EQ(tracks.tracks.size(), 1u);
+  EXPECT_EQ(tracks.tracks[0].views.size(), 3u);
+  EXPECT_EQ(tracks.tracks[0].sightings(), 6);
+}
+
+TEST(Reidentification, BadInputIsReportedNotThrown) {
+  TrackSet tracks;
+  ReidInput no_room;
+  EXPECT_NE(reidentify(tracks, no_room, ReidParams{}).failure.find("room"), std::string::npos);
+  ReidInput bad = observation("office", 0);
+  PointCloud broken = box_cloud(0, 0, kThings[0].sides, kThings[0].rgb, 1);
+  broken.rgb.pop_back();
+  bad.views.push_back({broken, ""});
+  const auto r = reidentify(tracks, bad, ReidParams{});
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.failure.find("view 0"), std::string::npos) << r.failure;
+  EXPECT_TRUE(tracks.tracks.empty());
+  // An empty view is skipped and counted, not made into a track.
+  ReidInput empty = observation("office", 0);
+  empty.views.push_back({PointCloud{}, ""});
+  const auto e = reidentify(tracks, empty, ReidParams{});
+  ASSERT_TRUE(e.ok);
+  EXPECT_EQ(e.empty_views, 1u);
+  EXPECT_EQ(e.matches[0].track_id, 0);
+  EXPECT_TRUE(tracks.tracks.empty());
+}
+
+TEST(Reidentification, ColourHistogramsSeparateColoursAndMatchThemselves) {
+  const auto red = colour_histogram(box_cloud(0, 0, kThings[0].sides, 0xc02020, 1));
+  const auto red2 = colour_histogram(box_cloud(1, 0, kThings[0].sides, 0xc02020, 2));
+  const auto blue = colour_histogram(box_cloud(0, 0, kThings[0].sides, 0x2040c0, 1));
+  float sum = 0;
+  for (float v : red) sum += v;
+  EXPECT_NEAR(sum, 1.0f, 1e-5f);
+  EXPECT_NEAR(histogram_distance(red.data(), red2.data(), red.size()), 0.0, 1e-6);
+  EXPECT_NEAR(histogram_distance(red.data(), blue.data(), red.size()), 1.0, 1e-6);
+}
+
+TEST(Reidentification, VfhIsComputedWhenWeighted) {
+  const PointCloud c = box_cloud(0, 0, kThings[2].sides, kThings[2].rgb, 1);
+  const ViewDescriptor with = describe_view(c, 0.0, true);
+  ASSERT_EQ(with.vfh.size(), 308u);
+  double sum = 0;
+  for (float v : with.vfh) sum += v;
+  EXPECT_NEAR(sum, 1.0, 1e-4);
+  EXPECT_TRUE(describe_view(c, 0.0, false).vfh.empty());
+  EXPECT_NEAR(with.top, 0.45, 0.02);
+  EXPECT_NEAR(with.width, 0.4, 0.02);
+}
+
+}  // namespace
