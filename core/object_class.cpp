@@ -6,24 +6,24 @@
 
 namespace metaroom {
 
-const char* object_class_name(ObjectClass c) {
+const char* track_class_name(TrackClass c) {
   switch (c) {
-    case ObjectClass::static_object:
+    case TrackClass::static_object:
       return "static";
-    case ObjectClass::semi_dynamic:
+    case TrackClass::semi_dynamic:
       return "semi_dynamic";
-    case ObjectClass::dynamic:
+    case TrackClass::dynamic:
       return "dynamic";
-    case ObjectClass::unknown:
+    case TrackClass::unknown:
       break;
   }
   return "unknown";
 }
 
-bool parse_object_class(const std::string& name, ObjectClass* out) {
-  for (ObjectClass c : {ObjectClass::unknown, ObjectClass::static_object, ObjectClass::semi_dynamic,
-                        ObjectClass::dynamic}) {
-    if (name == object_class_name(c)) {
+bool parse_track_class(const std::string& name, TrackClass* out) {
+  for (TrackClass c : {TrackClass::unknown, TrackClass::static_object, TrackClass::semi_dynamic,
+                       TrackClass::dynamic}) {
+    if (name == track_class_name(c)) {
       if (out) *out = c;
       return true;
     }
@@ -53,13 +53,13 @@ bool in_list(const std::string& kind, const std::string& list) {
 
 }  // namespace
 
-ObjectClass kind_prior(const std::string& kind, const ObjectClassParams& params) {
+TrackClass kind_prior(const std::string& kind, const ObjectClassParams& params) {
   const std::string k = lower_trimmed(kind);
-  if (k.empty()) return ObjectClass::unknown;
-  if (in_list(k, params.dynamic_kinds)) return ObjectClass::dynamic;
-  if (in_list(k, params.semi_dynamic_kinds)) return ObjectClass::semi_dynamic;
-  if (in_list(k, params.static_kinds)) return ObjectClass::static_object;
-  return ObjectClass::unknown;
+  if (k.empty()) return TrackClass::unknown;
+  if (in_list(k, params.dynamic_kinds)) return TrackClass::dynamic;
+  if (in_list(k, params.semi_dynamic_kinds)) return TrackClass::semi_dynamic;
+  if (in_list(k, params.static_kinds)) return TrackClass::static_object;
+  return TrackClass::unknown;
 }
 
 ClassDecision classify_track(const Track& track, const ObjectClassParams& params) {
@@ -75,22 +75,22 @@ ClassDecision classify_track(const Track& track, const ObjectClassParams& params
   d.move_rate = d.sightings > 1 ? static_cast<double>(d.moves) / (d.sightings - 1) : 0.0;
   if (d.visits < params.min_visits) {
     d.rule = 1;
-    d.object_class = kind_prior(track.kind, params);
-    d.from_prior = d.object_class != ObjectClass::unknown;
+    d.track_class = kind_prior(track.kind, params);
+    d.from_prior = d.track_class != TrackClass::unknown;
     return d;
   }
   if (d.presence_rate < params.dynamic_presence) {
     d.rule = 2;
-    d.object_class = ObjectClass::dynamic;
+    d.track_class = TrackClass::dynamic;
   } else if (d.moves == 0 && d.presence_rate >= params.static_presence) {
     d.rule = 3;
-    d.object_class = ObjectClass::static_object;
+    d.track_class = TrackClass::static_object;
   } else if (d.sightings >= 3 && d.move_rate >= params.dynamic_move_rate) {
     d.rule = 4;
-    d.object_class = ObjectClass::dynamic;
+    d.track_class = TrackClass::dynamic;
   } else {
     d.rule = 5;
-    d.object_class = ObjectClass::semi_dynamic;
+    d.track_class = TrackClass::semi_dynamic;
   }
   return d;
 }

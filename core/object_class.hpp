@@ -19,18 +19,18 @@
 
 namespace metaroom {
 
-enum class ObjectClass { unknown, static_object, semi_dynamic, dynamic };
+enum class TrackClass { unknown, static_object, semi_dynamic, dynamic };
 
 /// "unknown", "static", "semi_dynamic", "dynamic" (the names gt.json and the store use).
-const char* object_class_name(ObjectClass c);
+const char* track_class_name(TrackClass c);
 /// Parses those names; false for anything else.
-bool parse_object_class(const std::string& name, ObjectClass* out);
+bool parse_track_class(const std::string& name, TrackClass* out);
 
 /// The class a detector kind suggests (case-insensitive, from the comma lists); unknown if none.
-ObjectClass kind_prior(const std::string& kind, const ObjectClassParams& params);
+TrackClass kind_prior(const std::string& kind, const ObjectClassParams& params);
 
 struct ClassDecision {
-  ObjectClass object_class = ObjectClass::unknown;
+  TrackClass track_class = TrackClass::unknown;
   bool from_prior = false;     ///< decided by the kind prior (rule 1)
   int rule = 0;                ///< which rule above decided [1, 5]
   int visits = 0;              ///< [count]

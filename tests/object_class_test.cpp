@@ -28,61 +28,61 @@ Track history(int visits, const std::vector<double>& xs, const std::string& kind
   return t;
 }
 
-TEST(ObjectClass, NamesRoundTrip) {
-  for (ObjectClass c : {ObjectClass::unknown, ObjectClass::static_object, ObjectClass::semi_dynamic,
-                        ObjectClass::dynamic}) {
-    ObjectClass back = ObjectClass::unknown;
-    ASSERT_TRUE(parse_object_class(object_class_name(c), &back));
+TEST(TrackClass, NamesRoundTrip) {
+  for (TrackClass c : {TrackClass::unknown, TrackClass::static_object, TrackClass::semi_dynamic,
+                       TrackClass::dynamic}) {
+    TrackClass back = TrackClass::unknown;
+    ASSERT_TRUE(parse_track_class(track_class_name(c), &back));
     EXPECT_EQ(back, c);
   }
-  EXPECT_FALSE(parse_object_class("chair", nullptr));
-  EXPECT_STREQ(object_class_name(ObjectClass::static_object), "static");
+  EXPECT_FALSE(parse_track_class("chair", nullptr));
+  EXPECT_STREQ(track_class_name(TrackClass::static_object), "static");
 }
 
-TEST(ObjectClass, KindPriorIsCaseInsensitiveAndToleratesSpaces) {
+TEST(TrackClass, KindPriorIsCaseInsensitiveAndToleratesSpaces) {
   ObjectClassParams p;
   p.semi_dynamic_kinds = "chair, Box ,bag";
-  EXPECT_EQ(kind_prior("Person", p), ObjectClass::dynamic);
-  EXPECT_EQ(kind_prior("box", p), ObjectClass::semi_dynamic);
-  EXPECT_EQ(kind_prior("TABLE", p), ObjectClass::static_object);
-  EXPECT_EQ(kind_prior("spaceship", p), ObjectClass::unknown);
-  EXPECT_EQ(kind_prior("", p), ObjectClass::unknown);
+  EXPECT_EQ(kind_prior("Person", p), TrackClass::dynamic);
+  EXPECT_EQ(kind_prior("box", p), TrackClass::semi_dynamic);
+  EXPECT_EQ(kind_prior("TABLE", p), TrackClass::static_object);
+  EXPECT_EQ(kind_prior("spaceship", p), TrackClass::unknown);
+  EXPECT_EQ(kind_prior("", p), TrackClass::unknown);
 }
 
-TEST(ObjectClass, ShortHistoriesUseTheKindPriorOrStayUnknown) {
+TEST(TrackClass, ShortHistoriesUseTheKindPriorOrStayUnknown) {
   const ObjectClassParams p;
   const auto chair = classify_track(history(2, {0.0, 0.0}, "chair"), p);
-  EXPECT_EQ(chair.object_class, ObjectClass::semi_dynamic);
+  EXPECT_EQ(chair.track_class, TrackClass::semi_dynamic);
   EXPECT_TRUE(chair.from_prior);
   EXPECT_EQ(chair.rule, 1);
   const auto anon = classify_track(history(2, {0.0, 0.0}), p);
-  EXPECT_EQ(anon.object_class, ObjectClass::unknown);
+  EXPECT_EQ(anon.track_class, TrackClass::unknown);
   EXPECT_FALSE(anon.from_prior);
 }
 
-TEST(ObjectClass, EachRuleDecidesItsOwnCase) {
+TEST(TrackClass, EachRuleDecidesItsOwnCase) {
   const ObjectClassParams p;
   // Present once in ten visits: dynamic (a person passing).
-  EXPECT_EQ(classify_track(history(10, {2.0}, "chair"), p).object_class, ObjectClass::dynamic);
+  EXPECT_EQ(classify_track(history(10, {2.0}, "chair"), p).track_class, TrackClass::dynamic);
   // Seen every time in the same place: static, even with a dynamic kind.
   const auto still = classify_track(history(8, std::vector<double>(8, 1.0), "person"), p);
-  EXPECT_EQ(still.object_class, ObjectClass::static_object);
+  EXPECT_EQ(still.track_class, TrackClass::static_object);
   EXPECT_EQ(still.rule, 3);
   // Present most of the time, moving every time: dynamic by the move rate.
   const auto busy = classify_track(history(6, {0, 1, 2, 3, 4, 5}), p);
-  EXPECT_EQ(busy.object_class, ObjectClass::dynamic);
+  EXPECT_EQ(busy.track_class, TrackClass::dynamic);
   EXPECT_EQ(busy.rule, 4);
   // Present often, moved twice in seven steps: semi-dynamic (a chair).
   const auto chair = classify_track(history(9, {0, 0, 0, 1.5, 1.5, 1.5, 1.5, 0.2, 0.2}), p);
-  EXPECT_EQ(chair.object_class, ObjectClass::semi_dynamic);
+  EXPECT_EQ(chair.track_class, TrackClass::semi_dynamic);
   EXPECT_EQ(chair.moves, 2);
   EXPECT_EQ(chair.rule, 5);
   // Never moved but often absent: comes and goes in one place, semi-dynamic.
-  EXPECT_EQ(classify_track(history(10, std::vector<double>(5, 3.0)), p).object_class,
-            ObjectClass::semi_dynamic);
+  EXPECT_EQ(classify_track(history(10, std::vector<double>(5, 3.0)), p).track_class,
+            TrackClass::semi_dynamic);
 }
 
-TEST(ObjectClass, RatesMatchACountByHandOnRandomHistories) {
+TEST(TrackClass, RatesMatchACountByHandOnRandomHistories) {
   std::mt19937_64 rng(3);
   std::uniform_int_distribution<int> len(1, 15);
   std::uniform_real_distribution<double> step(0.0, 0.5);
@@ -103,21 +103,21 @@ TEST(ObjectClass, RatesMatchACountByHandOnRandomHistories) {
     EXPECT_EQ(d.moves, moves);
     EXPECT_DOUBLE_EQ(d.presence_rate, static_cast<double>(n) / visits);
     EXPECT_DOUBLE_EQ(d.move_rate, n > 1 ? static_cast<double>(moves) / (n - 1) : 0.0);
-    ObjectClass expect = ObjectClass::semi_dynamic;
+    TrackClass expect = TrackClass::semi_dynamic;
     if (visits < p.min_visits) {
-      expect = ObjectClass::unknown;
+      expect = TrackClass::unknown;
     } else if (d.presence_rate < p.dynamic_presence) {
-      expect = ObjectClass::dynamic;
+      expect = TrackClass::dynamic;
     } else if (moves == 0 && d.presence_rate >= p.static_presence) {
-      expect = ObjectClass::static_object;
+      expect = TrackClass::static_object;
     } else if (n >= 3 && d.move_rate >= p.dynamic_move_rate) {
-      expect = ObjectClass::dynamic;
+      expect = TrackClass::dynamic;
     }
-    EXPECT_EQ(d.object_class, expect) << "trial " << trial;
+    EXPECT_EQ(d.track_class, expect) << "trial " << trial;
   }
 }
 
-TEST(ObjectClass, VisitsNeverCountBelowSightings) {
+TEST(TrackClass, VisitsNeverCountBelowSightings) {
   // Inconsistent input (a store that lost the visit counter): presence is capped at 1.
   const auto d = classify_track(history(0, {0, 0, 0, 0}), ObjectClassParams{});
   EXPECT_EQ(d.visits, 4);
