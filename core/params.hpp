@@ -37,16 +37,19 @@ struct RoomBoundsParams {
 
 /// Stage 3: registration of an observation to the meta-room (paper IV-B).
 struct RegistrationParams {
-  std::string method = "ndt";        ///< "ndt", "gicp" or "icp_plane"
-  double source_voxel = 0.2;         ///< source downsampling before registration [m]
-  double ndt_resolution = 0.5;       ///< NDT cell size [m]
-  double ndt_step = 0.1;             ///< NDT line-search step [m]
-  double epsilon = 0.01;             ///< transformation epsilon for convergence [m]
+  std::string method = "ndt";   ///< "ndt", "gicp" or "icp_plane"
+  double source_voxel = 0.2;    ///< source downsampling before registration [m]
+  double target_voxel = 0.05;   ///< target downsampling before registration and fitness [m]
+  double ndt_resolution = 0.5;  ///< NDT cell size [m]
+  double ndt_step = 0.1;        ///< NDT line-search step [m]
+  double epsilon = 0.01;  ///< NDT stops when a step moves less than this [m] (reference value)
+  double icp_epsilon = 0.0001;       ///< ICP/GICP stop when a step moves less than this [m]
   int max_iterations = 100;          ///< iterations at most [count]
   double max_correspondence = 0.10;  ///< ICP/GICP correspondence distance [m]
   double max_fitness = 0.01;         ///< mean squared residual above which it failed [m^2]
   double max_translation = 0.5;      ///< larger corrections of the prior are rejected [m]
   double max_rotation = 0.35;        ///< larger corrections of the prior are rejected [rad]
+  double min_inlier_fraction = 0.6;  ///< share of source points within max_correspondence [0,1]
 };
 
 /// Stage 4: the difference operator S = P (-) Q, eq. (1).

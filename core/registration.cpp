@@ -1,14 +1,260 @@
+// GCC 12 at -O3 reports false positives inside PCL's and Eigen's registration templates
+// (maybe-uninitialized in JacobiSVD, array-bounds in Eigen's SSE loads, located in system
+// headers that Eigen includes first): silenced for this file only, before any include.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Warray-bounds"
+
 #include "core/registration.hpp"
 
-namespace metaroom {
+#include "core/pcl_adapters.hpp"
+#include "core/voxel_grid.hpp"
 
-RegistrationResult register_clouds(const PointCloud& /*source*/, const PointCloud& /*target*/,
+#include <pcl/features/normal_3d.h>
+#include <pcl/kdtree/kdtree_flann.h>
+#include <pcl/registration/gicp.h>
+#include <pcl/registration/icp.h>
+#include <pcl/registration/ndt.h>
+#include <pcl/registration/transformation_estimation_point_to_plane_lls.h>
+
+#include <chrono>
+#include <cmath>
+#include <memory>
+
+namespace metaroom {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+constexpr std::size_t kMinPoints = 20;  // fewer points cannot constrain 6 degrees of freedom
+
+struct MethodOutcome {
+  Eigen::Matrix4f T = Eigen::Matrix4f::Identity();
+  bool converged = false;
+  int iterations = 0;
+  std::string failure;
+};
+
+MethodOutcome run_ndt(const pcl::PointCloud<pcl::PointXYZ>::Ptr& source,
+                      const pcl::PointCloud<pcl::PointXYZ>::Ptr& target,
+                      const Eigen::Matrix4f& guess, const RegistrationParams& p) {
+  MethodOutcome out;
+  pcl::NormalDistributionsTransform<pcl::PointXYZ, pcl::PointXYZ> ndt;
+  // PCL 1.13 compares the epsilon with the SQUARED translation of the last step (older PCL, the
+  // reference's, with the step length): square it so that `epsilon` keeps the reference's meaning.
+  ndt.setTransformationEpsilon(p.epsilon * p.epsilon);
+  ndt.setStepSize(p.ndt_step);
+  ndt.setResolution(static_cast<float>(p.ndt_resolution));
+  ndt.setMaximumIterations(p.max_iterations);
+  ndt.setInputSource(source);
+  ndt.setInputTarget(target);
+  pcl::PointCloud<pcl::PointXYZ> aligned;
+  ndt.align(aligned, guess);
+  out.T = ndt.getFinalTransformation();
+  out.iterations = ndt.getFinalNumIteration();
+  // PCL sets converged also when it ran out of iterations: that is not convergence.
+  out.converged = ndt.hasConverged() && out.iterations < p.max_iterations;
+  if (!ndt.hasConverged()) {
+    out.failure = "NDT did not converge";
+  } else if (out.iterations >= p.max_iterations) {
+    out.failure = "NDT reached the iteration limit";
+  }
+  return out;
+}
+
+MethodOutcome run_gicp(const pcl::PointCloud<pcl::PointXYZ>::Ptr& source,
+                       const pcl::PointCloud<pcl::PointXYZ>::Ptr& target,
+                       const Eigen::Matrix4f& guess, const RegistrationParams& p) {
+  MethodOutcome out;
+  pcl::GeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> gicp;
+  gicp.setMaxCorrespondenceDistance(p.max_correspondence);
+  gicp.setMaximumIterations(p.max_iterations);
+  gicp.setTransformationEpsilon(p.icp_epsilon);  // GICP: linear in metres
+  gicp.setInputSource(source);
+  gicp.setInputTarget(target);
+  pcl::PointCloud<pcl::PointXYZ> aligned;
+  gicp.align(aligned, guess);
+  out.T = gicp.getFinalTransformation();
+  out.iterations = gicp.nr_iterations_;
+  out.converged = gicp.hasConverged() && out.iterations < p.max_iterations;
+  if (!gicp.hasConverged()) {
+    out.failure = "GICP did not converge";
+  } else if (out.iterations >= p.max_iterations) {
+    out.failure = "GICP reached the iteration limit";
+  }
+  return out;
+}
+
+pcl::PointCloud<pcl::PointNormal>::Ptr with_normals(const pcl::PointCloud<pcl::PointXYZ>::Ptr& in) {
+  pcl::PointCloud<pcl::Normal> normals;
+  pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
+  ne.setInputCloud(in);
+  ne.setSearchMethod(std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
+  ne.setKSearch(15);
+  ne.compute(normals);
+  auto out = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+  out->reserve(in->size());
+  for (std::size_t i = 0; i < in->size(); ++i) {
+    const auto& n = normals[i];
+    if (!std::isfinite(n.normal_x) || !std::isfinite(n.normal_y) || !std::isfinite(n.normal_z)) {
+      continue;  // too few neighbours for a plane: no point-to-plane constraint
+    }
+    pcl::PointNormal q;
+    q.x = (*in)[i].x;
+    q.y = (*in)[i].y;
+    q.z = (*in)[i].z;
+    q.normal_x = n.normal_x;
+    q.normal_y = n.normal_y;
+    q.normal_z = n.normal_z;
+    q.curvature = n.curvature;
+    out->push_back(q);
+  }
+  return out;
+}
+
+MethodOutcome run_icp_plane(const pcl::PointCloud<pcl::PointXYZ>::Ptr& source,
+                            const pcl::PointCloud<pcl::PointXYZ>::Ptr& target,
+                            const Eigen::Matrix4f& guess, const RegistrationParams& p) {
+  MethodOutcome out;
+  auto src = with_normals(source);
+  auto tgt = with_normals(target);
+  if (src->size() < kMinPoints || tgt->size() < kMinPoints) {
+    out.failure = "too few points with normals";
+    return out;
+  }
+  pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal> icp;
+  icp.setTransformationEstimation(
+      std::make_shared<pcl::registration::TransformationEstimationPointToPlaneLLS<
+          pcl::PointNormal, pcl::PointNormal>>());
+  icp.setMaxCorrespondenceDistance(p.max_correspondence);
+  icp.setMaximumIterations(p.max_iterations);
+  // DefaultConvergenceCriteria compares the epsilon with the squared translation of a step.
+  icp.setTransformationEpsilon(p.icp_epsilon * p.icp_epsilon);
+  icp.setInputSource(src);
+  icp.setInputTarget(tgt);
+  pcl::PointCloud<pcl::PointNormal> aligned;
+  icp.align(aligned, guess);
+  out.T = icp.getFinalTransformation();
+  out.iterations = icp.nr_iterations_;
+  out.converged = icp.hasConverged() && out.iterations < p.max_iterations;
+  if (!icp.hasConverged()) {
+    out.failure = "point-to-plane ICP did not converge";
+  } else if (out.iterations >= p.max_iterations) {
+    out.failure = "point-to-plane ICP reached the iteration limit";
+  }
+  return out;
+}
+
+double rotation_angle(const Eigen::Matrix3d& R) { return Eigen::AngleAxisd(R).angle(); }
+
+bool finite_isometry(const Eigen::Isometry3d& T) { return T.matrix().allFinite(); }
+
+}  // namespace
+
+RegistrationResult register_clouds(const PointCloud& source, const PointCloud& target,
                                    const Eigen::Isometry3d& T_target_source_guess,
                                    const RegistrationParams& params) {
+  const auto t0 = Clock::now();
   RegistrationResult r;
   r.method = params.method;
   r.T_target_source = T_target_source_guess;
-  r.failure = "not implemented yet";
+  auto fail = [&](std::string why) {
+    r.converged = false;
+    r.failure = std::move(why);
+    r.seconds = seconds_since(t0);
+    return r;
+  };
+  if (params.method != "ndt" && params.method != "gicp" && params.method != "icp_plane") {
+    return fail("unknown registration method '" + params.method + "' (ndt, gicp, icp_plane)");
+  }
+  if (!finite_isometry(T_target_source_guess)) return fail("the initial guess is not finite");
+  if (!(params.source_voxel > 0.0) || !(params.target_voxel > 0.0) ||
+      !(params.max_correspondence > 0.0) || params.max_iterations <= 0) {
+    return fail("registration parameters must be positive");
+  }
+  if (!source.consistent() || !target.consistent()) return fail("inconsistent cloud channels");
+
+  const PointCloud src_ds = voxel_downsample(source, params.source_voxel);
+  const PointCloud tgt_ds = voxel_downsample(target, params.target_voxel);
+  r.source_points = src_ds.size();
+  r.target_points = tgt_ds.size();
+  if (src_ds.size() < kMinPoints) {
+    return fail("the source has too few points (" + std::to_string(src_ds.size()) + ")");
+  }
+  if (tgt_ds.size() < kMinPoints) {
+    return fail("the target has too few points (" + std::to_string(tgt_ds.size()) + ")");
+  }
+
+  auto src = to_pcl_xyz(src_ds);
+  auto tgt = to_pcl_xyz(tgt_ds);
+  const Eigen::Matrix4f guess = T_target_source_guess.matrix().cast<float>();
+  MethodOutcome m;
+  if (params.method == "ndt") {
+    m = run_ndt(src, tgt, guess, params);
+  } else if (params.method == "gicp") {
+    m = run_gicp(src, tgt, guess, params);
+  } else {
+    m = run_icp_plane(src, tgt, guess, params);
+  }
+  r.iterations = m.iterations;
+  r.method_converged = m.converged;
+  if (!m.T.allFinite()) return fail(params.method + " produced a non-finite transform");
+
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.matrix() = m.T.cast<double>();
+  // Re-orthonormalise: the float round trip leaves the rotation slightly non-orthogonal.
+  const Eigen::Quaterniond q(T.linear());
+  T.linear() = q.normalized().toRotationMatrix();
+  r.T_target_source = T;
+
+  const Eigen::Isometry3d correction = T_target_source_guess.inverse() * T;
+  r.correction_translation = correction.translation().norm();
+  r.correction_rotation = rotation_angle(correction.linear());
+
+  // Our own fitness, the same for every method: nearest target point of each transformed source
+  // point; inliers are within max_correspondence.
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  tree.setInputCloud(tgt);
+  const Eigen::Isometry3f Tf = T.cast<float>();
+  std::vector<int> idx(1);
+  std::vector<float> d2(1);
+  const double max_d2 = params.max_correspondence * params.max_correspondence;
+  double sum = 0.0;
+  std::size_t inliers = 0;
+  for (const auto& p : src_ds.xyz) {
+    const Eigen::Vector3f q3 = Tf * p;
+    pcl::PointXYZ qp(q3.x(), q3.y(), q3.z());
+    if (tree.nearestKSearch(qp, 1, idx, d2) == 1 && d2[0] <= max_d2) {
+      sum += d2[0];
+      ++inliers;
+    }
+  }
+  r.inlier_fraction = static_cast<double>(inliers) / static_cast<double>(src_ds.size());
+  r.fitness = inliers > 0 ? sum / static_cast<double>(inliers) : max_d2;
+
+  if (!m.converged) return fail(m.failure);
+  if (r.correction_translation > params.max_translation) {
+    return fail("implausible correction: translation " + std::to_string(r.correction_translation) +
+                " m > " + std::to_string(params.max_translation) + " m");
+  }
+  if (r.correction_rotation > params.max_rotation) {
+    return fail("implausible correction: rotation " + std::to_string(r.correction_rotation) +
+                " rad > " + std::to_string(params.max_rotation) + " rad");
+  }
+  if (r.inlier_fraction < params.min_inlier_fraction) {
+    return fail("too few inliers: " + std::to_string(r.inlier_fraction) + " < " +
+                std::to_string(params.min_inlier_fraction));
+  }
+  if (r.fitness > params.max_fitness) {
+    return fail("poor fitness: " + std::to_string(r.fitness) + " m^2 > " +
+                std::to_string(params.max_fitness) + " m^2");
+  }
+  r.converged = true;
+  r.failure.clear();
+  r.seconds = seconds_since(t0);
   return r;
 }
 

@@ -270,14 +270,17 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("source_voxel", p.source_voxel, 0.0, 5.0);
     b.real("ndt_resolution", p.ndt_resolution, 0.01, 10.0);
     b.real("ndt_step", p.ndt_step, 0.001, 10.0);
+    b.real("target_voxel", p.target_voxel, 0.001, 5.0);
     b.real("epsilon", p.epsilon, 0.0, 1.0);
     b.integer("max_iterations", p.max_iterations, 1, 10000);
     b.real("max_correspondence", p.max_correspondence, 0.001, 10.0);
+    b.real("icp_epsilon", p.icp_epsilon, 0.0, 1.0);
     b.real("max_fitness", p.max_fitness, 0.0, kHuge);
     b.real("max_translation", p.max_translation, 0.0, 100.0);
     b.real("max_rotation", p.max_rotation, 0.0, 3.1416);
   });
   b.section("difference", [&] { b.real("distance", core.difference.distance, 1e-4, 1.0); });
+    b.real("min_inlier_fraction", p.min_inlier_fraction, 0.0, 1.0);
   b.section("clustering", [&] {
     auto& p = core.clustering;
     b.real("tolerance", p.tolerance, 1e-4, 1.0);

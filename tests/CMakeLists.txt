@@ -26,6 +26,9 @@ metaroom_test(metaroomd_cli_test SOURCES metaroomd_cli_test.cpp)
 target_compile_definitions(metaroomd_cli_test PRIVATE METAROOMD_PATH="$<TARGET_FILE:metaroomd>")
 add_dependencies(metaroomd_cli_test metaroomd)
 metaroom_test(time_arg_test SOURCES time_arg_test.cpp LIBS metaroom_client)
+# Engineer B: observation, room bounds, registration (issue 4, stages 1-3).
+metaroom_test(voxel_grid_test SOURCES voxel_grid_test.cpp LIBS metaroom_core)
+metaroom_test(registration_test SOURCES registration_test.cpp LIBS metaroom_core)
 # Engineer A: the meta-room update (issue 4, stages 4-8).
 metaroom_test(difference_test SOURCES difference_test.cpp LIBS metaroom_core)
 metaroom_test(clustering_test SOURCES clustering_test.cpp LIBS metaroom_core)

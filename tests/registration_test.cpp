@@ -1,0 +1,125 @@
+#include "core/registration.hpp"
+#include "synthetic_room.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <iostream>
+#include <limits>
+#include <random>
+
+namespace metaroom {
+namespace {
+
+using testing::RoomSpec;
+using testing::sample_room;
+
+Eigen::Isometry3d pose(double x, double y, double z, double yaw, double roll = 0.0) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+                Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
+                   .toRotationMatrix();
+  T.translation() = Eigen::Vector3d(x, y, z);
+  return T;
+}
+
+struct Errors {
+  double translation, rotation;
+};
+Errors errors(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  const Eigen::Isometry3d d = a.inverse() * b;
+  return {d.translation().norm(), Eigen::AngleAxisd(d.linear()).angle()};
+}
+
+class RegistrationMethods : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(RegistrationMethods, RecoversAKnownTransformOfASyntheticRoom) {
+  RoomSpec spec;
+  const PointCloud target = sample_room(spec, 2000.0, 0.003, 11);
+  // The source is another sampling (different noise), seen from a displaced pose.
+  const Eigen::Isometry3d T_target_source = pose(0.15, -0.1, 0.02, 0.08, 0.01);
+  const PointCloud source =
+      transformed(sample_room(spec, 2000.0, 0.003, 12), T_target_source.inverse());
+  RegistrationParams p;
+  p.method = GetParam();
+  const RegistrationResult r = register_clouds(source, target, Eigen::Isometry3d::Identity(), p);
+  ASSERT_TRUE(r.converged) << r.failure;
+  EXPECT_TRUE(r.failure.empty());
+  const Errors e = errors(T_target_source, r.T_target_source);
+  EXPECT_LT(e.translation, 0.02) << p.method;
+  EXPECT_LT(e.rotation, 0.01) << p.method;
+  EXPECT_LT(r.fitness, p.max_fitness);
+  EXPECT_GT(r.inlier_fraction, 0.8);
+  EXPECT_GT(r.iterations, 0);
+  std::cout << p.method << ": " << r.seconds << " s, " << r.iterations << " iterations, fitness "
+            << r.fitness << ", inliers " << r.inlier_fraction << ", error " << e.translation
+            << " m " << e.rotation << " rad\n";
+  EXPECT_NEAR(r.correction_translation, T_target_source.translation().norm(), 0.03);
+}
+
+TEST_P(RegistrationMethods, ReportsGarbageInputAsFailureWithoutThrowing) {
+  RegistrationParams p;
+  p.method = GetParam();
+  RoomSpec spec;
+  const PointCloud room = sample_room(spec, 500.0, 0.003, 13);
+  // Empty source, empty target.
+  RegistrationResult r = register_clouds(PointCloud{}, room, Eigen::Isometry3d::Identity(), p);
+  EXPECT_FALSE(r.converged);
+  EXPECT_NE(r.failure.find("source has too few points"), std::string::npos) << r.failure;
+  r = register_clouds(room, PointCloud{}, Eigen::Isometry3d::Identity(), p);
+  EXPECT_FALSE(r.converged);
+  EXPECT_NE(r.failure.find("target has too few points"), std::string::npos) << r.failure;
+  // All points NaN.
+  PointCloud nans = room;
+  for (auto& q : nans.xyz) q.setConstant(std::numeric_limits<float>::quiet_NaN());
+  r = register_clouds(nans, room, Eigen::Isometry3d::Identity(), p);
+  EXPECT_FALSE(r.converged);
+  EXPECT_FALSE(r.failure.empty());
+  // Non-finite guess.
+  Eigen::Isometry3d bad = Eigen::Isometry3d::Identity();
+  bad.translation().x() = std::numeric_limits<double>::quiet_NaN();
+  r = register_clouds(room, room, bad, p);
+  EXPECT_FALSE(r.converged);
+  EXPECT_NE(r.failure.find("not finite"), std::string::npos) << r.failure;
+  // Random noise against a room: whatever the method reports, it is not a plausible fit.
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-20.f, 20.f);
+  PointCloud noise;
+  for (int i = 0; i < 3000; ++i) noise.xyz.emplace_back(u(rng), u(rng), u(rng));
+  r = register_clouds(noise, room, Eigen::Isometry3d::Identity(), p);
+  EXPECT_FALSE(r.converged);
+  EXPECT_FALSE(r.failure.empty());
+  EXPECT_TRUE(r.T_target_source.matrix().allFinite());
+}
+
+TEST_P(RegistrationMethods, RejectsAGuessTooFarToCorrectPlausibly) {
+  RoomSpec spec;
+  const PointCloud target = sample_room(spec, 1000.0, 0.003, 14);
+  // The truth is 1.2 m and 0.6 rad from the guess: beyond max_translation/max_rotation, so
+  // even if the method found it, the correction is implausible for a localized robot.
+  const Eigen::Isometry3d T_target_source = pose(1.2, 0.0, 0.0, 0.6);
+  const PointCloud source = transformed(target, T_target_source.inverse());
+  RegistrationParams p;
+  p.method = GetParam();
+  const RegistrationResult r = register_clouds(source, target, Eigen::Isometry3d::Identity(), p);
+  EXPECT_FALSE(r.converged) << "fitness " << r.fitness << " inliers " << r.inlier_fraction
+                            << " correction " << r.correction_translation << " m "
+                            << r.correction_rotation << " rad";
+  EXPECT_FALSE(r.failure.empty());
+}
+
+INSTANTIATE_TEST_SUITE_P(AllMethods, RegistrationMethods,
+                         ::testing::Values("ndt", "gicp", "icp_plane"));
+
+TEST(Registration, ReportsAnUnknownMethod) {
+  RegistrationParams p;
+  p.method = "magic";
+  RoomSpec spec;
+  const PointCloud room = sample_room(spec, 300.0, 0.003, 15);
+  const RegistrationResult r = register_clouds(room, room, Eigen::Isometry3d::Identity(), p);
+  EXPECT_FALSE(r.converged);
+  EXPECT_NE(r.failure.find("unknown registration method"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace metaroom
