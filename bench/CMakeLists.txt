@@ -10,3 +10,6 @@ function(metaroom_bench name)
     METAROOM_REAL_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real")
   metaroom_target(${name})
 endfunction()
+# Engineer A: the meta-room operators vs PCL (issue 4).
+metaroom_bench(difference_bench SOURCES difference_bench.cpp LIBS metaroom_core)
+metaroom_bench(clustering_bench SOURCES clustering_bench.cpp LIBS metaroom_core)
