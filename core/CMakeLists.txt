@@ -11,6 +11,7 @@ add_library(metaroom_core
   sorted_grid.cpp
   difference.cpp
   clustering.cpp
+  anomaly.cpp
   change_report.cpp
   assignment.cpp
   track.cpp

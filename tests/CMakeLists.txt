@@ -39,3 +39,4 @@ metaroom_test(reidentification_test SOURCES reidentification_test.cpp LIBS metar
 metaroom_test(object_class_test SOURCES object_class_test.cpp LIBS metaroom_core)
 metaroom_test(pickup_test SOURCES pickup_test.cpp LIBS metaroom_core)
 metaroom_test(change_report_test SOURCES change_report_test.cpp LIBS metaroom_core)
+metaroom_test(anomaly_test SOURCES anomaly_test.cpp LIBS metaroom_core)

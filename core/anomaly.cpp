@@ -1,0 +1,303 @@
+#include "core/anomaly.hpp"
+
+#include "core/assignment.hpp"
+#include "core/clustering.hpp"
+#include "core/difference.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <unordered_map>
+
+namespace metaroom {
+
+namespace {
+
+// Nearest return per direction around the sensor, in spherical bins (as Algorithm 1's
+// occlusion check bins both clouds).
+class RangeImage {
+ public:
+  RangeImage(const PointCloud& cloud, const Eigen::Vector3f& origin, double bin)
+      : origin_(origin), bin_(bin) {
+    for (const auto& p : cloud.xyz) {
+      if (!p.allFinite()) continue;
+      const Eigen::Vector3f d = p - origin_;
+      const float r = d.norm();
+      if (!(r > 0.0f)) continue;
+      auto [it, fresh] = nearest_.try_emplace(key(d, r), r);
+      if (!fresh) it->second = std::min(it->second, r);
+    }
+  }
+  /// The nearest return in the direction of p, or a negative value when there is none.
+  float nearest(const Eigen::Vector3f& p, float* range) const {
+    const Eigen::Vector3f d = p - origin_;
+    *range = d.norm();
+    auto it = nearest_.find(key(d, *range));
+    return it == nearest_.end() ? -1.0f : it->second;
+  }
+
+ private:
+  std::int64_t key(const Eigen::Vector3f& d, float r) const {
+    const double az = std::atan2(d.y(), d.x());
+    const double el = std::asin(std::clamp(static_cast<double>(d.z() / r), -1.0, 1.0));
+    const auto a = static_cast<std::int64_t>(std::floor((az + M_PI) / bin_));
+    const auto e = static_cast<std::int64_t>(std::floor((el + M_PI) / bin_));
+    return a * 100000 + e;
+  }
+  Eigen::Vector3f origin_;
+  double bin_;
+  std::unordered_map<std::int64_t, float> nearest_;
+};
+
+struct Part {
+  PointCloud cloud;
+  std::vector<std::size_t> indices;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  ObjectBox box;
+};
+
+std::vector<Part> parts_of(const PointCloud& cloud, const AnomalyParams& params,
+                           std::string* failure) {
+  std::vector<Part> out;
+  const ClusteringResult cr =
+      cluster_euclidean(cloud, params.removed_tolerance, params.removed_min_points, 100000000);
+  if (!cr.ok) {
+    *failure = "clustering: " + cr.failure;
+    return out;
+  }
+  for (const auto& idx : cr.clusters) {
+    Part p;
+    p.indices = idx;
+    p.cloud = select(cloud, idx);
+    p.centroid = centroid(p.cloud).cast<double>();
+    p.box = fit_object_box(p.cloud);
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+double sorted_side_dissimilarity(const ObjectBox& a, const ObjectBox& b) {
+  std::array<double, 3> sa = {a.sides.x(), a.sides.y(), a.sides.z()};
+  std::array<double, 3> sb = {b.sides.x(), b.sides.y(), b.sides.z()};
+  std::sort(sa.begin(), sa.end());
+  std::sort(sb.begin(), sb.end());
+  double worst = 0.0;
+  for (std::size_t i = 0; i < 3; ++i)
+    worst = std::max(worst, std::abs(sa[i] - sb[i]) / std::max({sa[i], sb[i], 0.05}));
+  return worst;
+}
+
+std::string fmt(const char* f, double a, double b = 0.0, double c = 0.0, double d = 0.0) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, f, a, b, c, d);
+  return buf;
+}
+
+}  // namespace
+
+RemovedStructureResult detect_removed_structure(const RemovedStructureInput& input,
+                                                const AnomalyParams& params) {
+  const auto t0 = std::chrono::steady_clock::now();
+  RemovedStructureResult result;
+  if (!input.metaroom || !input.observation) {
+    result.failure = "the meta-room and the observation are needed";
+    return result;
+  }
+  if (!input.metaroom->consistent() || !input.observation->consistent()) {
+    result.failure = "a cloud has channels of the wrong length";
+    return result;
+  }
+  if (!input.observation->sensor_origin.allFinite()) {
+    result.failure = "the observation's sensor origin is not finite";
+    return result;
+  }
+  if (!(params.angular_bin > 0.0)) {
+    result.failure = "angular_bin must be positive";
+    return result;
+  }
+  result.ok = true;
+  result.converged = input.metaroom_observations >= params.min_metaroom_observations;
+  if (!result.converged) return result;
+
+  DifferenceParams dp;
+  dp.distance = params.missing_distance;
+  DifferenceResult missing_result;
+  const PointCloud missing =
+      difference_cloud(*input.metaroom, *input.observation, dp, &missing_result);
+  if (!missing_result.ok) {
+    result.ok = false;
+    result.failure = "difference: " + missing_result.failure;
+    return result;
+  }
+  result.missing_points = missing.size();
+  if (missing.empty()) return result;
+
+  // Which missing points did the sensor see through? Their direction's nearest return lies
+  // behind them by more than range_margin.
+  const RangeImage image(*input.observation, input.observation->sensor_origin, params.angular_bin);
+  for (std::size_t i = 0; i < missing.size(); ++i) {
+    float r = 0.0f;
+    const float nearest = image.nearest(missing.xyz[i], &r);
+    if (nearest < 0.0f) {
+      ++result.unobserved;
+    } else if (nearest > r + static_cast<float>(params.range_margin)) {
+      ++result.seen_through;
+    } else {
+      ++result.hidden;
+    }
+  }
+  // Parts are clusters of the missing points; the share seen through is judged per part.
+  std::string failure;
+  std::vector<Part> parts = parts_of(missing, params, &failure);
+  if (!failure.empty()) {
+    result.ok = false;
+    result.failure = failure;
+    return result;
+  }
+  result.parts = parts.size();
+  // Where did it go? Clusters of observation (-) meta-room with a similar box.
+  DifferenceResult added_result;
+  const PointCloud added = difference_cloud(*input.observation, *input.metaroom, dp, &added_result);
+  std::vector<Part> news;
+  if (added_result.ok && !added.empty()) news = parts_of(added, params, &failure);
+
+  std::vector<Anomaly> found;
+  for (const Part& part : parts) {
+    std::size_t seen = 0;
+    for (const auto& p : part.cloud.xyz) {
+      float r = 0.0f;
+      const float nearest = image.nearest(p, &r);
+      if (nearest >= 0.0f && nearest > r + static_cast<float>(params.range_margin)) ++seen;
+    }
+    const double share = static_cast<double>(seen) / static_cast<double>(part.cloud.size());
+    if (share < params.removed_min_seen_through) continue;
+    Anomaly a;
+    a.type = "static_vanished";
+    a.room = input.room;
+    a.position = part.centroid;
+    a.box = part.box;
+    a.points = part.cloud.size();
+    a.seen_through = share;
+    a.score = share;
+    found.push_back(std::move(a));
+  }
+  // One assignment of vanished parts to new clusters of similar box within 3 m: moved.
+  Eigen::MatrixXd cost = Eigen::MatrixXd::Constant(static_cast<Eigen::Index>(found.size()),
+                                                   static_cast<Eigen::Index>(news.size()),
+                                                   std::numeric_limits<double>::infinity());
+  for (std::size_t i = 0; i < found.size(); ++i)
+    for (std::size_t j = 0; j < news.size(); ++j) {
+      const double d = (found[i].position - news[j].centroid).head<2>().norm();
+      const double s = sorted_side_dissimilarity(found[i].box, news[j].box);
+      if (d <= 3.0 && s <= 0.3)
+        cost(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = d / 3.0 + s;
+    }
+  const AssignmentResult moved = solve_assignment(cost);
+  for (std::size_t i = 0; i < found.size(); ++i) {
+    Anomaly& a = found[i];
+    const int j = moved.ok ? moved.col_of_row[i] : -1;
+    if (j >= 0) {
+      a.type = "static_moved";
+      a.moved_to = news[static_cast<std::size_t>(j)].centroid;
+    }
+    a.evidence =
+        fmt("%.0f points of the converged meta-room missing, %.0f %% of them seen through; box "
+            "%.2f m tall",
+            static_cast<double>(a.points), 100.0 * a.seen_through, a.box.sides.z());
+    if (j >= 0)
+      a.evidence += fmt("; a similar object appeared %.2f m away",
+                        (a.moved_to - a.position).head<2>().norm());
+  }
+  result.anomalies = std::move(found);
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return result;
+}
+
+LocationCheck check_location(const std::vector<Sighting>& history, const Sighting& now,
+                             const AnomalyParams& params) {
+  LocationCheck c;
+  c.history = static_cast<int>(history.size());
+  for (const auto& s : history) {
+    if (s.room != now.room) continue;
+    ++c.in_room;
+    if ((s.position - now.position).head<2>().norm() <= params.place_radius) ++c.near;
+  }
+  // Laplace-smoothed: "in this room or not", "near this place or not".
+  c.room_probability = (c.in_room + 1.0) / (c.history + 2.0);
+  c.place_probability = (c.near + 1.0) / (c.in_room + 2.0);
+  if (c.history < params.min_history) return c;
+  if (c.room_probability < params.min_room_probability) {
+    c.anomalous = true;
+    c.type = "unusual_room";
+  } else if (c.in_room >= params.min_history &&
+             c.place_probability < params.min_place_probability) {
+    c.anomalous = true;
+    c.type = "unusual_place";
+  }
+  return c;
+}
+
+namespace {
+
+std::vector<Sighting> sightings_of(const Track& t, std::size_t drop_last) {
+  std::vector<Sighting> out;
+  const std::size_t n = t.trajectory.size() >= drop_last ? t.trajectory.size() - drop_last : 0;
+  for (std::size_t i = 0; i < n; ++i)
+    out.push_back({t.trajectory[i].room, t.trajectory[i].centroid});
+  return out;
+}
+
+}  // namespace
+
+std::vector<Anomaly> location_anomalies(const TrackSet& tracks, const ReidResult& reid,
+                                        const std::string& room, const AnomalyParams& params) {
+  std::vector<Anomaly> out;
+  if (!reid.ok) return out;
+  for (const ViewMatch& m : reid.matches) {
+    if (m.track_id == 0) continue;
+    const Track* t = tracks.find(m.track_id);
+    if (!t || t->trajectory.empty()) continue;
+    const Sighting now{room, t->trajectory.back().centroid};
+    std::vector<Sighting> history;
+    bool by_kind = false;
+    if (!m.new_track) {
+      history = sightings_of(*t, 1);
+    } else if (!t->kind.empty()) {
+      by_kind = true;
+      for (const Track& other : tracks.tracks) {
+        if (other.id == t->id || other.kind != t->kind) continue;
+        const auto s = sightings_of(other, 0);
+        history.insert(history.end(), s.begin(), s.end());
+      }
+    }
+    const LocationCheck c = check_location(history, now, params);
+    if (!c.anomalous) continue;
+    Anomaly a;
+    a.type = c.type;
+    a.room = room;
+    a.track_id = t->id;
+    a.kind = t->kind;
+    a.position = now.position;
+    a.box = t->trajectory.back().box;
+    a.room_probability = c.room_probability;
+    a.place_probability = c.place_probability;
+    a.history = c.history;
+    const double p = c.type == "unusual_room" ? c.room_probability : c.place_probability;
+    a.score = 1.0 - p;
+    const std::string who = by_kind ? "objects of kind '" + t->kind + "'" : "this object";
+    if (c.type == "unusual_room") {
+      a.evidence = fmt("%.0f of %.0f earlier sightings of ", c.in_room, c.history) + who +
+                   " were in room '" + room + "'" + fmt(" (p = %.3f)", c.room_probability);
+    } else {
+      a.evidence =
+          fmt("%.0f of %.0f earlier sightings in this room of ", c.near, c.in_room) + who +
+          fmt(" were within %.2f m of here (p = %.3f)", params.place_radius, c.place_probability);
+    }
+    out.push_back(std::move(a));
+  }
+  return out;
+}
+
+}  // namespace metaroom

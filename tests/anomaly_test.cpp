@@ -1,0 +1,242 @@
+// Anomalies: (a) a cupboard of a converged meta-room vanishes, moves, is hidden or unobserved,
+// in a synthetic room seen from a sensor position; (b) sightings where history says the object
+// never is, by track and by kind, against the smoothed probabilities computed by hand.
+
+#include "core/anomaly.hpp"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+namespace {
+
+using namespace metaroom;
+
+void add_box(PointCloud& c, Eigen::Vector3d lo, Eigen::Vector3d hi, double step,
+             std::mt19937_64& rng) {
+  std::normal_distribution<float> noise(0.0f, 0.002f);
+  auto add = [&](double x, double y, double z) {
+    c.xyz.emplace_back(static_cast<float>(x) + noise(rng), static_cast<float>(y) + noise(rng),
+                       static_cast<float>(z) + noise(rng));
+  };
+  for (double x = lo.x(); x <= hi.x() + 1e-9; x += step)
+    for (double y = lo.y(); y <= hi.y() + 1e-9; y += step) add(x, y, hi.z());
+  for (double z = lo.z(); z <= hi.z() + 1e-9; z += step) {
+    for (double x = lo.x(); x <= hi.x() + 1e-9; x += step) {
+      add(x, lo.y(), z);
+      add(x, hi.y(), z);
+    }
+    for (double y = lo.y(); y <= hi.y() + 1e-9; y += step) {
+      add(lo.x(), y, z);
+      add(hi.x(), y, z);
+    }
+  }
+}
+
+// A 6 x 5 m room, walls 2.4 m, sampled every 3 cm; the sensor stands at (3, 2.5, 1.2).
+PointCloud room(std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  PointCloud c;
+  std::normal_distribution<float> noise(0.0f, 0.002f);
+  for (double x = 0.0; x <= 6.0; x += 0.03)
+    for (double y = 0.0; y <= 5.0; y += 0.03)
+      c.xyz.emplace_back(static_cast<float>(x), static_cast<float>(y), noise(rng));
+  for (double z = 0.0; z <= 2.4; z += 0.03) {
+    for (double x = 0.0; x <= 6.0; x += 0.03) {
+      c.xyz.emplace_back(static_cast<float>(x), noise(rng), static_cast<float>(z));
+      c.xyz.emplace_back(static_cast<float>(x), 5.0f + noise(rng), static_cast<float>(z));
+    }
+    for (double y = 0.0; y <= 5.0; y += 0.03) {
+      c.xyz.emplace_back(noise(rng), static_cast<float>(y), static_cast<float>(z));
+      c.xyz.emplace_back(6.0f + noise(rng), static_cast<float>(y), static_cast<float>(z));
+    }
+  }
+  c.sensor_origin = Eigen::Vector3f(3.0f, 2.5f, 1.2f);
+  return c;
+}
+
+const Eigen::Vector3d kCupLo(0.5, 2.0, 0.0), kCupHi(1.0, 2.8, 1.8);
+
+AnomalyParams test_params() {
+  AnomalyParams p;
+  p.angular_bin = 0.0175;  // 1 degree: the synthetic walls are sampled every 3 cm
+  return p;
+}
+
+struct Scene {
+  PointCloud metaroom, observation;
+};
+
+Scene scene() {
+  std::mt19937_64 rng(1);
+  Scene s{room(1), room(2)};
+  add_box(s.metaroom, kCupLo, kCupHi, 0.02, rng);
+  return s;
+}
+
+TEST(Anomaly, AVanishedCupboardOfAConvergedMetaRoomIsReportedWithEvidence) {
+  Scene s = scene();
+  RemovedStructureInput in{&s.metaroom, 10, &s.observation, "office"};
+  const auto r = detect_removed_structure(in, test_params());
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_TRUE(r.converged);
+  ASSERT_EQ(r.anomalies.size(), 1u);
+  const Anomaly& a = r.anomalies[0];
+  EXPECT_EQ(a.type, "static_vanished");
+  EXPECT_EQ(a.room, "office");
+  EXPECT_LT((a.position - 0.5 * (kCupLo + kCupHi)).head<2>().norm(), 0.15);
+  EXPECT_GE(a.seen_through, 0.6);
+  EXPECT_NEAR(a.box.sides.z(), 1.8, 0.05);
+  EXPECT_NE(a.evidence.find("seen through"), std::string::npos) << a.evidence;
+  EXPECT_GT(r.seen_through, 0u);
+}
+
+TEST(Anomaly, AMovedCupboardSaysWhereItWent) {
+  Scene s = scene();
+  std::mt19937_64 rng(3);
+  const Eigen::Vector3d shift(0.0, -1.5, 0.0);  // along the wall
+  add_box(s.observation, kCupLo + shift, kCupHi + shift, 0.02, rng);
+  RemovedStructureInput in{&s.metaroom, 10, &s.observation, "office"};
+  const auto r = detect_removed_structure(in, test_params());
+  ASSERT_TRUE(r.ok) << r.failure;
+  ASSERT_EQ(r.anomalies.size(), 1u);
+  EXPECT_EQ(r.anomalies[0].type, "static_moved");
+  EXPECT_LT((r.anomalies[0].moved_to - (0.5 * (kCupLo + kCupHi) + shift)).head<2>().norm(), 0.15);
+}
+
+TEST(Anomaly, AYoungMetaRoomJudgesNothing) {
+  Scene s = scene();
+  RemovedStructureInput in{&s.metaroom, 2, &s.observation, "office"};
+  const auto r = detect_removed_structure(in, test_params());
+  ASSERT_TRUE(r.ok);
+  EXPECT_FALSE(r.converged);
+  EXPECT_TRUE(r.anomalies.empty());
+}
+
+TEST(Anomaly, HiddenOrUnobservedIsNoEvidence) {
+  // A panel between the sensor and the cupboard: the cupboard's points are missing but hidden.
+  Scene s = scene();
+  std::mt19937_64 rng(4);
+  add_box(s.observation, {2.0, 1.5, 0.0}, {2.3, 3.5, 2.2}, 0.02, rng);
+  RemovedStructureInput in{&s.metaroom, 10, &s.observation, "office"};
+  const auto hidden = detect_removed_structure(in, test_params());
+  ASSERT_TRUE(hidden.ok);
+  EXPECT_TRUE(hidden.anomalies.empty());
+  EXPECT_GT(hidden.hidden, 0u);
+  // An observation that only covers the other half of the room: unobserved.
+  Scene t = scene();
+  PointCloud half;
+  half.sensor_origin = t.observation.sensor_origin;
+  for (const auto& p : t.observation.xyz)
+    if (p.x() > 3.2f) half.xyz.push_back(p);
+  RemovedStructureInput in2{&t.metaroom, 10, &half, "office"};
+  const auto unobserved = detect_removed_structure(in2, test_params());
+  ASSERT_TRUE(unobserved.ok);
+  EXPECT_TRUE(unobserved.anomalies.empty());
+  EXPECT_GT(unobserved.unobserved, 0u);
+}
+
+TEST(Anomaly, NothingChangedMeansNoAnomaly) {
+  Scene s = scene();
+  std::mt19937_64 rng(5);
+  add_box(s.observation, kCupLo, kCupHi, 0.02, rng);
+  RemovedStructureInput in{&s.metaroom, 10, &s.observation, "office"};
+  const auto r = detect_removed_structure(in, test_params());
+  ASSERT_TRUE(r.ok);
+  EXPECT_TRUE(r.anomalies.empty());
+}
+
+TEST(Anomaly, BadInputForRemovedStructureIsReported) {
+  Scene s = scene();
+  EXPECT_FALSE(detect_removed_structure({}, test_params()).ok);
+  s.observation.sensor_origin.x() = std::nanf("");
+  RemovedStructureInput in{&s.metaroom, 10, &s.observation, "office"};
+  const auto r = detect_removed_structure(in, test_params());
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.failure.find("sensor origin"), std::string::npos) << r.failure;
+}
+
+std::vector<Sighting> at(const std::string& room, int n, Eigen::Vector3d p) {
+  return std::vector<Sighting>(static_cast<std::size_t>(n), Sighting{room, p});
+}
+
+TEST(Anomaly, UnusualRoomAndPlaceFollowTheSmoothedCounts) {
+  const AnomalyParams p;
+  // 12 sightings in the corridor, now in the kitchen: p = 1 / 14.
+  auto c = check_location(at("corridor", 12, {1, 1, 0}), {"kitchen", {5, 5, 0}}, p);
+  EXPECT_TRUE(c.anomalous);
+  EXPECT_EQ(c.type, "unusual_room");
+  EXPECT_DOUBLE_EQ(c.room_probability, 1.0 / 14.0);
+  // Too little history to judge.
+  EXPECT_FALSE(
+      check_location(at("corridor", p.min_history - 1, {1, 1, 0}), {"kitchen", {}}, p).anomalous);
+  // Mostly in the kitchen: fine.
+  auto h = at("corridor", 6, {1, 1, 0});
+  auto k = at("kitchen", 6, {5, 5, 0});
+  h.insert(h.end(), k.begin(), k.end());
+  EXPECT_FALSE(check_location(h, {"kitchen", {5.2, 5, 0}}, p).anomalous);
+  // 25 sightings in one corner of the room, now 3 m away: p(place) = 1 / 27.
+  const auto place = check_location(at("office", 25, {1, 1, 0}), {"office", {4, 1, 0}}, p);
+  EXPECT_TRUE(place.anomalous);
+  EXPECT_EQ(place.type, "unusual_place");
+  EXPECT_DOUBLE_EQ(place.place_probability, 1.0 / 27.0);
+  EXPECT_EQ(place.near, 0);
+  // Within the place radius: fine.
+  EXPECT_FALSE(check_location(at("office", 25, {1, 1, 0}), {"office", {1.8, 1, 0}}, p).anomalous);
+}
+
+Track track_with(std::int64_t id, const std::string& kind, const std::string& room, int n,
+                 Eigen::Vector3d pos) {
+  Track t;
+  t.id = id;
+  t.kind = kind;
+  t.room = room;
+  for (int i = 0; i < n; ++i) {
+    TrajectoryPoint tp;
+    tp.room = room;
+    tp.centroid = pos;
+    t.trajectory.push_back(tp);
+  }
+  return t;
+}
+
+TEST(Anomaly, ABicycleInTheKitchenIsJudgedByAllBicycles) {
+  TrackSet tracks;
+  for (int i = 0; i < 3; ++i)
+    tracks.tracks.push_back(track_with(i + 1, "bicycle", "corridor", 4, {1.0 * i, 0, 0}));
+  tracks.tracks.push_back(track_with(4, "bicycle", "kitchen", 1, {8, 8, 0}));  // new today
+  tracks.tracks.push_back(track_with(5, "chair", "kitchen", 1, {9, 8, 0}));    // new, no history
+  ReidResult reid;
+  reid.ok = true;
+  reid.matches.push_back({4, true, false, {}});
+  reid.matches.push_back({5, true, false, {}});
+  const auto anomalies = location_anomalies(tracks, reid, "kitchen", AnomalyParams{});
+  ASSERT_EQ(anomalies.size(), 1u);
+  const Anomaly& a = anomalies[0];
+  EXPECT_EQ(a.type, "unusual_room");
+  EXPECT_EQ(a.track_id, 4);
+  EXPECT_EQ(a.kind, "bicycle");
+  EXPECT_EQ(a.history, 12);
+  EXPECT_DOUBLE_EQ(a.room_probability, 1.0 / 14.0);
+  EXPECT_NE(a.evidence.find("kind 'bicycle'"), std::string::npos) << a.evidence;
+}
+
+TEST(Anomaly, AKnownTrackIsJudgedByItsOwnEarlierSightings) {
+  TrackSet tracks;
+  Track t = track_with(7, "", "office", 20, {1, 1, 0});
+  TrajectoryPoint now;
+  now.room = "office";
+  now.centroid = {4.5, 3, 0};
+  t.trajectory.push_back(now);
+  tracks.tracks.push_back(t);
+  ReidResult reid;
+  reid.ok = true;
+  reid.matches.push_back({7, false, false, {}});
+  const auto anomalies = location_anomalies(tracks, reid, "office", AnomalyParams{});
+  ASSERT_EQ(anomalies.size(), 1u);
+  EXPECT_EQ(anomalies[0].type, "unusual_place");
+  EXPECT_EQ(anomalies[0].history, 20);
+  EXPECT_DOUBLE_EQ(anomalies[0].place_probability, 1.0 / 22.0);
+}
+
+}  // namespace
