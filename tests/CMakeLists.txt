@@ -40,3 +40,12 @@ metaroom_test(object_class_test SOURCES object_class_test.cpp LIBS metaroom_core
 metaroom_test(pickup_test SOURCES pickup_test.cpp LIBS metaroom_core)
 metaroom_test(change_report_test SOURCES change_report_test.cpp LIBS metaroom_core)
 metaroom_test(anomaly_test SOURCES anomaly_test.cpp LIBS metaroom_core)
+# storage (issue 5): codec, store, SIGKILL crash test with its child writer.
+metaroom_test(codec_test SOURCES codec_test.cpp LIBS metaroom_storage z)
+metaroom_test(store_test SOURCES store_test.cpp LIBS metaroom_storage SQLite::SQLite3)
+add_executable(store_crash_writer store_crash_writer.cpp)
+target_link_libraries(store_crash_writer PRIVATE metaroom_storage)
+metaroom_target(store_crash_writer)
+metaroom_test(store_crash_test SOURCES store_crash_test.cpp LIBS metaroom_storage TIMEOUT 600)
+target_compile_definitions(store_crash_test PRIVATE STORE_CRASH_WRITER="$<TARGET_FILE:store_crash_writer>")
+add_dependencies(store_crash_test store_crash_writer)
