@@ -20,6 +20,8 @@ struct ObservationParams {
   double icp_max_rotation =
       0.0873;  ///< larger corrections are implausible: keep the prior [rad] (5 deg)
   double icp_max_fitness = 0.0004;  ///< mean squared residual above which ICP is rejected [m^2]
+  double icp_voxel = 0.03;        ///< frame and merged clouds are downsampled to this for ICP [m]
+  double icp_min_overlap = 0.3;   ///< share of frame points within icp_max_correspondence [0,1]
   int outlier_mean_k = 30;          ///< statistical outlier removal neighbours [count]
   double outlier_stddev = 1.0;      ///< statistical outlier removal threshold [sigma]
 };

@@ -215,25 +215,29 @@ RegistrationResult register_clouds(const PointCloud& source, const PointCloud& t
   r.correction_rotation = rotation_angle(correction.linear());
 
   // Our own fitness, the same for every method: nearest target point of each transformed source
-  // point; inliers are within max_correspondence.
+  // point; inliers are within max_correspondence. Evaluated at the guess and at the result.
   pcl::KdTreeFLANN<pcl::PointXYZ> tree;
   tree.setInputCloud(tgt);
-  const Eigen::Isometry3f Tf = T.cast<float>();
-  std::vector<int> idx(1);
-  std::vector<float> d2(1);
   const double max_d2 = params.max_correspondence * params.max_correspondence;
-  double sum = 0.0;
-  std::size_t inliers = 0;
-  for (const auto& p : src_ds.xyz) {
-    const Eigen::Vector3f q3 = Tf * p;
-    pcl::PointXYZ qp(q3.x(), q3.y(), q3.z());
-    if (tree.nearestKSearch(qp, 1, idx, d2) == 1 && d2[0] <= max_d2) {
-      sum += d2[0];
-      ++inliers;
+  auto evaluate = [&](const Eigen::Isometry3d& T_eval, double* fitness, double* fraction) {
+    const Eigen::Isometry3f Tf = T_eval.cast<float>();
+    std::vector<int> idx(1);
+    std::vector<float> d2(1);
+    double sum = 0.0;
+    std::size_t inliers = 0;
+    for (const auto& p : src_ds.xyz) {
+      const Eigen::Vector3f q3 = Tf * p;
+      const pcl::PointXYZ qp(q3.x(), q3.y(), q3.z());
+      if (tree.nearestKSearch(qp, 1, idx, d2) == 1 && d2[0] <= max_d2) {
+        sum += d2[0];
+        ++inliers;
+      }
     }
-  }
-  r.inlier_fraction = static_cast<double>(inliers) / static_cast<double>(src_ds.size());
-  r.fitness = inliers > 0 ? sum / static_cast<double>(inliers) : max_d2;
+    *fraction = static_cast<double>(inliers) / static_cast<double>(src_ds.size());
+    *fitness = inliers > 0 ? sum / static_cast<double>(inliers) : max_d2;
+  };
+  evaluate(T_target_source_guess, &r.initial_fitness, &r.initial_inlier_fraction);
+  evaluate(T, &r.fitness, &r.inlier_fraction);
 
   if (!m.converged) return fail(m.failure);
   if (r.correction_translation > params.max_translation) {

@@ -26,9 +26,11 @@ struct RegistrationResult {
   bool method_converged = false;        ///< what the PCL method itself reported
   double correction_translation = 0.0;  ///< |t| of guess^-1 * result [m]
   double correction_rotation = 0.0;     ///< angle of guess^-1 * result [rad]
-  double inlier_fraction = 0.0;   ///< source points with a target within max_correspondence [0,1]
-  std::size_t source_points = 0;  ///< after downsampling [count]
-  std::size_t target_points = 0;  ///< after downsampling [count]
+  double inlier_fraction = 0.0;  ///< source points with a target within max_correspondence [0,1]
+  double initial_fitness = 0.0;  ///< `fitness` at the guess, before registration [m^2]
+  double initial_inlier_fraction = 0.0;  ///< `inlier_fraction` at the guess [0,1]
+  std::size_t source_points = 0;         ///< after downsampling [count]
+  std::size_t target_points = 0;         ///< after downsampling [count]
 };
 
 /// Finds T_target_source such that T_target_source * source lies on target, starting from the

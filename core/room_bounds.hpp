@@ -34,6 +34,7 @@ struct RoomBoundsResult {
   bool ceiling_found = false;       ///< a ceiling peak was found in the height histogram
   std::size_t wall_candidates = 0;  ///< vertical planes extracted [count]
   std::size_t bounding_walls = 0;   ///< of those, bounding [count]
+  std::size_t seen_through = 0;     ///< candidates seen through an opening: outside [count]
   double seconds = 0.0;             ///< [s]
 };
 

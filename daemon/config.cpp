@@ -253,6 +253,8 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("icp_max_fitness", p.icp_max_fitness, 0.0, 1.0);
     b.integer("outlier_mean_k", p.outlier_mean_k, 0, 1000);
     b.real("outlier_stddev", p.outlier_stddev, 0.0, 100.0);
+    b.real("icp_voxel", p.icp_voxel, 0.001, 1.0);
+    b.real("icp_min_overlap", p.icp_min_overlap, 0.0, 1.0);
   });
   b.section("room_bounds", [&] {
     auto& p = core.room_bounds;

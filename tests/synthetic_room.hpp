@@ -205,3 +205,27 @@ inline PointCloud sample_room(const RoomSpec& s, double density, double sigma, s
 }
 
 }  // namespace metaroom::testing
+
+namespace metaroom::testing {
+
+/// Distance from p to the surface of box b [m].
+inline double box_surface_distance(const Box& b, const Eigen::Vector3d& p) {
+  const Eigen::Vector3d c = p.cwiseMax(b.min).cwiseMin(b.max);
+  if ((c - p).norm() > 0) return (c - p).norm();
+  const Eigen::Vector3d lo = p - b.min, hi = b.max - p;
+  return std::min(lo.minCoeff(), hi.minCoeff());
+}
+
+/// Distance from p to the nearest surface of the scene (room, furniture, outside wall) [m].
+inline double surface_distance(const RoomSpec& s, const Eigen::Vector3d& p) {
+  double d = box_surface_distance(Box{s.min, s.max}, p);
+  for (const auto& f : s.furniture) d = std::min(d, box_surface_distance(f, p));
+  if (s.door) {
+    const Box out{{s.max.x(), s.min.y() - 3.0, s.min.z()},
+                  {s.max.x() + s.outside, s.max.y() + 3.0, s.max.z()}};
+    d = std::min(d, box_surface_distance(out, p));
+  }
+  return d;
+}
+
+}  // namespace metaroom::testing

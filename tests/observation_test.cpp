@@ -1,0 +1,189 @@
+#include "core/observation.hpp"
+#include "core/voxel_grid.hpp"
+#include "synthetic_room.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+#include <set>
+#include <tuple>
+
+namespace metaroom {
+namespace {
+
+using namespace metaroom::testing;
+
+Intrinsics small_camera() {
+  Intrinsics K;  // a 640x480 Kinect scaled down by 4: the same field of view
+  K.width = 160;
+  K.height = 120;
+  K.fx = K.fy = 525.0 / 4.0;
+  K.cx = 79.5;
+  K.cy = 59.5;
+  return K;
+}
+
+const Eigen::Vector3d kPosition(0.3, -0.2, 1.6);  // the paper's camera height
+
+Sweep sweep_of(const RoomSpec& spec, std::uint32_t seed) {
+  return render_sweep(spec, kPosition, 8, {-0.5, 0.0, 0.5}, small_camera(), 0.002, seed);
+}
+
+ObservationParams params() {
+  ObservationParams p;
+  p.max_range = 8.0;  // the synthetic room is 6.5 m long and the outside wall 2 m beyond
+  return p;
+}
+
+double mean_surface_error(const RoomSpec& spec, const PointCloud& c) {
+  double sum = 0.0;
+  for (const auto& p : c.xyz) sum += surface_distance(spec, p.cast<double>());
+  return sum / static_cast<double>(c.size());
+}
+
+Eigen::Isometry3d perturbation(std::mt19937& rng, double sigma_t, double sigma_r) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(n(rng), n(rng), n(rng)) * sigma_t;
+  const Eigen::Vector3d axis = Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized();
+  T.linear() = Eigen::AngleAxisd(sigma_r * n(rng), axis).toRotationMatrix();
+  return T;
+}
+
+TEST(Observation, MergesASweepOntoTheTrueSurfacesKeepingLabels) {
+  RoomSpec spec;
+  const Sweep sweep = sweep_of(spec, 1);
+  const ObservationResult r = build_observation(sweep, params());
+  ASSERT_TRUE(r.ok) << r.failure;
+  ASSERT_EQ(r.frames.size(), sweep.frames.size());
+  const PointCloud& c = r.observation.cloud;
+  EXPECT_GT(c.size(), 20000u);
+  EXPECT_EQ(r.merged_points, c.size() + r.outliers_removed);
+  EXPECT_LT((c.sensor_origin.cast<double>() - kPosition).norm(), 1e-3);
+  // Exact poses: every point on a true surface within depth noise and voxel averaging.
+  std::size_t far = 0;
+  for (const auto& p : c.xyz) far += surface_distance(spec, p.cast<double>()) > 0.02;
+  EXPECT_LT(static_cast<double>(far) / static_cast<double>(c.size()), 0.001);
+  // Labels came through: structure, furniture and what is seen through the door.
+  ASSERT_EQ(c.label.size(), c.size());
+  std::set<std::uint32_t> labels(c.label.begin(), c.label.end());
+  EXPECT_TRUE(labels.count(kStructure));
+  EXPECT_TRUE(labels.count(kFurniture));
+  EXPECT_TRUE(labels.count(kOutside));
+  // One point per 1 cm voxel at most.
+  EXPECT_EQ(count_voxels(c, 0.01), c.size());
+  EXPECT_GT(r.seconds_total, 0.0);
+}
+
+TEST(Observation, GatedIcpRefinementOfPerturbedFramesDoesNotDegradeTheCloud) {
+  RoomSpec spec;
+  Sweep sweep = sweep_of(spec, 2);
+  std::mt19937 rng(7);
+  for (std::size_t f = 1; f < sweep.frames.size(); ++f) {
+    sweep.frames[f].T_map_camera = perturbation(rng, 0.02, 0.01) * sweep.frames[f].T_map_camera;
+  }
+  ObservationParams no_icp = params();
+  no_icp.icp_max_iterations = 0;
+  const ObservationResult before = build_observation(sweep, no_icp);
+  const ObservationResult after = build_observation(sweep, params());
+  ASSERT_TRUE(before.ok && after.ok) << before.failure << after.failure;
+  EXPECT_EQ(before.frames_refined, 0u);
+  EXPECT_GT(after.frames_refined, sweep.frames.size() / 2);
+  const double e_before = mean_surface_error(spec, before.observation.cloud);
+  const double e_after = mean_surface_error(spec, after.observation.cloud);
+  // Measured: the gated refinement does not (yet) reduce the error of 2 cm / 0.01 rad frame
+  // perturbations on this low-overlap sweep (docs/observation.md); it must not make it worse.
+  EXPECT_LT(e_after, 1.05 * e_before) << "before " << e_before << " after " << e_after;
+  for (const auto& fr : after.frames) {
+    if (fr.used_prior) continue;
+    EXPECT_TRUE(fr.converged);
+    EXPECT_LE(fr.correction_translation, params().icp_max_translation);
+    EXPECT_LE(fr.correction_rotation, params().icp_max_rotation);
+    EXPECT_LE(fr.fitness, params().icp_max_fitness);
+  }
+}
+
+TEST(Observation, KeepsThePriorWhenTheIcpCorrectionIsImplausible) {
+  RoomSpec spec;
+  Sweep sweep = sweep_of(spec, 3);
+  // Frame 1 is 0.4 m and 0.3 rad off: whatever ICP finds is beyond the plausible correction.
+  Eigen::Isometry3d off = Eigen::Isometry3d::Identity();
+  off.translation() = Eigen::Vector3d(0.4, 0.0, 0.0);
+  off.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  sweep.frames[1].T_map_camera = off * sweep.frames[1].T_map_camera;
+  const ObservationResult r = build_observation(sweep, params());
+  ASSERT_TRUE(r.ok) << r.failure;
+  const FrameRefinement& fr = r.frames[1];
+  EXPECT_TRUE(fr.used_prior);
+  EXPECT_FALSE(fr.note.empty());
+  EXPECT_TRUE(fr.T_map_camera.isApprox(sweep.frames[1].T_map_camera));
+}
+
+TEST(Observation, ReportsBadSweepsClearly) {
+  RoomSpec spec;
+  EXPECT_NE(build_observation(Sweep{}, params()).failure.find("no frames"), std::string::npos);
+
+  Sweep sweep = sweep_of(spec, 4);
+  sweep.frames.resize(2);
+  sweep.frames[0].T_map_camera.translation().x() = std::numeric_limits<double>::quiet_NaN();
+  sweep.frames[1].cloud_camera.label.pop_back();
+  ObservationResult r = build_observation(sweep, params());
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.failure.find("no usable frame"), std::string::npos) << r.failure;
+  EXPECT_NE(r.failure.find("not finite"), std::string::npos) << r.failure;
+  EXPECT_NE(r.failure.find("channel lengths"), std::string::npos) << r.failure;
+
+  Sweep dark = sweep_of(spec, 5);
+  dark.frames.resize(1);
+  for (auto& p : dark.frames[0].cloud_camera.xyz) p.setConstant(std::nanf(""));
+  r = build_observation(dark, params());
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.failure.find("no returns within range"), std::string::npos) << r.failure;
+
+  ObservationParams bad = params();
+  bad.min_range = 5.0;
+  bad.max_range = 1.0;
+  r = build_observation(sweep_of(spec, 6), bad);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.failure.find("invalid observation parameters"), std::string::npos);
+}
+
+TEST(Observation, AcceptsOnePreRegisteredCloudAndRemovesOutliers) {
+  RoomSpec spec;
+  PointCloud cloud = sample_room(spec, 3000.0, 0.002, 8);
+  cloud.sensor_origin = kPosition.cast<float>();
+  const std::size_t surface = voxel_downsample(cloud, 0.01).size();
+  // Isolated specks in the air: what statistical outlier removal is for.
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> ux(-2.5f, 3.0f), uy(-2.0f, 2.0f), uz(0.3f, 2.5f);
+  for (int i = 0; i < 300; ++i) {
+    cloud.xyz.emplace_back(ux(rng), uy(rng), uz(rng));
+    cloud.label.push_back(99);
+  }
+  ObservationParams p = params();
+  const ObservationResult r = observation_from_cloud(cloud, 42, p);
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_EQ(r.observation.stamp_ns, 42);
+  EXPECT_EQ(r.observation.cloud.sensor_origin, cloud.sensor_origin);
+  std::size_t specks = 0;
+  for (auto l : r.observation.cloud.label) specks += l == 99;
+  EXPECT_LT(specks, 30u);  // at least 90 % of the specks removed
+  EXPECT_GT(static_cast<double>(r.observation.cloud.size()), 0.9 * static_cast<double>(surface));
+  // Range filter around the sensor origin.
+  p.max_range = 2.0;
+  const ObservationResult near = observation_from_cloud(cloud, 42, p);
+  ASSERT_TRUE(near.ok);
+  for (const auto& q : near.observation.cloud.xyz) {
+    EXPECT_LE((q - cloud.sensor_origin).norm(), 2.0f + 1e-3f);
+  }
+  // Bad input.
+  PointCloud bad = cloud;
+  bad.sensor_origin.x() = std::nanf("");
+  EXPECT_FALSE(observation_from_cloud(bad, 0, params()).ok);
+  EXPECT_FALSE(observation_from_cloud(PointCloud{}, 0, params()).ok);
+}
+
+}  // namespace
+}  // namespace metaroom
