@@ -177,13 +177,25 @@ std::vector<std::uint8_t> encode_cloud(const PointCloud& cloud, const CloudCodec
   }
   const auto pos_bytes = static_cast<std::uint32_t>(raw.size());
   if (rgb) {
-    for (int shift = 16; shift >= 0; shift -= 8) {
-      std::uint8_t last = 0;
-      for (const auto& o : order) {
-        const auto c = static_cast<std::uint8_t>(cloud.rgb[o.second] >> shift);
-        raw.push_back(static_cast<std::uint8_t>(c - last));
-        last = c;
-      }
+    // Colour: G, R-G, B-G (decorrelates the channels), each delta-coded along the Morton order,
+    // as three byte planes.
+    const std::size_t at = raw.size();
+    raw.resize(at + 3 * n);
+    std::uint8_t* pg = raw.data() + at;
+    std::uint8_t* pr = pg + n;
+    std::uint8_t* pb = pr + n;
+    std::uint8_t lg = 0, lr = 0, lb = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::uint32_t c = cloud.rgb[order[k].second];
+      const auto g = static_cast<std::uint8_t>(c >> 8);
+      const auto r = static_cast<std::uint8_t>((c >> 16) - g);
+      const auto b = static_cast<std::uint8_t>(c - g);
+      pg[k] = static_cast<std::uint8_t>(g - lg);
+      pr[k] = static_cast<std::uint8_t>(r - lr);
+      pb[k] = static_cast<std::uint8_t>(b - lb);
+      lg = g;
+      lr = r;
+      lb = b;
     }
   }
   if (label) {
@@ -288,20 +300,26 @@ PointCloud decode_cloud(const std::uint8_t* data, std::size_t size) {
   }
   if (p != end || (code >> 63) != 0) throw CodecError("cloud blob: position stream malformed");
   if (h.flags & kFlagRgb) {
-    cloud.rgb.assign(n, 0);
-    for (int plane = 0; plane < 3; ++plane) {
-      const int shift = 16 - 8 * plane;
-      std::uint8_t c = 0;
-      for (std::size_t i = 0; i < n; ++i) {
-        c = static_cast<std::uint8_t>(c + *p++);
-        cloud.rgb[i] |= std::uint32_t{c} << shift;
-      }
+    cloud.rgb.resize(n);
+    const std::uint8_t* pg = p;
+    const std::uint8_t* pr = p + n;
+    const std::uint8_t* pb = p + 2 * n;
+    std::uint8_t g = 0, r = 0, b = 0;
+    for (std::size_t i = 0; i < n; ++i) {  // one pass: each colour is written once
+      g = static_cast<std::uint8_t>(g + pg[i]);
+      r = static_cast<std::uint8_t>(r + pr[i]);
+      b = static_cast<std::uint8_t>(b + pb[i]);
+      cloud.rgb[i] = (std::uint32_t{static_cast<std::uint8_t>(r + g)} << 16) |
+                     (std::uint32_t{g} << 8) | std::uint32_t{static_cast<std::uint8_t>(b + g)};
     }
+    p += 3 * n;
   }
   if (h.flags & kFlagLabel) {
-    cloud.label.assign(n, 0);
-    for (int plane = 0; plane < 4; ++plane) {
-      for (std::size_t i = 0; i < n; ++i) cloud.label[i] |= std::uint32_t{*p++} << (8 * plane);
+    cloud.label.resize(n);
+    const std::uint8_t* p0 = p;
+    for (std::size_t i = 0; i < n; ++i) {
+      cloud.label[i] = std::uint32_t{p0[i]} | (std::uint32_t{p0[n + i]} << 8) |
+                       (std::uint32_t{p0[2 * n + i]} << 16) | (std::uint32_t{p0[3 * n + i]} << 24);
     }
   }
   return cloud;

@@ -8,7 +8,8 @@
 //   positions: quantized to `quantum` (1 mm default), offset by the per-axis minimum, sorted by
 //              Morton code (a locality-preserving order) and written as LEB128 varints of the
 //              Morton-code deltas;
-//   rgb:       three byte planes (R, G, B), each delta-coded along the Morton order;
+//   rgb:       three byte planes G, R-G, B-G (a decorrelating colour transform), each
+//              delta-coded along the Morton order;
 //   labels:    four byte planes of the 32-bit labels (optional).
 //
 // Order: decode returns the points in Morton order, NOT the order they were given in. Meta-room
