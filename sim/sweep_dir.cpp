@@ -458,11 +458,90 @@ std::uint32_t read_uint(const std::uint8_t* p, std::uint8_t type) {
   }
 }
 
+// PCL's reader trusts the header (a file of garbage can crash it), so the header is checked
+// here first: the fields, sizes and counts must agree, WIDTH x HEIGHT = POINTS, and the data
+// must be at least as long as the header promises.
+void check_pcd_header(const fs::path& file) {
+  const std::string name = file.string();
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw SweepDirError(name + ": cannot open");
+  std::vector<std::string> fields;
+  std::vector<long> sizes, counts;
+  std::vector<std::string> types;
+  long width = -1, height = -1, points = -1;
+  std::string data, line;
+  std::size_t header_bytes = 0;
+  for (int n = 0; n < 64 && data.empty() && std::getline(in, line); ++n) {
+    header_bytes += line.size() + 1;
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream ls(line);
+    std::string key;
+    ls >> key;
+    auto numbers = [&](std::vector<long>& out) {
+      long v;
+      while (ls >> v) out.push_back(v);
+    };
+    if (key == "VERSION" || key == "VIEWPOINT") continue;
+    if (key == "FIELDS") {
+      std::string f;
+      while (ls >> f) fields.push_back(f);
+    } else if (key == "SIZE") {
+      numbers(sizes);
+    } else if (key == "TYPE") {
+      std::string t;
+      while (ls >> t) types.push_back(t);
+    } else if (key == "COUNT") {
+      numbers(counts);
+    } else if (key == "WIDTH") {
+      ls >> width;
+    } else if (key == "HEIGHT") {
+      ls >> height;
+    } else if (key == "POINTS") {
+      ls >> points;
+    } else if (key == "DATA") {
+      ls >> data;
+    } else {
+      throw SweepDirError(name + ": not a PCD file (unexpected header line \"" +
+                          line.substr(0, 40) + "\")");
+    }
+  }
+  if (data.empty()) throw SweepDirError(name + ": not a PCD file (no DATA line)");
+  if (data != "ascii" && data != "binary" && data != "binary_compressed") {
+    throw SweepDirError(name + ": unknown PCD DATA type \"" + data + "\"");
+  }
+  if (fields.empty() || sizes.size() != fields.size() || types.size() != fields.size() ||
+      (!counts.empty() && counts.size() != fields.size())) {
+    throw SweepDirError(name + ": PCD header FIELDS, SIZE, TYPE and COUNT disagree");
+  }
+  if (width <= 0 || height <= 0 || width > (1 << 20) || height > (1 << 20)) {
+    throw SweepDirError(name + ": PCD header needs positive WIDTH and HEIGHT");
+  }
+  if (points >= 0 && points != width * height) {
+    throw SweepDirError(name + ": PCD POINTS is not WIDTH x HEIGHT");
+  }
+  long point_bytes = 0;
+  for (std::size_t i = 0; i < fields.size(); ++i) {
+    const long c = counts.empty() ? 1 : counts[i];
+    if (c <= 0 || (sizes[i] != 1 && sizes[i] != 2 && sizes[i] != 4 && sizes[i] != 8)) {
+      throw SweepDirError(name + ": PCD field " + fields[i] + " has a bad SIZE or COUNT");
+    }
+    point_bytes += sizes[i] * c;
+  }
+  const auto file_bytes = static_cast<long long>(fs::file_size(file));
+  const long long need = data == "binary" ? static_cast<long long>(width) * height * point_bytes
+                         : data == "binary_compressed" ? 8
+                                                       : 0;
+  if (file_bytes - static_cast<long long>(header_bytes) < need) {
+    throw SweepDirError(name + ": PCD data is shorter than WIDTH x HEIGHT points (truncated)");
+  }
+}
+
 }  // namespace
 
 PcdCloud read_pcd(const fs::path& file) {
   const std::string name = file.string();
   if (!fs::is_regular_file(file)) throw SweepDirError(name + ": no such file");
+  check_pcd_header(file);
   pcl::PCLPointCloud2 blob;
   Eigen::Vector4f origin;
   Eigen::Quaternionf orientation;
@@ -602,7 +681,12 @@ Sweep read_sweep_dir(const fs::path& dir) {
       o.stamp_ns = get_int(ctx, oj, path + ".odometry", "stamp_ns");
       f.odometry = o;
     }
-    PcdCloud pc = read_pcd(dir / pcd_path);
+    PcdCloud pc;
+    try {
+      pc = read_pcd(dir / pcd_path);
+    } catch (const SweepDirError& e) {
+      ctx.fail(path + ".file", e.what());
+    }
     if (pc.width != f.intrinsics.width || pc.height != f.intrinsics.height) {
       ctx.fail(path, "frame " + pcd + " is " + std::to_string(pc.width) + "x" +
                          std::to_string(pc.height) + " but intrinsics say " +
