@@ -102,10 +102,15 @@ CREATE TABLE metaroom_versions (
   point_count INTEGER NOT NULL,
   is_snapshot INTEGER NOT NULL,
   converged INTEGER NOT NULL,
+  stored_bytes INTEGER NOT NULL, -- size of the version's blobs
+  UNIQUE (room_id, version)
+);
+-- The points live apart from the version rows, so that listing a history reads small rows only.
+CREATE TABLE metaroom_blobs (
+  version_id INTEGER PRIMARY KEY REFERENCES metaroom_versions(id),
   snapshot BLOB,                 -- full cloud when is_snapshot
   added BLOB,                    -- delta against the parent otherwise
-  removed BLOB,                  -- positions only (identified at the quantum)
-  UNIQUE (room_id, version)
+  removed BLOB                   -- positions only (identified at the quantum)
 );
 CREATE INDEX metaroom_versions_room_time ON metaroom_versions(room_id, created_ns);
 CREATE TABLE tracks (
@@ -141,16 +146,16 @@ CREATE TABLE objects (
 CREATE INDEX objects_room_time ON objects(room_id, stamp_ns);
 CREATE INDEX objects_observation ON objects(observation_id);
 CREATE INDEX objects_track ON objects(track_id, stamp_ns);
+-- Clustered by (track, time): a trajectory is one contiguous range of the b-tree.
 CREATE TABLE trajectory_points (
-  id INTEGER PRIMARY KEY,
   track_id INTEGER NOT NULL REFERENCES tracks(id),
+  stamp_ns INTEGER NOT NULL,
   object_id INTEGER NOT NULL REFERENCES objects(id),
   room_id INTEGER NOT NULL REFERENCES rooms(id),
-  stamp_ns INTEGER NOT NULL,
   cx REAL NOT NULL, cy REAL NOT NULL, cz REAL NOT NULL,
-  box BLOB NOT NULL
-);
-CREATE INDEX trajectory_track_time ON trajectory_points(track_id, stamp_ns);
+  box BLOB NOT NULL,
+  PRIMARY KEY (track_id, stamp_ns, object_id)
+) WITHOUT ROWID;
 CREATE TABLE anomalies (
   id INTEGER PRIMARY KEY,
   room_id INTEGER NOT NULL REFERENCES rooms(id),

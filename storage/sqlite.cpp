@@ -43,6 +43,7 @@ Database::Database(const std::string& path, const OpenOptions& options) : path_(
     // Reading the schema makes a file that is not a database fail here, with a clear message,
     // rather than at the first query.
     exec("SELECT count(*) FROM sqlite_master");
+    exec("PRAGMA cache_size=" + std::to_string(-options.cache_kib));
     switch (options.preset) {
       case Preset::writer:
         exec("PRAGMA journal_mode=WAL");

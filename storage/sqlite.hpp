@@ -51,6 +51,7 @@ struct OpenOptions {
   Preset preset = Preset::writer;
   int busy_timeout_ms = 5000;           ///< how long to wait for a lock [ms]
   int wal_autocheckpoint_pages = 1000;  ///< passive checkpoint after this many WAL pages [pages]
+  int cache_kib = 16384;                ///< page cache per connection [KiB]
 };
 
 class Statement;

@@ -114,8 +114,7 @@ PointCloud thin(const PointCloud& cloud, double voxel) {
 
 constexpr const char* kVersionCols =
     "id, room_id, version, parent_id, observation_id, created_ns, points_added, points_removed, "
-    "point_count, is_snapshot, converged, "
-    "coalesce(length(snapshot),0)+coalesce(length(added),0)+coalesce(length(removed),0)";
+    "point_count, is_snapshot, converged, stored_bytes";
 
 MetaroomVersionInfo read_version_row(const Statement& st) {
   MetaroomVersionInfo v;
@@ -268,8 +267,9 @@ struct Store::Impl {
   PointSet read_set(Id room_id, int version, int* snapshot_version = nullptr,
                     std::int64_t* changed = nullptr) {
     auto& base = db.cached(
-        "SELECT version, snapshot FROM metaroom_versions WHERE room_id=? AND version<=? AND "
-        "is_snapshot=1 ORDER BY version DESC LIMIT 1");
+        "SELECT v.version, b.snapshot FROM metaroom_versions v JOIN metaroom_blobs b ON "
+        "b.version_id=v.id WHERE v.room_id=? AND v.version<=? AND v.is_snapshot=1 ORDER BY "
+        "v.version DESC LIMIT 1");
     base.bind(1, room_id).bind(2, version);
     if (!base.step()) {
       throw StoreError("room " + std::to_string(room_id) + " has no meta-room version " +
@@ -281,8 +281,9 @@ struct Store::Impl {
     PointSet set = decode_set(base, 1, options.quantum, where);
     base.reset();
     auto& chain_st = db.cached(
-        "SELECT version, added, removed, points_added, points_removed FROM metaroom_versions "
-        "WHERE room_id=? AND version>? AND version<=? ORDER BY version");
+        "SELECT v.version, b.added, b.removed, v.points_added, v.points_removed FROM "
+        "metaroom_versions v JOIN metaroom_blobs b ON b.version_id=v.id WHERE v.room_id=? AND "
+        "v.version>? AND v.version<=? ORDER BY v.version");
     chain_st.bind(1, room_id).bind(2, base_version).bind(3, version);
     std::vector<SetDelta> chain;
     std::int64_t changed_points = 0;
@@ -605,7 +606,7 @@ ObservationCommitResult Store::commit_observation(const ObservationCommit& c) {
     auto& vs = db.cached(
         "INSERT INTO metaroom_versions(room_id, version, parent_id, observation_id, created_ns, "
         "committed_ns, points_added, points_removed, point_count, is_snapshot, converged, "
-        "snapshot, added, removed) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
+        "stored_bytes) VALUES (?,?,?,?,?,?,?,?,?,?,?,?)");
     vs.bind(1, room_id).bind(2, next.version);
     bind_id_or_null(vs, 3, it->second.id);
     vs.bind(4, r.observation_id).bind(5, obs.stamp_ns).bind(6, wall_ns());
@@ -613,13 +614,19 @@ ObservationCommitResult Store::commit_observation(const ObservationCommit& c) {
     vs.bind(8, static_cast<std::int64_t>(delta.removed.size()));
     vs.bind(9, static_cast<std::int64_t>(next.set.size())).bind(10, is_snapshot ? 1 : 0);
     vs.bind(11, c.metaroom->converged ? 1 : 0);
-    if (is_snapshot) {
-      vs.bind_blob(12, snap_blob).bind_null(13).bind_null(14);
-    } else {
-      vs.bind_null(12).bind_blob(13, added_blob).bind_blob(14, removed_blob);
-    }
+    vs.bind(12,
+            static_cast<std::int64_t>(snap_blob.size() + added_blob.size() + removed_blob.size()));
     vs.run();
     next.id = db.last_insert_rowid();
+    auto& vb = db.cached(
+        "INSERT INTO metaroom_blobs(version_id, snapshot, added, removed) VALUES (?,?,?,?)");
+    vb.bind(1, next.id);
+    if (is_snapshot) {
+      vb.bind_blob(2, snap_blob).bind_null(3).bind_null(4);
+    } else {
+      vb.bind_null(2).bind_blob(3, added_blob).bind_blob(4, removed_blob);
+    }
+    vb.run();
     r.version_id = next.id;
     r.version = next.version;
     r.points_added = static_cast<int>(delta.added.size());
@@ -675,8 +682,8 @@ ObservationCommitResult Store::commit_observation(const ObservationCommit& c) {
       "class, kind, pickup_probability, class_confidence, match_score, point_count, cloud) "
       "VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
   auto& tp = db.cached(
-      "INSERT INTO trajectory_points(track_id, object_id, room_id, stamp_ns, cx, cy, cz, box) "
-      "VALUES (?,?,?,?,?,?,?,?)");
+      "INSERT INTO trajectory_points(track_id, object_id, room_id, stamp_ns, cx, cy, "
+      "cz, box) VALUES (?,?,?,?,?,?,?,?)");
   for (std::size_t i = 0; i < c.objects.size(); ++i) {
     const ObjectRecord& o = c.objects[i];
     if (!o.centroid.allFinite())
@@ -1234,7 +1241,7 @@ std::optional<TrackRecord> Store::track(Id id, bool with_model) {
 std::vector<TrajectoryPoint> Store::trajectory(Id track_id) {
   auto& st = impl_->db.cached(
       "SELECT track_id, object_id, room_id, stamp_ns, cx, cy, cz, box FROM trajectory_points "
-      "WHERE track_id=? ORDER BY stamp_ns, id");
+      "WHERE track_id=? ORDER BY stamp_ns, object_id");
   st.bind(1, track_id);
   std::vector<TrajectoryPoint> out;
   while (st.step()) {
