@@ -219,7 +219,9 @@ RoomBoundsResult compute_room_bounds(const PointCloud& cloud_map, const RoomBoun
   std::vector<bool> seen_through(walls.size(), false);
   for (std::size_t j = 0; j < walls.size(); ++j) {
     for (std::size_t i = 0; i < walls.size() && !seen_through[j]; ++i) {
-      if (i == j) continue;
+      // Only a larger wall can have an opening that shows a primitive: a RANSAC plane extends
+      // over everything coplanar, so a small interior face may span far beyond its points.
+      if (i == j || walls[i].points.size() <= walls[j].points.size()) continue;
       const Wall& w = walls[i];
       const Eigen::Vector2d t(-w.n.y(), w.n.x());
       std::size_t through = 0;
@@ -261,6 +263,13 @@ RoomBoundsResult compute_room_bounds(const PointCloud& cloud_map, const RoomBoun
     }
   }
   r.bounding_walls = bounding.size();
+  for (std::size_t i = 0; i < walls.size(); ++i) {
+    r.candidates.emplace_back(walls[i].n.x(), walls[i].n.y(), 0.0, walls[i].d);
+    r.candidate_points.push_back(walls[i].points.size());
+    int role = seen_through[i] ? 2 : 0;
+    for (const Wall* w : bounding) role = w == &walls[i] ? 1 : role;
+    r.candidate_roles.push_back(role);
+  }
 
   // The room polygon: the box around all points, clipped by each bounding wall's half-plane.
   const double pad = 1.0;
@@ -280,11 +289,24 @@ RoomBoundsResult compute_room_bounds(const PointCloud& cloud_map, const RoomBoun
   const std::string counts = std::to_string(walls.size()) + " wall candidates, " +
                              std::to_string(r.seen_through) + " seen through openings, " +
                              std::to_string(bounding.size()) + " bounding";
-  if (!closed) {
-    return done("walls do not enclose the room (" + counts + "): range cut-off of " +
-                std::to_string(params.fallback_range) + " m around the sensor");
-  }
   for (const Wall* w : bounding) rb.walls.emplace_back(w->n.x(), w->n.y(), 0.0, w->d);
+  if (!closed) {
+    // Fallback: the range cut-off, a circle (as a 64-gon), still clipped by the bounding walls
+    // that were found, so that a room open on one side is still cropped on the others.
+    constexpr int kSides = 64;
+    std::vector<Eigen::Vector2d> circle;
+    // The circle's polygon is inscribed: grow it so that it contains the full circle.
+    const double radius = params.fallback_range / std::cos(M_PI / kSides);
+    for (int k = 0; k < kSides; ++k) {
+      const double a = 2.0 * M_PI * k / kSides;
+      circle.push_back(rb.centre + radius * Eigen::Vector2d(std::cos(a), std::sin(a)));
+    }
+    for (const Wall* w : bounding) circle = clip(circle, w->n, w->d);
+    rb.polygon = circle;
+    return done("walls do not enclose the room (" + counts + "): range cut-off of " +
+                std::to_string(params.fallback_range) + " m around the sensor" +
+                (bounding.empty() ? std::string() : ", clipped by the bounding walls found"));
+  }
   rb.polygon = poly;
   rb.from_walls = true;
   r.walls_found = true;
@@ -293,7 +315,7 @@ RoomBoundsResult compute_room_bounds(const PointCloud& cloud_map, const RoomBoun
 }
 
 bool inside_room(const RoomBounds& bounds, double x, double y, double margin) {
-  if (!bounds.from_walls || bounds.polygon.size() < 3) {
+  if (bounds.polygon.size() < 3) {
     const double r = bounds.fallback_range + margin;
     return (Eigen::Vector2d(x, y) - bounds.centre).squaredNorm() <= r * r;
   }

@@ -17,11 +17,13 @@
 namespace metaroom {
 
 struct RoomBounds {
-  double floor_z = 0.0;                  ///< [m], map frame (z up)
-  double ceiling_z = 0.0;                ///< [m], map frame (z up)
-  std::vector<Eigen::Vector4d> walls;    ///< bounding wall planes n.p + d = 0, n points inward
-  std::vector<Eigen::Vector2d> polygon;  ///< convex room polygon in x-y, counter-clockwise [m]
-  bool from_walls = false;               ///< false: fallback range cut-off around `centre`
+  double floor_z = 0.0;                ///< [m], map frame (z up)
+  double ceiling_z = 0.0;              ///< [m], map frame (z up)
+  std::vector<Eigen::Vector4d> walls;  ///< bounding wall planes n.p + d = 0, n points inward
+  /// Convex room polygon in x-y, counter-clockwise [m]. In the fallback it is the range circle
+  /// (a 64-gon) clipped by whatever bounding walls were found; empty: the plain circle.
+  std::vector<Eigen::Vector2d> polygon;
+  bool from_walls = false;  ///< false: fallback range cut-off around `centre`
   Eigen::Vector2d centre = Eigen::Vector2d::Zero();  ///< [m]
   double fallback_range = 0.0;                       ///< [m], used when !from_walls
 };
@@ -35,7 +37,12 @@ struct RoomBoundsResult {
   std::size_t wall_candidates = 0;  ///< vertical planes extracted [count]
   std::size_t bounding_walls = 0;   ///< of those, bounding [count]
   std::size_t seen_through = 0;     ///< candidates seen through an opening: outside [count]
-  double seconds = 0.0;             ///< [s]
+  /// Every wall candidate (n.p + d = 0, n inward), its inliers at the plane_distance grid and
+  /// its role: 0 interior, 1 bounding, 2 seen through an opening (for diagnostics).
+  std::vector<Eigen::Vector4d> candidates;
+  std::vector<std::size_t> candidate_points;
+  std::vector<int> candidate_roles;
+  double seconds = 0.0;  ///< [s]
 };
 
 /// Computes the room bounds of an observation (map frame, z up). `cloud_map.sensor_origin` is
@@ -47,8 +54,8 @@ struct CropResult {
   std::size_t outside = 0;  ///< points removed [count]
 };
 
-/// Keeps the points inside the room: within the polygon grown by params.crop_margin (or within
-/// bounds.fallback_range + crop_margin of bounds.centre, horizontally), and between floor and
+/// Keeps the points inside the room: within the polygon grown by params.crop_margin (without a
+/// polygon, within bounds.fallback_range + crop_margin of bounds.centre), and between floor and
 /// ceiling grown by the margin. Channels and sensor origin are kept.
 CropResult crop_to_room(const PointCloud& cloud_map, const RoomBounds& bounds,
                         const RoomBoundsParams& params);

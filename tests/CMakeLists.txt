@@ -31,6 +31,7 @@ metaroom_test(voxel_grid_test SOURCES voxel_grid_test.cpp LIBS metaroom_core)
 metaroom_test(registration_test SOURCES registration_test.cpp LIBS metaroom_core)
 metaroom_test(observation_test SOURCES observation_test.cpp LIBS metaroom_core)
 metaroom_test(room_bounds_test SOURCES room_bounds_test.cpp LIBS metaroom_core)
+metaroom_test(real_data_test SOURCES real_data_test.cpp LIBS metaroom_core LABELS real_data)
 # Engineer A: the meta-room update (issue 4, stages 4-8).
 metaroom_test(difference_test SOURCES difference_test.cpp LIBS metaroom_core)
 metaroom_test(clustering_test SOURCES clustering_test.cpp LIBS metaroom_core)

@@ -111,9 +111,14 @@ TEST(RoomBounds, FallsBackToARangeCutOffWhenWallsAreMissingAndSaysSo) {
   EXPECT_DOUBLE_EQ(r.bounds.fallback_range, p.fallback_range);
   const CropResult crop = crop_to_room(c, r.bounds, p);
   for (const auto& q : crop.inside.xyz) {
-    EXPECT_LE(q.head<2>().norm(), p.fallback_range + p.crop_margin + 1e-4);
+    // The circle is a circumscribed 64-gon: corners reach 1/cos(pi/64) of the radius.
+    EXPECT_LE(q.head<2>().norm(), (p.fallback_range + p.crop_margin) / std::cos(M_PI / 64) + 1e-4);
   }
   EXPECT_GT(crop.outside, 0u);
+  // Everything within the plain range stays.
+  std::size_t within = 0;
+  for (const auto& q : c.xyz) within += q.head<2>().norm() <= p.fallback_range;
+  EXPECT_GE(crop.inside.size(), within);
   // Two walls only: not enclosed either.
   RoomSpec spec;
   PointCloud two = room_cloud(spec, 4);

@@ -1,0 +1,124 @@
+// Real laser scans (PCL registration tutorial, ../shared/data/real/README.md): room_scan1 and
+// room_scan2 are two 360-degree scans of one hall, z up (floor near -1.3 m, ceiling near 1.6 m
+// in the scanner frame), VIEWPOINT at the origin. scan2 is the source, scan1 the target; the
+// tutorial's guess is a yaw of 0.6931 rad and a translation of (1.79387, 0.720047, 0).
+#include "core/observation.hpp"
+#include "core/pcl_adapters.hpp"
+#include "core/registration.hpp"
+#include "core/room_bounds.hpp"
+
+#include <gtest/gtest.h>
+#include <pcl/io/pcd_io.h>
+
+#include <iostream>
+#include <string>
+
+namespace metaroom {
+namespace {
+
+PointCloud load(const std::string& name) {
+  pcl::PointCloud<pcl::PointXYZ> c;
+  const std::string path = std::string(METAROOM_REAL_DATA_DIR) + "/" + name;
+  if (pcl::io::loadPCDFile(path, c) != 0) ADD_FAILURE() << "cannot read " << path;
+  PointCloud out = from_pcl(c);
+  out.sensor_origin = Eigen::Vector3f::Zero();  // VIEWPOINT 0 0 0
+  return out;
+}
+
+ObservationParams laser_params() {
+  ObservationParams p;
+  p.min_range = 0.5;   // the scanner's own mount and the operator near it
+  p.max_range = 30.0;  // a hall, not a Kinect sweep
+  // A laser scan's density falls with range: a global SOR threshold would remove the far walls.
+  p.outlier_mean_k = 0;
+  return p;
+}
+
+RoomBoundsParams laser_bounds() {
+  RoomBoundsParams p;
+  p.fallback_range = 8.0;   // a hall
+  p.plane_distance = 0.05;  // sparser and noisier than a 1 cm Kinect observation
+  p.min_wall_points = 150;  // at the 5 cm grid: walls of a few m^2 at this density
+  return p;
+}
+
+Eigen::Isometry3d tutorial_guess() {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(0.6931, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(1.79387, 0.720047, 0.0);
+  return T;
+}
+
+TEST(RealData, RoomScansBecomeObservationsWithBoundsThatCropTheOpenings) {
+  const ObservationResult o1 = observation_from_cloud(load("room_scan1.pcd"), 1, laser_params());
+  ASSERT_TRUE(o1.ok) << o1.failure;
+  EXPECT_GT(o1.input_points, 100000u);
+  EXPECT_GT(o1.range_dropped, 0u);  // the near clutter around the scanner
+  EXPECT_GT(o1.observation.cloud.size(), 40000u);
+  const RoomBoundsParams bp = laser_bounds();
+  const RoomBoundsResult rb = compute_room_bounds(o1.observation.cloud, bp);
+  std::cout << "room_scan1 bounds: " << rb.note << "; floor " << rb.bounds.floor_z << " ceiling "
+            << rb.bounds.ceiling_z << " (" << rb.seconds << " s)\n";
+  EXPECT_TRUE(rb.floor_found);
+  EXPECT_TRUE(rb.ceiling_found);
+  EXPECT_NEAR(rb.bounds.floor_z, -1.35, 0.2);
+  EXPECT_GT(rb.bounds.ceiling_z - rb.bounds.floor_z, 2.0);
+  // The hall opens on +x into a corridor (the cloud reaches 15 m): the walls found do not close
+  // it, so the result says so and falls back to the range cut-off clipped by those walls.
+  EXPECT_FALSE(rb.walls_found);
+  EXPECT_NE(rb.note.find("range cut-off"), std::string::npos);
+  EXPECT_GE(rb.bounding_walls, 3u);
+  EXPECT_GE(rb.bounds.walls.size(), 3u);
+  EXPECT_GE(rb.bounds.polygon.size(), 3u);
+  for (std::size_t i = 0; i < rb.candidates.size(); ++i) {
+    std::cout << "  wall " << rb.candidates[i].transpose() << " points " << rb.candidate_points[i]
+              << " role " << rb.candidate_roles[i] << "\n";
+  }
+  const CropResult crop = crop_to_room(o1.observation.cloud, rb.bounds, bp);
+  const double kept =
+      static_cast<double>(crop.inside.size()) / static_cast<double>(o1.observation.cloud.size());
+  std::cout << "room_scan1 crop: " << crop.outside << " outside, " << kept << " kept\n";
+  // Points were seen through the openings (the cloud reaches 15 m; the hall is smaller), and
+  // the hall itself stays.
+  EXPECT_GT(crop.outside, 500u);
+  EXPECT_GT(kept, 0.7);
+  EXPECT_LT(kept, 0.995);
+}
+
+TEST(RealData, RoomScan2RegistersToRoomScan1WithEveryMethodAndTheyAgree) {
+  const ObservationResult o1 = observation_from_cloud(load("room_scan1.pcd"), 1, laser_params());
+  const ObservationResult o2 = observation_from_cloud(load("room_scan2.pcd"), 2, laser_params());
+  ASSERT_TRUE(o1.ok && o2.ok);
+  std::vector<RegistrationResult> results;
+  for (const char* method : {"ndt", "gicp", "icp_plane"}) {
+    RegistrationParams p;
+    p.method = method;
+    // Laser returns 10-15 m away are 10-20 cm apart: correspondences must reach that far.
+    p.max_correspondence = 0.3;
+    p.max_fitness = 0.03;  // the same sparsity leaves 10 cm rms residuals at the right pose
+    // The tutorial's guess is a rough one, not a localized robot's: all three methods move it
+    // by about 0.69 m, so the plausibility limit is widened for this pair.
+    p.max_translation = 1.0;
+    const RegistrationResult r =
+        register_clouds(o2.observation.cloud, o1.observation.cloud, tutorial_guess(), p);
+    std::cout << method << ": converged " << r.converged << " (" << r.failure << "), " << r.seconds
+              << " s, " << r.iterations << " iterations, fitness " << r.initial_fitness << " -> "
+              << r.fitness << " m^2, inliers " << r.initial_inlier_fraction << " -> "
+              << r.inlier_fraction << ", correction " << r.correction_translation << " m "
+              << r.correction_rotation << " rad\n";
+    EXPECT_TRUE(r.converged) << method << ": " << r.failure;
+    EXPECT_LT(r.fitness, r.initial_fitness) << method;
+    EXPECT_GT(r.inlier_fraction, 0.6) << method;
+    EXPECT_LT(r.correction_translation, 1.0) << method;
+    results.push_back(r);
+  }
+  // Three different methods land on the same pose: that is the evidence it is the right one.
+  for (std::size_t i = 1; i < results.size(); ++i) {
+    const Eigen::Isometry3d d = results[0].T_target_source.inverse() * results[i].T_target_source;
+    EXPECT_LT(d.translation().norm(), 0.05) << results[i].method;
+    EXPECT_LT(Eigen::AngleAxisd(d.linear()).angle(), 0.01) << results[i].method;
+  }
+}
+
+}  // namespace
+}  // namespace metaroom
