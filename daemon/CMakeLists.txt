@@ -10,6 +10,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
 add_library(metaroom_dds
   dds_entity.cpp
   dds_sweep_frame.cpp
+  dds_sweep_publisher.cpp
   "${CMAKE_CURRENT_BINARY_DIR}/dds_config.cpp"
 )
 target_include_directories(metaroom_dds PUBLIC ${PROJECT_SOURCE_DIR})
@@ -21,11 +22,18 @@ add_library(metaroom_daemon_lib
   logging.cpp
   ingest_validate.cpp
   ingest_assembler.cpp
+  room_queue.cpp
+  events.cpp
+  event_publisher.cpp
+  pipeline.cpp
+  service.cpp
+  batch.cpp
 )
 target_include_directories(metaroom_daemon_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(metaroom_daemon_lib
-  PUBLIC metaroom_core metaroom_dds spdlog::spdlog
-  PRIVATE tomlplusplus::tomlplusplus)
+  PUBLIC metaroom_core metaroom_dds metaroom_storage spdlog::spdlog
+  PRIVATE metaroom_sweep_dir tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json
+          PkgConfig::SYSTEMD ${PCL_LIBRARIES})
 metaroom_target(metaroom_daemon_lib)
 
 add_executable(metaroomd main.cpp)

@@ -1,0 +1,32 @@
+#pragma once
+// metaroomd as a service: sweeps in over DDS, stored and acked, processed, events out.
+//
+// Threads (and what each may touch):
+//   main     signalfd (SIGTERM/SIGINT: stop; SIGHUP: reload the log level from the config file),
+//            sd_notify READY/WATCHDOG/STOPPING; pings the watchdog only while the ingest thread
+//            and every worker report progress (heartbeats).
+//   ingest   the only reader of rt/metaroom/sweep_frames; owns the SweepAssembler and its own
+//            Store connection; stores complete sweeps (fsync'd commit), THEN acks `stored`, then
+//            pushes them onto the RoomQueue (blocking when full: back-pressure). At start it
+//            queues the sweeps stored but not processed before a restart.
+//   workers  (processing.workers) each with its own Store and Pipeline; take work from the
+//            RoomQueue (per-room FIFO, rooms in parallel), commit, publish the outbox events,
+//            ack `processed` (or `failed`).
+// DDS writers (acks, events) are shared: the Cyclone C API is thread-safe.
+//
+// Shutdown (SIGTERM/SIGINT): the ingest thread stops taking frames (incomplete sweeps are
+// dropped; the robot resends what was not acked), queued work is left in the store, workers
+// abandon their sweep at the next stage boundary; whatever is still computing after 4 s is
+// abandoned by exiting (no transaction is open then: commits are short and atomic).
+
+#include "daemon/config.hpp"
+
+#include <string>
+
+namespace metaroom::daemon {
+
+/// Runs until SIGTERM/SIGINT. Returns the process exit code. `config_path` ("" = none) is
+/// re-read on SIGHUP.
+int run_service(const DaemonConfig& config, const std::string& config_path);
+
+}  // namespace metaroom::daemon
