@@ -3,6 +3,7 @@
 #include "core/assignment.hpp"
 #include "core/clustering.hpp"
 #include "core/difference.hpp"
+#include "core/range_image.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -270,6 +271,24 @@ ChangeReport change_report(const ChangeReportInput& input, const ChangeReportPar
   std::vector<Cluster> news =
       clusters_of(diff, params, &report.clusters_too_small, &report.failure);
   if (!report.failure.empty()) return report;
+  // A change needs evidence: the before scan must have seen the place empty (its rays passed
+  // through where the cluster is now). Parts of the room the before scan did not cover (other
+  // wall patches, views through doors) are not changes.
+  if (params.angular_bin > 0.0 && input.before->sensor_origin.allFinite()) {
+    const RangeImage image(*input.before, input.before->sensor_origin, params.angular_bin);
+    std::vector<Cluster> kept;
+    for (Cluster& c : news) {
+      std::size_t free = 0;
+      for (std::size_t k : c.indices) free += image.seen_through(diff.xyz[k], params.range_margin);
+      if (static_cast<double>(free) >=
+          params.min_seen_free * static_cast<double>(c.indices.size())) {
+        kept.push_back(std::move(c));
+      } else {
+        ++report.clusters_unseen_before;
+      }
+    }
+    news = std::move(kept);
+  }
   DifferenceResult removed_result;
   const PointCloud gone = difference_cloud(*input.before, *input.after, dp, &removed_result);
   std::vector<Cluster> olds;

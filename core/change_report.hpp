@@ -7,7 +7,9 @@
 // of obstacles and reachable from the robot in a 2D occupancy grid made from the meta-room (and
 // the after observation, so the new objects block too). An object is "moved" rather than "new"
 // when a cluster of the reverse difference (before (-) after) with a similar box lies within
-// moved_distance (one assignment over all pairs).
+// moved_distance (one assignment over all pairs). A cluster counts only when the before scan saw
+// its place empty (rays from the before scan's sensor origin passed through it: min_seen_free),
+// so parts of the room the before scan never covered are not reported as new.
 //
 // Both observations must already be registered in the map frame (the pipeline registers every
 // observation to the meta-room, which is the paper's ICP step).
@@ -96,13 +98,15 @@ struct ChangeReportInput {
 struct ChangeReport {
   bool ok = false;
   std::string failure;
-  std::vector<ChangedObject> objects;  ///< new and moved objects, largest first
-  std::size_t difference_points = 0;   ///< after (-) before [count]
-  std::size_t clusters_too_small = 0;  ///< below min_points [count]
-  std::size_t removed_clusters = 0;    ///< clusters of before (-) after [count]
-  std::size_t goals_found = 0;         ///< [count]
-  OccupancyGrid grid;                  ///< the grid the goals were planned in
-  double seconds = 0.0;                ///< [s]
+  std::vector<ChangedObject> objects;      ///< new and moved objects, largest first
+  std::size_t difference_points = 0;       ///< after (-) before [count]
+  std::size_t clusters_too_small = 0;      ///< below min_points [count]
+  std::size_t clusters_unseen_before = 0;  ///< dropped: the before scan did not see the place
+                                           ///< empty (min_seen_free) [count]
+  std::size_t removed_clusters = 0;        ///< clusters of before (-) after [count]
+  std::size_t goals_found = 0;             ///< [count]
+  OccupancyGrid grid;                      ///< the grid the goals were planned in
+  double seconds = 0.0;                    ///< [s]
 };
 
 ChangeReport change_report(const ChangeReportInput& input, const ChangeReportParams& params);

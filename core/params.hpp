@@ -157,6 +157,9 @@ struct ChangeReportParams {
   double obstacle_min_height = 0.05;  ///< points higher above the floor are obstacles [m]
   double obstacle_max_height = 1.8;   ///< points higher than this do not block the robot [m]
   int goal_headings = 36;             ///< candidate goal directions around the object [count]
+  double angular_bin = 0.00873;  ///< bins of the before scan's range image [rad]; 0: no check
+  double range_margin = 0.05;    ///< the before scan must have seen this far behind a point [m]
+  double min_seen_free = 0.5;    ///< share of a cluster whose place the before scan saw empty [0,1]
 };
 
 /// Objects 5: anomalies: (a) part of a converged meta-room removed with strong evidence,

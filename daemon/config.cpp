@@ -226,6 +226,9 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("obstacle_min_height", p.obstacle_min_height, 0.0, 10.0);
     b.real("obstacle_max_height", p.obstacle_max_height, 0.0, 100.0);
     b.integer("goal_headings", p.goal_headings, 1, 3600);
+    b.real("angular_bin", p.angular_bin, 0.0, 0.5);
+    b.real("range_margin", p.range_margin, 0.0, 5.0);
+    b.real("min_seen_free", p.min_seen_free, 0.0, 1.0);
   });
   b.section("anomaly", [&] {
     auto& p = core.anomaly;
@@ -280,9 +283,9 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("max_fitness", p.max_fitness, 0.0, kHuge);
     b.real("max_translation", p.max_translation, 0.0, 100.0);
     b.real("max_rotation", p.max_rotation, 0.0, 3.1416);
+    b.real("min_inlier_fraction", p.min_inlier_fraction, 0.0, 1.0);
   });
   b.section("difference", [&] { b.real("distance", core.difference.distance, 1e-4, 1.0); });
-    b.real("min_inlier_fraction", p.min_inlier_fraction, 0.0, 1.0);
   b.section("clustering", [&] {
     auto& p = core.clustering;
     b.real("tolerance", p.tolerance, 1e-4, 1.0);

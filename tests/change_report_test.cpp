@@ -58,6 +58,7 @@ PointCloud room(std::uint64_t seed) {
     }
   }
   c.rgb.resize(c.xyz.size(), 0xe0e0e0);
+  c.sensor_origin = Eigen::Vector3f(3.0f, 2.5f, 1.2f);
   add_box(c, {4.0, 3.5, 0.0}, {5.5, 4.3, 0.75}, 0.03, rng);  // table
   return c;
 }
@@ -71,6 +72,13 @@ double footprint_distance(const Placed& o, const Eigen::Vector2d& p) {
   const double dx = std::max({o.lo.x() - p.x(), 0.0, p.x() - o.hi.x()});
   const double dy = std::max({o.lo.y() - p.y(), 0.0, p.y() - o.hi.y()});
   return std::hypot(dx, dy);
+}
+
+ChangeReportParams test_params() {
+  ChangeReportParams p;
+  p.angular_bin = 0.0175;  // 1 degree: the synthetic room is sampled every 3 cm
+  p.min_seen_free = 0.3;   // synthetic boxes also have the back faces no sensor could see
+  return p;
 }
 
 PickupModel small_things_model() {
@@ -93,7 +101,7 @@ TEST(ChangeReport, FindsIntroducedAndMovedObjectsWithCollisionFreeGoals) {
   const std::vector<Placed> introduced = {
       {{1.0, 3.8, 0.0}, {1.2, 3.95, 0.25}},   // carton
       {{3.0, 3.0, 0.0}, {3.35, 3.3, 0.4}},    // backpack
-      {{0.15, 0.2, 0.0}, {0.4, 0.5, 0.3}},    // bin in a corner (goal must avoid the walls)
+      {{0.15, 4.5, 0.0}, {0.4, 4.8, 0.3}},    // bin in a corner (goal must avoid the walls)
       {{4.3, 3.7, 0.75}, {4.5, 3.85, 0.95}},  // box on the table
   };
   add_box(before, chair_before.lo, chair_before.hi, 0.01, rng, 0xa02020);
@@ -108,7 +116,7 @@ TEST(ChangeReport, FindsIntroducedAndMovedObjectsWithCollisionFreeGoals) {
   in.metaroom = &before;
   in.robot_xy = {3.0, 2.0};
   in.model = &model;
-  const ChangeReportParams params;
+  const ChangeReportParams params = test_params();
   const ChangeReport r = change_report(in, params);
   ASSERT_TRUE(r.ok) << r.failure;
   ASSERT_EQ(r.objects.size(), introduced.size() + 1);
@@ -160,16 +168,44 @@ TEST(ChangeReport, SmallClustersAreNoise) {
   in.before = &before;
   in.after = &after;
   in.robot_xy = {3.0, 2.5};
-  const ChangeReport r = change_report(in, ChangeReportParams{});
+  const ChangeReport r = change_report(in, test_params());
   ASSERT_TRUE(r.ok) << r.failure;
   EXPECT_TRUE(r.objects.empty());
   EXPECT_GE(r.clusters_too_small, 1u);
-  ChangeReportParams loose;
+  ChangeReportParams loose = test_params();
   loose.min_points = 20;
   const ChangeReport r2 = change_report(in, loose);
   ASSERT_EQ(r2.objects.size(), 1u);
   EXPECT_EQ(r2.objects[0].pickup_probability, 0.5);  // no model: undecided
   EXPECT_FALSE(r2.objects[0].pickup);
+}
+
+TEST(ChangeReport, WhatTheBeforeScanNeverSawIsNoChange) {
+  // The before scan lacks a patch of wall (it looked elsewhere); the after scan has it. The patch
+  // is in after (-) before, but no ray of the before scan passed through it: not a change. An
+  // object standing where the before scan saw the floor is one.
+  std::mt19937_64 rng(6);
+  PointCloud full = room(1), after = room(2);
+  PointCloud before;
+  before.sensor_origin = full.sensor_origin;
+  for (std::size_t i = 0; i < full.size(); ++i) {
+    const auto& p = full.xyz[i];
+    if (!(p.x() < 0.01f && p.y() > 1.0f && p.y() < 2.5f)) before.push_from(full, i);
+  }
+  add_box(after, {4.0, 1.0, 0.0}, {4.3, 1.3, 0.4}, 0.01, rng);
+  add_box(after, {0.0, 1.0, 0.0}, {0.01, 2.5, 2.0}, 0.01, rng);  // the wall patch, seen densely
+  ChangeReportInput in;
+  in.before = &before;
+  in.after = &after;
+  in.robot_xy = {3.0, 2.5};
+  const ChangeReport r = change_report(in, test_params());
+  ASSERT_TRUE(r.ok) << r.failure;
+  ASSERT_EQ(r.objects.size(), 1u);
+  EXPECT_NEAR(r.objects[0].centroid.x(), 4.15, 0.05);
+  EXPECT_GE(r.clusters_unseen_before, 1u);
+  ChangeReportParams no_check = test_params();
+  no_check.angular_bin = 0.0;  // without the evidence check the wall patch is "new"
+  EXPECT_EQ(change_report(in, no_check).objects.size(), 2u);
 }
 
 TEST(ChangeReport, AnEnclosedObjectHasNoGoalAndSaysWhy) {
