@@ -9,6 +9,7 @@
 //   storage_bench [--quick] [--dir DIR]
 #include "core/pcl_adapters.hpp"
 #include "storage/cloud_codec.hpp"
+#include "storage/frame_codec.hpp"
 #include "storage/store.hpp"
 
 #include <pcl/filters/voxel_grid.h>
@@ -185,6 +186,33 @@ void codec_bench(const fs::path& dir, bool quick) {
     }
   }
   codec_row<pcl::PointXYZRGB>("synthetic room @1cm (xyzrgb)", synthetic_room(), dir, quick);
+
+  // A raw organized frame as a sweep stores it (frame codec, 0.1 mm, NaNs kept).
+  for (const char* name : {"five_people.pcd", "kinect_desk/capture0001.pcd"}) {
+    pcl::PointCloud<pcl::PointXYZRGB>::Ptr pc(new pcl::PointCloud<pcl::PointXYZRGB>);
+    if (pcl::io::loadPCDFile(real + "/" + name, *pc) != 0 || pc->height <= 1) continue;
+    const std::string pcd = (dir / "frame.pcd").string();
+    pcl::io::savePCDFileBinaryCompressed(pcd, *pc);
+    const auto pcd_bytes = static_cast<double>(fs::file_size(pcd));
+    fs::remove(pcd);
+    PointCloud organized;
+    for (const auto& p : *pc) {
+      organized.xyz.emplace_back(p.x, p.y, p.z);
+      organized.rgb.push_back(p.rgba & 0xffffffu);
+    }
+    std::vector<std::uint8_t> blob;
+    const double enc = median_cpu_time(quick ? 1 : 3, [&] {
+      blob = encode_frame(organized, static_cast<int>(pc->width), static_cast<int>(pc->height));
+    });
+    std::size_t sink = 0;
+    const double dec =
+        median_cpu_time(quick ? 3 : 9, [&] { sink += decode_frame(blob).cloud.size(); });
+    std::printf(
+        "frame %-28s %ux%u | PCD bc %.0f kB | frame codec %.0f kB (%.2fx smaller) | "
+        "encode %.1f ms, decode %.1f ms CPU%s\n",
+        name, pc->width, pc->height, pcd_bytes / 1e3, static_cast<double>(blob.size()) / 1e3,
+        pcd_bytes / static_cast<double>(blob.size()), enc * 1e3, dec * 1e3, sink ? "" : "!");
+  }
 }
 
 // ------------------------------------------------------------------ scale
