@@ -11,10 +11,12 @@ add_library(metaroom_dds
   dds_entity.cpp
   dds_sweep_frame.cpp
   dds_sweep_publisher.cpp
+  dds_publish_dirs.cpp
   "${CMAKE_CURRENT_BINARY_DIR}/dds_config.cpp"
 )
 target_include_directories(metaroom_dds PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(metaroom_dds PUBLIC metaroom_proto metaroom_core CycloneDDS::ddsc)
+target_link_libraries(metaroom_dds PUBLIC metaroom_proto metaroom_core CycloneDDS::ddsc
+                      PRIVATE metaroom_sweep_dir)
 metaroom_target(metaroom_dds)
 
 add_library(metaroom_daemon_lib

@@ -16,6 +16,6 @@ target_link_libraries(metaroom_sim PUBLIC metaroom_sweep_dir metaroom_core
   PRIVATE nlohmann_json::nlohmann_json)
 metaroom_target(metaroom_sim)
 
-add_executable(metaroom-sim main.cpp commands.cpp)
-target_link_libraries(metaroom-sim PRIVATE metaroom_sim CLI11::CLI11)
+add_executable(metaroom-sim main.cpp commands.cpp patrol.cpp)
+target_link_libraries(metaroom-sim PRIVATE metaroom_sim metaroom_dds CLI11::CLI11)  # patrol: DDS
 metaroom_target(metaroom-sim)

@@ -11,5 +11,7 @@ namespace metaroom::sim {
 
 void add_generate_command(CLI::App& app, int& exit_code);
 void add_picture_command(CLI::App& app, int& exit_code);
+/// patrol.cpp: publish a scenario's sweeps to metaroomd over DDS (issue 6).
+void add_patrol_command(CLI::App& app, int& exit_code);
 
 }  // namespace metaroom::sim
