@@ -16,3 +16,5 @@ metaroom_bench(clustering_bench SOURCES clustering_bench.cpp LIBS metaroom_core)
 # storage (issue 5): codec vs PCL binary_compressed PCD, and the 2,000-observation scale run.
 metaroom_bench(storage_bench SOURCES storage_bench.cpp LIBS metaroom_storage)
 metaroom_bench(sim_bench SOURCES sim_bench.cpp LIBS metaroom_sim)
+# Engineer B (issue 4, stage 3): NDT vs GICP vs point-to-plane ICP on simulator sweeps and real scans.
+metaroom_bench(registration_bench SOURCES registration_bench.cpp LIBS metaroom_core metaroom_sim)
