@@ -1,0 +1,51 @@
+#pragma once
+// The DDS query client (docs/dds.md, "Query API"): writes QueryRequest_ on
+// rt/metaroom/query_requests with this client's id and a fresh request id, and reads
+// QueryReply_ on rt/metaroom/query_replies through a topic filter that keeps only replies
+// carrying its client id (the reply type is keyless so that ROS 2 nodes can use it; the filter
+// runs in the reader, before samples are stored). Chunked replies are reassembled in order.
+//
+// Threading: one thread at a time per QueryClient (queries are sequential). Replies to an
+// earlier request that timed out are dropped by request id.
+
+#include "client/backend.hpp"
+#include "daemon/dds_entity.hpp"
+
+#include <chrono>
+#include <memory>
+#include <string>
+
+namespace metaroom::client {
+
+class QueryClient {
+ public:
+  /// `domain` must outlive the client. An empty `client_id` picks a unique one
+  /// (host, pid, counter).
+  explicit QueryClient(const dds::Domain& domain, std::string client_id = "");
+  ~QueryClient();
+  QueryClient(const QueryClient&) = delete;
+  QueryClient& operator=(const QueryClient&) = delete;
+
+  /// Waits until a service's request reader and reply writer are matched.
+  bool wait_for_service(std::chrono::milliseconds timeout);
+  /// Sends one request and waits for its whole reply. Throws BackendUnavailable when no service
+  /// is matched or the reply does not arrive within `timeout`.
+  query::QueryResult query(const std::string& kind, const nlohmann::json& params,
+                           std::chrono::milliseconds timeout);
+  /// Sends a request with raw parameter text (tests of bad input).
+  query::QueryResult query_raw(const std::string& kind, const std::string& params_json,
+                               std::chrono::milliseconds timeout);
+  const std::string& client_id() const { return client_id_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  std::string client_id_;
+};
+
+/// A Backend over DDS: its own Domain (the embedded loopback config when `cyclone_config` is
+/// empty) and a QueryClient. Throws BackendUnavailable when no daemon answers within `timeout`.
+std::unique_ptr<Backend> open_dds_backend(int domain_id, const std::string& cyclone_config,
+                                          std::chrono::milliseconds timeout);
+
+}  // namespace metaroom::client

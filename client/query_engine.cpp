@@ -1,0 +1,676 @@
+#include "client/query_engine.hpp"
+
+#include "client/time_arg.hpp"
+#include "storage/cloud_codec.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <exception>
+#include <map>
+#include <set>
+#include <stdexcept>
+
+namespace metaroom::query {
+
+using nlohmann::json;
+using storage::Id;
+
+namespace {
+
+/// A failed query: thrown inside the engine only, turned into a reply by run().
+struct QueryError : std::runtime_error {
+  QueryError(Status s, const std::string& what) : std::runtime_error(what), status(s) {}
+  Status status;
+};
+
+[[noreturn]] void bad(const std::string& what) { throw QueryError(Status::bad_request, what); }
+[[noreturn]] void missing(const std::string& what) { throw QueryError(Status::not_found, what); }
+
+/// Typed access to a request's parameters; unknown keys are rejected so that typos do not
+/// silently widen a query.
+class Params {
+ public:
+  Params(const json& j, std::initializer_list<const char*> allowed) : j_(j) {
+    if (!j_.is_object()) bad("parameters must be a JSON object");
+    const std::set<std::string> ok(allowed.begin(), allowed.end());
+    for (const auto& [key, value] : j_.items()) {
+      (void)value;
+      if (!ok.count(key)) {
+        std::string list;
+        for (const auto& k : ok) list += (list.empty() ? "" : ", ") + k;
+        bad("unknown parameter \"" + key +
+            "\" (this kind takes: " + (list.empty() ? "none" : list) + ")");
+      }
+    }
+  }
+  bool has(const char* key) const { return j_.contains(key) && !j_.at(key).is_null(); }
+  std::int64_t integer(const char* key, std::int64_t fallback) const {
+    if (!has(key)) return fallback;
+    const json& v = j_.at(key);
+    if (!v.is_number_integer()) bad(std::string("parameter \"") + key + "\" must be an integer");
+    return v.get<std::int64_t>();
+  }
+  std::int64_t required_integer(const char* key) const {
+    if (!has(key)) bad(std::string("missing parameter \"") + key + "\"");
+    return integer(key, 0);
+  }
+  std::string text(const char* key, const std::string& fallback = "") const {
+    if (!has(key)) return fallback;
+    const json& v = j_.at(key);
+    if (!v.is_string()) bad(std::string("parameter \"") + key + "\" must be a string");
+    return v.get<std::string>();
+  }
+  std::string required_text(const char* key) const {
+    if (!has(key)) bad(std::string("missing parameter \"") + key + "\"");
+    const std::string s = text(key);
+    if (s.empty()) bad(std::string("parameter \"") + key + "\" is empty");
+    return s;
+  }
+  bool flag(const char* key, bool fallback) const {
+    if (!has(key)) return fallback;
+    const json& v = j_.at(key);
+    if (!v.is_boolean()) bad(std::string("parameter \"") + key + "\" must be true or false");
+    return v.get<bool>();
+  }
+  int limit() const {
+    const std::int64_t l = integer("limit", kDefaultLimit);
+    if (l < 1 || l > kMaxLimit)
+      bad("parameter \"limit\" must be in [1, " + std::to_string(kMaxLimit) + "], got " +
+          std::to_string(l));
+    return static_cast<int>(l);
+  }
+  std::int64_t id(const char* key) const {
+    const std::int64_t v = required_integer(key);
+    if (v <= 0) bad(std::string("parameter \"") + key + "\" must be a positive id");
+    return v;
+  }
+  std::pair<std::int64_t, std::int64_t> time_range() const {
+    const std::int64_t since = integer("since_ns", 0), until = integer("until_ns", 0);
+    if (since < 0 || until < 0) bad("since_ns / until_ns must not be negative");
+    if (until != 0 && until <= since) bad("until_ns must be after since_ns");
+    return {since, until};
+  }
+
+ private:
+  const json& j_;
+};
+
+json stamp(std::int64_t ns) { return ns == 0 ? json(nullptr) : json(client::format_time(ns)); }
+
+json vec3(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+json box_json(const storage::OrientedBox& b) {
+  const auto& q = b.rotation;
+  return {{"center", vec3(b.center)},
+          {"rotation_wxyz", json::array({q.w(), q.x(), q.y(), q.z()})},
+          {"extents", vec3(b.extents)}};
+}
+
+storage::RoomRecord resolve_room(storage::Store& store, const std::string& waypoint) {
+  auto r = store.room(waypoint);
+  if (!r) missing("unknown room \"" + waypoint + "\"");
+  return *r;
+}
+
+json room_json(storage::Store& store, const storage::RoomRecord& r) {
+  const auto latest = store.latest_version(r.id);
+  return {{"id", r.id},
+          {"waypoint", r.waypoint},
+          {"name", r.name},
+          {"created_ns", r.created_ns},
+          {"created", stamp(r.created_ns)},
+          {"updated_ns", r.updated_ns},
+          {"updated", stamp(r.updated_ns)},
+          {"versions", latest ? latest->version : 0},
+          {"points", latest ? latest->point_count : 0},
+          {"converged", latest ? latest->converged : false},
+          {"has_bounds", !r.bounds.empty()}};
+}
+
+json version_json(const storage::MetaroomVersionInfo& v) {
+  return {{"version", v.version},           {"created_ns", v.created_ns},
+          {"created", stamp(v.created_ns)}, {"observation_id", v.observation_id},
+          {"points_added", v.points_added}, {"points_removed", v.points_removed},
+          {"points", v.point_count},        {"snapshot", v.snapshot},
+          {"converged", v.converged},       {"stored_bytes", v.stored_bytes}};
+}
+
+const char* status_name(storage::ObservationStatus s) {
+  switch (s) {
+    case storage::ObservationStatus::received:
+      return "received";
+    case storage::ObservationStatus::processed:
+      return "processed";
+    case storage::ObservationStatus::rejected:
+      return "rejected";
+  }
+  return "unknown";
+}
+
+json observation_json(const storage::ObservationRecord& o, const std::string& waypoint) {
+  const auto& T = o.registration.T_map_observation;
+  return {{"id", o.id},
+          {"room", waypoint},
+          {"sweep_id", o.sweep_id},
+          {"generation", o.generation},
+          {"stamp_ns", o.stamp_ns},
+          {"stamp", stamp(o.stamp_ns)},
+          {"status", status_name(o.status)},
+          {"reason", o.reason},
+          {"points", o.point_count},
+          {"sensor_origin", vec3(o.sensor_origin.cast<double>())},
+          {"registration",
+           {{"converged", o.registration.converged},
+            {"fitness", o.registration.fitness},
+            {"iterations", o.registration.iterations},
+            {"translation", vec3(T.translation())}}},
+          {"cloud_thinned", o.cloud_thinned}};
+}
+
+json object_json(const storage::ObjectRecord& o, const std::string& waypoint) {
+  return {{"id", o.id},
+          {"room", waypoint},
+          {"observation_id", o.observation_id},
+          {"track_id", o.track_id},
+          {"stamp_ns", o.stamp_ns},
+          {"stamp", stamp(o.stamp_ns)},
+          {"class", class_name(o.object_class)},
+          {"kind", o.kind},
+          {"centroid", vec3(o.centroid)},
+          {"box", box_json(o.box)},
+          {"points", o.point_count},
+          {"pickup_probability", o.pickup_probability},
+          {"class_confidence", o.class_confidence},
+          {"match_score", o.match_score}};
+}
+
+json track_json(const storage::TrackRecord& t, const std::string& waypoint) {
+  return {{"id", t.id},
+          {"room", waypoint},
+          {"class", class_name(t.object_class)},
+          {"kind", t.kind},
+          {"state", t.state == storage::TrackState::open ? "open" : "closed"},
+          {"first_seen_ns", t.first_seen_ns},
+          {"first_seen", stamp(t.first_seen_ns)},
+          {"last_seen_ns", t.last_seen_ns},
+          {"last_seen", stamp(t.last_seen_ns)},
+          {"times_seen", t.times_seen},
+          {"times_moved", t.times_moved}};
+}
+
+/// Room waypoints by id, for listings that span rooms.
+class RoomNames {
+ public:
+  explicit RoomNames(storage::Store& store) {
+    for (const auto& r : store.rooms()) names_[r.id] = r.waypoint;
+  }
+  std::string operator()(Id id) const {
+    const auto it = names_.find(id);
+    return it == names_.end() ? std::string() : it->second;
+  }
+
+ private:
+  std::map<Id, std::string> names_;
+};
+
+/// Pages a listing sorted by id: rows with id > after_id, at most limit.
+template <class T>
+json page(const std::vector<T>& rows, int limit, const std::function<json(const T&)>& to_json,
+          const char* name) {
+  json items = json::array();
+  Id last = 0;
+  for (const auto& r : rows) {
+    if (static_cast<int>(items.size()) == limit) break;
+    items.push_back(to_json(r));
+    last = r.id;
+  }
+  json out = {{name, items}, {"count", items.size()}};
+  out["next_after_id"] = static_cast<int>(items.size()) == limit && rows.size() > items.size()
+                             ? json(last)
+                             : json(nullptr);
+  return out;
+}
+
+class Runner {
+ public:
+  Runner(storage::Store& s, const std::function<DaemonStatus()>& ds) : store(s), daemon(ds) {}
+
+  QueryResult run(const std::string& kind, const json& p) {
+    QueryResult r;
+    if (kind == "status")
+      r.results = status(Params(p, {}));
+    else if (kind == "rooms")
+      r.results = rooms(Params(p, {}));
+    else if (kind == "history")
+      r.results = history(Params(p, {"room", "after_version", "limit"}));
+    else if (kind == "metaroom")
+      r = metaroom(Params(p, {"room", "version", "at_ns", "cloud"}));
+    else if (kind == "observations")
+      r.results = observations(Params(p, {"room", "since_ns", "until_ns", "limit"}));
+    else if (kind == "observation")
+      r = observation(Params(p, {"id", "cloud"}));
+    else if (kind == "objects")
+      r.results = objects(Params(p, {"room", "track", "observation", "since_ns", "until_ns",
+                                     "class", "kind", "limit", "after_id"}));
+    else if (kind == "object")
+      r = object(Params(p, {"id", "cloud"}));
+    else if (kind == "tracks")
+      r.results = tracks(Params(p, {"room", "limit", "after_id"}));
+    else if (kind == "trajectory")
+      r.results = trajectory(Params(p, {"track"}));
+    else if (kind == "changes")
+      r.results = changes(Params(p, {"room", "from", "to"}));
+    else if (kind == "anomalies")
+      r.results = anomalies(Params(p, {"room", "since_ns", "until_ns", "limit"}));
+    else {
+      std::string list;
+      for (const auto& k : query_kinds()) list += (list.empty() ? "" : ", ") + k;
+      bad("unknown query kind \"" + kind + "\" (known: " + list + ")");
+    }
+    return r;
+  }
+
+ private:
+  json status(const Params&) {
+    const auto s = store.stats();
+    json j = {{"rooms", s.rooms},
+              {"sweeps", s.sweeps},
+              {"observations", s.observations},
+              {"versions", s.versions},
+              {"objects", s.objects},
+              {"tracks", s.tracks},
+              {"anomalies", s.anomalies},
+              {"pending_events", s.pending_events},
+              {"store_bytes", s.file_bytes},
+              {"schema_version", store.schema_version()}};
+    if (daemon) {
+      const DaemonStatus d = daemon();
+      j["daemon"] = {{"queue_depth", d.queue_depth},
+                     {"last_processed_ns", d.last_processed_ns},
+                     {"last_processed", stamp(d.last_processed_ns)},
+                     {"uptime_s", d.uptime_s}};
+    } else {
+      j["daemon"] = nullptr;
+    }
+    return j;
+  }
+
+  json rooms(const Params&) {
+    json items = json::array();
+    for (const auto& r : store.rooms()) items.push_back(room_json(store, r));
+    return {{"rooms", items}, {"count", items.size()}};
+  }
+
+  json history(const Params& p) {
+    const auto room = resolve_room(store, p.required_text("room"));
+    const int limit = p.limit();
+    const auto after = p.integer("after_version", 0);
+    if (after < 0) bad("parameter \"after_version\" must not be negative");
+    const auto rows = store.history(room.id, static_cast<int>(after), limit + 1);
+    json items = json::array();
+    for (std::size_t i = 0; i < rows.size() && static_cast<int>(i) < limit; ++i)
+      items.push_back(version_json(rows[i]));
+    json out = {{"room", room.waypoint}, {"versions", items}, {"count", items.size()}};
+    out["next_after_version"] = static_cast<int>(rows.size()) > limit
+                                    ? json(rows[static_cast<std::size_t>(limit) - 1].version)
+                                    : json(nullptr);
+    return out;
+  }
+
+  QueryResult metaroom(const Params& p) {
+    const auto room = resolve_room(store, p.required_text("room"));
+    if (p.has("version") && p.has("at_ns")) bad("give either \"version\" or \"at_ns\", not both");
+    std::optional<storage::MetaroomVersionInfo> v;
+    if (p.has("version")) {
+      const auto n = p.integer("version", 0);
+      if (n <= 0) bad("parameter \"version\" must be a positive version number");
+      v = store.version_info(room.id, static_cast<int>(n));
+      if (!v)
+        missing("room \"" + room.waypoint + "\" has no version " + std::to_string(n) +
+                " (latest: " + latest_text(room.id) + ")");
+    } else if (p.has("at_ns")) {
+      const auto at = p.integer("at_ns", 0);
+      v = store.version_at(room.id, at);
+      if (!v)
+        missing("room \"" + room.waypoint + "\" has no version at or before " +
+                client::format_time(at));
+    } else {
+      v = store.latest_version(room.id);
+      if (!v) missing("room \"" + room.waypoint + "\" has no meta-room version yet");
+    }
+    QueryResult r;
+    r.results = {{"room", room.waypoint}, {"version", version_json(*v)}};
+    if (p.flag("cloud", true))
+      r.payload = storage::encode_cloud(store.read_version(room.id, v->version),
+                                        {store.options().quantum, 3, true, false});
+    return r;
+  }
+
+  std::string latest_text(Id room_id) {
+    const auto l = store.latest_version(room_id);
+    return l ? std::to_string(l->version) : "none";
+  }
+
+  json observations(const Params& p) {
+    const auto room = resolve_room(store, p.required_text("room"));
+    const auto [since, until] = p.time_range();
+    const int limit = p.limit();
+    const auto rows = store.observations(room.id, since, until, limit + 1, false);
+    json items = json::array();
+    for (std::size_t i = 0; i < rows.size() && static_cast<int>(i) < limit; ++i)
+      items.push_back(observation_json(rows[i], room.waypoint));
+    json out = {{"room", room.waypoint}, {"observations", items}, {"count", items.size()}};
+    // Time paging: the next page starts at the first stamp not returned.
+    out["next_since_ns"] = static_cast<int>(rows.size()) > limit
+                               ? json(rows[static_cast<std::size_t>(limit)].stamp_ns)
+                               : json(nullptr);
+    return out;
+  }
+
+  QueryResult observation(const Params& p) {
+    const Id id = p.id("id");
+    const bool cloud = p.flag("cloud", false);
+    auto o = store.observation(id, cloud);
+    if (!o) missing("unknown observation " + std::to_string(id));
+    const auto room = store.room(o->room_id);
+    QueryResult r;
+    r.results = {{"observation", observation_json(*o, room ? room->waypoint : "")}};
+    if (cloud) {
+      if (o->cloud.empty())
+        missing("observation " + std::to_string(id) + " has no stored cloud (" +
+                status_name(o->status) + ")");
+      r.payload = storage::encode_cloud(o->cloud, {store.options().quantum, 3, true, false});
+    }
+    return r;
+  }
+
+  json objects(const Params& p) {
+    storage::ObjectQuery q;
+    std::string waypoint;
+    if (p.has("room")) {
+      const auto room = resolve_room(store, p.required_text("room"));
+      q.room_id = room.id;
+      waypoint = room.waypoint;
+    }
+    if (p.has("track")) {
+      q.track_id = p.id("track");
+      if (!store.track(q.track_id, false)) missing("unknown track " + std::to_string(q.track_id));
+    }
+    if (p.has("observation")) {
+      q.observation_id = p.id("observation");
+      if (!store.observation(q.observation_id, false))
+        missing("unknown observation " + std::to_string(q.observation_id));
+    }
+    std::tie(q.from_ns, q.to_ns) = p.time_range();
+    if (p.has("class")) {
+      storage::ObjectClass c;
+      const std::string name = p.text("class");
+      if (!parse_class(name, c))
+        bad("unknown class \"" + name + "\" (static, semi_dynamic, dynamic, unknown)");
+      q.object_class = c;
+    }
+    q.kind = p.text("kind");
+    const int limit = p.limit();
+    q.limit = limit + 1;
+    q.after_id = p.integer("after_id", 0);
+    if (q.after_id < 0) bad("parameter \"after_id\" must not be negative");
+    const auto rows = store.objects(q);
+    const RoomNames names(store);
+    json out = page<storage::ObjectRecord>(
+        rows, limit,
+        [&](const storage::ObjectRecord& o) { return object_json(o, names(o.room_id)); },
+        "objects");
+    if (!waypoint.empty()) out["room"] = waypoint;
+    return out;
+  }
+
+  QueryResult object(const Params& p) {
+    const Id id = p.id("id");
+    const bool cloud = p.flag("cloud", false);
+    auto o = store.object(id, cloud);
+    if (!o) missing("unknown object " + std::to_string(id));
+    const auto room = store.room(o->room_id);
+    QueryResult r;
+    r.results = {{"object", object_json(*o, room ? room->waypoint : "")}};
+    if (cloud) {
+      if (o->cloud.empty()) missing("object " + std::to_string(id) + " has no stored points");
+      r.payload = storage::encode_cloud(o->cloud, {store.options().quantum, 3, true, false});
+    }
+    return r;
+  }
+
+  json tracks(const Params& p) {
+    Id room_id = 0;
+    std::string waypoint;
+    if (p.has("room")) {
+      const auto room = resolve_room(store, p.required_text("room"));
+      room_id = room.id;
+      waypoint = room.waypoint;
+    }
+    const int limit = p.limit();
+    const Id after = p.integer("after_id", 0);
+    auto rows = store.tracks(room_id, false);
+    std::sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) { return a.id < b.id; });
+    rows.erase(
+        std::remove_if(rows.begin(), rows.end(), [&](const auto& t) { return t.id <= after; }),
+        rows.end());
+    const RoomNames names(store);
+    json out = page<storage::TrackRecord>(
+        rows, limit, [&](const storage::TrackRecord& t) { return track_json(t, names(t.room_id)); },
+        "tracks");
+    if (!waypoint.empty()) out["room"] = waypoint;
+    return out;
+  }
+
+  json trajectory(const Params& p) {
+    const Id id = p.id("track");
+    const auto t = store.track(id, false);
+    if (!t) missing("unknown track " + std::to_string(id));
+    const RoomNames names(store);
+    json points = json::array();
+    for (const auto& tp : store.trajectory(id))
+      points.push_back({{"object_id", tp.object_id},
+                        {"room", names(tp.room_id)},
+                        {"stamp_ns", tp.stamp_ns},
+                        {"stamp", stamp(tp.stamp_ns)},
+                        {"centroid", vec3(tp.centroid)},
+                        {"box", box_json(tp.box)}});
+    return {
+        {"track", track_json(*t, names(t->room_id))}, {"points", points}, {"count", points.size()}};
+  }
+
+  /// The change report between two observations of a room as the store knows it: objects of
+  /// `to` matched by track to objects of `from` (moved when the centroid moved more than
+  /// kMovedDistance), new objects (no object of their track in `from`), and objects of `from`
+  /// whose track was not seen in `to` (gone). Default: the room's last two observations.
+  json changes(const Params& p) {
+    constexpr double kMovedDistance = 0.10;  // [m], centroid displacement counted as a move
+    const auto room = resolve_room(store, p.required_text("room"));
+    Id from = p.has("from") ? p.id("from") : 0, to = p.has("to") ? p.id("to") : 0;
+    if (from == 0 || to == 0) {
+      // The last two processed observations (paged backwards would need a reverse listing).
+      std::vector<Id> processed;
+      std::int64_t since = 0;
+      for (;;) {
+        const auto rows = store.observations(room.id, since, 0, 1000, false);
+        for (const auto& o : rows)
+          if (o.status == storage::ObservationStatus::processed) processed.push_back(o.id);
+        if (rows.size() < 1000) break;
+        since = rows.back().stamp_ns + 1;
+      }
+      if (to == 0) {
+        if (processed.empty()) missing("room \"" + room.waypoint + "\" has no observations");
+        to = processed.back();
+      }
+      if (from == 0) {
+        const auto it = std::find(processed.begin(), processed.end(), to);
+        if (it == processed.begin() || it == processed.end())
+          missing("room \"" + room.waypoint + "\" has no observation before " + std::to_string(to) +
+                  " to compare with (give --from)");
+        from = *(it - 1);
+      }
+    }
+    auto check = [&](Id id) {
+      const auto o = store.observation(id, false);
+      if (!o) missing("unknown observation " + std::to_string(id));
+      if (o->room_id != room.id)
+        bad("observation " + std::to_string(id) + " is not in room \"" + room.waypoint + "\"");
+      return *o;
+    };
+    const auto o_from = check(from), o_to = check(to);
+    auto objects_of = [&](Id obs) {
+      storage::ObjectQuery q;
+      q.observation_id = obs;
+      q.limit = kMaxLimit;
+      return store.objects(q);
+    };
+    const auto before = objects_of(from), after = objects_of(to);
+    std::map<Id, const storage::ObjectRecord*> before_by_track;
+    for (const auto& o : before)
+      if (o.track_id != 0) before_by_track[o.track_id] = &o;
+    json moved = json::array(), added = json::array(), gone = json::array(),
+         unchanged = json::array();
+    std::set<Id> seen_tracks;
+    for (const auto& o : after) {
+      const auto it = o.track_id != 0 ? before_by_track.find(o.track_id) : before_by_track.end();
+      if (it == before_by_track.end()) {
+        added.push_back(object_json(o, room.waypoint));
+        continue;
+      }
+      seen_tracks.insert(o.track_id);
+      const double d = (o.centroid - it->second->centroid).norm();
+      json e = object_json(o, room.waypoint);
+      e["from_object_id"] = it->second->id;
+      e["from_centroid"] = vec3(it->second->centroid);
+      e["distance"] = d;
+      (d > kMovedDistance ? moved : unchanged).push_back(e);
+    }
+    for (const auto& o : before)
+      if (o.track_id == 0 || !seen_tracks.count(o.track_id))
+        gone.push_back(object_json(o, room.waypoint));
+    return {{"room", room.waypoint},
+            {"from",
+             {{"id", o_from.id}, {"stamp_ns", o_from.stamp_ns}, {"stamp", stamp(o_from.stamp_ns)}}},
+            {"to", {{"id", o_to.id}, {"stamp_ns", o_to.stamp_ns}, {"stamp", stamp(o_to.stamp_ns)}}},
+            {"moved_threshold", kMovedDistance},
+            {"moved", moved},
+            {"new", added},
+            {"gone", gone},
+            {"unchanged", unchanged}};
+  }
+
+  json anomalies(const Params& p) {
+    Id room_id = 0;
+    if (p.has("room")) room_id = resolve_room(store, p.required_text("room")).id;
+    const auto [since, until] = p.time_range();
+    const int limit = p.limit();
+    const auto rows = store.anomalies(room_id, since, until, limit + 1);
+    const RoomNames names(store);
+    json items = json::array();
+    for (std::size_t i = 0; i < rows.size() && static_cast<int>(i) < limit; ++i) {
+      const auto& a = rows[i];
+      json evidence = json::parse(a.evidence, nullptr, false);
+      if (evidence.is_discarded()) evidence = a.evidence;  // not JSON: keep the text
+      items.push_back({{"id", a.id},
+                       {"room", names(a.room_id)},
+                       {"observation_id", a.observation_id},
+                       {"object_id", a.object_id},
+                       {"track_id", a.track_id},
+                       {"kind", anomaly_kind_name(a.kind)},
+                       {"stamp_ns", a.stamp_ns},
+                       {"stamp", stamp(a.stamp_ns)},
+                       {"score", a.score},
+                       {"description", a.description},
+                       {"evidence", evidence}});
+    }
+    json out = {{"anomalies", items}, {"count", items.size()}};
+    out["next_since_ns"] = static_cast<int>(rows.size()) > limit
+                               ? json(rows[static_cast<std::size_t>(limit)].stamp_ns)
+                               : json(nullptr);
+    return out;
+  }
+
+  storage::Store& store;
+  const std::function<DaemonStatus()>& daemon;
+};
+
+}  // namespace
+
+const std::vector<std::string>& query_kinds() {
+  static const std::vector<std::string> kinds = {
+      "status",  "rooms",  "history", "metaroom",   "observations", "observation",
+      "objects", "object", "tracks",  "trajectory", "changes",      "anomalies"};
+  return kinds;
+}
+
+std::string class_name(storage::ObjectClass c) {
+  switch (c) {
+    case storage::ObjectClass::static_:
+      return "static";
+    case storage::ObjectClass::semi_dynamic:
+      return "semi_dynamic";
+    case storage::ObjectClass::dynamic:
+      return "dynamic";
+    case storage::ObjectClass::unknown:
+      return "unknown";
+  }
+  return "unknown";
+}
+
+bool parse_class(const std::string& text, storage::ObjectClass& out) {
+  if (text == "static")
+    out = storage::ObjectClass::static_;
+  else if (text == "semi_dynamic" || text == "semi-dynamic")
+    out = storage::ObjectClass::semi_dynamic;
+  else if (text == "dynamic")
+    out = storage::ObjectClass::dynamic;
+  else if (text == "unknown")
+    out = storage::ObjectClass::unknown;
+  else
+    return false;
+  return true;
+}
+
+std::string anomaly_kind_name(storage::AnomalyKind k) {
+  switch (k) {
+    case storage::AnomalyKind::static_moved:
+      return "static_moved";
+    case storage::AnomalyKind::unexpected_object:
+      return "unexpected_object";
+    case storage::AnomalyKind::other:
+      return "other";
+  }
+  return "other";
+}
+
+QueryEngine::QueryEngine(storage::Store& store, std::function<DaemonStatus()> daemon_status)
+    : store_(store), daemon_status_(std::move(daemon_status)) {}
+
+QueryResult QueryEngine::run(const std::string& kind, const std::string& params_json) {
+  json p = params_json.empty() ? json::object() : json::parse(params_json, nullptr, false);
+  if (p.is_discarded()) {
+    QueryResult r;
+    r.status = Status::bad_request;
+    r.error = "parameters are not valid JSON";
+    return r;
+  }
+  return run(kind, p);
+}
+
+QueryResult QueryEngine::run(const std::string& kind, const json& params) {
+  QueryResult r;
+  try {
+    r = Runner(store_, daemon_status_).run(kind, params);
+  } catch (const QueryError& e) {
+    r = {};
+    r.status = e.status;
+    r.error = e.what();
+  } catch (const std::exception& e) {
+    r = {};
+    r.status = Status::internal;
+    r.error = std::string("internal error: ") + e.what();
+  }
+  return r;
+}
+
+}  // namespace metaroom::query

@@ -1,0 +1,69 @@
+#pragma once
+// The query engine: answers the Query API's kinds (docs/dds.md, "Query API") from a store. One
+// engine serves both the daemon's DDS query service (daemon/query_service.hpp) and
+// `metaroomctl --db`, so the two give the same answers, byte for byte in --json.
+//
+// A query is a kind plus a JSON object of parameters; the answer is a status, an error text
+// naming what was wrong (unknown room "wp9", unknown object 17, bad parameter ...), a JSON
+// result, and for cloud kinds a payload (a storage cloud-codec blob, see storage/cloud_codec.hpp).
+// Listings are paged: `limit` (default 100, at most kMaxLimit) and `after_id` (or
+// `after_version` for history); a full page carries `next_after_id` to ask for the next one.
+//
+// Threading: an engine uses its Store from the calling thread only; one engine per thread.
+
+#include "storage/store.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace metaroom::query {
+
+/// QueryReply_.status values (proto/metaroom_msgs.idl).
+enum class Status : std::uint8_t { ok = 0, bad_request = 1, not_found = 2, internal = 3 };
+
+inline constexpr int kDefaultLimit = 100;  ///< rows per page when `limit` is not given
+inline constexpr int kMaxLimit = 10000;    ///< rows per page at most
+
+struct QueryResult {
+  Status status = Status::ok;
+  std::string error;                  ///< empty when ok
+  nlohmann::json results;             ///< object (or null on error)
+  std::vector<std::uint8_t> payload;  ///< cloud kinds: a cloud-codec blob
+};
+
+/// Daemon-side facts the store does not know (filled by the query service; absent in --db mode).
+struct DaemonStatus {
+  std::int64_t queue_depth = -1;       ///< sweeps waiting to be processed (-1: unknown)
+  std::int64_t last_processed_ns = 0;  ///< 0: none yet
+  double uptime_s = -1.0;              ///< [s], -1: unknown
+};
+
+/// Every kind the engine answers, in documentation order.
+const std::vector<std::string>& query_kinds();
+
+class QueryEngine {
+ public:
+  /// `store` must outlive the engine. `daemon_status` may be empty (--db mode).
+  explicit QueryEngine(storage::Store& store, std::function<DaemonStatus()> daemon_status = {});
+
+  /// Runs one query. Never throws: bad parameters, unknown ids and store errors come back as
+  /// a status with an error text.
+  QueryResult run(const std::string& kind, const std::string& params_json);
+  QueryResult run(const std::string& kind, const nlohmann::json& params);
+
+ private:
+  storage::Store& store_;
+  std::function<DaemonStatus()> daemon_status_;
+};
+
+/// Names used in JSON for the storage enums ("static", "semi_dynamic", "dynamic", "unknown").
+std::string class_name(storage::ObjectClass c);
+/// Parses a class name; false when unknown.
+bool parse_class(const std::string& text, storage::ObjectClass& out);
+std::string anomaly_kind_name(storage::AnomalyKind k);
+
+}  // namespace metaroom::query

@@ -1,0 +1,423 @@
+// metaroomctl driven as a user would: every subcommand against --db on a real SQLite store built
+// with the Store API (tests/query_fixture.hpp), the same subcommands over DDS against the query
+// service on a private domain, the errors with their exit codes, golden --json outputs, and the
+// pictures decoded back with stb_image.
+
+#include "daemon/query_service.hpp"
+#include "query_fixture.hpp"
+#include "storage/store.hpp"
+
+#define STB_IMAGE_IMPLEMENTATION
+#include <stb/stb_image.h>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using namespace metaroom;
+
+namespace {
+
+struct CtlRun {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+class Ctl : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ =
+        new fs::path(fs::temp_directory_path() / ("metaroomctl_test_" + std::to_string(getpid())));
+    fs::remove_all(*dir_);
+    fs::create_directories(*dir_);
+    qtest::build_query_fixture(db());
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*dir_);
+    delete dir_;
+  }
+  static std::string db() { return (*dir_ / "store.db").string(); }
+  static std::string file(const std::string& name) { return (*dir_ / name).string(); }
+
+  /// Runs metaroomctl with `args` (shell words), capturing stdout, stderr and the exit code.
+  static CtlRun ctl(const std::string& args) {
+    const std::string out = file("stdout"), err = file("stderr");
+    const std::string cmd = std::string(METAROOMCTL_PATH) + " " + args + " >" + out + " 2>" + err;
+    const int st = std::system(cmd.c_str());
+    CtlRun r;
+    r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    r.out = slurp(out);
+    r.err = slurp(err);
+    return r;
+  }
+  static CtlRun db_ctl(const std::string& args) { return ctl("--db " + db() + " " + args); }
+  static json db_json(const std::string& args) {
+    const CtlRun r = db_ctl("--json " + args);
+    EXPECT_EQ(r.code, 0) << args << ": " << r.err;
+    return json::parse(r.out);
+  }
+
+  static fs::path* dir_;
+};
+fs::path* Ctl::dir_ = nullptr;
+
+TEST_F(Ctl, ListingsOverDbMatchTheStore) {
+  auto store = storage::Store::open_read_only(db());
+  const auto kitchen = *store.room("kitchen");
+
+  const json rooms = db_json("rooms");
+  ASSERT_EQ(rooms["rooms"].size(), store.rooms().size());
+  EXPECT_EQ(rooms["rooms"][0]["waypoint"], "kitchen");
+  EXPECT_EQ(rooms["rooms"][0]["versions"], store.latest_version(kitchen.id)->version);
+
+  const json history = db_json("history kitchen");
+  const auto versions = store.history(kitchen.id);
+  ASSERT_EQ(history["versions"].size(), versions.size());
+  for (std::size_t i = 0; i < versions.size(); ++i) {
+    EXPECT_EQ(history["versions"][i]["points_added"], versions[i].points_added);
+    EXPECT_EQ(history["versions"][i]["points_removed"], versions[i].points_removed);
+    EXPECT_EQ(history["versions"][i]["points"], versions[i].point_count);
+  }
+
+  const json obs = db_json("observations kitchen");
+  EXPECT_EQ(obs["observations"].size(), store.observations(kitchen.id).size());
+  // --since / --until with ISO 8601: only the middle observation.
+  const json mid =
+      db_json("observations kitchen --since 2026-12-01T09:30:00Z --until 2026-12-01T10:30:00Z");
+  ASSERT_EQ(mid["observations"].size(), 1u);
+  EXPECT_EQ(mid["observations"][0]["stamp_ns"], qtest::kQueryT0 + 2 * qtest::kHour);
+
+  storage::ObjectQuery all;
+  all.room_id = kitchen.id;
+  const auto objects = store.objects(all);
+  const json objs = db_json("objects kitchen");
+  ASSERT_EQ(objs["objects"].size(), objects.size());
+  for (std::size_t i = 0; i < objects.size(); ++i) {
+    EXPECT_EQ(objs["objects"][i]["id"], objects[i].id);
+    EXPECT_NEAR(objs["objects"][i]["centroid"][0].get<double>(), objects[i].centroid.x(), 1e-9);
+  }
+  const json chairs = db_json("objects kitchen --class semi_dynamic --kind chair");
+  EXPECT_EQ(chairs["objects"].size(), 3u);
+  for (const auto& o : chairs["objects"]) EXPECT_EQ(o["kind"], "chair");
+  const json dyn = db_json("objects kitchen --class dynamic");
+  EXPECT_EQ(dyn["objects"].size(), 2u);
+  // Paging: two at a time walks every object once.
+  std::vector<std::int64_t> ids;
+  std::int64_t after = 0;
+  for (int guard = 0; guard < 10; ++guard) {
+    const json page = db_json("objects kitchen --limit 2 --after-id " + std::to_string(after));
+    for (const auto& o : page["objects"]) ids.push_back(o["id"]);
+    if (page["next_after_id"].is_null()) break;
+    after = page["next_after_id"];
+  }
+  ASSERT_EQ(ids.size(), objects.size());
+  for (std::size_t i = 0; i < ids.size(); ++i) EXPECT_EQ(ids[i], objects[i].id);
+
+  const auto tracks = store.tracks(kitchen.id);
+  const json tr = db_json("tracks kitchen");
+  ASSERT_EQ(tr["tracks"].size(), tracks.size());
+  const json traj = db_json("trajectory " + std::to_string(tracks.front().id));
+  const auto points = store.trajectory(tracks.front().id);
+  ASSERT_EQ(traj["points"].size(), points.size());
+  for (std::size_t i = 0; i < points.size(); ++i)
+    EXPECT_NEAR(traj["points"][i]["centroid"][1].get<double>(), points[i].centroid.y(), 1e-9);
+
+  const json anomalies = db_json("anomalies --room kitchen");
+  ASSERT_EQ(anomalies["anomalies"].size(), 1u);
+  EXPECT_EQ(anomalies["anomalies"][0]["kind"], "unexpected_object");
+  EXPECT_EQ(anomalies["anomalies"][0]["evidence"]["likelihood"], 0.1);
+
+  const json status = db_json("status");
+  const auto stats = store.stats();
+  EXPECT_EQ(status["objects"], stats.objects);
+  EXPECT_EQ(status["observations"], stats.observations);
+  EXPECT_TRUE(status["daemon"].is_null());
+}
+
+TEST_F(Ctl, ChangesReportMovedNewAndGoneObjects) {
+  // Observation 1 -> 2: the chair moved 0.54 m, the person is gone.
+  const json a = db_json("changes kitchen --from 1 --to 2");
+  ASSERT_EQ(a["moved"].size(), 1u);
+  EXPECT_EQ(a["moved"][0]["kind"], "chair");
+  EXPECT_NEAR(a["moved"][0]["distance"].get<double>(), std::hypot(0.5, 0.2), 1e-9);
+  ASSERT_EQ(a["gone"].size(), 1u);
+  EXPECT_EQ(a["gone"][0]["kind"], "person");
+  EXPECT_TRUE(a["new"].empty());
+  // Default: the last two observations (2 -> 3): the chair stayed, a box is new.
+  const json b = db_json("changes kitchen");
+  EXPECT_EQ(b["from"]["id"], 2);
+  EXPECT_EQ(b["to"]["id"], 3);
+  ASSERT_EQ(b["unchanged"].size(), 1u);
+  ASSERT_EQ(b["new"].size(), 1u);
+  EXPECT_EQ(b["new"][0]["kind"], "box");
+}
+
+TEST_F(Ctl, JsonOutputMatchesGoldenFiles) {
+  // Regenerate with METAROOM_UPDATE_GOLDEN=1 after an intended change, and review the diff.
+  const std::string golden_dir = std::string(METAROOM_SOURCE_DIR) + "/tests/golden/metaroomctl/";
+  const bool update = std::getenv("METAROOM_UPDATE_GOLDEN") != nullptr;
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"rooms", "rooms"},
+      {"history", "history kitchen"},
+      {"observations", "observations kitchen"},
+      {"objects", "objects kitchen --class semi_dynamic"},
+      {"tracks", "tracks kitchen"},
+      {"trajectory", "trajectory 1"},
+      {"changes", "changes kitchen --from 1 --to 2"},
+      {"anomalies", "anomalies"},
+  };
+  for (const auto& [name, args] : cases) {
+    CtlRun r = db_ctl("--json " + args);
+    ASSERT_EQ(r.code, 0) << args << ": " << r.err;
+    // Room timestamps are set from the fixture's constants, so the whole output is stable.
+    const std::string path = golden_dir + name + ".json";
+    if (update) {
+      std::ofstream(path) << r.out;
+      continue;
+    }
+    ASSERT_TRUE(fs::exists(path)) << path;
+    EXPECT_EQ(json::parse(r.out), json::parse(slurp(path))) << args;
+  }
+}
+
+TEST_F(Ctl, TablesHaveAHeaderAndOneLinePerRow) {
+  const CtlRun r = db_ctl("objects kitchen");
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::istringstream lines(r.out);
+  std::string header;
+  std::getline(lines, header);
+  EXPECT_EQ(header.rfind("ID", 0), 0u) << header;
+  EXPECT_NE(header.find("CLASS"), std::string::npos);
+  int rows = 0;
+  for (std::string l; std::getline(lines, l);) rows += l.empty() ? 0 : 1;
+  EXPECT_EQ(rows, 5);
+  const CtlRun none = db_ctl("tracks office");
+  ASSERT_EQ(none.code, 0);
+  EXPECT_EQ(none.out, "(none)\n");
+}
+
+TEST_F(Ctl, ErrorsNameWhatIsWrongAndHaveTheirExitCodes) {
+  struct Case {
+    std::string args;
+    int code;
+    std::string says;
+  };
+  const std::vector<Case> cases = {
+      {"--db " + db() + " history attic", 66, "unknown room \"attic\""},
+      {"--db " + db() + " trajectory 999", 66, "unknown track 999"},
+      {"--db " + db() + " export object 999 " + file("x.pcd"), 66, "unknown object 999"},
+      {"--db " + db() + " export observation 77 " + file("x.ply"), 66, "unknown observation 77"},
+      {"--db " + db() + " export metaroom kitchen --version 9 " + file("x.pcd"), 66,
+       "no version 9"},
+      {"--db " + db() + " export metaroom kitchen " + file("x.xyz"), 64, ".pcd or .ply"},
+      {"--db " + db() + " objects kitchen --class furniture", 65, "unknown class \"furniture\""},
+      {"--db " + db() + " objects kitchen --limit 0", 65, "limit"},
+      {"--db " + db() + " observations kitchen --since lastweek", 64, "lastweek"},
+      {"--db " + db() + " changes office", 66, "no observations"},
+      {"--db " + db() + " render office " + file("o.png"), 66, "no meta-room version"},
+      {"--db " + db() + " render kitchen " + file("o.jpg"), 64, ".png"},
+      {"--db " + db() + " label 999 pickup", 66, "unknown object 999"},
+      {"--db " + db() + " label 1 maybe", 64, "maybe"},
+      {"label 1 pickup", 64, "--db"},
+      {"--db " + file("missing.db") + " rooms", 66, "does not exist"},
+      {"--db " + db() + " frobnicate", 64, "subcommand"},
+      {"--domain 219 --timeout 0.3 rooms", 69, "no metaroomd"},
+  };
+  for (const auto& c : cases) {
+    const CtlRun r = ctl(c.args);
+    EXPECT_EQ(r.code, c.code) << c.args << "\n" << r.err;
+    EXPECT_NE(r.err.find(c.says), std::string::npos) << c.args << "\nstderr: " << r.err;
+  }
+  // A file that is not a metaroom store.
+  std::ofstream(file("junk.db")) << "not a database at all, not even close to one";
+  const CtlRun junk = ctl("--db " + file("junk.db") + " rooms");
+  EXPECT_NE(junk.code, 0);
+  EXPECT_FALSE(junk.err.empty());
+}
+
+TEST_F(Ctl, EverySubcommandHasHelp) {
+  for (const std::string sub :
+       {"status", "rooms", "history", "observations", "objects", "tracks", "trajectory", "changes",
+        "anomalies", "export", "export metaroom", "export observation", "export object", "label",
+        "publish", "render", "plot", "plot convergence"}) {
+    const CtlRun r = ctl(sub + " --help");
+    EXPECT_EQ(r.code, 0) << sub;
+    EXPECT_NE(r.out.find("Usage"), std::string::npos) << sub << ": " << r.out;
+  }
+}
+
+TEST_F(Ctl, ReadingNeverChangesTheDatabase) {
+  const std::string before = slurp(db());
+  for (const char* args :
+       {"rooms", "history kitchen", "objects kitchen", "status", "changes kitchen"})
+    ASSERT_EQ(db_ctl(args).code, 0) << args;
+  EXPECT_EQ(slurp(db()), before);
+  EXPECT_FALSE(fs::exists(db() + "-journal"));
+}
+
+TEST_F(Ctl, ExportWritesEveryPointAsPcdAndPly) {
+  auto store = storage::Store::open_read_only(db());
+  const auto kitchen = *store.room("kitchen");
+  const auto v1 = store.read_version(kitchen.id, 1);
+  ASSERT_EQ(db_ctl("export metaroom kitchen --version 1 " + file("v1.pcd")).code, 0);
+  const std::string pcd = slurp(file("v1.pcd"));
+  EXPECT_NE(pcd.find("POINTS " + std::to_string(v1.size()) + "\n"), std::string::npos);
+  const auto header_end = pcd.find("DATA binary\n") + 12;
+  EXPECT_EQ(pcd.size() - header_end, v1.size() * 16);
+  // The first point is the store's first point (both in the codec's order).
+  float xyz[3];
+  std::memcpy(xyz, pcd.data() + header_end, sizeof xyz);
+  EXPECT_FLOAT_EQ(xyz[0], v1.xyz[0].x());
+  EXPECT_FLOAT_EQ(xyz[2], v1.xyz[0].z());
+
+  // --at a time between versions 2 and 3 gives version 2.
+  const json at = db_json("export metaroom kitchen --at 2026-12-01T10:30:00Z " + file("at.ply"));
+  EXPECT_EQ(at["version"]["version"], 2);
+  const std::string ply = slurp(file("at.ply"));
+  const auto v2 = store.read_version(kitchen.id, 2);
+  EXPECT_NE(ply.find("element vertex " + std::to_string(v2.size()) + "\n"), std::string::npos);
+  EXPECT_EQ(ply.size() - (ply.find("end_header\n") + 11), v2.size() * 15);
+
+  const json obj = db_json("export object 1 " + file("o1.pcd"));
+  EXPECT_EQ(obj["points_written"], store.object(1)->cloud.size());
+  const json ob = db_json("export observation 2 " + file("obs2.ply"));
+  EXPECT_EQ(ob["points_written"], store.observation(2)->cloud.size());
+}
+
+TEST_F(Ctl, LabelIsTheOnlyWriteAndIsStored) {
+  // On a copy so that the other tests' store stays as built.
+  fs::copy_file(db(), file("label.db"), fs::copy_options::overwrite_existing);
+  const CtlRun r = ctl("--db " + file("label.db") + " --json label 2 pickup");
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto store = storage::Store::open_read_only(file("label.db"));
+  const auto labels = store.labels(2);
+  ASSERT_EQ(labels.size(), 1u);
+  EXPECT_EQ(labels[0].label, "pickup");
+  EXPECT_EQ(labels[0].source, "metaroomctl");
+  EXPECT_EQ(json::parse(r.out)["label_id"], labels[0].id);
+}
+
+TEST_F(Ctl, RenderShowsObjectsInTheirClassColours) {
+  const json info = db_json("render kitchen " + file("kitchen.png"));
+  int w = 0, h = 0, n = 0;
+  unsigned char* px = stbi_load(file("kitchen.png").c_str(), &w, &h, &n, 3);
+  ASSERT_NE(px, nullptr) << stbi_failure_reason();
+  EXPECT_EQ(w, info["width"].get<int>());
+  EXPECT_EQ(h, info["height"].get<int>());
+  auto pixel = [&](double x, double y) {
+    const double u = info["map_left"].get<double>() +
+                     (x - info["x_min"].get<double>()) / info["resolution"].get<double>();
+    const double v = info["map_top"].get<double>() +
+                     (info["y_max"].get<double>() - y) / info["resolution"].get<double>();
+    const auto i =
+        (static_cast<std::size_t>(v) * static_cast<std::size_t>(w) + static_cast<std::size_t>(u)) *
+        3;
+    return std::array<int, 3>{px[i], px[i + 1], px[i + 2]};
+  };
+  // Version 3's observation has the chair (semi-dynamic: orange) and the box (dynamic: red).
+  EXPECT_EQ(info["observation_id"], 3);
+  EXPECT_EQ((pixel(1.5, 1.2)), (std::array<int, 3>{255, 150, 0}));
+  EXPECT_EQ((pixel(3.2, 0.6)), (std::array<int, 3>{230, 30, 30}));
+  // The floor is height-shaded (not the white background, not an object colour), and the table
+  // top (0.75 m) is lighter than the floor.
+  const auto floor = pixel(0.6, 2.6), table = pixel(2.5, 2.25);
+  EXPECT_LT(floor[0], 250);
+  EXPECT_GT(table[0] + table[1] + table[2], floor[0] + floor[1] + floor[2]);
+  stbi_image_free(px);
+
+  // An older version with the objects of observation 1: the person is red at (3.0, 1.0).
+  const json old = db_json("render kitchen --version 1 " + file("v1.png"));
+  px = stbi_load(file("v1.png").c_str(), &w, &h, &n, 3);
+  ASSERT_NE(px, nullptr);
+  const auto i = (static_cast<std::size_t>(old["map_top"].get<double>() +
+                                           (old["y_max"].get<double>() - 1.0) /
+                                               old["resolution"].get<double>()) *
+                      w +
+                  static_cast<std::size_t>(old["map_left"].get<double>() +
+                                           (3.0 - old["x_min"].get<double>()) /
+                                               old["resolution"].get<double>())) *
+                 3;
+  EXPECT_EQ(px[i], 230);
+  EXPECT_EQ(px[i + 1], 30);
+  stbi_image_free(px);
+}
+
+TEST_F(Ctl, ConvergencePlotIsWrittenAsPngAndSvg) {
+  ASSERT_EQ(db_ctl("plot convergence kitchen " + file("conv.png")).code, 0);
+  int w = 0, h = 0, n = 0;
+  unsigned char* px = stbi_load(file("conv.png").c_str(), &w, &h, &n, 3);
+  ASSERT_NE(px, nullptr);
+  EXPECT_EQ(w, 900);
+  EXPECT_EQ(h, 480);
+  int green = 0, red = 0;
+  for (int k = 0; k < w * h; ++k) {
+    const unsigned char* p = px + 3 * k;
+    green += p[0] == 46 && p[1] == 160 && p[2] == 67;
+    red += p[0] == 214 && p[1] == 39 && p[2] == 40;
+  }
+  stbi_image_free(px);
+  EXPECT_GT(green, 100);  // versions added points
+  EXPECT_GT(red, 100);    // version 3 removed some
+  ASSERT_EQ(db_ctl("plot convergence kitchen " + file("conv.svg")).code, 0);
+  const std::string svg = slurp(file("conv.svg"));
+  EXPECT_EQ(svg.rfind("<?xml", 0), 0u);
+  EXPECT_NE(svg.find("</svg>"), std::string::npos);
+  EXPECT_NE(svg.find("fill=\"#2ea043\""), std::string::npos);
+}
+
+TEST_F(Ctl, DdsAnswersEqualDbAnswers) {
+  constexpr int kDomain = 211;
+  dds::Domain domain(kDomain, "");
+  daemon::QueryService service(domain, storage::Store::open_read_only(db()), [] {
+    return query::DaemonStatus{3, qtest::kQueryT0, 12.5};
+  });
+  service.start();
+  const std::string dds = "--domain " + std::to_string(kDomain) + " --timeout 10 --json ";
+  for (const char* args : {"rooms", "history kitchen", "observations kitchen", "objects kitchen",
+                           "tracks kitchen", "trajectory 1", "changes kitchen", "anomalies"}) {
+    const CtlRun over_dds = ctl(dds + args);
+    ASSERT_EQ(over_dds.code, 0) << args << ": " << over_dds.err;
+    EXPECT_EQ(json::parse(over_dds.out), db_json(args)) << args;
+  }
+  const CtlRun st = ctl(dds + "status");
+  ASSERT_EQ(st.code, 0) << st.err;
+  EXPECT_EQ(json::parse(st.out)["daemon"]["queue_depth"], 3);
+  // Clouds travel in chunks and arrive whole.
+  ASSERT_EQ(ctl(dds + "export metaroom kitchen " + file("dds.pcd")).code, 0);
+  ASSERT_EQ(db_ctl("export metaroom kitchen " + file("db.pcd")).code, 0);
+  EXPECT_EQ(slurp(file("dds.pcd")), slurp(file("db.pcd")));
+  ASSERT_EQ(ctl(dds + "render kitchen " + file("dds.png")).code, 0);
+  ASSERT_EQ(db_ctl("render kitchen " + file("db.png")).code, 0);
+  EXPECT_EQ(slurp(file("dds.png")), slurp(file("db.png")));
+  // Errors come back over DDS with the same codes and texts.
+  const CtlRun bad = ctl(dds + "history attic");
+  EXPECT_EQ(bad.code, 66);
+  EXPECT_NE(bad.err.find("unknown room \"attic\""), std::string::npos) << bad.err;
+  const CtlRun bad_class = ctl(dds + "objects kitchen --class furniture");
+  EXPECT_EQ(bad_class.code, 65);
+  service.stop();
+  EXPECT_GE(service.served(), 10u);
+}
+
+}  // namespace

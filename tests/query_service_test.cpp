@@ -1,0 +1,228 @@
+// The DDS query service over real DDS on a private domain (loopback config): every kind answers
+// as the engine does, bad requests get error replies, clouds come whole in chunks, paging and
+// the result-size limit hold, replies reach only the client that asked.
+
+#include "daemon/query_service.hpp"
+#include "client/query_client.hpp"
+#include "query_fixture.hpp"
+#include "storage/cloud_codec.hpp"
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <filesystem>
+#include <thread>
+
+namespace fs = std::filesystem;
+using namespace metaroom;
+using nlohmann::json;
+using std::chrono::milliseconds;
+
+namespace {
+
+constexpr milliseconds kTimeout{10000};
+
+/// served() counts after the last reply sample is written, so it may trail the client by a hair.
+std::uint64_t served_soon(const daemon::QueryService& s, std::uint64_t want) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+  while (s.served() < want && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(milliseconds(1));
+  return s.served();
+}
+
+/// Points sorted, so that clouds in different (but each deterministic) orders compare.
+std::vector<std::array<float, 3>> sorted_points(const PointCloud& c) {
+  std::vector<std::array<float, 3>> v;
+  for (const auto& p : c.xyz) v.push_back({p.x(), p.y(), p.z()});
+  std::sort(v.begin(), v.end());
+  return v;
+}
+
+class QueryServiceTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    path_ = new std::string(
+        (fs::temp_directory_path() / ("query_service_test_" + std::to_string(getpid()) + ".db"))
+            .string());
+    fs::remove(*path_);
+    qtest::build_query_fixture(*path_);
+  }
+  static void TearDownTestSuite() {
+    fs::remove(*path_);
+    fs::remove(*path_ + "-wal");
+    fs::remove(*path_ + "-shm");
+    delete path_;
+  }
+  static std::string* path_;
+  dds::Domain domain{212, ""};
+};
+std::string* QueryServiceTest::path_ = nullptr;
+
+TEST_F(QueryServiceTest, EveryKindAnswersAsTheEngineDoes) {
+  daemon::QueryService service(domain, storage::Store::open_read_only(*path_));
+  service.start();
+  client::QueryClient client(domain);
+  ASSERT_TRUE(client.wait_for_service(kTimeout));
+  auto local_store = storage::Store::open_read_only(*path_);
+  query::QueryEngine local(local_store);
+  const std::vector<std::pair<std::string, json>> queries = {
+      {"status", json::object()},
+      {"rooms", json::object()},
+      {"history", {{"room", "kitchen"}}},
+      {"metaroom", {{"room", "kitchen"}, {"version", 2}}},
+      {"metaroom", {{"room", "kitchen"}, {"at_ns", qtest::kQueryT0 + 3 * qtest::kHour}}},
+      {"observations", {{"room", "kitchen"}}},
+      {"observation", {{"id", 1}, {"cloud", true}}},
+      {"objects", {{"room", "kitchen"}, {"class", "dynamic"}}},
+      {"object", {{"id", 2}, {"cloud", true}}},
+      {"tracks", {{"room", "kitchen"}}},
+      {"trajectory", {{"track", 1}}},
+      {"changes", {{"room", "kitchen"}}},
+      {"anomalies", json::object()},
+  };
+  ASSERT_EQ(query::query_kinds().size(), 12u);  // every kind is in the list above
+  for (const auto& [kind, params] : queries) {
+    const auto remote = client.query(kind, params, kTimeout);
+    const auto expected = local.run(kind, params);
+    ASSERT_EQ(remote.status, query::Status::ok) << kind << ": " << remote.error;
+    if (kind == "status") {  // the store file may differ by the WAL's size between the two reads
+      EXPECT_EQ(remote.results["objects"], expected.results["objects"]);
+      continue;
+    }
+    EXPECT_EQ(remote.results, expected.results) << kind;
+    EXPECT_EQ(remote.payload, expected.payload) << kind;
+  }
+}
+
+TEST_F(QueryServiceTest, BadRequestsGetErrorRepliesNamingTheProblem) {
+  daemon::QueryService service(domain, storage::Store::open_read_only(*path_));
+  service.start();
+  client::QueryClient client(domain);
+  struct Case {
+    std::string kind, params;
+    query::Status status;
+    std::string says;
+  };
+  const std::vector<Case> cases = {
+      {"rooms", "{not json", query::Status::bad_request, "not valid JSON"},
+      {"rooms", "[1,2]", query::Status::bad_request, "JSON object"},
+      {"teleport", "{}", query::Status::bad_request, "unknown query kind \"teleport\""},
+      {"", "{}", query::Status::bad_request, "unknown query kind \"\""},
+      {"history", "{}", query::Status::bad_request, "missing parameter \"room\""},
+      {"history", R"({"room":"attic"})", query::Status::not_found, "unknown room \"attic\""},
+      {"history", R"({"room":7})", query::Status::bad_request, "must be a string"},
+      {"objects", R"({"room":"kitchen","colour":"red"})", query::Status::bad_request,
+       "unknown parameter \"colour\""},
+      {"objects", R"({"limit":100000})", query::Status::bad_request, "limit"},
+      {"objects", R"({"since_ns":5,"until_ns":3})", query::Status::bad_request, "until_ns"},
+      {"trajectory", R"({"track":424242})", query::Status::not_found, "unknown track 424242"},
+      {"trajectory", R"({"track":-1})", query::Status::bad_request, "positive id"},
+      {"object", R"({"id":99})", query::Status::not_found, "unknown object 99"},
+      {"metaroom", R"({"room":"kitchen","version":8})", query::Status::not_found, "no version 8"},
+      {"metaroom", R"({"room":"office"})", query::Status::not_found, "no meta-room version"},
+      {"changes", R"({"room":"kitchen","from":1,"to":77})", query::Status::not_found,
+       "unknown observation 77"},
+  };
+  for (const auto& c : cases) {
+    const auto r = client.query_raw(c.kind, c.params, kTimeout);
+    EXPECT_EQ(r.status, c.status) << c.kind << " " << c.params << ": " << r.error;
+    EXPECT_NE(r.error.find(c.says), std::string::npos)
+        << c.kind << " " << c.params << ": " << r.error;
+  }
+  // The service is still answering after all of that.
+  EXPECT_EQ(client.query("rooms", json::object(), kTimeout).status, query::Status::ok);
+  EXPECT_EQ(served_soon(service, cases.size() + 1), cases.size() + 1);
+}
+
+TEST_F(QueryServiceTest, LargeCloudsArriveWholeInChunks) {
+  daemon::QueryServiceOptions options;
+  options.chunk_bytes = 1000;
+  daemon::QueryService service(domain, storage::Store::open_read_only(*path_), {}, options);
+  service.start();
+  client::QueryClient client(domain);
+  const auto r = client.query("metaroom", {{"room", "kitchen"}, {"version", 3}}, kTimeout);
+  ASSERT_EQ(r.status, query::Status::ok) << r.error;
+  EXPECT_GT(r.payload.size(), 3000u);  // really more than three chunks
+  auto store = storage::Store::open_read_only(*path_);
+  const auto expected = store.read_version(store.room("kitchen")->id, 3);
+  const auto got = storage::decode_cloud(r.payload);
+  ASSERT_EQ(got.size(), expected.size());
+  const auto a = sorted_points(got), b = sorted_points(expected);
+  for (std::size_t i = 0; i < a.size(); ++i)
+    for (std::size_t k = 0; k < 3; ++k) ASSERT_NEAR(a[i][k], b[i][k], 1e-5) << i;
+}
+
+TEST_F(QueryServiceTest, PagingWalksEveryObjectOnce) {
+  daemon::QueryService service(domain, storage::Store::open_read_only(*path_));
+  service.start();
+  client::QueryClient client(domain);
+  std::vector<std::int64_t> ids;
+  json p = {{"room", "kitchen"}, {"limit", 2}};
+  for (int guard = 0; guard < 10; ++guard) {
+    const auto r = client.query("objects", p, kTimeout);
+    ASSERT_EQ(r.status, query::Status::ok);
+    EXPECT_LE(r.results["objects"].size(), 2u);
+    for (const auto& o : r.results["objects"]) ids.push_back(o["id"]);
+    if (r.results["next_after_id"].is_null()) break;
+    p["after_id"] = r.results["next_after_id"];
+  }
+  EXPECT_EQ(ids, (std::vector<std::int64_t>{1, 2, 3, 4, 5}));
+}
+
+TEST_F(QueryServiceTest, OversizedResultsAreRefusedWithAHint) {
+  daemon::QueryServiceOptions options;
+  options.max_results_bytes = 200;
+  daemon::QueryService service(domain, storage::Store::open_read_only(*path_), {}, options);
+  service.start();
+  client::QueryClient client(domain);
+  const auto r = client.query("objects", {{"room", "kitchen"}}, kTimeout);
+  EXPECT_EQ(r.status, query::Status::bad_request);
+  EXPECT_NE(r.error.find("smaller page"), std::string::npos) << r.error;
+}
+
+TEST_F(QueryServiceTest, RepliesReachOnlyTheClientThatAsked) {
+  daemon::QueryService service(domain, storage::Store::open_read_only(*path_));
+  service.start();
+  client::QueryClient a(domain, "client-a"), b(domain, "client-b");
+  // Both ask at once, many times, for different things; each gets its own answers.
+  std::thread ta([&] {
+    for (int i = 0; i < 20; ++i) {
+      const auto r = a.query("trajectory", {{"track", 1}}, kTimeout);
+      ASSERT_EQ(r.results["track"]["id"], 1);
+    }
+  });
+  for (int i = 0; i < 20; ++i) {
+    const auto r = b.query("history", {{"room", "kitchen"}}, kTimeout);
+    ASSERT_EQ(r.results["room"], "kitchen");
+  }
+  ta.join();
+  EXPECT_EQ(served_soon(service, 40), 40u);
+}
+
+TEST_F(QueryServiceTest, NoServiceMeansUnavailableNotAHang) {
+  client::QueryClient client(domain);
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_THROW(client.query("rooms", json::object(), milliseconds(300)),
+               client::BackendUnavailable);
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(3));
+}
+
+TEST_F(QueryServiceTest, DaemonStatusIsReported) {
+  daemon::QueryService service(domain, storage::Store::open_read_only(*path_), [] {
+    return query::DaemonStatus{7, qtest::kQueryT0, 42.0};
+  });
+  service.start();
+  client::QueryClient client(domain);
+  const auto r = client.query("status", json::object(), kTimeout);
+  ASSERT_EQ(r.status, query::Status::ok);
+  EXPECT_EQ(r.results["daemon"]["queue_depth"], 7);
+  EXPECT_EQ(r.results["daemon"]["uptime_s"], 42.0);
+  EXPECT_EQ(r.results["daemon"]["last_processed"], "2026-12-01T08:00:00.000Z");
+  service.stop();
+  service.stop();  // idempotent
+}
+
+}  // namespace
