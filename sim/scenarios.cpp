@@ -900,7 +900,7 @@ GenerateResult generate_before_after(const GenerateOptions& opt) {
     }
     SceneObject chair = make_chair(rng);
     if (place_on_floor(chair, fp, rng, nullptr, 0.0)) add(chair, true);
-    // Introduced between the scans, 0.9-3 m from the waypoint so the sweep sees them.
+    // Introduced between the scans, 0.9-2.6 m from the waypoint so the sweep sees them.
     const int n_new = rng.integer(9, 12);
     const Eigen::Vector2d c = plan.geom.centre();
     int placed = 0;
@@ -937,10 +937,36 @@ GenerateResult generate_before_after(const GenerateOptions& opt) {
           o = make_bin(rng);
           break;
       }
-      for (int t = 0; t < 60; ++t) {
+      for (int t = 0; t < 100; ++t) {
         const Eigen::Vector2d at = c;
-        if (!place_on_floor(o, fp, rng, &at, 3.0, 1)) continue;
-        if ((o.T_map_object.translation().head<2>() - c).norm() < 0.9) {
+        if (!place_on_floor(o, fp, rng, &at, 2.6, 1)) continue;
+        // Near enough to be seen well, and in line of sight of the pan-tilt unit: the ray to
+        // its box centre and near its top meets it first, and it hides no earlier arrival.
+        bool ok = (o.T_map_object.translation().head<2>() - c).norm() >= 0.9;
+        if (ok) {
+          o.id = next_id;
+          std::vector<SceneObject> scene = plan.fixed;
+          for (const Entry& e : plan.entries) scene.push_back(e.obj);
+          scene.push_back(o);
+          const RayCaster caster(scene);
+          const Eigen::Vector3f eye(static_cast<float>(c.x()), static_cast<float>(c.y()),
+                                    static_cast<float>(opt.sensor.mount_height));
+          auto seen = [&](const SceneObject& x) {
+            Eigen::Vector3d bc, bs;
+            x.local_box(bc, bs);
+            for (const Eigen::Vector3d& q :
+                 {bc, Eigen::Vector3d(bc + Eigen::Vector3d(0, 0, 0.4 * bs.z()))}) {
+              const Eigen::Vector3f target = (x.T_map_object * q).cast<float>();
+              if (caster.cast(eye, target - eye, 1.5f).label != x.id) return false;
+            }
+            return true;
+          };
+          ok = seen(o);
+          for (const Entry& e : plan.entries) {
+            if (ok && !e.states[0].present) ok = seen(e.obj);  // the earlier arrivals
+          }
+        }
+        if (!ok) {
           fp.occupied.pop_back();
           continue;
         }

@@ -515,8 +515,8 @@ TEST(Generate, BeforeAfterHasTenPairsAndOverAHundredIntroducedObjects) {
   opt.scenario = "before-after";
   opt.seed = 2;
   opt.out = fresh_dir("before_after");
-  opt.sensor.width = 32;
-  opt.sensor.height = 24;
+  opt.sensor.width = 80;
+  opt.sensor.height = 60;
   generate(opt);
   const nlohmann::json scenario = read_json(opt.out / "scenario.json");
   ASSERT_GE(scenario["pairs"].size(), 10u);
@@ -524,6 +524,11 @@ TEST(Generate, BeforeAfterHasTenPairsAndOverAHundredIntroducedObjects) {
   for (const auto& p : scenario["pairs"]) {
     const GroundTruth before = read_ground_truth(opt.out / p["before"].get<std::string>());
     const GroundTruth after = read_ground_truth(opt.out / p["after"].get<std::string>());
+    // Every introduced object was placed in line of sight: the after sweep has points on it.
+    std::map<std::uint32_t, int> points;
+    for (const Frame& f : read_sweep_dir(opt.out / p["after"].get<std::string>()).frames) {
+      for (std::uint32_t l : f.cloud_camera.label) ++points[l];
+    }
     for (const GtObject& a : after.objects) {
       const GtObject* b = before.find(a.id);
       ASSERT_NE(b, nullptr);
@@ -531,6 +536,7 @@ TEST(Generate, BeforeAfterHasTenPairsAndOverAHundredIntroducedObjects) {
         ++introduced;
         pickable += a.pickable ? 1 : 0;
         EXPECT_TRUE(a.present && a.appeared && !b->present);
+        EXPECT_GT(points[a.id], 0) << a.kind << " " << a.id;
       } else {
         EXPECT_EQ(a.present, b->present);
         EXPECT_TRUE(a.T_map_object.isApprox(b->T_map_object));

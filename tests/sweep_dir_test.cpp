@@ -229,6 +229,23 @@ TEST(SweepDir, ReadsARealKinectFrameAsASweep) {
   EXPECT_FALSE(s.frames[0].cloud_camera.has_label());
 }
 
+TEST(SweepDir, ReadsARealRgbaFrame) {
+  const fs::path real = fs::path(METAROOM_REAL_DATA_DIR) / "five_people.pcd";
+  if (!fs::exists(real)) GTEST_SKIP() << "no real data at " << real;
+  const metaroom::PcdCloud p = metaroom::read_pcd(real);
+  EXPECT_EQ(p.width, 640);
+  EXPECT_EQ(p.height, 480);
+  ASSERT_TRUE(p.cloud.has_rgb());
+  std::size_t finite = 0, coloured = 0;
+  for (std::size_t i = 0; i < p.cloud.size(); ++i) {
+    if (!p.cloud.xyz[i].allFinite()) continue;
+    ++finite;
+    coloured += p.cloud.rgb[i] != 0 ? 1 : 0;
+  }
+  EXPECT_EQ(finite, 239075u);  // the README's count
+  EXPECT_GT(coloured, finite / 2);
+}
+
 TEST(SweepDir, MissingDirectoryOrSweepJsonIsAClearError) {
   try {
     metaroom::read_sweep_dir("/nonexistent/metaroom/sweep");
