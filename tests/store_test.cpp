@@ -8,11 +8,13 @@
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
+#include <atomic>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <limits>
 #include <random>
+#include <thread>
 
 namespace {
 
@@ -664,6 +666,37 @@ TEST_F(TempDb, ReadersDoNotBlockTheWriterAndCannotWrite) {
     EXPECT_EQ(e.primary_code(), SQLITE_READONLY);
     EXPECT_NE(e.operation().find("INSERT"), std::string::npos);
   }
+}
+
+TEST_F(TempDb, AReaderThreadReadingNonStopNeverStallsTheWriter) {
+  StoreOptions no_wait;
+  no_wait.busy_timeout_ms = 0;  // the writer throws SQLITE_BUSY instead of waiting for a lock
+  Store w = Store::open(path(), no_wait);
+  const Id room = w.ensure_room("wp1", "", kT0);
+  w.commit_observation(simple_commit(room, kT0, random_cloud(3000, 1)));
+  std::atomic<bool> stop{false};
+  std::atomic<int> reads{0};
+  std::atomic<bool> went_back{false};
+  std::thread reader([&] {
+    Store r = Store::open_read_only(path(), 0);  // busy_timeout 0: any lock wait would throw
+    int last = 0;
+    while (!stop) {
+      const int v = r.latest_version(room)->version;
+      if (v < last) went_back = true;
+      last = v;
+      if (r.read_version(room, v).empty()) went_back = true;
+      ++reads;
+    }
+  });
+  for (int i = 1; i <= 10; ++i) {
+    const auto res = w.commit_observation(
+        simple_commit(room, kT0 + i, random_cloud(3000, static_cast<std::uint32_t>(i + 1))));
+    EXPECT_EQ(res.version, i + 1);
+  }
+  stop = true;
+  reader.join();
+  EXPECT_FALSE(went_back);
+  EXPECT_GT(reads.load(), 0);
 }
 
 TEST_F(TempDb, RetentionPrunesOldFramesThinsOldCloudsAndKeepsVersions) {
