@@ -18,3 +18,4 @@ metaroom_bench(storage_bench SOURCES storage_bench.cpp LIBS metaroom_storage)
 metaroom_bench(sim_bench SOURCES sim_bench.cpp LIBS metaroom_sim)
 # Engineer B (issue 4, stage 3): NDT vs GICP vs point-to-plane ICP on simulator sweeps and real scans.
 metaroom_bench(registration_bench SOURCES registration_bench.cpp LIBS metaroom_core metaroom_sim)
+metaroom_bench(corridor_experiment SOURCES corridor_experiment.cpp LIBS metaroom_core metaroom_sim)

@@ -8,6 +8,10 @@ add_library(metaroom_core
   registration.cpp
   room_bounds.cpp
   voxel_grid.cpp
+  semantic_classes.cpp
+  detection_points.cpp
+  semi_dynamic.cpp
+  sequential_registration.cpp
   sorted_grid.cpp
   difference.cpp
   clustering.cpp

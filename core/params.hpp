@@ -179,6 +179,46 @@ struct AnomalyParams {
   double min_place_probability = 0.05;  ///< (b) smoothed p(place | object, room) below this [0,1]
 };
 
+/// Semi-dynamic paper (seeds/001) II-B: detector class -> category. Comma-separated class
+/// names, compared case-insensitively; a class in none of the lists is ignored.
+struct SemanticClassParams {
+  std::string static_classes = "door";                ///< never move: registration and map
+  std::string semi_dynamic_classes = "box,chair,cart";  ///< registration only, never the map
+  std::string dynamic_classes = "person";             ///< removed from registration and map
+};
+
+/// Semi-dynamic paper II-D: an object's points from its 2D box in an organized frame.
+struct DetectionPointsParams {
+  double min_score = 0.3;            ///< detections with a lower score are ignored [0,1]
+  double voxel_leaf = 0.03;          ///< downsampling before clustering [m]
+  double cluster_tolerance = 0.06;   ///< Euclidean clustering distance [m]
+  int min_cluster_points = 5;        ///< smaller clusters (downsampled) are noise [count]
+  double central_fraction = 0.5;     ///< the box's central region the object must reach (share of width/height) [0,1]
+  double floor_margin = 0.03;        ///< points this close above the frame's floor are not the object [m]; 0 disables
+};
+
+/// Semi-dynamic paper II-E: the lambda rule.
+struct SemiDynamicParams {
+  double lambda = 1.0;  ///< a semi-dynamic centroid this close to a dynamic one is dynamic [m]
+};
+
+/// Semi-dynamic paper III-A: sequential ICP from the wheel-odometry prior.
+struct SequentialRegistrationParams {
+  std::string selection = "semi_dynamic";  ///< "all", "remove_dynamic" or "semi_dynamic"
+  std::string method = "icp_plane";        ///< "icp_plane" (point-to-plane) or "icp" (point-to-point, as the paper)
+  int local_map_frames = 1;            ///< target: this many previous frames (1: frame to frame) [count]
+  double voxel_leaf = 0.05;            ///< source and target downsampling [m]
+  double max_range = 8.0;              ///< farther returns are not registered [m]
+  double max_correspondence = 0.3;     ///< ICP correspondence distance, coarse stage [m]
+  double fine_correspondence = 0.08;   ///< ICP correspondence distance, fine stage and fitness [m]
+  int max_iterations = 100;            ///< ICP iterations per stage at most [count]
+  double epsilon = 1e-6;               ///< transformation epsilon for convergence [m]
+  double max_fitness = 0.01;           ///< mean squared residual (fine stage) above which ICP failed [m^2]
+  double max_correction_translation = 0.3;  ///< a larger correction of the odometry: fall back [m]
+  double max_correction_rotation = 0.1745;  ///< a larger correction of the odometry: fall back [rad]
+  double map_voxel = 0.02;             ///< voxel leaf of the map built from the registered frames [m]
+};
+
 /// Every core stage's parameters together, as the pipeline takes them.
 struct CoreParams {
   ObservationParams observation;
@@ -189,6 +229,10 @@ struct CoreParams {
   OcclusionParams occlusion;
   SlidingWindowParams sliding_window;
   DynamicClusterParams dynamic_clusters;
+  SemanticClassParams semantic_classes;
+  DetectionPointsParams detection_points;
+  SemiDynamicParams semi_dynamic;
+  SequentialRegistrationParams sequential_registration;
   ReidParams reid;
   ObjectClassParams object_class;
   PickupParams pickup;

@@ -1,5 +1,7 @@
 #include "daemon/config.hpp"
 
+#include "core/semantic_classes.hpp"
+
 #include <toml++/toml.h>
 
 #include <cmath>
@@ -315,6 +317,39 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("max_planar_fraction", p.max_planar_fraction, 0.0, 1.0);
     b.real("plane_distance", p.plane_distance, 1e-4, 1.0);
   });
+  // Semi-dynamic paper (seeds/001): classes, object points, the lambda rule, sequential ICP.
+  b.section("semantic_classes", [&] {
+    auto& p = core.semantic_classes;
+    b.text("static_classes", p.static_classes);
+    b.text("semi_dynamic_classes", p.semi_dynamic_classes);
+    b.text("dynamic_classes", p.dynamic_classes);
+  });
+  b.section("detection_points", [&] {
+    auto& p = core.detection_points;
+    b.real("min_score", p.min_score, 0.0, 1.0);
+    b.real("voxel_leaf", p.voxel_leaf, 0.001, 1.0);
+    b.real("cluster_tolerance", p.cluster_tolerance, 0.001, 2.0);
+    b.integer("min_cluster_points", p.min_cluster_points, 1, 10000000);
+    b.real("central_fraction", p.central_fraction, 0.01, 1.0);
+    b.real("floor_margin", p.floor_margin, 0.0, 1.0);
+  });
+  b.section("semi_dynamic", [&] { b.real("lambda", core.semi_dynamic.lambda, 0.0, 100.0); });
+  b.section("sequential_registration", [&] {
+    auto& p = core.sequential_registration;
+    b.choice("selection", p.selection, {"all", "remove_dynamic", "semi_dynamic"});
+    b.choice("method", p.method, {"icp", "icp_plane"});
+    b.integer("local_map_frames", p.local_map_frames, 1, 1000);
+    b.real("voxel_leaf", p.voxel_leaf, 0.001, 1.0);
+    b.real("max_range", p.max_range, 0.1, 1000.0);
+    b.real("max_correspondence", p.max_correspondence, 0.001, 10.0);
+    b.real("fine_correspondence", p.fine_correspondence, 0.001, 10.0);
+    b.integer("max_iterations", p.max_iterations, 1, 10000);
+    b.real("epsilon", p.epsilon, 0.0, 1.0);
+    b.real("max_fitness", p.max_fitness, 0.0, kHuge);
+    b.real("max_correction_translation", p.max_correction_translation, 0.0, 100.0);
+    b.real("max_correction_rotation", p.max_correction_rotation, 0.0, 3.1416);
+    b.real("map_voxel", p.map_voxel, 0.001, 1.0);
+  });
   b.finish();
 }
 
@@ -335,6 +370,11 @@ void check_relations(const DaemonConfig& c, std::string_view source) {
   if (k.min_points > k.max_points) {
     throw ConfigError("clustering.min_points", 0,
                       std::string(source) + ": clustering.min_points must not exceed max_points");
+  }
+  const auto classes = SemanticClasses::from_params(c.core.semantic_classes);
+  if (!classes.ok()) {
+    throw ConfigError("semantic_classes", 0,
+                      std::string(source) + ": semantic_classes: " + classes.error);
   }
 }
 

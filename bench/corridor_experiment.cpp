@@ -1,0 +1,268 @@
+// The semi-dynamic paper's Table I (seeds/001, section III) on the simulator's `corridor`
+// scenario: robot pose error per frame for (a) ICP only, (b) person removal only, (c) the
+// semi-dynamic method, over many seeds; and what each does to the map (points of people and
+// carried boxes left in it, static points wrongly dropped). Plain harness: prints a table.
+//
+//   corridor_experiment [--seeds N] [--first-seed S] [--resolution WxH] [--method icp|icp_plane]
+//                       [--local-map N] [--max-fitness F] [--work DIR]
+//
+// Each seed's sequence is generated with sim::generate (deterministic), read back through the
+// sweep directory reader (as the daemon's batch mode would), and registered in all three modes
+// with the same parameters; the frames' odometry and the camera extrinsic give the prior.
+
+#include "core/semi_dynamic.hpp"
+#include "core/sequential_registration.hpp"
+#include "sim/scenarios.hpp"
+#include "sim/sweep_dir.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+namespace {
+
+using namespace metaroom;
+namespace fs = std::filesystem;
+
+struct Args {
+  int seeds = 20;
+  std::uint64_t first_seed = 1;
+  int width = 640;
+  int height = 480;
+  std::string method = "icp";
+  int local_map = 1;
+  double max_fitness = -1.0;  // < 0: the default of SequentialRegistrationParams
+  fs::path work = fs::temp_directory_path() / "metaroom_corridor_experiment";
+};
+
+[[noreturn]] void usage(const std::string& why) {
+  std::cerr << "corridor_experiment: " << why
+            << "\nusage: corridor_experiment [--seeds N] [--first-seed S] [--resolution WxH] "
+               "[--method icp|icp_plane] [--local-map N] [--max-fitness F] [--work DIR]\n";
+  std::exit(2);
+}
+
+Args parse(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string key = argv[i];
+    if (i + 1 >= argc) usage("missing value for " + key);
+    const std::string value = argv[++i];
+    try {
+      if (key == "--seeds") {
+        a.seeds = std::stoi(value);
+      } else if (key == "--first-seed") {
+        a.first_seed = std::stoull(value);
+      } else if (key == "--resolution") {
+        const auto x = value.find('x');
+        if (x == std::string::npos) usage("resolution is WxH");
+        a.width = std::stoi(value.substr(0, x));
+        a.height = std::stoi(value.substr(x + 1));
+      } else if (key == "--method") {
+        a.method = value;
+      } else if (key == "--local-map") {
+        a.local_map = std::stoi(value);
+      } else if (key == "--max-fitness") {
+        a.max_fitness = std::stod(value);
+      } else if (key == "--work") {
+        a.work = value;
+      } else {
+        usage("unknown option " + key);
+      }
+    } catch (const std::logic_error&) {
+      usage("bad value for " + key + ": " + value);
+    }
+  }
+  if (a.seeds < 1 || a.width < 16 || a.height < 16 || a.local_map < 1) usage("bad values");
+  return a;
+}
+
+struct Stats {
+  std::vector<std::vector<double>> error;  // [frame][seed]
+  std::size_t fallbacks = 0;
+  std::size_t frames = 0;
+  std::size_t moving_in_map = 0;  // full-resolution map points of people / carried boxes
+  std::size_t moving_in_map_voxels = 0;
+  std::size_t moving_seen = 0;     // full-resolution points of people / carried boxes
+  std::size_t static_seen = 0;     // full-resolution structure / static points
+  std::size_t static_dropped = 0;  // of those, not given to the map
+  std::size_t semi_in_map = 0;     // resting semi-dynamic boxes in the map
+  double seconds = 0.0;
+};
+
+double mean(const std::vector<double>& v) {
+  double s = 0.0;
+  for (double x : v) s += x;
+  return v.empty() ? 0.0 : s / static_cast<double>(v.size());
+}
+double stddev(const std::vector<double>& v) {
+  const double m = mean(v);
+  double s = 0.0;
+  for (double x : v) s += (x - m) * (x - m);
+  return v.size() < 2 ? 0.0 : std::sqrt(s / static_cast<double>(v.size() - 1));
+}
+double max_of(const std::vector<double>& v) {
+  double m = 0.0;
+  for (double x : v) m = std::max(m, x);
+  return m;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Args args = parse(argc, argv);
+  const char* names[] = {"ICP only", "person removal", "semi-dynamic", "odometry only"};
+  const char* selections[] = {"all", "remove_dynamic", "semi_dynamic"};
+  std::vector<Stats> stats(4);
+  constexpr std::size_t kFrames = 6;
+  for (auto& s : stats) s.error.assign(kFrames, {});
+
+  const SemanticClasses classes = SemanticClasses::defaults();
+  const DetectionPointsParams points_params;
+  const SemiDynamicParams semi_params;
+
+  for (int run = 0; run < args.seeds; ++run) {
+    const std::uint64_t seed = args.first_seed + static_cast<std::uint64_t>(run);
+    sim::GenerateOptions opt;
+    opt.scenario = "corridor";
+    opt.seed = seed;
+    opt.out = args.work / ("seed_" + std::to_string(seed));
+    opt.sensor.width = args.width;
+    opt.sensor.height = args.height;
+    fs::remove_all(opt.out);
+    sim::generate(opt);
+    const std::vector<fs::path> dirs = list_sweep_dirs(opt.out);
+    if (dirs.size() != 1) {
+      std::cerr << "expected one corridor sequence in " << opt.out << "\n";
+      return 1;
+    }
+    const Sweep sweep = read_sweep_dir(dirs[0]);
+    const GroundTruth gt = read_ground_truth(dirs[0]);
+    if (sweep.frames.size() != kFrames || gt.frames.size() != kFrames) {
+      std::cerr << "expected " << kFrames << " frames in " << dirs[0] << "\n";
+      return 1;
+    }
+    std::set<std::uint32_t> moving, fixed, resting_semi;
+    for (const GtObject& o : gt.objects) {
+      if (o.cls == ObjectClass::Dynamic || o.carried) {
+        moving.insert(o.id);
+      } else if (o.cls == ObjectClass::Structure || o.cls == ObjectClass::Static) {
+        fixed.insert(o.id);
+      } else if (o.cls == ObjectClass::SemiDynamic) {
+        resting_semi.insert(o.id);
+      }
+    }
+    SequenceInput input;
+    input.frames = sweep.frames;
+    input.T_base_camera = gt.frames[0].T_map_base.inverse() * gt.frames[0].T_map_camera;
+    const Eigen::Isometry3d T_camera_base = input.T_base_camera->inverse();
+
+    for (int m = 0; m < 4; ++m) {
+      Stats& st = stats[static_cast<std::size_t>(m)];
+      std::vector<Eigen::Isometry3d> poses;
+      if (m == 3) {
+        poses = odometry_chain(input);
+      } else {
+        SequentialRegistrationParams p;
+        p.selection = selections[m];
+        p.method = args.method;
+        p.local_map_frames = args.local_map;
+        if (args.max_fitness >= 0.0) p.max_fitness = args.max_fitness;
+        const SequenceResult r = register_sequence(input, classes, points_params, semi_params, p);
+        if (!r.ok) {
+          std::cerr << "seed " << seed << " " << names[m] << ": " << r.failure << "\n";
+          return 1;
+        }
+        st.seconds += r.seconds;
+        st.fallbacks += r.fallbacks;
+        st.frames += kFrames - 1;
+        for (const auto& f : r.frames) {
+          poses.push_back(f.T_map_camera);
+          if (f.fallback && f.registered) {
+            std::fprintf(stderr, "  seed %llu %s: fallback (%s, fitness %.5f, correction %.3f m)\n",
+                         static_cast<unsigned long long>(seed), names[m], f.note.c_str(), f.fitness,
+                         f.correction_translation);
+          }
+        }
+        for (std::uint32_t label : r.map.label) st.moving_in_map_voxels += moving.count(label);
+        // Full-resolution map selection, per frame, against the labels.
+        SelectionMode mode = SelectionMode::all;
+        parse_selection_mode(p.selection, &mode);
+        for (const Frame& frame : input.frames) {
+          const FrameSelection sel =
+              select_frame_points(frame, classes, points_params, semi_params, mode);
+          std::vector<bool> in_map(frame.cloud_camera.size(), false);
+          for (std::size_t i : sel.map_indices) in_map[i] = true;
+          for (std::size_t i = 0; i < frame.cloud_camera.size(); ++i) {
+            if (!frame.cloud_camera.xyz[i].allFinite()) continue;
+            const std::uint32_t label = frame.cloud_camera.label[i];
+            if (moving.count(label)) {
+              ++st.moving_seen;
+              st.moving_in_map += in_map[i];
+            } else if (fixed.count(label)) {
+              ++st.static_seen;
+              st.static_dropped += !in_map[i];
+            } else if (resting_semi.count(label)) {
+              st.semi_in_map += in_map[i];
+            }
+          }
+        }
+      }
+      for (std::size_t k = 0; k < kFrames; ++k) {
+        const Eigen::Isometry3d base = poses[k] * T_camera_base;
+        st.error[k].push_back((base.translation() - gt.frames[k].T_map_base.translation()).norm());
+      }
+    }
+    std::fprintf(stderr, "seed %llu: frame 5 error  icp %.3f  people %.3f  semi %.3f  odo %.3f\n",
+                 static_cast<unsigned long long>(seed), stats[0].error[5].back(),
+                 stats[1].error[5].back(), stats[2].error[5].back(), stats[3].error[5].back());
+  }
+
+  std::printf("corridor experiment: %d seeds from %llu, %dx%d, method %s, local map %d frame(s)\n",
+              args.seeds, static_cast<unsigned long long>(args.first_seed), args.width, args.height,
+              args.method.c_str(), args.local_map);
+  std::printf("\nrobot pose error [m], mean over seeds (std; max)\n");
+  std::printf("%-16s", "method");
+  for (std::size_t k = 0; k < kFrames; ++k) std::printf("  frame %zu             ", k);
+  std::printf("\n");
+  for (int m = 0; m < 4; ++m) {
+    const Stats& st = stats[static_cast<std::size_t>(m)];
+    std::printf("%-16s", names[m]);
+    for (std::size_t k = 0; k < kFrames; ++k) {
+      std::printf("  %.3f (%.3f; %.3f)", mean(st.error[k]), stddev(st.error[k]),
+                  max_of(st.error[k]));
+    }
+    std::printf("\n");
+  }
+  bool met = true;
+  for (std::size_t k = 1; k < kFrames; ++k) {
+    const double semi = mean(stats[2].error[k]);
+    met = met && semi <= 0.05 && semi < mean(stats[0].error[k]) && semi < mean(stats[1].error[k]);
+  }
+  std::printf("\ntarget (semi-dynamic mean <= 0.05 m and below both baselines at frames 1-5): %s\n",
+              met ? "met" : "NOT met");
+  std::printf("\nmaps (full-resolution points over all frames and seeds)\n");
+  std::printf("%-16s %10s %14s %16s %14s %12s %10s\n", "method", "fallbacks", "moving in map",
+              "moving map voxels", "static dropped", "static seen", "seconds");
+  for (int m = 0; m < 3; ++m) {
+    const Stats& st = stats[static_cast<std::size_t>(m)];
+    std::printf(
+        "%-16s %4zu/%-5zu %7zu/%-7zu %16zu %7zu (%.2f%%) %12zu %10.2f\n", names[m], st.fallbacks,
+        st.frames, st.moving_in_map, st.moving_seen, st.moving_in_map_voxels, st.static_dropped,
+        st.static_seen
+            ? 100.0 * static_cast<double>(st.static_dropped) / static_cast<double>(st.static_seen)
+            : 0.0,
+        st.static_seen, st.seconds);
+  }
+  std::printf(
+      "(resting semi-dynamic box points in the map: ICP only %zu, person removal %zu, "
+      "semi-dynamic %zu)\n",
+      stats[0].semi_in_map, stats[1].semi_in_map, stats[2].semi_in_map);
+  return met ? 0 : 3;
+}

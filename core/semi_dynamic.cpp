@@ -1,0 +1,183 @@
+#include "core/semi_dynamic.hpp"
+
+#include <algorithm>
+
+namespace metaroom {
+
+const char* to_string(SelectionMode mode) {
+  switch (mode) {
+    case SelectionMode::all:
+      return "all";
+    case SelectionMode::remove_dynamic:
+      return "remove_dynamic";
+    case SelectionMode::semi_dynamic:
+      break;
+  }
+  return "semi_dynamic";
+}
+
+bool parse_selection_mode(const std::string& text, SelectionMode* mode) {
+  for (SelectionMode m :
+       {SelectionMode::all, SelectionMode::remove_dynamic, SelectionMode::semi_dynamic}) {
+    if (text == to_string(m)) {
+      *mode = m;
+      return true;
+    }
+  }
+  return false;
+}
+
+std::vector<bool> lambda_rule(const std::vector<Eigen::Vector3f>& semi_dynamic_centroids,
+                              const std::vector<Eigen::Vector3f>& dynamic_centroids, double lambda,
+                              std::vector<double>* nearest) {
+  std::vector<bool> carried(semi_dynamic_centroids.size(), false);
+  if (nearest)
+    nearest->assign(semi_dynamic_centroids.size(), std::numeric_limits<double>::infinity());
+  for (std::size_t s = 0; s < semi_dynamic_centroids.size(); ++s) {
+    double best = std::numeric_limits<double>::infinity();
+    for (const auto& d : dynamic_centroids) {
+      // In double: the rule is tested at its boundary.
+      best = std::min(best, (semi_dynamic_centroids[s].cast<double>() - d.cast<double>()).norm());
+    }
+    carried[s] = best <= lambda;
+    if (nearest) (*nearest)[s] = best;
+  }
+  return carried;
+}
+
+FrameSelection select_frame_points(const Frame& frame, const SemanticClasses& classes,
+                                   const DetectionPointsParams& points_params,
+                                   const SemiDynamicParams& params, SelectionMode mode) {
+  FrameSelection sel;
+  sel.mode = mode;
+  const std::size_t n = frame.cloud_camera.size();
+  if (frame.width <= 0 || frame.height <= 0 ||
+      n != static_cast<std::size_t>(frame.width) * static_cast<std::size_t>(frame.height)) {
+    sel.failure = "frame cloud does not match width x height";
+    return sel;
+  }
+  if (!frame.cloud_camera.consistent()) {
+    sel.failure = "frame cloud channels do not match its points";
+    return sel;
+  }
+  sel.roles.assign(n, PointRole::background);
+
+  // Object points of every detection of a known class ("all" needs none: it uses every point).
+  if (mode != SelectionMode::all && !frame.detections.empty()) {
+    sel.floor = estimate_floor_plane(frame);
+  }
+  // Smaller boxes first, and each object's points are not candidates for the boxes after it:
+  // a box carried in front of a person is the nearest cluster in the person's box too.
+  std::vector<std::size_t> order(frame.detections.size());
+  for (std::size_t d = 0; d < order.size(); ++d) order[d] = d;
+  auto area = [&](std::size_t d) {
+    const Detection& b = frame.detections[d];
+    return static_cast<double>(std::max(0, b.x_max - b.x_min + 1)) *
+           static_cast<double>(std::max(0, b.y_max - b.y_min + 1));
+  };
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return area(a) < area(b); });
+  sel.objects.resize(frame.detections.size());
+  std::vector<std::uint8_t> claimed(n, 0);
+  for (std::size_t d : order) {
+    FrameObject& object = sel.objects[d];
+    object.detection = d;
+    object.class_name = frame.detections[d].class_name;
+    object.category = classes.category(object.class_name);
+    const bool wanted =
+        mode != SelectionMode::all &&
+        (object.category == SemanticCategory::dynamic ||
+         (mode == SelectionMode::semi_dynamic && object.category != SemanticCategory::unknown));
+    if (!wanted) continue;
+    object.points =
+        detection_points(frame, frame.detections[d], points_params, &sel.floor, &claimed);
+    for (std::size_t i : object.points.indices) claimed[i] = 1;
+  }
+  std::vector<std::size_t> semi, dynamic;
+  for (std::size_t d = 0; d < sel.objects.size(); ++d) {
+    const FrameObject& object = sel.objects[d];
+    if (!object.points.found) {
+      ++sel.ignored_detections;
+    } else if (object.category == SemanticCategory::dynamic) {
+      sel.objects[d].treated_dynamic = true;
+      dynamic.push_back(d);
+    } else if (object.category == SemanticCategory::semi_dynamic) {
+      semi.push_back(d);
+    }
+  }
+
+  // The lambda rule (paper II-E) between the centroids found in this frame.
+  std::vector<Eigen::Vector3f> semi_c, dyn_c;
+  for (std::size_t d : semi) semi_c.push_back(sel.objects[d].points.centroid_camera);
+  for (std::size_t d : dynamic) dyn_c.push_back(sel.objects[d].points.centroid_camera);
+  std::vector<double> nearest;
+  const std::vector<bool> carried = lambda_rule(semi_c, dyn_c, params.lambda, &nearest);
+  for (std::size_t k = 0; k < semi.size(); ++k) {
+    FrameObject& object = sel.objects[semi[k]];
+    object.nearest_dynamic_distance = nearest[k];
+    object.treated_dynamic = carried[k];
+    if (carried[k]) ++sel.carried_objects;
+  }
+
+  // Pixel roles, most restrictive wins.
+  for (const FrameObject& object : sel.objects) {
+    if (!object.points.found) continue;
+    PointRole role = PointRole::background;
+    switch (object.category) {
+      case SemanticCategory::dynamic:
+        role = PointRole::dynamic;
+        break;
+      case SemanticCategory::semi_dynamic:
+        role = object.treated_dynamic ? PointRole::carried : PointRole::semi_dynamic;
+        break;
+      case SemanticCategory::static_object:
+        role = PointRole::static_object;
+        break;
+      case SemanticCategory::unknown:
+        continue;
+    }
+    for (std::size_t i : object.points.indices) sel.roles[i] = std::max(sel.roles[i], role);
+  }
+
+  const auto& xyz = frame.cloud_camera.xyz;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!xyz[i].allFinite()) continue;
+    ++sel.finite_points;
+    const PointRole role = sel.roles[i];
+    if (role == PointRole::dynamic) ++sel.dynamic_points;
+    if (role == PointRole::carried) ++sel.carried_points;
+    if (role == PointRole::semi_dynamic) ++sel.semi_dynamic_points;
+    bool for_registration = true;
+    bool for_map = true;
+    switch (mode) {
+      case SelectionMode::all:
+        break;
+      case SelectionMode::remove_dynamic:
+        for_registration = for_map = role != PointRole::dynamic;
+        break;
+      case SelectionMode::semi_dynamic:
+        for_registration = role <= PointRole::semi_dynamic;
+        for_map = role <= PointRole::static_object;
+        break;
+    }
+    if (for_registration) sel.registration_indices.push_back(i);
+    if (for_map) sel.map_indices.push_back(i);
+  }
+  sel.ok = true;
+  return sel;
+}
+
+Frame masked_frame(const Frame& frame, const std::vector<std::size_t>& keep) {
+  Frame out = frame;
+  std::vector<std::uint8_t> kept(frame.cloud_camera.size(), 0);
+  for (std::size_t i : keep) {
+    if (i < kept.size()) kept[i] = 1;
+  }
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (std::size_t i = 0; i < kept.size(); ++i) {
+    if (!kept[i]) out.cloud_camera.xyz[i] = Eigen::Vector3f(nan, nan, nan);
+  }
+  return out;
+}
+
+}  // namespace metaroom

@@ -1,0 +1,95 @@
+#pragma once
+// Which points of a frame serve registration and which the map (semi-dynamic paper, seeds/001
+// section II-E). Each detection's object points come from detection_points(); then
+//   - dynamic objects (people) are removed from both;
+//   - the lambda rule: a semi-dynamic object whose centroid lies within `lambda` of a dynamic
+//     object's centroid is probably being carried and is treated as dynamic (distance <= lambda;
+//     the paper leaves equality open, we take the safe side);
+//   - other semi-dynamic objects serve registration but never the map (paper III-A);
+//   - static objects (doors) and undetected points serve both.
+// Detections are resolved smallest box first, and an object's points are no candidates for the
+// detections after it: a carried box held in front of a person is otherwise the nearest cluster
+// in the person's box and would be taken for the person (a detector boxes both). A frame with no
+// detections is used whole. The two baselines of the paper's Table I are selection modes of the
+// same function.
+
+#include "core/detection_points.hpp"
+#include "core/params.hpp"
+#include "core/semantic_classes.hpp"
+#include "core/sweep.hpp"
+
+#include <Eigen/Core>
+
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace metaroom {
+
+/// What the registration and the map are given (Table I's three rows).
+enum class SelectionMode {
+  all,             ///< "only ICP": every point for registration and map
+  remove_dynamic,  ///< "human removal" (Akiba et al.): dynamic objects removed, the rest used
+  semi_dynamic,    ///< the paper's method (see the file comment)
+};
+const char* to_string(SelectionMode mode);
+/// "all", "remove_dynamic", "semi_dynamic"; false for anything else.
+bool parse_selection_mode(const std::string& text, SelectionMode* mode);
+
+/// The role of one pixel, most restrictive last.
+enum class PointRole : std::uint8_t {
+  background = 0,     ///< no detection claimed it
+  static_object = 1,  ///< a static object (door)
+  semi_dynamic = 2,   ///< a semi-dynamic object not near a dynamic one
+  carried = 3,        ///< a semi-dynamic object within lambda of a dynamic one
+  dynamic = 4,        ///< a dynamic object
+};
+
+/// The lambda rule on centroids alone: for each semi-dynamic centroid, whether it lies within
+/// `lambda` of any dynamic centroid (distance <= lambda). `nearest` (optional) receives the
+/// distance to the nearest dynamic centroid (infinity when there is none).
+std::vector<bool> lambda_rule(const std::vector<Eigen::Vector3f>& semi_dynamic_centroids,
+                              const std::vector<Eigen::Vector3f>& dynamic_centroids, double lambda,
+                              std::vector<double>* nearest = nullptr);
+
+/// One detection of a frame and what became of it.
+struct FrameObject {
+  std::size_t detection = 0;  ///< index into frame.detections
+  std::string class_name;
+  SemanticCategory category = SemanticCategory::unknown;
+  DetectionPointsResult points;  ///< its object points (empty when ignored or not found)
+  bool treated_dynamic = false;  ///< dynamic, or semi-dynamic caught by the lambda rule
+  double nearest_dynamic_distance = std::numeric_limits<double>::infinity();  ///< [m]
+};
+
+struct FrameSelection {
+  bool ok = false;
+  std::string failure;  ///< why not ok (bad frame)
+  SelectionMode mode = SelectionMode::semi_dynamic;
+  std::vector<FrameObject> objects;  ///< one per detection, in order
+  std::vector<PointRole> roles;      ///< one per pixel (background where nothing claimed it)
+  std::vector<std::size_t> registration_indices;  ///< finite pixels registration uses, sorted
+  std::vector<std::size_t> map_indices;           ///< finite pixels the map receives, sorted
+  std::size_t finite_points = 0;                  ///< [count]
+  std::size_t dynamic_points = 0;                 ///< pixels with role dynamic [count]
+  std::size_t carried_points = 0;                 ///< pixels with role carried [count]
+  std::size_t semi_dynamic_points = 0;            ///< pixels with role semi_dynamic [count]
+  std::size_t ignored_detections = 0;             ///< unknown class, low score or no points [count]
+  std::size_t carried_objects = 0;  ///< semi-dynamic objects the lambda rule made dynamic
+  FloorPlane floor;                 ///< the floor used to separate resting objects
+};
+
+/// Splits one organized frame's points by `mode` (see the file comment). Bad frames (cloud not
+/// width x height) give ok = false. Detections of unknown classes are ignored (counted).
+FrameSelection select_frame_points(const Frame& frame, const SemanticClasses& classes,
+                                   const DetectionPointsParams& points_params,
+                                   const SemiDynamicParams& params, SelectionMode mode);
+
+/// A copy of `frame` with every pixel not in `keep` set to NaN (organized layout, channels and
+/// detections kept): how a selection is handed to a stage that knows nothing of detections, e.g.
+/// build_observation() given each frame's map_indices. Indices out of range are ignored.
+Frame masked_frame(const Frame& frame, const std::vector<std::size_t>& keep);
+
+}  // namespace metaroom

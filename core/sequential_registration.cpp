@@ -1,0 +1,266 @@
+// GCC 12 at -O3 reports false positives inside PCL's and Eigen's registration templates
+// (array-bounds in Eigen's SSE loads, maybe-uninitialized in JacobiSVD, both located in system
+// headers): silenced for this file only, before any include (as core/registration.cpp does).
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Warray-bounds"
+
+#include "core/sequential_registration.hpp"
+
+#include "core/pcl_adapters.hpp"
+#include "core/voxel_grid.hpp"
+
+#include <pcl/features/normal_3d.h>
+#include <pcl/registration/icp.h>
+#include <pcl/search/kdtree.h>
+
+#include <chrono>
+#include <cmath>
+#include <deque>
+
+namespace metaroom {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+bool finite_pose(const Eigen::Isometry3d& T) { return T.matrix().allFinite(); }
+
+// Relative camera motion from frame a to frame b: T_cam_a_cam_b.
+Eigen::Isometry3d odometry_delta(const SequenceInput& input, std::size_t a, std::size_t b,
+                                 bool use_odometry) {
+  const Frame& fa = input.frames[a];
+  const Frame& fb = input.frames[b];
+  if (use_odometry) {
+    const Eigen::Isometry3d& T_bc = *input.T_base_camera;
+    return T_bc.inverse() * fa.odometry->T_odom_base.inverse() * fb.odometry->T_odom_base * T_bc;
+  }
+  return fa.T_map_camera.inverse() * fb.T_map_camera;
+}
+
+bool odometry_usable(const SequenceInput& input) {
+  if (!input.T_base_camera || !finite_pose(*input.T_base_camera)) return false;
+  for (const Frame& f : input.frames) {
+    if (!f.odometry || !finite_pose(f.odometry->T_odom_base)) return false;
+  }
+  return true;
+}
+
+PointCloud range_filtered(const PointCloud& cloud, double max_range) {
+  PointCloud out;
+  out.xyz.reserve(cloud.size());
+  const float r2 = static_cast<float>(max_range * max_range);
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    if (cloud.xyz[i].allFinite() && cloud.xyz[i].squaredNorm() <= r2) out.push_from(cloud, i);
+  }
+  return out;
+}
+
+pcl::PointCloud<pcl::PointNormal>::Ptr with_normals(const PointCloud& cloud, double radius) {
+  auto xyz = to_pcl_xyz(cloud);
+  pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
+  ne.setInputCloud(xyz);
+  ne.setSearchMethod(std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
+  ne.setRadiusSearch(radius);
+  pcl::PointCloud<pcl::Normal> normals;
+  ne.compute(normals);
+  auto out = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+  out->reserve(xyz->size());
+  for (std::size_t i = 0; i < xyz->size(); ++i) {
+    const auto& n = normals[i];
+    if (!std::isfinite(n.normal_x) || !std::isfinite(n.normal_y) || !std::isfinite(n.normal_z))
+      continue;
+    pcl::PointNormal p;
+    p.x = (*xyz)[i].x;
+    p.y = (*xyz)[i].y;
+    p.z = (*xyz)[i].z;
+    p.normal_x = n.normal_x;
+    p.normal_y = n.normal_y;
+    p.normal_z = n.normal_z;
+    p.curvature = n.curvature;
+    out->push_back(p);
+  }
+  return out;
+}
+
+struct IcpOutcome {
+  bool converged = false;
+  double fitness = 0.0;
+  Eigen::Isometry3d T_map_camera = Eigen::Isometry3d::Identity();
+};
+
+// Two stages from the prior: coarse with max_correspondence (pulls in odometry errors of tens of
+// centimetres), then fine with fine_correspondence from the coarse result (only close, reliable
+// pairs: point-to-point ICP slides slowly along a corridor while far pairs still pull). The
+// fitness is the fine stage's mean squared residual over pairs within fine_correspondence.
+template <class Icp, class Cloud>
+IcpOutcome run_icp(Icp& icp, const Cloud& source, const Cloud& target,
+                   const Eigen::Isometry3d& guess, const SequentialRegistrationParams& params) {
+  icp.setInputSource(source);
+  icp.setInputTarget(target);
+  icp.setMaximumIterations(params.max_iterations);
+  icp.setTransformationEpsilon(params.epsilon * params.epsilon);  // PCL compares squared
+  icp.setEuclideanFitnessEpsilon(0.0);
+  typename Cloud::element_type aligned;
+  IcpOutcome out;
+  Eigen::Matrix4f T = guess.matrix().cast<float>();
+  bool converged = true;
+  for (double distance : {params.max_correspondence, params.fine_correspondence}) {
+    icp.setMaxCorrespondenceDistance(distance);
+    icp.align(aligned, T);
+    converged = converged && icp.hasConverged();
+    T = icp.getFinalTransformation();
+  }
+  out.converged = converged;
+  out.fitness = icp.getFitnessScore(params.fine_correspondence);
+  out.T_map_camera.matrix() = T.cast<double>();
+  return out;
+}
+
+}  // namespace
+
+std::vector<Eigen::Isometry3d> odometry_chain(const SequenceInput& input) {
+  std::vector<Eigen::Isometry3d> chain;
+  if (input.frames.empty()) return chain;
+  for (const Frame& f : input.frames) {
+    if (!finite_pose(f.T_map_camera)) return {};
+  }
+  const bool use_odometry = odometry_usable(input);
+  chain.push_back(input.frames[0].T_map_camera);
+  for (std::size_t k = 1; k < input.frames.size(); ++k) {
+    chain.push_back(chain.back() * odometry_delta(input, k - 1, k, use_odometry));
+  }
+  return chain;
+}
+
+SequenceResult register_sequence(const SequenceInput& input, const SemanticClasses& classes,
+                                 const DetectionPointsParams& points_params,
+                                 const SemiDynamicParams& semi_params,
+                                 const SequentialRegistrationParams& params) {
+  const auto start = Clock::now();
+  SequenceResult result;
+  if (!parse_selection_mode(params.selection, &result.mode)) {
+    result.failure = "unknown selection \"" + params.selection + "\"";
+    return result;
+  }
+  if (params.method != "icp" && params.method != "icp_plane") {
+    result.failure = "unknown method \"" + params.method + "\"";
+    return result;
+  }
+  if (!(params.voxel_leaf > 0.0) || !(params.max_correspondence > 0.0) ||
+      !(params.fine_correspondence > 0.0) || params.max_iterations < 1 ||
+      params.local_map_frames < 1) {
+    result.failure =
+        "voxel_leaf, max_correspondence, fine_correspondence, max_iterations and local_map_frames "
+        "must be positive";
+    return result;
+  }
+  if (input.frames.empty()) {
+    result.failure = "no frames";
+    return result;
+  }
+  for (std::size_t k = 0; k < input.frames.size(); ++k) {
+    if (!finite_pose(input.frames[k].T_map_camera)) {
+      result.failure = "frame " + std::to_string(k) + ": T_map_camera is not finite";
+      return result;
+    }
+  }
+  const bool use_odometry = odometry_usable(input);
+
+  // Registration points of the previous frames, in the map frame, for the target.
+  std::deque<PointCloud> recent;
+  PointCloud map_points;
+  for (std::size_t k = 0; k < input.frames.size(); ++k) {
+    const auto frame_start = Clock::now();
+    const Frame& frame = input.frames[k];
+    SequenceFrameResult fr;
+    const FrameSelection sel =
+        select_frame_points(frame, classes, points_params, semi_params, result.mode);
+    if (!sel.ok) {
+      result.failure = "frame " + std::to_string(k) + ": " + sel.failure;
+      result.frames.clear();
+      result.map.clear();
+      return result;
+    }
+    fr.registration_points = sel.registration_indices.size();
+    fr.map_points = sel.map_indices.size();
+    fr.carried_objects = sel.carried_objects;
+    fr.dynamic_points = sel.dynamic_points;
+
+    const PointCloud source = voxel_downsample(
+        range_filtered(select(frame.cloud_camera, sel.registration_indices), params.max_range),
+        params.voxel_leaf);
+    fr.source_points = source.size();
+
+    if (k == 0) {
+      fr.T_map_camera_prior = frame.T_map_camera;
+      fr.T_map_camera = frame.T_map_camera;
+      fr.note = "first frame anchors the sequence";
+    } else {
+      fr.T_map_camera_prior =
+          result.frames[k - 1].T_map_camera * odometry_delta(input, k - 1, k, use_odometry);
+      fr.T_map_camera = fr.T_map_camera_prior;
+      PointCloud target;
+      for (const PointCloud& c : recent) append(target, c);
+      target = voxel_downsample(target, params.voxel_leaf);
+      fr.target_points = target.size();
+      constexpr std::size_t kMinPoints = 20;
+      if (source.size() < kMinPoints || target.size() < kMinPoints) {
+        fr.fallback = true;
+        fr.note = "too few points to register (source " + std::to_string(source.size()) +
+                  ", target " + std::to_string(target.size()) + ")";
+      } else {
+        IcpOutcome icp;
+        if (params.method == "icp") {
+          pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> solver;
+          icp = run_icp(solver, to_pcl_xyz(source), to_pcl_xyz(target), fr.T_map_camera_prior,
+                        params);
+        } else {
+          pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal> solver;
+          const double radius = 3.0 * params.voxel_leaf;
+          icp = run_icp(solver, with_normals(source, radius), with_normals(target, radius),
+                        fr.T_map_camera_prior, params);
+        }
+        fr.registered = true;
+        fr.converged = icp.converged;
+        fr.fitness = icp.fitness;
+        const Eigen::Isometry3d correction = fr.T_map_camera_prior.inverse() * icp.T_map_camera;
+        fr.correction_translation = correction.translation().norm();
+        fr.correction_rotation = Eigen::AngleAxisd(correction.rotation()).angle();
+        if (!icp.converged) {
+          fr.note = "ICP did not converge";
+        } else if (!std::isfinite(icp.fitness) || icp.fitness > params.max_fitness) {
+          fr.note = "fitness above max_fitness";
+        } else if (fr.correction_translation > params.max_correction_translation) {
+          fr.note = "correction above max_correction_translation";
+        } else if (fr.correction_rotation > params.max_correction_rotation) {
+          fr.note = "correction above max_correction_rotation";
+        } else {
+          fr.T_map_camera = icp.T_map_camera;
+        }
+        fr.fallback = !fr.note.empty();
+      }
+      if (fr.fallback) ++result.fallbacks;
+    }
+
+    // This frame joins the local map (registration points) and the map (map points).
+    PointCloud source_map = transformed(source, fr.T_map_camera);
+    recent.push_back(std::move(source_map));
+    while (recent.size() > static_cast<std::size_t>(params.local_map_frames)) recent.pop_front();
+    append(map_points,
+           transformed(finite_only(select(frame.cloud_camera, sel.map_indices)), fr.T_map_camera));
+
+    fr.seconds = seconds_since(frame_start);
+    result.frames.push_back(std::move(fr));
+  }
+  result.map = voxel_downsample(map_points, params.map_voxel);
+  result.map.sensor_origin = result.frames.front().T_map_camera.translation().cast<float>();
+  result.ok = true;
+  result.seconds = seconds_since(start);
+  return result;
+}
+
+}  // namespace metaroom

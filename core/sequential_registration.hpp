@@ -1,0 +1,79 @@
+#pragma once
+// Sequential registration of a moving sequence (semi-dynamic paper, seeds/001 sections II-E and
+// III-A): frames recorded while the robot drives, each with wheel odometry. Frame k is registered
+// by ICP to frame k-1 (or to the last `local_map_frames` frames, a local map), starting from the
+// odometry prior T_map_camera(k-1) * delta_odometry. "If the correction amount by localization
+// using ICP is extremely large, the point cloud registration is judged as a failure, and only
+// wheel odometry is used": corrections beyond max_correction_translation / _rotation, ICP that
+// did not converge, and fitness beyond max_fitness all fall back to the prior. Which points are
+// registered and which enter the map is select_frame_points()'s selection mode (Table I's rows).
+// Frame 0 anchors the sequence at its own T_map_camera.
+// Pure: no threads, no shared state; call from any thread.
+
+#include "core/cloud.hpp"
+#include "core/params.hpp"
+#include "core/semantic_classes.hpp"
+#include "core/semi_dynamic.hpp"
+#include "core/sweep.hpp"
+
+#include <Eigen/Geometry>
+
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace metaroom {
+
+/// What is recorded for every frame of a sequence.
+struct SequenceFrameResult {
+  bool registered = false;  ///< ICP ran (false for frame 0 and when inputs were too small)
+  bool converged = false;   ///< PCL's ICP reported convergence
+  bool fallback = false;    ///< the odometry prior was kept (ICP failed or was implausible)
+  std::string note;         ///< why the prior was kept (empty when ICP was accepted)
+  double fitness = 0.0;     ///< mean squared residual of correspondences [m^2]
+  double correction_translation = 0.0;  ///< |t| of prior^-1 * ICP result [m]
+  double correction_rotation = 0.0;     ///< angle of prior^-1 * ICP result [rad]
+  Eigen::Isometry3d T_map_camera_prior = Eigen::Isometry3d::Identity();  ///< from odometry
+  Eigen::Isometry3d T_map_camera = Eigen::Isometry3d::Identity();        ///< the estimate
+  std::size_t source_points = 0;        ///< after range filter and voxel grid [count]
+  std::size_t target_points = 0;        ///< [count]
+  std::size_t registration_points = 0;  ///< selected for registration (full resolution) [count]
+  std::size_t map_points = 0;           ///< selected for the map (full resolution) [count]
+  std::size_t carried_objects = 0;      ///< semi-dynamic objects made dynamic by the lambda rule
+  std::size_t dynamic_points = 0;       ///< [count]
+  double seconds = 0.0;                 ///< selection + registration of this frame [s]
+};
+
+struct SequenceResult {
+  bool ok = false;
+  std::string failure;  ///< why not ok (no frames, a bad frame, bad parameters)
+  SelectionMode mode = SelectionMode::semi_dynamic;
+  std::vector<SequenceFrameResult> frames;
+  /// Every frame's map points in the map frame at its estimated pose, voxelized at map_voxel
+  /// (channels of each voxel's first point kept, so labels survive for evaluation).
+  PointCloud map;
+  std::size_t fallbacks = 0;  ///< frames that kept the odometry prior [count]
+  double seconds = 0.0;       ///< [s]
+};
+
+/// A moving sequence: frames in recording order. The odometry prior between frames k-1 and k is
+/// T_base_camera^-1 * T_odom_base(k-1)^-1 * T_odom_base(k) * T_base_camera when every frame has
+/// odometry and T_base_camera is given; otherwise the relative motion of the frames' own
+/// T_map_camera estimates (which a robot writes from its odometry).
+struct SequenceInput {
+  std::vector<Frame> frames;
+  std::optional<Eigen::Isometry3d> T_base_camera;  ///< camera extrinsic on the robot base
+};
+
+/// Registers the sequence with the selection mode named by params.selection.
+SequenceResult register_sequence(const SequenceInput& input, const SemanticClasses& classes,
+                                 const DetectionPointsParams& points_params,
+                                 const SemiDynamicParams& semi_params,
+                                 const SequentialRegistrationParams& params);
+
+/// The odometry priors alone (what every frame falls back to), frame 0 at its T_map_camera.
+/// Empty when the input has no frames or a non-finite pose.
+std::vector<Eigen::Isometry3d> odometry_chain(const SequenceInput& input);
+
+}  // namespace metaroom
