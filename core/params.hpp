@@ -125,7 +125,7 @@ struct ObjectClassParams {
   int min_visits = 3;              ///< fewer observations of its room: prior or unknown [count]
   double move_distance = 0.25;     ///< a centroid shift beyond this between sightings is a move [m]
   double dynamic_presence = 0.35;  ///< presence rate below this: dynamic [0,1]
-  double static_presence = 0.8;    ///< never moved and present at least this often: static [0,1]
+  double static_presence = 0.6;    ///< never moved and present at least this often: static [0,1]
   double dynamic_move_rate = 0.8;  ///< moved at least this often between sightings: dynamic [0,1]
   std::string dynamic_kinds = "person,people,human";  ///< detector classes with a dynamic prior
   std::string semi_dynamic_kinds =

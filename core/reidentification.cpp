@@ -307,7 +307,11 @@ ReidResult reidentify(TrackSet& set, const ReidInput& input, const ReidParams& p
   }
   std::vector<std::size_t> cols;  // candidate track indices
   for (std::size_t j = 0; j < set.tracks.size(); ++j) {
-    if (set.tracks[j].open) cols.push_back(j);
+    const Track& t = set.tracks[j];
+    // A track of another room is a candidate only when it went missing there (at its room's
+    // last observation): objects that travel leave their room; similar objects of a room that
+    // is still full are not the same.
+    if (t.open && (t.room == input.room || t.misses > 0)) cols.push_back(j);
   }
   result.candidates = cols.size();
 

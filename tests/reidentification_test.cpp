@@ -171,15 +171,24 @@ TEST(Reidentification, ObjectsThatTravelAreFoundInOtherRooms) {
   TrackSet tracks;
   ReidInput a = observation("office", 0);
   a.views.push_back({box_cloud(0, 0, kThings[2].sides, kThings[2].rgb, 1), ""});
+  a.views.push_back({box_cloud(2, 0, kThings[1].sides, kThings[1].rgb, 4), ""});
   ASSERT_TRUE(reidentify(tracks, a, ReidParams{}).ok);
-  ReidInput b = observation("kitchen", 1);
+  // Next office visit: the green box is gone, the blue one still there.
+  ReidInput a2 = observation("office", 1);
+  a2.views.push_back({box_cloud(2, 0, kThings[1].sides, kThings[1].rgb, 5), ""});
+  ASSERT_TRUE(reidentify(tracks, a2, ReidParams{}).ok);
+  ReidInput b = observation("kitchen", 2);
   b.views.push_back({box_cloud(20, 5, kThings[2].sides, kThings[2].rgb, 2), ""});
   b.views.push_back({box_cloud(22, 5, kThings[3].sides, kThings[3].rgb, 3), ""});
+  b.views.push_back({box_cloud(24, 5, kThings[1].sides, kThings[1].rgb, 6), ""});  // a look-alike
   const auto r = reidentify(tracks, b, ReidParams{});
   ASSERT_TRUE(r.ok);
   EXPECT_EQ(r.matches[0].track_id, tracks.tracks[0].id);
   EXPECT_TRUE(r.matches[0].other_room);
   EXPECT_TRUE(r.matches[1].new_track);
+  // The blue box's track was seen at home last time: the kitchen's look-alike is another object.
+  EXPECT_TRUE(r.matches[2].new_track);
+  EXPECT_EQ(tracks.tracks[1].room, "office");
   const Track& t = tracks.tracks[0];
   ASSERT_EQ(t.trajectory.size(), 2u);
   EXPECT_EQ(t.trajectory[0].room, "office");
