@@ -19,3 +19,5 @@ metaroom_bench(sim_bench SOURCES sim_bench.cpp LIBS metaroom_sim)
 # Engineer B (issue 4, stage 3): NDT vs GICP vs point-to-plane ICP on simulator sweeps and real scans.
 metaroom_bench(registration_bench SOURCES registration_bench.cpp LIBS metaroom_core metaroom_sim)
 metaroom_bench(corridor_experiment SOURCES corridor_experiment.cpp LIBS metaroom_core metaroom_sim)
+# Objects (issue 7): re-identification, classes, pick-up, change reports, anomalies on sim data.
+metaroom_bench(objects_accuracy SOURCES objects_accuracy.cpp LIBS metaroom_core metaroom_sweep_dir)
