@@ -4,7 +4,9 @@
 //   2. sweeps per minute sustained from 3 simulated robots publishing at once (each waits for
 //      its `stored` ack before the next sweep), with no loss: every sweep acked and in the store;
 //   3. the daemon's peak resident memory (VmHWM) over the whole run.
-// Usage: ingest_bench METAROOMD [SWEEPS_PER_ROBOT] [LATENCY_SWEEPS]
+// Usage: ingest_bench METAROOMD [SWEEPS_PER_ROBOT] [LATENCY_SWEEPS] [ingest-only]
+// "ingest-only" configures an empty range window ([observation] min_range 90 m, max_range
+// 100 m: nothing in a room is that far), so every observation fails at once and the figures are those of ingest alone.
 #include "../tests/daemon_test_support.hpp"
 #include "daemon/dds_sweep_publisher.hpp"
 #include "storage/store.hpp"
@@ -39,7 +41,12 @@ int main(int argc, char** argv) {
       std::filesystem::temp_directory_path() / ("ingest_bench_" + std::to_string(getpid()));
   std::filesystem::remove_all(dir);
   // Processing runs too (2 workers); ingest must keep its latency while they compute.
-  metaroom::testing::Daemon daemon(argv[1], dir, domain_id, "[log]\nlevel = \"warn\"\n");
+  const bool ingest_only = argc > 4 && std::string(argv[4]) == "ingest-only";
+  std::string toml = "[log]\nlevel = \"warn\"\n";
+  if (ingest_only) toml += "[observation]\nmin_range = 90.0\nmax_range = 100.0\n";
+  std::printf("mode: %s\n", ingest_only ? "ingest only (observations fail at once)"
+                                         : "ingest with processing");
+  metaroom::testing::Daemon daemon(argv[1], dir, domain_id, toml);
   daemon.start();
   if (!daemon.wait_notify("READY=1", std::chrono::seconds(30))) {
     std::fprintf(stderr, "metaroomd did not become ready:\n%s\n", daemon.log_text().c_str());
@@ -47,6 +54,7 @@ int main(int argc, char** argv) {
   }
   metaroom::dds::Domain domain(domain_id, "");
   const std::vector<Box> objects = {{{1.0, 0.5, 0.0}, {1.5, 1.0, 0.8}}};
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);
   std::printf("rendering 28-frame 640x480 sweeps...\n");
   std::fflush(stdout);
   const metaroom::Sweep templ =

@@ -25,6 +25,7 @@ add_library(metaroom_daemon_lib
   ingest_validate.cpp
   ingest_assembler.cpp
   room_queue.cpp
+  inflight.cpp
   events.cpp
   event_publisher.cpp
   pipeline.cpp

@@ -51,6 +51,18 @@ PipelineOutcome Pipeline::process_sweep(storage::Store& store, storage::Id sweep
   return out;
 }
 
+PipelineOutcome Pipeline::reject_sweep(storage::Store& store, storage::Id sweep_row_id,
+                                       const std::string& reason) {
+  std::optional<storage::SweepRecord> rec = store.load_sweep(sweep_row_id);
+  if (!rec) throw std::runtime_error("sweep " + std::to_string(sweep_row_id) + " is not stored");
+  ObservationResult built;
+  built.ok = false;
+  built.failure = reason;
+  built.observation.stamp_ns = rec->sweep.start_ns;
+  return finish(store, rec->room_id, rec->sweep.room, rec->sweep.robot, rec->sweep.sweep_id,
+                sweep_row_id, built, 0.0, {});
+}
+
 PipelineOutcome Pipeline::process_cloud(storage::Store& store, const std::string& room,
                                         const PointCloud& cloud_map, std::int64_t stamp_ns) {
   const auto t0 = Clock::now();

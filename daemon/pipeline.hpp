@@ -62,6 +62,11 @@ class Pipeline {
   PipelineOutcome process_cloud(storage::Store& store, const std::string& room,
                                 const PointCloud& cloud_map, std::int64_t stamp_ns);
 
+  /// Stores sweep `sweep_row_id` as a rejected observation with `reason` (it is then no longer
+  /// pending), without running the core.
+  PipelineOutcome reject_sweep(storage::Store& store, storage::Id sweep_row_id,
+                               const std::string& reason);
+
   int generation() const { return generation_; }
 
  private:

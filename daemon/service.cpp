@@ -3,6 +3,7 @@
 #include "daemon/dds_entity.hpp"
 #include "daemon/dds_sweep_frame.hpp"
 #include "daemon/event_publisher.hpp"
+#include "daemon/inflight.hpp"
 #include "daemon/ingest_assembler.hpp"
 #include "daemon/logging.hpp"
 #include "daemon/pipeline.hpp"
@@ -32,6 +33,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// A sweep whose processing was started this often without finishing is given up (inflight.hpp).
+constexpr int kMaxProcessingStarts = 2;
+
 std::int64_t mono_ms() {
   return std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now().time_since_epoch())
       .count();
@@ -50,6 +54,7 @@ struct Shared {
   dds_entity_t ack_writer = 0;
   EventPublisher& events;
   RoomQueue& queue;
+  InflightJournal& inflight;
   std::atomic<bool>& stop;
 };
 
@@ -107,9 +112,27 @@ class Ingest {
     if (!pending.empty())
       spdlog::info("{} sweep(s) stored but not processed before the restart: queued",
                    pending.size());
+    Pipeline rejecter(s_.config.core);
     for (const auto& p : pending) {
       if (s_.stop.load()) return;
       hb_.touch();
+      const int starts = s_.inflight.starts(p.id);
+      if (starts >= kMaxProcessingStarts) {
+        const std::string reason = "processing was started " + std::to_string(starts) +
+                                   " times and never finished (the daemon died each time); not "
+                                   "retried: `metaroomd rebuild` re-processes it";
+        spdlog::error("sweep {}/{} room {}: {}", p.robot, p.sweep_id, p.room, reason);
+        try {
+          const PipelineOutcome o = rejecter.reject_sweep(*store_, p.id, reason);
+          send_ack(s_, {p.robot, p.sweep_id, METAROOM_ACK_FAILED, reason, o.observation_id,
+                        o.metaroom_version, 0});
+          s_.inflight.end(p.id);
+        } catch (const std::exception& e) {
+          spdlog::error("sweep {}/{}: could not be marked failed: {}", p.robot, p.sweep_id,
+                        e.what());
+        }
+        continue;
+      }
       while (!s_.queue.push({p.id, p.room, p.robot, p.sweep_id, {}}, std::chrono::seconds(1)))
         if (s_.stop.load()) return;
     }
@@ -222,6 +245,7 @@ void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy
       if (!item) continue;
       busy_since.store(mono_ms());
       const double waited = std::chrono::duration<double>(Clock::now() - item->enqueued).count();
+      s.inflight.begin(item->sweep_id);
       try {
         PipelineOutcome out = pipeline.process_sweep(store, item->sweep_id, cancelled);
         std::vector<storage::OutboxEvent> mine;
@@ -256,6 +280,7 @@ void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy
         send_ack(s, {item->robot, item->sweep_uid, METAROOM_ACK_FAILED,
                      std::string("internal error: ") + e.what(), 0, 0, 0});
       }
+      s.inflight.end(item->sweep_id);  // finished, failed cleanly or abandoned cleanly
       busy_since.store(0);
       s.queue.done(item->room);
     }
@@ -295,7 +320,8 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
   EventPublisher events(domain);
   RoomQueue queue(static_cast<std::size_t>(config.processing.queue_capacity));
   std::atomic<bool> stop{false};
-  Shared shared{config, domain, ack_writer.get(), events, queue, stop};
+  InflightJournal inflight(config.store.path + ".inflight");
+  Shared shared{config, domain, ack_writer.get(), events, queue, inflight, stop};
   spdlog::info(
       "DDS: domain {}, {}", config.dds.domain_id,
       config.dds.config_file.empty() ? "embedded loopback config" : config.dds.config_file);
