@@ -21,3 +21,5 @@ metaroom_bench(registration_bench SOURCES registration_bench.cpp LIBS metaroom_c
 metaroom_bench(corridor_experiment SOURCES corridor_experiment.cpp LIBS metaroom_core metaroom_sim)
 # Objects (issue 7): re-identification, classes, pick-up, change reports, anomalies on sim data.
 metaroom_bench(objects_accuracy SOURCES objects_accuracy.cpp LIBS metaroom_core metaroom_sweep_dir)
+# metaroomd (issue 6): stored-ack latency, 3-robot throughput, peak memory (real process).
+metaroom_bench(ingest_bench SOURCES ingest_bench.cpp LIBS metaroom_dds metaroom_storage)
