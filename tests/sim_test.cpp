@@ -10,6 +10,7 @@
 #include "sim/sweep_dir.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 #include <nlohmann/json.hpp>
 
 #include <cmath>
@@ -26,9 +27,22 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
+// Every directory a test makes is removed when the process ends.
+struct Cleanup {
+  std::vector<fs::path> dirs;
+  ~Cleanup() {
+    std::error_code ec;
+    for (const fs::path& d : dirs) fs::remove_all(d, ec);
+  }
+};
+
 fs::path fresh_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("metaroom_sim_test_" + name);
+  // Per process: ctest runs each test in its own process, possibly in parallel.
+  const fs::path d =
+      fs::temp_directory_path() / ("metaroom_sim_test_" + std::to_string(::getpid()) + "_" + name);
   fs::remove_all(d);
+  static Cleanup cleanup;
+  cleanup.dirs.push_back(d);
   return d;
 }
 
@@ -49,8 +63,17 @@ std::string slurp(const fs::path& f) {
 }
 
 // A small generated dataset shared by several tests (generated once per process).
+// Removes its directory when the process ends.
+struct TempRoot {
+  fs::path path;
+  ~TempRoot() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+};
+
 const fs::path& small_office_week() {
-  static const fs::path root = [] {
+  static const TempRoot root{[] {
     const fs::path d = fresh_dir("office_week_small");
     GenerateOptions opt;
     opt.scenario = "office-week";
@@ -62,8 +85,8 @@ const fs::path& small_office_week() {
     opt.sensor.height = 60;
     generate(opt);
     return d;
-  }();
-  return root;
+  }()};
+  return root.path;
 }
 
 nlohmann::json read_json(const fs::path& f) {

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/point_types.h>
+#include <unistd.h>
 #include <nlohmann/json.hpp>
 
 #include <cmath>
@@ -23,10 +24,23 @@ using nlohmann::json;
 
 namespace {
 
+// Every directory a test makes is removed when the process ends.
+struct Cleanup {
+  std::vector<fs::path> dirs;
+  ~Cleanup() {
+    std::error_code ec;
+    for (const fs::path& d : dirs) fs::remove_all(d, ec);
+  }
+};
+
 fs::path fresh_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("metaroom_sweep_dir_test_" + name);
+  // Per process: ctest runs each test in its own process, possibly in parallel.
+  const fs::path d = fs::temp_directory_path() /
+                     ("metaroom_sweep_dir_test_" + std::to_string(::getpid()) + "_" + name);
   fs::remove_all(d);
   fs::create_directories(d);
+  static Cleanup cleanup;
+  cleanup.dirs.push_back(d);
   return d;
 }
 
