@@ -22,6 +22,12 @@ add_library(metaroom_core
   object_class.cpp
   pickup.cpp
   reidentification.cpp
+  occlusion.cpp
+  oriented_box.cpp
+  dynamic_clusters.cpp
+  vfh.cpp
+  sliding_window.cpp
+  metaroom.cpp
 )
 target_include_directories(metaroom_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(metaroom_core PUBLIC Eigen3::Eigen ${PCL_LIBRARIES})

@@ -67,3 +67,7 @@ metaroom_test(detection_points_test SOURCES detection_points_test.cpp LIBS metar
 metaroom_test(semi_dynamic_test SOURCES semi_dynamic_test.cpp LIBS metaroom_core metaroom_daemon_lib)
 metaroom_test(sequential_registration_test SOURCES sequential_registration_test.cpp LIBS metaroom_core)
 metaroom_test(inflight_test SOURCES inflight_test.cpp LIBS metaroom_daemon_lib)
+metaroom_test(occlusion_test SOURCES occlusion_test.cpp LIBS metaroom_core)
+metaroom_test(dynamic_clusters_test SOURCES dynamic_clusters_test.cpp LIBS metaroom_core)
+metaroom_test(sliding_window_test SOURCES sliding_window_test.cpp LIBS metaroom_core)
+metaroom_test(metaroom_test SOURCES metaroom_test.cpp LIBS metaroom_core)

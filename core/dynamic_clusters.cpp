@@ -1,0 +1,106 @@
+#include "core/dynamic_clusters.hpp"
+
+#include "core/clustering.hpp"
+#include "core/difference.hpp"
+#include "core/pcl_adapters.hpp"
+
+#include <pcl/ModelCoefficients.h>
+#include <pcl/sample_consensus/method_types.h>
+#include <pcl/sample_consensus/model_types.h>
+#include <pcl/segmentation/sac_segmentation.h>
+
+#include <chrono>
+#include <cmath>
+
+namespace metaroom {
+namespace {
+double since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+}  // namespace
+
+double planar_fraction(const PointCloud& cloud, double distance) {
+  if (cloud.size() < 3) return 1.0;  // degenerate: a point or a pair is "planar"
+  auto pc = to_pcl_xyz(cloud);
+  pcl::SACSegmentation<pcl::PointXYZ> seg(false);  // false: fixed seed, deterministic
+  seg.setOptimizeCoefficients(false);
+  seg.setModelType(pcl::SACMODEL_PLANE);
+  seg.setMethodType(pcl::SAC_RANSAC);
+  seg.setDistanceThreshold(distance);
+  seg.setMaxIterations(200);
+  seg.setInputCloud(pc);
+  pcl::PointIndices inliers;
+  pcl::ModelCoefficients coeffs;
+  seg.segment(inliers, coeffs);
+  return static_cast<double>(inliers.indices.size()) / static_cast<double>(cloud.size());
+}
+
+DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
+                                               const PointCloud& metaroom,
+                                               const DifferenceParams& difference_params,
+                                               const DynamicClusterParams& params) {
+  DynamicClustersResult r;
+  if (!(params.max_range > 0.0) || !(params.plane_distance > 0.0) ||
+      !(params.max_planar_fraction > 0.0 && params.max_planar_fraction <= 1.0)) {
+    r.failure =
+        "dynamic clusters need max_range > 0, plane_distance > 0, max_planar_fraction in (0, 1]";
+    return r;
+  }
+  auto t0 = std::chrono::steady_clock::now();
+  const DifferenceResult diff = difference(observation, metaroom, difference_params);
+  if (!diff.ok) {
+    r.failure = "difference: " + diff.failure;
+    return r;
+  }
+  const PointCloud d = select(observation, diff.indices);
+  r.difference_points = d.size();
+  r.seconds_difference = since(t0);
+
+  t0 = std::chrono::steady_clock::now();
+  // Clustering without the size filter first, so that each rejection reason is counted.
+  const ClusteringResult cl =
+      cluster_euclidean(d, params.tolerance, 1, std::max(1, params.max_points) + 1);
+  if (!cl.ok) {
+    r.failure = "clustering: " + cl.failure;
+    return r;
+  }
+  r.seconds_clustering = since(t0);
+  r.components = cl.components;
+  r.too_large = cl.too_large;
+
+  t0 = std::chrono::steady_clock::now();
+  const Eigen::Vector3f origin = observation.sensor_origin;
+  for (const auto& c : cl.clusters) {
+    if (c.size() < static_cast<std::size_t>(params.min_points)) {
+      ++r.too_small;
+      continue;
+    }
+    if (c.size() > static_cast<std::size_t>(params.max_points)) {
+      ++r.too_large;
+      continue;
+    }
+    DynamicCluster dc;
+    dc.points = select(d, c);
+    dc.centroid = centroid(dc.points);
+    dc.range = static_cast<double>((dc.centroid - origin).norm());
+    if (dc.range > params.max_range) {
+      ++r.too_far;
+      continue;
+    }
+    dc.planar_fraction = planar_fraction(dc.points, params.plane_distance);
+    if (dc.planar_fraction > params.max_planar_fraction) {
+      ++r.planar;
+      continue;
+    }
+    dc.indices.reserve(c.size());
+    for (std::size_t i : c) dc.indices.push_back(diff.indices[i]);
+    dc.box = oriented_box(dc.points);
+    dc.point_count = c.size();
+    r.clusters.push_back(std::move(dc));
+  }
+  r.seconds_filter = since(t0);
+  r.ok = true;
+  return r;
+}
+
+}  // namespace metaroom

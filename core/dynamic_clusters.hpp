@@ -1,0 +1,54 @@
+#pragma once
+// Stage 8: dynamic clusters = observation (-) updated meta-room, clustered (3 cm, as the
+// reference), with tiny and huge clusters, far clusters (centroid over 4 m from the sensor) and
+// planar ones (more than 90 % RANSAC plane inliers at 2 cm: wall slivers) rejected.
+// Each cluster carries its points, centroid, PCA-oriented box and point count.
+//
+// Threading: pure function; safe to call concurrently.
+
+#include "core/cloud.hpp"
+#include "core/oriented_box.hpp"
+#include "core/params.hpp"
+
+#include <Eigen/Core>
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace metaroom {
+
+struct DynamicCluster {
+  PointCloud points;                                   ///< the cluster's points with their channels
+  std::vector<std::size_t> indices;                    ///< indices into the observation
+  Eigen::Vector3f centroid = Eigen::Vector3f::Zero();  ///< [m]
+  OrientedBox box;
+  std::size_t point_count = 0;   ///< [count]
+  double range = 0.0;            ///< centroid distance from the sensor origin [m]
+  double planar_fraction = 0.0;  ///< share of RANSAC plane inliers [0,1]
+};
+
+struct DynamicClustersResult {
+  bool ok = false;
+  std::string failure;
+  std::vector<DynamicCluster> clusters;  ///< largest first
+  std::size_t difference_points = 0;     ///< |observation (-) meta-room| [count]
+  std::size_t components = 0;            ///< components before any rejection [count]
+  std::size_t too_small = 0;             ///< [count]
+  std::size_t too_large = 0;             ///< [count]
+  std::size_t too_far = 0;               ///< centroid beyond max_range [count]
+  std::size_t planar = 0;                ///< planar fraction above max_planar_fraction [count]
+  double seconds_difference = 0.0, seconds_clustering = 0.0, seconds_filter = 0.0;  ///< [s]
+};
+
+/// Dynamic clusters of `observation` against `metaroom` (same frame); distances are measured
+/// from observation.sensor_origin.
+DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
+                                               const PointCloud& metaroom,
+                                               const DifferenceParams& difference,
+                                               const DynamicClusterParams& params);
+
+/// Share of `cloud`'s points within `distance` of its best RANSAC plane (deterministic seed).
+double planar_fraction(const PointCloud& cloud, double distance);
+
+}  // namespace metaroom

@@ -1,0 +1,207 @@
+#include "core/metaroom.hpp"
+
+#include "core/clustering.hpp"
+#include "core/difference.hpp"
+
+#include <chrono>
+#include <utility>
+#include <vector>
+
+namespace metaroom {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+void remember(MetaRoom& room, PointCloud observation, int window) {
+  room.history.push_back(std::move(observation));
+  while (room.history.size() > static_cast<std::size_t>(std::max(1, window)))
+    room.history.pop_front();
+}
+
+/// Indices into `base` of the points of `clusters` (indices into the difference cloud whose
+/// points are base[diff[i]]) that are flagged.
+std::vector<std::size_t> flagged_points(const std::vector<std::vector<std::size_t>>& clusters,
+                                        const std::vector<char>& flag,
+                                        const std::vector<std::size_t>& diff) {
+  std::vector<std::size_t> out;
+  for (std::size_t k = 0; k < clusters.size(); ++k)
+    if (flag[k])
+      for (std::size_t i : clusters[k]) out.push_back(diff[i]);
+  return out;
+}
+
+}  // namespace
+
+UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
+                             const CoreParams& params,
+                             const Eigen::Isometry3d& T_map_observation_guess) {
+  const auto t_start = Clock::now();
+  UpdateResult r;
+  r.observation_points = observation.cloud.size();
+  if (observation.cloud.empty()) {
+    r.failure = "the observation is empty";
+    return r;
+  }
+  if (!observation.cloud.consistent()) {
+    r.failure = "the observation's channels do not match its points";
+    return r;
+  }
+  if (!T_map_observation_guess.matrix().allFinite()) {
+    r.failure = "the registration guess is not finite";
+    return r;
+  }
+
+  // ---- Initialisation (IV-A): the first observation is the meta-room; find the bounds once.
+  if (!room.initialised) {
+    auto t0 = Clock::now();
+    const PointCloud first = transformed(observation.cloud, T_map_observation_guess);
+    r.room_bounds = compute_room_bounds(first, params.room_bounds);
+    r.seconds.room_bounds = since(t0);
+    t0 = Clock::now();
+    CropResult crop = crop_to_room(first, r.room_bounds.bounds, params.room_bounds);
+    r.seconds.crop = since(t0);
+    if (crop.inside.empty()) {
+      r.failure = "no point of the first observation lies inside its room bounds (" +
+                  r.room_bounds.note + ")";
+      return r;
+    }
+    r.cropped_outside = crop.outside;
+    room.bounds = r.room_bounds.bounds;
+    room.cloud = crop.inside;
+    room.initialised = true;
+    room.version = 1;
+    room.history.clear();
+    remember(room, std::move(crop.inside), params.sliding_window.window);
+    r.ok = true;
+    r.initialised = true;
+    r.version = room.version;
+    r.metaroom_points_after = room.cloud.size();
+    r.points_added = room.cloud.size();
+    r.seconds.total = since(t_start);
+    return r;
+  }
+  r.metaroom_points_before = room.cloud.size();
+
+  // ---- Crop what was seen through doors and windows (bounds are in the meta-room frame, so
+  // crop at the prior; the margin absorbs the registration's small correction).
+  auto t0 = Clock::now();
+  CropResult crop = crop_to_room(transformed(observation.cloud, T_map_observation_guess),
+                                 room.bounds, params.room_bounds);
+  r.cropped_outside = crop.outside;
+  r.seconds.crop = since(t0);
+  if (crop.inside.empty()) {
+    r.failure = "no point of the observation lies inside the room bounds";
+    r.version = room.version;
+    return r;
+  }
+
+  // ---- Register the observation to the meta-room (IV-B).
+  t0 = Clock::now();
+  r.registration =
+      register_clouds(crop.inside, room.cloud, Eigen::Isometry3d::Identity(), params.registration);
+  r.seconds.registration = since(t0);
+  if (!r.registration.converged) {
+    r.failure = "registration failed: " + r.registration.failure;
+    r.version = room.version;
+    r.seconds.total = since(t_start);
+    return r;
+  }
+  const PointCloud obs = transformed(crop.inside, r.registration.T_target_source);
+
+  // ---- Algorithm 1, lines 2-5: difference both ways, connected components of both.
+  t0 = Clock::now();
+  const DifferenceResult d1 = difference(room.cloud, obs, params.difference);  // S1 = mr (-) r
+  const DifferenceResult d2 = difference(obs, room.cloud, params.difference);  // S2 = r (-) mr
+  r.seconds.difference = since(t0);
+  if (!d1.ok || !d2.ok) {
+    r.failure = "difference: " + (d1.ok ? d2.failure : d1.failure);
+    r.version = room.version;
+    return r;
+  }
+  const PointCloud s1 = select(room.cloud, d1.indices);
+  const PointCloud s2 = select(obs, d2.indices);
+  r.s1_points = s1.size();
+  r.s2_points = s2.size();
+  t0 = Clock::now();
+  const ClusteringResult c1 = cluster_euclidean(s1, params.clustering);
+  const ClusteringResult c2 = cluster_euclidean(s2, params.clustering);
+  r.seconds.clustering = since(t0);
+  if (!c1.ok || !c2.ok) {
+    r.failure = "clustering: " + (c1.ok ? c2.failure : c1.failure);
+    r.version = room.version;
+    return r;
+  }
+  r.c1_clusters = c1.clusters.size();
+  r.c1_too_small = c1.too_small;
+  r.c2_clusters = c2.clusters.size();
+  r.c2_too_small = c2.too_small;
+
+  // ---- Algorithm 1, lines 8-15: occlusion check -> toRemove (from C1), toAdd (from C2).
+  t0 = Clock::now();
+  r.occlusion =
+      check_occlusions(s1, c1.clusters, s2, c2.clusters, obs, obs.sensor_origin, params.occlusion);
+  r.seconds.occlusion = since(t0);
+  if (!r.occlusion.ok) {
+    r.failure = "occlusion: " + r.occlusion.failure;
+    r.version = room.version;
+    return r;
+  }
+
+  // ---- Algorithm 1, lines 16-17: mr += toAdd; mr -= toRemove.
+  t0 = Clock::now();
+  const std::vector<std::size_t> to_remove =
+      flagged_points(c1.clusters, r.occlusion.remove, d1.indices);
+  const std::vector<std::size_t> to_add = flagged_points(c2.clusters, r.occlusion.add, d2.indices);
+  std::vector<char> removed(room.cloud.size(), 0);
+  for (std::size_t i : to_remove) removed[i] = 1;
+  std::vector<std::size_t> keep;
+  keep.reserve(room.cloud.size());
+  for (std::size_t i = 0; i < room.cloud.size(); ++i)
+    if (!removed[i]) keep.push_back(i);
+  PointCloud updated = select(room.cloud, keep);
+  append(updated, select(obs, to_add));
+  r.points_removed_occlusion = to_remove.size();
+  r.points_added_occlusion = to_add.size();
+  r.seconds.apply = since(t0);
+
+  // ---- IV-C: the sliding window re-adds static clusters that keep recurring.
+  t0 = Clock::now();
+  std::deque<PointCloud> window = room.history;
+  window.push_back(obs);
+  while (window.size() > static_cast<std::size_t>(std::max(1, params.sliding_window.window)))
+    window.pop_front();
+  r.sliding_window = analyse_sliding_window(window, updated, params.difference, params.clustering,
+                                            params.sliding_window);
+  r.seconds.sliding_window = since(t0);
+  if (!r.sliding_window.ok) {
+    r.failure = "sliding window: " + r.sliding_window.failure;
+    r.version = room.version;
+    return r;
+  }
+  r.points_added_window = r.sliding_window.to_add.size();
+  append(updated, r.sliding_window.to_add);
+  r.sliding_window.to_add.clear();
+
+  // ---- Commit: nothing above touched `room`, so a failure anywhere left it as it was.
+  room.cloud = std::move(updated);
+  room.cloud.sensor_origin = obs.sensor_origin;
+  ++room.version;
+  room.history = std::move(window);
+  r.points_added = r.points_added_occlusion + r.points_added_window;
+  r.points_removed = r.points_removed_occlusion;
+  r.metaroom_points_after = room.cloud.size();
+
+  // ---- Dynamic clusters: observation (-) updated meta-room.
+  t0 = Clock::now();
+  r.dynamic = extract_dynamic_clusters(obs, room.cloud, params.difference, params.dynamic_clusters);
+  r.seconds.dynamic_clusters = since(t0);
+  r.ok = true;
+  r.version = room.version;
+  r.seconds.total = since(t_start);
+  return r;
+}
+
+}  // namespace metaroom

@@ -1,0 +1,80 @@
+#pragma once
+// The meta-room (paper IV) and its update: ONE function, update_metaroom(), that reads like the
+// paper. Initialise with the first observation (IV-A: it becomes the meta-room, and the room's
+// bounding primitives are found once and kept); then for every new observation (IV-B,
+// Algorithm 1, IV-C):
+//   register  -> difference both ways -> cluster both -> occlusion check -> apply toRemove/toAdd
+//   -> sliding window re-add -> dynamic clusters of observation (-) updated meta-room.
+// A failed registration leaves the meta-room untouched and says why.
+//
+// Threading: a MetaRoom is plain data; update_metaroom() mutates it and must not run
+// concurrently with anything else touching the same MetaRoom (the daemon serialises per room).
+
+#include "core/cloud.hpp"
+#include "core/dynamic_clusters.hpp"
+#include "core/observation.hpp"
+#include "core/occlusion.hpp"
+#include "core/params.hpp"
+#include "core/registration.hpp"
+#include "core/room_bounds.hpp"
+#include "core/sliding_window.hpp"
+
+#include <Eigen/Geometry>
+
+#include <cstddef>
+#include <cstdint>
+#include <deque>
+#include <string>
+
+namespace metaroom {
+
+struct MetaRoom {
+  bool initialised = false;
+  PointCloud cloud;           ///< the static structure, meta-room (= map) frame
+  RoomBounds bounds;          ///< found at initialisation (paper IV-A)
+  std::uint64_t version = 0;  ///< 1 after initialisation, +1 per applied update
+  /// The last observations registered into the meta-room frame and cropped, oldest first: the
+  /// sliding window of paper IV-C (at most SlidingWindowParams::window kept).
+  std::deque<PointCloud> history;
+};
+
+/// Wall time of each stage [s].
+struct UpdateSeconds {
+  double room_bounds = 0, crop = 0, registration = 0, difference = 0, clustering = 0, occlusion = 0,
+         apply = 0, sliding_window = 0, dynamic_clusters = 0, total = 0;
+};
+
+struct UpdateResult {
+  bool ok = false;            ///< the observation was used (initialised or updated the meta-room)
+  bool initialised = false;   ///< this observation initialised the meta-room
+  std::string failure;        ///< why not ok; the meta-room is then untouched
+  std::uint64_t version = 0;  ///< the meta-room version after this call
+
+  RoomBoundsResult room_bounds;  ///< at initialisation only
+  RegistrationResult registration;
+
+  std::size_t observation_points = 0;  ///< [count]
+  std::size_t cropped_outside = 0;     ///< observation points outside the room bounds [count]
+  std::size_t metaroom_points_before = 0, metaroom_points_after = 0;  ///< [count]
+  std::size_t points_added = 0;    ///< occlusion adds + sliding-window adds (paper Fig. 10)
+  std::size_t points_removed = 0;  ///< occlusion removals (paper Fig. 10)
+
+  std::size_t s1_points = 0;                      ///< |meta-room (-) room| [count]
+  std::size_t s2_points = 0;                      ///< |room (-) meta-room| [count]
+  std::size_t c1_clusters = 0, c1_too_small = 0;  ///< clusters of S1 kept / dropped as noise
+  std::size_t c2_clusters = 0, c2_too_small = 0;  ///< clusters of S2 kept / dropped as noise
+  OcclusionResult occlusion;                      ///< every cluster's verdict and bin counts
+  std::size_t points_removed_occlusion = 0, points_added_occlusion = 0;  ///< [count]
+  SlidingWindowResult sliding_window;   ///< its to_add is moved into the meta-room (left empty)
+  std::size_t points_added_window = 0;  ///< [count]
+  DynamicClustersResult dynamic;        ///< of observation (-) updated meta-room
+  UpdateSeconds seconds;
+};
+
+/// Initialises `room` from `observation` or updates it. `T_map_observation_guess` is the prior
+/// for the registration (identity when the observation is already in the map frame).
+UpdateResult update_metaroom(
+    MetaRoom& room, const Observation& observation, const CoreParams& params,
+    const Eigen::Isometry3d& T_map_observation_guess = Eigen::Isometry3d::Identity());
+
+}  // namespace metaroom

@@ -1,0 +1,147 @@
+#include "core/sliding_window.hpp"
+
+#include "core/clustering.hpp"
+#include "core/difference.hpp"
+#include "core/vfh.hpp"
+
+#include <nanoflann.hpp>
+
+#include <chrono>
+#include <cmath>
+
+namespace metaroom {
+namespace {
+
+struct WindowCluster {
+  PointCloud points;
+  Eigen::Vector3f centroid;
+  Eigen::Vector3f viewpoint;
+  bool has_vfh = false;
+  VfhSignature vfh{};
+  /// VFH on first use: only centroid-matched clusters ever need one (normals are the cost).
+  const VfhSignature& signature() {
+    if (!has_vfh) {
+      vfh = vfh_signature(points, viewpoint);
+      has_vfh = true;
+    }
+    return vfh;
+  }
+};
+
+/// nanoflann dataset adaptor over cluster centroids.
+struct Centroids {
+  const std::vector<WindowCluster>* clusters;
+  std::size_t kdtree_get_point_count() const { return clusters->size(); }
+  float kdtree_get_pt(std::size_t i, std::size_t dim) const {
+    return (*clusters)[i].centroid[static_cast<Eigen::Index>(dim)];
+  }
+  template <class Bbox>
+  bool kdtree_get_bbox(Bbox&) const {
+    return false;
+  }
+};
+using CentroidTree =
+    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, Centroids>, Centroids,
+                                        3>;
+
+bool clusters_of(const PointCloud& obs, const PointCloud& metaroom, const DifferenceParams& dp,
+                 const ClusteringParams& cp, const SlidingWindowParams& sp,
+                 std::vector<WindowCluster>& out, std::string& failure) {
+  const DifferenceResult diff = difference(obs, metaroom, dp);
+  if (!diff.ok) {
+    failure = "difference: " + diff.failure;
+    return false;
+  }
+  const PointCloud d = select(obs, diff.indices);
+  const ClusteringResult cl = cluster_euclidean(d, cp.tolerance, std::max(1, sp.min_points),
+                                                std::max(cp.max_points, sp.min_points));
+  if (!cl.ok) {
+    failure = "clustering: " + cl.failure;
+    return false;
+  }
+  for (const auto& c : cl.clusters) {
+    WindowCluster w;
+    w.points = select(d, c);
+    w.centroid = centroid(w.points);
+    w.viewpoint = obs.sensor_origin;
+    out.push_back(std::move(w));
+  }
+  return true;
+}
+
+}  // namespace
+
+SlidingWindowResult analyse_sliding_window(const std::deque<PointCloud>& window,
+                                           const PointCloud& metaroom,
+                                           const DifferenceParams& difference_params,
+                                           const ClusteringParams& clustering,
+                                           const SlidingWindowParams& params) {
+  const auto t0 = std::chrono::steady_clock::now();
+  SlidingWindowResult r;
+  if (params.window < 1 || !(params.min_fraction > 0.0 && params.min_fraction <= 1.0) ||
+      !(params.centroid_distance > 0.0) || !(params.max_vfh_distance >= 0.0)) {
+    r.failure =
+        "sliding window needs window >= 1, min_fraction in (0, 1], centroid_distance > 0, "
+        "max_vfh_distance >= 0";
+    return r;
+  }
+  const std::size_t n = std::min(window.size(), static_cast<std::size_t>(params.window));
+  r.window_size = n;
+  r.required_support = static_cast<std::size_t>(
+      std::ceil(params.min_fraction * static_cast<double>(params.window) - 1e-9));
+  r.required_support = std::max<std::size_t>(1, r.required_support);
+  if (n == 0 || n < r.required_support) {  // cannot reach the support: skip the work
+    r.ok = true;
+    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return r;
+  }
+
+  std::vector<std::vector<WindowCluster>> per_obs(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const PointCloud& obs = window[window.size() - n + k];
+    if (!clusters_of(obs, metaroom, difference_params, clustering, params, per_obs[k], r.failure))
+      return r;
+  }
+  std::vector<WindowCluster>& candidates = per_obs.back();
+  r.candidates = candidates.size();
+  r.support.assign(candidates.size(), 1);
+
+  const float radius2 = static_cast<float>(params.centroid_distance * params.centroid_distance);
+  for (std::size_t k = 0; k + 1 < n; ++k) {
+    if (per_obs[k].empty()) continue;
+    Centroids data{&per_obs[k]};
+    CentroidTree tree(3, data, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+    tree.buildIndex();
+    std::vector<std::pair<std::uint32_t, float>> matches;
+    for (std::size_t c = 0; c < candidates.size(); ++c) {
+      matches.clear();
+      tree.radiusSearch(candidates[c].centroid.data(), radius2, matches, nanoflann::SearchParams());
+      if (matches.empty()) continue;
+      ++r.centroid_matches;
+      bool same = false;
+      for (const auto& m : matches) {
+        if (vfh_distance(candidates[c].signature(), per_obs[k][m.first].signature()) <=
+            params.max_vfh_distance) {
+          same = true;
+          break;
+        }
+      }
+      if (same) {
+        ++r.support[c];
+      } else {
+        ++r.vfh_rejected;
+      }
+    }
+  }
+  for (std::size_t c = 0; c < candidates.size(); ++c) {
+    if (r.support[c] >= r.required_support) {
+      append(r.to_add, candidates[c].points);
+      ++r.added_clusters;
+    }
+  }
+  r.ok = true;
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+}  // namespace metaroom

@@ -1,0 +1,177 @@
+#include "core/dynamic_clusters.hpp"
+#include "core/observation.hpp"
+#include "core/oriented_box.hpp"
+#include "core/pcl_adapters.hpp"
+#include "core/voxel_grid.hpp"
+
+#include "tests/scene_raycast.hpp"
+
+#include <gtest/gtest.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/sample_consensus/method_types.h>
+#include <pcl/sample_consensus/model_types.h>
+#include <pcl/segmentation/sac_segmentation.h>
+
+#include <Eigen/Geometry>
+
+#include <cmath>
+#include <random>
+
+namespace {
+
+using metaroom::PointCloud;
+using metaroom::test::Box;
+
+TEST(OrientedBox, RecoversTheSidesOfARotatedCuboid) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  const Eigen::Vector3f sides(0.8f, 0.4f, 0.1f);
+  const Eigen::Matrix3f R = (Eigen::AngleAxisf(0.7f, Eigen::Vector3f::UnitZ()) *
+                             Eigen::AngleAxisf(0.3f, Eigen::Vector3f::UnitX()))
+                                .toRotationMatrix();
+  const Eigen::Vector3f t(1.f, -2.f, 0.5f);
+  PointCloud c;
+  for (int i = 0; i < 20000; ++i) {
+    Eigen::Vector3f p(u(rng) - 0.5f, u(rng) - 0.5f, u(rng) - 0.5f);
+    p[i % 3] = (i % 2) ? -0.5f : 0.5f;  // on the surface
+    c.xyz.push_back(R * p.cwiseProduct(sides) + t);
+  }
+  const auto box = metaroom::oriented_box(c);
+  ASSERT_TRUE(box.valid);
+  EXPECT_NEAR(box.sides[0], 0.8f, 0.01f);
+  EXPECT_NEAR(box.sides[1], 0.4f, 0.01f);
+  EXPECT_NEAR(box.sides[2], 0.1f, 0.01f);
+  EXPECT_LT((box.centre - t).norm(), 0.01f);
+  EXPECT_NEAR(std::abs(box.axes.col(0).dot(R.col(0))), 1.f, 1e-3f);
+  EXPECT_NEAR(box.axes.determinant(), 1.f, 1e-4f);
+  const auto f = metaroom::box_features(box);
+  const auto a = f.as_array();
+  EXPECT_NEAR(a[0], 0.8 * 0.4 * 0.1, 0.002);  // volume
+  EXPECT_NEAR(a[1], 0.32, 0.01);              // largest face
+  EXPECT_NEAR(a[4], 0.8, 0.01);               // longest side
+  EXPECT_NEAR(a[7], 2.0, 0.06);               // a / b
+  EXPECT_NEAR(a[8], 8.0, 0.8);                // a / c
+  EXPECT_FALSE(metaroom::oriented_box(PointCloud{}).valid);
+}
+
+TEST(DynamicClusters, KeepsObjectsAndRejectsTinyFarAndPlanarClusters) {
+  const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
+  const Eigen::Vector3f origin(0.f, 0.f, 1.2f);
+  const PointCloud metaroom_cloud = metaroom::test::observe(room, {}, origin, 0.015f);
+  const Box chair{{0.8f, 0.8f, 0.f}, {1.2f, 1.2f, 0.9f}, 11};
+  const Box far_box{{-0.2f, 4.6f, 0.f}, {0.2f, 5.0f, 0.8f}, 12};
+  const Box poster{{1.94f, -1.f, 1.f}, {1.96f, -0.2f, 1.8f}, 13};  // thin: planar
+  PointCloud obs = metaroom::test::observe(room, {chair, far_box, poster}, origin, 0.015f);
+  for (int i = 0; i < 5; ++i) {  // a speck of 5 points in mid-air
+    obs.xyz.emplace_back(-1.f + 0.01f * static_cast<float>(i), -1.f, 1.5f);
+    obs.label.push_back(14);
+  }
+  const auto r = metaroom::extract_dynamic_clusters(
+      obs, metaroom_cloud, metaroom::DifferenceParams{}, metaroom::DynamicClusterParams{});
+  ASSERT_TRUE(r.ok) << r.failure;
+  ASSERT_EQ(r.clusters.size(), 1u);
+  const auto& c = r.clusters[0];
+  for (std::size_t i = 0; i < c.points.size(); ++i) EXPECT_EQ(c.points.label[i], 11u);
+  EXPECT_EQ(c.point_count, c.points.size());
+  EXPECT_EQ(c.indices.size(), c.points.size());
+  EXPECT_EQ(obs.xyz[c.indices[0]], c.points.xyz[0]);
+  EXPECT_LT((c.centroid - Eigen::Vector3f(1.f, 1.f, 0.5f)).norm(), 0.25f);
+  EXPECT_NEAR(c.box.sides[0], std::sqrt(0.4f * 0.4f + 0.9f * 0.9f), 0.35f);
+  EXPECT_GE(r.too_far, 1u);
+  EXPECT_GE(r.planar, 1u);
+  EXPECT_GE(r.too_small, 1u);
+}
+
+TEST(DynamicClusters, RejectsBadParameters) {
+  PointCloud a;
+  a.xyz = {{1, 0, 0}};
+  metaroom::DynamicClusterParams p;
+  p.max_planar_fraction = 0;
+  EXPECT_FALSE(metaroom::extract_dynamic_clusters(a, a, {}, p).ok);
+  p = {};
+  p.tolerance = -1;
+  const auto r = metaroom::extract_dynamic_clusters(a, PointCloud{}, {}, p);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.failure.find("tolerance"), std::string::npos);
+}
+
+// Real data: one Kinect frame of five people standing in a hall (camera frame, y down).
+// Floor: RANSAC plane whose normal is within 15 degrees of the camera's y axis (the largest such
+// plane); its inliers (3 cm) play the meta-room, so observation (-) meta-room is the scene
+// without the floor, exactly what the stage sees in the product.
+TEST(DynamicClusters, FindsFivePeopleStandingOnTheFloorInARealKinectFrame) {
+  pcl::PointCloud<pcl::PointXYZRGBA> raw;
+  ASSERT_EQ(pcl::io::loadPCDFile(std::string(METAROOM_REAL_DATA_DIR) + "/five_people.pcd", raw), 0);
+  ASSERT_EQ(raw.width, 640u);
+  ASSERT_EQ(raw.height, 480u);
+  // Kinect "flying pixels": at a depth edge the sensor returns points in mid-air between the
+  // front and the back surface, which bridge a person to whoever stands behind. Drop returns
+  // whose depth differs from a 4-neighbour by more than `jump` (both sides of every edge).
+  const float jump = 0.03f;
+  PointCloud cloud;
+  for (int v = 1; v + 1 < 480; ++v)
+    for (int u = 1; u + 1 < 640; ++u) {
+      const auto& p = raw.at(u, v);
+      if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) continue;
+      bool edge = false;
+      for (const auto& [du, dv] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+        const float z = raw.at(u + du, v + dv).z;
+        if (!std::isfinite(z) || std::abs(z - p.z) > jump) edge = true;
+      }
+      if (!edge) cloud.xyz.emplace_back(p.x, p.y, p.z);
+    }
+  cloud.sensor_origin = Eigen::Vector3f::Zero();
+  ASSERT_GT(cloud.size(), 100000u);
+  // As the product prepares every observation: 1 cm voxel grid, statistical outlier removal.
+  cloud = metaroom::remove_statistical_outliers(metaroom::voxel_downsample(cloud, 0.01), 30, 1.0);
+
+  auto pc = metaroom::to_pcl_xyz(cloud);
+  pcl::SACSegmentation<pcl::PointXYZ> seg;
+  seg.setModelType(pcl::SACMODEL_PERPENDICULAR_PLANE);
+  seg.setMethodType(pcl::SAC_RANSAC);
+  seg.setAxis(Eigen::Vector3f::UnitY());
+  seg.setEpsAngle(15.0 * M_PI / 180.0);
+  seg.setDistanceThreshold(0.03);
+  seg.setMaxIterations(500);
+  seg.setInputCloud(pc);
+  pcl::PointIndices floor;
+  pcl::ModelCoefficients plane;
+  seg.segment(floor, plane);
+  ASSERT_GT(floor.indices.size(), 5000u);
+  Eigen::Vector4f n(plane.values[0], plane.values[1], plane.values[2], plane.values[3]);
+  if (n[1] > 0) n = -n;  // normal pointing up (-y in the camera frame)
+  n /= n.head<3>().norm();
+  std::vector<std::size_t> floor_idx(floor.indices.begin(), floor.indices.end());
+  const PointCloud floor_cloud = metaroom::select(cloud, floor_idx);
+
+  metaroom::DynamicClusterParams params;
+  params.max_range = 8.0;
+  if (getenv("TOL"))
+    params.tolerance =
+        atof(getenv("TOL"));  // the hall is larger than a room; people stand up to ~6 m away
+  const auto r =
+      metaroom::extract_dynamic_clusters(cloud, floor_cloud, metaroom::DifferenceParams{}, params);
+  ASSERT_TRUE(r.ok) << r.failure;
+  int people = 0;
+  for (const auto& c : r.clusters) {
+    // Height above the floor of the cluster's lowest and highest points.
+    float lo = 1e9f, hi = -1e9f;
+    for (const auto& p : c.points.xyz) {
+      const float h = n.head<3>().dot(p) + n[3];
+      lo = std::min(lo, h);
+      hi = std::max(hi, h);
+    }
+    // Standing on the floor: the head 1.4-2.1 m above it and the lowest point near it (the
+    // nearest person's feet are below the camera's field of view: 0.3 m allows for that).
+    const bool person_sized = hi > 1.4f && hi < 2.1f && c.box.sides[1] < 1.0f;
+    const bool on_floor = lo < 0.3f;
+    std::printf(
+        "cluster %zu points, centroid %.2f %.2f %.2f, height %.2f..%.2f, sides %.2f %.2f %.2f%s\n",
+        c.point_count, c.centroid.x(), c.centroid.y(), c.centroid.z(), lo, hi, c.box.sides[0],
+        c.box.sides[1], c.box.sides[2], person_sized && on_floor ? "  <- person" : "");
+    if (person_sized && on_floor) ++people;
+  }
+  EXPECT_EQ(people, 5);
+}
+
+}  // namespace

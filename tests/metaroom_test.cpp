@@ -1,0 +1,176 @@
+#include "core/metaroom.hpp"
+#include "core/pcl_adapters.hpp"
+
+#include "tests/scene_raycast.hpp"
+
+#include <gtest/gtest.h>
+#include <pcl/io/pcd_io.h>
+
+#include <cmath>
+
+namespace {
+
+using metaroom::MetaRoom;
+using metaroom::Observation;
+using metaroom::PointCloud;
+using metaroom::test::Box;
+
+const Box kRoom{{-2.5f, -2.f, 0.f}, {2.5f, 2.f, 2.5f}, 0};
+const Eigen::Vector3f kOrigin(0.f, 0.f, 1.2f);
+const Box kCabinet{{1.6f, -1.5f, 0.f}, {2.1f, -0.9f, 1.2f}, 3};
+const Box kPerson{{1.0f, 0.6f, 0.f}, {1.3f, 1.0f, 1.75f}, 7};
+const Box kChair{{-1.4f, -0.8f, 0.f}, {-1.0f, -0.4f, 0.9f}, 8};
+
+Observation observe(const std::vector<Box>& boxes) {
+  Observation o;
+  o.cloud = metaroom::test::observe(kRoom, boxes, kOrigin, 0.015f);
+  return o;
+}
+
+std::size_t count_label(const PointCloud& c, std::uint32_t label) {
+  std::size_t n = 0;
+  for (auto l : c.label) n += l == label;
+  return n;
+}
+
+metaroom::CoreParams params() {
+  metaroom::CoreParams p;
+  p.clustering.tolerance = 0.025;  // the test scenes are sampled at 1.5 cm
+  return p;
+}
+
+TEST(MetaRoom, InitialisesFromTheFirstObservationWithRoomBounds) {
+  MetaRoom room;
+  const Observation o = observe({kCabinet, kPerson});
+  const auto r = metaroom::update_metaroom(room, o, params());
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_TRUE(r.initialised);
+  EXPECT_EQ(room.version, 1u);
+  EXPECT_TRUE(room.initialised);
+  EXPECT_EQ(room.history.size(), 1u);
+  EXPECT_EQ(room.cloud.size() + r.cropped_outside, o.cloud.size());
+  EXPECT_EQ(r.points_added, room.cloud.size());
+  EXPECT_GT(room.cloud.size(), o.cloud.size() * 9 / 10);
+}
+
+TEST(MetaRoom, RemovesAPersonWhoLeftAddsWhatTheyHidAndFindsANewChairAsDynamic) {
+  MetaRoom room;
+  const auto p = params();
+  ASSERT_TRUE(metaroom::update_metaroom(room, observe({kCabinet, kPerson}), p).ok);
+  const std::size_t person_before = count_label(room.cloud, 7);
+  ASSERT_GT(person_before, 1000u);
+
+  // The person left.
+  const auto r2 = metaroom::update_metaroom(room, observe({kCabinet}), p);
+  ASSERT_TRUE(r2.ok) << r2.failure;
+  EXPECT_TRUE(r2.registration.converged);
+  EXPECT_EQ(room.version, 2u);
+  EXPECT_LT(count_label(room.cloud, 7), person_before / 20);
+  EXPECT_GT(r2.points_removed, person_before / 2);
+  EXPECT_GT(r2.points_added_occlusion, 500u);  // the wall and floor the person hid
+  EXPECT_EQ(r2.metaroom_points_after,
+            r2.metaroom_points_before + r2.points_added - r2.points_removed);
+  EXPECT_GE(r2.occlusion.c1_removed, 1u);
+  EXPECT_GE(r2.occlusion.c2_added, 1u);
+  EXPECT_TRUE(r2.dynamic.clusters.empty());
+  EXPECT_GT(r2.seconds.total, 0.0);
+
+  // A chair appears: it is a dynamic cluster, and the meta-room does not take it.
+  const auto r3 = metaroom::update_metaroom(room, observe({kCabinet, kChair}), p);
+  ASSERT_TRUE(r3.ok) << r3.failure;
+  EXPECT_EQ(count_label(room.cloud, 8), 0u);
+  ASSERT_EQ(r3.dynamic.clusters.size(), 1u);
+  const auto& chair = r3.dynamic.clusters[0];
+  EXPECT_GT(count_label(chair.points, 8), chair.point_count * 9 / 10);
+  // What the chair hides stays in the meta-room (occluded, undecidable).
+  EXPECT_EQ(r3.points_removed, 0u);
+  // After the person left nothing else changed: an update with the same scene changes (almost)
+  // nothing (paper Fig. 10 convergence).
+  const auto r4 = metaroom::update_metaroom(room, observe({kCabinet}), p);
+  ASSERT_TRUE(r4.ok);
+  EXPECT_LT(r4.points_added + r4.points_removed, room.cloud.size() / 100);
+}
+
+TEST(MetaRoom, AFailedRegistrationLeavesTheMetaRoomUntouchedAndSaysWhy) {
+  MetaRoom room;
+  const auto p = params();
+  ASSERT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
+  const PointCloud before = room.cloud;
+  // A few points of nonsense inside the room: nothing to register.
+  Observation junk;
+  for (int i = 0; i < 30; ++i)
+    junk.cloud.xyz.emplace_back(0.01f * static_cast<float>(i), 0.3f, 1.f);
+  junk.cloud.label.assign(junk.cloud.size(), 0);
+  junk.cloud.sensor_origin = kOrigin;
+  const auto r = metaroom::update_metaroom(room, junk, p);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.failure.find("registration"), std::string::npos) << r.failure;
+  EXPECT_EQ(room.version, 1u);
+  EXPECT_EQ(room.cloud.xyz, before.xyz);
+  EXPECT_EQ(room.history.size(), 1u);
+}
+
+TEST(MetaRoom, RejectsEmptyAndInconsistentObservations) {
+  MetaRoom room;
+  EXPECT_FALSE(metaroom::update_metaroom(room, Observation{}, params()).ok);
+  Observation bad;
+  bad.cloud.xyz = {{0, 0, 0}, {1, 0, 0}};
+  bad.cloud.label = {1};
+  const auto r = metaroom::update_metaroom(room, bad, params());
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.failure.find("channels"), std::string::npos);
+  EXPECT_FALSE(room.initialised);
+}
+
+// Real data: two laser scans of one hall from two poses (the second turned ~40 deg and moved
+// ~1.8 m), with the initial guess the issue gives.
+TEST(MetaRoom, RegistersTwoRealScansOfAHallAndReportsSaneNumbers) {
+  auto load = [](const char* name) {
+    pcl::PointCloud<pcl::PointXYZ> raw;
+    EXPECT_EQ(pcl::io::loadPCDFile(std::string(METAROOM_REAL_DATA_DIR) + "/" + name, raw), 0);
+    Observation o;
+    for (const auto& q : raw)
+      if (std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z))
+        o.cloud.xyz.emplace_back(q.x, q.y, q.z);
+    o.cloud.sensor_origin = Eigen::Vector3f::Zero();
+    return o;
+  };
+  const Observation scan1 = load("room_scan1.pcd");
+  const Observation scan2 = load("room_scan2.pcd");
+  ASSERT_GT(scan1.cloud.size(), 100000u);
+  Eigen::Isometry3d guess = Eigen::Isometry3d::Identity();
+  guess.rotate(Eigen::AngleAxisd(0.6931, Eigen::Vector3d::UnitZ()));
+  guess.translation() = Eigen::Vector3d(1.79387, 0.720047, 0);
+
+  metaroom::CoreParams p;  // the defaults
+  // A laser scan of a hall is far sparser than a 1 cm RGB-D observation.
+  p.difference.distance = 0.05;
+  p.clustering.tolerance = 0.15;
+  MetaRoom room;
+  const auto r1 = metaroom::update_metaroom(room, scan1, p);
+  ASSERT_TRUE(r1.ok) << r1.failure;
+  std::printf("init: %zu points, %zu cropped outside; bounds: %s walls %zu, note: %s\n",
+              room.cloud.size(), r1.cropped_outside, r1.room_bounds.walls_found ? "from" : "no",
+              r1.room_bounds.bounding_walls, r1.room_bounds.note.c_str());
+  const auto r2 = metaroom::update_metaroom(room, scan2, p, guess);
+  ASSERT_TRUE(r2.ok) << r2.failure;
+  std::printf(
+      "update: registration %s fitness %.5f correction %.3f m %.3f rad; cropped %zu; "
+      "S1 %zu S2 %zu; removed %zu added %zu (window %zu); %zu -> %zu points; "
+      "dynamic clusters %zu; %.2f s\n",
+      r2.registration.method.c_str(), r2.registration.fitness,
+      r2.registration.correction_translation, r2.registration.correction_rotation,
+      r2.cropped_outside, r2.s1_points, r2.s2_points, r2.points_removed, r2.points_added,
+      r2.points_added_window, r2.metaroom_points_before, r2.metaroom_points_after,
+      r2.dynamic.clusters.size(), r2.seconds.total);
+  EXPECT_TRUE(r2.registration.converged);
+  EXPECT_LT(r2.registration.correction_translation, 0.5);
+  EXPECT_GT(r1.cropped_outside + r2.cropped_outside, 0u);  // openings let outside points in
+  // Sane: the update changes a minority of the meta-room, and the books balance.
+  EXPECT_LT(r2.points_added + r2.points_removed, r2.metaroom_points_before / 2);
+  EXPECT_EQ(r2.metaroom_points_after,
+            r2.metaroom_points_before + r2.points_added - r2.points_removed);
+  EXPECT_EQ(room.version, 2u);
+}
+
+}  // namespace

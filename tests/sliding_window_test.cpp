@@ -1,0 +1,137 @@
+#include "core/sliding_window.hpp"
+#include "core/vfh.hpp"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+namespace {
+
+using metaroom::PointCloud;
+
+/// Surface samples of an axis-aligned box (no bottom), with noise; label on every point.
+PointCloud box_surface(const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, std::uint32_t label,
+                       std::uint32_t seed, int n = 20000) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  std::normal_distribution<float> noise(0.f, 0.002f);
+  const Eigen::Vector3f s = hi - lo;
+  const float areas[5] = {s.x() * s.y(), s.x() * s.z(), s.x() * s.z(), s.y() * s.z(),
+                          s.y() * s.z()};
+  float total = 0;
+  for (float a : areas) total += a;
+  PointCloud c;
+  for (int i = 0; i < n; ++i) {
+    float r = u(rng) * total;
+    int f = 0;
+    while (f < 4 && r > areas[f]) r -= areas[f++];
+    Eigen::Vector3f p(u(rng), u(rng), u(rng));
+    if (f == 0) p.z() = 1.f;
+    if (f == 1) p.y() = 0.f;
+    if (f == 2) p.y() = 1.f;
+    if (f == 3) p.x() = 0.f;
+    if (f == 4) p.x() = 1.f;
+    c.xyz.push_back(lo + p.cwiseProduct(s) + Eigen::Vector3f(noise(rng), noise(rng), noise(rng)));
+    c.label.push_back(label);
+  }
+  return c;
+}
+
+PointCloud scene(bool cupboard, int chair_place, std::uint32_t seed) {
+  PointCloud c;
+  if (cupboard) metaroom::append(c, box_surface({1.f, 1.f, 0.f}, {1.5f, 1.4f, 1.2f}, 5, seed));
+  const float x = -2.f + 0.7f * static_cast<float>(chair_place);
+  metaroom::append(c, box_surface({x, -1.f, 0.f}, {x + 0.4f, -0.6f, 0.8f}, 9, seed + 50));
+  c.sensor_origin = {0.f, 0.f, 1.2f};
+  return c;
+}
+
+/// What the meta-room holds: a floor patch far from the objects (the window's differences are
+/// then exactly the objects).
+PointCloud floor_patch() {
+  PointCloud c;
+  for (int i = 0; i < 100; ++i)
+    for (int j = 0; j < 100; ++j) c.xyz.emplace_back(-4.f + i * 0.01f, 3.f + j * 0.01f, 0.f);
+  c.label.assign(c.size(), 0);
+  return c;
+}
+
+TEST(SlidingWindow, AddsAClusterThatRecursInMostOfTheWindowAndNothingThatMoves) {
+  std::deque<PointCloud> window;
+  window.push_back(scene(false, 0, 1));
+  window.push_back(scene(false, 1, 2));
+  window.push_back(scene(true, 2, 3));
+  window.push_back(scene(true, 3, 4));
+  window.push_back(scene(true, 4, 5));
+  const auto r = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, {});
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_EQ(r.window_size, 5u);
+  EXPECT_EQ(r.required_support, 3u);  // ceil(0.6 * 5)
+  EXPECT_EQ(r.candidates, 2u);        // the cupboard and this time's chair
+  ASSERT_GT(r.to_add.size(), 0u);
+  for (auto l : r.to_add.label) EXPECT_EQ(l, 5u);  // only the cupboard
+  EXPECT_EQ(r.added_clusters, 1u);
+}
+
+TEST(SlidingWindow, WaitsUntilTheClusterHasRecurredOftenEnough) {
+  std::deque<PointCloud> window;
+  window.push_back(scene(false, 0, 1));
+  window.push_back(scene(false, 1, 2));
+  window.push_back(scene(false, 2, 3));
+  window.push_back(scene(true, 3, 4));
+  window.push_back(scene(true, 4, 5));
+  const auto r = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, {});
+  ASSERT_TRUE(r.ok);
+  EXPECT_TRUE(r.to_add.empty());
+  // Fewer observations than the support needs: nothing can be added yet.
+  std::deque<PointCloud> young(window.begin() + 3, window.end());
+  const auto y = metaroom::analyse_sliding_window(young, floor_patch(), {}, {}, {});
+  ASSERT_TRUE(y.ok);
+  EXPECT_TRUE(y.to_add.empty());
+}
+
+TEST(SlidingWindow, ClustersAtTheSamePlaceThatLookDifferentAreNotTheSameCluster) {
+  // Same centroid, different shape: a tall cupboard before, a flat wide crate now.
+  std::deque<PointCloud> window;
+  for (std::uint32_t k = 0; k < 4; ++k) {
+    PointCloud c = box_surface({1.f, 1.f, 0.f}, {1.4f, 1.4f, 1.2f}, 5, 10 + k);
+    c.sensor_origin = {0.f, 0.f, 1.2f};
+    window.push_back(c);
+  }
+  PointCloud crate = box_surface({0.6f, 0.6f, 0.f}, {1.8f, 1.8f, 0.1f}, 6, 20);
+  // Shift so its centroid matches the cupboard's within 5 cm.
+  const Eigen::Vector3f shift = metaroom::centroid(window.back()) - metaroom::centroid(crate);
+  for (auto& p : crate.xyz) p += shift;
+  crate.sensor_origin = {0.f, 0.f, 1.2f};
+  window.push_back(crate);
+  const auto r = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, {});
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.centroid_matches, 4u);
+  EXPECT_EQ(r.vfh_rejected, 4u);
+  EXPECT_TRUE(r.to_add.empty());
+}
+
+TEST(Vfh, SameShapeIsCloseAndDifferentShapeIsFar) {
+  const Eigen::Vector3f view(0.f, 0.f, 1.2f);
+  const auto a = metaroom::vfh_signature(box_surface({1, 1, 0}, {1.4f, 1.4f, 1.2f}, 1, 1), view);
+  const auto b = metaroom::vfh_signature(box_surface({1, 1, 0}, {1.4f, 1.4f, 1.2f}, 1, 2), view);
+  const auto c = metaroom::vfh_signature(box_surface({1, 1, 0}, {2.2f, 2.2f, 0.1f}, 1, 3), view);
+  const double same = metaroom::vfh_distance(a, b), diff = metaroom::vfh_distance(a, c);
+  std::printf("VFH distance same shape %.3f, different shape %.3f\n", same, diff);
+  EXPECT_LT(same, metaroom::SlidingWindowParams{}.max_vfh_distance);
+  EXPECT_GT(diff, metaroom::SlidingWindowParams{}.max_vfh_distance);
+  EXPECT_NEAR(metaroom::vfh_distance(a, a), 0.0, 1e-9);
+}
+
+TEST(SlidingWindow, RejectsBadParameters) {
+  metaroom::SlidingWindowParams p;
+  p.window = 0;
+  EXPECT_FALSE(metaroom::analyse_sliding_window({}, floor_patch(), {}, {}, p).ok);
+  p = {};
+  p.min_fraction = 0;
+  const auto r = metaroom::analyse_sliding_window({}, floor_patch(), {}, {}, p);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.failure.find("min_fraction"), std::string::npos);
+}
+
+}  // namespace
