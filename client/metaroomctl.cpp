@@ -5,6 +5,7 @@
 // Exit codes (also in docs/cli.md):
 //   0  success
 //   1  internal error (a bug or a corrupt store: the message says which)
+//   2  publish: some sweeps were rejected, failed, or never acked (the summary says how many)
 //   64 usage error (bad arguments; CLI11 prints the help hint)
 //   65 bad request (the daemon or the engine refused the parameters)
 //   66 not found (unknown room, version, observation, object or track; missing --db file)
@@ -17,6 +18,7 @@
 #include "client/render.hpp"
 #include "client/table.hpp"
 #include "client/time_arg.hpp"
+#include "daemon/dds_publish_dirs.hpp"
 #include "storage/cloud_codec.hpp"
 #include "storage/store.hpp"
 
@@ -25,6 +27,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <filesystem>
 #include <iostream>
 #include <limits>
 #include <memory>
@@ -38,7 +41,7 @@ using metaroom::client::Column;
 using metaroom::query::Status;
 using nlohmann::json;
 
-constexpr int kOk = 0, kInternal = 1, kUsage = 64, kBadRequest = 65, kNotFound = 66,
+constexpr int kOk = 0, kInternal = 1, kPartial = 2, kUsage = 64, kBadRequest = 65, kNotFound = 66,
               kUnavailable = 69, kCantCreate = 73;
 
 /// A failure with its exit code; main prints the message.
@@ -171,7 +174,8 @@ int main(int argc, char** argv) {
   CLI::App app{
       "metaroomctl: ask metaroomd (over DDS) or a metaroom database (--db) about rooms, "
       "meta-rooms, objects and tracks.\nExit codes: 0 ok, 1 internal error, 64 usage, 65 bad "
-      "request, 66 not found, 69 daemon unavailable, 73 cannot write output."};
+      "request, 66 not found, 69 daemon unavailable, 73 cannot write output, 2 publish "
+      "incomplete."};
   app.require_subcommand(1);
   Globals g;
   app.add_option("--db", g.db,
@@ -258,8 +262,15 @@ int main(int argc, char** argv) {
   CLI::App* publish =
       app.add_subcommand("publish", "send recorded sweep directories to the daemon");
   std::vector<std::string> sweep_dirs;
+  std::string robot;
+  double pace = 0.0;
+  bool wait_processed = false;
   publish->add_option("sweep_dirs", sweep_dirs, "sweep directories (the simulator's format)")
-      ->required();
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  publish->add_option("--robot", robot, "robot name (default: the one in each sweep.json)");
+  publish->add_option("--pace", pace, "seconds between sweeps")->check(CLI::NonNegativeNumber);
+  publish->add_flag("--wait-processed", wait_processed, "also wait until each sweep is processed");
 
   CLI::App* render = app.add_subcommand(
       "render", "top-down PNG of a meta-room with an observation's objects and the room's tracks");
@@ -458,9 +469,44 @@ int main(int argc, char** argv) {
         std::cout << "object " << id << " labelled " << label_text << " (label " << label_id
                   << ")\n";
     } else if (publish->parsed()) {
-      throw Failure{kInternal,
-                    "publish is not built into this metaroomctl yet (the daemon's SweepPublisher, "
-                    "daemon/dds_sweep_publisher.hpp, is to be wired here)"};
+      // The robot's side of the sweep protocol (daemon/dds_publish_dirs.hpp, the daemon
+      // engineer's): frames out, acks back, resends when no ack came.
+      metaroom::dds::PublishDirsOptions o;
+      o.domain_id = g.domain;
+      o.config_file = g.dds_config;
+      o.robot = robot;
+      o.pace = pace;
+      o.discovery_timeout = g.timeout_s;
+      o.publish.wait_processed = wait_processed;
+      const bool tty = isatty(STDERR_FILENO) != 0;
+      std::size_t done = 0;
+      o.progress = [&](const std::string& line) {
+        ++done;
+        if (tty)
+          std::cerr << "\r[" << done << "/" << sweep_dirs.size() << "] " << line << "\x1b[K"
+                    << std::flush;
+        else if (!s.json_out())
+          std::cerr << line << '\n';
+      };
+      std::vector<std::filesystem::path> dirs(sweep_dirs.begin(), sweep_dirs.end());
+      metaroom::dds::PublishDirsResult res;
+      try {
+        res = metaroom::dds::publish_sweep_dirs(dirs, o);
+      } catch (const std::runtime_error& e) {
+        if (tty) std::cerr << '\n';
+        const std::string what = e.what();
+        throw Failure{what.find("daemon") != std::string::npos ? kUnavailable : kNotFound, what};
+      }
+      if (tty) std::cerr << '\n';
+      const json j = {{"sent", res.sent},         {"stored", res.stored},
+                      {"rejected", res.rejected}, {"processed", res.processed},
+                      {"failed", res.failed},     {"unacked", res.unacked},
+                      {"seconds", res.seconds},   {"max_stored_latency_s", res.max_stored_latency}};
+      if (s.json_out())
+        print_json(j);
+      else
+        metaroom::client::print_fields(std::cout, j);
+      if (res.rejected + res.failed + res.unacked > 0) return kPartial;
     } else if (render->parsed()) {
       check_out_ext(out, {".png"});
       json p = {{"room", room}};
@@ -480,7 +526,9 @@ int main(int argc, char** argv) {
               {o["id"].get<std::int64_t>(), o["class"].get<std::string>(), box_of(o["box"])});
       }
       json tp = {{"room", room}, {"limit", 10000}};
-      for (const auto& t : s.ask("tracks", tp).results["tracks"]) {
+      // Keep the reply alive: a range-for over a temporary's member would dangle.
+      const auto track_list = s.ask("tracks", tp);
+      for (const auto& t : track_list.results["tracks"]) {
         const auto tr = s.ask("trajectory", {{"track", t["id"]}});
         metaroom::client::RenderTrack rt;
         rt.id = t["id"].get<std::int64_t>();

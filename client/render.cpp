@@ -117,15 +117,21 @@ RenderInfo render_topdown(const RenderInput& in, const std::string& out_png, int
   img.rect(info.map_left, info.map_top, info.map_left + map_w, info.map_top + map_h,
            {245, 245, 245});
 
-  // Highest point per pixel.
+  // Highest point per pixel, each point splatted over about the mean point spacing on the floor
+  // plan (at least a pixel), so that sparse clouds do not render as dots.
+  const double spacing = std::sqrt((x1 - x0 + 0.01) * (y1 - y0 + 0.01) / in.metaroom.size());
+  const int splat = std::max(0, static_cast<int>(std::lround(0.75 * spacing / info.resolution)));
   std::vector<float> top(static_cast<std::size_t>(map_w) * map_h,
                          -std::numeric_limits<float>::max());
   for (const auto& p : in.metaroom.xyz) {
     const Pt q = info.to_pixel(p.x(), p.y());
-    const int u = static_cast<int>(q.x) - info.map_left, v = static_cast<int>(q.y) - info.map_top;
-    if (u < 0 || v < 0 || u >= map_w || v >= map_h) continue;
-    float& t = top[static_cast<std::size_t>(v) * map_w + u];
-    t = std::max(t, p.z());
+    const int u0 = static_cast<int>(q.x) - info.map_left, v0 = static_cast<int>(q.y) - info.map_top;
+    for (int v = v0 - splat; v <= v0 + splat; ++v)
+      for (int u = u0 - splat; u <= u0 + splat; ++u) {
+        if (u < 0 || v < 0 || u >= map_w || v >= map_h) continue;
+        float& t = top[static_cast<std::size_t>(v) * map_w + u];
+        t = std::max(t, p.z());
+      }
   }
   for (int v = 0; v < map_h; ++v)
     for (int u = 0; u < map_w; ++u) {

@@ -54,6 +54,15 @@ class Ctl : public ::testing::Test {
     qtest::build_query_fixture(db());
   }
   static void TearDownTestSuite() {
+    // METAROOM_DOCS_IMAGES=DIR keeps the example pictures (docs/images/ in the repository).
+    if (const char* docs = std::getenv("METAROOM_DOCS_IMAGES")) {
+      fs::copy_file(*dir_ / "kitchen.png", fs::path(docs) / "render_kitchen.png",
+                    fs::copy_options::overwrite_existing);
+      fs::copy_file(*dir_ / "conv.png", fs::path(docs) / "convergence_kitchen.png",
+                    fs::copy_options::overwrite_existing);
+      fs::copy_file(*dir_ / "conv.svg", fs::path(docs) / "convergence_kitchen.svg",
+                    fs::copy_options::overwrite_existing);
+    }
     fs::remove_all(*dir_);
     delete dir_;
   }
@@ -337,6 +346,10 @@ TEST_F(Ctl, RenderShowsObjectsInTheirClassColours) {
   };
   // Version 3's observation has the chair (semi-dynamic: orange) and the box (dynamic: red).
   EXPECT_EQ(info["observation_id"], 3);
+  // The chair's track (three sightings) is drawn as a line in the first track colour; the
+  // person's and the box's single sightings are not lines.
+  EXPECT_EQ(info["tracks"], 1);
+  EXPECT_EQ((pixel(1.1, 1.04)), (std::array<int, 3>{0, 150, 136}));
   EXPECT_EQ((pixel(1.5, 1.2)), (std::array<int, 3>{255, 150, 0}));
   EXPECT_EQ((pixel(3.2, 0.6)), (std::array<int, 3>{230, 30, 30}));
   // The floor is height-shaded (not the white background, not an object colour), and the table
