@@ -416,11 +416,21 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
   if (stop.load()) exit_code = 1;  // set only by a fatal error in a thread (logged there)
 
   sd_notify(0, "STOPPING=1");
+  // The 5 s promise holds whatever hangs below (a busy ingest commit, DDS teardown waiting for
+  // peers): after 4.5 s the process exits. Safe, since SQLite commits are atomic and nothing
+  // acked depends on a clean DDS teardown.
+  std::thread([exit_code] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(4500));
+    spdlog::warn("shutdown took over 4.5 s: exiting now (pending work is redone at start)");
+    spdlog::default_logger()->flush();
+    std::_Exit(exit_code);
+  }).detach();
+  const auto t_stop = Clock::now();
   stop.store(true);
   queue.close();
   queue.clear();
   ingest_thread.join();
-  const auto deadline = Clock::now() + std::chrono::seconds(4);
+  const auto deadline = Clock::now() + std::chrono::seconds(3);
   while (workers_running.load() > 0 && Clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   if (workers_running.load() > 0) {
@@ -433,7 +443,9 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
   }
   for (auto& t : workers) t.join();
   close(sfd);
-  spdlog::info("stopped");
+  spdlog::info("stopped ({:.2f} s after the signal)",
+               std::chrono::duration<double>(Clock::now() - t_stop).count());
+  spdlog::default_logger()->flush();
   return exit_code;
 }
 
