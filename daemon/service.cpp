@@ -369,6 +369,7 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
   const std::int64_t stale_ms = watchdog ? static_cast<std::int64_t>(watchdog_usec / 1000) : 30000;
   // One sweep may compute for a long time; a worker is stuck only after this long on one item.
   constexpr std::int64_t kMaxItemMs = 10 * 60 * 1000;
+  std::string last_status;
   while (!stop.load()) {
     pollfd p{sfd, POLLIN, 0};
     const int timeout_ms = watchdog ? static_cast<int>(watchdog_usec / 1000 / 3) : 1000;
@@ -410,8 +411,13 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
       else
         spdlog::warn("watchdog: a thread made no progress; not pinging");
     }
-    sd_notify(
-        0, fmt::format("STATUS=queue {} busy rooms {}", queue.size(), queue.busy_rooms()).c_str());
+    // STATUS only when it changed: sd_notify blocks when the receiver does not read.
+    std::string status =
+        fmt::format("STATUS=queue {} busy rooms {}", queue.size(), queue.busy_rooms());
+    if (status != last_status) {
+      sd_notify(0, status.c_str());
+      last_status = std::move(status);
+    }
   }
   if (stop.load()) exit_code = 1;  // set only by a fatal error in a thread (logged there)
 

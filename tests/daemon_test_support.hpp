@@ -186,6 +186,10 @@ class Daemon {
   int wait_exit(std::chrono::milliseconds timeout) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     while (std::chrono::steady_clock::now() < deadline) {
+      // Drain sd_notify messages: a full datagram queue would block the daemon's sd_notify.
+      char buf[4096];
+      for (ssize_t n; notify_fd_ >= 0 && (n = recv(notify_fd_, buf, sizeof buf, MSG_DONTWAIT)) > 0;)
+        notes_.append(buf, static_cast<std::size_t>(n)).append("\n");
       int status = 0;
       if (waitpid(pid_, &status, WNOHANG) == pid_) {
         pid_ = 0;
