@@ -6,10 +6,14 @@
 #include <gtest/gtest.h>
 #include <toml++/toml.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <fstream>
 #include <set>
 #include <sstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace {
 
@@ -144,7 +148,22 @@ TEST(Config, DescribeListsEverySectionInFileOrder) {
   ASSERT_FALSE(values.empty());
   EXPECT_EQ(values.front().first, "log.level");
   EXPECT_EQ(values.front().second, "\"info\"");
-  EXPECT_EQ(values.back().first, "dynamic_clusters.plane_distance");
+  // The resolved values come in the order the shipped file documents them, so the start-up log
+  // reads like the file.
+  const toml::table root = toml::parse_file(kShipped);
+  std::vector<std::pair<std::uint32_t, std::string>> by_line;  // toml::table iterates sorted by key
+  for (auto&& [section, node] : root) {
+    for (auto&& [key, value] : *node.as_table()) {
+      by_line.emplace_back(key.source().begin.line,
+                           std::string(section.str()) + "." + std::string(key.str()));
+    }
+  }
+  std::sort(by_line.begin(), by_line.end());
+  std::vector<std::string> in_file;
+  for (const auto& entry : by_line) in_file.push_back(entry.second);
+  std::vector<std::string> in_code;
+  for (const auto& [key, value] : values) in_code.push_back(key);
+  EXPECT_EQ(in_code, in_file);
 }
 
 }  // namespace
