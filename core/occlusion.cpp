@@ -128,8 +128,11 @@ OcclusionResult check_occlusions(const PointCloud& s1,
         ++t.present;
       }
     }
-    const std::size_t counted = t.free_or_behind + t.present;
-    if (counted == 0) {
+    // Unobserved bins count (against removal): a cluster is removed only when most of the
+    // directions the observation could have seen it in (all but the occluded ones) show free
+    // space, so a huge cluster is not dropped on the evidence of a few of its bins.
+    const std::size_t counted = t.free_or_behind + t.present + t.unobserved;
+    if (t.free_or_behind + t.present == 0) {
       ++r.c1_kept_undecidable;
     } else if (t.free_or_behind > 0 &&
                static_cast<double>(t.free_or_behind) >= f * static_cast<double>(counted)) {

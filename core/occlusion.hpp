@@ -10,11 +10,15 @@
 // C1 (meta-room (-) room; "should it be removed?"), tested against the WHOLE new observation R.
 //   For each bin b the cluster occupies, with cmin(b)/cmax(b) its nearest/farthest point range
 //   and rmin(b) the nearest return of R in b:
-//     unobserved  R has no return in b                        -> no evidence
+//     unobserved  R has no return in b                        -> no evidence, counts against
 //     occluded    rmin(b) < cmin(b) - m (something in front)  -> no evidence, not counted
 //     free        rmin(b) > cmax(b) + m: every ray of R in b passed beyond the cluster
 //     present     otherwise (a surface at about the cluster's range: it may still be there)
-//   REMOVE iff free > 0 and free >= min_free_fraction * (free + present). Else keep.
+//   REMOVE iff free > 0 and free >= min_free_fraction * (free + present + unobserved): most
+//   directions not hidden behind something nearer show free space. Else keep. (Counting the
+//   unobserved bins keeps a huge cluster from being dropped on the evidence of a few bins, as
+//   happens with sparse laser scans; a cluster with only unobserved/occluded bins is
+//   undecidable.)
 //   (Testing against all of R, not just the room difference as the reference does, means free
 //   space seen through a wall patch already in the meta-room counts too.)
 //

@@ -125,27 +125,38 @@ TEST(MetaRoom, RejectsEmptyAndInconsistentObservations) {
 // Real data: two laser scans of one hall from two poses (the second turned ~40 deg and moved
 // ~1.8 m), with the initial guess the issue gives.
 TEST(MetaRoom, RegistersTwoRealScansOfAHallAndReportsSaneNumbers) {
-  auto load = [](const char* name) {
+  // Laser-scan settings as tests/real_data_test.cpp (engineer B's stages) uses them.
+  metaroom::CoreParams p;
+  p.observation.min_range = 0.5;
+  p.observation.max_range = 30.0;
+  p.observation.outlier_mean_k = 0;  // density falls with range: no global SOR
+  p.room_bounds.fallback_range = 8.0;
+  p.room_bounds.plane_distance = 0.05;
+  p.room_bounds.min_wall_points = 150;
+  p.registration.max_correspondence = 0.3;
+  p.registration.max_fitness = 0.03;
+  p.registration.max_translation = 1.0;  // the tutorial's guess is rough
+  // Laser returns are centimetres to decimetres apart, not a 1 cm RGB-D observation.
+  p.difference.distance = 0.05;
+  p.clustering.tolerance = 0.15;
+  auto load = [&](const char* name, std::int64_t stamp) {
     pcl::PointCloud<pcl::PointXYZ> raw;
     EXPECT_EQ(pcl::io::loadPCDFile(std::string(METAROOM_REAL_DATA_DIR) + "/" + name, raw), 0);
-    Observation o;
+    PointCloud c;
     for (const auto& q : raw)
       if (std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z))
-        o.cloud.xyz.emplace_back(q.x, q.y, q.z);
-    o.cloud.sensor_origin = Eigen::Vector3f::Zero();
-    return o;
+        c.xyz.emplace_back(q.x, q.y, q.z);
+    c.sensor_origin = Eigen::Vector3f::Zero();
+    auto o = metaroom::observation_from_cloud(c, stamp, p.observation);
+    EXPECT_TRUE(o.ok) << o.failure;
+    return o.observation;
   };
-  const Observation scan1 = load("room_scan1.pcd");
-  const Observation scan2 = load("room_scan2.pcd");
-  ASSERT_GT(scan1.cloud.size(), 100000u);
+  const Observation scan1 = load("room_scan1.pcd", 1);
+  const Observation scan2 = load("room_scan2.pcd", 2);
+  ASSERT_GT(scan1.cloud.size(), 40000u);
   Eigen::Isometry3d guess = Eigen::Isometry3d::Identity();
   guess.rotate(Eigen::AngleAxisd(0.6931, Eigen::Vector3d::UnitZ()));
   guess.translation() = Eigen::Vector3d(1.79387, 0.720047, 0);
-
-  metaroom::CoreParams p;  // the defaults
-  // A laser scan of a hall is far sparser than a 1 cm RGB-D observation.
-  p.difference.distance = 0.05;
-  p.clustering.tolerance = 0.15;
   MetaRoom room;
   const auto r1 = metaroom::update_metaroom(room, scan1, p);
   ASSERT_TRUE(r1.ok) << r1.failure;
@@ -164,7 +175,7 @@ TEST(MetaRoom, RegistersTwoRealScansOfAHallAndReportsSaneNumbers) {
       r2.points_added_window, r2.metaroom_points_before, r2.metaroom_points_after,
       r2.dynamic.clusters.size(), r2.seconds.total);
   EXPECT_TRUE(r2.registration.converged);
-  EXPECT_LT(r2.registration.correction_translation, 0.5);
+  EXPECT_LT(r2.registration.correction_translation, 1.0);
   EXPECT_GT(r1.cropped_outside + r2.cropped_outside, 0u);  // openings let outside points in
   // Sane: the update changes a minority of the meta-room, and the books balance.
   EXPECT_LT(r2.points_added + r2.points_removed, r2.metaroom_points_before / 2);
