@@ -1,5 +1,6 @@
 #include "core/sorted_grid.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -41,9 +42,12 @@ bool GridFrame::frame(const std::vector<Eigen::Vector3f>& xyz, double cell_size,
 
 bool GridFrame::cell_of(const Eigen::Vector3f& p, std::int64_t& ix, std::int64_t& iy,
                         std::int64_t& iz) const {
-  const double fx = std::floor((static_cast<double>(p.x()) - origin.x()) / cell);
-  const double fy = std::floor((static_cast<double>(p.y()) - origin.y()) / cell);
-  const double fz = std::floor((static_cast<double>(p.z()) - origin.z()) / cell);
+  // Multiplying by the reciprocal rounds differently from dividing, but every cloud goes through
+  // this same function and cell_for_radius() leaves a 1e-5 margin: neighbours stay one cell apart.
+  const double inv = 1.0 / cell;
+  const double fx = std::floor((static_cast<double>(p.x()) - origin.x()) * inv);
+  const double fy = std::floor((static_cast<double>(p.y()) - origin.y()) * inv);
+  const double fz = std::floor((static_cast<double>(p.z()) - origin.z()) * inv);
   if (!(fx >= 1.0 && fy >= 1.0 && fz >= 1.0 && fx <= static_cast<double>(nx - 2) &&
         fy <= static_cast<double>(ny - 2) && fz <= static_cast<double>(nz - 2))) {
     return false;
@@ -84,31 +88,59 @@ SortedPoints sort_points(const std::vector<Eigen::Vector3f>& xyz, const GridFram
   }
   if (non_finite != nullptr) *non_finite = bad;
 
-  // LSD radix sort of (key, index) by key, 11 bits per pass, only as many passes as key bits.
-  constexpr int kDigit = 11;
-  constexpr std::size_t kBuckets = std::size_t{1} << kDigit;
-  const int passes = (frame.key_bits() + kDigit - 1) / kDigit;
   const std::size_t n = keys.size();
-  std::vector<std::uint64_t> keys_tmp(n);
-  std::vector<std::uint32_t> index_tmp(n);
-  std::vector<std::size_t> count(kBuckets);
-  for (int pass = 0; pass < passes; ++pass) {
-    const int shift = pass * kDigit;
-    std::fill(count.begin(), count.end(), 0);
-    for (std::size_t i = 0; i < n; ++i) ++count[(keys[i] >> shift) & (kBuckets - 1)];
-    std::size_t sum = 0;
-    for (auto& c : count) {
-      const std::size_t here = c;
-      c = sum;
-      sum += here;
+  const int bits = frame.key_bits();
+  if (bits <= 32) {
+    // Common case: (key << 32 | index) in one 64-bit word, LSD radix sort on the key half in
+    // two passes (one scatter stream instead of two, half the passes of 11-bit digits).
+    std::vector<std::uint64_t> packed(n), tmp(n);
+    for (std::size_t i = 0; i < n; ++i) packed[i] = (keys[i] << 32) | index[i];
+    const int digit = std::max(1, (bits + 1) / 2);
+    const std::size_t buckets = std::size_t{1} << digit;
+    for (int pass = 0; pass * digit < bits; ++pass) {
+      const int shift = 32 + pass * digit;
+      std::vector<std::size_t> count(buckets, 0);
+      for (std::size_t i = 0; i < n; ++i) ++count[(packed[i] >> shift) & (buckets - 1)];
+      std::size_t sum = 0;
+      for (auto& c : count) {
+        const std::size_t here = c;
+        c = sum;
+        sum += here;
+      }
+      for (std::size_t i = 0; i < n; ++i)
+        tmp[count[(packed[i] >> shift) & (buckets - 1)]++] = packed[i];
+      packed.swap(tmp);
     }
     for (std::size_t i = 0; i < n; ++i) {
-      const std::size_t slot = count[(keys[i] >> shift) & (kBuckets - 1)]++;
-      keys_tmp[slot] = keys[i];
-      index_tmp[slot] = index[i];
+      keys[i] = packed[i] >> 32;
+      index[i] = static_cast<std::uint32_t>(packed[i] & 0xffffffffu);
     }
-    keys.swap(keys_tmp);
-    index.swap(index_tmp);
+  } else {
+    // LSD radix sort of (key, index) by key, 11 bits per pass, as many passes as key bits.
+    constexpr int kDigit = 11;
+    constexpr std::size_t kBuckets = std::size_t{1} << kDigit;
+    const int passes = (bits + kDigit - 1) / kDigit;
+    std::vector<std::uint64_t> keys_tmp(n);
+    std::vector<std::uint32_t> index_tmp(n);
+    std::vector<std::size_t> count(kBuckets);
+    for (int pass = 0; pass < passes; ++pass) {
+      const int shift = pass * kDigit;
+      std::fill(count.begin(), count.end(), 0);
+      for (std::size_t i = 0; i < n; ++i) ++count[(keys[i] >> shift) & (kBuckets - 1)];
+      std::size_t sum = 0;
+      for (auto& c : count) {
+        const std::size_t here = c;
+        c = sum;
+        sum += here;
+      }
+      for (std::size_t i = 0; i < n; ++i) {
+        const std::size_t slot = count[(keys[i] >> shift) & (kBuckets - 1)]++;
+        keys_tmp[slot] = keys[i];
+        index_tmp[slot] = index[i];
+      }
+      keys.swap(keys_tmp);
+      index.swap(index_tmp);
+    }
   }
 
   SortedPoints out;
