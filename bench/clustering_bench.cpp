@@ -11,9 +11,9 @@
 
 #include <algorithm>
 #include <chrono>
-#include <ctime>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 
 namespace {
 // Thread CPU time: the machine is shared, so wall time mostly measures the neighbours.
@@ -73,7 +73,8 @@ int main(int argc, char** argv) {
   std::printf("clustering %zu points, tolerance %.3f m: %zu clusters (pcl %zu), identical: %s\n",
               cloud.size(), tol, r.clusters.size(), out.size(), identical ? "yes" : "NO");
   std::printf(
-      "CPU seconds, ours (median of %d): %.3f s   pcl::EuclideanClusterExtraction: %.3f s   ratio: %.1fx\n",
+      "CPU seconds, ours (median of %d): %.3f s   pcl::EuclideanClusterExtraction: %.3f s   ratio: "
+      "%.1fx\n",
       repeats, ours[ours.size() / 2], pcl_s, pcl_s / ours[ours.size() / 2]);
   return identical ? 0 : 1;
 }

@@ -11,9 +11,9 @@
 
 #include <algorithm>
 #include <chrono>
-#include <ctime>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <string>
 
 namespace {
@@ -74,7 +74,8 @@ int main(int argc, char** argv) {
 
   std::printf("difference %zu vs %zu points, d = %.3f m: |S| = %zu (pcl %zu), identical: %s\n",
               p.size(), q.size(), d, r.indices.size(), pcl_idx.size(), identical ? "yes" : "NO");
-  std::printf("CPU seconds, ours (median of %d): %.3f s   pcl::SegmentDifferences: %.3f s   ratio: %.1fx\n",
-              repeats, ours[ours.size() / 2], pcl_s, pcl_s / ours[ours.size() / 2]);
+  std::printf(
+      "CPU seconds, ours (median of %d): %.3f s   pcl::SegmentDifferences: %.3f s   ratio: %.1fx\n",
+      repeats, ours[ours.size() / 2], pcl_s, pcl_s / ours[ours.size() / 2]);
   return identical ? 0 : 1;
 }

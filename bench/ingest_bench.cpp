@@ -6,7 +6,8 @@
 //   3. the daemon's peak resident memory (VmHWM) over the whole run.
 // Usage: ingest_bench METAROOMD [SWEEPS_PER_ROBOT] [LATENCY_SWEEPS] [ingest-only]
 // "ingest-only" configures an empty range window ([observation] min_range 90 m, max_range
-// 100 m: nothing in a room is that far), so every observation fails at once and the figures are those of ingest alone.
+// 100 m: nothing in a room is that far), so every observation fails at once and the figures are
+// those of ingest alone.
 #include "../tests/daemon_test_support.hpp"
 #include "daemon/dds_sweep_publisher.hpp"
 #include "storage/store.hpp"
@@ -44,8 +45,8 @@ int main(int argc, char** argv) {
   const bool ingest_only = argc > 4 && std::string(argv[4]) == "ingest-only";
   std::string toml = "[log]\nlevel = \"warn\"\n";
   if (ingest_only) toml += "[observation]\nmin_range = 90.0\nmax_range = 100.0\n";
-  std::printf("mode: %s\n", ingest_only ? "ingest only (observations fail at once)"
-                                         : "ingest with processing");
+  std::printf("mode: %s\n",
+              ingest_only ? "ingest only (observations fail at once)" : "ingest with processing");
   metaroom::testing::Daemon daemon(argv[1], dir, domain_id, toml);
   daemon.start();
   if (!daemon.wait_notify("READY=1", std::chrono::seconds(30))) {

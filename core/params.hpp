@@ -20,8 +20,8 @@ struct ObservationParams {
   double icp_max_rotation =
       0.0873;  ///< larger corrections are implausible: keep the prior [rad] (5 deg)
   double icp_max_fitness = 0.0004;  ///< mean squared residual above which ICP is rejected [m^2]
-  double icp_voxel = 0.03;        ///< frame and merged clouds are downsampled to this for ICP [m]
-  double icp_min_overlap = 0.3;   ///< share of frame points within icp_max_correspondence [0,1]
+  double icp_voxel = 0.03;          ///< frame and merged clouds are downsampled to this for ICP [m]
+  double icp_min_overlap = 0.3;     ///< share of frame points within icp_max_correspondence [0,1]
   int outlier_mean_k = 30;          ///< statistical outlier removal neighbours [count]
   double outlier_stddev = 1.0;      ///< statistical outlier removal threshold [sigma]
 };
@@ -98,8 +98,8 @@ struct DynamicClusterParams {
 /// issue 7). Each cue is a cost normalised so that 1 is "one tolerance off"; the total is a
 /// weighted sum, and the assignment per observation is global (Hungarian).
 struct ReidParams {
-  double proximity_radius = 1.0;  ///< centroid distance that costs 1 (paper: 1 m radius) [m]
-  double max_distance = 3.0;      ///< same-room candidates farther than this never match [m]
+  double proximity_radius = 1.0;   ///< centroid distance that costs 1 (paper: 1 m radius) [m]
+  double max_distance = 3.0;       ///< same-room candidates farther than this never match [m]
   double height_tolerance = 0.15;  ///< top-above-floor difference that costs 1 [m]
   double width_tolerance = 0.20;   ///< horizontal-width difference that costs 1 [m]
   double count_tolerance = 1.5;    ///< |ln(n_view / n_model)| that costs 1 [-]
@@ -113,7 +113,7 @@ struct ReidParams {
   double other_room_cost = 1.5;    ///< replaces the proximity cue for tracks of other rooms [-]
   int close_after_misses = 10;     ///< unseen in this many observations of its room: closed [count]
   double close_after_seconds = 1209600.0;  ///< or unseen this long: closed [s] (14 days)
-  int model_views = 8;             ///< views a track's model (meta-object) keeps at most [count]
+  int model_views = 8;              ///< views a track's model (meta-object) keeps at most [count]
   double presence_distance = 0.03;  ///< an unmatched track's points this close to the observation
                                     ///< count as still there (absorbed into the structure) [m]
   double presence_fraction = 0.7;   ///< share of its points that must be there [0,1]
@@ -157,9 +157,9 @@ struct ChangeReportParams {
   double obstacle_min_height = 0.05;  ///< points higher above the floor are obstacles [m]
   double obstacle_max_height = 1.8;   ///< points higher than this do not block the robot [m]
   int goal_headings = 36;             ///< candidate goal directions around the object [count]
-  double angular_bin = 0.00873;  ///< bins of the before scan's range image [rad]; 0: no check
-  double range_margin = 0.05;    ///< the before scan must have seen this far behind a point [m]
-  double min_seen_free = 0.5;    ///< share of a cluster whose place the before scan saw empty [0,1]
+  double angular_bin = 0.00873;       ///< bins of the before scan's range image [rad]; 0: no check
+  double range_margin = 0.05;  ///< the before scan must have seen this far behind a point [m]
+  double min_seen_free = 0.5;  ///< share of a cluster whose place the before scan saw empty [0,1]
 };
 
 /// Objects 5: anomalies: (a) part of a converged meta-room removed with strong evidence,
@@ -169,12 +169,12 @@ struct AnomalyParams {
   double removed_tolerance = 0.03;    ///< (a) clustering of the missing meta-room points [m]
   int removed_min_points = 300;       ///< (a) smaller missing parts are not reported [count]
   double removed_min_seen_through = 0.6;  ///< (a) share of the part the sweep saw through [0,1]
-  double angular_bin = 0.00873;       ///< (a) spherical bin around the sensor [rad]
-  double range_margin = 0.05;         ///< (a) a ray must pass this far beyond a point [m]
-  double missing_distance = 0.04;     ///< (a) a meta-room point with no observation point this
-                                      ///< close is missing [m]
-  int min_history = 8;                ///< (b) sightings needed before a place is unusual [count]
-  double place_radius = 1.0;          ///< (b) sightings within this radius share a place [m]
+  double angular_bin = 0.00873;           ///< (a) spherical bin around the sensor [rad]
+  double range_margin = 0.05;             ///< (a) a ray must pass this far beyond a point [m]
+  double missing_distance = 0.04;         ///< (a) a meta-room point with no observation point this
+                                          ///< close is missing [m]
+  int min_history = 8;                  ///< (b) sightings needed before a place is unusual [count]
+  double place_radius = 1.0;            ///< (b) sightings within this radius share a place [m]
   double min_room_probability = 0.10;   ///< (b) smoothed p(room | object) below this: anomaly [0,1]
   double min_place_probability = 0.05;  ///< (b) smoothed p(place | object, room) below this [0,1]
 };
@@ -182,19 +182,21 @@ struct AnomalyParams {
 /// Semi-dynamic paper (seeds/001) II-B: detector class -> category. Comma-separated class
 /// names, compared case-insensitively; a class in none of the lists is ignored.
 struct SemanticClassParams {
-  std::string static_classes = "door";                ///< never move: registration and map
+  std::string static_classes = "door";                  ///< never move: registration and map
   std::string semi_dynamic_classes = "box,chair,cart";  ///< registration only, never the map
-  std::string dynamic_classes = "person";             ///< removed from registration and map
+  std::string dynamic_classes = "person";               ///< removed from registration and map
 };
 
 /// Semi-dynamic paper II-D: an object's points from its 2D box in an organized frame.
 struct DetectionPointsParams {
-  double min_score = 0.3;            ///< detections with a lower score are ignored [0,1]
-  double voxel_leaf = 0.03;          ///< downsampling before clustering [m]
-  double cluster_tolerance = 0.06;   ///< Euclidean clustering distance [m]
-  int min_cluster_points = 5;        ///< smaller clusters (downsampled) are noise [count]
-  double central_fraction = 0.5;     ///< the box's central region the object must reach (share of width/height) [0,1]
-  double floor_margin = 0.03;        ///< points this close above the frame's floor are not the object [m]; 0 disables
+  double min_score = 0.3;           ///< detections with a lower score are ignored [0,1]
+  double voxel_leaf = 0.03;         ///< downsampling before clustering [m]
+  double cluster_tolerance = 0.06;  ///< Euclidean clustering distance [m]
+  int min_cluster_points = 5;       ///< smaller clusters (downsampled) are noise [count]
+  double central_fraction =
+      0.5;  ///< the box's central region the object must reach (share of width/height) [0,1]
+  double floor_margin =
+      0.03;  ///< points this close above the frame's floor are not the object [m]; 0 disables
 };
 
 /// Semi-dynamic paper II-E: the lambda rule.
@@ -205,18 +207,20 @@ struct SemiDynamicParams {
 /// Semi-dynamic paper III-A: sequential ICP from the wheel-odometry prior.
 struct SequentialRegistrationParams {
   std::string selection = "semi_dynamic";  ///< "all", "remove_dynamic" or "semi_dynamic"
-  std::string method = "icp_plane";        ///< "icp_plane" (point-to-plane) or "icp" (point-to-point, as the paper)
-  int local_map_frames = 1;            ///< target: this many previous frames (1: frame to frame) [count]
-  double voxel_leaf = 0.05;            ///< source and target downsampling [m]
-  double max_range = 8.0;              ///< farther returns are not registered [m]
-  double max_correspondence = 0.3;     ///< ICP correspondence distance, coarse stage [m]
-  double fine_correspondence = 0.08;   ///< ICP correspondence distance, fine stage and fitness [m]
-  int max_iterations = 100;            ///< ICP iterations per stage at most [count]
-  double epsilon = 1e-6;               ///< transformation epsilon for convergence [m]
-  double max_fitness = 0.01;           ///< mean squared residual (fine stage) above which ICP failed [m^2]
+  std::string method =
+      "icp_plane";  ///< "icp_plane" (point-to-plane) or "icp" (point-to-point, as the paper)
+  int local_map_frames = 1;  ///< target: this many previous frames (1: frame to frame) [count]
+  double voxel_leaf = 0.05;  ///< source and target downsampling [m]
+  double max_range = 8.0;    ///< farther returns are not registered [m]
+  double max_correspondence = 0.3;    ///< ICP correspondence distance, coarse stage [m]
+  double fine_correspondence = 0.08;  ///< ICP correspondence distance, fine stage and fitness [m]
+  int max_iterations = 100;           ///< ICP iterations per stage at most [count]
+  double epsilon = 1e-6;              ///< transformation epsilon for convergence [m]
+  double max_fitness = 0.01;  ///< mean squared residual (fine stage) above which ICP failed [m^2]
   double max_correction_translation = 0.3;  ///< a larger correction of the odometry: fall back [m]
-  double max_correction_rotation = 0.1745;  ///< a larger correction of the odometry: fall back [rad]
-  double map_voxel = 0.02;             ///< voxel leaf of the map built from the registered frames [m]
+  double max_correction_rotation =
+      0.1745;               ///< a larger correction of the odometry: fall back [rad]
+  double map_voxel = 0.02;  ///< voxel leaf of the map built from the registered frames [m]
 };
 
 /// Every core stage's parameters together, as the pipeline takes them.

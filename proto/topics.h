@@ -7,13 +7,13 @@
 extern "C" {
 #endif
 
-extern const char* const METAROOM_TOPIC_SWEEP_FRAMES;     /* rt/metaroom/sweep_frames */
-extern const char* const METAROOM_TOPIC_SWEEP_ACKS;       /* rt/metaroom/sweep_acks */
-extern const char* const METAROOM_TOPIC_OBSERVATIONS;     /* rt/metaroom/observations */
-extern const char* const METAROOM_TOPIC_DYNAMIC_OBJECTS;  /* rt/metaroom/dynamic_objects */
-extern const char* const METAROOM_TOPIC_ANOMALIES;        /* rt/metaroom/anomalies */
-extern const char* const METAROOM_TOPIC_QUERY_REQUESTS;   /* rt/metaroom/query_requests */
-extern const char* const METAROOM_TOPIC_QUERY_REPLIES;    /* rt/metaroom/query_replies */
+extern const char* const METAROOM_TOPIC_SWEEP_FRAMES;    /* rt/metaroom/sweep_frames */
+extern const char* const METAROOM_TOPIC_SWEEP_ACKS;      /* rt/metaroom/sweep_acks */
+extern const char* const METAROOM_TOPIC_OBSERVATIONS;    /* rt/metaroom/observations */
+extern const char* const METAROOM_TOPIC_DYNAMIC_OBJECTS; /* rt/metaroom/dynamic_objects */
+extern const char* const METAROOM_TOPIC_ANOMALIES;       /* rt/metaroom/anomalies */
+extern const char* const METAROOM_TOPIC_QUERY_REQUESTS;  /* rt/metaroom/query_requests */
+extern const char* const METAROOM_TOPIC_QUERY_REPLIES;   /* rt/metaroom/query_replies */
 
 /* SweepAck_.status values. */
 enum {
