@@ -256,10 +256,10 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("icp_max_translation", p.icp_max_translation, 0.0, 10.0);
     b.real("icp_max_rotation", p.icp_max_rotation, 0.0, 3.1416);
     b.real("icp_max_fitness", p.icp_max_fitness, 0.0, 1.0);
-    b.integer("outlier_mean_k", p.outlier_mean_k, 0, 1000);
-    b.real("outlier_stddev", p.outlier_stddev, 0.0, 100.0);
     b.real("icp_voxel", p.icp_voxel, 0.001, 1.0);
     b.real("icp_min_overlap", p.icp_min_overlap, 0.0, 1.0);
+    b.integer("outlier_mean_k", p.outlier_mean_k, 0, 1000);
+    b.real("outlier_stddev", p.outlier_stddev, 0.0, 100.0);
   });
   b.section("room_bounds", [&] {
     auto& p = core.room_bounds;
@@ -275,13 +275,13 @@ void bind(Binder& b, DaemonConfig& c) {
     auto& p = core.registration;
     b.choice("method", p.method, {"ndt", "gicp", "icp_plane"});
     b.real("source_voxel", p.source_voxel, 0.0, 5.0);
+    b.real("target_voxel", p.target_voxel, 0.001, 5.0);
     b.real("ndt_resolution", p.ndt_resolution, 0.01, 10.0);
     b.real("ndt_step", p.ndt_step, 0.001, 10.0);
-    b.real("target_voxel", p.target_voxel, 0.001, 5.0);
     b.real("epsilon", p.epsilon, 0.0, 1.0);
+    b.real("icp_epsilon", p.icp_epsilon, 0.0, 1.0);
     b.integer("max_iterations", p.max_iterations, 1, 10000);
     b.real("max_correspondence", p.max_correspondence, 0.001, 10.0);
-    b.real("icp_epsilon", p.icp_epsilon, 0.0, 1.0);
     b.real("max_fitness", p.max_fitness, 0.0, kHuge);
     b.real("max_translation", p.max_translation, 0.0, 100.0);
     b.real("max_rotation", p.max_rotation, 0.0, 3.1416);
