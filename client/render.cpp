@@ -94,8 +94,15 @@ RenderInfo render_topdown(const RenderInput& in, const std::string& out_png, int
     x0 = std::min(x0, o.box.center.x()), x1 = std::max(x1, o.box.center.x());
     y0 = std::min(y0, o.box.center.y()), y1 = std::max(y1, o.box.center.y());
   }
-  // Height range from the 2nd to the 98th percentile, so a few outliers do not flatten the shade.
+  // A room seen from above is its ceiling: when the cloud spans a storey (over 2 m between its
+  // 1st and 99.5th height percentiles), the top 0.3 m are left out so the floor plan shows.
   std::sort(zs.begin(), zs.end());
+  const float z_top = zs[zs.size() * 995 / 1000];
+  const float z_cut =
+      (z_top - zs[zs.size() / 100] > 2.0f) ? z_top - 0.3f : std::numeric_limits<float>::max();
+  zs.erase(std::upper_bound(zs.begin(), zs.end(), z_cut), zs.end());
+  if (zs.empty()) throw std::runtime_error("the meta-room has no points below its ceiling");
+  // Height range from the 2nd to the 98th percentile, so a few outliers do not flatten the shade.
   const double z_lo = zs[zs.size() * 2 / 100],
                z_hi = std::max<double>(zs[zs.size() * 98 / 100], z_lo + 1e-3);
 
@@ -124,6 +131,7 @@ RenderInfo render_topdown(const RenderInput& in, const std::string& out_png, int
   std::vector<float> top(static_cast<std::size_t>(map_w) * map_h,
                          -std::numeric_limits<float>::max());
   for (const auto& p : in.metaroom.xyz) {
+    if (p.z() > z_cut) continue;
     const Pt q = info.to_pixel(p.x(), p.y());
     const int u0 = static_cast<int>(q.x) - info.map_left, v0 = static_cast<int>(q.y) - info.map_top;
     for (int v = v0 - splat; v <= v0 + splat; ++v)
