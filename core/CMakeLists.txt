@@ -4,6 +4,7 @@
 add_library(metaroom_core
   cloud.cpp
   pcl_adapters.cpp
+  pcl_normals.cpp
   observation.cpp
   registration.cpp
   room_bounds.cpp

@@ -7,6 +7,7 @@
 #include "core/registration.hpp"
 
 #include "core/pcl_adapters.hpp"
+#include "core/pcl_normals.hpp"
 #include "core/voxel_grid.hpp"
 
 #include <pcl/features/normal_3d.h>
@@ -88,39 +89,14 @@ MethodOutcome run_gicp(const pcl::PointCloud<pcl::PointXYZ>::Ptr& source,
   return out;
 }
 
-pcl::PointCloud<pcl::PointNormal>::Ptr with_normals(const pcl::PointCloud<pcl::PointXYZ>::Ptr& in) {
-  pcl::PointCloud<pcl::Normal> normals;
-  pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
-  ne.setInputCloud(in);
-  ne.setSearchMethod(std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
-  ne.setKSearch(15);
-  ne.compute(normals);
-  auto out = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
-  out->reserve(in->size());
-  for (std::size_t i = 0; i < in->size(); ++i) {
-    const auto& n = normals[i];
-    if (!std::isfinite(n.normal_x) || !std::isfinite(n.normal_y) || !std::isfinite(n.normal_z)) {
-      continue;  // too few neighbours for a plane: no point-to-plane constraint
-    }
-    pcl::PointNormal q;
-    q.x = (*in)[i].x;
-    q.y = (*in)[i].y;
-    q.z = (*in)[i].z;
-    q.normal_x = n.normal_x;
-    q.normal_y = n.normal_y;
-    q.normal_z = n.normal_z;
-    q.curvature = n.curvature;
-    out->push_back(q);
-  }
-  return out;
-}
+constexpr int kNormalNeighbours = 15;  // PCA normals from the 15 nearest points
 
 MethodOutcome run_icp_plane(const pcl::PointCloud<pcl::PointXYZ>::Ptr& source,
                             const pcl::PointCloud<pcl::PointXYZ>::Ptr& target,
                             const Eigen::Matrix4f& guess, const RegistrationParams& p) {
   MethodOutcome out;
-  auto src = with_normals(source);
-  auto tgt = with_normals(target);
+  auto src = with_normals(source, kNormalNeighbours);
+  auto tgt = with_normals(target, kNormalNeighbours);
   if (src->size() < kMinPoints || tgt->size() < kMinPoints) {
     out.failure = "too few points with normals";
     return out;

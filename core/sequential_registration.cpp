@@ -7,6 +7,7 @@
 #include "core/sequential_registration.hpp"
 
 #include "core/pcl_adapters.hpp"
+#include "core/pcl_normals.hpp"
 #include "core/voxel_grid.hpp"
 
 #include <pcl/features/normal_3d.h>
@@ -55,33 +56,6 @@ PointCloud range_filtered(const PointCloud& cloud, double max_range) {
   const float r2 = static_cast<float>(max_range * max_range);
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     if (cloud.xyz[i].allFinite() && cloud.xyz[i].squaredNorm() <= r2) out.push_from(cloud, i);
-  }
-  return out;
-}
-
-pcl::PointCloud<pcl::PointNormal>::Ptr with_normals(const PointCloud& cloud, double radius) {
-  auto xyz = to_pcl_xyz(cloud);
-  pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
-  ne.setInputCloud(xyz);
-  ne.setSearchMethod(std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
-  ne.setRadiusSearch(radius);
-  pcl::PointCloud<pcl::Normal> normals;
-  ne.compute(normals);
-  auto out = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
-  out->reserve(xyz->size());
-  for (std::size_t i = 0; i < xyz->size(); ++i) {
-    const auto& n = normals[i];
-    if (!std::isfinite(n.normal_x) || !std::isfinite(n.normal_y) || !std::isfinite(n.normal_z))
-      continue;
-    pcl::PointNormal p;
-    p.x = (*xyz)[i].x;
-    p.y = (*xyz)[i].y;
-    p.z = (*xyz)[i].z;
-    p.normal_x = n.normal_x;
-    p.normal_y = n.normal_y;
-    p.normal_z = n.normal_z;
-    p.curvature = n.curvature;
-    out->push_back(p);
   }
   return out;
 }
@@ -221,8 +195,8 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
         } else {
           pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal> solver;
           const double radius = 3.0 * params.voxel_leaf;
-          icp = run_icp(solver, with_normals(source, radius), with_normals(target, radius),
-                        fr.T_map_camera_prior, params);
+          icp = run_icp(solver, with_normals(to_pcl_xyz(source), 0, radius),
+                        with_normals(to_pcl_xyz(target), 0, radius), fr.T_map_camera_prior, params);
         }
         fr.registered = true;
         fr.converged = icp.converged;
