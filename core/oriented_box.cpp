@@ -51,21 +51,4 @@ OrientedBox oriented_box(const PointCloud& cloud) {
   return box;
 }
 
-BoxFeatures box_features(const OrientedBox& box) {
-  BoxFeatures f;
-  const double a = box.sides[0], b = box.sides[1], c = box.sides[2];
-  f.volume = a * b * c;
-  f.face_areas = {a * b, a * c, b * c};
-  f.sides = {a, b, c};
-  constexpr double kFloor = 1e-3;  // a flat cluster has c = 0: keep the ratios finite
-  const double fa = std::max(a, kFloor), fb = std::max(b, kFloor), fc = std::max(c, kFloor);
-  f.side_ratios = {fa / fb, fa / fc, fb / fc};
-  return f;
-}
-
-std::array<double, 10> BoxFeatures::as_array() const {
-  return {volume,   face_areas[0], face_areas[1],  face_areas[2],  sides[0],
-          sides[1], sides[2],      side_ratios[0], side_ratios[1], side_ratios[2]};
-}
-
 }  // namespace metaroom

@@ -21,15 +21,6 @@ struct OrientedBox {
 /// Box whose axes are the principal axes of the points' covariance, just enclosing them.
 OrientedBox oriented_box(const PointCloud& cloud);
 
-struct BoxFeatures {
-  double volume = 0.0;                  ///< a*b*c [m^3]
-  std::array<double, 3> face_areas{};   ///< a*b, a*c, b*c [m^2]
-  std::array<double, 3> sides{};        ///< a >= b >= c [m]
-  std::array<double, 3> side_ratios{};  ///< a/b, a/c, b/c (>= 1; sides floored at 1 mm) [1]
-  /// The ten features in the order above.
-  std::array<double, 10> as_array() const;
-};
-
-BoxFeatures box_features(const OrientedBox& box);
+// The ten box features of the pick-up classifier are core/pickup.hpp box_features(sides).
 
 }  // namespace metaroom

@@ -29,13 +29,16 @@ add_library(metaroom_daemon_lib
   events.cpp
   event_publisher.cpp
   pipeline.cpp
+  pickup_store.cpp
+  room_state.cpp
+  track_cache.cpp
   service.cpp
   batch.cpp
 )
 target_include_directories(metaroom_daemon_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(metaroom_daemon_lib
   PUBLIC metaroom_core metaroom_dds metaroom_storage spdlog::spdlog
-  PRIVATE metaroom_sweep_dir tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json
+  PRIVATE metaroom_query_service metaroom_sweep_dir tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json
           PkgConfig::SYSTEMD ${PCL_LIBRARIES})
 metaroom_target(metaroom_daemon_lib)
 

@@ -1,10 +1,19 @@
 #include "daemon/pipeline.hpp"
 
+#include "core/anomaly.hpp"
+#include "core/object_class.hpp"
+#include "core/pickup.hpp"
+#include "core/reidentification.hpp"
 #include "daemon/events.hpp"
+#include "daemon/pickup_store.hpp"
+#include "daemon/room_state.hpp"
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <map>
 #include <stdexcept>
 
 namespace metaroom::daemon {
@@ -26,7 +35,88 @@ void check_cancelled(const std::function<bool()>& cancelled) {
   if (cancelled && cancelled()) throw Cancelled();
 }
 
+storage::ObjectClass to_store_class(TrackClass c) {
+  switch (c) {
+    case TrackClass::static_object:
+      return storage::ObjectClass::static_;
+    case TrackClass::semi_dynamic:
+      return storage::ObjectClass::semi_dynamic;
+    case TrackClass::dynamic:
+      return storage::ObjectClass::dynamic;
+    default:
+      return storage::ObjectClass::unknown;
+  }
+}
+
+/// How much history a class rests on [0,1]: a kind prior is a guess (0.5); a learned class
+/// grows with the observations of its room the track has lived through (full at 10).
+double class_confidence(const ClassDecision& d) {
+  if (d.track_class == TrackClass::unknown) return 0.0;
+  if (d.from_prior) return 0.5;
+  return std::min(1.0, d.visits / 10.0);
+}
+
+/// A dynamic cluster as the store keeps it: points, centroid, the gravity-aligned box re-
+/// identification also uses, and the ten box features of the pick-up classifier (seeds/002).
+storage::ObjectRecord object_record(const DynamicCluster& c, std::int64_t stamp_ns,
+                                    const PickupModel& model) {
+  storage::ObjectRecord o;
+  o.stamp_ns = stamp_ns;
+  o.cloud = c.points;
+  o.centroid = c.centroid.cast<double>();
+  const ObjectBox box = fit_object_box(c.points);
+  o.box = to_store_box(box);
+  const BoxFeatures f = box_features(box.sides);
+  o.features.assign(f.begin(), f.end());
+  o.pickup_probability = pickup_probability(model, f);
+  o.point_count = static_cast<int>(c.points.size());
+  return o;
+}
+
+storage::AnomalyRecord anomaly_record(const Anomaly& a, std::int64_t stamp_ns) {
+  storage::AnomalyRecord r;
+  r.kind = (a.type == "static_vanished" || a.type == "static_moved")
+               ? storage::AnomalyKind::static_moved
+               : storage::AnomalyKind::unexpected_object;
+  r.stamp_ns = stamp_ns;
+  r.track_id = a.track_id;
+  r.score = a.score;
+  r.description = a.type + ": " + a.evidence;
+  const nlohmann::json ev = {{"type", a.type},
+                             {"room", a.room},
+                             {"track_id", a.track_id},
+                             {"kind", a.kind},
+                             {"position", {a.position.x(), a.position.y(), a.position.z()}},
+                             {"moved_to", {a.moved_to.x(), a.moved_to.y(), a.moved_to.z()}},
+                             {"points", a.points},
+                             {"seen_through", a.seen_through},
+                             {"room_probability", a.room_probability},
+                             {"place_probability", a.place_probability},
+                             {"history", a.history},
+                             {"evidence", a.evidence}};
+  r.evidence = ev.dump();
+  return r;
+}
+
+/// The room's floor height from its stored bounds (0 when unknown).
+double load_floor_z(storage::Store& store, storage::Id room_id) {
+  const auto rec = store.room(room_id);
+  if (!rec) return 0.0;
+  std::string error;
+  const auto bounds = room_bounds_from_json(rec->bounds, &error);
+  return bounds ? bounds->floor_z : 0.0;
+}
+
 }  // namespace
+
+Pipeline::Pipeline(CoreParams params, int generation, bool fresh_start,
+                   std::shared_ptr<TrackCache> tracks)
+    : params_(std::move(params)),
+      tracks_(tracks ? std::move(tracks) : std::make_shared<TrackCache>()),
+      generation_(generation),
+      fresh_start_(fresh_start) {
+  if (fresh_start_) tracks_->start_empty();
+}
 
 PipelineOutcome Pipeline::process_sweep(storage::Store& store, storage::Id sweep_row_id,
                                         const std::function<bool()>& cancelled) {
@@ -93,57 +183,254 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
   const std::optional<storage::MetaroomVersionInfo> previous = store.latest_version(room_id);
   out.previous_version = previous ? previous->version : 0;
   out.metaroom_version = out.previous_version;
+  const bool first_of_run = fresh_start_ && !started_rooms_.count(room_id);
 
+  UpdateResult u;
+  std::vector<Anomaly> anomalies;
+  ReidResult reid;
   if (!built.ok) {
     obs.status = storage::ObservationStatus::rejected;
     obs.reason = built.failure.empty() ? "observation could not be built" : built.failure;
     out.failure = obs.reason;
   } else {
-    obs.status = storage::ObservationStatus::processed;
-    obs.cloud = built.observation.cloud;
-    obs.sensor_origin = built.observation.cloud.sensor_origin;
-    const bool first_of_run = fresh_start_ && !started_rooms_.count(room_id);
-    if (!previous || first_of_run) {
-      started_rooms_.insert(room_id);
-      // Paper V: the meta-room is initialised with the room's first observation.
+    // 1. The room's meta-room, bounds and sliding window, from the store (a fresh start of
+    //    `rebuild` begins the room anew, as the paper's initialisation).
+    LoadedRoom state;
+    if (!first_of_run) state = load_room_state(store, room_id, generation_, params_);
+    MetaRoom& mr = state.room;
+    const PointCloud metaroom_before = mr.cloud;  // anomaly (a) compares against it
+    const int merged = previous && !first_of_run ? previous->version : 0;
+    check_cancelled(cancelled);
+
+    // 2. Paper IV: initialise, or register -> difference both ways -> cluster -> occlusion ->
+    //    apply -> sliding window -> dynamic clusters.
+    u = update_metaroom(mr, built.observation, params_);
+    check_cancelled(cancelled);
+    if (!u.ok && !mr.initialised) {
+      obs.status = storage::ObservationStatus::rejected;  // nothing to keep it against
+      obs.reason = u.failure;
+      out.failure = obs.reason;
+    } else if (!u.ok) {
+      // The meta-room stays as it is, the observation is kept (issue 4, stage 3), unregistered.
+      obs.status = storage::ObservationStatus::processed;
+      obs.reason = u.failure;
+      obs.cloud = built.observation.cloud;
+      obs.sensor_origin = built.observation.cloud.sensor_origin;
+      obs.registration.converged = false;
+      obs.registration.fitness = u.registration.fitness;
+      obs.registration.iterations = u.registration.iterations;
+      out.update_note = u.failure;
+    } else {
+      obs.status = storage::ObservationStatus::processed;
+      obs.cloud = mr.history.back();  // registered to the meta-room and cropped to the room
+      obs.sensor_origin = obs.cloud.sensor_origin;
+      obs.registration.converged = true;
+      obs.registration.fitness = u.registration.fitness;
+      obs.registration.iterations = u.registration.iterations;
+      obs.registration.T_map_observation = u.registration.T_target_source;
+      out.registered = true;
+      if (u.initialised || state.bounds_recomputed)
+        store.set_room_bounds(room_id, room_bounds_to_json(mr.bounds), wall_ns());
+      if (first_of_run) started_rooms_.insert(room_id);
       storage::MetaroomUpdate update;
-      update.cloud = built.observation.cloud;
-      update.converged = false;
+      update.cloud = mr.cloud;
+      update.converged = merged + 1 >= params_.anomaly.min_metaroom_observations;
       commit.metaroom = std::move(update);
+
+      // 3. Dynamic clusters -> objects (box features, pick-up probability: seeds/002).
+      const PickupModelState pickup = current_pickup_model(store, params_, wall_ns());
+      for (const DynamicCluster& c : u.dynamic.clusters)
+        commit.objects.push_back(object_record(c, obs.stamp_ns, pickup.model));
+
+      // 4. Anomaly (a): parts of a converged meta-room the sensor saw through.
+      if (!u.initialised) {
+        RemovedStructureInput in;
+        in.metaroom = &metaroom_before;
+        in.metaroom_observations = merged;
+        in.observation = &obs.cloud;
+        in.room = room;
+        const RemovedStructureResult removed = detect_removed_structure(in, params_.anomaly);
+        if (removed.ok)
+          for (const Anomaly& a : removed.anomalies) anomalies.push_back(a);
+      }
     }
-    // Later observations: the meta-room update (Algorithm 1) goes here once core/metaroom.hpp
-    // is in the tree; until then the meta-room stays at its current version.
   }
+
+  // 5. Re-identification, classes and anomaly (b) under the track lock, which is held through
+  //    the commit so the tracks in memory change only with what was committed.
+  std::unique_lock<std::mutex> track_lock = tracks_->lock();
+  TrackSet tracks = tracks_->tracks(store, params_);
+  std::vector<long> anomaly_object(anomalies.size(), -1);
+  std::vector<std::int64_t> update_track;  // per commit.tracks: core id (provisional if new)
+  if (out.registered && !u.initialised) {
+    ReidInput in;
+    in.room = room;
+    in.stamp_ns = obs.stamp_ns;
+    in.floor_z = load_floor_z(store, room_id);
+    in.observation = &obs.cloud;
+    for (const storage::ObjectRecord& o : commit.objects) in.views.push_back({o.cloud, o.kind});
+    reid = reidentify(tracks, in, params_.reid);
+    if (reid.ok) {
+      std::map<std::int64_t, std::vector<std::size_t>> views_of;
+      for (std::size_t i = 0; i < reid.matches.size(); ++i)
+        if (reid.matches[i].track_id != 0) views_of[reid.matches[i].track_id].push_back(i);
+      for (std::int64_t id : reid.present_as_structure) views_of[id];
+      for (std::int64_t id : reid.closed) views_of[id];
+      for (const auto& [id, views] : views_of) {
+        const Track* t = tracks.find(id);
+        if (!t) continue;
+        const ClassDecision d = classify_track(*t, params_.object_class);
+        const bool is_new =
+            std::find(reid.new_tracks.begin(), reid.new_tracks.end(), id) != reid.new_tracks.end();
+        storage::TrackUpdate tu;
+        tu.track.id = is_new ? 0 : id;
+        tu.track.room_id = room_id;
+        tu.track.object_class = to_store_class(d.track_class);
+        tu.track.kind = t->kind;
+        tu.track.state = t->open ? storage::TrackState::open : storage::TrackState::closed;
+        tu.track.first_seen_ns = t->first_ns;
+        tu.track.last_seen_ns = t->last_ns;
+        tu.track.times_seen = t->sightings();
+        tu.track.times_moved = d.moves;
+        tu.object_indices = views;
+        for (std::size_t i : views) {
+          storage::ObjectRecord& o = commit.objects[i];
+          o.object_class = tu.track.object_class;
+          o.class_confidence = class_confidence(d);
+          o.match_score =
+              reid.matches[i].new_track ? 0.0 : 1.0 / (1.0 + reid.matches[i].costs.total);
+        }
+        commit.tracks.push_back(std::move(tu));
+        update_track.push_back(id);
+      }
+      for (const Anomaly& a : location_anomalies(tracks, reid, room, params_.anomaly)) {
+        long index = -1;
+        for (std::size_t i = 0; i < reid.matches.size(); ++i)
+          if (reid.matches[i].track_id == a.track_id) index = static_cast<long>(i);
+        anomalies.push_back(a);
+        anomaly_object.push_back(index);
+      }
+    }
+  }
+  for (const Anomaly& a : anomalies) {
+    commit.anomalies.push_back(anomaly_record(a, obs.stamp_ns));
+    if (a.track_id != 0 && std::find(reid.new_tracks.begin(), reid.new_tracks.end(), a.track_id) !=
+                               reid.new_tracks.end())
+      commit.anomalies.back().track_id = 0;  // provisional id: the object row names the track
+  }
+  commit.anomaly_object_index = anomaly_object;
+
   nlohmann::json timings = {{"observation", seconds_observation},
                             {"filter", built.seconds_filter},
                             {"icp", built.seconds_icp},
                             {"merge", built.seconds_merge},
-                            {"outliers", built.seconds_outliers}};
+                            {"outliers", built.seconds_outliers},
+                            {"registration", u.seconds.registration},
+                            {"difference", u.seconds.difference},
+                            {"clustering", u.seconds.clustering},
+                            {"occlusion", u.seconds.occlusion},
+                            {"sliding_window", u.seconds.sliding_window},
+                            {"dynamic_clusters", u.seconds.dynamic_clusters},
+                            {"reidentification", reid.seconds}};
   out.seconds_update = since(t_update);
   timings["update"] = out.seconds_update;
   obs.timings = timings.dump();
 
-  // The ObservationProcessed event: ids are assigned by the commit, so the payload carries what
-  // is known now and the publisher resolves observation_id/version from the store (events.hpp).
-  ObservationProcessedEvent ev;
-  ev.robot = robot;
-  ev.room = room;
-  ev.sweep_id = sweep_uid;
-  ev.previous_version = out.previous_version;
-  ev.object_count = static_cast<std::uint32_t>(commit.objects.size());
-  ev.seconds_observation = seconds_observation;
-  ev.seconds_update = out.seconds_update;
-  ev.stamp_ns = obs.stamp_ns;
-  if (built.ok) commit.events.push_back(to_outbox(ev, wall_ns()));
+  // 6. Events, written with the ids the commit assigns (events.hpp).
+  if (built.ok) {
+    commit.make_events = [&](const storage::ObservationCommitResult& res) {
+      std::vector<storage::OutboxEvent> events;
+      const std::int64_t now = wall_ns();
+      ObservationProcessedEvent ev;
+      ev.robot = robot;
+      ev.room = room;
+      ev.sweep_id = sweep_uid;
+      ev.observation_id = res.observation_id;
+      ev.previous_version = out.previous_version;
+      ev.metaroom_version = res.version > 0 ? res.version : out.previous_version;
+      ev.points_added = static_cast<std::uint64_t>(res.points_added);
+      ev.points_removed = static_cast<std::uint64_t>(res.points_removed);
+      ev.metaroom_points =
+          commit.metaroom ? commit.metaroom->cloud.size() : (previous ? previous->point_count : 0);
+      ev.object_count = static_cast<std::uint32_t>(commit.objects.size());
+      ev.seconds_observation = seconds_observation;
+      ev.seconds_update = out.seconds_update;
+      ev.seconds_total = seconds_observation + out.seconds_update;
+      ev.stamp_ns = obs.stamp_ns;
+      events.push_back(to_outbox(ev, now));
+      std::vector<std::int64_t> object_track(commit.objects.size(), 0);
+      for (std::size_t k = 0; k < commit.tracks.size(); ++k)
+        for (std::size_t i : commit.tracks[k].object_indices) object_track[i] = res.track_ids[k];
+      for (std::size_t i = 0; i < commit.objects.size(); ++i) {
+        const storage::ObjectRecord& o = commit.objects[i];
+        DynamicObjectEvent de;
+        de.object_id = res.object_ids[i];
+        de.track_id = object_track[i];
+        de.room = room;
+        de.observation_id = res.observation_id;
+        de.class_name = track_class_name(static_cast<TrackClass>(0));
+        switch (o.object_class) {
+          case storage::ObjectClass::static_:
+            de.class_name = "static";
+            break;
+          case storage::ObjectClass::semi_dynamic:
+            de.class_name = "semi_dynamic";
+            break;
+          case storage::ObjectClass::dynamic:
+            de.class_name = "dynamic";
+            break;
+          default:
+            de.class_name = "unknown";
+            break;
+        }
+        de.centroid = {o.centroid.x(), o.centroid.y(), o.centroid.z()};
+        de.box_center = {o.box.center.x(), o.box.center.y(), o.box.center.z()};
+        de.box_extent = {o.box.extents.x(), o.box.extents.y(), o.box.extents.z()};
+        de.box_yaw = from_store_box(o.box).yaw;
+        de.points = static_cast<std::uint32_t>(o.cloud.size());
+        de.class_score = o.class_confidence;
+        de.pickup_score = o.pickup_probability;
+        de.stamp_ns = obs.stamp_ns;
+        events.push_back(to_outbox(de, now));
+      }
+      for (std::size_t i = 0; i < commit.anomalies.size(); ++i) {
+        const storage::AnomalyRecord& a = commit.anomalies[i];
+        AnomalyEvent ae;
+        ae.anomaly_id = res.anomaly_ids[i];
+        ae.room = room;
+        ae.observation_id = res.observation_id;
+        ae.object_id = anomaly_object[i] >= 0
+                           ? res.object_ids[static_cast<std::size_t>(anomaly_object[i])]
+                           : 0;
+        ae.kind = anomalies[i].type;
+        ae.description = a.description;
+        ae.score = a.score;
+        ae.stamp_ns = obs.stamp_ns;
+        events.push_back(to_outbox(ae, now));
+      }
+      return events;
+    };
+  }
 
   check_cancelled(cancelled);  // the last point at which shutdown abandons the work
   const storage::ObservationCommitResult res = store.commit_observation(commit);
-  out.processed = built.ok;
+
+  // The commit holds: the tracks in memory take its ids (provisional ones become the store's).
+  for (std::size_t k = 0; k < update_track.size(); ++k)
+    for (Track& t : tracks.tracks)
+      if (t.id == update_track[k] && t.id != res.track_ids[k]) t.id = res.track_ids[k];
+  for (const Track& t : tracks.tracks) tracks.next_id = std::max(tracks.next_id, t.id + 1);
+  tracks_->install(std::move(tracks));
+  track_lock.unlock();
+
+  out.processed = built.ok && obs.status == storage::ObservationStatus::processed;
   out.observation_id = res.observation_id;
   if (res.version > 0) out.metaroom_version = res.version;
   out.points_added = res.points_added;
   out.points_removed = res.points_removed;
   out.objects = res.object_ids.size();
+  out.anomalies = res.anomaly_ids.size();
+  out.new_tracks = reid.new_tracks.size();
   out.event_ids = res.event_ids;
   if (res.version > 0) {
     if (auto v = store.version_info(room_id, res.version))

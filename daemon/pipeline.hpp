@@ -6,21 +6,26 @@
 // The same code serves the DDS service, `metaroomd ingest` (batch) and `metaroomd rebuild`.
 // It has no DDS in it.
 //
-// Meta-room update: the paper initialises the meta-room with the first observation (version 1).
-// Later observations are registered and stored; the meta-room update of later observations
-// (Algorithm 1, core/metaroom.hpp) is called here once it is in the tree (see pipeline.cpp).
+// Per observation (pipeline.cpp reads in this order): load the room's state from the store
+// (room_state.hpp) -> update_metaroom (paper IV: initialise, or register, difference, cluster,
+// occlusion, apply, sliding window, dynamic clusters) -> the dynamic clusters become objects with
+// box features and a pick-up probability -> anomaly (a), removed structure -> re-identification
+// against the site's tracks, classes from the tracks' histories, anomaly (b), unusual places ->
+// ONE commit (observation, new version, objects, tracks, anomalies, events).
 //
-// Threading: a Pipeline object is used by one thread at a time (it holds no shared state; give
-// every worker its own, with its own Store). Two workers must never process the same room at
-// once (RoomQueue guarantees that), since each reads the room's latest version and writes the
-// next one.
+// Threading: a Pipeline object is used by one thread at a time; give every worker its own, with
+// its own Store, and one TrackCache shared by all (track_cache.hpp has its lock rule). Two
+// workers must never process the same room at once (RoomQueue guarantees that), since each reads
+// the room's latest version and writes the next one.
 
 #include "core/observation.hpp"
 #include "core/params.hpp"
+#include "daemon/track_cache.hpp"
 #include "storage/store.hpp"
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <set>
 #include <string>
 #include <vector>
@@ -37,6 +42,10 @@ struct PipelineOutcome {
   int points_removed = 0;
   std::size_t metaroom_points = 0;
   std::size_t objects = 0;
+  std::size_t anomalies = 0;
+  std::size_t new_tracks = 0;
+  bool registered = false;  ///< registered to the meta-room (or initialised it)
+  std::string update_note;  ///< why the meta-room was left untouched (observation still kept)
   std::vector<storage::Id> event_ids;  ///< outbox rows written in the same transaction
   double seconds_observation = 0.0;
   double seconds_update = 0.0;
@@ -47,8 +56,9 @@ class Pipeline {
  public:
   /// `generation` 0 is the live run; `rebuild` uses a new generation and `fresh_start`, so each
   /// room's first re-processed observation starts the meta-room anew (as a new version).
-  Pipeline(CoreParams params, int generation = 0, bool fresh_start = false)
-      : params_(std::move(params)), generation_(generation), fresh_start_(fresh_start) {}
+  /// `tracks` is the site's track cache shared by all workers; null: a private one.
+  Pipeline(CoreParams params, int generation = 0, bool fresh_start = false,
+           std::shared_ptr<TrackCache> tracks = nullptr);
 
   /// Processes stored sweep `sweep_row_id`. `cancelled` is polled between stages: when it turns
   /// true the work is abandoned before the transaction (nothing is written; the sweep stays
@@ -76,6 +86,7 @@ class Pipeline {
                          double seconds_observation, const std::function<bool()>& cancelled);
 
   CoreParams params_;
+  std::shared_ptr<TrackCache> tracks_;
   int generation_;
   bool fresh_start_;
   std::set<storage::Id> started_rooms_;  // fresh_start: rooms already begun in this run

@@ -56,6 +56,8 @@ struct Shared {
   RoomQueue& queue;
   InflightJournal& inflight;
   std::atomic<bool>& stop;
+  /// The site's tracks, shared by the workers (track_cache.hpp: its lock rule).
+  std::shared_ptr<TrackCache> tracks = std::make_shared<TrackCache>();
 };
 
 storage::StoreOptions store_options(const DaemonConfig& c) {
@@ -237,7 +239,7 @@ class Ingest {
 void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy_since, int index) {
   try {
     storage::Store store = storage::Store::open(s.config.store.path, store_options(s.config));
-    Pipeline pipeline(s.config.core);
+    Pipeline pipeline(s.config.core, 0, false, s.tracks);
     auto cancelled = [&] { return s.stop.load(); };
     while (!s.stop.load()) {
       hb.touch();

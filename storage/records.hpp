@@ -12,6 +12,7 @@
 #include <Eigen/Geometry>
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -217,6 +218,8 @@ struct TrackUpdate {
   bool store_model = false;                 ///< write `track.model` (else the stored model is kept)
 };
 
+struct ObservationCommitResult;
+
 /// Everything one processed observation writes, committed all-or-nothing.
 struct ObservationCommit {
   ObservationRecord observation;
@@ -226,6 +229,10 @@ struct ObservationCommit {
   std::vector<AnomalyRecord> anomalies;    ///< object_id may be set via anomaly_object_index
   std::vector<long> anomaly_object_index;  ///< per anomaly: index into objects or -1 (optional)
   std::vector<OutboxEvent> events;
+  /// Events that must name the rows this commit creates (object, track, anomaly ids): called
+  /// inside the transaction once those ids are known, before the outbox rows are written; what
+  /// it returns is written after `events`. A throw aborts the whole commit.
+  std::function<std::vector<OutboxEvent>(const ObservationCommitResult&)> make_events;
 };
 
 struct ObservationCommitResult {

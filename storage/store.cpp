@@ -731,7 +731,13 @@ ObservationCommitResult Store::commit_observation(const ObservationCommit& c) {
   }
 
   auto& ev = db.cached("INSERT INTO outbox(topic, payload, created_ns) VALUES (?,?,?)");
-  for (const OutboxEvent& e : c.events) {
+  std::vector<OutboxEvent> id_events;
+  if (c.make_events) id_events = c.make_events(r);
+  std::vector<const OutboxEvent*> all_events;
+  for (const OutboxEvent& e : c.events) all_events.push_back(&e);
+  for (const OutboxEvent& e : id_events) all_events.push_back(&e);
+  for (const OutboxEvent* ep : all_events) {
+    const OutboxEvent& e = *ep;
     if (e.topic.empty()) throw StoreError("commit_observation: outbox event without a topic");
     ev.reset();
     ev.bind(1, e.topic)

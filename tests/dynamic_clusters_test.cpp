@@ -2,6 +2,7 @@
 #include "core/observation.hpp"
 #include "core/oriented_box.hpp"
 #include "core/pcl_adapters.hpp"
+#include "core/pickup.hpp"
 #include "core/voxel_grid.hpp"
 
 #include "tests/scene_raycast.hpp"
@@ -44,8 +45,7 @@ TEST(OrientedBox, RecoversTheSidesOfARotatedCuboid) {
   EXPECT_LT((box.centre - t).norm(), 0.01f);
   EXPECT_NEAR(std::abs(box.axes.col(0).dot(R.col(0))), 1.f, 1e-3f);
   EXPECT_NEAR(box.axes.determinant(), 1.f, 1e-4f);
-  const auto f = metaroom::box_features(box);
-  const auto a = f.as_array();
+  const auto a = metaroom::box_features(box.sides.cast<double>());
   EXPECT_NEAR(a[0], 0.8 * 0.4 * 0.1, 0.002);  // volume
   EXPECT_NEAR(a[1], 0.32, 0.01);              // largest face
   EXPECT_NEAR(a[4], 0.8, 0.01);               // longest side

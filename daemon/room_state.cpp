@@ -1,0 +1,105 @@
+#include "daemon/room_state.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+namespace metaroom::daemon {
+
+std::string room_bounds_to_json(const RoomBounds& b) {
+  nlohmann::json walls = nlohmann::json::array();
+  for (const Eigen::Vector4d& w : b.walls) walls.push_back({w.x(), w.y(), w.z(), w.w()});
+  nlohmann::json polygon = nlohmann::json::array();
+  for (const Eigen::Vector2d& p : b.polygon) polygon.push_back({p.x(), p.y()});
+  const nlohmann::json j = {{"floor_z", b.floor_z},
+                            {"ceiling_z", b.ceiling_z},
+                            {"walls", walls},
+                            {"polygon", polygon},
+                            {"from_walls", b.from_walls},
+                            {"centre", {b.centre.x(), b.centre.y()}},
+                            {"fallback_range", b.fallback_range}};
+  return j.dump();
+}
+
+std::optional<RoomBounds> room_bounds_from_json(const std::string& text, std::string* error) {
+  auto fail = [&](const std::string& why) -> std::optional<RoomBounds> {
+    if (error) *error = "room bounds: " + why;
+    return std::nullopt;
+  };
+  if (text.empty()) return fail("none stored");
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return fail("not a JSON object");
+  try {
+    RoomBounds b;
+    b.floor_z = j.at("floor_z").get<double>();
+    b.ceiling_z = j.at("ceiling_z").get<double>();
+    for (const auto& w : j.at("walls")) {
+      if (w.size() != 4) return fail("a wall is not [nx, ny, nz, d]");
+      b.walls.emplace_back(w[0].get<double>(), w[1].get<double>(), w[2].get<double>(),
+                           w[3].get<double>());
+    }
+    for (const auto& p : j.at("polygon")) {
+      if (p.size() != 2) return fail("a polygon vertex is not [x, y]");
+      b.polygon.emplace_back(p[0].get<double>(), p[1].get<double>());
+    }
+    b.from_walls = j.at("from_walls").get<bool>();
+    const auto& c = j.at("centre");
+    if (c.size() != 2) return fail("centre is not [x, y]");
+    b.centre = Eigen::Vector2d(c[0].get<double>(), c[1].get<double>());
+    b.fallback_range = j.at("fallback_range").get<double>();
+    bool finite = std::isfinite(b.floor_z) && std::isfinite(b.ceiling_z) &&
+                  std::isfinite(b.fallback_range) && b.centre.allFinite();
+    for (const auto& w : b.walls) finite = finite && w.allFinite();
+    for (const auto& p : b.polygon) finite = finite && p.allFinite();
+    if (!finite) return fail("a value is not finite");
+    return b;
+  } catch (const nlohmann::json::exception& e) {
+    return fail(e.what());
+  }
+}
+
+LoadedRoom load_room_state(storage::Store& store, storage::Id room_id, int generation,
+                           const CoreParams& params) {
+  LoadedRoom out{};
+  const std::optional<storage::MetaroomVersionInfo> latest = store.latest_version(room_id);
+  if (!latest) return out;
+  MetaRoom& room = out.room;
+  room.cloud = store.read_version(room_id, latest->version);
+  room.version = static_cast<std::uint64_t>(latest->version);
+  room.initialised = true;
+
+  std::string error;
+  const std::optional<storage::RoomRecord> rec = store.room(room_id);
+  std::optional<RoomBounds> bounds =
+      rec ? room_bounds_from_json(rec->bounds, &error) : std::nullopt;
+  if (!rec) error = "room record missing";
+  if (bounds) {
+    room.bounds = *bounds;
+  } else {
+    // Written by older builds (or damaged): find them again from the meta-room itself, which is
+    // already cropped to them, so they come out (nearly) the same.
+    room.bounds = compute_room_bounds(room.cloud, params.room_bounds).bounds;
+    out.bounds_recomputed = true;
+    out.note = error;
+  }
+
+  // The sliding window: the last `window` registered observations of this generation.
+  const int window = std::max(1, params.sliding_window.window);
+  std::vector<storage::Id> ids;
+  for (const storage::ObservationRecord& o : store.observations(room_id, 0, 0, 1000000, false)) {
+    if (o.generation != generation || o.status != storage::ObservationStatus::processed) continue;
+    if (!o.registration.converged) continue;
+    ids.push_back(o.id);
+  }
+  const std::size_t first = ids.size() > static_cast<std::size_t>(window) ? ids.size() - window : 0;
+  for (std::size_t i = first; i < ids.size(); ++i)
+    if (auto o = store.observation(ids[i], true)) {
+      o->cloud.sensor_origin = o->sensor_origin;
+      room.history.push_back(std::move(o->cloud));
+    }
+  return out;
+}
+
+}  // namespace metaroom::daemon

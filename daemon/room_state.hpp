@@ -1,0 +1,37 @@
+#pragma once
+// A room's meta-room state (core MetaRoom) as the store keeps it, so that every observation is
+// processed from the store alone (a restart, a second worker or `rebuild` see the same state):
+//   cloud    = the room's latest meta-room version;
+//   bounds   = the room record's `bounds` (JSON below), found once at initialisation (paper IV-A);
+//   history  = the room's last sliding-window observations of this generation that were
+//              registered (stored registered and cropped, map frame), oldest first (paper IV-C).
+//
+// Threading: free functions; the Store they are given is used by the calling thread only.
+
+#include "core/metaroom.hpp"
+#include "storage/store.hpp"
+
+#include <optional>
+#include <string>
+
+namespace metaroom::daemon {
+
+/// RoomBounds as JSON (floor_z, ceiling_z, walls [[nx,ny,nz,d]...], polygon [[x,y]...],
+/// from_walls, centre [x,y], fallback_range).
+std::string room_bounds_to_json(const RoomBounds& bounds);
+
+/// Parses room_bounds_to_json()'s form; nullopt (with `error` set) for anything else.
+std::optional<RoomBounds> room_bounds_from_json(const std::string& text, std::string* error);
+
+struct LoadedRoom {
+  MetaRoom room;           ///< initialised == false when the room has no version yet
+  bool bounds_recomputed;  ///< the stored bounds were missing or unreadable: found again from
+                           ///< the latest version (and should be written back)
+  std::string note;        ///< why they were recomputed
+};
+
+/// The state above for `room_id`. `window` is SlidingWindowParams::window.
+LoadedRoom load_room_state(storage::Store& store, storage::Id room_id, int generation,
+                           const CoreParams& params);
+
+}  // namespace metaroom::daemon

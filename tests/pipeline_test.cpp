@@ -1,0 +1,202 @@
+// The pipeline of one stored sweep (daemon/pipeline.hpp) on simulator sweeps and a real SQLite
+// store, without DDS: the first observation initialises the meta-room and its bounds, every
+// later one is registered and makes a new version, dynamic clusters become objects with tracks,
+// events carry the ids the commit assigned, a restart (a new pipeline, tracks rebuilt from the
+// store) continues the same tracks, and an observation that cannot be registered leaves the
+// meta-room as it was while the observation is still kept.
+
+#include "daemon/pipeline.hpp"
+#include "daemon/events.hpp"
+#include "daemon/room_state.hpp"
+#include "sim/scenarios.hpp"
+#include "sim/sweep_dir.hpp"
+#include "storage/store.hpp"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <map>
+#include <set>
+
+#include <unistd.h>
+
+namespace {
+
+namespace fs = std::filesystem;
+using metaroom::daemon::Pipeline;
+using metaroom::daemon::PipelineOutcome;
+using metaroom::storage::Id;
+using metaroom::storage::Store;
+
+constexpr int kObservations = 5;
+
+/// office-week, one room, kObservations sweeps at 160 x 120 (seed 3): generated once.
+const std::vector<fs::path>& sweep_dirs() {
+  static const std::vector<fs::path> dirs = [] {
+    // Per process: ctest runs the tests of this file side by side.
+    const fs::path root =
+        fs::path(METAROOM_BINARY_DIR) / "pipeline_test" / ("data_" + std::to_string(::getpid()));
+    {
+      fs::remove_all(root);
+      metaroom::sim::GenerateOptions o;
+      o.scenario = "office-week";
+      o.seed = 3;
+      o.out = root;
+      o.rooms = 1;
+      o.observations = kObservations;
+      o.sensor.width = 160;
+      o.sensor.height = 120;
+      metaroom::sim::generate(o);
+    }
+    return metaroom::list_sweep_dirs(root);
+  }();
+  return dirs;
+}
+
+fs::path fresh_db(const std::string& name) {
+  const fs::path d =
+      fs::path(METAROOM_BINARY_DIR) / "pipeline_test" / (name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d / "metaroom.db";
+}
+
+PipelineOutcome store_and_process(Store& store, Pipeline& pipeline, const fs::path& dir) {
+  const auto stored = store.store_sweep(metaroom::read_sweep_dir(dir), 1);
+  return pipeline.process_sweep(store, stored.sweep_id);
+}
+
+TEST(Pipeline, TheFirstObservationInitialisesTheMetaRoomAndEveryLaterOneMakesANewVersion) {
+  ASSERT_EQ(sweep_dirs().size(), static_cast<std::size_t>(kObservations));
+  Store store = Store::open(fresh_db("versions").string());
+  Pipeline pipeline(metaroom::CoreParams{});
+  std::size_t objects = 0;
+  for (int k = 0; k < kObservations; ++k) {
+    const PipelineOutcome out = store_and_process(store, pipeline, sweep_dirs()[k]);
+    ASSERT_TRUE(out.processed) << k << ": " << out.failure;
+    EXPECT_TRUE(out.registered) << k << ": " << out.update_note;
+    EXPECT_EQ(out.metaroom_version, k + 1);
+    EXPECT_EQ(out.previous_version, k);
+    EXPECT_GT(out.metaroom_points, 10000u);
+    objects += out.objects;
+    if (k == 0) {
+      EXPECT_EQ(out.objects, 0u) << "the paper's initialisation has no dynamic clusters";
+    }
+  }
+  const auto room = store.rooms().at(0);
+  std::string error;
+  const auto bounds = metaroom::daemon::room_bounds_from_json(room.bounds, &error);
+  ASSERT_TRUE(bounds) << error;
+  EXPECT_LT(bounds->floor_z, 0.2);
+  EXPECT_GT(bounds->ceiling_z, 2.0);
+
+  // Every observation is stored registered, in the map frame, inside the room.
+  for (const auto& o : store.observations(room.id, 0, 0, 100, true)) {
+    EXPECT_TRUE(o.registration.converged) << o.id;
+    EXPECT_GT(o.cloud.size(), 1000u);
+  }
+  const auto history = store.history(room.id);
+  ASSERT_EQ(history.size(), static_cast<std::size_t>(kObservations));
+  for (std::size_t v = 1; v < history.size(); ++v) EXPECT_NE(history[v].observation_id, 0);
+
+  // The semi-dynamic things of office-week move between visits: later observations have objects,
+  // each on a track, with the ten box features and a trajectory point.
+  EXPECT_GT(objects, 0u);
+  metaroom::storage::ObjectQuery q;
+  q.room_id = room.id;
+  const auto rows = store.objects(q);
+  EXPECT_EQ(rows.size(), objects);
+  for (const auto& o : rows) {
+    EXPECT_NE(o.track_id, 0) << o.id;
+    EXPECT_EQ(o.features.size(), 10u);
+    EXPECT_GE(o.pickup_probability, 0.0);
+    EXPECT_GT(o.point_count, 0);
+  }
+  std::size_t trajectory_points = 0;
+  for (const auto& t : store.tracks(room.id)) trajectory_points += store.trajectory(t.id).size();
+  EXPECT_EQ(trajectory_points, objects);
+}
+
+TEST(Pipeline, EventsCarryTheIdsTheCommitAssigned) {
+  Store store = Store::open(fresh_db("events").string());
+  Pipeline pipeline(metaroom::CoreParams{});
+  std::map<Id, PipelineOutcome> outcomes;  // by observation id
+  for (int k = 0; k < 3; ++k) {
+    const PipelineOutcome out = store_and_process(store, pipeline, sweep_dirs()[k]);
+    ASSERT_TRUE(out.processed) << out.failure;
+    EXPECT_EQ(out.event_ids.size(), 1 + out.objects + out.anomalies);
+    outcomes[out.observation_id] = out;
+  }
+  std::size_t object_events = 0;
+  for (const auto& e : store.pending_events()) {
+    if (e.topic == metaroom::daemon::kTopicObservationProcessed) {
+      const auto ev = metaroom::daemon::observation_event(e);
+      ASSERT_TRUE(outcomes.count(ev.observation_id)) << ev.observation_id;
+      EXPECT_EQ(ev.metaroom_version, outcomes[ev.observation_id].metaroom_version);
+      EXPECT_EQ(ev.object_count, outcomes[ev.observation_id].objects);
+    } else if (e.topic == metaroom::daemon::kTopicDynamicObject) {
+      const auto ev = metaroom::daemon::object_event(e);
+      const auto obj = store.object(ev.object_id, false);
+      ASSERT_TRUE(obj) << ev.object_id;
+      EXPECT_EQ(obj->observation_id, ev.observation_id);
+      EXPECT_EQ(obj->track_id, ev.track_id);
+      EXPECT_NEAR(obj->centroid.x(), ev.centroid[0], 1e-9);
+      ++object_events;
+    }
+  }
+  std::size_t objects = 0;
+  for (const auto& [id, o] : outcomes) objects += o.objects;
+  EXPECT_EQ(object_events, objects);
+}
+
+TEST(Pipeline, ARestartRebuildsTheTracksFromTheStoreAndContinuesThem) {
+  // One pipeline throughout vs. a new pipeline (and track cache) before every observation.
+  Store a = Store::open(fresh_db("restart_a").string());
+  Store b = Store::open(fresh_db("restart_b").string());
+  Pipeline continuous(metaroom::CoreParams{});
+  for (int k = 0; k < kObservations; ++k) {
+    const PipelineOutcome oa = store_and_process(a, continuous, sweep_dirs()[k]);
+    Pipeline restarted(metaroom::CoreParams{});
+    const PipelineOutcome ob = store_and_process(b, restarted, sweep_dirs()[k]);
+    ASSERT_TRUE(oa.processed && ob.processed);
+    // The meta-room comes from the store in both cases: identical versions.
+    EXPECT_EQ(oa.metaroom_points, ob.metaroom_points) << k;
+    EXPECT_EQ(oa.objects, ob.objects) << k;
+  }
+  const auto tracks_a = a.tracks(), tracks_b = b.tracks();
+  // The rebuilt models are the last views rather than the most diverse ones, so a few matches
+  // may differ; most tracks must continue.
+  ASSERT_FALSE(tracks_a.empty());
+  const double ratio = static_cast<double>(tracks_b.size()) / static_cast<double>(tracks_a.size());
+  EXPECT_LT(ratio, 1.3) << tracks_a.size() << " vs " << tracks_b.size();
+  int continued = 0;
+  for (const auto& t : tracks_b) continued += t.times_seen > 1;
+  EXPECT_GT(continued, 0) << "no track was matched again after a restart";
+}
+
+TEST(Pipeline, AnObservationOutsideTheRoomLeavesTheMetaRoomAsItWasAndIsStillKept) {
+  Store store = Store::open(fresh_db("outside").string());
+  Pipeline pipeline(metaroom::CoreParams{});
+  const PipelineOutcome first = store_and_process(store, pipeline, sweep_dirs()[0]);
+  ASSERT_TRUE(first.processed);
+  const Id room = store.rooms().at(0).id;
+  // The same room's cloud, 40 m away: nothing of it is inside the room's bounds.
+  auto cloud = store.observation(first.observation_id, true)->cloud;
+  for (auto& p : cloud.xyz) p.x() += 40.f;
+  cloud.sensor_origin.x() += 40.f;
+  const PipelineOutcome out =
+      pipeline.process_cloud(store, store.rooms().at(0).waypoint, cloud, 1797000000000000000);
+  EXPECT_TRUE(out.processed);
+  EXPECT_FALSE(out.registered);
+  EXPECT_NE(out.update_note.find("room bounds"), std::string::npos) << out.update_note;
+  EXPECT_EQ(out.metaroom_version, 1);
+  EXPECT_EQ(store.history(room).size(), 1u);
+  const auto kept = store.observation(out.observation_id, true);
+  ASSERT_TRUE(kept);
+  EXPECT_EQ(kept->status, metaroom::storage::ObservationStatus::processed);
+  EXPECT_FALSE(kept->registration.converged);
+  EXPECT_EQ(kept->reason, out.update_note);
+  EXPECT_GT(kept->cloud.size(), 0u);
+}
+
+}  // namespace
