@@ -12,6 +12,7 @@ add_library(metaroom_core
   semantic_classes.cpp
   detection_points.cpp
   semi_dynamic.cpp
+  sweep_semantics.cpp
   sequential_registration.cpp
   sorted_grid.cpp
   difference.cpp

@@ -117,6 +117,11 @@ struct ReidParams {
   double presence_distance = 0.03;  ///< an unmatched track's points this close to the observation
                                     ///< count as still there (absorbed into the structure) [m]
   double presence_fraction = 0.7;   ///< share of its points that must be there [0,1]
+  double stay_radius = 0.3;   ///< a view this close to a track's last place is it staying [m]
+  double move_radius = 2.0;   ///< a track that left its place moves this far cheaply [m]
+  double weight_move = 0.5;   ///< proximity cost of a move_radius move of a track that left [-]
+  double left_place_fraction = 0.3;  ///< at most this share of a track's last points still in
+                                     ///< place: it left its place (moved or gone) [0,1]
 };
 
 /// Objects 2: static / semi_dynamic / dynamic from a track's history (semi-dynamic paper's
@@ -177,6 +182,10 @@ struct AnomalyParams {
   double place_radius = 1.0;            ///< (b) sightings within this radius share a place [m]
   double min_room_probability = 0.10;   ///< (b) smoothed p(room | object) below this: anomaly [0,1]
   double min_place_probability = 0.05;  ///< (b) smoothed p(place | object, room) below this [0,1]
+  double min_kind_probability = 0.1;    ///< (b) smoothed p(kind | room) of a kind never seen in
+                                        ///< the room, below this: unusual_kind [0,1]
+  double part_merge_distance = 0.1;     ///< (a) missing parts whose footprints are this close
+                                        ///< are one object (a shelf's boards) [m]
 };
 
 /// Semi-dynamic paper (seeds/001) II-B: detector class -> category. Comma-separated class
@@ -202,6 +211,15 @@ struct DetectionPointsParams {
 /// Semi-dynamic paper II-E: the lambda rule.
 struct SemiDynamicParams {
   double lambda = 1.0;  ///< a semi-dynamic centroid this close to a dynamic one is dynamic [m]
+};
+
+/// The semi-dynamic selection over a whole sweep before its observation is built
+/// (core/sweep_semantics.hpp): detected objects leave the map and feed object tracking.
+struct SweepSemanticsParams {
+  bool enabled = true;          ///< false: detections are ignored by the pipeline
+  double merge_distance = 0.3;  ///< one class's objects of two frames this close are one [m]
+  double voxel = 0.01;          ///< voxel leaf of a detected object's merged points [m]
+  int min_points = 30;          ///< fewer points (after the voxel grid): not an object [count]
 };
 
 /// Semi-dynamic paper III-A: sequential ICP from the wheel-odometry prior.
@@ -236,6 +254,7 @@ struct CoreParams {
   SemanticClassParams semantic_classes;
   DetectionPointsParams detection_points;
   SemiDynamicParams semi_dynamic;
+  SweepSemanticsParams sweep_semantics;
   SequentialRegistrationParams sequential_registration;
   ReidParams reid;
   ObjectClassParams object_class;

@@ -92,6 +92,15 @@ class Binder {
     record(key, std::to_string(field));
   }
 
+  void boolean(const char* key, bool& field) {
+    if (const toml::node* node = lookup(key)) {
+      auto b = node->as_boolean();
+      if (!b) fail(dotted(key), line_of(node->source()), "must be true or false");
+      field = b->get();
+    }
+    record(key, field ? "true" : "false");
+  }
+
   void text(const char* key, std::string& field) {
     if (const toml::node* node = lookup(key)) {
       auto s = node->as_string();
@@ -195,6 +204,10 @@ void bind(Binder& b, DaemonConfig& c) {
     b.integer("model_views", p.model_views, 1, 1000);
     b.real("presence_distance", p.presence_distance, 0.001, 1.0);
     b.real("presence_fraction", p.presence_fraction, 0.0, 1.0);
+    b.real("stay_radius", p.stay_radius, 0.0, 100.0);
+    b.real("move_radius", p.move_radius, 0.0, 100.0);
+    b.real("weight_move", p.weight_move, 0.0, 100.0);
+    b.real("left_place_fraction", p.left_place_fraction, 0.0, 1.0);
   });
   b.section("object_class", [&] {
     auto& p = core.object_class;
@@ -245,6 +258,8 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("place_radius", p.place_radius, 0.01, 100.0);
     b.real("min_room_probability", p.min_room_probability, 0.0, 1.0);
     b.real("min_place_probability", p.min_place_probability, 0.0, 1.0);
+    b.real("min_kind_probability", p.min_kind_probability, 0.0, 1.0);
+    b.real("part_merge_distance", p.part_merge_distance, 0.0, 10.0);
   });
   b.section("observation", [&] {
     auto& p = core.observation;
@@ -334,6 +349,13 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("floor_margin", p.floor_margin, 0.0, 1.0);
   });
   b.section("semi_dynamic", [&] { b.real("lambda", core.semi_dynamic.lambda, 0.0, 100.0); });
+  b.section("sweep_semantics", [&] {
+    auto& p = core.sweep_semantics;
+    b.boolean("enabled", p.enabled);
+    b.real("merge_distance", p.merge_distance, 0.0, 10.0);
+    b.real("voxel", p.voxel, 0.001, 1.0);
+    b.integer("min_points", p.min_points, 1, 10000000);
+  });
   b.section("sequential_registration", [&] {
     auto& p = core.sequential_registration;
     b.choice("selection", p.selection, {"all", "remove_dynamic", "semi_dynamic"});

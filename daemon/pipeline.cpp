@@ -4,6 +4,7 @@
 #include "core/object_class.hpp"
 #include "core/pickup.hpp"
 #include "core/reidentification.hpp"
+#include "core/sweep_semantics.hpp"
 #include "daemon/events.hpp"
 #include "daemon/pickup_store.hpp"
 #include "daemon/room_state.hpp"
@@ -56,20 +57,23 @@ double class_confidence(const ClassDecision& d) {
   return std::min(1.0, d.visits / 10.0);
 }
 
-/// A dynamic cluster as the store keeps it: points, centroid, the gravity-aligned box re-
+/// An object as the store keeps it: points, centroid, the gravity-aligned box re-
 /// identification also uses, and the ten box features of the pick-up classifier (seeds/002).
-storage::ObjectRecord object_record(const DynamicCluster& c, std::int64_t stamp_ns,
-                                    const PickupModel& model) {
+storage::ObjectRecord object_record(const PointCloud& points, const std::string& kind,
+                                    std::int64_t stamp_ns, const PickupModel& model) {
   storage::ObjectRecord o;
   o.stamp_ns = stamp_ns;
-  o.cloud = c.points;
-  o.centroid = c.centroid.cast<double>();
-  const ObjectBox box = fit_object_box(c.points);
+  o.cloud = points;
+  o.kind = kind;
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const auto& p : points.xyz) sum += p.cast<double>();
+  o.centroid = points.empty() ? sum : Eigen::Vector3d(sum / static_cast<double>(points.size()));
+  const ObjectBox box = fit_object_box(points);
   o.box = to_store_box(box);
   const BoxFeatures f = box_features(box.sides);
   o.features.assign(f.begin(), f.end());
   o.pickup_probability = pickup_probability(model, f);
-  o.point_count = static_cast<int>(c.points.size());
+  o.point_count = static_cast<int>(points.size());
   return o;
 }
 
@@ -112,6 +116,7 @@ double load_floor_z(storage::Store& store, storage::Id room_id) {
 Pipeline::Pipeline(CoreParams params, int generation, bool fresh_start,
                    std::shared_ptr<TrackCache> tracks)
     : params_(std::move(params)),
+      classes_(SemanticClasses::from_params(params_.semantic_classes).classes),
       tracks_(tracks ? std::move(tracks) : std::make_shared<TrackCache>()),
       generation_(generation),
       fresh_start_(fresh_start) {
@@ -125,18 +130,25 @@ PipelineOutcome Pipeline::process_sweep(storage::Store& store, storage::Id sweep
   if (!rec) throw std::runtime_error("sweep " + std::to_string(sweep_row_id) + " is not stored");
   check_cancelled(cancelled);
   ObservationResult built;
+  SweepSemanticsResult semantics;
   if (rec->frames_pruned) {
     built.ok = false;
     built.failure = "the sweep's frame data was removed by retention";
   } else {
-    built = build_observation(rec->sweep, params_.observation);
+    // Issue 9: detected people, carried boxes and resting semi-dynamic objects never reach
+    // the map; they are tracked as objects of their class.
+    if (params_.sweep_semantics.enabled)
+      semantics = select_sweep_points(rec->sweep, classes_, params_);
+    built =
+        build_observation(semantics.used ? semantics.map_sweep : rec->sweep, params_.observation);
   }
   built.observation.stamp_ns = rec->sweep.start_ns;
   const double seconds_observation = since(t0);
   check_cancelled(cancelled);
   PipelineOutcome out =
       finish(store, rec->room_id, rec->sweep.room, rec->sweep.robot, rec->sweep.sweep_id,
-             sweep_row_id, built, seconds_observation, cancelled);
+             sweep_row_id, built, semantics.objects, seconds_observation, cancelled);
+  out.detected_objects = semantics.objects.size();
   out.seconds_total = since(t0);
   return out;
 }
@@ -150,7 +162,7 @@ PipelineOutcome Pipeline::reject_sweep(storage::Store& store, storage::Id sweep_
   built.failure = reason;
   built.observation.stamp_ns = rec->sweep.start_ns;
   return finish(store, rec->room_id, rec->sweep.room, rec->sweep.robot, rec->sweep.sweep_id,
-                sweep_row_id, built, 0.0, {});
+                sweep_row_id, built, {}, 0.0, {});
 }
 
 PipelineOutcome Pipeline::process_cloud(storage::Store& store, const std::string& room,
@@ -159,7 +171,7 @@ PipelineOutcome Pipeline::process_cloud(storage::Store& store, const std::string
   ObservationResult built = observation_from_cloud(cloud_map, stamp_ns, params_.observation);
   built.observation.stamp_ns = stamp_ns;
   const storage::Id room_id = store.ensure_room(room, "", wall_ns());
-  PipelineOutcome out = finish(store, room_id, room, "", "", 0, built, since(t0), {});
+  PipelineOutcome out = finish(store, room_id, room, "", "", 0, built, {}, since(t0), {});
   out.seconds_total = since(t0);
   return out;
 }
@@ -167,7 +179,9 @@ PipelineOutcome Pipeline::process_cloud(storage::Store& store, const std::string
 PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
                                  const std::string& room, const std::string& robot,
                                  const std::string& sweep_uid, storage::Id sweep_row_id,
-                                 const ObservationResult& built, double seconds_observation,
+                                 const ObservationResult& built,
+                                 const std::vector<DetectedObject>& detected,
+                                 double seconds_observation,
                                  const std::function<bool()>& cancelled) {
   PipelineOutcome out;
   out.seconds_observation = seconds_observation;
@@ -239,8 +253,23 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
 
       // 3. Dynamic clusters -> objects (box features, pick-up probability: seeds/002).
       const PickupModelState pickup = current_pickup_model(store, params_, wall_ns());
-      for (const DynamicCluster& c : u.dynamic.clusters)
-        commit.objects.push_back(object_record(c, obs.stamp_ns, pickup.model));
+      //    Detected objects (issue 9) are in the map frame at the pose estimates: registered with
+      //    the observation. A dynamic cluster standing where one of them is is what the detection
+      //    missed of it (its edges), not another object.
+      std::vector<ObjectBox> detected_boxes;
+      for (const DetectedObject& d : detected) {
+        PointCloud pts = transformed(d.cloud, u.registration.T_target_source);
+        detected_boxes.push_back(fit_object_box(pts));
+        commit.objects.push_back(object_record(pts, d.kind, obs.stamp_ns, pickup.model));
+      }
+      for (const DynamicCluster& c : u.dynamic.clusters) {
+        bool part_of_detected = false;
+        for (const ObjectBox& b : detected_boxes)
+          part_of_detected =
+              part_of_detected || box_footprint_contains(b, c.centroid.x(), c.centroid.y(), 0.1);
+        if (part_of_detected) continue;
+        commit.objects.push_back(object_record(c.points, "", obs.stamp_ns, pickup.model));
+      }
 
       // 4. Anomaly (a): parts of a converged meta-room the sensor saw through.
       if (!u.initialised) {
@@ -262,7 +291,7 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
   TrackSet tracks = tracks_->tracks(store, params_);
   std::vector<long> anomaly_object(anomalies.size(), -1);
   std::vector<std::int64_t> update_track;  // per commit.tracks: core id (provisional if new)
-  if (out.registered && !u.initialised) {
+  if (out.registered && (!u.initialised || !commit.objects.empty())) {
     ReidInput in;
     in.room = room;
     in.stamp_ns = obs.stamp_ns;

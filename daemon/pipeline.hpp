@@ -20,6 +20,8 @@
 
 #include "core/observation.hpp"
 #include "core/params.hpp"
+#include "core/semantic_classes.hpp"
+#include "core/sweep_semantics.hpp"
 #include "daemon/track_cache.hpp"
 #include "storage/store.hpp"
 
@@ -43,6 +45,7 @@ struct PipelineOutcome {
   std::size_t metaroom_points = 0;
   std::size_t objects = 0;
   std::size_t anomalies = 0;
+  std::size_t detected_objects = 0;  ///< objects of the frames' detections (issue 9)
   std::size_t new_tracks = 0;
   bool registered = false;  ///< registered to the meta-room (or initialised it)
   std::string update_note;  ///< why the meta-room was left untouched (observation still kept)
@@ -83,9 +86,11 @@ class Pipeline {
   PipelineOutcome finish(storage::Store& store, storage::Id room_id, const std::string& room,
                          const std::string& robot, const std::string& sweep_uid,
                          storage::Id sweep_row_id, const ObservationResult& built,
-                         double seconds_observation, const std::function<bool()>& cancelled);
+                         const std::vector<DetectedObject>& detected, double seconds_observation,
+                         const std::function<bool()>& cancelled);
 
   CoreParams params_;
+  SemanticClasses classes_;  ///< from params_.semantic_classes (validated by the config)
   std::shared_ptr<TrackCache> tracks_;
   int generation_;
   bool fresh_start_;

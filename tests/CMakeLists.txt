@@ -37,6 +37,7 @@ metaroom_test(difference_test SOURCES difference_test.cpp LIBS metaroom_core)
 metaroom_test(clustering_test SOURCES clustering_test.cpp LIBS metaroom_core)
 metaroom_test(ingest_test SOURCES ingest_test.cpp LIBS metaroom_daemon_lib)
 metaroom_test(pipeline_test SOURCES pipeline_test.cpp LIBS metaroom_daemon_lib metaroom_sim)
+metaroom_test(sweep_semantics_test SOURCES sweep_semantics_test.cpp LIBS metaroom_core)
 # Objects over time (issue 7): re-identification, classes, pick-up, change reports, anomalies.
 metaroom_test(assignment_test SOURCES assignment_test.cpp LIBS metaroom_core)
 metaroom_test(reidentification_test SOURCES reidentification_test.cpp LIBS metaroom_core)
