@@ -117,9 +117,9 @@ struct ReidParams {
   double presence_distance = 0.03;  ///< an unmatched track's points this close to the observation
                                     ///< count as still there (absorbed into the structure) [m]
   double presence_fraction = 0.7;   ///< share of its points that must be there [0,1]
-  double stay_radius = 0.3;   ///< a view this close to a track's last place is it staying [m]
-  double move_radius = 2.0;   ///< a track that left its place moves this far cheaply [m]
-  double weight_move = 0.5;   ///< proximity cost of a move_radius move of a track that left [-]
+  double stay_radius = 0.3;         ///< a view this close to a track's last place is it staying [m]
+  double move_radius = 2.0;         ///< a track that left its place moves this far cheaply [m]
+  double weight_move = 0.5;  ///< proximity cost of a move_radius move of a track that left [-]
   double left_place_fraction = 0.3;  ///< at most this share of a track's last points still in
                                      ///< place: it left its place (moved or gone) [0,1]
 };
@@ -217,7 +217,7 @@ struct SemiDynamicParams {
 /// (core/sweep_semantics.hpp): detected objects leave the map and feed object tracking.
 struct SweepSemanticsParams {
   bool enabled = true;          ///< false: detections are ignored by the pipeline
-  double merge_distance = 0.3;  ///< one class's objects of two frames this close are one [m]
+  double merge_distance = 0.3;  ///< one class's objects of two frames this close in x-y: one [m]
   double voxel = 0.01;          ///< voxel leaf of a detected object's merged points [m]
   int min_points = 30;          ///< fewer points (after the voxel grid): not an object [count]
 };

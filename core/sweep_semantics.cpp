@@ -60,7 +60,8 @@ SweepSemanticsResult select_sweep_points(const Sweep& sweep, const SemanticClass
       const double score = frame.detections[o.detection].score;
       Gathered* into = nullptr;
       for (Gathered& g : gathered)
-        if (g.object.kind == o.class_name && (g.centroid - c).norm() <= sp.merge_distance)
+        if (g.object.kind == o.class_name &&
+            (g.centroid.head<2>() - c.head<2>()).norm() <= sp.merge_distance)
           into = &g;
       if (!into) {
         gathered.push_back({DetectedObject{}, c});

@@ -7,7 +7,9 @@
 //      observation and so never a meta-room;
 //   3. the objects taken out are gathered in the map frame (at each frame's T_map_camera
 //      estimate): one object per class and place, merging what overlapping frames of the sweep
-//      saw of it (centroids of one class within SweepSemanticsParams::merge_distance), voxelised.
+//      saw of it (centroids of one class within SweepSemanticsParams::merge_distance in x-y:
+//      objects stand on the floor, and the frames of different tilts see a person's legs and
+//      head, whose centroids differ in height only), voxelised.
 //      They feed object tracking with their class as `kind` (issue 9: the objects the meta-room
 //      also learns to remove).
 // A sweep without detections comes back unchanged (used == false): the plain pipeline.
