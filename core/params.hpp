@@ -241,6 +241,13 @@ struct SequentialRegistrationParams {
   double map_voxel = 0.02;  ///< voxel leaf of the map built from the registered frames [m]
 };
 
+/// Moving sequences (issue 9): a sweep recorded while the robot drove is registered frame to
+/// frame first (SequentialRegistrationParams), then processed as any observation.
+struct MovingSequenceParams {
+  bool enabled = true;      ///< false: every sweep is taken as recorded standing still
+  double min_travel = 0.2;  ///< frames' odometry positions spread farther: a moving sequence [m]
+};
+
 /// Every core stage's parameters together, as the pipeline takes them.
 struct CoreParams {
   ObservationParams observation;
@@ -256,6 +263,7 @@ struct CoreParams {
   SemiDynamicParams semi_dynamic;
   SweepSemanticsParams sweep_semantics;
   SequentialRegistrationParams sequential_registration;
+  MovingSequenceParams moving_sequence;
   ReidParams reid;
   ObjectClassParams object_class;
   PickupParams pickup;

@@ -37,7 +37,7 @@ add_library(metaroom_daemon_lib
 )
 target_include_directories(metaroom_daemon_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(metaroom_daemon_lib
-  PUBLIC metaroom_core metaroom_dds metaroom_storage spdlog::spdlog
+  PUBLIC metaroom_core metaroom_dds metaroom_storage spdlog::spdlog nlohmann_json::nlohmann_json
   PRIVATE metaroom_query_service metaroom_sweep_dir tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json
           PkgConfig::SYSTEMD ${PCL_LIBRARIES})
 metaroom_target(metaroom_daemon_lib)

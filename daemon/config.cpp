@@ -372,6 +372,11 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("max_correction_rotation", p.max_correction_rotation, 0.0, 3.1416);
     b.real("map_voxel", p.map_voxel, 0.001, 1.0);
   });
+  b.section("moving_sequence", [&] {
+    auto& p = core.moving_sequence;
+    b.boolean("enabled", p.enabled);
+    b.real("min_travel", p.min_travel, 0.0, 1000.0);
+  });
   b.finish();
 }
 

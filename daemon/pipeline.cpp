@@ -4,6 +4,7 @@
 #include "core/object_class.hpp"
 #include "core/pickup.hpp"
 #include "core/reidentification.hpp"
+#include "core/sequential_registration.hpp"
 #include "core/sweep_semantics.hpp"
 #include "daemon/events.hpp"
 #include "daemon/pickup_store.hpp"
@@ -102,6 +103,43 @@ storage::AnomalyRecord anomaly_record(const Anomaly& a, std::int64_t stamp_ns) {
   return r;
 }
 
+/// How far the frames' odometry base positions spread [m]; 0 unless every frame has odometry.
+double odometry_travel(const Sweep& sweep) {
+  double travel = 0.0;
+  for (const Frame& a : sweep.frames) {
+    if (!a.odometry) return 0.0;
+    for (const Frame& b : sweep.frames)
+      if (b.odometry)
+        travel = std::max(
+            travel,
+            (a.odometry->T_odom_base.translation() - b.odometry->T_odom_base.translation()).norm());
+  }
+  return travel;
+}
+
+/// Every frame's sequential registration result, as the observation's report keeps it.
+nlohmann::json sequence_report(const SequenceResult& r) {
+  nlohmann::json frames = nlohmann::json::array();
+  for (std::size_t k = 0; k < r.frames.size(); ++k) {
+    const SequenceFrameResult& f = r.frames[k];
+    frames.push_back({{"frame", k},
+                      {"registered", f.registered},
+                      {"converged", f.converged},
+                      {"fallback", f.fallback},
+                      {"note", f.note},
+                      {"fitness", f.fitness},
+                      {"correction_translation", f.correction_translation},
+                      {"correction_rotation", f.correction_rotation},
+                      {"carried_objects", f.carried_objects}});
+  }
+  return {{"ok", r.ok},
+          {"failure", r.failure},
+          {"mode", to_string(r.mode)},
+          {"fallbacks", r.fallbacks},
+          {"seconds", r.seconds},
+          {"frames", frames}};
+}
+
 /// The room's floor height from its stored bounds (0 when unknown).
 double load_floor_z(storage::Store& store, storage::Id room_id) {
   const auto rec = store.room(room_id);
@@ -131,23 +169,38 @@ PipelineOutcome Pipeline::process_sweep(storage::Store& store, storage::Id sweep
   check_cancelled(cancelled);
   ObservationResult built;
   SweepSemanticsResult semantics;
+  nlohmann::json sequence;  // null unless the sweep is a moving sequence
   if (rec->frames_pruned) {
     built.ok = false;
     built.failure = "the sweep's frame data was removed by retention";
   } else {
+    // Issue 9, moving sequences: a sweep recorded while driving is registered frame to frame
+    // from its odometry first (semi-dynamic paper III-A); its frames then carry those poses.
+    Sweep& sweep = rec->sweep;
+    if (params_.moving_sequence.enabled &&
+        odometry_travel(sweep) > params_.moving_sequence.min_travel) {
+      SequenceInput in;
+      in.frames = sweep.frames;
+      const SequenceResult seq =
+          register_sequence(in, classes_, params_.detection_points, params_.semi_dynamic,
+                            params_.sequential_registration);
+      sequence = sequence_report(seq);
+      if (seq.ok)
+        for (std::size_t k = 0; k < sweep.frames.size() && k < seq.frames.size(); ++k)
+          sweep.frames[k].T_map_camera = seq.frames[k].T_map_camera;
+    }
+    check_cancelled(cancelled);
     // Issue 9: detected people, carried boxes and resting semi-dynamic objects never reach
     // the map; they are tracked as objects of their class.
-    if (params_.sweep_semantics.enabled)
-      semantics = select_sweep_points(rec->sweep, classes_, params_);
-    built =
-        build_observation(semantics.used ? semantics.map_sweep : rec->sweep, params_.observation);
+    if (params_.sweep_semantics.enabled) semantics = select_sweep_points(sweep, classes_, params_);
+    built = build_observation(semantics.used ? semantics.map_sweep : sweep, params_.observation);
   }
   built.observation.stamp_ns = rec->sweep.start_ns;
   const double seconds_observation = since(t0);
   check_cancelled(cancelled);
   PipelineOutcome out =
       finish(store, rec->room_id, rec->sweep.room, rec->sweep.robot, rec->sweep.sweep_id,
-             sweep_row_id, built, semantics.objects, seconds_observation, cancelled);
+             sweep_row_id, built, semantics.objects, seconds_observation, cancelled, sequence);
   out.detected_objects = semantics.objects.size();
   out.seconds_total = since(t0);
   return out;
@@ -181,8 +234,8 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
                                  const std::string& sweep_uid, storage::Id sweep_row_id,
                                  const ObservationResult& built,
                                  const std::vector<DetectedObject>& detected,
-                                 double seconds_observation,
-                                 const std::function<bool()>& cancelled) {
+                                 double seconds_observation, const std::function<bool()>& cancelled,
+                                 const nlohmann::json& sequence) {
   PipelineOutcome out;
   out.seconds_observation = seconds_observation;
   const auto t_update = Clock::now();
@@ -363,6 +416,10 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
                             {"reidentification", reid.seconds}};
   out.seconds_update = since(t_update);
   timings["update"] = out.seconds_update;
+  if (!sequence.is_null()) {
+    timings["sequence_registration"] = sequence;
+    out.moving_sequence = true;
+  }
   obs.timings = timings.dump();
 
   // 6. Events, written with the ids the commit assigns (events.hpp).

@@ -25,6 +25,8 @@
 #include "daemon/track_cache.hpp"
 #include "storage/store.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -46,6 +48,8 @@ struct PipelineOutcome {
   std::size_t objects = 0;
   std::size_t anomalies = 0;
   std::size_t detected_objects = 0;  ///< objects of the frames' detections (issue 9)
+  bool moving_sequence = false;      ///< registered frame to frame first (its report is in the
+                                     ///< observation's timings, "sequence_registration")
   std::size_t new_tracks = 0;
   bool registered = false;  ///< registered to the meta-room (or initialised it)
   std::string update_note;  ///< why the meta-room was left untouched (observation still kept)
@@ -87,7 +91,8 @@ class Pipeline {
                          const std::string& robot, const std::string& sweep_uid,
                          storage::Id sweep_row_id, const ObservationResult& built,
                          const std::vector<DetectedObject>& detected, double seconds_observation,
-                         const std::function<bool()>& cancelled);
+                         const std::function<bool()>& cancelled,
+                         const nlohmann::json& sequence = nlohmann::json());
 
   CoreParams params_;
   SemanticClasses classes_;  ///< from params_.semantic_classes (validated by the config)

@@ -13,6 +13,7 @@
 #include "storage/store.hpp"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <filesystem>
 #include <map>
@@ -198,6 +199,61 @@ TEST(Pipeline, AnObservationOutsideTheRoomLeavesTheMetaRoomAsItWasAndIsStillKept
   EXPECT_FALSE(kept->registration.converged);
   EXPECT_EQ(kept->reason, out.update_note);
   EXPECT_GT(kept->cloud.size(), 0u);
+}
+
+TEST(Pipeline, AMovingSequenceIsRegisteredFrameToFrameAndEveryFrameResultIsRecorded) {
+  // The corridor of the semi-dynamic paper: 6 frames 1 m apart with noisy wheel odometry, a
+  // person carrying a box, two resting boxes (all detected).
+  const fs::path root =
+      fs::path(METAROOM_BINARY_DIR) / "pipeline_test" / ("corridor_" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  metaroom::sim::GenerateOptions o;
+  o.scenario = "corridor";
+  o.seed = 2;
+  o.out = root;
+  o.sensor.width = 320;
+  o.sensor.height = 240;
+  metaroom::sim::generate(o);
+  const auto dirs = metaroom::list_sweep_dirs(root);
+  ASSERT_EQ(dirs.size(), 1u);
+
+  Store store = Store::open(fresh_db("moving_db").string());
+  Pipeline pipeline(metaroom::CoreParams{});
+  const PipelineOutcome out = store_and_process(store, pipeline, dirs[0]);
+  ASSERT_TRUE(out.processed) << out.failure;
+  EXPECT_TRUE(out.moving_sequence);
+  EXPECT_EQ(out.metaroom_version, 1);
+  const auto obs = store.observation(out.observation_id, false);
+  ASSERT_TRUE(obs);
+  const auto report = nlohmann::json::parse(obs->timings);
+  ASSERT_TRUE(report.contains("sequence_registration")) << obs->timings;
+  const auto& seq = report["sequence_registration"];
+  EXPECT_TRUE(seq["ok"].get<bool>()) << seq.dump();
+  EXPECT_EQ(seq["mode"], "semi_dynamic");
+  ASSERT_EQ(seq["frames"].size(), 6u);
+  int registered = 0;
+  for (const auto& f : seq["frames"]) {
+    registered += f["registered"].get<bool>();
+    EXPECT_TRUE(f.contains("fallback") && f.contains("fitness") &&
+                f.contains("correction_translation"));
+  }
+  EXPECT_GE(registered, 4) << seq.dump();
+  // The person was detected: it is an object of its class, never part of the meta-room.
+  EXPECT_GT(out.detected_objects, 0u);
+  metaroom::storage::ObjectQuery q;
+  q.room_id = obs->room_id;
+  q.kind = "person";
+  EXPECT_FALSE(store.objects(q).empty());
+}
+
+TEST(Pipeline, ASweepStandingStillIsNotAMovingSequence) {
+  Store store = Store::open(fresh_db("still").string());
+  Pipeline pipeline(metaroom::CoreParams{});
+  const PipelineOutcome out = store_and_process(store, pipeline, sweep_dirs()[0]);
+  ASSERT_TRUE(out.processed);
+  EXPECT_FALSE(out.moving_sequence);
+  const auto obs = store.observation(out.observation_id, false);
+  EXPECT_FALSE(nlohmann::json::parse(obs->timings).contains("sequence_registration"));
 }
 
 }  // namespace
