@@ -211,6 +211,17 @@ CREATE TABLE retention_runs (
 CREATE INDEX objects_kind_time ON objects(kind, stamp_ns);
 )sql";
 
+// Version 3: indices for the Query API's object pages (issue 8). Pages are `... ORDER BY id
+// LIMIT n` after a filter; an SQLite index ends with the rowid, so an index on the filter
+// columns alone serves the order and the `id > after_id` seek: a page reads its n rows and
+// nothing else. Before, objects by room + class went through objects_room_time and sorted the
+// room's every object (5,000 in the benchmark store) in a temporary b-tree; by track likewise.
+constexpr const char* kMigrationV3 = R"sql(
+CREATE INDEX objects_room ON objects(room_id);
+CREATE INDEX objects_room_class ON objects(room_id, class);
+CREATE INDEX objects_track_page ON objects(track_id);
+)sql";
+
 struct Migration {
   int version;
   const char* description;
@@ -219,6 +230,7 @@ struct Migration {
 constexpr Migration kMigrations[] = {
     {1, "initial schema", kSchemaV1},
     {2, "retention_runs, objects_kind_time", kMigrationV2},
+    {3, "objects_room, objects_room_class, objects_track_page (query pages)", kMigrationV3},
 };
 
 bool has_table(Database& db, const char* name) {

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <random>
 #include <thread>
@@ -557,7 +558,7 @@ TEST_F(TempDb, VersionOneDatabasesAreMigratedWithTheirData) {
     EXPECT_THROW(Store::open_read_only(path()), StoreError);  // readers never migrate
   }
   Store s = Store::open(path());
-  EXPECT_EQ(s.schema_version(), 2);
+  EXPECT_EQ(s.schema_version(), kSchemaVersion);
   ASSERT_TRUE(s.room("wp9"));
   EXPECT_EQ(s.room("wp9")->name, "old");
   EXPECT_NO_THROW(s.apply_retention(RetentionPolicy{}, kT0));  // uses the v2 table
@@ -757,6 +758,95 @@ TEST_F(TempDb, BackupAndVacuumGiveAnEquivalentSoundStore) {
   for (int v = 1; v <= 5; ++v)
     EXPECT_EQ(as_set(b.read_version(room, v)), as_set(s.read_version(room, v)));
   EXPECT_THROW(s.backup_to("/nonexistent-dir/x.db"), SqliteError);
+}
+
+// Schema 3 (issue 8): object pages by room, room + class and track seek through an index in id
+// order; the plan has no sort (a temporary b-tree) and every page equals a brute-force filter
+// of all objects. The SQL shapes are those Store::objects builds for these filters.
+TEST_F(TempDb, ObjectPagesSeekThroughAnIndexAndMatchABruteForceFilter) {
+  Store s = Store::open(path());
+  std::vector<Id> rooms;
+  for (int r = 0; r < 3; ++r) rooms.push_back(s.ensure_room("wp" + std::to_string(r), "", kT0));
+  std::vector<std::vector<Id>> tracks(3);
+  std::mt19937 rng(31);
+  for (int i = 0; i < 30; ++i) {
+    const std::size_t r = static_cast<std::size_t>(i % 3);
+    ObservationCommit c =
+        simple_commit(rooms[r], kT0 + i, random_cloud(50, static_cast<std::uint32_t>(i)));
+    for (int k = 0; k < 12; ++k) {
+      ObjectRecord o;
+      o.stamp_ns = kT0 + i;
+      o.centroid = {static_cast<double>(k), static_cast<double>(i), 0.5};
+      o.box.center = o.centroid;
+      o.object_class = static_cast<ObjectClass>(rng() % 4);
+      o.kind = k % 2 ? "chair" : "box";
+      o.point_count = 1;
+      c.objects.push_back(o);
+      TrackUpdate t;
+      t.track.id = tracks[r].empty() ? 0 : tracks[r][static_cast<std::size_t>(k)];
+      t.track.room_id = rooms[r];
+      t.track.object_class = o.object_class;
+      t.track.first_seen_ns = t.track.last_seen_ns = kT0 + i;
+      t.object_indices = {static_cast<std::size_t>(k)};
+      c.tracks.push_back(t);
+    }
+    const auto res = s.commit_observation(c);
+    if (tracks[r].empty()) tracks[r] = res.track_ids;
+  }
+  const std::vector<std::pair<std::string, std::string>> plans = {
+      {"room_id = ?3", "objects_room "},
+      {"room_id = ?3 AND class = ?8", "objects_room_class "},
+      {"track_id = ?4", "objects_track_page "}};
+  for (const auto& [where, index] : plans) {
+    Statement plan(s.database(), "EXPLAIN QUERY PLAN SELECT id FROM objects WHERE id > ? AND " +
+                                     where + " ORDER BY id LIMIT ?10");
+    std::string text;
+    while (plan.step()) text += plan.column_text(3) + "\n";
+    EXPECT_EQ(text.find("TEMP B-TREE"), std::string::npos) << where << ":\n" << text;
+    EXPECT_NE(text.find("INDEX " + index), std::string::npos) << where << ":\n" << text;
+  }
+  ObjectQuery everything;
+  everything.limit = 100000;
+  const auto all = s.objects(everything);
+  ASSERT_EQ(all.size(), 360u);
+  auto brute = [&](const std::function<bool(const ObjectRecord&)>& keep, Id after, int limit) {
+    std::vector<Id> ids;
+    for (const auto& o : all)
+      if (o.id > after && keep(o) && static_cast<int>(ids.size()) < limit) ids.push_back(o.id);
+    return ids;
+  };
+  auto ids_of = [](const std::vector<ObjectRecord>& v) {
+    std::vector<Id> ids;
+    for (const auto& o : v) ids.push_back(o.id);
+    return ids;
+  };
+  for (const Id room : rooms)
+    for (int cls = 0; cls < 4; ++cls)
+      for (const Id after : {Id{0}, Id{100}, Id{250}}) {
+        ObjectQuery q;
+        q.room_id = room;
+        q.object_class = static_cast<ObjectClass>(cls);
+        q.after_id = after;
+        q.limit = 7;
+        EXPECT_EQ(ids_of(s.objects(q)), brute(
+                                            [&](const ObjectRecord& o) {
+                                              return o.room_id == room &&
+                                                     o.object_class == *q.object_class;
+                                            },
+                                            after, 7));
+        q.object_class.reset();
+        EXPECT_EQ(ids_of(s.objects(q)),
+                  brute([&](const ObjectRecord& o) { return o.room_id == room; }, after, 7));
+      }
+  for (const auto& per_room : tracks)
+    for (const Id track : per_room) {
+      ObjectQuery q;
+      q.track_id = track;
+      q.after_id = 50;
+      q.limit = 5;
+      EXPECT_EQ(ids_of(s.objects(q)),
+                brute([&](const ObjectRecord& o) { return o.track_id == track; }, 50, 5));
+    }
 }
 
 }  // namespace
