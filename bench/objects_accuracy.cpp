@@ -1,8 +1,14 @@
 // Accuracy of the objects stage (issue 7) on the simulator's scenarios. A plain harness:
-//   objects_accuracy --office-week DIR [--before-after DIR] [--vfh W] [--colour W]
+//   objects_accuracy --office-week DIR [--reid k=v,k=v]... [--anomaly k=v,...] [--vfh W]
+//                    [--colour W] [--voxel M]
+//   objects_accuracy --before-after DIR [--min-points N[,N...]] [--voxel M]
 // office-week: re-identification pairwise precision/recall vs ground-truth ids, class accuracy
-//   of tracks seen >= 5 times, anomalies found / false per 20 observations.
-// before-after: change-report recall of introduced objects, collision-free goals, pick-up LOOCV.
+//   of tracks seen >= 5 times, anomalies found / false per 20 observations. The observations are
+//   loaded once; every --reid option is one more configuration evaluated on them (ReidParams
+//   fields by name on top of the defaults), so configurations are compared side by side in one
+//   run.
+// before-after: change-report recall of introduced objects, collision-free goals, pick-up LOOCV,
+//   for each min_points given.
 //
 // Segmentation is the ORACLE here: an observation's "dynamic clusters" are its points grouped by
 // the simulator's ground-truth label (semi-dynamic and dynamic objects; static ones during a
@@ -10,6 +16,7 @@
 // meta-room for anomaly (a) is the previous observation's structure + static points, and clouds
 // are assembled with the true camera poses (perfect registration). This
 // measures the objects stage alone; the meta-room pipeline's own cluster quality is issue 4's.
+// OBJECTS_VERBOSE=1 prints every re-identification error with the costs of the right track.
 
 #include "core/anomaly.hpp"
 #include "core/change_report.hpp"
@@ -24,8 +31,10 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <map>
 #include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -60,7 +69,73 @@ struct View {
 
 const char* cls_name(metaroom::ObjectClass c) { return metaroom::to_string(c); }
 
-void office_week(const fs::path& root, const ReidParams& reid_params, double leaf) {
+// One office-week observation, loaded once and evaluated under every configuration.
+struct LoadedObservation {
+  std::string dir, room;
+  std::int64_t start_ns = 0;
+  int index = 0;  // among the room's observations
+  PointCloud cloud;
+  GroundTruth gt;
+  std::vector<ObjectView> views;
+  std::vector<std::uint32_t> truth;  // ground-truth id per view
+  std::vector<Anomaly> structural;   // anomaly (a): independent of re-identification
+  std::size_t structural_parts = 0;  // missing parts considered [count]
+};
+
+// Sets a ReidParams / AnomalyParams field by its name ("k=v"); false when unknown.
+bool set_param(ReidParams& r, AnomalyParams& a, const std::string& kv) {
+  const auto eq = kv.find('=');
+  if (eq == std::string::npos) return false;
+  const std::string k = kv.substr(0, eq);
+  const double v = std::stod(kv.substr(eq + 1));
+  const std::map<std::string, double*> reid_d = {
+      {"proximity_radius", &r.proximity_radius},
+      {"max_distance", &r.max_distance},
+      {"height_tolerance", &r.height_tolerance},
+      {"width_tolerance", &r.width_tolerance},
+      {"count_tolerance", &r.count_tolerance},
+      {"weight_proximity", &r.weight_proximity},
+      {"weight_height", &r.weight_height},
+      {"weight_width", &r.weight_width},
+      {"weight_count", &r.weight_count},
+      {"weight_colour", &r.weight_colour},
+      {"weight_vfh", &r.weight_vfh},
+      {"new_track_cost", &r.new_track_cost},
+      {"other_room_cost", &r.other_room_cost},
+      {"presence_distance", &r.presence_distance},
+      {"presence_fraction", &r.presence_fraction},
+      {"stay_radius", &r.stay_radius},
+      {"move_radius", &r.move_radius},
+      {"weight_move", &r.weight_move},
+      {"left_place_fraction", &r.left_place_fraction},
+      {"stay_shape_cap", &r.stay_shape_cap},
+  };
+  const std::map<std::string, int*> reid_i = {{"model_views", &r.model_views},
+                                              {"close_after_misses", &r.close_after_misses}};
+  const std::map<std::string, double*> an_d = {
+      {"place_radius", &a.place_radius},
+      {"min_room_probability", &a.min_room_probability},
+      {"min_place_probability", &a.min_place_probability},
+      {"min_kind_probability", &a.min_kind_probability},
+  };
+  const std::map<std::string, int*> an_i = {{"min_history", &a.min_history}};
+  if (auto it = reid_d.find(k); it != reid_d.end()) return *it->second = v, true;
+  if (auto it = reid_i.find(k); it != reid_i.end()) return *it->second = static_cast<int>(v), true;
+  if (auto it = an_d.find(k); it != an_d.end()) return *it->second = v, true;
+  if (auto it = an_i.find(k); it != an_i.end()) return *it->second = static_cast<int>(v), true;
+  return false;
+}
+
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, sep))
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+std::vector<LoadedObservation> load_office_week(const fs::path& root, double leaf) {
   const auto t0 = std::chrono::steady_clock::now();
   std::vector<fs::path> dirs = list_sweep_dirs(root);
   struct Item {
@@ -71,68 +146,130 @@ void office_week(const fs::path& root, const ReidParams& reid_params, double lea
   for (const auto& d : dirs) items.push_back({d, read_sweep_dir(d).start_ns});
   std::sort(items.begin(), items.end(),
             [](const Item& a, const Item& b) { return a.start < b.start; });
+  CoreParams core;
+  std::vector<LoadedObservation> out;
+  std::map<std::string, PointCloud> last_static;  // room -> previous structure + static points
+  std::map<std::string, int> room_obs;
+  for (const Item& item : items) {
+    LoadedObservation o;
+    const Sweep sweep = read_sweep_dir(item.dir);
+    o.gt = read_ground_truth(item.dir);
+    o.cloud = observation_cloud(sweep, o.gt, leaf);
+    o.dir = item.dir.string();
+    o.room = sweep.room;
+    o.start_ns = sweep.start_ns;
+    o.index = room_obs[sweep.room]++;
+    std::map<std::uint32_t, std::vector<std::size_t>> by_label;
+    PointCloud statics;
+    statics.sensor_origin = o.cloud.sensor_origin;
+    for (std::size_t i = 0; i < o.cloud.size(); ++i) {
+      const GtObject* g = o.gt.find(o.cloud.label[i]);
+      if (!g) continue;
+      if (g->cls == metaroom::ObjectClass::Structure || g->cls == metaroom::ObjectClass::Static)
+        statics.push_from(o.cloud, i);
+      if (g->cls == metaroom::ObjectClass::SemiDynamic ||
+          g->cls == metaroom::ObjectClass::Dynamic ||
+          (g->cls == metaroom::ObjectClass::Static && o.index < 3))
+        by_label[o.cloud.label[i]].push_back(i);
+    }
+    for (const auto& [label, idx] : by_label) {
+      if (idx.size() < 50) continue;  // DynamicClusterParams::min_points
+      const GtObject* g = o.gt.find(label);
+      o.views.push_back({select(o.cloud, idx), g->detector_class});
+      o.truth.push_back(label);
+    }
+    if (last_static.count(sweep.room)) {
+      RemovedStructureInput rin{&last_static[sweep.room], o.index, &o.cloud, sweep.room};
+      const auto rr = detect_removed_structure(rin, core.anomaly);
+      if (rr.ok) {
+        o.structural = rr.anomalies;
+        o.structural_parts = rr.parts;
+      }
+    }
+    last_static[sweep.room] = voxel_downsample(statics, leaf);
+    out.push_back(std::move(o));
+  }
+  std::printf("office-week: %zu observations loaded in %.1f s\n", out.size(),
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  return out;
+}
 
+// The track holding most of `truth`'s views so far (0: none).
+std::int64_t majority_track(const std::vector<View>& views, std::uint32_t truth) {
+  std::map<std::int64_t, int> n;
+  for (const View& v : views)
+    if (v.truth == truth) ++n[v.track];
+  std::int64_t best = 0;
+  int k = 0;
+  for (auto [t, c] : n)
+    if (c > k) k = c, best = t;
+  return best;
+}
+
+void evaluate_office_week(const std::vector<LoadedObservation>& data, const std::string& label,
+                          const ReidParams& reid_params, const AnomalyParams& anomaly_params) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const bool verbose = std::getenv("OBJECTS_VERBOSE") != nullptr;
   CoreParams core;
   TrackSet tracks;
   std::vector<View> views;
-  std::map<std::string, PointCloud> last_static;  // room -> previous structure + static points
-  std::map<std::string, int> room_obs;
   int planted = 0, planted_found = 0, false_anomalies = 0, observations = 0;
   std::map<std::string, int> found_by_type, planted_by_type;
-  for (const Item& item : items) {
-    const Sweep sweep = read_sweep_dir(item.dir);
-    const GroundTruth gt = read_ground_truth(item.dir);
-    const PointCloud obs = observation_cloud(sweep, gt, leaf);
-    const int index = room_obs[sweep.room]++;
+  std::printf("== configuration %s\n", label.c_str());
+  for (const LoadedObservation& o : data) {
     ++observations;
-    std::map<std::uint32_t, std::vector<std::size_t>> by_label;
-    PointCloud statics;
-    statics.sensor_origin = obs.sensor_origin;
-    for (std::size_t i = 0; i < obs.size(); ++i) {
-      const GtObject* o = gt.find(obs.label[i]);
-      if (!o) continue;
-      if (o->cls == metaroom::ObjectClass::Structure || o->cls == metaroom::ObjectClass::Static)
-        statics.push_from(obs, i);
-      if (o->cls == metaroom::ObjectClass::SemiDynamic ||
-          o->cls == metaroom::ObjectClass::Dynamic ||
-          (o->cls == metaroom::ObjectClass::Static && index < 3))
-        by_label[obs.label[i]].push_back(i);
-    }
     ReidInput in;
-    in.room = sweep.room;
-    in.stamp_ns = sweep.start_ns;
+    in.room = o.room;
+    in.stamp_ns = o.start_ns;
     in.floor_z = 0.0;
-    in.observation = &obs;
-    std::vector<std::uint32_t> truth;
-    for (const auto& [label, idx] : by_label) {
-      if (idx.size() < 50) continue;  // DynamicClusterParams::min_points
-      const GtObject* o = gt.find(label);
-      in.views.push_back({select(obs, idx), o->detector_class});
-      truth.push_back(label);
-    }
+    in.observation = &o.cloud;
+    in.views = o.views;
+    TrackSet before;
+    if (verbose) before = tracks;
     const ReidResult r = reidentify(tracks, in, reid_params);
     if (!r.ok) {
-      std::fprintf(stderr, "%s: %s\n", item.dir.c_str(), r.failure.c_str());
+      std::fprintf(stderr, "%s: %s\n", o.dir.c_str(), r.failure.c_str());
       continue;
     }
-    for (std::size_t i = 0; i < truth.size(); ++i) {
-      const GtObject* o = gt.find(truth[i]);
-      views.push_back({r.matches[i].track_id, truth[i], cls_name(o->cls), o->moved});
+    const std::size_t first_view = views.size();
+    for (std::size_t i = 0; i < o.truth.size(); ++i) {
+      const GtObject* g = o.gt.find(o.truth[i]);
+      if (verbose && g->cls == metaroom::ObjectClass::SemiDynamic) {
+        // Compare with the track that held this object so far (views before this observation).
+        std::vector<View> earlier(views.begin(), views.begin() + static_cast<long>(first_view));
+        const std::int64_t right = majority_track(earlier, o.truth[i]);
+        const Track* rt = before.find(right);
+        if (right != 0 && right != r.matches[i].track_id) {
+          const ViewDescriptor d =
+              describe_view(o.views[i].cloud, 0.0, reid_params.weight_vfh > 0.0);
+          const CueCosts c = rt ? match_cost(d, *rt, rt->room == o.room, reid_params) : CueCosts{};
+          const double dist =
+              rt ? (d.centroid - rt->trajectory.back().centroid).head<2>().norm() : -1.0;
+          std::printf(
+              "  reid error: %s obs %d %s %u -> %s %lld (right %lld, %s, %.2f m, open %d): "
+              "right costs prox %.2f h %.2f w %.2f n %.2f col %.2f vfh %.2f total %.2f; chosen "
+              "prox %.2f h %.2f w %.2f n %.2f col %.2f total %.2f\n",
+              o.room.c_str(), o.index, g->kind.c_str(), o.truth[i],
+              r.matches[i].new_track ? "new" : "track",
+              static_cast<long long>(r.matches[i].track_id), static_cast<long long>(right),
+              rt ? rt->room.c_str() : "?", dist, rt ? rt->open : -1, c.proximity, c.height, c.width,
+              c.count, c.colour, c.vfh, c.total, r.matches[i].costs.proximity,
+              r.matches[i].costs.height, r.matches[i].costs.width, r.matches[i].costs.count,
+              r.matches[i].costs.colour, r.matches[i].costs.total);
+        }
+      }
+      views.push_back({r.matches[i].track_id, o.truth[i], cls_name(g->cls), g->moved});
     }
 
     // Anomalies found at this observation.
-    std::vector<Anomaly> found = location_anomalies(tracks, r, sweep.room, core.anomaly);
-    if (last_static.count(sweep.room)) {
-      RemovedStructureInput rin{&last_static[sweep.room], index, &obs, sweep.room};
-      const auto rr = detect_removed_structure(rin, core.anomaly);
-      if (rr.ok) found.insert(found.end(), rr.anomalies.begin(), rr.anomalies.end());
-    }
-    last_static[sweep.room] = voxel_downsample(statics, leaf);
+    std::vector<Anomaly> found = location_anomalies(tracks, r, o.room, anomaly_params);
+    found.insert(found.end(), o.structural.begin(), o.structural.end());
     std::vector<char> used(found.size(), 0);
-    for (const GtAnomaly& p : gt.anomalies) {
+    for (const GtAnomaly& p : o.gt.anomalies) {
       ++planted;
       ++planted_by_type[p.type];
       const bool structural = p.type != "out_of_place";
+      bool hit = false;
       for (std::size_t k = 0; k < found.size(); ++k) {
         const bool f_structural = found[k].type.rfind("static_", 0) == 0;
         if (used[k] || f_structural != structural) continue;
@@ -150,13 +287,18 @@ void office_week(const fs::path& root, const ReidParams& reid_params, double lea
         used[k] = 1;
         ++planted_found;
         ++found_by_type[p.type];
+        hit = true;
         break;
       }
+      if (!hit)
+        std::printf("  missed anomaly: %s obs %d %s of %s %u (%zu missing parts judged)\n",
+                    o.room.c_str(), o.index, p.type.c_str(), p.note.c_str(), p.object_id,
+                    o.structural_parts);
     }
     for (std::size_t k = 0; k < found.size(); ++k) {
       if (used[k]) continue;
       ++false_anomalies;
-      std::printf("  false anomaly: %s obs %d %s at (%.2f, %.2f): %s\n", sweep.room.c_str(), index,
+      std::printf("  false anomaly: %s obs %d %s at (%.2f, %.2f): %s\n", o.room.c_str(), o.index,
                   found[k].type.c_str(), found[k].position.x(), found[k].position.y(),
                   found[k].evidence.c_str());
     }
@@ -202,108 +344,145 @@ void office_week(const fs::path& root, const ReidParams& reid_params, double lea
                   static_cast<long long>(t.id), truth.c_str(), track_class_name(d.track_class),
                   d.visits, d.sightings, d.moves);
   }
+  std::set<std::uint32_t> objects;
+  for (const View& v : views) objects.insert(v.truth);
   std::printf("classes: %d of %d tracks seen >= 5 times right (%.1f %%)", right, judged,
               judged ? 100.0 * right / judged : 0.0);
   for (const auto& [c, rk] : per_class) std::printf("; %s %d/%d", c.c_str(), rk.first, rk.second);
-  std::printf("\ntracks: %zu for %zu views\n", tracks.tracks.size(), views.size());
+  std::printf("\ntracks: %zu for %zu views of %zu objects\n", tracks.tracks.size(), views.size(),
+              objects.size());
   std::printf("anomalies: planted %d found %d", planted, planted_found);
   for (const auto& [t, n] : planted_by_type)
     std::printf("; %s %d/%d", t.c_str(), found_by_type[t], n);
   std::printf("; false %d in %d observations = %.2f per 20\n", false_anomalies, observations,
               observations ? 20.0 * false_anomalies / observations : 0.0);
-  std::printf("office-week seconds %.1f\n",
+  std::printf("configuration %s seconds %.1f\n", label.c_str(),
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
 }
 
-void before_after(const fs::path& root, double leaf, int min_points) {
-  CoreParams core;
-  if (min_points > 0) core.change_report.min_points = min_points;
+void before_after(const fs::path& root, double leaf, const std::vector<int>& min_points_list) {
   std::vector<fs::path> dirs = list_sweep_dirs(root);
   std::map<std::string, std::vector<fs::path>> scenes;
   for (const auto& d : dirs) scenes[d.parent_path().filename().string()].push_back(d);
-  int introduced = 0, found = 0, goals = 0, goals_clear = 0, reported = 0;
-  std::vector<PickupSample> samples;
+  struct Pair {
+    std::string name;
+    PointCloud before, after;
+    GroundTruth gb, ga;
+  };
+  std::vector<Pair> pairs;
   for (auto& [name, pair] : scenes) {
     if (pair.size() != 2) continue;
     std::sort(pair.begin(), pair.end());
+    Pair p;
+    p.name = name;
     const Sweep sb = read_sweep_dir(pair[0]), sa = read_sweep_dir(pair[1]);
-    const GroundTruth gb = read_ground_truth(pair[0]), ga = read_ground_truth(pair[1]);
-    const PointCloud before = observation_cloud(sb, gb, leaf);
-    const PointCloud after = observation_cloud(sa, ga, leaf);
-    ChangeReportInput in;
-    in.before = &before;
-    in.after = &after;
-    in.robot_xy = after.sensor_origin.head<2>().cast<double>();
-    const ChangeReport r = change_report(in, core.change_report);
-    if (!r.ok) {
-      std::fprintf(stderr, "%s: %s\n", name.c_str(), r.failure.c_str());
-      continue;
-    }
-    // Introduced: present after, absent before (or moved), with enough points to be seen.
-    std::map<std::uint32_t, int> visible;
-    for (std::uint32_t l : after.label) ++visible[l];
-    std::set<std::uint32_t> hit;
-    for (const ChangedObject& o : r.objects) {
-      ++reported;
-      std::map<std::uint32_t, int> votes;
-      for (std::size_t i : o.indices) ++votes[after.label[i]];
-      std::uint32_t best = 0;
-      int n = 0;
-      for (auto [id, c] : votes)
-        if (c > n) n = c, best = id;
-      const GtObject* g = ga.find(best);
-      if (std::getenv("OBJECTS_VERBOSE"))
-        std::printf("  reported %s %u (%s) %zu points at (%.2f, %.2f)\n", g ? g->kind.c_str() : "?",
-                    best, g ? metaroom::to_string(g->cls) : "?", o.points, o.centroid.x(),
-                    o.centroid.y());
-      if (g && g->cls != metaroom::ObjectClass::Structure) {
-        hit.insert(best);
-        samples.push_back({o.features, g->pickable});
-      }
-      if (o.goal.found) {
-        ++goals;
-        bool clear = true;
-        for (const auto& p : before.xyz) {
-          if (p.z() <= core.change_report.obstacle_min_height ||
-              p.z() >= core.change_report.obstacle_max_height)
-            continue;
-          if ((p.head<2>().cast<double>() - o.goal.position).norm() <=
-              core.change_report.robot_radius) {
-            clear = false;
-            break;
-          }
-        }
-        goals_clear += clear;
-      }
-    }
-    for (const GtObject& g : ga.objects) {
-      if (!g.present || g.cls == metaroom::ObjectClass::Structure ||
-          g.cls == metaroom::ObjectClass::Outside)
-        continue;
-      const GtObject* b = gb.find(g.id);
-      const bool is_new =
-          !b || !b->present ||
-          (b->T_map_object.translation() - g.T_map_object.translation()).norm() > 0.05;
-      if (!is_new || visible[g.id] < core.change_report.min_points) continue;
-      ++introduced;
-      found += hit.count(g.id) > 0;
-      if (!hit.count(g.id))
-        std::printf("  missed %s %u (%d points)\n", g.kind.c_str(), g.id, visible[g.id]);
-    }
+    p.gb = read_ground_truth(pair[0]);
+    p.ga = read_ground_truth(pair[1]);
+    p.before = observation_cloud(sb, p.gb, leaf);
+    p.after = observation_cloud(sa, p.ga, leaf);
+    pairs.push_back(std::move(p));
   }
-  std::printf(
-      "change report: %d of %d introduced objects (with >= %d visible points) found "
-      "(%.1f %%), %d reported\n",
-      found, introduced, core.change_report.min_points,
-      introduced ? 100.0 * found / introduced : 0.0, reported);
-  std::printf("navigation goals: %d found for %d objects, %d collision-free vs the before cloud\n",
-              goals, reported, goals_clear);
-  const PickupTrainResult t = train_pickup(samples, core.pickup, true, 1);
-  if (t.ok) {
-    std::printf("pick-up: %zu samples (%zu pick up), training accuracy %.3f, LOOCV accuracy %.3f\n",
-                samples.size(), t.model.positives, t.training_accuracy, t.model.loocv_accuracy);
-  } else {
-    std::printf("pick-up: %s\n", t.failure.c_str());
+  for (const int min_points : min_points_list) {
+    CoreParams core;
+    if (min_points > 0) core.change_report.min_points = min_points;
+    int introduced = 0, found = 0, goals = 0, goals_clear = 0, reported = 0, spurious = 0;
+    int introduced50 = 0, found50 = 0;  // introduced objects with >= 50 visible points
+    std::vector<PickupSample> samples;
+    for (const Pair& pr : pairs) {
+      const PointCloud& before = pr.before;
+      const PointCloud& after = pr.after;
+      ChangeReportInput in;
+      in.before = &before;
+      in.after = &after;
+      in.robot_xy = after.sensor_origin.head<2>().cast<double>();
+      const ChangeReport r = change_report(in, core.change_report);
+      if (!r.ok) {
+        std::fprintf(stderr, "%s: %s\n", pr.name.c_str(), r.failure.c_str());
+        continue;
+      }
+      // Introduced: present after, absent before (or moved), with enough points to be seen.
+      std::map<std::uint32_t, int> visible;
+      for (std::uint32_t l : after.label) ++visible[l];
+      std::set<std::uint32_t> hit;
+      for (const ChangedObject& o : r.objects) {
+        ++reported;
+        std::map<std::uint32_t, int> votes;
+        for (std::size_t i : o.indices) ++votes[after.label[i]];
+        std::uint32_t best = 0;
+        int n = 0;
+        for (auto [id, c] : votes)
+          if (c > n) n = c, best = id;
+        const GtObject* g = pr.ga.find(best);
+        if (std::getenv("OBJECTS_VERBOSE"))
+          std::printf("  reported %s %u (%s) %zu points at (%.2f, %.2f)%s\n",
+                      g ? g->kind.c_str() : "?", best, g ? metaroom::to_string(g->cls) : "?",
+                      o.points, o.centroid.x(), o.centroid.y(), o.goal.found ? "" : " no goal");
+        if (g && g->cls != metaroom::ObjectClass::Structure) {
+          hit.insert(best);
+          samples.push_back({o.features, g->pickable});
+        } else {
+          ++spurious;
+        }
+        if (o.goal.found) {
+          ++goals;
+          bool clear = true;
+          for (const PointCloud* c : {&before, &after}) {
+            for (const auto& p : c->xyz) {
+              if (p.z() <= core.change_report.obstacle_min_height ||
+                  p.z() >= core.change_report.obstacle_max_height)
+                continue;
+              if ((p.head<2>().cast<double>() - o.goal.position).norm() <=
+                  core.change_report.robot_radius) {
+                clear = false;
+                break;
+              }
+            }
+          }
+          goals_clear += clear;
+        }
+      }
+      for (const GtObject& g : pr.ga.objects) {
+        if (!g.present || g.cls == metaroom::ObjectClass::Structure ||
+            g.cls == metaroom::ObjectClass::Outside)
+          continue;
+        const GtObject* b = pr.gb.find(g.id);
+        const bool is_new =
+            !b || !b->present ||
+            (b->T_map_object.translation() - g.T_map_object.translation()).norm() > 0.05;
+        if (!is_new) continue;
+        if (visible[g.id] >= 50) {
+          ++introduced50;
+          found50 += hit.count(g.id) > 0;
+        }
+        if (visible[g.id] < core.change_report.min_points) continue;
+        ++introduced;
+        found += hit.count(g.id) > 0;
+        if (!hit.count(g.id))
+          std::printf("  missed %s %s %u (%d points)\n", pr.name.c_str(), g.kind.c_str(), g.id,
+                      visible[g.id]);
+      }
+    }
+    std::printf("== min_points %d\n", core.change_report.min_points);
+    std::printf(
+        "change report: %d of %d introduced objects (with >= %d visible points) found "
+        "(%.1f %%), %d reported, %d of them not an object\n",
+        found, introduced, core.change_report.min_points,
+        introduced ? 100.0 * found / introduced : 0.0, reported, spurious);
+    std::printf(
+        "change report: %d of %d introduced objects with >= 50 visible points found (%.1f %%)\n",
+        found50, introduced50, introduced50 ? 100.0 * found50 / introduced50 : 0.0);
+    std::printf(
+        "navigation goals: %d found for %d objects, %d collision-free vs the before and after "
+        "clouds\n",
+        goals, reported, goals_clear);
+    const PickupTrainResult t = train_pickup(samples, core.pickup, true, 1);
+    if (t.ok) {
+      std::printf(
+          "pick-up: %zu samples (%zu pick up), training accuracy %.3f, LOOCV accuracy %.3f\n",
+          samples.size(), t.model.positives, t.training_accuracy, t.model.loocv_accuracy);
+    } else {
+      std::printf("pick-up: %s\n", t.failure.c_str());
+    }
   }
 }
 
@@ -312,8 +491,10 @@ void before_after(const fs::path& root, double leaf, int min_points) {
 int main(int argc, char** argv) {
   fs::path office, ba;
   ReidParams reid;
+  AnomalyParams anomaly;
+  std::vector<std::string> configs;
   double leaf = 0.02;
-  int min_points = 0;
+  std::vector<int> min_points;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
     if (a == "--office-week") {
@@ -324,8 +505,16 @@ int main(int argc, char** argv) {
       reid.weight_vfh = std::stod(argv[i + 1]);
     } else if (a == "--colour") {
       reid.weight_colour = std::stod(argv[i + 1]);
+    } else if (a == "--reid") {
+      configs.push_back(argv[i + 1]);
+    } else if (a == "--anomaly") {
+      for (const auto& kv : split(argv[i + 1], ','))
+        if (!set_param(reid, anomaly, kv)) {
+          std::fprintf(stderr, "unknown parameter %s\n", kv.c_str());
+          return 2;
+        }
     } else if (a == "--min-points") {
-      min_points = std::stoi(argv[i + 1]);
+      for (const auto& s : split(argv[i + 1], ',')) min_points.push_back(std::stoi(s));
     } else if (a == "--voxel") {
       leaf = std::stod(argv[i + 1]);
     } else {
@@ -334,13 +523,28 @@ int main(int argc, char** argv) {
     }
   }
   if (office.empty() && ba.empty()) {
-    std::fprintf(stderr,
-                 "usage: objects_accuracy [--office-week DIR] [--before-after DIR] [--vfh W] "
-                 "[--colour W] [--voxel M] [--min-points N]\n");
+    std::fprintf(
+        stderr,
+        "usage: objects_accuracy [--office-week DIR] [--before-after DIR] [--reid k=v,...] "
+        "[--anomaly k=v,...] [--vfh W] [--colour W] [--voxel M] [--min-points N,...]\n");
     return 2;
   }
+  if (configs.empty()) configs.push_back("");
+  if (min_points.empty()) min_points.push_back(0);
   try {
-    if (!office.empty()) office_week(office, reid, leaf);
+    if (!office.empty()) {
+      const auto data = load_office_week(office, leaf);
+      for (const std::string& c : configs) {
+        ReidParams p = reid;
+        AnomalyParams ap = anomaly;
+        for (const auto& kv : split(c, ','))
+          if (!set_param(p, ap, kv)) {
+            std::fprintf(stderr, "unknown parameter %s\n", kv.c_str());
+            return 2;
+          }
+        evaluate_office_week(data, c.empty() ? "defaults" : c, p, ap);
+      }
+    }
     if (!ba.empty()) before_after(ba, leaf, min_points);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());

@@ -10,6 +10,8 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <map>
+#include <set>
 
 namespace metaroom {
 
@@ -22,16 +24,51 @@ struct Part {
   ObjectBox box;
 };
 
+// Clusters of `cloud` (removed_tolerance), then clusters whose x-y extents lie within
+// part_merge_distance of each other joined into one part: one piece of furniture falls apart
+// into several clusters when it is missing (a shelf's boards, a desk's top and legs are more
+// than 3 cm apart), and it is one anomaly, not one per board. Parts smaller than
+// removed_min_points after joining are dropped.
 std::vector<Part> parts_of(const PointCloud& cloud, const AnomalyParams& params,
                            std::string* failure) {
   std::vector<Part> out;
+  // Small pieces are kept for joining (a tenth of the part minimum, at least 10 points).
+  const int piece_min = std::max(10, params.removed_min_points / 10);
   const ClusteringResult cr =
-      cluster_euclidean(cloud, params.removed_tolerance, params.removed_min_points, 100000000);
+      cluster_euclidean(cloud, params.removed_tolerance, piece_min, 100000000);
   if (!cr.ok) {
     *failure = "clustering: " + cr.failure;
     return out;
   }
-  for (const auto& idx : cr.clusters) {
+  const std::size_t n = cr.clusters.size();
+  std::vector<Eigen::Vector2f> lo(n, Eigen::Vector2f::Constant(1e30f));
+  std::vector<Eigen::Vector2f> hi(n, Eigen::Vector2f::Constant(-1e30f));
+  for (std::size_t k = 0; k < n; ++k)
+    for (std::size_t i : cr.clusters[k]) {
+      lo[k] = lo[k].cwiseMin(cloud.xyz[i].head<2>());
+      hi[k] = hi[k].cwiseMax(cloud.xyz[i].head<2>());
+    }
+  std::vector<std::size_t> root(n);
+  for (std::size_t k = 0; k < n; ++k) root[k] = k;
+  auto find = [&root](std::size_t k) {
+    while (root[k] != k) k = root[k] = root[root[k]];
+    return k;
+  };
+  const auto gap = static_cast<float>(params.part_merge_distance);
+  for (std::size_t a = 0; a < n; ++a)
+    for (std::size_t b = a + 1; b < n; ++b) {
+      const Eigen::Vector2f d =
+          (lo[b] - hi[a]).cwiseMax(lo[a] - hi[b]).cwiseMax(Eigen::Vector2f::Zero());
+      if (d.norm() <= gap) root[find(a)] = find(b);
+    }
+  std::map<std::size_t, std::vector<std::size_t>> groups;
+  for (std::size_t k = 0; k < n; ++k) {
+    auto& g = groups[find(k)];
+    g.insert(g.end(), cr.clusters[k].begin(), cr.clusters[k].end());
+  }
+  for (auto& [r, idx] : groups) {
+    if (static_cast<int>(idx.size()) < params.removed_min_points) continue;
+    std::sort(idx.begin(), idx.end());
     Part p;
     p.indices = idx;
     p.cloud = select(cloud, idx);
@@ -226,6 +263,7 @@ std::vector<Anomaly> location_anomalies(const TrackSet& tracks, const ReidResult
     const Sighting now{room, t->trajectory.back().centroid};
     std::vector<Sighting> history;
     bool by_kind = false;
+    std::set<std::int64_t> kind_stamps;  // this room's observations that had the kind
     if (!m.new_track) {
       history = sightings_of(*t, 1);
     } else if (!t->kind.empty()) {
@@ -234,9 +272,40 @@ std::vector<Anomaly> location_anomalies(const TrackSet& tracks, const ReidResult
         if (other.id == t->id || other.kind != t->kind) continue;
         const auto s = sightings_of(other, 0);
         history.insert(history.end(), s.begin(), s.end());
+        for (const auto& tp : other.trajectory)
+          if (tp.room == room) kind_stamps.insert(tp.stamp_ns);
       }
     }
-    const LocationCheck c = check_location(history, now, params);
+    LocationCheck c = check_location(history, now, params);
+    if (!c.anomalous && by_kind && c.history < params.min_history) {
+      // A kind too rare to judge by its own sightings (the bicycle that never comes indoors):
+      // judged by the room instead. Its observations so far are the most visits of any of its
+      // tracks (a track counts every observation of its room from its first sighting on; the
+      // current one included). p(kind | room) = (observations with the kind + 1) / (earlier
+      // observations + 2), Laplace as above.
+      int room_observations = 0;
+      for (const Track& other : tracks.tracks)
+        if (other.room == room) room_observations = std::max(room_observations, other.visits);
+      const int earlier = room_observations - 1;
+      const double p = (static_cast<double>(kind_stamps.size()) + 1.0) / (earlier + 2.0);
+      if (earlier >= params.min_history && p < params.min_kind_probability) {
+        Anomaly a;
+        a.type = "unusual_kind";
+        a.room = room;
+        a.track_id = t->id;
+        a.kind = t->kind;
+        a.position = now.position;
+        a.box = t->trajectory.back().box;
+        a.room_probability = p;
+        a.history = earlier;
+        a.score = 1.0 - p;
+        a.evidence = fmt("%.0f of %.0f earlier observations of room '",
+                         static_cast<double>(kind_stamps.size()), static_cast<double>(earlier)) +
+                     room + "' had an object of kind '" + t->kind + "'" + fmt(" (p = %.3f)", p);
+        out.push_back(std::move(a));
+      }
+      continue;
+    }
     if (!c.anomalous) continue;
     Anomaly a;
     a.type = c.type;

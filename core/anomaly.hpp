@@ -2,12 +2,15 @@
 // Anomalies (issue 7; the meta-rooms paper's watchman scenario, section I):
 //  (a) something static moved or vanished: part of a CONVERGED meta-room is missing from a new
 //      observation, and the sensor saw through where it was (every return in those directions
-//      lies behind it). Points merely hidden or not observed are no evidence. When a cluster of
+//      lies behind it). Missing clusters whose footprints nearly touch are one part (a shelf's
+//      boards). Points merely hidden or not observed are no evidence. When a cluster of
 //      similar box appears elsewhere in the observation, the part "moved", otherwise "vanished".
 //  (b) something where it never is: an object (by its track, or by its kind across all tracks)
 //      sighted in a room, or a place within a room, where its history gives it low smoothed
 //      likelihood: p(room) = (n_room + 1) / (n + 2), p(place | room) = (n_near + 1) / (n_room + 2),
-//      checked only with at least min_history sightings to judge from.
+//      checked only with at least min_history sightings to judge from. A kind too rare for that
+//      (a new track) is judged by the room: p(kind | room) = (observations with the kind + 1) /
+//      (earlier observations + 2) below min_kind_probability is "unusual_kind".
 // Each anomaly carries its evidence (numbers and a sentence) for the store and the event.
 //
 // Threading: pure functions.
@@ -27,7 +30,8 @@
 namespace metaroom {
 
 struct Anomaly {
-  std::string type;  ///< "static_vanished", "static_moved", "unusual_room", "unusual_place"
+  std::string type;  ///< "static_vanished", "static_moved", "unusual_room", "unusual_place",
+                     ///< "unusual_kind"
   std::string room;
   std::int64_t track_id = 0;                           ///< (b) the track; 0 for (a)
   std::string kind;                                    ///< detector kind when known
@@ -37,9 +41,10 @@ struct Anomaly {
   Eigen::Vector3d moved_to = Eigen::Vector3d::Zero();  ///< (a) "static_moved": new place [m]
   double score = 0.0;              ///< strength [0,1]: (a) seen-through share, (b) 1 - probability
   double seen_through = 0.0;       ///< (a) share of the part's points seen through [0,1]
-  double room_probability = 1.0;   ///< (b) [0,1]
+  double room_probability = 1.0;   ///< (b) [0,1]; unusual_kind: p(kind | room)
   double place_probability = 1.0;  ///< (b) [0,1]
-  int history = 0;                 ///< (b) sightings judged from [count]
+  int history = 0;                 ///< (b) sightings judged from (unusual_kind: earlier
+                                   ///< observations of the room) [count]
   std::string evidence;            ///< one sentence with the numbers
 };
 

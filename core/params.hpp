@@ -122,6 +122,9 @@ struct ReidParams {
   double weight_move = 0.5;  ///< proximity cost of a move_radius move of a track that left [-]
   double left_place_fraction = 0.3;  ///< at most this share of a track's last points still in
                                      ///< place: it left its place (moved or gone) [0,1]
+  double stay_shape_cap = 0.5;  ///< shape cues (height, width, count) of a view within stay_radius
+                                ///< whose box lies inside the track's last box, or holds it, cost
+                                ///< at most this: the object seen partly where it stood [-]
 };
 
 /// Objects 2: static / semi_dynamic / dynamic from a track's history (semi-dynamic paper's

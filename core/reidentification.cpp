@@ -149,23 +149,79 @@ CueCosts appearance(const ViewDescriptor& a, const ViewDescriptor& b, const Reid
 
 CueCosts match_cost(const ViewDescriptor& view, const Track& track, bool same_room,
                     const ReidParams& params) {
+  return match_cost(view, track, same_room, params, -1.0);
+}
+
+double proximity_cost(double d, double there_fraction, const ReidParams& p) {
+  const double linear = p.weight_proximity * d / p.proximity_radius;
+  // Motion history: a track whose last place the observation shows empty has moved (or left),
+  // and semi-dynamic objects move up to move_radius between visits (issue 7; the simulator's
+  // chairs up to 2 m): within that radius distance costs little, so a moved chair keeps its
+  // track instead of paying d / proximity_radius. A track still there, or of unknown state,
+  // keeps the paper's proximity cue (1 m radius).
+  const bool left = there_fraction >= 0.0 && there_fraction <= p.left_place_fraction;
+  if (!left || d <= p.stay_radius || p.move_radius <= p.stay_radius) return linear;
+  const double at_stay = p.weight_proximity * p.stay_radius / p.proximity_radius;
+  double c = at_stay + p.weight_move * (std::min(d, p.move_radius) - p.stay_radius) /
+                           (p.move_radius - p.stay_radius);
+  if (d > p.move_radius) c += p.weight_proximity * (d - p.move_radius) / p.proximity_radius;
+  return std::min(linear, c);
+}
+
+namespace {
+
+constexpr double kBoxMargin = 0.05;  // box noise of a view at 2 cm voxels [m]
+
+// True when `inner`'s footprint corners and height range lie within `outer` grown by margin.
+bool box_within(const ObjectBox& inner, const ObjectBox& outer, double margin) {
+  const double c = std::cos(inner.yaw), s = std::sin(inner.yaw);
+  for (int sx : {-1, 1})
+    for (int sy : {-1, 1}) {
+      const double a = 0.5 * sx * inner.sides.x(), b = 0.5 * sy * inner.sides.y();
+      if (!box_footprint_contains(outer, inner.centre.x() + c * a - s * b,
+                                  inner.centre.y() + s * a + c * b, margin))
+        return false;
+    }
+  return inner.centre.z() - 0.5 * inner.sides.z() >=
+             outer.centre.z() - 0.5 * outer.sides.z() - margin &&
+         inner.centre.z() + 0.5 * inner.sides.z() <=
+             outer.centre.z() + 0.5 * outer.sides.z() + margin;
+}
+
+}  // namespace
+
+CueCosts match_cost(const ViewDescriptor& view, const Track& track, bool same_room,
+                    const ReidParams& params, double there_fraction) {
   CueCosts best;
   best.total = kInf;
   if (track.trajectory.empty() || track.views.empty()) return best;
-  double proximity_cost = params.other_room_cost;
+  double prox_cost = params.other_room_cost;
   double proximity = 0.0;
+  // Seen where it stood, partly (a person sitting on the chair, a jacket over its back, the
+  // desk in front): the view's box lies inside the last box, or holds it when the last view
+  // was the partial one. Then the shape cues measure the occlusion, not the object, and are
+  // capped; colour still counts (a person in a chair's place is not the chair).
+  bool in_place = false;
   if (same_room) {
-    const double d = (view.centroid - track.trajectory.back().centroid).head<2>().norm();
+    const TrajectoryPoint& last = track.trajectory.back();
+    const double d = (view.centroid - last.centroid).head<2>().norm();
     if (d > params.max_distance) return best;
     proximity = d / params.proximity_radius;
-    proximity_cost = params.weight_proximity * proximity;
+    prox_cost = proximity_cost(d, there_fraction, params);
+    in_place = d <= params.stay_radius && (box_within(view.box, last.box, kBoxMargin) ||
+                                           box_within(last.box, view.box, kBoxMargin));
   }
   for (const auto& model_view : track.views) {
     CueCosts c = appearance(view, model_view, params);
+    if (in_place) {
+      const double shape = params.weight_height * c.height + params.weight_width * c.width +
+                           params.weight_count * c.count;
+      c.total += std::min(shape, params.stay_shape_cap) - shape;
+    }
     if (c.total < best.total) best = c;
   }
   best.proximity = proximity;
-  best.total += proximity_cost;
+  best.total += prox_cost;
   return best;
 }
 
@@ -210,11 +266,12 @@ class PointHash {
   std::unordered_map<std::int64_t, std::vector<Eigen::Vector3f>> cells_;
 };
 
-std::vector<Eigen::Vector3f> subsample(const PointCloud& cloud, std::size_t at_most) {
+// At most `at_most` of the cloud's finite points higher than `min_z`, evenly spread.
+std::vector<Eigen::Vector3f> subsample(const PointCloud& cloud, std::size_t at_most, double min_z) {
   std::vector<Eigen::Vector3f> out;
   std::vector<const Eigen::Vector3f*> finite;
   for (const auto& p : cloud.xyz)
-    if (p.allFinite()) finite.push_back(&p);
+    if (p.allFinite() && p.z() > min_z) finite.push_back(&p);
   const std::size_t n = finite.size();
   const std::size_t k = std::min(n, at_most);
   out.reserve(k);
@@ -251,7 +308,10 @@ void record_sighting(Track& t, const ObjectView& view, const ViewDescriptor& d,
   tp.points = d.points;
   t.trajectory.push_back(tp);
   add_to_model(t, d, params);
-  t.last_points = subsample(view.cloud, kLastPoints);
+  // Points near the floor are left out: the floor is still there when the object is gone, and
+  // would make an empty place look occupied.
+  t.last_points =
+      subsample(view.cloud, kLastPoints, input.floor_z + 2.0 * params.presence_distance);
   t.room = input.room;
   t.last_ns = input.stamp_ns;
   t.misses = 0;
@@ -310,10 +370,31 @@ ReidResult reidentify(TrackSet& set, const ReidInput& input, const ReidParams& p
     const Track& t = set.tracks[j];
     // A track of another room is a candidate only when it went missing there (at its room's
     // last observation): objects that travel leave their room; similar objects of a room that
-    // is still full are not the same.
-    if (t.open && (t.room == input.room || t.misses > 0)) cols.push_back(j);
+    // is still full are not the same. A track that was seen in this room before is a candidate
+    // too: a chair that visited the next room comes back.
+    if (!t.open) continue;
+    bool candidate = t.room == input.room || t.misses > 0;
+    for (std::size_t k = 0; !candidate && k < t.trajectory.size(); ++k)
+      candidate = t.trajectory[k].room == input.room;
+    if (candidate) cols.push_back(j);
   }
   result.candidates = cols.size();
+
+  // Where each candidate of this room stood at its last sighting: the share of its last points
+  // that the observation still has there (-1: unknown). A share near 1 means it stayed (or was
+  // absorbed into the structure), near 0 that its place is empty now: it moved or left.
+  std::vector<double> there(set.tracks.size(), -1.0);
+  std::unique_ptr<PointHash> hash;
+  if (input.observation) {
+    for (std::size_t j : cols) {
+      const Track& t = set.tracks[j];
+      if (t.room != input.room || t.last_points.empty()) continue;
+      if (!hash) hash = std::make_unique<PointHash>(*input.observation, params.presence_distance);
+      std::size_t k = 0;
+      for (const auto& p : t.last_points) k += hash->near(p, params.presence_distance);
+      there[j] = static_cast<double>(k) / static_cast<double>(t.last_points.size());
+    }
+  }
 
   // n views x (m tracks + n "new track" columns): a view's own new-track column costs
   // new_track_cost, the others are forbidden; so a match is only chosen when it is cheaper than
@@ -324,9 +405,10 @@ ReidResult reidentify(TrackSet& set, const ReidInput& input, const ReidParams& p
   std::vector<std::vector<CueCosts>> cues(rows.size(), std::vector<CueCosts>(cols.size()));
   for (Eigen::Index r = 0; r < n; ++r) {
     for (Eigen::Index c = 0; c < m; ++c) {
-      const Track& t = set.tracks[cols[static_cast<std::size_t>(c)]];
-      const CueCosts cc =
-          match_cost(desc[rows[static_cast<std::size_t>(r)]], t, t.room == input.room, params);
+      const std::size_t ti = cols[static_cast<std::size_t>(c)];
+      const Track& t = set.tracks[ti];
+      const CueCosts cc = match_cost(desc[rows[static_cast<std::size_t>(r)]], t,
+                                     t.room == input.room, params, there[ti]);
       cues[static_cast<std::size_t>(r)][static_cast<std::size_t>(c)] = cc;
       if (cc.total <= params.new_track_cost) cost(r, c) = cc.total;
     }
@@ -367,20 +449,13 @@ ReidResult reidentify(TrackSet& set, const ReidInput& input, const ReidParams& p
   }
 
   // Visits, presence of the unmatched, misses and closing, for this room's open tracks.
-  std::unique_ptr<PointHash> hash;
   for (std::size_t ti = 0; ti < set.tracks.size(); ++ti) {
     Track& t = set.tracks[ti];
     if (!t.open || t.room != input.room) continue;
     ++t.visits;
     if (matched[ti]) continue;
-    bool present = false;
-    if (input.observation && !t.last_points.empty() && !t.trajectory.empty()) {
-      if (!hash) hash = std::make_unique<PointHash>(*input.observation, params.presence_distance);
-      std::size_t there = 0;
-      for (const auto& p : t.last_points) there += hash->near(p, params.presence_distance);
-      present = static_cast<double>(there) >=
-                params.presence_fraction * static_cast<double>(t.last_points.size());
-    }
+    const bool present = ti < there.size() && !t.trajectory.empty() && there[ti] >= 0.0 &&
+                         there[ti] >= params.presence_fraction;
     if (present) {
       TrajectoryPoint tp = t.trajectory.back();
       tp.stamp_ns = input.stamp_ns;

@@ -57,6 +57,15 @@ struct CueCosts {
 CueCosts match_cost(const ViewDescriptor& view, const Track& track, bool same_room,
                     const ReidParams& params);
 
+/// The same with the track's motion state: `there_fraction` is the share of the track's last
+/// points that the current observation still has in place (-1: unknown). A track that left its
+/// place (share <= left_place_fraction) pays little for moves up to move_radius.
+CueCosts match_cost(const ViewDescriptor& view, const Track& track, bool same_room,
+                    const ReidParams& params, double there_fraction);
+
+/// The proximity part of a same-room match cost at xy distance `d` [m] (see match_cost).
+double proximity_cost(double d, double there_fraction, const ReidParams& params);
+
 struct ReidInput {
   std::string room;
   std::int64_t stamp_ns = 0;  ///< [ns since the Unix epoch, UTC]

@@ -208,6 +208,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("move_radius", p.move_radius, 0.0, 100.0);
     b.real("weight_move", p.weight_move, 0.0, 100.0);
     b.real("left_place_fraction", p.left_place_fraction, 0.0, 1.0);
+    b.real("stay_shape_cap", p.stay_shape_cap, 0.0, 1000.0);
   });
   b.section("object_class", [&] {
     auto& p = core.object_class;

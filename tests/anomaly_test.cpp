@@ -104,6 +104,28 @@ TEST(Anomaly, AMovedCupboardSaysWhereItWent) {
   EXPECT_LT((r.anomalies[0].moved_to - (0.5 * (kCupLo + kCupHi) + shift)).head<2>().norm(), 0.15);
 }
 
+TEST(Anomaly, AShelfThatFallsApartIntoBoardsIsOneAnomaly) {
+  // Four boards 0.4 m apart: four clusters at 3 cm, but one vanished shelf.
+  std::mt19937_64 rng(6);
+  PointCloud metaroom = room(1), observation = room(2);
+  for (double z : {0.4, 0.8, 1.2, 1.6})
+    add_box(metaroom, {0.5, 2.0, z}, {0.9, 2.8, z + 0.02}, 0.02, rng);
+  RemovedStructureInput in{&metaroom, 10, &observation, "office"};
+  const auto r = detect_removed_structure(in, test_params());
+  ASSERT_TRUE(r.ok) << r.failure;
+  ASSERT_EQ(r.anomalies.size(), 1u);
+  EXPECT_EQ(r.anomalies[0].type, "static_vanished");
+  EXPECT_NEAR(r.anomalies[0].box.sides.z(), 1.22, 0.03);
+  EXPECT_LT((r.anomalies[0].position - Eigen::Vector3d(0.7, 2.4, 1.0)).norm(), 0.1);
+  // Parts farther apart than part_merge_distance stay separate anomalies.
+  AnomalyParams apart = test_params();
+  PointCloud two = room(1);
+  add_box(two, {0.5, 0.5, 0.0}, {0.9, 1.0, 1.0}, 0.02, rng);
+  add_box(two, {0.5, 3.5, 0.0}, {0.9, 4.0, 1.0}, 0.02, rng);
+  RemovedStructureInput in2{&two, 10, &observation, "office"};
+  EXPECT_EQ(detect_removed_structure(in2, apart).anomalies.size(), 2u);
+}
+
 TEST(Anomaly, AYoungMetaRoomJudgesNothing) {
   Scene s = scene();
   RemovedStructureInput in{&s.metaroom, 2, &s.observation, "office"};
@@ -219,6 +241,41 @@ TEST(Anomaly, ABicycleInTheKitchenIsJudgedByAllBicycles) {
   EXPECT_EQ(a.history, 12);
   EXPECT_DOUBLE_EQ(a.room_probability, 1.0 / 14.0);
   EXPECT_NE(a.evidence.find("kind 'bicycle'"), std::string::npos) << a.evidence;
+}
+
+TEST(Anomaly, AKindNeverSeenInTheRoomIsUnusualOnceTheRoomIsWellKnown) {
+  // The office has been observed 12 times (its desk track counts every visit); a bicycle, a
+  // kind no track has ever had, appears: too rare to judge by its own sightings, so judged by
+  // the room: p(kind | office) = (0 + 1) / (11 + 2).
+  const AnomalyParams p;
+  auto make = [](int visits, bool bicycle_before) {
+    TrackSet tracks;
+    Track desk = track_with(1, "desk", "office", 12, {1, 1, 0});
+    desk.visits = visits;
+    tracks.tracks.push_back(desk);
+    if (bicycle_before) {
+      Track old = track_with(2, "bicycle", "office", 1, {3, 3, 0});
+      old.trajectory[0].stamp_ns = 5;
+      old.visits = 3;
+      tracks.tracks.push_back(old);
+    }
+    tracks.tracks.push_back(track_with(3, "bicycle", "office", 1, {2, 2, 0}));
+    return tracks;
+  };
+  ReidResult reid;
+  reid.ok = true;
+  reid.matches.push_back({3, true, false, {}});
+  const auto found = location_anomalies(make(12, false), reid, "office", p);
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(found[0].type, "unusual_kind");
+  EXPECT_EQ(found[0].kind, "bicycle");
+  EXPECT_EQ(found[0].history, 11);
+  EXPECT_DOUBLE_EQ(found[0].room_probability, 1.0 / 13.0);
+  EXPECT_NE(found[0].evidence.find("0 of 11"), std::string::npos) << found[0].evidence;
+  // A young room (7 earlier observations < min_history) judges nothing.
+  EXPECT_TRUE(location_anomalies(make(8, false), reid, "office", p).empty());
+  // Seen once before in this room: p = 2 / 13 >= 0.1.
+  EXPECT_TRUE(location_anomalies(make(12, true), reid, "office", p).empty());
 }
 
 TEST(Anomaly, AKnownTrackIsJudgedByItsOwnEarlierSightings) {

@@ -197,6 +197,34 @@ TEST(Reidentification, ObjectsThatTravelAreFoundInOtherRooms) {
   EXPECT_NEAR(t.trajectory[1].centroid.x(), 20.0, 0.05);
 }
 
+TEST(Reidentification, AnObjectThatVisitedAnotherRoomComesBackToItsTrack) {
+  TrackSet tracks;
+  ReidInput a = observation("office", 0);
+  a.views.push_back({box_cloud(0, 0, kThings[2].sides, kThings[2].rgb, 1), ""});
+  a.views.push_back({box_cloud(2, 0, kThings[1].sides, kThings[1].rgb, 2), ""});
+  ASSERT_TRUE(reidentify(tracks, a, ReidParams{}).ok);
+  ReidInput a2 = observation("office", 1);  // the green box is away
+  a2.views.push_back({box_cloud(2, 0, kThings[1].sides, kThings[1].rgb, 3), ""});
+  ASSERT_TRUE(reidentify(tracks, a2, ReidParams{}).ok);
+  ReidInput b = observation("kitchen", 1);  // ... visiting the kitchen
+  b.views.push_back({box_cloud(20, 5, kThings[2].sides, kThings[2].rgb, 4), ""});
+  const auto visit = reidentify(tracks, b, ReidParams{});
+  ASSERT_TRUE(visit.ok);
+  EXPECT_EQ(visit.matches[0].track_id, tracks.tracks[0].id);
+  // Back home next time: its track was last seen (and not missed) in the kitchen, but it has
+  // been in the office before, so it is a candidate there.
+  ReidInput a3 = observation("office", 2);
+  a3.views.push_back({box_cloud(0, 0, kThings[2].sides, kThings[2].rgb, 5), ""});
+  a3.views.push_back({box_cloud(2, 0, kThings[1].sides, kThings[1].rgb, 6), ""});
+  const auto back = reidentify(tracks, a3, ReidParams{});
+  ASSERT_TRUE(back.ok);
+  EXPECT_EQ(back.matches[0].track_id, tracks.tracks[0].id);
+  EXPECT_TRUE(back.matches[0].other_room);
+  EXPECT_EQ(back.matches[1].track_id, tracks.tracks[1].id);
+  EXPECT_EQ(tracks.tracks.size(), 2u);
+  EXPECT_EQ(tracks.tracks[0].room, "office");
+}
+
 TEST(Reidentification, AnObjectAbsorbedIntoTheStructureIsStillPresent) {
   TrackSet tracks;
   ReidInput a = observation("office", 0);
@@ -286,6 +314,105 @@ TEST(Reidentification, BadInputIsReportedNotThrown) {
   EXPECT_EQ(e.empty_views, 1u);
   EXPECT_EQ(e.matches[0].track_id, 0);
   EXPECT_TRUE(tracks.tracks.empty());
+}
+
+// A floor (z = 0, 2 cm grid) over [x0, x1] x [y0, y1] plus the given views: what the sensor
+// sees of the room, for the "still in place" test of the tracks.
+PointCloud room_with(const std::vector<const PointCloud*>& views, double x0, double x1, double y0,
+                     double y1) {
+  PointCloud c;
+  for (double x = x0; x <= x1; x += 0.02)
+    for (double y = y0; y <= y1; y += 0.02) {
+      c.xyz.emplace_back(static_cast<float>(x), static_cast<float>(y), 0.0f);
+      c.rgb.push_back(0x808080);
+    }
+  for (const PointCloud* v : views) append(c, *v);
+  return c;
+}
+
+TEST(Reidentification, TheProximityCostIsCheapForMovesOfATrackThatLeftItsPlace) {
+  const ReidParams p;
+  // Brute force over distances: never above the paper's linear cue, equal to it while the track
+  // is still in place or its state is unknown, continuous and non-decreasing when it left.
+  double previous = -1.0;
+  for (int i = 0; i <= 300; ++i) {
+    const double d = 0.01 * i;
+    const double linear = p.weight_proximity * d / p.proximity_radius;
+    EXPECT_DOUBLE_EQ(proximity_cost(d, -1.0, p), linear) << d;
+    EXPECT_DOUBLE_EQ(proximity_cost(d, 0.9, p), linear) << d;
+    const double left = proximity_cost(d, 0.0, p);
+    EXPECT_LE(left, linear + 1e-12) << d;
+    EXPECT_GE(left, previous - 1e-12) << d;
+    if (previous >= 0.0) {
+      EXPECT_LE(left - previous, 0.011 * p.weight_proximity / p.proximity_radius + 1e-12) << d;
+    }
+    previous = left;
+  }
+  // The 2 m move of a chair whose place is empty costs stay + weight_move, not 2.
+  EXPECT_NEAR(proximity_cost(p.move_radius, 0.0, p),
+              p.weight_proximity * p.stay_radius / p.proximity_radius + p.weight_move, 1e-12);
+  EXPECT_DOUBLE_EQ(proximity_cost(0.2, 0.0, p), 0.2);
+}
+
+TEST(Reidentification, AMovedChairWhosePlaceIsEmptyKeepsItsTrack) {
+  // Day 0 a chair at (0, 0); day 1 it stands 1.9 m away, seen partly (the upper 20 % in shadow).
+  // By the paper's proximity cue alone the move (1.9) plus the height difference (1.2) cost more
+  // than a new track (2.5); the observation shows its old place empty, so it moved, and a move
+  // within 2 m costs 0.3 + 0.5 * 1.6 / 1.7.
+  const Thing& chair = kThings[0];
+  const ReidParams p;
+  const PointCloud day0 = box_cloud(0, 0, chair.sides, chair.rgb, 1);
+  const PointCloud day1 = box_cloud(1.9, 0.0, chair.sides, chair.rgb, 2, 0.8);
+  const PointCloud room0 = room_with({&day0}, -1, 3, -1, 1);
+  const PointCloud room1 = room_with({&day1}, -1, 3, -1, 1);
+  for (const bool with_room : {false, true}) {
+    TrackSet tracks;
+    ReidInput a = observation("office", 0);
+    a.views.push_back({day0, "chair"});
+    if (with_room) a.observation = &room0;
+    ASSERT_TRUE(reidentify(tracks, a, p).ok);
+    ReidInput b = observation("office", 1);
+    b.views.push_back({day1, "chair"});
+    if (with_room) b.observation = &room1;
+    const auto r = reidentify(tracks, b, p);
+    ASSERT_TRUE(r.ok) << r.failure;
+    // Without the observation the state is unknown and the linear cue applies: a new track.
+    EXPECT_EQ(r.matches[0].new_track, !with_room) << with_room;
+    if (with_room) {
+      EXPECT_EQ(r.matches[0].track_id, tracks.tracks[0].id);
+      EXPECT_LT(r.matches[0].costs.total, p.new_track_cost);
+    }
+  }
+}
+
+TEST(Reidentification, OfTwoIdenticalChairsTheOneThatStayedKeepsItsTrack) {
+  // Two identical chairs 1.2 m apart. Next day chair A stays, chair B moves 2.2 m to the far
+  // side of A (1.1 m from A's place) and is seen partly (upper 20 % in shadow: height cost 1.2).
+  // With the paper's linear cue B's match costs 3.4 > new_track_cost (a new track); with A
+  // still in place and B's place empty, B's move costs 1.0 + 1.2 and A stays the cheaper owner
+  // of the view at its place: both identities kept, no track started.
+  const Thing& chair = kThings[1];
+  const ReidParams p;
+  const PointCloud a0 = box_cloud(0.0, 0.0, chair.sides, chair.rgb, 1);
+  const PointCloud b0 = box_cloud(1.2, 0.0, chair.sides, chair.rgb, 2);
+  const PointCloud a1 = box_cloud(0.0, 0.0, chair.sides, chair.rgb, 3);
+  const PointCloud b1 = box_cloud(-0.9, 0.6, chair.sides, chair.rgb, 4, 0.8);
+  const PointCloud room0 = room_with({&a0, &b0}, -2, 2, -1, 2);
+  const PointCloud room1 = room_with({&a1, &b1}, -2, 2, -1, 2);
+  TrackSet tracks;
+  ReidInput d0 = observation("office", 0);
+  d0.views = {{a0, "chair"}, {b0, "chair"}};
+  d0.observation = &room0;
+  const auto r0 = reidentify(tracks, d0, p);
+  ASSERT_TRUE(r0.ok);
+  ReidInput d1 = observation("office", 1);
+  d1.views = {{b1, "chair"}, {a1, "chair"}};
+  d1.observation = &room1;
+  const auto r1 = reidentify(tracks, d1, p);
+  ASSERT_TRUE(r1.ok);
+  EXPECT_EQ(r1.matches[1].track_id, r0.matches[0].track_id);  // A stayed
+  EXPECT_EQ(r1.matches[0].track_id, r0.matches[1].track_id);  // B moved
+  EXPECT_TRUE(r1.new_tracks.empty());
 }
 
 TEST(Reidentification, ColourHistogramsSeparateColoursAndMatchThemselves) {
