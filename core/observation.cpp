@@ -9,13 +9,20 @@
 #include "core/observation.hpp"
 
 #include "core/pcl_adapters.hpp"
-#include "core/registration.hpp"
 #include "core/voxel_grid.hpp"
 
-#include <pcl/filters/statistical_outlier_removal.h>
+#include "core/sorted_grid.hpp"
 
+#include <pcl/search/kdtree.h>
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
+#include <memory>
+#include <unordered_map>
+#include <utility>
 
 namespace metaroom {
 namespace {
@@ -26,6 +33,7 @@ using Clock = std::chrono::steady_clock;
 // share of the prior's, or raises the overlap by this much.
 constexpr double kMinImprovement = 0.8;
 constexpr double kMinOverlapGain = 0.05;
+constexpr std::size_t kMinIcpPoints = 20;  // fewer cannot constrain 6 degrees of freedom
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
@@ -72,6 +80,268 @@ PointCloud crop_box(const PointCloud& cloud, const Eigen::Vector3f& lo, const Ei
   return select(cloud, keep);
 }
 
+/// Points hashed by cubic cells of side 2r: the points within r of a query lie in the 2 x 2 x 2
+/// cells that the query's box [p - r, p + r] overlaps (8 probes instead of 27 with cells of r).
+class CellHash {
+ public:
+  CellHash(const std::vector<Eigen::Vector3f>& pts, double radius)
+      : r_(static_cast<float>(radius)), inv_(1.0 / (2.0 * radius * (1.0 + 1e-5))) {
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> kv(pts.size());
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      kv[i] = {key(cell_of(pts[i])), static_cast<std::uint32_t>(i)};
+    }
+    std::sort(kv.begin(), kv.end());
+    pts_.resize(kv.size());
+    index_.resize(kv.size());
+    cells_.reserve(kv.size() / 4 + 8);
+    std::size_t begin = 0;
+    for (std::size_t i = 0; i < kv.size(); ++i) {
+      pts_[i] = pts[kv[i].second];
+      index_[i] = kv[i].second;
+      if (i + 1 == kv.size() || kv[i + 1].first != kv[i].first) {
+        cells_.emplace(kv[i].first,
+                       std::pair<std::uint32_t, std::uint32_t>(static_cast<std::uint32_t>(begin),
+                                                               static_cast<std::uint32_t>(i + 1)));
+        begin = i + 1;
+      }
+    }
+  }
+  /// Calls f(original index, point) for every point of the cells that may hold points within r
+  /// of p (a superset: the caller tests the distance).
+  template <class F>
+  void near(const Eigen::Vector3f& p, F&& f) const {
+    const Eigen::Vector3i c = cell_of(p - Eigen::Vector3f::Constant(r_));
+    for (int dx = 0; dx <= 1; ++dx) {
+      for (int dy = 0; dy <= 1; ++dy) {
+        for (int dz = 0; dz <= 1; ++dz) {
+          const auto it = cells_.find(key(c + Eigen::Vector3i(dx, dy, dz)));
+          if (it == cells_.end()) continue;
+          for (std::uint32_t j = it->second.first; j < it->second.second; ++j)
+            f(index_[j], pts_[j]);
+        }
+      }
+    }
+  }
+
+ private:
+  static constexpr int kLimit = (1 << 20) - 2;  // 21 bits per axis, room for the +1 neighbour
+  Eigen::Vector3i cell_of(const Eigen::Vector3f& p) const {
+    Eigen::Vector3i c;
+    for (int a = 0; a < 3; ++a) {
+      const double f = std::floor(static_cast<double>(p[a]) * inv_);
+      c[a] = static_cast<int>(
+          std::clamp(f, -static_cast<double>(kLimit), static_cast<double>(kLimit)));
+    }
+    return c;
+  }
+  static std::uint64_t key(const Eigen::Vector3i& c) {
+    std::uint64_t k = 0;
+    for (int a = 0; a < 3; ++a) {
+      k |= (static_cast<std::uint64_t>(c[a] + (1 << 20)) & ((1u << 21) - 1)) << (21 * a);
+    }
+    return k;
+  }
+  float r_;
+  double inv_;
+  std::vector<Eigen::Vector3f> pts_;
+  std::vector<std::uint32_t> index_;
+  std::unordered_map<std::uint64_t, std::pair<std::uint32_t, std::uint32_t>> cells_;
+};
+
+/// The ICP target: points with PCA normals (points whose neighbourhood is no plane are left out:
+/// they cannot constrain point-to-plane ICP), hashed for nearest-neighbour queries.
+struct IcpTarget {
+  std::vector<Eigen::Vector3f> xyz;
+  std::vector<Eigen::Vector3f> normal;
+  std::unique_ptr<CellHash> grid;
+};
+
+// PCA normals from the neighbours within this many ICP voxels; at least kMinNeighbours of them,
+// and the smallest eigenvalue at most kMaxCurvature of the sum (a plane, not a corner or clutter).
+constexpr double kNormalRadiusVoxels = 2.0;
+constexpr int kMinNeighbours = 6;
+constexpr double kMaxCurvature = 0.1;
+
+IcpTarget make_target(const PointCloud& cloud, double voxel, double max_correspondence) {
+  IcpTarget t;
+  const double radius = kNormalRadiusVoxels * voxel;
+  const CellHash all(cloud.xyz, radius);
+  const float r2 = static_cast<float>(radius * radius);
+  for (const auto& p : cloud.xyz) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
+    int count = 0;
+    all.near(p, [&](std::uint32_t, const Eigen::Vector3f& q) {
+      if ((q - p).squaredNorm() > r2) return;
+      const Eigen::Vector3d d = (q - p).cast<double>();  // relative: no cancellation
+      sum += d;
+      outer += d * d.transpose();
+      ++count;
+    });
+    if (count < kMinNeighbours) continue;
+    const Eigen::Vector3d mean = sum / count;
+    const Eigen::Matrix3d cov = outer / count - mean * mean.transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+    es.computeDirect(cov);
+    const Eigen::Vector3d ev = es.eigenvalues();
+    const double trace = ev.sum();
+    if (!(trace > 0.0) || !(ev[0] <= kMaxCurvature * trace)) continue;
+    const Eigen::Vector3f n = es.eigenvectors().col(0).cast<float>();
+    if (!n.allFinite()) continue;
+    t.xyz.push_back(p);
+    t.normal.push_back(n.normalized());
+  }
+  t.grid = std::make_unique<CellHash>(t.xyz, max_correspondence);
+  return t;
+}
+
+/// Fit of `src` moved by T: the inliers (nearest target point within max_d), their share, their
+/// mean squared distance and their mean squared point-to-plane residual.
+struct Fit {
+  double overlap = 0.0;  ///< [0, 1]
+  double fitness = 0.0;  ///< [m^2]
+  double plane = 0.0;    ///< [m^2]
+};
+
+struct IcpOutcome {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();  ///< correction, map frame
+  bool converged = false;
+  int iterations = 0;
+  int degenerate = 0;  ///< directions left at the prior (the last iteration) [count]
+  Fit fit;             ///< at T
+  Fit initial;         ///< at the prior
+  std::string failure;
+};
+
+// A step smaller than this ends the iterations (converged).
+constexpr double kStepTranslation = 1e-4;  // [m]
+constexpr double kStepRotation = 1e-4;     // [rad]
+// A direction of the 6-DoF update is constrained when its eigenvalue of J^T J is at least this
+// share of the correspondence count (a translation fully along every normal scores 1 per point).
+constexpr double kMinEigenShare = 0.02;
+
+/// The fit of `src` moved by T against the target.
+Fit evaluate_fit(const std::vector<Eigen::Vector3f>& src, const IcpTarget& tgt,
+                 const Eigen::Isometry3f& T, double max_d) {
+  const float max_d2 = static_cast<float>(max_d * max_d);
+  double sum = 0.0, plane = 0.0;
+  std::size_t inliers = 0;
+  for (const auto& s : src) {
+    const Eigen::Vector3f x = T * s;
+    float best = max_d2;
+    std::int64_t bi = -1;
+    tgt.grid->near(x, [&](std::uint32_t j, const Eigen::Vector3f& q) {
+      const float d2 = (q - x).squaredNorm();
+      if (d2 <= best) {
+        best = d2;
+        bi = j;
+      }
+    });
+    if (bi < 0) continue;
+    const auto j = static_cast<std::size_t>(bi);
+    const double r = tgt.normal[j].dot(x - tgt.xyz[j]);
+    sum += best;
+    plane += r * r;
+    ++inliers;
+  }
+  Fit f;
+  f.overlap = src.empty() ? 0.0 : static_cast<double>(inliers) / static_cast<double>(src.size());
+  f.fitness = inliers > 0 ? sum / static_cast<double>(inliers) : max_d * max_d;
+  f.plane = inliers > 0 ? plane / static_cast<double>(inliers) : max_d * max_d;
+  return f;
+}
+
+/// Point-to-plane ICP (Chen & Medioni 1992; linearised as Low 2004) of `src` onto `tgt` from the
+/// identity. Directions that the correspondences do not constrain (a frame that overlaps the
+/// merged cloud only on a wall can slide along it) are left at the prior by solution remapping
+/// (Zhang, Kaess & Singh, ICRA 2016): the update is solved only in the span of the eigenvectors of
+/// J^T J whose eigenvalues are large enough. Every step is checked to be finite, so no NaN pose
+/// can come out of a degenerate system.
+IcpOutcome frame_icp(const std::vector<Eigen::Vector3f>& src, const IcpTarget& tgt,
+                     const ObservationParams& p) {
+  using Vector6d = Eigen::Matrix<double, 6, 1>;
+  using Matrix6d = Eigen::Matrix<double, 6, 6>;
+  IcpOutcome out;
+  out.initial = evaluate_fit(src, tgt, Eigen::Isometry3f::Identity(), p.icp_max_correspondence);
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const auto& s : src) c += s.cast<double>();
+  c /= static_cast<double>(std::max<std::size_t>(src.size(), 1));
+  const float max_d2 = static_cast<float>(p.icp_max_correspondence * p.icp_max_correspondence);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (int it = 0; it < p.icp_max_iterations; ++it) {
+    out.iterations = it + 1;
+    const Eigen::Isometry3f Tf = T.cast<float>();
+    Matrix6d A = Matrix6d::Zero();
+    Vector6d b = Vector6d::Zero();
+    std::size_t n = 0;
+    for (const auto& s : src) {
+      const Eigen::Vector3f x = Tf * s;
+      float best = max_d2;
+      std::int64_t bi = -1;
+      tgt.grid->near(x, [&](std::uint32_t j, const Eigen::Vector3f& q) {
+        const float d2 = (q - x).squaredNorm();
+        if (d2 <= best) {
+          best = d2;
+          bi = j;
+        }
+      });
+      if (bi < 0) continue;
+      const Eigen::Vector3d nq = tgt.normal[static_cast<std::size_t>(bi)].cast<double>();
+      const Eigen::Vector3d xd = x.cast<double>();
+      const double r = nq.dot(xd - tgt.xyz[static_cast<std::size_t>(bi)].cast<double>());
+      Vector6d a;
+      a.head<3>() = (xd - c).cross(nq);  // rotation about the frame's centroid
+      a.tail<3>() = nq;
+      A.noalias() += a * a.transpose();
+      b.noalias() += a * r;
+      ++n;
+    }
+    if (n < 6) {
+      out.failure = "too few correspondences (" + std::to_string(n) + ")";
+      return out;
+    }
+    Eigen::SelfAdjointEigenSolver<Matrix6d> es(A);
+    if (es.info() != Eigen::Success) {
+      out.failure = "the ICP system could not be solved";
+      return out;
+    }
+    Vector6d x = Vector6d::Zero();
+    out.degenerate = 0;
+    for (int i = 0; i < 6; ++i) {
+      const double lambda = es.eigenvalues()[i];
+      if (!(lambda >= kMinEigenShare * static_cast<double>(n))) {
+        ++out.degenerate;
+        continue;
+      }
+      const Vector6d v = es.eigenvectors().col(i);
+      x -= v * (v.dot(b) / lambda);
+    }
+    if (out.degenerate == 6 || !x.allFinite()) {
+      out.failure = "the correspondences constrain no direction";
+      return out;
+    }
+    const Eigen::Vector3d w = x.head<3>();
+    const Eigen::Vector3d t = x.tail<3>();
+    Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
+    const double angle = w.norm();
+    if (angle > 0.0) step.linear() = Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
+    step.translation() = c + t - step.linear() * c;
+    T = step * T;
+    if (!T.matrix().allFinite()) {
+      out.failure = "ICP produced a non-finite pose";
+      return out;
+    }
+    if (t.norm() < kStepTranslation && angle < kStepRotation) {
+      out.converged = true;
+      break;
+    }
+  }
+  out.T = T;
+  out.fit = evaluate_fit(src, tgt, T.cast<float>(), p.icp_max_correspondence);
+  if (!out.converged) out.failure = "ICP reached the iteration limit";
+  return out;
+}
+
 /// Merged voxel grid, then outlier removal: the tail both entry points share.
 void finish(PointCloud merged, const ObservationParams& params, ObservationResult& r) {
   auto t = Clock::now();
@@ -96,17 +366,204 @@ void finish(PointCloud merged, const ObservationParams& params, ObservationResul
 
 }  // namespace
 
+namespace {
+
+std::vector<float> mean_neighbour_distances(const std::vector<Eigen::Vector3f>& xyz, int k) {
+  const std::size_t n = xyz.size();
+  std::vector<float> out(n, 0.0f);
+  if (k <= 0 || n <= static_cast<std::size_t>(k)) return out;
+  const std::size_t want = static_cast<std::size_t>(k) + 1;  // the point itself comes first
+  // Cell side: the k-th neighbour of a point on a 1 cm voxelized surface is about 3 cm away for
+  // k = 30, and a 3x3x3 block guarantees at least one cell of radius. Scaled with sqrt(k) (a
+  // surface's neighbour count grows with the area) and doubled while cells are too sparse for
+  // a block to hold k+1 points on average (sparse laser scans).
+  double cell = 0.035 * std::sqrt(static_cast<double>(k) / 30.0);
+  detail::GridFrame frame;
+  detail::SortedPoints sp;
+  std::string failure;
+  for (int attempt = 0;; ++attempt) {
+    detail::GridFrame trial;
+    if (!trial.frame(xyz, cell, failure)) break;
+    frame = trial;
+    sp = detail::sort_points(xyz, frame, nullptr, nullptr);
+    std::size_t cells = 0;
+    for (std::size_t i = 0; i < sp.keys.size(); ++i)
+      cells += i == 0 || sp.keys[i] != sp.keys[i - 1];
+    if (attempt >= 4 || 9.0 * static_cast<double>(sp.keys.size()) >=
+                            static_cast<double>(want) * static_cast<double>(cells)) {
+      break;
+    }
+    cell *= 2.0;
+  }
+  if (sp.keys.size() != n) {
+    // Non-finite input or an extent no grid frames: the kd-tree answers the same question.
+    pcl::PointCloud<pcl::PointXYZ>::Ptr pc(new pcl::PointCloud<pcl::PointXYZ>);
+    for (const auto& p : xyz) pc->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
+    pc->is_dense = false;  // the kd-tree then leaves the non-finite points out
+    pcl::search::KdTree<pcl::PointXYZ> tree(false);
+    tree.setInputCloud(pc);
+    pcl::Indices idx(want);
+    std::vector<float> d2(want);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!xyz[i].allFinite()) continue;
+      if (tree.nearestKSearch(static_cast<pcl::index_t>(i), static_cast<int>(want), idx, d2) == 0) {
+        continue;
+      }
+      double sum = 0.0;
+      for (std::size_t j = 1; j < want; ++j) sum += std::sqrt(static_cast<double>(d2[j]));
+      out[i] = static_cast<float>(sum / k);
+    }
+    return out;
+  }
+
+  const double inv = 1.0 / frame.cell;
+  const auto nx = frame.nx, ny = frame.ny, nz = frame.nz;
+  auto cell_coord = [&](double v, int axis, std::int64_t hi) {
+    const double f = std::floor((v - frame.origin[axis]) * inv);
+    return static_cast<std::int64_t>(std::clamp(f, 0.0, static_cast<double>(hi - 1)));
+  };
+  // Float rounding of cell assignment and distances stays far below this (coordinates of a
+  // room are a few metres; 1e-6 relative is 40x float's epsilon).
+  const double slack =
+      1e-5 * frame.cell + 1e-6 * (frame.origin.cwiseAbs().maxCoeff() +
+                                  frame.cell * static_cast<double>(std::max({nx, ny, nz})));
+  // Every point of the cells [lo, hi] (inclusive): one binary search per (x, y) column.
+  auto visit_box = [&](const std::int64_t lo[3], const std::int64_t hi[3], auto&& f) {
+    for (std::int64_t ix = lo[0]; ix <= hi[0]; ++ix) {
+      for (std::int64_t iy = lo[1]; iy <= hi[1]; ++iy) {
+        const std::uint64_t k0 = frame.key(ix, iy, lo[2]);
+        const std::uint64_t k1 = frame.key(ix, iy, hi[2]);
+        auto it = std::lower_bound(sp.keys.begin(), sp.keys.end(), k0);
+        for (auto j = static_cast<std::size_t>(it - sp.keys.begin());
+             j < sp.keys.size() && sp.keys[j] <= k1; ++j) {
+          f(j);
+        }
+      }
+    }
+  };
+  // The mean distance of the k nearest others from the k+1 smallest squared distances: sorted
+  // ascending and summed in double as PCL does, so the result is PCL's to the bit.
+  auto mean_of_smallest = [&](std::vector<float>& d2) {
+    std::nth_element(d2.begin(), d2.begin() + static_cast<std::ptrdiff_t>(k), d2.end());
+    std::sort(d2.begin(), d2.begin() + static_cast<std::ptrdiff_t>(want));
+    double sum = 0.0;
+    for (std::size_t j = 1; j < want; ++j) sum += std::sqrt(static_cast<double>(d2[j]));
+    return static_cast<float>(sum / k);
+  };
+
+  std::vector<Eigen::Vector3f> cand;
+  std::vector<float> near, all;
+  // Nine column cursors (dx, dy) that only move forward: cells are visited in key order.
+  std::size_t cursor[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+  for (std::size_t b = 0; b < sp.keys.size();) {
+    std::size_t e = b + 1;
+    while (e < sp.keys.size() && sp.keys[e] == sp.keys[b]) ++e;
+    const std::uint64_t key = sp.keys[b];
+    const auto iz = static_cast<std::int64_t>(key % static_cast<std::uint64_t>(nz));
+    const auto col = static_cast<std::int64_t>(key / static_cast<std::uint64_t>(nz));
+    const std::int64_t ix = col / ny, iy = col % ny;  // framed points are never in edge cells
+    cand.clear();
+    int c = 0;
+    for (int dx = -1; dx <= 1; ++dx) {
+      for (int dy = -1; dy <= 1; ++dy, ++c) {
+        const std::uint64_t k0 = frame.key(ix + dx, iy + dy, iz - 1);
+        const std::uint64_t k1 = k0 + 2;
+        std::size_t& j = cursor[c];
+        while (j < sp.keys.size() && sp.keys[j] < k0) ++j;
+        for (std::size_t q = j; q < sp.keys.size() && sp.keys[q] <= k1; ++q)
+          cand.push_back(sp.xyz[q]);
+      }
+    }
+    // The block [ix-1, ix+1] x ... in space.
+    const Eigen::Vector3d block_lo =
+        frame.origin + frame.cell * Eigen::Vector3d(ix - 1, iy - 1, iz - 1);
+    const Eigen::Vector3d block_hi = block_lo + Eigen::Vector3d::Constant(3.0 * frame.cell);
+    for (std::size_t i = b; i < e; ++i) {
+      const Eigen::Vector3f& p = sp.xyz[i];
+      const Eigen::Vector3d pd = p.cast<double>();
+      const double g = std::min((pd - block_lo).minCoeff(), (block_hi - pd).minCoeff()) - slack;
+      const double g2 = g > 0.0 ? g * g : -1.0;
+      near.clear();
+      all.clear();
+      for (const auto& q : cand) {
+        const float d2 = detail::squared_distance(p, q);
+        all.push_back(d2);
+        if (static_cast<double>(d2) <= g2) near.push_back(d2);
+      }
+      // Every point outside the block is farther than g: when k+1 lie within g they are the
+      // k+1 nearest of the whole cloud.
+      if (near.size() >= want) {
+        out[sp.index[i]] = mean_of_smallest(near);
+        continue;
+      }
+      // Otherwise: grow a box until it holds k+1 points; the (k+1)-th smallest distance r found
+      // there bounds the true one, and every point within r lies in the box around p of half
+      // side r, which is searched exactly.
+      float r2 = std::numeric_limits<float>::infinity();
+      if (all.size() >= want) {
+        std::nth_element(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(k), all.end());
+        r2 = all[static_cast<std::size_t>(k)];
+      } else {
+        for (std::int64_t w = 2;; w *= 2) {
+          const std::int64_t lo[3] = {std::max<std::int64_t>(ix - w, 0),
+                                      std::max<std::int64_t>(iy - w, 0),
+                                      std::max<std::int64_t>(iz - w, 0)};
+          const std::int64_t hi[3] = {std::min(ix + w, nx - 1), std::min(iy + w, ny - 1),
+                                      std::min(iz + w, nz - 1)};
+          all.clear();
+          visit_box(lo, hi,
+                    [&](std::size_t j) { all.push_back(detail::squared_distance(p, sp.xyz[j])); });
+          const bool whole = lo[0] == 0 && lo[1] == 0 && lo[2] == 0 && hi[0] == nx - 1 &&
+                             hi[1] == ny - 1 && hi[2] == nz - 1;
+          if (all.size() >= want || whole) break;
+        }
+        std::nth_element(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(k), all.end());
+        r2 = all[static_cast<std::size_t>(k)];
+      }
+      const double r = std::sqrt(static_cast<double>(r2)) * (1.0 + 1e-6) + slack;
+      const std::int64_t lo[3] = {cell_coord(pd.x() - r, 0, nx), cell_coord(pd.y() - r, 1, ny),
+                                  cell_coord(pd.z() - r, 2, nz)};
+      const std::int64_t hi[3] = {cell_coord(pd.x() + r, 0, nx), cell_coord(pd.y() + r, 1, ny),
+                                  cell_coord(pd.z() + r, 2, nz)};
+      near.clear();
+      visit_box(lo, hi, [&](std::size_t j) {
+        const float d2 = detail::squared_distance(p, sp.xyz[j]);
+        if (d2 <= r2) near.push_back(d2);
+      });
+      out[sp.index[i]] = mean_of_smallest(near);
+    }
+    b = e;
+  }
+  return out;
+}
+
+}  // namespace
+
 PointCloud remove_statistical_outliers(const PointCloud& cloud, int mean_k, double stddev,
                                        std::size_t* removed) {
   if (removed) *removed = 0;
   if (mean_k <= 0 || cloud.size() <= static_cast<std::size_t>(mean_k)) return cloud;
-  pcl::StatisticalOutlierRemoval<pcl::PointXYZ> sor;
-  sor.setInputCloud(to_pcl_xyz(cloud));
-  sor.setMeanK(mean_k);
-  sor.setStddevMulThresh(stddev);
-  pcl::Indices kept;
-  sor.filter(kept);
-  std::vector<std::size_t> idx(kept.begin(), kept.end());
+  // pcl::StatisticalOutlierRemoval's rule (Rusu et al. 2008, the paper's [21]) on exact k-nearest
+  // distances from a cell grid instead of a kd-tree: the same points are kept, an order of
+  // magnitude faster (observation_test compares with PCL).
+  const std::vector<float> distances = mean_neighbour_distances(cloud.xyz, mean_k);
+  std::size_t valid = 0;
+  double sum = 0.0, sq_sum = 0.0;
+  for (std::size_t i = 0; i < distances.size(); ++i) {
+    const float d = distances[i];
+    valid += cloud.xyz[i].allFinite();
+    sum += d;
+    sq_sum += d * d;  // float product, as PCL computes it
+  }
+  const double mean = sum / static_cast<double>(valid);
+  const double variance =
+      (sq_sum - sum * sum / static_cast<double>(valid)) / (static_cast<double>(valid) - 1);
+  const double threshold = mean + stddev * std::sqrt(variance);
+  std::vector<std::size_t> idx;
+  idx.reserve(cloud.size());
+  for (std::size_t i = 0; i < distances.size(); ++i) {
+    if (!(distances[i] > threshold)) idx.push_back(i);
+  }
   if (removed) *removed = cloud.size() - idx.size();
   return select(cloud, idx);
 }
@@ -123,17 +580,6 @@ ObservationResult build_observation(const Sweep& sweep, const ObservationParams&
     r.failure = "the sweep has no frames";
     return r;
   }
-
-  RegistrationParams icp;
-  icp.method = "icp_plane";
-  icp.source_voxel = params.icp_voxel;
-  icp.target_voxel = params.icp_voxel;
-  icp.max_correspondence = params.icp_max_correspondence;
-  icp.max_iterations = params.icp_max_iterations;
-  icp.max_fitness = params.icp_max_fitness;
-  icp.max_translation = params.icp_max_translation;
-  icp.max_rotation = params.icp_max_rotation;
-  icp.min_inlier_fraction = params.icp_min_overlap;
 
   PointCloud merged;      // full resolution (per-frame voxelized), map frame
   PointCloud merged_icp;  // at icp_voxel: the ICP target
@@ -175,28 +621,55 @@ ObservationResult build_observation(const Sweep& sweep, const ObservationParams&
       const Bounds b = bounds(source);
       const Eigen::Vector3f grow =
           Eigen::Vector3f::Constant(static_cast<float>(2.0 * params.icp_max_correspondence));
-      const PointCloud target = crop_box(merged_icp, b.min - grow, b.max + grow);
-      const RegistrationResult reg =
-          register_clouds(source, target, Eigen::Isometry3d::Identity(), icp);
-      fr.fitness = reg.fitness;
-      fr.correction_translation = reg.correction_translation;
-      fr.correction_rotation = reg.correction_rotation;
-      // Point-to-plane ICP on frames that overlap little can slide along walls without
-      // improving anything: a correction must also explain the data better than the prior.
-      const bool improves = reg.fitness < kMinImprovement * reg.initial_fitness ||
-                            reg.inlier_fraction > reg.initial_inlier_fraction + kMinOverlapGain;
-      if (reg.converged && !improves) {
-        fr.note = "prior kept: the ICP correction does not improve the fit (fitness " +
-                  std::to_string(reg.initial_fitness) + " -> " + std::to_string(reg.fitness) +
+      const IcpTarget target = make_target(
+          voxel_downsample(crop_box(merged_icp, b.min - grow, b.max + grow), params.icp_voxel),
+          params.icp_voxel, params.icp_max_correspondence);
+      IcpOutcome icp;
+      if (source.size() < kMinIcpPoints || target.xyz.size() < kMinIcpPoints) {
+        icp.failure = "too few points for ICP (frame " + std::to_string(source.size()) +
+                      ", target " + std::to_string(target.xyz.size()) + ")";
+      } else {
+        icp = frame_icp(source.xyz, target, params);
+      }
+      const Eigen::Isometry3d& C = icp.T;
+      fr.fitness = icp.fit.fitness;
+      fr.correction_translation = C.translation().norm();
+      fr.correction_rotation = Eigen::AngleAxisd(C.linear()).angle();
+      // A correction must also explain the data better than the prior: on frames that overlap
+      // little the fit can move without improving anything. Judged on the point-to-plane
+      // residual, which the 3 cm sampling of both clouds does not dominate (the point distance
+      // between two samplings of one surface is about a third of the voxel even when aligned).
+      const bool improves = icp.fit.plane < kMinImprovement * icp.initial.plane ||
+                            icp.fit.overlap > icp.initial.overlap + kMinOverlapGain;
+      std::string why;
+      if (!icp.failure.empty()) {
+        why = icp.failure;
+      } else if (fr.correction_translation > params.icp_max_translation) {
+        why = "implausible correction: translation " + std::to_string(fr.correction_translation) +
+              " m > " + std::to_string(params.icp_max_translation) + " m";
+      } else if (fr.correction_rotation > params.icp_max_rotation) {
+        why = "implausible correction: rotation " + std::to_string(fr.correction_rotation) +
+              " rad > " + std::to_string(params.icp_max_rotation) + " rad";
+      } else if (icp.fit.overlap < params.icp_min_overlap) {
+        why = "too little overlap: " + std::to_string(icp.fit.overlap) + " < " +
+              std::to_string(params.icp_min_overlap);
+      } else if (icp.fit.fitness > params.icp_max_fitness) {
+        why = "poor fitness: " + std::to_string(icp.fit.fitness) + " m^2 > " +
+              std::to_string(params.icp_max_fitness) + " m^2";
+      }
+      if (!why.empty()) {
+        fr.note = "prior kept: " + why;
+      } else if (!improves) {
+        fr.converged = true;
+        fr.note = "prior kept: the ICP correction does not improve the fit (point-to-plane " +
+                  std::to_string(icp.initial.plane) + " -> " + std::to_string(icp.fit.plane) +
                   " m^2)";
-      } else if (reg.converged) {
+      } else {
         fr.converged = true;
         fr.used_prior = false;
-        fr.T_map_camera = reg.T_target_source * frame.T_map_camera;
+        fr.T_map_camera = C * frame.T_map_camera;
         map = transformed(cam, fr.T_map_camera);
         ++r.frames_refined;
-      } else {
-        fr.note = "prior kept: " + reg.failure;
       }
       r.seconds_icp += seconds_since(t);
     }

@@ -24,7 +24,11 @@ pcl::PointCloud<pcl::PointNormal>::Ptr with_normals(
   out->reserve(cloud->size());
   for (std::size_t i = 0; i < cloud->size(); ++i) {
     const auto& n = normals[i];
-    if (!std::isfinite(n.normal_x) || !std::isfinite(n.normal_y) || !std::isfinite(n.normal_z)) {
+    const auto& p = (*cloud)[i];
+    // A NaN/Inf point or normal must never reach a kd-tree downstream: PCL's
+    // KdTreeFLANN::nearestKSearch asserts on it (Debian's PCL keeps asserts and aborts).
+    if (!std::isfinite(n.normal_x) || !std::isfinite(n.normal_y) || !std::isfinite(n.normal_z) ||
+        !std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
       continue;
     }
     pcl::PointNormal q;

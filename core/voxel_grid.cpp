@@ -3,7 +3,8 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
-#include <unordered_map>
+#include <utility>
+#include <vector>
 
 namespace metaroom {
 namespace {
@@ -38,6 +39,62 @@ struct KeyHash {
   }
 };
 
+/// Open-addressing hash map from voxel key to slot (linear probing, power-of-two capacity, grown
+/// at half load). std::unordered_map allocates a node per voxel; this is several times faster on
+/// the millions of points of a sweep.
+class VoxelIndex {
+ public:
+  explicit VoxelIndex(std::size_t expected) {
+    std::size_t cap = 64;
+    while (cap < 2 * expected) cap <<= 1;
+    keys_.assign(cap, kEmpty);
+    slots_.resize(cap);
+    mask_ = cap - 1;
+  }
+  /// The slot of `key`, inserting `fresh_slot` when absent; `fresh` tells which.
+  std::uint32_t find_or_insert(std::uint64_t key, std::uint32_t fresh_slot, bool* fresh) {
+    if (2 * (size_ + 1) > keys_.size()) grow();
+    std::size_t i = KeyHash{}(key)&mask_;
+    while (true) {
+      if (keys_[i] == key) {
+        *fresh = false;
+        return slots_[i];
+      }
+      if (keys_[i] == kEmpty) {
+        keys_[i] = key;
+        slots_[i] = fresh_slot;
+        ++size_;
+        *fresh = true;
+        return fresh_slot;
+      }
+      i = (i + 1) & mask_;
+    }
+  }
+  std::size_t size() const { return size_; }
+
+ private:
+  // Keys use 63 bits (3 x 21), so all ones is never a key.
+  static constexpr std::uint64_t kEmpty = ~std::uint64_t{0};
+  void grow() {
+    std::vector<std::uint64_t> old_keys = std::move(keys_);
+    std::vector<std::uint32_t> old_slots = std::move(slots_);
+    keys_.assign(old_keys.size() * 2, kEmpty);
+    slots_.resize(old_keys.size() * 2);
+    mask_ = keys_.size() - 1;
+    for (std::size_t j = 0; j < old_keys.size(); ++j) {
+      if (old_keys[j] == kEmpty) continue;
+      std::size_t i = KeyHash{}(old_keys[j]) & mask_;
+      while (keys_[i] != kEmpty) i = (i + 1) & mask_;
+      keys_[i] = old_keys[j];
+      slots_[i] = old_slots[j];
+    }
+  }
+  std::vector<std::uint64_t> keys_;
+  std::vector<std::uint32_t> slots_;
+  std::size_t mask_ = 0;
+  std::size_t size_ = 0;
+};
+
 bool usable_leaf(double leaf) { return std::isfinite(leaf) && leaf > 0.0; }
 
 }  // namespace
@@ -45,23 +102,23 @@ bool usable_leaf(double leaf) { return std::isfinite(leaf) && leaf > 0.0; }
 PointCloud voxel_downsample(const PointCloud& cloud, double leaf) {
   if (!usable_leaf(leaf)) return finite_only(cloud);
   const double inv_leaf = 1.0 / leaf;
-  std::unordered_map<std::uint64_t, std::uint32_t, KeyHash> slot_of;
-  slot_of.reserve(cloud.size() / 2 + 16);
+  VoxelIndex slot_of(cloud.size() / 8 + 16);
   std::vector<Eigen::Vector3d> sum;
   std::vector<std::uint32_t> count;
   std::vector<std::size_t> first;
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     const Eigen::Vector3f& p = cloud.xyz[i];
     if (!p.allFinite()) continue;
-    const auto [it, fresh] =
-        slot_of.try_emplace(voxel_key(p, inv_leaf), static_cast<std::uint32_t>(sum.size()));
+    bool fresh = false;
+    const std::uint32_t slot = slot_of.find_or_insert(
+        voxel_key(p, inv_leaf), static_cast<std::uint32_t>(sum.size()), &fresh);
     if (fresh) {
       sum.push_back(p.cast<double>());
       count.push_back(1);
       first.push_back(i);
     } else {
-      sum[it->second] += p.cast<double>();
-      ++count[it->second];
+      sum[slot] += p.cast<double>();
+      ++count[slot];
     }
   }
   PointCloud out;
@@ -84,10 +141,10 @@ PointCloud voxel_downsample(const PointCloud& cloud, double leaf) {
 std::size_t count_voxels(const PointCloud& cloud, double leaf) {
   if (!usable_leaf(leaf)) return finite_only(cloud).size();
   const double inv_leaf = 1.0 / leaf;
-  std::unordered_map<std::uint64_t, char, KeyHash> seen;
-  seen.reserve(cloud.size() / 2 + 16);
+  VoxelIndex seen(cloud.size() / 8 + 16);
+  bool fresh = false;
   for (const auto& p : cloud.xyz) {
-    if (p.allFinite()) seen.emplace(voxel_key(p, inv_leaf), 0);
+    if (p.allFinite()) seen.find_or_insert(voxel_key(p, inv_leaf), 0, &fresh);
   }
   return seen.size();
 }

@@ -1,8 +1,10 @@
 #include "core/observation.hpp"
+#include "core/pcl_adapters.hpp"
 #include "core/voxel_grid.hpp"
 #include "synthetic_room.hpp"
 
 #include <gtest/gtest.h>
+#include <pcl/filters/statistical_outlier_removal.h>
 
 #include <cmath>
 #include <limits>
@@ -183,6 +185,114 @@ TEST(Observation, AcceptsOnePreRegisteredCloudAndRemovesOutliers) {
   bad.sensor_origin.x() = std::nanf("");
   EXPECT_FALSE(observation_from_cloud(bad, 0, params()).ok);
   EXPECT_FALSE(observation_from_cloud(PointCloud{}, 0, params()).ok);
+}
+
+/// What pcl::StatisticalOutlierRemoval keeps (indices in input order).
+std::vector<std::size_t> pcl_sor_kept(const PointCloud& c, int k, double stddev) {
+  pcl::StatisticalOutlierRemoval<pcl::PointXYZ> sor;
+  sor.setInputCloud(to_pcl_xyz(c));
+  sor.setMeanK(k);
+  sor.setStddevMulThresh(stddev);
+  pcl::Indices kept;
+  sor.filter(kept);
+  return {kept.begin(), kept.end()};
+}
+
+TEST(Observation, StatisticalOutlierRemovalKeepsExactlyWhatPclKeeps) {
+  RoomSpec spec;
+  // A voxelized room surface with specks in the air (the observation case), a sparse uniform
+  // cloud (no cell holds k points: the grid's slow path), and tight clusters far apart with
+  // duplicates (neighbours beyond many empty cells).
+  PointCloud room = voxel_downsample(sample_room(spec, 4000.0, 0.002, 11), 0.01);
+  std::mt19937 rng(12);
+  std::uniform_real_distribution<float> ux(-2.5f, 3.0f), uy(-2.0f, 2.0f), uz(0.3f, 2.5f);
+  for (int i = 0; i < 500; ++i) room.xyz.emplace_back(ux(rng), uy(rng), uz(rng));
+  room.label.clear();
+  PointCloud sparse;
+  std::uniform_real_distribution<float> u(-5.0f, 5.0f);
+  for (int i = 0; i < 3000; ++i) sparse.xyz.emplace_back(u(rng), u(rng), u(rng));
+  PointCloud clusters;
+  std::normal_distribution<float> g(0.0f, 0.02f);
+  for (int c = 0; c < 20; ++c) {
+    const Eigen::Vector3f centre(u(rng), u(rng), u(rng));
+    const int m = 5 + 10 * c;
+    for (int i = 0; i < m; ++i)
+      clusters.xyz.push_back(centre + Eigen::Vector3f(g(rng), g(rng), g(rng)));
+    clusters.xyz.push_back(clusters.xyz.back());  // a duplicate point
+  }
+  for (const auto& [cloud, k, stddev] : {std::tuple<const PointCloud&, int, double>{room, 30, 1.0},
+                                         {room, 8, 0.5},
+                                         {sparse, 30, 1.0},
+                                         {clusters, 12, 1.0},
+                                         {clusters, 50, 2.0}}) {
+    std::size_t removed = 0;
+    const PointCloud ours = remove_statistical_outliers(cloud, k, stddev, &removed);
+    const std::vector<std::size_t> kept = pcl_sor_kept(cloud, k, stddev);
+    ASSERT_EQ(ours.size(), kept.size()) << "k " << k << " of " << cloud.size();
+    EXPECT_EQ(removed, cloud.size() - kept.size());
+    for (std::size_t i = 0; i < kept.size(); ++i) {
+      ASSERT_EQ(ours.xyz[i], cloud.xyz[kept[i]]) << "k " << k << " point " << i;
+    }
+    EXPECT_GT(removed, 0u);
+  }
+}
+
+TEST(Observation, FramesWithNonFiniteDepthPatchesGiveAFiniteObservation) {
+  RoomSpec spec;
+  Sweep sweep = sweep_of(spec, 13);
+  std::mt19937 rng(14);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float inf = std::numeric_limits<float>::infinity();
+  for (std::size_t f = 0; f < sweep.frames.size(); ++f) {
+    Frame& fr = sweep.frames[f];
+    std::uniform_int_distribution<int> ux(0, fr.width - 1), uy(0, fr.height - 1);
+    // Patches where the sensor returned NaN (no return) or +-Inf, in single coordinates too.
+    for (int patch = 0; patch < 6; ++patch) {
+      const int x0 = ux(rng), y0 = uy(rng);
+      for (int y = y0; y < std::min(fr.height, y0 + 25); ++y) {
+        for (int x = x0; x < std::min(fr.width, x0 + 30); ++x) {
+          Eigen::Vector3f& p = fr.cloud_camera.xyz[static_cast<std::size_t>(y * fr.width + x)];
+          switch ((patch + static_cast<int>(f)) % 4) {
+            case 0:
+              p.setConstant(nan);
+              break;
+            case 1:
+              p.z() = nan;
+              break;
+            case 2:
+              p.x() = inf;
+              break;
+            default:
+              p.z() = -inf;
+              break;
+          }
+        }
+      }
+    }
+    // Every third frame keeps only a thin strip: few points for ICP, nearly degenerate.
+    if (f % 3 == 2) {
+      for (int y = 0; y < fr.height; ++y) {
+        for (int x = 0; x < fr.width; ++x) {
+          if (x < fr.width / 2 - 2 || x > fr.width / 2 + 2) {
+            fr.cloud_camera.xyz[static_cast<std::size_t>(y * fr.width + x)].setConstant(nan);
+          }
+        }
+      }
+    }
+  }
+  // Frame 4 sees nothing at all.
+  for (auto& p : sweep.frames[4].cloud_camera.xyz) p.setConstant(nan);
+  const ObservationResult r = build_observation(sweep, params());
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_FALSE(r.frames[4].note.empty());
+  for (const auto& p : r.observation.cloud.xyz) ASSERT_TRUE(p.allFinite());
+  EXPECT_TRUE(r.observation.cloud.sensor_origin.allFinite());
+  for (const auto& fr : r.frames) EXPECT_TRUE(fr.T_map_camera.matrix().allFinite());
+  // What is left still lies on the true surfaces.
+  std::size_t far = 0;
+  for (const auto& p : r.observation.cloud.xyz)
+    far += surface_distance(spec, p.cast<double>()) > 0.02;
+  EXPECT_LT(static_cast<double>(far) / static_cast<double>(r.observation.cloud.size()), 0.01);
 }
 
 }  // namespace
