@@ -402,9 +402,28 @@ int main(int argc, char** argv) {
                                       {"CLASS", "class"},
                                       {"KIND", "kind"},
                                       {"CENTROID", "centroid"}};
-          if (std::string(part) == "moved" || std::string(part) == "unchanged")
-            cols.push_back({"DISTANCE", "distance"});
+          const std::string name(part);
+          if (name == "moved" || name == "unchanged") cols.push_back({"DISTANCE", "distance"});
+          if (name == "moved" || name == "new") {
+            // Where the robot should stand to look at it (x, y in the map, heading, path).
+            cols.push_back({"GOAL", "/goal/position"});
+            cols.push_back({"YAW", "/goal/yaw"});
+            cols.push_back({"PATH", "/goal/path_length"});
+          }
           metaroom::client::print_table(std::cout, cols, r.results[part]);
+          if (name == "moved" || name == "new")
+            for (const auto& o : r.results[part])
+              if (o.contains("goal") && !o.at("goal").at("found").get<bool>())
+                std::cout << "  no goal for " << o.at("id") << ": "
+                          << o.at("goal").at("failure").get<std::string>() << '\n';
+        }
+        if (r.results.contains("navigation")) {
+          const auto& nav = r.results.at("navigation");
+          std::cout << "\ngoals planned from the robot at "
+                    << metaroom::client::cell(nav.at("robot")) << " (floor z "
+                    << metaroom::client::cell(nav.at("floor_z")) << ", meta-room v"
+                    << metaroom::client::cell(nav.at("metaroom_version")) << ", standoff "
+                    << metaroom::client::cell(nav.at("standoff")) << " m)\n";
         }
       }
     } else if (anomalies->parsed()) {

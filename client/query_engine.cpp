@@ -1,6 +1,7 @@
 #include "client/query_engine.hpp"
 
 #include "client/time_arg.hpp"
+#include "core/change_report.hpp"
 #include "storage/cloud_codec.hpp"
 
 #include <algorithm>
@@ -9,6 +10,7 @@
 #include <map>
 #include <set>
 #include <stdexcept>
+#include <unordered_map>
 
 namespace metaroom::query {
 
@@ -198,19 +200,79 @@ json track_json(const storage::TrackRecord& t, const std::string& waypoint) {
           {"times_moved", t.times_moved}};
 }
 
-/// Room waypoints by id, for listings that span rooms.
+/// The core's gravity-aligned box (turns about z only) of a stored oriented box.
+ObjectBox object_box(const storage::OrientedBox& b) {
+  ObjectBox o;
+  o.centre = b.center;
+  const Eigen::Vector3d axis = b.rotation * Eigen::Vector3d::UnitX();
+  o.yaw = std::atan2(axis.y(), axis.x());
+  o.sides = b.extents;
+  return o;
+}
+
+/// The room's floor height [m]: `floor_z` (or `floor`) of the room's bounds JSON when the
+/// pipeline stored them, else the lowest dense 2 cm layer of the meta-room: the floor is the
+/// lowest large horizontal surface (the room-bounds step, meta-rooms paper III-A), and a few
+/// stray points below it (noise, reflections) hold under 5 % of the points.
+double floor_height(const storage::RoomRecord& room, const PointCloud& cloud) {
+  if (!room.bounds.empty()) {
+    const json b = json::parse(room.bounds, nullptr, false);
+    if (b.is_object())
+      for (const char* k : {"floor_z", "floor"})
+        if (b.contains(k) && b.at(k).is_number()) return b.at(k).get<double>();
+  }
+  constexpr double kLayer = 0.02;  // [m]
+  std::vector<float> z;
+  z.reserve(cloud.xyz.size());
+  for (const auto& p : cloud.xyz)
+    if (p.allFinite()) z.push_back(p.z());
+  if (z.empty()) return 0.0;
+  const float z0 = *std::min_element(z.begin(), z.end());
+  std::map<long, std::pair<std::size_t, double>> layers;  // layer -> (count, sum of z)
+  for (const float v : z) {
+    auto& l = layers[static_cast<long>(std::floor((v - z0) / kLayer))];
+    ++l.first;
+    l.second += v;
+  }
+  const std::size_t dense = std::max<std::size_t>(1, z.size() / 20);
+  for (const auto& [layer, l] : layers)
+    if (l.first >= dense) return l.second / static_cast<double>(l.first);
+  return z0;
+}
+
+json goal_json(const NavigationGoal& g) {
+  if (!g.found)
+    return {{"found", false},      {"position", nullptr},    {"yaw", nullptr},
+            {"standoff", nullptr}, {"path_length", nullptr}, {"failure", g.failure}};
+  return {{"found", true},
+          {"position", json::array({g.position.x(), g.position.y()})},
+          {"yaw", g.yaw},
+          {"standoff", g.standoff},
+          {"path_length", g.path_length},
+          {"failure", nullptr}};
+}
+
+/// Room waypoints by id, for listings that span rooms. The engine keeps the map between
+/// queries (rooms are only ever added) and reloads it once per query when an id is missing.
 class RoomNames {
  public:
-  explicit RoomNames(storage::Store& store) {
-    for (const auto& r : store.rooms()) names_[r.id] = r.waypoint;
-  }
-  std::string operator()(Id id) const {
-    const auto it = names_.find(id);
-    return it == names_.end() ? std::string() : it->second;
+  RoomNames(storage::Store& store, std::unordered_map<Id, std::string>& cache)
+      : store_(store), cache_(cache) {}
+  std::string operator()(Id id) {
+    auto it = cache_.find(id);
+    if (it == cache_.end() && !reloaded_) {
+      reloaded_ = true;
+      cache_.clear();
+      for (const auto& r : store_.rooms()) cache_[r.id] = r.waypoint;
+      it = cache_.find(id);
+    }
+    return it == cache_.end() ? std::string() : it->second;
   }
 
  private:
-  std::map<Id, std::string> names_;
+  storage::Store& store_;
+  std::unordered_map<Id, std::string>& cache_;
+  bool reloaded_ = false;
 };
 
 /// Pages a listing sorted by id: rows with id > after_id, at most limit.
@@ -233,7 +295,9 @@ json page(const std::vector<T>& rows, int limit, const std::function<json(const 
 
 class Runner {
  public:
-  Runner(storage::Store& s, const std::function<DaemonStatus()>& ds) : store(s), daemon(ds) {}
+  Runner(storage::Store& s, const std::function<DaemonStatus()>& ds, const ChangeReportParams& nav,
+         std::unordered_map<Id, std::string>& names)
+      : store(s), daemon(ds), navigation(nav), room_names(names) {}
 
   QueryResult run(const std::string& kind, const json& p) {
     QueryResult r;
@@ -288,7 +352,8 @@ class Runner {
       j["daemon"] = {{"queue_depth", d.queue_depth},
                      {"last_processed_ns", d.last_processed_ns},
                      {"last_processed", stamp(d.last_processed_ns)},
-                     {"uptime_s", d.uptime_s}};
+                     {"uptime_s", d.uptime_s},
+                     {"processing", d.processing}};
     } else {
       j["daemon"] = nullptr;
     }
@@ -415,7 +480,7 @@ class Runner {
     q.after_id = p.integer("after_id", 0);
     if (q.after_id < 0) bad("parameter \"after_id\" must not be negative");
     const auto rows = store.objects(q);
-    const RoomNames names(store);
+    RoomNames names(store, room_names);
     json out = page<storage::ObjectRecord>(
         rows, limit,
         [&](const storage::ObjectRecord& o) { return object_json(o, names(o.room_id)); },
@@ -454,7 +519,7 @@ class Runner {
     rows.erase(
         std::remove_if(rows.begin(), rows.end(), [&](const auto& t) { return t.id <= after; }),
         rows.end());
-    const RoomNames names(store);
+    RoomNames names(store, room_names);
     json out = page<storage::TrackRecord>(
         rows, limit, [&](const storage::TrackRecord& t) { return track_json(t, names(t.room_id)); },
         "tracks");
@@ -466,7 +531,7 @@ class Runner {
     const Id id = p.id("track");
     const auto t = store.track(id, false);
     if (!t) missing("unknown track " + std::to_string(id));
-    const RoomNames names(store);
+    RoomNames names(store, room_names);
     json points = json::array();
     for (const auto& tp : store.trajectory(id))
       points.push_back({{"object_id", tp.object_id},
@@ -530,11 +595,13 @@ class Runner {
       if (o.track_id != 0) before_by_track[o.track_id] = &o;
     json moved = json::array(), added = json::array(), gone = json::array(),
          unchanged = json::array();
+    std::vector<const storage::ObjectRecord*> moved_obj, added_obj;
     std::set<Id> seen_tracks;
     for (const auto& o : after) {
       const auto it = o.track_id != 0 ? before_by_track.find(o.track_id) : before_by_track.end();
       if (it == before_by_track.end()) {
         added.push_back(object_json(o, room.waypoint));
+        added_obj.push_back(&o);
         continue;
       }
       seen_tracks.insert(o.track_id);
@@ -543,16 +610,47 @@ class Runner {
       e["from_object_id"] = it->second->id;
       e["from_centroid"] = vec3(it->second->centroid);
       e["distance"] = d;
-      (d > kMovedDistance ? moved : unchanged).push_back(e);
+      if (d > kMovedDistance) {
+        moved.push_back(e);
+        moved_obj.push_back(&o);
+      } else {
+        unchanged.push_back(e);
+      }
     }
     for (const auto& o : before)
       if (o.track_id == 0 || !seen_tracks.count(o.track_id))
         gone.push_back(object_json(o, room.waypoint));
+    // Navigation goals for what the robot should go and look at, the moved and new objects
+    // (objects paper, section 7; core plan_goal): a 2D grid over the meta-room in force at `to`
+    // and the `to` observation's cloud, paths from where the robot stood for `to`.
+    const auto version = store.version_at(room.id, o_to.stamp_ns);
+    PointCloud metaroom_cloud, observed;
+    if (version) metaroom_cloud = store.read_version(room.id, version->version);
+    if (!moved.empty() || !added.empty()) {
+      if (const auto full = store.observation(to, true)) observed = full->cloud;
+    }
+    const double floor_z = floor_height(room, metaroom_cloud.empty() ? observed : metaroom_cloud);
+    const Eigen::Vector2d robot = o_to.sensor_origin.head<2>().cast<double>();
+    if (!moved.empty() || !added.empty()) {
+      const OccupancyGrid grid = floor_occupancy({&metaroom_cloud, &observed}, floor_z, navigation);
+      for (std::size_t i = 0; i < moved.size(); ++i)
+        moved[i]["goal"] =
+            goal_json(plan_goal(grid, object_box(moved_obj[i]->box), robot, navigation));
+      for (std::size_t i = 0; i < added.size(); ++i)
+        added[i]["goal"] =
+            goal_json(plan_goal(grid, object_box(added_obj[i]->box), robot, navigation));
+    }
     return {{"room", room.waypoint},
             {"from",
              {{"id", o_from.id}, {"stamp_ns", o_from.stamp_ns}, {"stamp", stamp(o_from.stamp_ns)}}},
             {"to", {{"id", o_to.id}, {"stamp_ns", o_to.stamp_ns}, {"stamp", stamp(o_to.stamp_ns)}}},
             {"moved_threshold", kMovedDistance},
+            {"navigation",
+             {{"robot", json::array({robot.x(), robot.y()})},
+              {"floor_z", floor_z},
+              {"metaroom_version", version ? json(version->version) : json(nullptr)},
+              {"standoff", navigation.standoff},
+              {"robot_radius", navigation.robot_radius}}},
             {"moved", moved},
             {"new", added},
             {"gone", gone},
@@ -565,7 +663,7 @@ class Runner {
     const auto [since, until] = p.time_range();
     const int limit = p.limit();
     const auto rows = store.anomalies(room_id, since, until, limit + 1);
-    const RoomNames names(store);
+    RoomNames names(store, room_names);
     json items = json::array();
     for (std::size_t i = 0; i < rows.size() && static_cast<int>(i) < limit; ++i) {
       const auto& a = rows[i];
@@ -592,6 +690,8 @@ class Runner {
 
   storage::Store& store;
   const std::function<DaemonStatus()>& daemon;
+  const ChangeReportParams& navigation;
+  std::unordered_map<Id, std::string>& room_names;
 };
 
 }  // namespace
@@ -643,8 +743,9 @@ std::string anomaly_kind_name(storage::AnomalyKind k) {
   return "other";
 }
 
-QueryEngine::QueryEngine(storage::Store& store, std::function<DaemonStatus()> daemon_status)
-    : store_(store), daemon_status_(std::move(daemon_status)) {}
+QueryEngine::QueryEngine(storage::Store& store, std::function<DaemonStatus()> daemon_status,
+                         ChangeReportParams navigation)
+    : store_(store), daemon_status_(std::move(daemon_status)), navigation_(navigation) {}
 
 QueryResult QueryEngine::run(const std::string& kind, const std::string& params_json) {
   json p = params_json.empty() ? json::object() : json::parse(params_json, nullptr, false);
@@ -660,7 +761,7 @@ QueryResult QueryEngine::run(const std::string& kind, const std::string& params_
 QueryResult QueryEngine::run(const std::string& kind, const json& params) {
   QueryResult r;
   try {
-    r = Runner(store_, daemon_status_).run(kind, params);
+    r = Runner(store_, daemon_status_, navigation_, room_names_).run(kind, params);
   } catch (const QueryError& e) {
     r = {};
     r.status = e.status;

@@ -11,6 +11,7 @@
 //
 // Threading: an engine uses its Store from the calling thread only; one engine per thread.
 
+#include "core/params.hpp"
 #include "storage/store.hpp"
 
 #include <nlohmann/json.hpp>
@@ -18,6 +19,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 namespace metaroom::query {
@@ -40,6 +42,7 @@ struct DaemonStatus {
   std::int64_t queue_depth = -1;       ///< sweeps waiting to be processed (-1: unknown)
   std::int64_t last_processed_ns = 0;  ///< 0: none yet
   double uptime_s = -1.0;              ///< [s], -1: unknown
+  std::int64_t processing = -1;        ///< sweeps being processed right now (-1: unknown)
 };
 
 /// Every kind the engine answers, in documentation order.
@@ -47,8 +50,11 @@ const std::vector<std::string>& query_kinds();
 
 class QueryEngine {
  public:
-  /// `store` must outlive the engine. `daemon_status` may be empty (--db mode).
-  explicit QueryEngine(storage::Store& store, std::function<DaemonStatus()> daemon_status = {});
+  /// `store` must outlive the engine. `daemon_status` may be empty (--db mode). `navigation`
+  /// plans the change report's navigation goals (the daemon passes its [change_report] config;
+  /// --db uses the defaults).
+  explicit QueryEngine(storage::Store& store, std::function<DaemonStatus()> daemon_status = {},
+                       ChangeReportParams navigation = {});
 
   /// Runs one query. Never throws: bad parameters, unknown ids and store errors come back as
   /// a status with an error text.
@@ -58,6 +64,8 @@ class QueryEngine {
  private:
   storage::Store& store_;
   std::function<DaemonStatus()> daemon_status_;
+  ChangeReportParams navigation_;
+  std::unordered_map<storage::Id, std::string> room_names_;  ///< waypoint by room id (cache)
 };
 
 /// Names used in JSON for the storage enums ("static", "semi_dynamic", "dynamic", "unknown").

@@ -3,6 +3,7 @@
 #include "proto/topics.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -10,16 +11,31 @@
 namespace metaroom::daemon {
 
 namespace {
+
 constexpr int kTakeBatch = 16;
+constexpr std::size_t kMaxTimes = 65536;
+
+void map_store(storage::Store& store, std::int64_t bytes) {
+  if (bytes > 0) store.database().exec("PRAGMA mmap_size=" + std::to_string(bytes));
 }
+
+}  // namespace
 
 QueryService::QueryService(const dds::Domain& domain, storage::Store store,
                            std::function<query::DaemonStatus()> daemon_status,
                            QueryServiceOptions options)
     : domain_(domain),
+      options_(options),
       store_(std::move(store)),
-      engine_(store_, std::move(daemon_status)),
-      options_(options) {
+      engine_(store_, daemon_status, options.navigation) {
+  map_store(store_, options_.mmap_bytes);
+  if (options_.slow_lane) {
+    slow_store_.emplace(
+        storage::Store::open_read_only(store_.database().path(), store_.options().busy_timeout_ms));
+    map_store(*slow_store_, options_.mmap_bytes);
+    slow_engine_ =
+        std::make_unique<query::QueryEngine>(*slow_store_, daemon_status, options.navigation);
+  }
   request_topic_ = dds::create_topic(domain_, &metaroom_msgs_msg_dds__QueryRequest__desc,
                                      METAROOM_TOPIC_QUERY_REQUESTS);
   reply_topic_ = dds::create_topic(domain_, &metaroom_msgs_msg_dds__QueryReply__desc,
@@ -41,6 +57,7 @@ void QueryService::start() {
   if (thread_.joinable()) return;
   stop_ = false;
   thread_ = std::thread([this] { run(); });
+  if (slow_engine_) slow_thread_ = std::thread([this] { run_slow(); });
 }
 
 void QueryService::stop() {
@@ -49,6 +66,22 @@ void QueryService::stop() {
   dds_set_guardcondition(guard_.get(), true);
   thread_.join();
   dds_set_guardcondition(guard_.get(), false);
+  if (slow_thread_.joinable()) {
+    {
+      std::lock_guard<std::mutex> lock(slow_mutex_);
+      slow_queue_.clear();
+    }
+    slow_cv_.notify_all();
+    slow_thread_.join();
+  }
+}
+
+bool QueryService::is_slow(const std::string& kind, const std::string& params_json) {
+  if (kind == "metaroom" || kind == "changes" || kind == "status") return true;
+  if (kind != "observation" && kind != "object") return false;
+  // Rows alone are quick; their clouds are not.
+  const nlohmann::json p = nlohmann::json::parse(params_json, nullptr, false);
+  return p.is_object() && p.contains("cloud") && p.at("cloud") == true;
 }
 
 void QueryService::run() {
@@ -61,26 +94,62 @@ void QueryService::run() {
       dds_sample_info_t infos[kTakeBatch];
       const dds_return_t n = dds_take(reader_.get(), samples, infos, kTakeBatch, kTakeBatch);
       if (n <= 0) break;
+      std::vector<Request> requests;
       for (int i = 0; i < n; ++i) {
         if (!infos[i].valid_data) continue;
         const auto* rq = static_cast<const metaroom_msgs_msg_dds__QueryRequest_*>(samples[i]);
-        answer(rq->client_id ? rq->client_id : "", rq->request_id, rq->kind ? rq->kind : "",
-               rq->params_json ? rq->params_json : "");
+        requests.push_back({rq->client_id ? rq->client_id : "", rq->request_id,
+                            rq->kind ? rq->kind : "", rq->params_json ? rq->params_json : ""});
       }
-      dds_return_loan(reader_.get(), samples, n);
+      dds_return_loan(reader_.get(), samples, n);  // before answering: the loan is not held long
+      for (Request& rq : requests) {
+        if (slow_engine_ && !rq.client_id.empty() && is_slow(rq.kind, rq.params_json)) {
+          {
+            std::lock_guard<std::mutex> lock(slow_mutex_);
+            slow_queue_.push_back(std::move(rq));
+          }
+          slow_cv_.notify_one();
+        } else {
+          answer(engine_, rq);
+        }
+        if (stop_) break;
+      }
       if (stop_) break;
     }
   }
 }
 
-void QueryService::answer(const char* client_id, std::uint64_t request_id, const char* kind,
-                          const char* params_json) {
+void QueryService::run_slow() {
+  for (;;) {
+    Request rq;
+    {
+      std::unique_lock<std::mutex> lock(slow_mutex_);
+      slow_cv_.wait(lock, [this] { return stop_.load() || !slow_queue_.empty(); });
+      if (stop_) return;
+      rq = std::move(slow_queue_.front());
+      slow_queue_.pop_front();
+    }
+    answer(*slow_engine_, rq);
+  }
+}
+
+std::vector<AnswerTime> QueryService::answer_times() const {
+  std::lock_guard<std::mutex> lock(times_mutex_);
+  if (times_.size() < kMaxTimes) return times_;
+  std::vector<AnswerTime> out(times_.begin() + static_cast<std::ptrdiff_t>(times_next_),
+                              times_.end());
+  out.insert(out.end(), times_.begin(), times_.begin() + static_cast<std::ptrdiff_t>(times_next_));
+  return out;
+}
+
+void QueryService::answer(query::QueryEngine& engine, const Request& rq) {
+  const auto t0 = std::chrono::steady_clock::now();
   query::QueryResult r;
-  if (client_id[0] == '\0') {
+  if (rq.client_id.empty()) {
     r.status = query::Status::bad_request;
     r.error = "request has an empty client_id";
   } else {
-    r = engine_.run(kind, std::string(params_json));
+    r = engine.run(rq.kind, rq.params_json);
   }
   std::string results = r.results.is_null() ? std::string() : r.results.dump();
   if (results.size() > options_.max_results_bytes) {
@@ -94,8 +163,8 @@ void QueryService::answer(const char* client_id, std::uint64_t request_id, const
   const std::size_t count = r.payload.empty() ? 1 : (r.payload.size() + chunk - 1) / chunk;
   for (std::size_t i = 0; i < count; ++i) {
     metaroom_msgs_msg_dds__QueryReply_ rep{};
-    rep.client_id = const_cast<char*>(client_id);
-    rep.request_id = request_id;
+    rep.client_id = const_cast<char*>(rq.client_id.c_str());
+    rep.request_id = rq.request_id;
     rep.status = static_cast<std::uint8_t>(r.status);
     rep.error = const_cast<char*>(r.error.c_str());
     // The JSON rides on the first chunk only; later chunks carry payload bytes.
@@ -110,6 +179,17 @@ void QueryService::answer(const char* client_id, std::uint64_t request_id, const
       rep.payload._release = false;
     }
     dds_write(writer_.get(), &rep);  // reliable keep-all: blocks under back-pressure
+  }
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  {
+    std::lock_guard<std::mutex> lock(times_mutex_);
+    if (times_.size() < kMaxTimes) {
+      times_.push_back({rq.kind, ms});
+    } else {
+      times_[times_next_] = {rq.kind, ms};
+      times_next_ = (times_next_ + 1) % kMaxTimes;
+    }
   }
   ++served_;
 }

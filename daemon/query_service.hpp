@@ -9,31 +9,57 @@
 // `chunk_bytes` (chunk_index 0..chunk_count-1, results_json in chunk 0 only); results_json over
 // `max_results_bytes` is refused with a bad_request error asking for a smaller page.
 //
-// Threading: start() launches one service thread that owns the store and does all reads and
-// writes of DDS samples; stop() (or the destructor) wakes it through a guard condition and joins
-// it within one query's time. The daemon-status callback is called on the service thread, so it
-// must be thread-safe (read atomics). start/stop are called from one controlling thread.
+// Threading: start() launches the service thread, which takes every request from DDS and
+// answers the quick kinds itself (listings, trajectories, single rows: a few ms at most), and,
+// with `slow_lane` (the default), a second thread with its own read-only store and engine for
+// the kinds that can take long (clouds, change reports with their navigation goals, status with
+// its table counts), so that one client's cloud export never holds up another's trajectory.
+// stop() (or the destructor) wakes both through a guard condition / condition variable and joins
+// them within one query's time; requests still queued for the slow lane are dropped (their
+// clients time out). The daemon-status callback is called on either thread, so it must be
+// thread-safe (read atomics). start/stop are called from one controlling thread.
 
 #include "client/query_engine.hpp"
 #include "daemon/dds_entity.hpp"
 #include "storage/store.hpp"
 
 #include <atomic>
+#include <condition_variable>
 #include <cstdint>
+#include <deque>
 #include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
 #include <thread>
+#include <vector>
 
 namespace metaroom::daemon {
 
 struct QueryServiceOptions {
   std::size_t chunk_bytes = 1 << 20;         ///< payload bytes per reply sample [bytes]
   std::size_t max_results_bytes = 16 << 20;  ///< results_json larger than this is refused [bytes]
+  ChangeReportParams navigation;             ///< plans the `changes` kind's navigation goals
+  /// SQLite memory-maps this much of the store (PRAGMA mmap_size) [bytes]: the writer's every
+  /// commit empties a reader's page cache (WAL), and mapped pages are then read without a
+  /// system call and a copy each. 0 leaves SQLite's default (no mapping).
+  std::int64_t mmap_bytes = std::int64_t{1} << 30;
+  /// Answer clouds, change reports and status on a second thread with its own connection.
+  bool slow_lane = true;
+};
+
+/// How long the service took for one request: engine and reply writes, in the service thread.
+struct AnswerTime {
+  std::string kind;
+  double ms = 0.0;  ///< [ms]
 };
 
 class QueryService {
  public:
   /// `domain` must outlive the service. `store` should be a read-only connection
-  /// (Store::open_read_only); the service thread becomes its only user.
+  /// (Store::open_read_only); the service thread becomes its only user. The slow lane opens its
+  /// own read-only connection to the same file.
   QueryService(const dds::Domain& domain, storage::Store store,
                std::function<query::DaemonStatus()> daemon_status = {},
                QueryServiceOptions options = {});
@@ -45,21 +71,39 @@ class QueryService {
   void stop();
   /// Requests answered so far (for status and tests).
   std::uint64_t served() const { return served_.load(); }
+  /// The service-side time of the last (up to 65,536) answers, oldest first (benchmarks: what
+  /// the round trip spends outside the service is transport and scheduling).
+  std::vector<AnswerTime> answer_times() const;
+  /// True for the kinds the slow lane answers (when enabled).
+  static bool is_slow(const std::string& kind, const std::string& params_json);
 
  private:
+  struct Request {
+    std::string client_id;
+    std::uint64_t request_id = 0;
+    std::string kind, params_json;
+  };
   void run();
-  void answer(const char* client_id, std::uint64_t request_id, const char* kind,
-              const char* params_json);
+  void run_slow();
+  void answer(query::QueryEngine& engine, const Request& rq);
 
   const dds::Domain& domain_;
+  QueryServiceOptions options_;
   storage::Store store_;
   query::QueryEngine engine_;
-  QueryServiceOptions options_;
+  std::optional<storage::Store> slow_store_;
+  std::unique_ptr<query::QueryEngine> slow_engine_;
   dds_entity_t request_topic_ = 0, reply_topic_ = 0;
   dds::Entity reader_, writer_, guard_, waitset_;
-  std::thread thread_;
+  std::thread thread_, slow_thread_;
   std::atomic<bool> stop_{false};
   std::atomic<std::uint64_t> served_{0};
+  std::mutex slow_mutex_;
+  std::condition_variable slow_cv_;
+  std::deque<Request> slow_queue_;
+  mutable std::mutex times_mutex_;
+  std::vector<AnswerTime> times_;  // ring of the last answers
+  std::size_t times_next_ = 0;
 };
 
 }  // namespace metaroom::daemon

@@ -7,6 +7,7 @@
 #include "daemon/ingest_assembler.hpp"
 #include "daemon/logging.hpp"
 #include "daemon/pipeline.hpp"
+#include "daemon/query_service.hpp"
 #include "daemon/room_queue.hpp"
 #include "storage/store.hpp"
 #include "topics.h"
@@ -56,6 +57,7 @@ struct Shared {
   RoomQueue& queue;
   InflightJournal& inflight;
   std::atomic<bool>& stop;
+  std::atomic<std::int64_t>& last_processed_ns;  ///< wall clock of the last `processed` [ns]
   /// The site's tracks, shared by the workers (track_cache.hpp: its lock rule).
   std::shared_ptr<TrackCache> tracks = std::make_shared<TrackCache>();
 };
@@ -264,6 +266,7 @@ void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy
               out.seconds_total, waited);
           send_ack(s, {item->robot, item->sweep_uid, METAROOM_ACK_PROCESSED, "", out.observation_id,
                        out.metaroom_version, 0});
+          s.last_processed_ns.store(dds::now_ns());
         } else {
           spdlog::warn("worker {}: sweep {}/{} room {} not processed: {}", index, item->robot,
                        item->sweep_uid, item->room, out.failure);
@@ -323,7 +326,8 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
   RoomQueue queue(static_cast<std::size_t>(config.processing.queue_capacity));
   std::atomic<bool> stop{false};
   InflightJournal inflight(config.store.path + ".inflight");
-  Shared shared{config, domain, ack_writer.get(), events, queue, inflight, stop};
+  std::atomic<std::int64_t> last_processed_ns{0};
+  Shared shared{config, domain, ack_writer.get(), events, queue, inflight, stop, last_processed_ns};
   spdlog::info(
       "DDS: domain {}, {}", config.dds.domain_id,
       config.dds.config_file.empty() ? "embedded loopback config" : config.dds.config_file);
@@ -333,6 +337,22 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
     const std::size_t n = events.publish_pending(store);
     if (n > 0) spdlog::info("published {} event(s) left in the outbox", n);
   }
+
+  // Query API (issue 8, docs/dds.md): its own thread and read-only connection (WAL: readers never
+  // block the writers), on this participant. Status comes from atomics and the queue's mutex.
+  const auto started = Clock::now();
+  QueryServiceOptions query_options;
+  query_options.navigation = config.core.change_report;
+  QueryService queries(
+      domain, storage::Store::open_read_only(config.store.path),
+      [&] {
+        return query::DaemonStatus{static_cast<std::int64_t>(queue.size()),
+                                   last_processed_ns.load(),
+                                   std::chrono::duration<double>(Clock::now() - started).count(),
+                                   static_cast<std::int64_t>(queue.busy_rooms())};
+      },
+      query_options);
+  queries.start();
 
   Heartbeat ingest_hb;
   Ingest ingest(shared, ingest_hb);
@@ -434,6 +454,7 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
     std::_Exit(exit_code);
   }).detach();
   const auto t_stop = Clock::now();
+  queries.stop();  // joins within one query's time (the exit guard above covers a stuck write)
   stop.store(true);
   queue.close();
   queue.clear();

@@ -62,9 +62,11 @@ target_compile_definitions(daemon_integration_test PRIVATE METAROOMD_PATH="$<TAR
 add_dependencies(daemon_integration_test metaroomd)
 # Query API and metaroomctl (issue 8).
 metaroom_test(query_service_test SOURCES query_service_test.cpp LIBS metaroom_query_service metaroom_ctl_lib)
-metaroom_test(metaroomctl_test SOURCES metaroomctl_test.cpp LIBS metaroom_query_service metaroom_ctl_lib)
-target_compile_definitions(metaroomctl_test PRIVATE METAROOMCTL_PATH="$<TARGET_FILE:metaroomctl>")
-add_dependencies(metaroomctl_test metaroomctl)
+metaroom_test(metaroomctl_test SOURCES metaroomctl_test.cpp
+  LIBS metaroom_query_service metaroom_ctl_lib metaroom_sweep_dir)
+target_compile_definitions(metaroomctl_test PRIVATE METAROOMCTL_PATH="$<TARGET_FILE:metaroomctl>"
+                           METAROOMD_PATH="$<TARGET_FILE:metaroomd>")
+add_dependencies(metaroomctl_test metaroomctl metaroomd)
 metaroom_test(detection_points_test SOURCES detection_points_test.cpp LIBS metaroom_core)
 metaroom_test(semi_dynamic_test SOURCES semi_dynamic_test.cpp LIBS metaroom_core metaroom_daemon_lib)
 metaroom_test(sequential_registration_test SOURCES sequential_registration_test.cpp LIBS metaroom_core)

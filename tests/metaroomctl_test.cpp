@@ -1,10 +1,12 @@
 // metaroomctl driven as a user would: every subcommand against --db on a real SQLite store built
 // with the Store API (tests/query_fixture.hpp), the same subcommands over DDS against the query
-// service on a private domain, the errors with their exit codes, golden --json outputs, and the
-// pictures decoded back with stb_image.
+// service on a private domain and against a real metaroomd process (DDS domain 65), the errors
+// with their exit codes, golden --json outputs, and the pictures decoded back with stb_image.
 
 #include "daemon/query_service.hpp"
+#include "daemon_test_support.hpp"
 #include "query_fixture.hpp"
+#include "sim/sweep_dir.hpp"
 #include "storage/store.hpp"
 
 #define STB_IMAGE_IMPLEMENTATION
@@ -164,6 +166,37 @@ TEST_F(Ctl, ListingsOverDbMatchTheStore) {
   EXPECT_TRUE(status["daemon"].is_null());
 }
 
+/// Checks a change report's navigation goal against the fixture's geometry: a 4 x 3 m kitchen
+/// with walls along y = 0 and x = 0 (the x = 0 wall only up to y = 1.5 from version 3), a table
+/// top at 0.75 m over [2, 3] x [2, 2.5], the robot at (2, 1.5); defaults: 0.5 m standoff, 0.3 m
+/// robot radius, 5 cm cells.
+void expect_goal_in_the_open(const json& object) {
+  ASSERT_TRUE(object.contains("goal")) << object.dump();
+  const json& g = object["goal"];
+  ASSERT_TRUE(g["found"].get<bool>()) << g.dump();
+  const double gx = g["position"][0].get<double>(), gy = g["position"][1].get<double>();
+  const double cx = object["box"]["center"][0].get<double>(),
+               cy = object["box"]["center"][1].get<double>();
+  // Facing the object's centre.
+  EXPECT_NEAR(g["yaw"].get<double>(), std::atan2(cy - gy, cx - gx), 1e-9);
+  // At the standoff (or one of the wider rings) from the box edge: the centre distance exceeds
+  // it by at most the box's half diagonal and at least its half width.
+  const double half = object["box"]["extents"][0].get<double>() / 2;
+  const double standoff = g["standoff"].get<double>();
+  EXPECT_TRUE(standoff == 0.5 || standoff == 0.75 || standoff == 1.0) << standoff;
+  const double d = std::hypot(gx - cx, gy - cy);
+  EXPECT_GE(d, standoff + half - 1e-9);
+  EXPECT_LE(d, standoff + half * std::sqrt(2.0) + 1e-9);
+  // Inside the room, a robot radius (less one cell) off the walls, not under the table.
+  EXPECT_GT(gx, 0.3 - 0.05);
+  EXPECT_GT(gy, 0.3 - 0.05);
+  EXPECT_LT(gx, 4.0);
+  EXPECT_LT(gy, 3.0);
+  EXPECT_FALSE(gx > 2.0 - 0.3 && gx < 3.0 + 0.3 && gy > 2.0 - 0.3 && gy < 2.5 + 0.3) << g.dump();
+  // A path from the robot at least as long as the straight line.
+  EXPECT_GE(g["path_length"].get<double>(), std::hypot(gx - 2.0, gy - 1.5) - 0.1);
+}
+
 TEST_F(Ctl, ChangesReportMovedNewAndGoneObjects) {
   // Observation 1 -> 2: the chair moved 0.54 m, the person is gone.
   const json a = db_json("changes kitchen --from 1 --to 2");
@@ -180,6 +213,26 @@ TEST_F(Ctl, ChangesReportMovedNewAndGoneObjects) {
   ASSERT_EQ(b["unchanged"].size(), 1u);
   ASSERT_EQ(b["new"].size(), 1u);
   EXPECT_EQ(b["new"][0]["kind"], "box");
+
+  // Navigation goals for the moved chair and the new box, planned from the robot's position at
+  // the later observation over the meta-room in force then; none for unchanged or gone objects.
+  EXPECT_EQ(a["navigation"]["robot"], json::array({2.0, 1.5}));
+  EXPECT_EQ(a["navigation"]["metaroom_version"], 2);
+  EXPECT_EQ(b["navigation"]["metaroom_version"], 3);
+  EXPECT_NEAR(a["navigation"]["floor_z"].get<double>(), 0.0, 1e-6);
+  expect_goal_in_the_open(a["moved"][0]);
+  expect_goal_in_the_open(b["new"][0]);
+  EXPECT_FALSE(a["gone"][0].contains("goal"));
+  EXPECT_FALSE(b["unchanged"][0].contains("goal"));
+  // The table shows them too.
+  const CtlRun table = db_ctl("changes kitchen --from 1 --to 2");
+  ASSERT_EQ(table.code, 0) << table.err;
+  EXPECT_NE(table.out.find("GOAL"), std::string::npos) << table.out;
+  char where[64];
+  std::snprintf(where, sizeof where, "%.3f, %.3f",
+                a["moved"][0]["goal"]["position"][0].get<double>(),
+                a["moved"][0]["goal"]["position"][1].get<double>());
+  EXPECT_NE(table.out.find(where), std::string::npos) << where << "\n" << table.out;
 }
 
 TEST_F(Ctl, JsonOutputMatchesGoldenFiles) {
@@ -334,6 +387,13 @@ TEST_F(Ctl, RenderShowsObjectsInTheirClassColours) {
   ASSERT_NE(px, nullptr) << stbi_failure_reason();
   EXPECT_EQ(w, info["width"].get<int>());
   EXPECT_EQ(h, info["height"].get<int>());
+  // The size from the fixture's geometry alone: the 4 x 3 m room with 0.2 m margins at 5 mm a
+  // pixel (the finest the renderer uses; 4 m over 900 px would be finer) is 880 x 680 map
+  // pixels, after a 20 px left margin and a 40 px title band, before a 20 px gap, the 200 px
+  // legend and a 50 px foot (the float grid may add one pixel).
+  EXPECT_DOUBLE_EQ(info["resolution"].get<double>(), 0.005);
+  EXPECT_NEAR(w, 20 + 880 + 20 + 200, 1);
+  EXPECT_NEAR(h, 40 + 680 + 50, 1);
   auto pixel = [&](double x, double y) {
     const double u = info["map_left"].get<double>() +
                      (x - info["x_min"].get<double>()) / info["resolution"].get<double>();
@@ -431,6 +491,149 @@ TEST_F(Ctl, DdsAnswersEqualDbAnswers) {
   EXPECT_EQ(bad_class.code, 65);
   service.stop();
   EXPECT_GE(service.served(), 10u);
+}
+
+// A real metaroomd (its own process, a copy of the fixture store, DDS domain 65 over the embedded
+// loopback config) answers metaroomctl: every subcommand prints what --db prints on the daemon's
+// live store (JSON and tables), errors have the same exit codes and texts, status carries the
+// live daemon's queue depth, uptime and last processed sweep, and a published sweep is
+// processed and then visible both ways.
+TEST_F(Ctl, ARealDaemonAnswersEverySubcommandAsDbDoes) {
+  constexpr int kDomain = 65;
+  metaroom::testing::Daemon daemon(METAROOMD_PATH, *dir_ / "daemon", kDomain);
+  fs::copy_file(db(), daemon.db(), fs::copy_options::overwrite_existing);
+  const auto t_start = std::chrono::steady_clock::now();
+  daemon.start();
+  ASSERT_TRUE(daemon.wait_notify("READY=1", std::chrono::seconds(30))) << daemon.log_text();
+  const std::string dds = "--domain " + std::to_string(kDomain) + " --timeout 10 ";
+  const std::string live = "--db " + daemon.db().string() + " ";
+
+  for (const char* args :
+       {"rooms", "history kitchen", "history kitchen --limit 1 --after-version 1",
+        "observations kitchen", "observations kitchen --since 2026-12-01T09:30:00Z",
+        "objects kitchen", "objects kitchen --class dynamic", "objects kitchen --track 1",
+        "objects kitchen --observation 3", "objects kitchen --limit 2 --after-id 1",
+        "tracks kitchen", "tracks office", "trajectory 1", "changes kitchen",
+        "changes kitchen --from 1 --to 2", "anomalies", "anomalies --room kitchen"}) {
+    const CtlRun j = ctl(dds + "--json " + args);
+    ASSERT_EQ(j.code, 0) << args << ": " << j.err << "\n" << daemon.log_text();
+    EXPECT_EQ(json::parse(j.out), json::parse(ctl(live + "--json " + args).out)) << args;
+    const CtlRun table = ctl(dds + args);
+    EXPECT_EQ(table.code, 0) << args;
+    EXPECT_EQ(table.out, ctl(live + args).out) << args;
+  }
+
+  // status: the store's counts as --db sees them, plus the live daemon's own state.
+  const CtlRun st = ctl(dds + "--json status");
+  ASSERT_EQ(st.code, 0) << st.err;
+  const json status = json::parse(st.out), db_status = json::parse(ctl(live + "--json status").out);
+  for (const char* k :
+       {"rooms", "observations", "objects", "tracks", "anomalies", "schema_version"})
+    EXPECT_EQ(status[k], db_status[k]) << k;
+  EXPECT_GT(status["store_bytes"].get<std::int64_t>(), 0);
+  EXPECT_TRUE(db_status["daemon"].is_null());
+  ASSERT_TRUE(status["daemon"].is_object()) << st.out;
+  EXPECT_EQ(status["daemon"]["queue_depth"], 0);
+  EXPECT_EQ(status["daemon"]["processing"], 0);
+  EXPECT_TRUE(status["daemon"]["last_processed"].is_null());  // nothing processed since start
+  const double uptime = status["daemon"]["uptime_s"].get<double>();
+  EXPECT_GT(uptime, 0.0);
+  EXPECT_LT(uptime,
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count());
+  const CtlRun st_table = ctl(dds + "status");
+  EXPECT_NE(st_table.out.find("queue_depth: 0"), std::string::npos) << st_table.out;
+
+  // Clouds and pictures arrive whole: the same files as from --db.
+  for (const std::string what : {"export metaroom kitchen", "export metaroom kitchen --version 1",
+                                 "export metaroom kitchen --at 2026-12-01T10:30:00Z",
+                                 "export observation 2", "export object 1"}) {
+    for (const char* ext : {".pcd", ".ply"}) {
+      ASSERT_EQ(ctl(dds + what + " " + file(std::string("d") + ext)).code, 0) << what;
+      ASSERT_EQ(ctl(live + what + " " + file(std::string("l") + ext)).code, 0) << what;
+      EXPECT_EQ(slurp(file(std::string("d") + ext)), slurp(file(std::string("l") + ext))) << what;
+    }
+  }
+  for (const std::string what :
+       {"render kitchen", "render kitchen --version 1", "render kitchen --observation 2"}) {
+    ASSERT_EQ(ctl(dds + what + " " + file("d.png")).code, 0) << what;
+    ASSERT_EQ(ctl(live + what + " " + file("l.png")).code, 0) << what;
+    EXPECT_EQ(slurp(file("d.png")), slurp(file("l.png"))) << what;
+  }
+  for (const char* ext : {".png", ".svg"}) {
+    ASSERT_EQ(ctl(dds + "plot convergence kitchen " + file(std::string("d") + ext)).code, 0);
+    ASSERT_EQ(ctl(live + "plot convergence kitchen " + file(std::string("l") + ext)).code, 0);
+    EXPECT_EQ(slurp(file(std::string("d") + ext)), slurp(file(std::string("l") + ext)));
+  }
+
+  // Errors: the same code and text from the daemon as from the database.
+  struct Case {
+    std::string args;
+    int code;
+    std::string says;
+  };
+  const std::vector<Case> errors = {
+      {"history attic", 66, "unknown room \"attic\""},
+      {"observations attic", 66, "unknown room \"attic\""},
+      {"objects kitchen --track 999", 66, "unknown track 999"},
+      {"objects kitchen --observation 77", 66, "unknown observation 77"},
+      {"trajectory 999", 66, "unknown track 999"},
+      {"export object 999 " + file("x.pcd"), 66, "unknown object 999"},
+      {"export observation 77 " + file("x.ply"), 66, "unknown observation 77"},
+      {"export metaroom kitchen --version 9 " + file("x.pcd"), 66, "no version 9"},
+      {"objects kitchen --class furniture", 65, "unknown class \"furniture\""},
+      {"objects kitchen --limit 0", 65, "limit"},
+      {"history kitchen --limit 10001", 65, "limit"},
+      {"changes office", 66, "no observations"},
+      {"changes kitchen --from 1 --to 99", 66, "unknown observation 99"},
+      {"anomalies --room attic", 66, "unknown room \"attic\""},
+      {"render office " + file("o.png"), 66, "no meta-room version"},
+      {"plot convergence office " + file("o.png"), 66, "no meta-room versions"},
+  };
+  for (const auto& c : errors) {
+    const CtlRun over = ctl(dds + c.args), direct = ctl(live + c.args);
+    EXPECT_EQ(over.code, c.code) << c.args << "\n" << over.err;
+    EXPECT_NE(over.err.find(c.says), std::string::npos) << c.args << "\nstderr: " << over.err;
+    EXPECT_EQ(over.code, direct.code) << c.args;
+    EXPECT_EQ(over.err, direct.err) << c.args;
+  }
+  const CtlRun label = ctl(dds + "label 1 pickup");
+  EXPECT_EQ(label.code, 64);
+  EXPECT_NE(label.err.find("--db"), std::string::npos) << label.err;
+  // Usage errors are caught before any request.
+  EXPECT_EQ(ctl(dds + "render kitchen " + file("o.jpg")).code, 64);
+  EXPECT_EQ(ctl(dds + "observations kitchen --since lastweek").code, 64);
+
+  // publish: a recorded sweep of a new room goes to the daemon, is stored and processed, and is
+  // then visible over DDS and in the database; status names the time it was processed.
+  const auto sweep = metaroom::testing::render_sweep("ctl-robot", "lab", "lab-0", 6, 64, 48,
+                                                     {{{1.0, 0.5, 0.0}, {1.5, 1.0, 0.8}}},
+                                                     qtest::kQueryT0 + 10 * qtest::kHour);
+  metaroom::write_sweep_dir(*dir_ / "sweep-lab-0", sweep);
+  const auto before_publish = std::chrono::system_clock::now();
+  const CtlRun pub =
+      ctl(dds + "--json publish " + (*dir_ / "sweep-lab-0").string() + " --wait-processed");
+  ASSERT_EQ(pub.code, 0) << pub.out << pub.err << "\n" << daemon.log_text();
+  const json published = json::parse(pub.out);
+  EXPECT_EQ(published["stored"], 1);
+  EXPECT_EQ(published["processed"], 1);
+  const json after = json::parse(ctl(dds + "--json status").out);
+  EXPECT_EQ(after["observations"], status["observations"].get<int>() + 1);
+  ASSERT_FALSE(after["daemon"]["last_processed_ns"].get<std::int64_t>() == 0) << after.dump();
+  EXPECT_GE(after["daemon"]["last_processed_ns"].get<std::int64_t>(),
+            std::chrono::duration_cast<std::chrono::nanoseconds>(before_publish.time_since_epoch())
+                .count());
+  EXPECT_TRUE(after["daemon"]["last_processed"].is_string());
+  EXPECT_EQ(json::parse(ctl(dds + "--json observations lab").out),
+            json::parse(ctl(live + "--json observations lab").out));
+  EXPECT_EQ(json::parse(ctl(dds + "--json rooms").out)["rooms"].size(), 3u);
+  // A sweep directory that does not exist is a usage error.
+  EXPECT_EQ(ctl(dds + "publish " + file("no-such-sweep")).code, 64);
+
+  daemon.signal(SIGTERM);
+  EXPECT_EQ(daemon.wait_exit(std::chrono::seconds(10)), 0) << daemon.log_text();
+  // With the daemon gone, DDS is unavailable and --db still answers.
+  EXPECT_EQ(ctl("--domain " + std::to_string(kDomain) + " --timeout 0.5 rooms").code, 69);
+  EXPECT_EQ(ctl(live + "rooms").code, 0);
 }
 
 }  // namespace

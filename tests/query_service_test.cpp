@@ -13,7 +13,9 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <filesystem>
+#include <future>
 #include <thread>
 
 namespace fs = std::filesystem;
@@ -223,6 +225,64 @@ TEST_F(QueryServiceTest, DaemonStatusIsReported) {
   EXPECT_EQ(r.results["daemon"]["last_processed"], "2026-12-01T08:00:00.000Z");
   service.stop();
   service.stop();  // idempotent
+}
+
+TEST_F(QueryServiceTest, AQuickQueryIsNotHeldUpBehindASlowOne) {
+  // Client a's status request is held in the slow lane (its daemon-status callback waits for
+  // the test); client b's trajectory and objects pages are answered meanwhile.
+  std::promise<void> release;
+  std::shared_future<void> released = release.get_future().share();
+  std::atomic<bool> in_callback{false};
+  daemon::QueryService service(domain, storage::Store::open_read_only(*path_), [&] {
+    in_callback = true;
+    released.wait();
+    return query::DaemonStatus{1, 0, 1.0};
+  });
+  service.start();
+  client::QueryClient a(domain, "slow-a"), b(domain, "quick-b");
+  ASSERT_TRUE(a.wait_for_service(kTimeout));
+  std::thread ta([&] {
+    const auto r = a.query("status", json::object(), kTimeout);
+    EXPECT_EQ(r.status, query::Status::ok) << r.error;
+    EXPECT_EQ(r.results["daemon"]["queue_depth"], 1);
+  });
+  const auto deadline = std::chrono::steady_clock::now() + kTimeout;
+  while (!in_callback && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(milliseconds(1));
+  EXPECT_TRUE(in_callback.load());
+  for (int i = 0; i < 5; ++i) {
+    const auto r = b.query("trajectory", {{"track", 1}}, kTimeout);
+    EXPECT_EQ(r.status, query::Status::ok) << r.error;
+    EXPECT_EQ(b.query("objects", {{"room", "kitchen"}}, kTimeout).results["count"], 5);
+  }
+  release.set_value();
+  ta.join();
+  // What goes to the slow lane.
+  EXPECT_TRUE(daemon::QueryService::is_slow("metaroom", R"({"room":"kitchen"})"));
+  EXPECT_TRUE(daemon::QueryService::is_slow("changes", "{}"));
+  EXPECT_TRUE(daemon::QueryService::is_slow("object", R"({"id":1,"cloud":true})"));
+  EXPECT_FALSE(daemon::QueryService::is_slow("object", R"({"id":1})"));
+  EXPECT_FALSE(daemon::QueryService::is_slow("trajectory", R"({"track":1})"));
+  EXPECT_FALSE(daemon::QueryService::is_slow("objects", R"({"room":"kitchen"})"));
+}
+
+TEST_F(QueryServiceTest, WithoutTheSlowLaneEveryKindStillAnswers) {
+  daemon::QueryServiceOptions options;
+  options.slow_lane = false;
+  options.mmap_bytes = 0;
+  daemon::QueryService service(domain, storage::Store::open_read_only(*path_), {}, options);
+  service.start();
+  client::QueryClient client(domain);
+  auto local_store = storage::Store::open_read_only(*path_);
+  query::QueryEngine local(local_store);
+  for (const auto& [kind, params] :
+       std::vector<std::pair<std::string, json>>{{"metaroom", {{"room", "kitchen"}}},
+                                                 {"changes", {{"room", "kitchen"}}},
+                                                 {"trajectory", {{"track", 1}}}}) {
+    const auto r = client.query(kind, params, kTimeout);
+    ASSERT_EQ(r.status, query::Status::ok) << kind << ": " << r.error;
+    EXPECT_EQ(r.results, local.run(kind, params).results) << kind;
+  }
 }
 
 }  // namespace
