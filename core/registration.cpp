@@ -7,6 +7,7 @@
 #include "core/registration.hpp"
 
 #include "core/pcl_adapters.hpp"
+#include "core/pcl_finite_point_to_plane.hpp"
 #include "core/pcl_normals.hpp"
 #include "core/voxel_grid.hpp"
 
@@ -15,7 +16,6 @@
 #include <pcl/registration/gicp.h>
 #include <pcl/registration/icp.h>
 #include <pcl/registration/ndt.h>
-#include <pcl/registration/transformation_estimation_point_to_plane_lls.h>
 
 #include <chrono>
 #include <cmath>
@@ -102,9 +102,8 @@ MethodOutcome run_icp_plane(const pcl::PointCloud<pcl::PointXYZ>::Ptr& source,
     return out;
   }
   pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal> icp;
-  icp.setTransformationEstimation(
-      std::make_shared<pcl::registration::TransformationEstimationPointToPlaneLLS<
-          pcl::PointNormal, pcl::PointNormal>>());
+  // A degenerate step (geometry leaving a motion free) is no step: pcl_finite_point_to_plane.hpp.
+  icp.setTransformationEstimation(std::make_shared<FinitePointToPlaneLLS<pcl::PointNormal>>());
   icp.setMaxCorrespondenceDistance(p.max_correspondence);
   icp.setMaximumIterations(p.max_iterations);
   // DefaultConvergenceCriteria compares the epsilon with the squared translation of a step.

@@ -11,7 +11,9 @@
 
 #include <gtest/gtest.h>
 
+#include <map>
 #include <set>
+#include <thread>
 
 namespace {
 
@@ -42,6 +44,15 @@ Sweep patrol_sweep(const std::string& robot, const std::string& room, int k) {
                       objects, kT0 + std::int64_t{k} * 3600000000000);
 }
 
+/// Publish and wait for the processed ack (sweeps are processed in seconds here).
+PublishOptions until_processed() {
+  PublishOptions opt;
+  opt.wait_processed = true;
+  opt.ack_timeout = 20;
+  opt.processed_timeout = 120;
+  return opt;
+}
+
 struct Fixture {
   explicit Fixture(const std::string& name, const std::string& extra = "")
       : domain_id(metaroom::testing::private_domain()),
@@ -58,10 +69,7 @@ TEST(DaemonIntegration, APatrolIsAckedProcessedAndVisibleInTheStore) {
   ASSERT_TRUE(fx.daemon.wait_notify("READY=1", std::chrono::seconds(20))) << fx.daemon.log_text();
   SweepPublisher robot(fx.domain, "robot-1");
   ASSERT_TRUE(robot.wait_for_daemon(std::chrono::seconds(10)));
-  PublishOptions opt;
-  opt.wait_processed = true;
-  opt.ack_timeout = 20;
-  opt.processed_timeout = 120;
+  const PublishOptions opt = until_processed();
   std::set<std::int64_t> observation_ids;
   const std::vector<std::string> rooms = {"kitchen", "office"};
   for (int k = 0; k < 2; ++k)
@@ -107,6 +115,90 @@ TEST(DaemonIntegration, APatrolIsAckedProcessedAndVisibleInTheStore) {
   EXPECT_TRUE(store.pending_sweeps().empty());
 }
 
+/// Takes every sample of `reader` that arrived, as T, into `out` (numeric fields only).
+template <typename T>
+void take_all(dds_entity_t reader, std::vector<T>& out) {
+  for (;;) {
+    void* samples[16] = {nullptr};
+    dds_sample_info_t info[16];
+    const dds_return_t n = dds_take(reader, samples, info, 16, 16);
+    if (n <= 0) return;
+    // A shallow copy: its strings point into the loan, so callers read numeric fields only.
+    for (int i = 0; i < n; ++i)
+      if (info[i].valid_data) out.push_back(*static_cast<T*>(samples[i]));
+    dds_return_loan(reader, samples, n);
+  }
+}
+
+TEST(DaemonIntegration, ObservationAndDynamicObjectEventsNameWhatTheStoreHolds) {
+  Fixture fx("events");
+  namespace mdds = metaroom::dds;
+  const dds_entity_t obs_topic = mdds::create_topic(
+      fx.domain, &metaroom_msgs_msg_dds__ObservationProcessed__desc, METAROOM_TOPIC_OBSERVATIONS);
+  const dds_entity_t obj_topic = mdds::create_topic(
+      fx.domain, &metaroom_msgs_msg_dds__DynamicObject__desc, METAROOM_TOPIC_DYNAMIC_OBJECTS);
+  mdds::Entity obs_reader = mdds::create_reader(fx.domain, obs_topic, mdds::TopicKind::events);
+  mdds::Entity obj_reader = mdds::create_reader(fx.domain, obj_topic, mdds::TopicKind::events);
+  fx.daemon.start();
+  ASSERT_TRUE(fx.daemon.wait_notify("READY=1", std::chrono::seconds(20))) << fx.daemon.log_text();
+  SweepPublisher robot(fx.domain, "robot-1");
+  ASSERT_TRUE(robot.wait_for_daemon(std::chrono::seconds(10)));
+  const PublishOptions opt = until_processed();
+  // A tall cabinet stays; a person-sized box is there only in the middle visit.
+  const Box cabinet{{1.6, 1.0, 0.0}, {2.2, 1.6, 1.9}};
+  const Box visitor{{-1.4, -1.0, 0.0}, {-1.0, -0.6, 1.8}};
+  std::map<std::int64_t, int> version_of;  // observation id -> version the ack reported
+  for (int k = 0; k < 3; ++k) {
+    std::vector<Box> objects = {cabinet};
+    if (k == 1) objects.push_back(visitor);
+    const Sweep sweep = render_sweep("robot-1", "hall", "hall-" + std::to_string(k), 12, 96, 72,
+                                     objects, kT0 + std::int64_t{k} * 3600000000000);
+    const auto r = robot.publish(sweep, opt);
+    ASSERT_TRUE(r.processed) << k << " " << r.reason << "\n" << fx.daemon.log_text();
+    version_of[r.observation_id] = static_cast<int>(r.metaroom_version);
+  }
+  std::vector<metaroom_msgs_msg_dds__ObservationProcessed_> observations;
+  std::vector<metaroom_msgs_msg_dds__DynamicObject_> objects;
+  for (int i = 0; i < 50 && observations.size() < 3; ++i) {
+    take_all(obs_reader.get(), observations);
+    take_all(obj_reader.get(), objects);
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  take_all(obj_reader.get(), objects);
+  fx.daemon.signal(SIGTERM);
+  EXPECT_EQ(fx.daemon.wait_exit(std::chrono::seconds(10)), 0) << fx.daemon.log_text();
+
+  ASSERT_EQ(observations.size(), 3u);
+  std::uint32_t announced_objects = 0;
+  for (const auto& e : observations) {
+    ASSERT_TRUE(version_of.count(e.observation_id)) << e.observation_id;
+    EXPECT_EQ(e.metaroom_version, version_of[e.observation_id]);
+    announced_objects += e.object_count;
+  }
+  auto store = metaroom::storage::Store::open_read_only(fx.daemon.db().string());
+  const auto room = store.room("hall");
+  ASSERT_TRUE(room);
+  EXPECT_EQ(store.history(room->id).size(), 3u) << "one meta-room version per observation";
+  metaroom::storage::ObjectQuery q;
+  q.room_id = room->id;
+  const auto rows = store.objects(q);
+  EXPECT_EQ(rows.size(), announced_objects);
+  EXPECT_EQ(objects.size(), rows.size());
+  for (const auto& e : objects) {
+    const auto obj = store.object(e.object_id, false);
+    ASSERT_TRUE(obj) << e.object_id;
+    EXPECT_EQ(obj->observation_id, e.observation_id);
+    EXPECT_EQ(obj->track_id, e.track_id);
+    EXPECT_NEAR(obj->centroid.x(), e.centroid[0], 1e-9);
+  }
+  // The visitor of the middle visit is a dynamic object of that observation, near where it stood.
+  bool visitor_found = false;
+  for (const auto& o : rows)
+    visitor_found = visitor_found ||
+                    (std::abs(o.centroid.x() + 1.2) < 0.3 && std::abs(o.centroid.y() + 0.8) < 0.3);
+  EXPECT_TRUE(visitor_found) << rows.size() << " objects";
+}
+
 TEST(DaemonIntegration, SigkillMidPatrolLosesNoAckedSweepAndResendsCompleteTheRest) {
   Fixture fx("sigkill");
   fx.daemon.start();
@@ -141,10 +233,7 @@ TEST(DaemonIntegration, SigkillMidPatrolLosesNoAckedSweepAndResendsCompleteTheRe
     // The robot resends everything it has no ack for (and, to be sure, one it has).
     SweepPublisher robot(fx.domain, "robot-7");
     ASSERT_TRUE(robot.wait_for_daemon(std::chrono::seconds(10)));
-    PublishOptions opt;
-    opt.wait_processed = true;
-    opt.ack_timeout = 20;
-    opt.processed_timeout = 120;
+    const PublishOptions opt = until_processed();
     for (const auto& s : patrol) {
       if (acked.count(s.sweep_id) && s.sweep_id != *acked.begin()) continue;
       const auto r = robot.publish(s, opt);

@@ -108,6 +108,22 @@ TEST_P(RegistrationMethods, RejectsAGuessTooFarToCorrectPlausibly) {
   EXPECT_FALSE(r.failure.empty());
 }
 
+TEST_P(RegistrationMethods, DegenerateGeometryGivesAFiniteResultInsteadOfAborting) {
+  // One exactly flat wall (noise-free, as a simulated frame): sliding along it is unconstrained,
+  // so point-to-plane's 6x6 system is singular (PCL solved it to NaN and then aborted in a
+  // kd-tree assert before the guard).
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<float> u(-2.f, 2.f);
+  PointCloud wall;
+  for (int i = 0; i < 20000; ++i) wall.xyz.emplace_back(2.f, u(rng), 1.f + u(rng) * 0.5f);
+  const PointCloud source = transformed(wall, pose(0.05, 0.1, 0.0, 0.02));
+  RegistrationParams p;
+  p.method = GetParam();
+  const RegistrationResult r = register_clouds(source, wall, Eigen::Isometry3d::Identity(), p);
+  EXPECT_TRUE(r.T_target_source.matrix().allFinite());
+  EXPECT_TRUE(std::isfinite(r.fitness));
+}
+
 INSTANTIATE_TEST_SUITE_P(AllMethods, RegistrationMethods,
                          ::testing::Values("ndt", "gicp", "icp_plane"));
 
