@@ -2,20 +2,42 @@
 // (20 rooms x 100 observations x 50 objects, 1,000 tracks of 100 sightings, synthetic rows
 // written through the Store API), the query service on a private domain, and a client asking
 // for trajectories and object pages while a writer thread keeps committing observations (the
-// daemon ingesting). Prints p50 / p99 / max per query kind.
+// daemon ingesting). Prints p50 / p99 / max per query kind and the load average before and
+// after.
 //
-//   query_bench [--store PATH] [--queries N] [--keep]
+// The client runs in a child process (forked before any DDS entity exists) with its own
+// participant, as metaroomctl does, so requests and replies really cross the loopback
+// interface; --in-process puts it on the service's participant instead (Cyclone then delivers
+// locally, without the network: the first session's figures were measured that way).
+//
+// --realtime P runs the query path (both processes' DDS threads, the service, the client) at
+// SCHED_FIFO priority P, as a robot would run a latency-critical service, while the simulated
+// ingest stays at normal priority: it separates what the service costs from what waiting for a
+// CPU among other processes costs (needs CAP_SYS_NICE).
+//
+// --without-page-indices drops schema 3's object-page indices from the store first (the plans
+// of schema 2, for comparison; the store is then no longer as the daemon writes it).
+//
+//   query_bench [--store PATH] [--queries N] [--keep] [--in-process] [--domain D] [--realtime P]
+//               [--without-page-indices]
 // A plain harness (not Google Benchmark): the figures are latency percentiles.
 
 #include "client/query_client.hpp"
 #include "daemon/query_service.hpp"
 
+#include <pthread.h>
+#include <sched.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <random>
 #include <string>
 #include <thread>
@@ -82,21 +104,146 @@ Percentiles percentiles(std::vector<double> ms) {
   return {at(0.50), at(0.99), ms.back()};
 }
 
+std::string loadavg() {
+  std::ifstream in("/proc/loadavg");
+  std::string a, b, c;
+  in >> a >> b >> c;
+  return a + " " + b + " " + c;
+}
+
+/// Where the service's time goes, without DDS and without the writer: the store read alone, the
+/// engine (store read + JSON building), and the JSON text (dump), per query kind.
+void profile_engine(const std::string& path, std::int64_t tracks,
+                    const std::vector<storage::Id>& room_ids, int n) {
+  auto store = storage::Store::open_read_only(path);
+  store.database().exec("PRAGMA mmap_size=1073741824");
+  query::QueryEngine engine(store);
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<std::int64_t> pick_track(1, tracks);
+  std::uniform_int_distribution<std::size_t> pick_room(0, room_ids.size() - 1);
+  std::vector<double> read_t, engine_t, dump_t, read_o, engine_o, dump_o;
+  auto ms_since = [](Clock::time_point a) {
+    return std::chrono::duration<double, std::milli>(Clock::now() - a).count();
+  };
+  for (int i = 0; i < n; ++i) {
+    const std::int64_t track = pick_track(rng);
+    auto a = Clock::now();
+    const auto points = store.trajectory(track);
+    read_t.push_back(ms_since(a));
+    a = Clock::now();
+    const auto r = engine.run("trajectory", nlohmann::json{{"track", track}});
+    engine_t.push_back(ms_since(a));
+    a = Clock::now();
+    const std::string text = r.results.dump();
+    dump_t.push_back(ms_since(a));
+
+    const std::size_t room = pick_room(rng);
+    storage::ObjectQuery q;
+    q.room_id = room_ids[room];
+    q.object_class = static_cast<storage::ObjectClass>(1 + i % 3);
+    q.limit = 101;
+    a = Clock::now();
+    const auto rows = store.objects(q);
+    read_o.push_back(ms_since(a));
+    const char* classes[] = {"static", "semi_dynamic", "dynamic"};
+    a = Clock::now();
+    const auto ro = engine.run("objects", nlohmann::json{{"room", "room" + std::to_string(room)},
+                                                         {"class", classes[i % 3]},
+                                                         {"limit", 100}});
+    engine_o.push_back(ms_since(a));
+    a = Clock::now();
+    const std::string text_o = ro.results.dump();
+    dump_o.push_back(ms_since(a));
+    if (points.empty() || rows.empty() || text.empty() || text_o.empty())
+      std::fprintf(stderr, "profile: empty answer\n");
+  }
+  auto line = [](const char* what, const std::vector<double>& v) {
+    const auto p = percentiles(v);
+    std::printf("  %-34s p50 %.3f ms  p99 %.3f ms  max %.3f ms\n", what, p.p50, p.p99, p.max);
+  };
+  std::printf("engine alone (no DDS, no writer), %d queries each:\n", n);
+  line("trajectory: store.trajectory()", read_t);
+  line("trajectory: engine.run()", engine_t);
+  line("trajectory: results.dump()", dump_t);
+  line("objects room+class: store.objects()", read_o);
+  line("objects room+class: engine.run()", engine_o);
+  line("objects room+class: results.dump()", dump_o);
+  std::fflush(stdout);
+}
+
+/// The client's side: `queries` rounds of a trajectory, an objects-by-room+class page and an
+/// objects-by-track page; prints the percentiles.
+int run_client(const dds::Domain& domain, int queries, std::int64_t tracks, std::size_t rooms) {
+  client::QueryClient client(domain);
+  if (!client.wait_for_service(std::chrono::seconds(20))) {
+    std::fprintf(stderr, "query service not matched\n");
+    return 1;
+  }
+  std::mt19937 rng(8);
+  std::uniform_int_distribution<std::int64_t> pick_track(1, tracks);
+  std::uniform_int_distribution<std::size_t> pick_room(0, rooms - 1);
+  const char* classes[] = {"static", "semi_dynamic", "dynamic"};
+  std::vector<double> traj_ms, obj_ms, obj_track_ms;
+  std::size_t traj_points = 0, obj_rows = 0;
+  int failures = 0;
+  auto timed = [&](const char* kind, const nlohmann::json& p, std::vector<double>& out) {
+    const auto a = Clock::now();
+    const auto r = client.query(kind, p, std::chrono::seconds(10));
+    out.push_back(std::chrono::duration<double, std::milli>(Clock::now() - a).count());
+    if (r.status != query::Status::ok) {
+      ++failures;
+      std::fprintf(stderr, "%s failed: %s\n", kind, r.error.c_str());
+    }
+    return r;
+  };
+  for (int i = 0; i < 20; ++i)
+    client.query("rooms", nlohmann::json::object(), std::chrono::seconds(10));  // warm-up
+  for (int i = 0; i < queries; ++i) {
+    traj_points +=
+        timed("trajectory", {{"track", pick_track(rng)}}, traj_ms).results["points"].size();
+    const std::string room = "room" + std::to_string(pick_room(rng));
+    obj_rows +=
+        timed("objects", {{"room", room}, {"class", classes[i % 3]}, {"limit", 100}}, obj_ms)
+            .results["objects"]
+            .size();
+    timed("objects", {{"track", pick_track(rng)}, {"limit", 100}}, obj_track_ms);
+  }
+  const auto t = percentiles(traj_ms), o = percentiles(obj_ms), ot = percentiles(obj_track_ms);
+  std::printf("trajectory (avg %.0f points)          n=%zu p50 %.3f ms  p99 %.3f ms  max %.3f ms\n",
+              static_cast<double>(traj_points) / queries, traj_ms.size(), t.p50, t.p99, t.max);
+  std::printf("objects by room+class (avg %.0f rows) n=%zu p50 %.3f ms  p99 %.3f ms  max %.3f ms\n",
+              static_cast<double>(obj_rows) / queries, obj_ms.size(), o.p50, o.p99, o.max);
+  std::printf("objects by track (limit 100)         n=%zu p50 %.3f ms  p99 %.3f ms  max %.3f ms\n",
+              obj_track_ms.size(), ot.p50, ot.p99, ot.max);
+  std::fflush(stdout);
+  return failures == 0 ? 0 : 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   std::string path = (std::filesystem::temp_directory_path() / "query_bench.db").string();
-  int queries = 2000;
-  bool keep = false;
+  int queries = 2000, domain_id = 213, realtime = 0;
+  bool keep = false, in_process = false, drop_indices = false;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--store") && i + 1 < argc)
       path = argv[++i];
     else if (!std::strcmp(argv[i], "--queries") && i + 1 < argc)
       queries = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--domain") && i + 1 < argc)
+      domain_id = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--keep"))
       keep = true;
+    else if (!std::strcmp(argv[i], "--in-process"))
+      in_process = true;
+    else if (!std::strcmp(argv[i], "--without-page-indices"))
+      drop_indices = true;
+    else if (!std::strcmp(argv[i], "--realtime") && i + 1 < argc)
+      realtime = std::atoi(argv[++i]);
     else {
-      std::fprintf(stderr, "usage: query_bench [--store PATH] [--queries N] [--keep]\n");
+      std::fprintf(stderr,
+                   "usage: query_bench [--store PATH] [--queries N] [--keep] [--in-process] "
+                   "[--domain D] [--realtime P] [--without-page-indices]\n");
       return 64;
     }
   }
@@ -123,22 +270,53 @@ int main(int argc, char** argv) {
                 static_cast<long long>(s.objects), static_cast<long long>(s.tracks),
                 s.file_bytes / 1e6, std::chrono::duration<double>(Clock::now() - t0).count());
   }
+  {
+    auto w = storage::Store::open(path);  // migrates a store built by an older build
+    if (drop_indices) {
+      w.database().exec(
+          "DROP INDEX IF EXISTS objects_room; DROP INDEX IF EXISTS objects_room_class; DROP INDEX "
+          "IF EXISTS objects_track_page");
+      std::printf("schema 3 object-page indices dropped (schema 2 plans)\n");
+    }
+  }
   for (const auto& r : storage::Store::open_read_only(path).rooms()) rooms.push_back(r.id);
   const auto stats = storage::Store::open_read_only(path).stats();
 
-  dds::Domain domain(213, "");
+  std::printf("load average before: %s\n", loadavg().c_str());
+  std::fflush(stdout);
+  profile_engine(path, stats.tracks, rooms, std::min(queries, 1000));
+  if (realtime > 0) {
+    // Threads created from here on (DDS, service, the child's) inherit the policy.
+    sched_param sp{};
+    sp.sched_priority = realtime;
+    if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) != 0) {
+      std::fprintf(stderr, "--realtime: SCHED_FIFO %d refused (needs CAP_SYS_NICE)\n", realtime);
+      return 1;
+    }
+    std::printf("query path at SCHED_FIFO priority %d, simulated ingest at SCHED_OTHER\n",
+                realtime);
+    std::fflush(stdout);
+  }
+
+  // The client process, forked before this process has any DDS entity or thread.
+  pid_t child = -1;
+  if (!in_process) {
+    child = fork();
+    if (child == 0) {
+      dds::Domain client_domain(static_cast<dds_domainid_t>(domain_id), "");
+      std::_Exit(run_client(client_domain, queries, stats.tracks, rooms.size()));
+    }
+  }
+  dds::Domain domain(static_cast<dds_domainid_t>(domain_id), "");
   daemon::QueryService service(domain, storage::Store::open_read_only(path));
   service.start();
-  client::QueryClient client(domain);
-  if (!client.wait_for_service(std::chrono::seconds(10))) {
-    std::fprintf(stderr, "query service not matched\n");
-    return 1;
-  }
 
   // The daemon ingesting meanwhile: one observation with 50 objects every 100 ms.
   std::atomic<bool> stop{false};
   std::atomic<int> ingested{0};
   std::thread writer([&] {
+    sched_param normal{};
+    pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal);
     auto w = storage::Store::open(path);
     std::mt19937 wrng(9);
     std::int64_t t = kT0 + 10 * 24 * 60 * kMinute;
@@ -151,30 +329,13 @@ int main(int argc, char** argv) {
     }
   });
 
-  std::uniform_int_distribution<std::int64_t> pick_track(1, stats.tracks);
-  std::uniform_int_distribution<std::size_t> pick_room(0, rooms.size() - 1);
-  const char* classes[] = {"static", "semi_dynamic", "dynamic"};
-  std::vector<double> traj_ms, obj_ms, obj_track_ms;
-  std::size_t traj_points = 0, obj_rows = 0;
-  auto timed = [&](const char* kind, const nlohmann::json& p, std::vector<double>& out) {
-    const auto a = Clock::now();
-    const auto r = client.query(kind, p, std::chrono::seconds(10));
-    out.push_back(std::chrono::duration<double, std::milli>(Clock::now() - a).count());
-    if (r.status != query::Status::ok)
-      std::fprintf(stderr, "%s failed: %s\n", kind, r.error.c_str());
-    return r;
-  };
-  for (int i = 0; i < 20; ++i)
-    client.query("rooms", nlohmann::json::object(), std::chrono::seconds(10));  // warm-up
-  for (int i = 0; i < queries; ++i) {
-    traj_points +=
-        timed("trajectory", {{"track", pick_track(rng)}}, traj_ms).results["points"].size();
-    const std::string room = "room" + std::to_string(pick_room(rng));
-    obj_rows +=
-        timed("objects", {{"room", room}, {"class", classes[i % 3]}, {"limit", 100}}, obj_ms)
-            .results["objects"]
-            .size();
-    timed("objects", {{"track", pick_track(rng)}, {"limit", 100}}, obj_track_ms);
+  int rc = 0;
+  if (in_process) {
+    rc = run_client(domain, queries, stats.tracks, rooms.size());
+  } else {
+    int status = 0;
+    waitpid(child, &status, 0);
+    rc = WIFEXITED(status) ? WEXITSTATUS(status) : 1;
   }
   stop = true;
   writer.join();
@@ -182,20 +343,30 @@ int main(int argc, char** argv) {
 
   std::printf(
       "store: %lld observations, %lld objects, %lld tracks; %d observations ingested during the "
-      "run\n",
+      "run; client %s\n",
       static_cast<long long>(stats.observations), static_cast<long long>(stats.objects),
-      static_cast<long long>(stats.tracks), ingested.load());
-  const auto t = percentiles(traj_ms), o = percentiles(obj_ms), ot = percentiles(obj_track_ms);
-  std::printf("trajectory (avg %.0f points)          n=%zu p50 %.3f ms  p99 %.3f ms  max %.3f ms\n",
-              static_cast<double>(traj_points) / queries, traj_ms.size(), t.p50, t.p99, t.max);
-  std::printf("objects by room+class (avg %.0f rows) n=%zu p50 %.3f ms  p99 %.3f ms  max %.3f ms\n",
-              static_cast<double>(obj_rows) / queries, obj_ms.size(), o.p50, o.p99, o.max);
-  std::printf("objects by track (limit 100)         n=%zu p50 %.3f ms  p99 %.3f ms  max %.3f ms\n",
-              obj_track_ms.size(), ot.p50, ot.p99, ot.max);
+      static_cast<long long>(stats.tracks), ingested.load(),
+      in_process ? "in process (same participant)" : "in a child process (loopback)");
+  // The service's own share of the round trip (engine + reply writes, in its thread).
+  for (const char* kind : {"trajectory", "objects"}) {
+    std::vector<double> ms, engine_ms;
+    for (const auto& a : service.answer_times())
+      if (a.kind == kind) {
+        ms.push_back(a.ms);
+        engine_ms.push_back(a.engine_ms);
+      }
+    if (ms.empty()) continue;
+    const auto p = percentiles(ms), e = percentiles(engine_ms);
+    std::printf("service side: %-10s n=%zu p50 %.3f ms  p99 %.3f ms  max %.3f ms\n", kind,
+                ms.size(), p.p50, p.p99, p.max);
+    std::printf("  of which engine + JSON text       p50 %.3f ms  p99 %.3f ms  max %.3f ms\n",
+                e.p50, e.p99, e.max);
+  }
+  std::printf("load average after: %s\n", loadavg().c_str());
   if (!keep) {
     std::filesystem::remove(path);
     std::filesystem::remove(path + "-wal");
     std::filesystem::remove(path + "-shm");
   }
-  return 0;
+  return rc;
 }

@@ -159,6 +159,7 @@ void QueryService::answer(query::QueryEngine& engine, const Request& rq) {
     r.payload.clear();
     results.clear();
   }
+  const auto t_engine = std::chrono::steady_clock::now();
   const std::size_t chunk = std::max<std::size_t>(1, options_.chunk_bytes);
   const std::size_t count = r.payload.empty() ? 1 : (r.payload.size() + chunk - 1) / chunk;
   for (std::size_t i = 0; i < count; ++i) {
@@ -180,14 +181,15 @@ void QueryService::answer(query::QueryEngine& engine, const Request& rq) {
     }
     dds_write(writer_.get(), &rep);  // reliable keep-all: blocks under back-pressure
   }
-  const double ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  const auto t_end = std::chrono::steady_clock::now();
+  const double ms = std::chrono::duration<double, std::milli>(t_end - t0).count();
+  const double engine_ms = std::chrono::duration<double, std::milli>(t_engine - t0).count();
   {
     std::lock_guard<std::mutex> lock(times_mutex_);
     if (times_.size() < kMaxTimes) {
-      times_.push_back({rq.kind, ms});
+      times_.push_back({rq.kind, ms, engine_ms});
     } else {
-      times_[times_next_] = {rq.kind, ms};
+      times_[times_next_] = {rq.kind, ms, engine_ms};
       times_next_ = (times_next_ + 1) % kMaxTimes;
     }
   }

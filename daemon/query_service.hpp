@@ -52,7 +52,8 @@ struct QueryServiceOptions {
 /// How long the service took for one request: engine and reply writes, in the service thread.
 struct AnswerTime {
   std::string kind;
-  double ms = 0.0;  ///< [ms]
+  double ms = 0.0;         ///< request taken to last reply sample written [ms]
+  double engine_ms = 0.0;  ///< of which the engine's answer and its JSON text [ms]
 };
 
 class QueryService {
