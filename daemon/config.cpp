@@ -181,6 +181,7 @@ void bind(Binder& b, DaemonConfig& c) {
   b.section("processing", [&] {
     b.integer("queue_capacity", c.processing.queue_capacity, 1, 100000);
     b.integer("workers", c.processing.workers, 1, 64);
+    b.integer("worker_nice", c.processing.worker_nice, 0, 19);
   });
 
   auto& core = c.core;

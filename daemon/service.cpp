@@ -15,14 +15,18 @@
 #include <poll.h>
 #include <signal.h>
 #include <spdlog/spdlog.h>
+#include <sys/resource.h>
 #include <sys/signalfd.h>
+#include <sys/syscall.h>
 #include <systemd/sd-daemon.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <memory>
 #include <set>
@@ -240,6 +244,12 @@ class Ingest {
 
 void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy_since, int index) {
   try {
+    // Processing yields the cores to ingest: the `stored` ack is what the robot waits for.
+    // Linux nice values are per thread (setpriority on the thread id).
+    if (setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)),
+                    s.config.processing.worker_nice) != 0)
+      spdlog::warn("worker {}: could not set nice {}: {}", index, s.config.processing.worker_nice,
+                   std::strerror(errno));
     storage::Store store = storage::Store::open(s.config.store.path, store_options(s.config));
     Pipeline pipeline(s.config.core, 0, false, s.tracks);
     auto cancelled = [&] { return s.stop.load(); };
