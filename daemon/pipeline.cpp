@@ -253,6 +253,7 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
   const bool first_of_run = fresh_start_ && !started_rooms_.count(room_id);
 
   UpdateResult u;
+  double seconds_room_state = 0.0;
   std::vector<Anomaly> anomalies;
   ReidResult reid;
   if (!built.ok) {
@@ -263,7 +264,9 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
     // 1. The room's meta-room, bounds and sliding window, from the store (a fresh start of
     //    `rebuild` begins the room anew, as the paper's initialisation).
     LoadedRoom state;
+    const auto t_state = Clock::now();
     if (!first_of_run) state = load_room_state(store, room_id, generation_, params_);
+    seconds_room_state = since(t_state);
     MetaRoom& mr = state.room;
     const PointCloud metaroom_before = mr.cloud;  // anomaly (a) compares against it
     const int merged = previous && !first_of_run ? previous->version : 0;
@@ -413,7 +416,8 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
                             {"occlusion", u.seconds.occlusion},
                             {"sliding_window", u.seconds.sliding_window},
                             {"dynamic_clusters", u.seconds.dynamic_clusters},
-                            {"reidentification", reid.seconds}};
+                            {"reidentification", reid.seconds},
+                            {"room_state", seconds_room_state}};
   out.seconds_update = since(t_update);
   timings["update"] = out.seconds_update;
   if (!sequence.is_null()) {
