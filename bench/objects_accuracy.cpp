@@ -79,7 +79,9 @@ struct LoadedObservation {
   std::vector<ObjectView> views;
   std::vector<std::uint32_t> truth;  // ground-truth id per view
   std::vector<Anomaly> structural;   // anomaly (a): independent of re-identification
-  std::size_t structural_parts = 0;  // missing parts considered [count]
+  std::vector<Anomaly> weak;         // (a) parts judged and not reported
+  std::map<std::uint32_t, Eigen::Vector3d> planted_before;  // planted object -> previous place
+  std::size_t structural_parts = 0;                         // missing parts considered [count]
 };
 
 // Sets a ReidParams / AnomalyParams field by its name ("k=v"); false when unknown.
@@ -150,6 +152,7 @@ std::vector<LoadedObservation> load_office_week(const fs::path& root, double lea
   std::vector<LoadedObservation> out;
   std::map<std::string, PointCloud> last_static;  // room -> previous structure + static points
   std::map<std::string, int> room_obs;
+  std::map<std::string, GroundTruth> last_gt;
   for (const Item& item : items) {
     LoadedObservation o;
     const Sweep sweep = read_sweep_dir(item.dir);
@@ -183,10 +186,16 @@ std::vector<LoadedObservation> load_office_week(const fs::path& root, double lea
       const auto rr = detect_removed_structure(rin, core.anomaly);
       if (rr.ok) {
         o.structural = rr.anomalies;
+        o.weak = rr.weak;
         o.structural_parts = rr.parts;
       }
     }
     last_static[sweep.room] = voxel_downsample(statics, leaf);
+    if (last_gt.count(sweep.room))
+      for (const GtAnomaly& a : o.gt.anomalies)
+        if (const GtObject* g = last_gt[sweep.room].find(a.object_id))
+          o.planted_before[a.object_id] = g->T_map_object.translation();
+    last_gt[sweep.room] = o.gt;
     out.push_back(std::move(o));
   }
   std::printf("office-week: %zu observations loaded in %.1f s\n", out.size(),
@@ -290,10 +299,20 @@ void evaluate_office_week(const std::vector<LoadedObservation>& data, const std:
         hit = true;
         break;
       }
-      if (!hit)
-        std::printf("  missed anomaly: %s obs %d %s of %s %u (%zu missing parts judged)\n",
-                    o.room.c_str(), o.index, p.type.c_str(), p.note.c_str(), p.object_id,
-                    o.structural_parts);
+      if (!hit) {
+        const auto b = o.planted_before.find(p.object_id);
+        const Eigen::Vector3d was =
+            b == o.planted_before.end() ? Eigen::Vector3d::Zero() : b->second;
+        std::printf(
+            "  missed anomaly: %s obs %d %s of %s %u, was at (%.2f, %.2f) (%zu missing parts "
+            "judged)\n",
+            o.room.c_str(), o.index, p.type.c_str(), p.note.c_str(), p.object_id, was.x(), was.y(),
+            o.structural_parts);
+        for (const Anomaly& w : o.weak)
+          std::printf("    weak part at (%.2f, %.2f, %.2f) sides %.2f %.2f %.2f: %s\n",
+                      w.position.x(), w.position.y(), w.position.z(), w.box.sides.x(),
+                      w.box.sides.y(), w.box.sides.z(), w.evidence.c_str());
+      }
     }
     for (std::size_t k = 0; k < found.size(); ++k) {
       if (used[k]) continue;

@@ -166,14 +166,44 @@ RemovedStructureResult detect_removed_structure(const RemovedStructureInput& inp
 
   std::vector<Anomaly> found;
   for (const Part& part : parts) {
-    std::size_t seen = 0;
+    // Each point's direction: seen through (the nearest return lies behind it), still there
+    // (a return about at its range), hidden (a return in front of it) or unobserved. Hidden
+    // and unobserved points are no evidence either way, so the share is taken over the points
+    // the sweep did observe: a desk half hidden by the chair in front of it, whose other half
+    // the sweep saw through, is gone. A minimum count of seen-through points keeps a part that
+    // is nearly all hidden from being judged by its few visible edges.
+    // Seen through needs every return in the neighbouring bins behind the point too, so that a
+    // ray slipping through a gap in an occluder's sampling (or past its edge) is not evidence.
+    std::size_t seen = 0, there = 0;
+    const auto margin = static_cast<float>(params.range_margin);
     for (const auto& p : part.cloud.xyz) {
       float r = 0.0f;
       const float nearest = image.nearest(p, &r);
-      if (nearest >= 0.0f && nearest > r + static_cast<float>(params.range_margin)) ++seen;
+      if (nearest < 0.0f) continue;
+      if (image.nearest_around(p, 1, &r) > r + margin) {
+        ++seen;
+      } else if (nearest >= r - margin && nearest <= r + margin) {
+        ++there;
+      }
     }
     const double share = static_cast<double>(seen) / static_cast<double>(part.cloud.size());
-    if (share < params.removed_min_seen_through) continue;
+    const double observed_share =
+        seen + there > 0 ? static_cast<double>(seen) / static_cast<double>(seen + there) : 0.0;
+    if (observed_share < params.removed_min_seen_through ||
+        static_cast<int>(seen) < params.removed_min_seen_points) {
+      Anomaly w;
+      w.room = input.room;
+      w.position = part.centroid;
+      w.box = part.box;
+      w.points = part.cloud.size();
+      w.seen_through = share;
+      w.score = observed_share;
+      w.evidence =
+          fmt("%.0f points missing, %.0f seen through, %.0f still there",
+              static_cast<double>(w.points), static_cast<double>(seen), static_cast<double>(there));
+      result.weak.push_back(std::move(w));
+      continue;
+    }
     Anomaly a;
     a.type = "static_vanished";
     a.room = input.room;
@@ -181,7 +211,7 @@ RemovedStructureResult detect_removed_structure(const RemovedStructureInput& inp
     a.box = part.box;
     a.points = part.cloud.size();
     a.seen_through = share;
-    a.score = share;
+    a.score = observed_share;
     found.push_back(std::move(a));
   }
   // One assignment of vanished parts to new clusters of similar box within 3 m: moved.
@@ -203,10 +233,10 @@ RemovedStructureResult detect_removed_structure(const RemovedStructureInput& inp
       a.type = "static_moved";
       a.moved_to = news[static_cast<std::size_t>(j)].centroid;
     }
-    a.evidence =
-        fmt("%.0f points of the converged meta-room missing, %.0f %% of them seen through; box "
-            "%.2f m tall",
-            static_cast<double>(a.points), 100.0 * a.seen_through, a.box.sides.z());
+    a.evidence = fmt(
+        "%.0f points of the converged meta-room missing, %.0f %% of them seen through (%.0f "
+        "%% of those the sweep observed); box %.2f m tall",
+        static_cast<double>(a.points), 100.0 * a.seen_through, 100.0 * a.score, a.box.sides.z());
     if (j >= 0)
       a.evidence += fmt("; a similar object appeared %.2f m away",
                         (a.moved_to - a.position).head<2>().norm());

@@ -39,7 +39,8 @@ struct Anomaly {
   ObjectBox box;                                       ///< (a) the missing part's box
   std::size_t points = 0;                              ///< (a) missing points [count]
   Eigen::Vector3d moved_to = Eigen::Vector3d::Zero();  ///< (a) "static_moved": new place [m]
-  double score = 0.0;              ///< strength [0,1]: (a) seen-through share, (b) 1 - probability
+  double score = 0.0;  ///< strength [0,1]: (a) seen-through share of the part's observed points,
+                       ///< (b) 1 - probability
   double seen_through = 0.0;       ///< (a) share of the part's points seen through [0,1]
   double room_probability = 1.0;   ///< (b) [0,1]; unusual_kind: p(kind | room)
   double place_probability = 1.0;  ///< (b) [0,1]
@@ -65,6 +66,8 @@ struct RemovedStructureResult {
   std::size_t hidden = 0;          ///< of those, behind something nearer [count]
   std::size_t unobserved = 0;      ///< of those, in directions without any return [count]
   std::size_t parts = 0;           ///< missing clusters considered [count]
+  std::vector<Anomaly> weak;       ///< parts judged and not reported (too little seen through),
+                                   ///< with their numbers: what a missed anomaly looked like
   double seconds = 0.0;            ///< [s]
 };
 

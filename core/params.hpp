@@ -123,8 +123,8 @@ struct ReidParams {
   double left_place_fraction = 0.3;  ///< at most this share of a track's last points still in
                                      ///< place: it left its place (moved or gone) [0,1]
   double stay_shape_cap = 0.5;  ///< shape cues (height, width, count) of a view within stay_radius
-                                ///< whose box lies inside the track's last box, or holds it, cost
-                                ///< at most this: the object seen partly where it stood [-]
+                                ///< and inside the last footprint (or the reverse) cost at most
+                                ///< this: the object seen partly where it stood [-]
 };
 
 /// Objects 2: static / semi_dynamic / dynamic from a track's history (semi-dynamic paper's
@@ -176,7 +176,10 @@ struct AnomalyParams {
   int min_metaroom_observations = 5;  ///< (a) the meta-room is converged after this many [count]
   double removed_tolerance = 0.03;    ///< (a) clustering of the missing meta-room points [m]
   int removed_min_points = 300;       ///< (a) smaller missing parts are not reported [count]
-  double removed_min_seen_through = 0.6;  ///< (a) share of the part the sweep saw through [0,1]
+  double removed_min_seen_through = 0.6;  ///< (a) share of the part's observed points (seen
+                                          ///< through or still there; hidden ones left out)
+                                          ///< that the sweep saw through [0,1]
+  int removed_min_seen_points = 150;      ///< (a) and at least this many seen through [count]
   double angular_bin = 0.00873;           ///< (a) spherical bin around the sensor [rad]
   double range_margin = 0.05;             ///< (a) a ray must pass this far beyond a point [m]
   double missing_distance = 0.04;         ///< (a) a meta-room point with no observation point this

@@ -172,22 +172,6 @@ namespace {
 
 constexpr double kBoxMargin = 0.05;  // box noise of a view at 2 cm voxels [m]
 
-// True when `inner`'s footprint corners and height range lie within `outer` grown by margin.
-bool box_within(const ObjectBox& inner, const ObjectBox& outer, double margin) {
-  const double c = std::cos(inner.yaw), s = std::sin(inner.yaw);
-  for (int sx : {-1, 1})
-    for (int sy : {-1, 1}) {
-      const double a = 0.5 * sx * inner.sides.x(), b = 0.5 * sy * inner.sides.y();
-      if (!box_footprint_contains(outer, inner.centre.x() + c * a - s * b,
-                                  inner.centre.y() + s * a + c * b, margin))
-        return false;
-    }
-  return inner.centre.z() - 0.5 * inner.sides.z() >=
-             outer.centre.z() - 0.5 * outer.sides.z() - margin &&
-         inner.centre.z() + 0.5 * inner.sides.z() <=
-             outer.centre.z() + 0.5 * outer.sides.z() + margin;
-}
-
 }  // namespace
 
 CueCosts match_cost(const ViewDescriptor& view, const Track& track, bool same_room,
@@ -198,9 +182,9 @@ CueCosts match_cost(const ViewDescriptor& view, const Track& track, bool same_ro
   double prox_cost = params.other_room_cost;
   double proximity = 0.0;
   // Seen where it stood, partly (a person sitting on the chair, a jacket over its back, the
-  // desk in front): the view's box lies inside the last box, or holds it when the last view
-  // was the partial one. Then the shape cues measure the occlusion, not the object, and are
-  // capped; colour still counts (a person in a chair's place is not the chair).
+  // desk in front): within stay_radius, and one centroid inside the other's footprint. Then the
+  // shape cues measure the occlusion more than the object and are capped; colour still counts
+  // (a person in a chair's place is not the chair).
   bool in_place = false;
   if (same_room) {
     const TrajectoryPoint& last = track.trajectory.back();
@@ -208,8 +192,10 @@ CueCosts match_cost(const ViewDescriptor& view, const Track& track, bool same_ro
     if (d > params.max_distance) return best;
     proximity = d / params.proximity_radius;
     prox_cost = proximity_cost(d, there_fraction, params);
-    in_place = d <= params.stay_radius && (box_within(view.box, last.box, kBoxMargin) ||
-                                           box_within(last.box, view.box, kBoxMargin));
+    in_place =
+        d <= params.stay_radius &&
+        (box_footprint_contains(last.box, view.centroid.x(), view.centroid.y(), kBoxMargin) ||
+         box_footprint_contains(view.box, last.centroid.x(), last.centroid.y(), kBoxMargin));
   }
   for (const auto& model_view : track.views) {
     CueCosts c = appearance(view, model_view, params);

@@ -104,6 +104,25 @@ TEST(Anomaly, AMovedCupboardSaysWhereItWent) {
   EXPECT_LT((r.anomalies[0].moved_to - (0.5 * (kCupLo + kCupHi) + shift)).head<2>().norm(), 0.15);
 }
 
+TEST(Anomaly, ACupboardHalfHiddenBehindAPanelIsStillSeenGone) {
+  // A panel between the sensor and the vanished cupboard hides the cupboard's points with
+  // y < 2.5 (about 60 % of them); the sweep saw through the rest. Hidden points are no evidence
+  // either way, so the share is judged over the observed ones: gone.
+  Scene s = scene();
+  std::mt19937_64 rng(7);
+  add_box(s.observation, {2.0, 2.3, 0.0}, {2.3, 2.5, 2.2}, 0.02, rng);
+  RemovedStructureInput in{&s.metaroom, 10, &s.observation, "office"};
+  const auto r = detect_removed_structure(in, test_params());
+  ASSERT_TRUE(r.ok) << r.failure;
+  ASSERT_EQ(r.anomalies.size(), 1u);
+  const Anomaly& a = r.anomalies[0];
+  EXPECT_EQ(a.type, "static_vanished");
+  EXPECT_LT(a.seen_through, 0.6);  // of all its points: the old rule would not report it
+  EXPECT_GT(a.seen_through, 0.2);
+  EXPECT_GE(a.score, 0.9);  // of the observed ones
+  EXPECT_GT(r.hidden, 0u);
+}
+
 TEST(Anomaly, AShelfThatFallsApartIntoBoardsIsOneAnomaly) {
   // Four boards 0.4 m apart: four clusters at 3 cm, but one vanished shelf.
   std::mt19937_64 rng(6);
