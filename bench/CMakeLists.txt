@@ -19,6 +19,8 @@ metaroom_bench(sim_bench SOURCES sim_bench.cpp LIBS metaroom_sim)
 # Engineer B (issue 4, stage 3): NDT vs GICP vs point-to-plane ICP on simulator sweeps and real scans.
 metaroom_bench(registration_bench SOURCES registration_bench.cpp LIBS metaroom_core metaroom_sim)
 metaroom_bench(corridor_experiment SOURCES corridor_experiment.cpp LIBS metaroom_core metaroom_sim)
+# Engineer "speed" (issue 4): whole update vs a reference-style PCL pipeline, memory, scaling.
+metaroom_bench(pipeline_bench SOURCES pipeline_bench.cpp LIBS metaroom_core metaroom_sim)
 # Objects (issue 7): re-identification, classes, pick-up, change reports, anomalies on sim data.
 metaroom_bench(objects_accuracy SOURCES objects_accuracy.cpp LIBS metaroom_core metaroom_sweep_dir)
 # metaroomd (issue 6): stored-ack latency, 3-robot throughput, peak memory (real process).
