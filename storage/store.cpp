@@ -525,6 +525,20 @@ ObservationCommitResult Store::commit_observation(const ObservationCommit& c) {
     for (const ObjectRecord& o : c.objects) object_blobs.push_back(impl_->encode(o.cloud));
     if (c.metaroom) {
       auto it = impl_->latest.find(room_id);
+      if (it != impl_->latest.end()) {
+        // Another connection (the daemon's other worker, which may process this room next time)
+        // may have committed since this one cached the room: then the cache is stale.
+        auto& chk =
+            db.cached("SELECT coalesce(max(version),0) FROM metaroom_versions WHERE room_id=?");
+        chk.bind(1, room_id);
+        chk.step();
+        const int stored_latest = chk.column_int(0);
+        chk.reset();
+        if (stored_latest != it->second.version) {
+          impl_->latest.erase(it);
+          it = impl_->latest.end();
+        }
+      }
       if (it == impl_->latest.end())
         it = impl_->latest.emplace(room_id, impl_->load_latest(room_id)).first;
       const CachedVersion& prev = it->second;

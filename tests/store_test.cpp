@@ -519,6 +519,25 @@ TEST_F(TempDb, EveryVersionOfAFiftyVersionHistoryReadsBackExactly) {
   }
 }
 
+TEST_F(TempDb, TwoWritersTakingTurnsOnOneRoomKeepTheVersionChainExact) {
+  // metaroomd's two workers each hold a writer connection; the room queue never lets them
+  // process one room at the same time, but either may take the room's next sweep.
+  Store a = Store::open(path());
+  Store b = Store::open(path());
+  const Id room = a.ensure_room("wp1", "", kT0);
+  std::vector<PointCloud> written;
+  for (int v = 1; v <= 6; ++v) {
+    PointCloud cloud = random_cloud(2000, 50 + static_cast<std::uint32_t>(v / 2));
+    metaroom::append(cloud, random_cloud(100, 500 + static_cast<std::uint32_t>(v)));
+    Store& writer = (v % 3 == 0) ? a : b;  // a, then b twice, then a ...: caches go stale
+    const auto r = writer.commit_observation(simple_commit(room, kT0 + v, cloud));
+    EXPECT_EQ(r.version, v);
+    written.push_back(cloud);
+  }
+  for (int v = 1; v <= 6; ++v)
+    EXPECT_EQ(as_set(a.read_version(room, v)), as_set(written[v - 1])) << "version " << v;
+}
+
 TEST_F(TempDb, AConvergedRoomsNewVersionCostsUnderTenPercentOfASnapshot) {
   Store s = Store::open(path());
   const Id room = s.ensure_room("wp1", "", kT0);
