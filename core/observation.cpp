@@ -443,16 +443,17 @@ std::vector<float> mean_neighbour_distances(const std::vector<Eigen::Vector3f>& 
   };
   // The mean distance of the k nearest others from the k+1 smallest squared distances: sorted
   // ascending and summed in double as PCL does, so the result is PCL's to the bit.
-  auto mean_of_smallest = [&](std::vector<float>& d2) {
-    std::nth_element(d2.begin(), d2.begin() + static_cast<std::ptrdiff_t>(k), d2.end());
-    std::sort(d2.begin(), d2.begin() + static_cast<std::ptrdiff_t>(want));
+  auto mean_of_smallest = [&](float* d2, std::size_t count) {
+    std::nth_element(d2, d2 + k, d2 + count);
+    std::sort(d2, d2 + want);
     double sum = 0.0;
     for (std::size_t j = 1; j < want; ++j) sum += std::sqrt(static_cast<double>(d2[j]));
     return static_cast<float>(sum / k);
   };
 
-  std::vector<Eigen::Vector3f> cand;
-  std::vector<float> near, all;
+  // Candidates of a block in structure-of-arrays form: the distance loop vectorises, with the
+  // same float arithmetic (x, y, z in order, no contraction) as detail::squared_distance.
+  std::vector<float> cx, cy, cz, all, near;
   // Nine column cursors (dx, dy) that only move forward: cells are visited in key order.
   std::size_t cursor[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
   for (std::size_t b = 0; b < sp.keys.size();) {
@@ -462,7 +463,9 @@ std::vector<float> mean_neighbour_distances(const std::vector<Eigen::Vector3f>& 
     const auto iz = static_cast<std::int64_t>(key % static_cast<std::uint64_t>(nz));
     const auto col = static_cast<std::int64_t>(key / static_cast<std::uint64_t>(nz));
     const std::int64_t ix = col / ny, iy = col % ny;  // framed points are never in edge cells
-    cand.clear();
+    cx.clear();
+    cy.clear();
+    cz.clear();
     int c = 0;
     for (int dx = -1; dx <= 1; ++dx) {
       for (int dy = -1; dy <= 1; ++dy, ++c) {
@@ -470,31 +473,57 @@ std::vector<float> mean_neighbour_distances(const std::vector<Eigen::Vector3f>& 
         const std::uint64_t k1 = k0 + 2;
         std::size_t& j = cursor[c];
         while (j < sp.keys.size() && sp.keys[j] < k0) ++j;
-        for (std::size_t q = j; q < sp.keys.size() && sp.keys[q] <= k1; ++q)
-          cand.push_back(sp.xyz[q]);
+        for (std::size_t q = j; q < sp.keys.size() && sp.keys[q] <= k1; ++q) {
+          cx.push_back(sp.xyz[q].x());
+          cy.push_back(sp.xyz[q].y());
+          cz.push_back(sp.xyz[q].z());
+        }
       }
     }
+    const std::size_t m = cx.size();
     // The block [ix-1, ix+1] x ... in space.
     const Eigen::Vector3d block_lo =
         frame.origin + frame.cell * Eigen::Vector3d(ix - 1, iy - 1, iz - 1);
     const Eigen::Vector3d block_hi = block_lo + Eigen::Vector3d::Constant(3.0 * frame.cell);
+    float last_kth = std::numeric_limits<float>::infinity();  // of the previous point in the cell
     for (std::size_t i = b; i < e; ++i) {
       const Eigen::Vector3f& p = sp.xyz[i];
       const Eigen::Vector3d pd = p.cast<double>();
       const double g = std::min((pd - block_lo).minCoeff(), (block_hi - pd).minCoeff()) - slack;
-      const double g2 = g > 0.0 ? g * g : -1.0;
-      near.clear();
-      all.clear();
-      for (const auto& q : cand) {
-        const float d2 = detail::squared_distance(p, q);
-        all.push_back(d2);
-        if (static_cast<double>(d2) <= g2) near.push_back(d2);
+      all.resize(m);  // the slow path below may have resized both
+      near.resize(m);
+      const float px = p.x(), py = p.y(), pz = p.z();
+      for (std::size_t q = 0; q < m; ++q) {
+        const float dx = px - cx[q];
+        const float dy = py - cy[q];
+        const float dz = pz - cz[q];
+        float d2 = dx * dx;
+        d2 += dy * dy;
+        d2 += dz * dz;
+        all[q] = d2;
       }
-      // Every point outside the block is farther than g: when k+1 lie within g they are the
-      // k+1 nearest of the whole cloud.
-      if (near.size() >= want) {
-        out[sp.index[i]] = mean_of_smallest(near);
-        continue;
+      // Every point outside the block is farther than g: when k+1 candidates lie within a bound
+      // t <= g they are the k+1 nearest of the whole cloud. First a tighter bound from the
+      // previous point of the cell (its neighbours are about as far: fewer values to select
+      // from), then g itself.
+      if (g > 0.0) {
+        const auto g2 = static_cast<float>(g * g * (1.0 - 1e-6));
+        bool done = false;
+        for (const float t2 : {std::min(g2, 1.44f * last_kth), g2}) {
+          std::size_t cnt = 0;
+          for (std::size_t q = 0; q < m; ++q) {
+            near[cnt] = all[q];
+            cnt += all[q] <= t2;
+          }
+          if (cnt >= want) {
+            out[sp.index[i]] = mean_of_smallest(near.data(), cnt);
+            last_kth = near[static_cast<std::size_t>(k)];
+            done = true;
+            break;
+          }
+          if (t2 >= g2) break;
+        }
+        if (done) continue;
       }
       // Otherwise: grow a box until it holds k+1 points; the (k+1)-th smallest distance r found
       // there bounds the true one, and every point within r lies in the box around p of half
@@ -530,7 +559,7 @@ std::vector<float> mean_neighbour_distances(const std::vector<Eigen::Vector3f>& 
         const float d2 = detail::squared_distance(p, sp.xyz[j]);
         if (d2 <= r2) near.push_back(d2);
       });
-      out[sp.index[i]] = mean_of_smallest(near);
+      out[sp.index[i]] = mean_of_smallest(near.data(), near.size());
     }
     b = e;
   }
