@@ -4,7 +4,8 @@
 // carried boxes left in it, static points wrongly dropped). Plain harness: prints a table.
 //
 //   corridor_experiment [--seeds N] [--first-seed S] [--resolution WxH] [--method icp|icp_plane]
-//                       [--local-map N] [--max-fitness F] [--work DIR]
+//                       [--local-map N] [--max-fitness F] [--max-correction M] [--fine D]
+//                       [--work DIR]
 //
 // Each seed's sequence is generated with sim::generate (deterministic), read back through the
 // sweep directory reader (as the daemon's batch mode would), and registered in all three modes
@@ -15,6 +16,7 @@
 #include "sim/scenarios.hpp"
 #include "sim/sweep_dir.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -37,14 +39,18 @@ struct Args {
   int height = 480;
   std::string method = "icp";
   int local_map = 1;
-  double max_fitness = -1.0;  // < 0: the default of SequentialRegistrationParams
+  double max_fitness = -1.0;     // < 0: the default of SequentialRegistrationParams
+  double max_correction = -1.0;  // < 0: the default (max_correction_translation)
+  double fine = -1.0;            // < 0: the default (fine_correspondence)
+  bool verbose = false;          // every frame's result on stderr
   fs::path work = fs::temp_directory_path() / "metaroom_corridor_experiment";
 };
 
 [[noreturn]] void usage(const std::string& why) {
   std::cerr << "corridor_experiment: " << why
             << "\nusage: corridor_experiment [--seeds N] [--first-seed S] [--resolution WxH] "
-               "[--method icp|icp_plane] [--local-map N] [--max-fitness F] [--work DIR]\n";
+               "[--method icp|icp_plane] [--local-map N] [--max-fitness F] [--max-correction M] "
+               "[--fine D] [--verbose] [--work DIR]\n";
   std::exit(2);
 }
 
@@ -52,6 +58,10 @@ Args parse(int argc, char** argv) {
   Args a;
   for (int i = 1; i < argc; ++i) {
     const std::string key = argv[i];
+    if (key == "--verbose") {
+      a.verbose = true;
+      continue;
+    }
     if (i + 1 >= argc) usage("missing value for " + key);
     const std::string value = argv[++i];
     try {
@@ -70,6 +80,10 @@ Args parse(int argc, char** argv) {
         a.local_map = std::stoi(value);
       } else if (key == "--max-fitness") {
         a.max_fitness = std::stod(value);
+      } else if (key == "--max-correction") {
+        a.max_correction = std::stod(value);
+      } else if (key == "--fine") {
+        a.fine = std::stod(value);
       } else if (key == "--work") {
         a.work = value;
       } else {
@@ -93,6 +107,11 @@ struct Stats {
   std::size_t static_seen = 0;     // full-resolution structure / static points
   std::size_t static_dropped = 0;  // of those, not given to the map
   std::size_t semi_in_map = 0;     // resting semi-dynamic boxes in the map
+  // Moving points left in the map by object, and of those, in frames whose detector missed it.
+  std::size_t person_in_map = 0, person_in_map_undetected = 0;
+  std::size_t carried_in_map = 0, carried_in_map_undetected = 0;
+  std::size_t person_seen = 0, carried_seen = 0;
+  std::vector<std::size_t> fallbacks_at = std::vector<std::size_t>(6, 0);
   double seconds = 0.0;
 };
 
@@ -149,9 +168,11 @@ int main(int argc, char** argv) {
       return 1;
     }
     std::set<std::uint32_t> moving, fixed, resting_semi;
+    std::uint32_t carried_id = 0;
     for (const GtObject& o : gt.objects) {
       if (o.cls == ObjectClass::Dynamic || o.carried) {
         moving.insert(o.id);
+        if (o.carried) carried_id = o.id;
       } else if (o.cls == ObjectClass::Structure || o.cls == ObjectClass::Static) {
         fixed.insert(o.id);
       } else if (o.cls == ObjectClass::SemiDynamic) {
@@ -174,6 +195,8 @@ int main(int argc, char** argv) {
         p.method = args.method;
         p.local_map_frames = args.local_map;
         if (args.max_fitness >= 0.0) p.max_fitness = args.max_fitness;
+        if (args.max_correction >= 0.0) p.max_correction_translation = args.max_correction;
+        if (args.fine >= 0.0) p.fine_correspondence = args.fine;
         const SequenceResult r = register_sequence(input, classes, points_params, semi_params, p);
         if (!r.ok) {
           std::cerr << "seed " << seed << " " << names[m] << ": " << r.failure << "\n";
@@ -182,8 +205,21 @@ int main(int argc, char** argv) {
         st.seconds += r.seconds;
         st.fallbacks += r.fallbacks;
         st.frames += kFrames - 1;
-        for (const auto& f : r.frames) {
+        for (std::size_t k = 0; k < r.frames.size(); ++k) {
+          const auto& f = r.frames[k];
           poses.push_back(f.T_map_camera);
+          st.fallbacks_at[k] += f.fallback;
+          if (args.verbose && k > 0) {
+            const Eigen::Vector3d e = (f.T_map_camera * T_camera_base).translation() -
+                                      gt.frames[k].T_map_base.translation();
+            std::fprintf(stderr,
+                         "  seed %llu %-14s frame %zu: error (%+.3f %+.3f %+.3f) %s%s fitness "
+                         "%.5f correction %.3f m %.2f deg, src %zu tgt %zu carried %zu\n",
+                         static_cast<unsigned long long>(seed), names[m], k, e.x(), e.y(), e.z(),
+                         f.fallback ? "FALLBACK " : "", f.note.c_str(), f.fitness,
+                         f.correction_translation, f.correction_rotation * 180.0 / M_PI,
+                         f.source_points, f.target_points, f.carried_objects);
+          }
           if (f.fallback && f.registered) {
             std::fprintf(stderr, "  seed %llu %s: fallback (%s, fitness %.5f, correction %.3f m)\n",
                          static_cast<unsigned long long>(seed), names[m], f.note.c_str(), f.fitness,
@@ -194,7 +230,9 @@ int main(int argc, char** argv) {
         // Full-resolution map selection, per frame, against the labels.
         SelectionMode mode = SelectionMode::all;
         parse_selection_mode(p.selection, &mode);
-        for (const Frame& frame : input.frames) {
+        for (std::size_t k = 0; k < input.frames.size(); ++k) {
+          const Frame& frame = input.frames[k];
+          const auto& ids = gt.frames[k].detection_ids;
           const FrameSelection sel =
               select_frame_points(frame, classes, points_params, semi_params, mode);
           std::vector<bool> in_map(frame.cloud_camera.size(), false);
@@ -205,6 +243,16 @@ int main(int argc, char** argv) {
             if (moving.count(label)) {
               ++st.moving_seen;
               st.moving_in_map += in_map[i];
+              const bool undetected = std::find(ids.begin(), ids.end(), label) == ids.end();
+              if (label == carried_id) {
+                ++st.carried_seen;
+                st.carried_in_map += in_map[i];
+                st.carried_in_map_undetected += in_map[i] && undetected;
+              } else {
+                ++st.person_seen;
+                st.person_in_map += in_map[i];
+                st.person_in_map_undetected += in_map[i] && undetected;
+              }
             } else if (fixed.count(label)) {
               ++st.static_seen;
               st.static_dropped += !in_map[i];
@@ -264,5 +312,17 @@ int main(int argc, char** argv) {
       "(resting semi-dynamic box points in the map: ICP only %zu, person removal %zu, "
       "semi-dynamic %zu)\n",
       stats[0].semi_in_map, stats[1].semi_in_map, stats[2].semi_in_map);
+  std::printf(
+      "\nmoving points left in the map, by object (of those: in frames whose detector "
+      "missed the object)\n");
+  std::printf("%-16s %26s %26s   fallbacks at frames 1-5\n", "method", "person", "carried box");
+  for (int m = 0; m < 3; ++m) {
+    const Stats& st = stats[static_cast<std::size_t>(m)];
+    std::printf("%-16s %8zu/%-8zu (%7zu) %8zu/%-8zu (%7zu)  ", names[m], st.person_in_map,
+                st.person_seen, st.person_in_map_undetected, st.carried_in_map, st.carried_seen,
+                st.carried_in_map_undetected);
+    for (std::size_t k = 1; k < kFrames; ++k) std::printf(" %zu", st.fallbacks_at[k]);
+    std::printf("\n");
+  }
   return met ? 0 : 3;
 }

@@ -66,32 +66,28 @@ FrameSelection select_frame_points(const Frame& frame, const SemanticClasses& cl
   if (mode != SelectionMode::all && !frame.detections.empty()) {
     sel.floor = estimate_floor_plane(frame);
   }
-  // Smaller boxes first, and each object's points are not candidates for the boxes after it:
-  // a box carried in front of a person is the nearest cluster in the person's box too.
-  std::vector<std::size_t> order(frame.detections.size());
-  for (std::size_t d = 0; d < order.size(); ++d) order[d] = d;
-  auto area = [&](std::size_t d) {
-    const Detection& b = frame.detections[d];
-    return static_cast<double>(std::max(0, b.x_max - b.x_min + 1)) *
-           static_cast<double>(std::max(0, b.y_max - b.y_min + 1));
-  };
-  std::stable_sort(order.begin(), order.end(),
-                   [&](std::size_t a, std::size_t b) { return area(a) < area(b); });
+  // Every detection of a known class is resolved jointly with the others, in every mode but
+  // "all" (which needs none): the modes differ in what they do with the objects, not in how the
+  // objects are found, so Table I compares the selection rule alone.
   sel.objects.resize(frame.detections.size());
-  std::vector<std::uint8_t> claimed(n, 0);
-  for (std::size_t d : order) {
+  std::vector<DetectionRequest> requests;
+  std::vector<std::size_t> requested;
+  for (std::size_t d = 0; d < frame.detections.size(); ++d) {
     FrameObject& object = sel.objects[d];
     object.detection = d;
     object.class_name = frame.detections[d].class_name;
     object.category = classes.category(object.class_name);
-    const bool wanted =
-        mode != SelectionMode::all &&
-        (object.category == SemanticCategory::dynamic ||
-         (mode == SelectionMode::semi_dynamic && object.category != SemanticCategory::unknown));
-    if (!wanted) continue;
-    object.points =
-        detection_points(frame, frame.detections[d], points_params, &sel.floor, &claimed);
-    for (std::size_t i : object.points.indices) claimed[i] = 1;
+    if (mode == SelectionMode::all || object.category == SemanticCategory::unknown) continue;
+    DetectionRequest request;
+    request.detection = &frame.detections[d];
+    request.dynamic = object.category == SemanticCategory::dynamic;
+    requests.push_back(request);
+    requested.push_back(d);
+  }
+  std::vector<DetectionPointsResult> found =
+      resolve_detections(frame, requests, points_params, &sel.floor);
+  for (std::size_t k = 0; k < requested.size(); ++k) {
+    sel.objects[requested[k]].points = std::move(found[k]);
   }
   std::vector<std::size_t> semi, dynamic;
   for (std::size_t d = 0; d < sel.objects.size(); ++d) {
@@ -106,7 +102,9 @@ FrameSelection select_frame_points(const Frame& frame, const SemanticClasses& cl
     }
   }
 
-  // The lambda rule (paper II-E) between the centroids found in this frame.
+  // The lambda rule (paper II-E) between the centroids found in this frame; only the paper's
+  // method has it (person removal keeps every semi-dynamic object, carried or not).
+  if (mode != SelectionMode::semi_dynamic) semi.clear();
   std::vector<Eigen::Vector3f> semi_c, dyn_c;
   for (std::size_t d : semi) semi_c.push_back(sel.objects[d].points.centroid_camera);
   for (std::size_t d : dynamic) dyn_c.push_back(sel.objects[d].points.centroid_camera);

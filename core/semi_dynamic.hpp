@@ -7,9 +7,10 @@
 //     the paper leaves equality open, we take the safe side);
 //   - other semi-dynamic objects serve registration but never the map (paper III-A);
 //   - static objects (doors) and undetected points serve both.
-// Detections are resolved smallest box first, and an object's points are no candidates for the
-// detections after it: a carried box held in front of a person is otherwise the nearest cluster
-// in the person's box and would be taken for the person (a detector boxes both). A frame with no
+// A frame's detections of known classes are resolved jointly (resolve_detections(): every cluster
+// of the boxes goes to at most one detection), in every mode but "all": a carried box held in
+// front of a person is otherwise the nearest cluster in the person's box and would be taken for
+// the person, and a person's legs in front of a resting box for the box. A frame with no
 // detections is used whole. The two baselines of the paper's Table I are selection modes of the
 // same function.
 

@@ -11,12 +11,16 @@
 #include "core/voxel_grid.hpp"
 
 #include <pcl/features/normal_3d.h>
+#include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/registration/icp.h>
 #include <pcl/search/kdtree.h>
 
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <limits>
+
+#include <Eigen/Eigenvalues>
 
 namespace metaroom {
 
@@ -94,6 +98,109 @@ IcpOutcome run_icp(Icp& icp, const Cloud& source, const Cloud& target,
   return out;
 }
 
+// Point-to-plane ICP restricted to planar motion: x, y and yaw about the map's up axis (z). A
+// robot driving on a flat floor moves only so; its odometry prior already carries the camera's
+// height, roll and pitch, and the camera's 1.6 m above the base turn every roll or pitch error a
+// free 6-DOF ICP makes into base position error (1 degree: 2.8 cm). Gauss-Newton on
+// r = n.(R p + t - q) with the target's normals, rotation about the source centroid (better
+// conditioned than the map origin), same two stages and fitness as run_icp().
+IcpOutcome planar_icp(const PointCloud& source_camera,
+                      const pcl::PointCloud<pcl::PointNormal>::Ptr& target,
+                      const Eigen::Isometry3d& guess, const SequentialRegistrationParams& params) {
+  IcpOutcome out;
+  out.T_map_camera = guess;
+  if (!target || target->size() < 3 || source_camera.size() < 3) return out;
+  pcl::KdTreeFLANN<pcl::PointNormal> tree;
+  tree.setInputCloud(target);
+  std::vector<int> k_index(1);
+  std::vector<float> k_dist(1);
+  Eigen::Isometry3d T = guess;
+  auto nearest = [&](const Eigen::Vector3d& p, int* j, float* d2) {
+    pcl::PointNormal q;
+    q.x = static_cast<float>(p.x());
+    q.y = static_cast<float>(p.y());
+    q.z = static_cast<float>(p.z());
+    if (tree.nearestKSearch(q, 1, k_index, k_dist) != 1) return false;
+    *j = k_index[0];
+    *d2 = k_dist[0];
+    return true;
+  };
+  bool converged = false;
+  for (double distance : {params.max_correspondence, params.fine_correspondence}) {
+    const float max_d2 = static_cast<float>(distance * distance);
+    converged = false;
+    for (int it = 0; it < params.max_iterations; ++it) {
+      Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d b = Eigen::Vector3d::Zero();
+      std::vector<Eigen::Vector3d> moved(source_camera.size());
+      Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+      for (std::size_t i = 0; i < source_camera.size(); ++i) {
+        moved[i] = T * source_camera.xyz[i].cast<double>();
+        centroid += moved[i];
+      }
+      centroid /= static_cast<double>(moved.size());
+      std::size_t pairs = 0;
+      for (const Eigen::Vector3d& p : moved) {
+        int j = -1;
+        float d2 = 0.0f;
+        if (!nearest(p, &j, &d2) || d2 > max_d2) continue;
+        const pcl::PointNormal& q = (*target)[static_cast<std::size_t>(j)];
+        const Eigen::Vector3d n(q.normal_x, q.normal_y, q.normal_z);
+        if (!n.allFinite()) continue;
+        const Eigen::Vector3d c = p - centroid;
+        // d/d(tx, ty, yaw) of n.(R p + t - q) at zero motion; R about z through the centroid.
+        const Eigen::Vector3d J(n.x(), n.y(), n.y() * c.x() - n.x() * c.y());
+        const double r = n.dot(p - Eigen::Vector3d(q.x, q.y, q.z));
+        A += J * J.transpose();
+        b -= J * r;
+        ++pairs;
+      }
+      if (pairs < 3) return out;
+      // Solve; a direction the pairs hardly constrain (a straight corridor along its axis, with
+      // no door or box facing the robot) is left where the odometry prior put it: the update is
+      // projected out of eigen-directions of J^T J below kMinConstraint, about that many pairs
+      // whose normal lies along the direction (solution remapping, Zhang, Kaess and Singh,
+      // "On degeneracy of optimization-based state estimation problems", ICRA 2016).
+      constexpr double kMinConstraint = 20.0;
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(A);
+      Eigen::Vector3d delta = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 3; ++k) {
+        const double lambda = eig.eigenvalues()[k];
+        if (!(lambda > kMinConstraint)) continue;
+        const Eigen::Vector3d v = eig.eigenvectors().col(k);
+        delta += v * (v.dot(b) / lambda);
+      }
+      Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
+      step.linear() = Eigen::AngleAxisd(delta.z(), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      step.translation() =
+          centroid - step.linear() * centroid + Eigen::Vector3d(delta.x(), delta.y(), 0.0);
+      T = step * T;
+      if (std::hypot(delta.x(), delta.y()) < params.epsilon &&
+          std::abs(delta.z()) < params.epsilon) {
+        converged = true;
+        break;
+      }
+    }
+  }
+  // Fitness as PCL's getFitnessScore: mean squared nearest distance of pairs within the fine
+  // correspondence distance.
+  double sum = 0.0;
+  std::size_t count = 0;
+  const float fine_d2 = static_cast<float>(params.fine_correspondence * params.fine_correspondence);
+  for (std::size_t i = 0; i < source_camera.size(); ++i) {
+    int j = -1;
+    float d2 = 0.0f;
+    if (nearest(T * source_camera.xyz[i].cast<double>(), &j, &d2) && d2 <= fine_d2) {
+      sum += d2;
+      ++count;
+    }
+  }
+  out.converged = converged;
+  out.fitness = count ? sum / static_cast<double>(count) : std::numeric_limits<double>::max();
+  out.T_map_camera = T;
+  return out;
+}
+
 }  // namespace
 
 std::vector<Eigen::Isometry3d> odometry_chain(const SequenceInput& input) {
@@ -120,7 +227,7 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
     result.failure = "unknown selection \"" + params.selection + "\"";
     return result;
   }
-  if (params.method != "icp" && params.method != "icp_plane") {
+  if (params.method != "icp" && params.method != "icp_plane" && params.method != "icp_planar") {
     result.failure = "unknown method \"" + params.method + "\"";
     return result;
   }
@@ -192,6 +299,9 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
           pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> solver;
           icp = run_icp(solver, to_pcl_xyz(source), to_pcl_xyz(target), fr.T_map_camera_prior,
                         params);
+        } else if (params.method == "icp_planar") {
+          icp = planar_icp(source, with_normals(to_pcl_xyz(target), 0, 3.0 * params.voxel_leaf),
+                           fr.T_map_camera_prior, params);
         } else {
           pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal> solver;
           const double radius = 3.0 * params.voxel_leaf;

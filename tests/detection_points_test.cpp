@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <iterator>
 #include <set>
 
 namespace {
@@ -21,6 +22,31 @@ double precision(const Frame& f, const std::vector<std::size_t>& indices, std::u
   if (indices.empty()) return 0.0;
   std::size_t good = 0;
   for (std::size_t i : indices) good += f.cloud_camera.label[i] == label;
+  return static_cast<double>(good) / static_cast<double>(indices.size());
+}
+
+// The scene box with `id`.
+SceneBox box_of(const std::vector<SceneBox>& scene, std::uint32_t id) {
+  for (const SceneBox& b : scene)
+    if (b.id == id) return b;
+  return {};
+}
+
+// Share of `indices` whose pixel carries `label` or is floor within `margin` (horizontally) of
+// `foot`'s footprint: the floor at an object's foot, which no geometry tells from the object's
+// bottom band (an exact ray meets the floor a millimetre in front of the face), and which the
+// object takes with its bottom (detection_points step 6).
+double precision_at_foot(const Frame& f, const std::vector<std::size_t>& indices,
+                         std::uint32_t label, const SceneBox& foot, double margin) {
+  if (indices.empty()) return 0.0;
+  std::size_t good = 0;
+  for (std::size_t i : indices) {
+    const Eigen::Vector3d q = f.T_map_camera * f.cloud_camera.xyz[i].cast<double>();
+    const bool at_foot = f.cloud_camera.label[i] == kFloor && q.x() >= foot.min.x() - margin &&
+                         q.x() <= foot.max.x() + margin && q.y() >= foot.min.y() - margin &&
+                         q.y() <= foot.max.y() + margin;
+    good += f.cloud_camera.label[i] == label || at_foot;
+  }
   return static_cast<double>(good) / static_cast<double>(indices.size());
 }
 
@@ -64,13 +90,15 @@ TEST(FloorPlane, IsInvalidForAFrameThatSeesNoFloorAndForABadFrame) {
 }
 
 TEST(DetectionPoints, KeepsTheBoxOnTheFloorAndNotTheFloorOrWallBehind) {
-  const Frame f = render(corridor(9.0, false, false), kCamera, small_intrinsics());
+  const auto scene = corridor(9.0, false, false);
+  const Frame f = render(scene, kCamera, small_intrinsics());
   const Detection d = detection_of(f, kBoxA, "box", 4);
   const FloorPlane floor = estimate_floor_plane(f);
   ASSERT_TRUE(floor.valid);
-  const auto r = detection_points(f, d, DetectionPointsParams{}, &floor);
+  const DetectionPointsParams params;
+  const auto r = detection_points(f, d, params, &floor);
   ASSERT_TRUE(r.found) << r.note;
-  EXPECT_GE(precision(f, r.indices, kBoxA), 0.98);
+  EXPECT_GE(precision_at_foot(f, r.indices, kBoxA, box_of(scene, kBoxA), params.voxel_leaf), 0.98);
   EXPECT_GE(recall(f, r.indices, kBoxA, d), 0.80);
   EXPECT_GT(r.floor_points, 0u);
   // What was missed is the bottom band set aside with the floor (floor_margin) and the top and
@@ -88,6 +116,85 @@ TEST(DetectionPoints, KeepsTheBoxOnTheFloorAndNotTheFloorOrWallBehind) {
   for (std::size_t i : r.indices) sum += f.cloud_camera.xyz[i].cast<double>();
   const Eigen::Vector3f mean = (sum / static_cast<double>(r.indices.size())).cast<float>();
   EXPECT_LT((mean - r.centroid_camera).norm(), 1e-5f);
+}
+
+TEST(DetectionPoints, TheFloorBandUnderARestingBoxIsItsBottomAndTheFloorAroundItStaysFloor) {
+  const auto scene = corridor(9.0, false, false);
+  const Frame f = render(scene, kCamera, small_intrinsics());
+  const Detection d = detection_of(f, kBoxA, "box", 4);
+  const FloorPlane floor = estimate_floor_plane(f);
+  ASSERT_TRUE(floor.valid) << floor.note;
+  const DetectionPointsParams p;
+  const auto r = detection_points(f, d, p, &floor);
+  ASSERT_TRUE(r.found) << r.note;
+  const std::set<std::size_t> got(r.indices.begin(), r.indices.end());
+  // Brute force over the labels: every box pixel in the floor band was taken, and the floor
+  // pixels taken with them are few (those right at the box's foot).
+  std::size_t band = 0, floor_taken = 0, floor_in_box = 0;
+  for (std::size_t i : pixels_of(f, kBoxA)) {
+    const Eigen::Vector3d q = f.T_map_camera * f.cloud_camera.xyz[i].cast<double>();
+    if (q.z() > p.floor_margin) continue;
+    ++band;
+    EXPECT_TRUE(got.count(i)) << "bottom pixel " << i << " at " << q.transpose();
+  }
+  for (std::size_t i : pixels_of(f, kFloor)) {
+    const int u = static_cast<int>(i % static_cast<std::size_t>(f.width));
+    const int v = static_cast<int>(i / static_cast<std::size_t>(f.width));
+    if (u < d.x_min || u > d.x_max || v < d.y_min || v > d.y_max) continue;
+    ++floor_in_box;
+    floor_taken += got.count(i);
+  }
+  ASSERT_GT(band, 0u) << "the test needs box pixels in the floor band";
+  ASSERT_GT(floor_in_box, 0u);
+  EXPECT_EQ(r.bottom_points, band + floor_taken);
+  EXPECT_LE(floor_taken, floor_in_box / 10) << floor_in_box;
+  EXPECT_EQ(precision_at_foot(f, r.indices, kBoxA, box_of(scene, kBoxA), p.voxel_leaf), 1.0);
+  EXPECT_GE(r.floor_points + r.bottom_points, floor_in_box + band);
+}
+
+TEST(ResolveDetections, ABoxCarriedInFrontOfAPersonIsTheBoxsInWhicheverOrderTheyCome) {
+  // The person's box holds the carried box, nearer and central: resolved one at a time, the
+  // person would take it. Jointly, each cluster goes to the box it fits.
+  const Frame f = render(corridor(4.0, true, true), kCamera, small_intrinsics());
+  const FloorPlane floor = estimate_floor_plane(f);
+  const Detection person = detection_of(f, kPerson, "person");
+  const Detection box = detection_of(f, kCarried, "box");
+  const DetectionPointsParams p;
+  const auto a = resolve_detections(f, {{&person, true}, {&box, false}}, p, &floor);
+  const auto b = resolve_detections(f, {{&box, false}, {&person, true}}, p, &floor);
+  ASSERT_EQ(a.size(), 2u);
+  ASSERT_TRUE(a[0].found && a[1].found) << a[0].note << " / " << a[1].note;
+  EXPECT_EQ(a[0].indices, b[1].indices);
+  EXPECT_EQ(a[1].indices, b[0].indices);
+  EXPECT_GE(precision(f, a[0].indices, kPerson), 0.98);
+  EXPECT_GE(recall(f, a[0].indices, kPerson, person), 0.90);
+  EXPECT_GE(precision(f, a[1].indices, kCarried), 0.98);
+  EXPECT_GE(recall(f, a[1].indices, kCarried, box), 0.90);
+  EXPECT_GT(a[0].excluded_points, 0u) << "the box's cluster lies in the person's box";
+  // No pixel is given to both.
+  std::vector<std::size_t> both;
+  std::set_intersection(a[0].indices.begin(), a[0].indices.end(), a[1].indices.begin(),
+                        a[1].indices.end(), std::back_inserter(both));
+  EXPECT_TRUE(both.empty());
+}
+
+TEST(ResolveDetections, APersonsLegsInFrontOfARestingBoxAreNotTheBox) {
+  // Box B (7.0-7.5 m) seen behind the person at 5.5 m: the legs are the nearest central cluster
+  // of B's box.
+  const auto scene = corridor(5.5, true, false);
+  const Frame f = render(scene, kCamera, small_intrinsics());
+  const FloorPlane floor = estimate_floor_plane(f);
+  const Detection person = detection_of(f, kPerson, "person");
+  const Detection box = detection_of(f, kBoxB, "box");
+  int overlap_columns = std::min(person.x_max, box.x_max) - std::max(person.x_min, box.x_min);
+  ASSERT_GT(overlap_columns, 0) << "the test needs overlapping boxes";
+  const DetectionPointsParams p;
+  const auto r = resolve_detections(f, {{&person, true}, {&box, false}}, p, &floor);
+  ASSERT_TRUE(r[0].found && r[1].found) << r[0].note << " / " << r[1].note;
+  EXPECT_GE(precision_at_foot(f, r[0].indices, kPerson, box_of(scene, kPerson), p.voxel_leaf),
+            0.98);
+  EXPECT_GE(precision_at_foot(f, r[1].indices, kBoxB, box_of(scene, kBoxB), p.voxel_leaf), 0.98);
+  EXPECT_GE(recall(f, r[1].indices, kBoxB, box), 0.80);
 }
 
 TEST(DetectionPoints, WithoutTheFloorPlaneTheResidentBoxMergesWithTheFloor) {

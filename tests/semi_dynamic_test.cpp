@@ -131,10 +131,7 @@ Frame detected_corridor(double person_x, bool with_carried = true) {
   return f;
 }
 
-// KNOWN FAILING at the deadline (docs/semi_dynamic.md, "Status"): the cluster choice takes an
-// occluding neighbour (the person) for a box seen behind it, and floor-band pixels of objects stay.
-TEST(FrameSelection,
-     DISABLED_SemiDynamicModeDropsPeopleAndCarriedBoxesAndKeepsOtherBoxesForRegistration) {
+TEST(FrameSelection, SemiDynamicModeDropsPeopleAndCarriedBoxesAndKeepsOtherBoxesForRegistration) {
   const Frame f = detected_corridor(5.5);
   const auto sel = select_frame_points(f, SemanticClasses::defaults(), DetectionPointsParams{},
                                        SemiDynamicParams{}, SelectionMode::semi_dynamic);
@@ -159,16 +156,15 @@ TEST(FrameSelection,
   // The door (static) and the structure serve both; a little floor near objects may be claimed.
   EXPECT_EQ(map.at(kDoor), pixels_of(f, kDoor).size());
   EXPECT_EQ(map.at(kWallLeft), pixels_of(f, kWallLeft).size());
-  EXPECT_EQ(map.at(kEnd), pixels_of(f, kEnd).size());
+  // (The end wall, 12 m away, is beyond the render's 8 m: count, not at(), for labels not seen.)
+  EXPECT_EQ(map.count(kEnd) ? map.at(kEnd) : 0u, pixels_of(f, kEnd).size());
   EXPECT_GE(map.at(kFloor), pixels_of(f, kFloor).size() * 99 / 100);
   // Map points are a subset of registration points.
   const std::set<std::size_t> r(sel.registration_indices.begin(), sel.registration_indices.end());
   for (std::size_t i : sel.map_indices) ASSERT_TRUE(r.count(i));
 }
 
-// KNOWN FAILING at the deadline (docs/semi_dynamic.md, "Status"): the cluster choice takes an
-// occluding neighbour (the person) for a box seen behind it, and floor-band pixels of objects stay.
-TEST(FrameSelection, DISABLED_PersonRemovalModeKeepsTheCarriedBox) {
+TEST(FrameSelection, PersonRemovalModeKeepsTheCarriedBox) {
   const Frame f = detected_corridor(5.5);
   const auto sel = select_frame_points(f, SemanticClasses::defaults(), DetectionPointsParams{},
                                        SemiDynamicParams{}, SelectionMode::remove_dynamic);
@@ -203,9 +199,7 @@ TEST(FrameSelection, AllModeAndAFrameWithoutDetectionsUseEveryPoint) {
   EXPECT_EQ(none.finite_points, finite.size());
 }
 
-// KNOWN FAILING at the deadline (docs/semi_dynamic.md, "Status"): the cluster choice takes an
-// occluding neighbour (the person) for a box seen behind it, and floor-band pixels of objects stay.
-TEST(FrameSelection, DISABLED_APersonWithoutABoxRemovesOnlyThePerson) {
+TEST(FrameSelection, APersonWithoutABoxRemovesOnlyThePerson) {
   const Frame f = detected_corridor(5.5, /*with_carried=*/false);
   const auto sel = select_frame_points(f, SemanticClasses::defaults(), DetectionPointsParams{},
                                        SemiDynamicParams{}, SelectionMode::semi_dynamic);
@@ -223,9 +217,7 @@ TEST(FrameSelection, DISABLED_APersonWithoutABoxRemovesOnlyThePerson) {
   }
 }
 
-// KNOWN FAILING at the deadline (docs/semi_dynamic.md, "Status"): the cluster choice takes an
-// occluding neighbour (the person) for a box seen behind it, and floor-band pixels of objects stay.
-TEST(FrameSelection, DISABLED_ABoxNextToAPersonIsCarriedOnlyWithinLambda) {
+TEST(FrameSelection, ABoxNextToAPersonIsCarriedOnlyWithinLambda) {
   // Person at 5.5 m; the resting box B's centroid is about 1.7 m from the person's: a lambda of
   // 2 m makes it carried, the default 1 m does not.
   const Frame f = detected_corridor(5.5);
@@ -272,9 +264,7 @@ TEST(FrameSelection, DetectionsWithNoPointsAndUnknownClassesChangeNothing) {
   EXPECT_EQ(sel.map_indices.size(), sel.finite_points);
 }
 
-// KNOWN FAILING at the deadline (docs/semi_dynamic.md, "Status"): the cluster choice takes an
-// occluding neighbour (the person) for a box seen behind it, and floor-band pixels of objects stay.
-TEST(FrameSelection, DISABLED_APersonBoxCoveringTheWholeFrameRemovesThePersonNotTheFrame) {
+TEST(FrameSelection, APersonBoxCoveringTheWholeFrameRemovesThePersonNotTheFrame) {
   Frame f = render(corridor(3.0, true, false), kCamera, small_intrinsics());
   Detection whole;
   whole.class_name = "person";

@@ -39,7 +39,11 @@ Corridor make_corridor(std::uint64_t seed, double step_noise = 0.04, bool detect
           Eigen::AngleAxisd(0.01 * g(rng), Eigen::Vector3d::UnitY()).toRotationMatrix();
       estimate = estimate * true_step * noise;
     }
-    Frame f = render(corridor(3.5 + 0.6 * k), truth, small_intrinsics(), 8.0, 0.002, seed * 10 + k);
+    // The range reaches the end wall (x = 12 m) from every frame: without it, frame 5's only
+    // features along the corridor are box B, which the lambda rule rightly takes for carried as
+    // the person passes it, and no method can observe x there.
+    Frame f =
+        render(corridor(3.5 + 0.6 * k), truth, small_intrinsics(), 13.0, 0.002, seed * 10 + k);
     f.T_map_camera = estimate;
     if (detections) {
       for (auto [label, cls] : {std::pair{kPerson, "person"},
@@ -68,8 +72,9 @@ SequenceResult run(const SequenceInput& input, const std::string& selection,
                            SemiDynamicParams{}, p);
 }
 
-// KNOWN FAILING at the deadline (docs/semi_dynamic.md, "Status"): failed with the earlier
-// defaults (point-to-point ICP, max_fitness 0.001); not re-run with the committed defaults.
+// KNOWN FAILING (docs/semi_dynamic.md, "Status"): with the joint detection assignment the
+// selection is right in every frame, but point-to-plane ICP on this 160x120 corridor drifts about
+// 7 mm per frame along it (errors 2-4 cm from frame 3, above the 2 cm asked).
 TEST(SequentialRegistration, DISABLED_TheSemiDynamicMethodRecoversTheTruePosesFromNoisyOdometry) {
   const Corridor c = make_corridor(3);
   const auto odometry = odometry_chain(c.input);
@@ -85,12 +90,13 @@ TEST(SequentialRegistration, DISABLED_TheSemiDynamicMethodRecoversTheTruePosesFr
     EXPECT_TRUE(f.converged);
     EXPECT_FALSE(f.fallback) << k << ": " << f.note;
     EXPECT_LT(position_error(f.T_map_camera, c.truth[k]), 0.02) << "frame " << k;
-    EXPECT_EQ(f.carried_objects, 1u) << k;
+    // The carried box; box B too once the person walks within lambda of it (frames 4-5).
+    EXPECT_GE(f.carried_objects, 1u) << k;
   }
 }
 
-// KNOWN FAILING at the deadline (docs/semi_dynamic.md, "Status"): failed with the earlier
-// defaults (point-to-point ICP, max_fitness 0.001); not re-run with the committed defaults.
+// KNOWN FAILING (docs/semi_dynamic.md, "Status"): with a 3-frame local map frames 4-5 are off
+// by about 10 cm (not investigated).
 TEST(SequentialRegistration, DISABLED_PointToPlaneAndALocalMapAlsoRecoverThePoses) {
   const Corridor c = make_corridor(4);
   SequentialRegistrationParams p;
@@ -104,9 +110,7 @@ TEST(SequentialRegistration, DISABLED_PointToPlaneAndALocalMapAlsoRecoverThePose
   }
 }
 
-// KNOWN FAILING at the deadline (docs/semi_dynamic.md, "Status"): failed with the earlier
-// defaults (point-to-point ICP, max_fitness 0.001); not re-run with the committed defaults.
-TEST(SequentialRegistration, DISABLED_AnImplausibleCorrectionFallsBackToOdometry) {
+TEST(SequentialRegistration, AnImplausibleCorrectionFallsBackToOdometry) {
   const Corridor c = make_corridor(5, 0.06);
   SequentialRegistrationParams p;
   p.max_correction_translation = 0.001;  // every real correction is "implausible"
@@ -125,9 +129,7 @@ TEST(SequentialRegistration, DISABLED_AnImplausibleCorrectionFallsBackToOdometry
   }
 }
 
-// KNOWN FAILING at the deadline (docs/semi_dynamic.md, "Status"): failed with the earlier
-// defaults (point-to-point ICP, max_fitness 0.001); not re-run with the committed defaults.
-TEST(SequentialRegistration, DISABLED_AFrameWithoutPointsKeepsOdometryAndTheNextFramesGoOn) {
+TEST(SequentialRegistration, AFrameWithoutPointsKeepsOdometryAndTheNextFramesGoOn) {
   Corridor c = make_corridor(6);
   for (auto& p : c.input.frames[2].cloud_camera.xyz) p.setConstant(NAN);
   const auto r = run(c.input, "semi_dynamic");
@@ -138,6 +140,31 @@ TEST(SequentialRegistration, DISABLED_AFrameWithoutPointsKeepsOdometryAndTheNext
   EXPECT_TRUE(r.frames[3].fallback) << "frame 3's target (frame 2) is empty";
   EXPECT_FALSE(r.frames[4].fallback) << r.frames[4].note;
   EXPECT_TRUE(r.frames[4].registered);
+}
+
+TEST(SequentialRegistration, PlanarPointToPlaneCorrectsOnlyXYAndYawAndBeatsOdometry) {
+  const Corridor c = make_corridor(11);
+  const auto odometry = odometry_chain(c.input);
+  SequentialRegistrationParams p;
+  p.method = "icp_planar";
+  const auto r = run(c.input, "semi_dynamic", p);
+  ASSERT_TRUE(r.ok) << r.failure;
+  const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  for (std::size_t k = 1; k < 6; ++k) {
+    const auto& f = r.frames[k];
+    EXPECT_FALSE(f.fallback) << k << ": " << f.note;
+    // Closer to the truth than odometry at every frame (not to 2 cm: it drifts like the 6-DOF
+    // method, see the disabled tests above).
+    EXPECT_LT(position_error(f.T_map_camera, c.truth[k]), position_error(odometry[k], c.truth[k]))
+        << "frame " << k;
+    // Height, roll and pitch are the prior's: the correction is a motion in the floor plane.
+    EXPECT_NEAR(f.T_map_camera.translation().z(), f.T_map_camera_prior.translation().z(), 1e-9);
+    EXPECT_LT((f.T_map_camera.rotation().transpose() * up -
+               f.T_map_camera_prior.rotation().transpose() * up)
+                  .norm(),
+              1e-9)
+        << k;
+  }
 }
 
 TEST(SequentialRegistration, OdometryWithTheCameraExtrinsicGivesThePrior) {
@@ -162,8 +189,8 @@ TEST(SequentialRegistration, OdometryWithTheCameraExtrinsicGivesThePrior) {
   EXPECT_GT(position_error(odometry_chain(c.input)[3], c.truth[3]), 1.0);
 }
 
-// KNOWN FAILING at the deadline (docs/semi_dynamic.md, "Status"): failed with the earlier
-// defaults (point-to-point ICP, max_fitness 0.001); not re-run with the committed defaults.
+// KNOWN FAILING (docs/semi_dynamic.md, "Status"): 5 map voxels of the person stay in the
+// semi-dynamic and person-removal maps (sparse grazing side-face pixels not joined to the person).
 TEST(SequentialRegistration, DISABLED_OnlyTheSemiDynamicMapIsFreeOfPeopleAndCarriedBoxes) {
   const Corridor c = make_corridor(8);
   auto count = [](const PointCloud& map, std::uint32_t label) {
