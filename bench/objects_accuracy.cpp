@@ -20,6 +20,7 @@
 
 #include "core/anomaly.hpp"
 #include "core/change_report.hpp"
+#include "core/difference.hpp"
 #include "core/object_class.hpp"
 #include "core/pickup.hpp"
 #include "core/reidentification.hpp"
@@ -115,6 +116,8 @@ bool set_param(ReidParams& r, AnomalyParams& a, const std::string& kv) {
   const std::map<std::string, int*> reid_i = {{"model_views", &r.model_views},
                                               {"close_after_misses", &r.close_after_misses}};
   const std::map<std::string, double*> an_d = {
+      {"removed_tolerance", &a.removed_tolerance},
+      {"removed_min_seen_through", &a.removed_min_seen_through},
       {"place_radius", &a.place_radius},
       {"min_room_probability", &a.min_room_probability},
       {"min_place_probability", &a.min_place_probability},
@@ -137,7 +140,9 @@ std::vector<std::string> split(const std::string& s, char sep) {
   return out;
 }
 
-std::vector<LoadedObservation> load_office_week(const fs::path& root, double leaf) {
+// Anomaly (a) does not depend on re-identification: judged once here, with `anomaly` (--anomaly).
+std::vector<LoadedObservation> load_office_week(const fs::path& root, double leaf,
+                                                const AnomalyParams& anomaly) {
   const auto t0 = std::chrono::steady_clock::now();
   std::vector<fs::path> dirs = list_sweep_dirs(root);
   struct Item {
@@ -181,9 +186,24 @@ std::vector<LoadedObservation> load_office_week(const fs::path& root, double lea
       o.views.push_back({select(o.cloud, idx), g->detector_class});
       o.truth.push_back(label);
     }
+    if (last_static.count(sweep.room) && std::getenv("OBJECTS_VERBOSE")) {
+      // Where the planted structural anomalies' points went: in the meta-room, and missing now.
+      for (const GtAnomaly& a : o.gt.anomalies) {
+        const PointCloud& m = last_static[sweep.room];
+        std::vector<std::size_t> idx;
+        for (std::size_t i = 0; i < m.size(); ++i)
+          if (m.label[i] == a.object_id) idx.push_back(i);
+        DifferenceParams dp;
+        dp.distance = core.anomaly.missing_distance;
+        const PointCloud gone = difference_cloud(select(m, idx), o.cloud, dp);
+        std::printf("  planted %s %s obs %d object %u: %zu meta-room points, %zu missing\n",
+                    a.type.c_str(), sweep.room.c_str(), o.index, a.object_id, idx.size(),
+                    gone.size());
+      }
+    }
     if (last_static.count(sweep.room)) {
       RemovedStructureInput rin{&last_static[sweep.room], o.index, &o.cloud, sweep.room};
-      const auto rr = detect_removed_structure(rin, core.anomaly);
+      const auto rr = detect_removed_structure(rin, anomaly);
       if (rr.ok) {
         o.structural = rr.anomalies;
         o.weak = rr.weak;
@@ -552,7 +572,7 @@ int main(int argc, char** argv) {
   if (min_points.empty()) min_points.push_back(0);
   try {
     if (!office.empty()) {
-      const auto data = load_office_week(office, leaf);
+      const auto data = load_office_week(office, leaf, anomaly);
       for (const std::string& c : configs) {
         ReidParams p = reid;
         AnomalyParams ap = anomaly;

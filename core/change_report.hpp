@@ -1,7 +1,7 @@
 #pragma once
 // Change report between two observations of a room (object-identification paper, seeds/002,
 // sections 4-5 and 7): the one-way difference after (-) before (4 cm; moved objects look like
-// new ones, removed ones are ignored), single-linkage clusters (3 cm, >= 400 points), each with
+// new ones, removed ones are ignored), single-linkage clusters (3 cm, >= min_points), each with
 // its centroid, gravity-aligned box, the ten box features and a pick-up probability, and a
 // navigation goal: a floor pose at a stand-off distance from the object's box, facing it, clear
 // of obstacles and reachable from the robot in a 2D occupancy grid made from the meta-room (and

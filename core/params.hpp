@@ -109,7 +109,7 @@ struct ReidParams {
   double weight_count = 0.25;      ///< weight of the point-count cue [-]
   double weight_colour = 2.0;      ///< weight of the colour histogram (Bhattacharyya) [-]
   double weight_vfh = 0.0;         ///< weight of the VFH shape cue (0: VFH not computed) [-]
-  double new_track_cost = 2.5;     ///< a cluster starts a new track when matches cost more [-]
+  double new_track_cost = 3.0;     ///< a cluster starts a new track when matches cost more [-]
   double other_room_cost = 1.5;    ///< replaces the proximity cue for tracks of other rooms [-]
   int close_after_misses = 10;     ///< unseen in this many observations of its room: closed [count]
   double close_after_seconds = 1209600.0;  ///< or unseen this long: closed [s] (14 days)
@@ -155,8 +155,9 @@ struct PickupParams {
 struct ChangeReportParams {
   double difference_distance = 0.04;  ///< one-way background subtraction (paper: 4 cm) [m]
   double cluster_tolerance = 0.03;    ///< single-linkage clustering distance (paper: 3 cm) [m]
-  int min_points = 400;               ///< smaller clusters are noise (paper: 400) [count]
-  int max_points = 2000000;           ///< larger clusters are not objects [count]
+  int min_points = 50;  ///< smaller clusters are noise [count] (paper: 400 for 680k-point laser
+                        ///< scans; 50 at 1 cm voxels of RGB-D sweeps: BENCHMARKS.md issue 7)
+  int max_points = 2000000;     ///< larger clusters are not objects [count]
   double moved_distance = 3.0;  ///< a vanished cluster this close with a similar box: "moved" [m]
   double moved_box_tolerance = 0.25;  ///< relative side-length difference still "similar" [-]
   double standoff = 0.5;              ///< goal distance from the object's box edge [m]
@@ -174,7 +175,8 @@ struct ChangeReportParams {
 /// (b) an object where its history gives it low likelihood.
 struct AnomalyParams {
   int min_metaroom_observations = 5;  ///< (a) the meta-room is converged after this many [count]
-  double removed_tolerance = 0.03;    ///< (a) clustering of the missing meta-room points [m]
+  double removed_tolerance = 0.05;    ///< (a) clustering of the missing meta-room points; above
+                                      ///< the sweeps' point spacing (3 cm at 4 m at 160x120) [m]
   int removed_min_points = 300;       ///< (a) smaller missing parts are not reported [count]
   double removed_min_seen_through = 0.6;  ///< (a) share of the part's observed points (seen
                                           ///< through or still there; hidden ones left out)

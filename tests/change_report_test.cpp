@@ -78,6 +78,9 @@ ChangeReportParams test_params() {
   ChangeReportParams p;
   p.angular_bin = 0.0175;  // 1 degree: the synthetic room is sampled every 3 cm
   p.min_seen_free = 0.3;   // synthetic boxes also have the back faces no sensor could see
+  // The paper's 400 points: the synthetic scenes are sampled at 1-3 cm like its laser scans, so
+  // their noise patches (wall seams, box corners) reach the 50 points of the RGB-D default.
+  p.min_points = 400;
   return p;
 }
 
