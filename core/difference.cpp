@@ -2,6 +2,7 @@
 
 #include "core/sorted_grid.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -88,6 +89,86 @@ DifferenceResult difference(const PointCloud& p, const PointCloud& q,
   for (std::size_t i = 0; i < p.size(); ++i)
     if (in_s[i]) r.indices.push_back(i);
   r.ok = true;
+  r.seconds = seconds_since(t0);
+  return r;
+}
+
+DifferenceResult difference_range_scaled(const PointCloud& p, const PointCloud& q,
+                                         const DifferenceParams& params, double range_coefficient,
+                                         const Eigen::Vector3f& origin) {
+  const auto t0 = std::chrono::steady_clock::now();
+  // Every point of S is in S at the smallest threshold d, so the fixed-d difference gives the
+  // candidates; only those whose own threshold is larger are tested again.
+  DifferenceResult r = difference(p, q, params);
+  if (!r.ok || !(range_coefficient > 0.0)) return r;
+  if (!std::isfinite(range_coefficient) || !origin.allFinite()) {
+    r.ok = false;
+    r.indices.clear();
+    r.failure = "range-scaled difference needs a finite coefficient and sensor origin";
+    return r;
+  }
+  const double d = params.distance;
+  std::vector<std::size_t> kept, recheck;
+  std::vector<double> t2;  // squared thresholds of the rechecked points
+  double t_max = d;
+  for (std::size_t i : r.indices) {
+    const double range2 = static_cast<double>((p.xyz[i] - origin).squaredNorm());
+    const double t = std::max(d, range_coefficient * range2);
+    if (t <= d) {
+      kept.push_back(i);
+    } else {
+      recheck.push_back(i);
+      t2.push_back(t * t);
+      t_max = std::max(t_max, t);
+    }
+  }
+  if (!recheck.empty()) {
+    GridFrame frame;
+    if (!frame.frame(q.xyz, detail::cell_for_radius(t_max), r.failure)) {
+      r.ok = false;
+      r.indices.clear();
+      return r;
+    }
+    std::size_t q_non_finite = 0, p_non_finite = 0;
+    const SortedPoints sq = detail::sort_points(q.xyz, frame, nullptr, &q_non_finite);
+    std::vector<Eigen::Vector3f> cand;
+    cand.reserve(recheck.size());
+    for (std::size_t i : recheck) cand.push_back(p.xyz[i]);
+    std::vector<std::size_t> outside;  // far from every cell of Q: in S
+    const SortedPoints sp = detail::sort_points(cand, frame, &outside, &p_non_finite);
+    std::vector<char> in_s(cand.size(), 0);
+    for (std::size_t j : outside) in_s[j] = 1;
+    // Cells of side t_max: every q within a point's own t <= t_max lies in its 27 neighbours.
+    // Sorted keys of P and Q walk forward together (as in difference()), one cursor per column.
+    std::int64_t col_off[9];
+    {
+      int c = 0;
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy) col_off[c++] = frame.column_offset(dx, dy);
+    }
+    std::size_t cursor[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+    const std::size_t nq = sq.keys.size();
+    for (std::size_t i = 0; i < sp.keys.size(); ++i) {
+      const std::int64_t k = static_cast<std::int64_t>(sp.keys[i]);
+      const Eigen::Vector3f& pt = sp.xyz[i];
+      const double limit = t2[sp.index[i]];
+      bool matched = false;
+      for (int c = 0; c < 9; ++c) {
+        const auto lo = static_cast<std::uint64_t>(k + col_off[c] - 1);
+        const auto hi = static_cast<std::uint64_t>(k + col_off[c] + 1);
+        std::size_t j = cursor[c];
+        while (j < nq && sq.keys[j] < lo) ++j;
+        cursor[c] = j;
+        for (; !matched && j < nq && sq.keys[j] <= hi; ++j)
+          matched = static_cast<double>(detail::squared_distance(pt, sq.xyz[j])) <= limit;
+      }
+      if (!matched) in_s[sp.index[i]] = 1;
+    }
+    for (std::size_t j = 0; j < recheck.size(); ++j)
+      if (in_s[j]) kept.push_back(recheck[j]);
+    std::sort(kept.begin(), kept.end());
+  }
+  r.indices = std::move(kept);
   r.seconds = seconds_since(t0);
   return r;
 }

@@ -39,6 +39,17 @@ struct DifferenceResult {
 DifferenceResult difference(const PointCloud& p, const PointCloud& q,
                             const DifferenceParams& params);
 
+/// S = { p in P : ||p - q|| > t(p) for all q in Q } with t(p) = max(d, c * |p - origin|^2): the
+/// difference with a threshold that grows with the square of the range from the sensor at
+/// `origin`, as the axial depth noise of an RGB-D camera does (Khoshelham and Elberink 2012;
+/// Nguyen, Izadi, Lovell 2012: sigma(z) ~ z^2). Two noisy samplings of a wall 4 m away are
+/// centimetres apart in depth, so at a fixed 1 cm they differ everywhere (issue 4 accuracy
+/// bench). d = params.distance, c = `range_coefficient` [1/m]; c <= 0 is difference(). Same
+/// arithmetic as difference() (float squared distance against t^2 in double), exact per point.
+DifferenceResult difference_range_scaled(const PointCloud& p, const PointCloud& q,
+                                         const DifferenceParams& params, double range_coefficient,
+                                         const Eigen::Vector3f& origin);
+
 /// The points of S with their channels (empty when the difference failed; check the result).
 PointCloud difference_cloud(const PointCloud& p, const PointCloud& q,
                             const DifferenceParams& params, DifferenceResult* result = nullptr);

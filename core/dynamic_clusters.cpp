@@ -41,13 +41,19 @@ DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
                                                const DynamicClusterParams& params) {
   DynamicClustersResult r;
   if (!(params.max_range > 0.0) || !(params.plane_distance > 0.0) ||
-      !(params.max_planar_fraction > 0.0 && params.max_planar_fraction <= 1.0)) {
+      !(params.max_planar_fraction > 0.0 && params.max_planar_fraction <= 1.0) ||
+      !(params.range_coefficient >= 0.0) || !std::isfinite(params.range_coefficient)) {
     r.failure =
-        "dynamic clusters need max_range > 0, plane_distance > 0, max_planar_fraction in (0, 1]";
+        "dynamic clusters need max_range > 0, plane_distance > 0, max_planar_fraction in (0, 1], "
+        "range_coefficient >= 0";
     return r;
   }
   auto t0 = std::chrono::steady_clock::now();
-  const DifferenceResult diff = difference(observation, metaroom, difference_params);
+  // Depth noise grows with the square of the range: a fixed 1 cm threshold would call most of
+  // a far wall "dynamic" (docs/metaroom.md, dynamic clusters).
+  const DifferenceResult diff =
+      difference_range_scaled(observation, metaroom, difference_params, params.range_coefficient,
+                              observation.sensor_origin);
   if (!diff.ok) {
     r.failure = "difference: " + diff.failure;
     return r;

@@ -109,7 +109,20 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     r.seconds.total = since(t_start);
     return r;
   }
-  const PointCloud obs = transformed(crop.inside, r.registration.T_target_source);
+  // Crop again at the registered pose: the correction can move points cropped at the prior
+  // across the margin, and the meta-room must hold nothing outside its bounds (on the real hall
+  // scans an 8 cm correction did, real_data_test).
+  t0 = Clock::now();
+  CropResult registered = crop_to_room(transformed(crop.inside, r.registration.T_target_source),
+                                       room.bounds, params.room_bounds);
+  r.cropped_outside += registered.outside;
+  r.seconds.crop += since(t0);
+  if (registered.inside.empty()) {
+    r.failure = "no point of the registered observation lies inside the room bounds";
+    r.version = room.version;
+    return r;
+  }
+  const PointCloud obs = std::move(registered.inside);
 
   // ---- Algorithm 1, lines 2-5: difference both ways, connected components of both.
   t0 = Clock::now();

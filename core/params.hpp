@@ -44,7 +44,8 @@ struct RegistrationParams {
   double target_voxel = 0.05;   ///< target downsampling before registration and fitness [m]
   double ndt_resolution = 0.5;  ///< NDT cell size [m]
   double ndt_step = 0.1;        ///< NDT line-search step [m]
-  double epsilon = 0.01;  ///< NDT stops when a step moves less than this [m] (reference value)
+  double epsilon = 0.0001;      ///< NDT stops when a step moves less than this [m] (the reference's
+                            ///< 0.01 stopped 1-8 cm short on office-week: BENCHMARKS.md issue 4)
   double icp_epsilon = 0.0001;       ///< ICP/GICP stop when a step moves less than this [m]
   int max_iterations = 100;          ///< iterations at most [count]
   double max_correspondence = 0.10;  ///< ICP/GICP correspondence distance [m]
@@ -92,6 +93,11 @@ struct DynamicClusterParams {
   double max_range = 4.0;   ///< clusters whose centroid is farther from the sensor are dropped [m]
   double max_planar_fraction = 0.9;  ///< clusters more planar than this are wall slivers [0,1]
   double plane_distance = 0.02;      ///< RANSAC distance for the planarity test [m]
+  /// The difference threshold grows to range_coefficient * r^2 at range r from the sensor (never
+  /// below difference.distance): 3 sigma of two depth samples' difference, sigma = 0.0019 z^2 /
+  /// sqrt(15) (Kinect axial noise, Nguyen et al. 2012; 15 frames averaged as in the paper's
+  /// sweeps). 0: the plain 1 cm difference, which calls noisy far walls dynamic [1/m]
+  double range_coefficient = 0.002;
 };
 
 /// Objects 1: re-identification of dynamic clusters into tracks (meta-rooms paper, end of VI;

@@ -334,6 +334,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("max_range", p.max_range, 0.1, 1000.0);
     b.real("max_planar_fraction", p.max_planar_fraction, 0.0, 1.0);
     b.real("plane_distance", p.plane_distance, 1e-4, 1.0);
+    b.real("range_coefficient", p.range_coefficient, 0.0, 1.0);
   });
   // Semi-dynamic paper (seeds/001): classes, object points, the lambda rule, sequential ICP.
   b.section("semantic_classes", [&] {

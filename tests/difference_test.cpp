@@ -6,6 +6,7 @@
 #include <pcl/search/kdtree.h>
 #include <pcl/segmentation/segment_differences.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -183,6 +184,47 @@ TEST(Difference, RejectsBadThresholdsAndHugeExtentsWithAClearError) {
   const auto r = metaroom::difference(p, q, params);
   EXPECT_FALSE(r.ok);
   EXPECT_NE(r.failure.find("extent"), std::string::npos);
+}
+
+// The range-scaled variant: t(p) = max(d, c |p - o|^2), against brute force with the same
+// arithmetic (float squared distance vs t^2 in double; the range squared in float).
+TEST(Difference, RangeScaledEqualsBruteForceWithAThresholdGrowingWithRange) {
+  const Eigen::Vector3f origin(0.2f, -0.1f, 0.3f);
+  const double d = 0.01, c = 0.002;
+  for (std::uint32_t seed : {1u, 2u, 3u}) {
+    // 6 m cube, sparse enough that thresholds from 1 cm to 10 cm all decide some points.
+    PointCloud p = random_cloud(4000, 6.f, seed), q = random_cloud(60000, 6.f, seed + 100);
+    DifferenceParams params;
+    params.distance = d;
+    const auto r = metaroom::difference_range_scaled(p, q, params, c, origin);
+    ASSERT_TRUE(r.ok) << r.failure;
+    std::vector<std::size_t> expected;
+    std::size_t scaled = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const double t = std::max(d, c * static_cast<double>((p.xyz[i] - origin).squaredNorm()));
+      scaled += t > d;
+      bool near = false;
+      for (const auto& b : q.xyz)
+        near =
+            near || static_cast<double>(metaroom::detail::squared_distance(p.xyz[i], b)) <= t * t;
+      if (!near) expected.push_back(i);
+    }
+    EXPECT_EQ(r.indices, expected) << "seed " << seed;
+    EXPECT_GT(scaled, p.size() / 2);  // the range term decided most thresholds
+    // Strictly fewer points than at the fixed threshold, and a subset of them.
+    const auto fixed = metaroom::difference(p, q, params);
+    EXPECT_LT(r.indices.size(), fixed.indices.size());
+    EXPECT_TRUE(std::includes(fixed.indices.begin(), fixed.indices.end(), r.indices.begin(),
+                              r.indices.end()));
+  }
+  // c = 0 is the plain difference; a bad origin is reported.
+  const PointCloud p = random_cloud(2000, 2.f, 7), q = random_cloud(2000, 2.f, 8);
+  EXPECT_EQ(metaroom::difference_range_scaled(p, q, {}, 0.0, origin).indices,
+            metaroom::difference(p, q, {}).indices);
+  const auto bad = metaroom::difference_range_scaled(
+      p, q, {}, c, Eigen::Vector3f(std::numeric_limits<float>::quiet_NaN(), 0.f, 0.f));
+  EXPECT_FALSE(bad.ok);
+  EXPECT_NE(bad.failure.find("origin"), std::string::npos);
 }
 
 }  // namespace

@@ -15,6 +15,7 @@
 
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -172,6 +173,60 @@ TEST(DynamicClusters, FindsFivePeopleStandingOnTheFloorInARealKinectFrame) {
     if (person_sized && on_floor) ++people;
   }
   EXPECT_EQ(people, 5);
+}
+
+// A wall-and-floor corner 4 m away sampled twice with the sensor's axial noise (sigma = 0.0019
+// r^2 / sqrt(15), along the ray), and a box standing in front of it in the second sampling: the
+// plain 1 cm difference keeps thousands of noise points; with the range-scaled threshold they
+// are not different, and the box is the one cluster left.
+TEST(DynamicClusters, NoisyFarWallsAreNotDynamicButAnObjectInFrontOfThemIs) {
+  const Eigen::Vector3f origin(0.f, 0.f, 1.6f);
+  // Sampled as a 320 x 240 sweep samples a surface 4 m away (1.2 cm), the second time on a grid
+  // shifted by half a step (another heading of the pan-tilt unit).
+  const float step = 0.012f;
+  auto corner = [&](std::uint32_t seed, bool with_box) {
+    const float shift = with_box ? 0.5f * step : 0.f;
+    std::mt19937 rng(seed);
+    std::normal_distribution<float> unit(0.f, 1.f);
+    std::vector<Eigen::Vector3f> pts;
+    std::vector<std::uint32_t> labels;
+    for (float y = -1.5f + shift; y <= 1.5f; y += step) {
+      for (float z = shift; z <= 2.5f; z += step) pts.emplace_back(4.f, y, z), labels.push_back(1);
+      for (float x = 3.f + shift; x < 4.f; x += step)
+        pts.emplace_back(x, y, 0.f), labels.push_back(2);
+    }
+    const Box box{{3.3f, -0.2f, 0.f}, {3.7f, 0.2f, 1.f}, 5};
+    if (with_box) metaroom::test::sample_box(box, step, pts, labels);
+    PointCloud c;
+    c.sensor_origin = origin;
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      const Eigen::Vector3f ray = pts[i] - origin;
+      const float r = ray.norm();
+      // What the box hides (its own far faces included) is not seen.
+      if (with_box && metaroom::test::ray_hits(box, origin, ray / r, r - 0.005f)) continue;
+      const float sigma = 0.0019f * r * r / std::sqrt(15.f);
+      c.xyz.push_back(pts[i] + ray / r * (sigma * unit(rng)));
+      c.label.push_back(labels[i]);
+    }
+    return c;
+  };
+  const PointCloud metaroom_cloud = corner(1, false);
+  const PointCloud obs = corner(2, true);
+  metaroom::DynamicClusterParams plain;
+  plain.range_coefficient = 0.0;
+  const auto noisy = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, plain);
+  ASSERT_TRUE(noisy.ok) << noisy.failure;
+  // The plain difference keeps thousands of noise points of the corner (here in small pieces;
+  // on office-week they join into wall-sized clusters, BENCHMARKS.md issue 4).
+  EXPECT_GT(noisy.difference_points, 5000u);
+
+  const auto r = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, {});
+  ASSERT_TRUE(r.ok) << r.failure;
+  ASSERT_EQ(r.clusters.size(), 1u);
+  const auto& box = r.clusters[0];
+  const auto box_points = std::count(box.points.label.begin(), box.points.label.end(), 5u);
+  EXPECT_GT(static_cast<std::size_t>(box_points), box.points.size() * 95 / 100);
+  EXPECT_LT(r.difference_points, noisy.difference_points / 3);
 }
 
 }  // namespace

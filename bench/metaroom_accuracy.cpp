@@ -1,0 +1,783 @@
+// Accuracy of the meta-room update (issue 4, "Accuracy") on the simulator's office-week. A plain
+// harness, run by hand (not in ctest):
+//
+//   metaroom-sim generate --scenario office-week --seed S --out DIR --resolution 320x240 --quiet
+//   metaroom_accuracy --data DIR [--data DIR2 ...] [--rooms office_a,office_c] [--orderings 6]
+//                     [--cache DIR] [--frame-icp-iterations N] [--verbose]
+//
+// Everything runs through the real pipeline: build_observation() on the sweep's frames at the
+// robot's pose ESTIMATES (localisation error included), then update_metaroom() with the default
+// CoreParams, identity registration guess. Ground truth (gt.json, the per-point `label` channel
+// the pipeline carries but never reads) is used only to score. Observations are cached (--cache)
+// because building them is stage 1's cost, not the meta-room's.
+//
+// Frames. The meta-room lives in the estimated frame of its first observation. For scoring, an
+// observation k is mapped to the true map frame by C_k = T_map_base(true) * T_map_base_estimate^-1
+// (the pan-tilt angles are exact, so one correction holds for the whole sweep), and a meta-room by
+// the C of its first observation. The registration's ideal result for observation k is then
+// C_first^-1 * C_k; its error is reported.
+//
+// Measures (definitions as in issue 4):
+//   consistency   `--orderings` random orders of each room's observations -> meta-rooms; table
+//                 row A column B = |A (-) B| / |A| at 1 cm (paper Table I), both in the true frame.
+//   per point     room's last observation: static accuracy = share of structure/static points
+//                 NOT in a dynamic cluster; dynamic accuracy = share of dynamic points (class
+//                 dynamic, or semi_dynamic that has moved at least once before, i.e. was present
+//                 at an earlier observation at another pose) IN a dynamic cluster.
+//   completeness  seen static surface = union (1 cm voxels) over the room's observations of
+//                 structure/static points within 2 cm of the FINAL static ground truth (so the
+//                 desk's old place does not count); share within 2 cm of the final meta-room.
+//                 Meta-room points within 2 cm of the final static ground-truth geometry (box /
+//                 cylinder / sphere parts); meta-room points labelled `outside`.
+//   convergence   (added + removed) / size before, for every update after the 10th observation;
+//                 "room changed" = a structure/static object appeared, moved or vanished at that
+//                 observation or at one of the 2 before it (the sliding window needs 3 to
+//                 re-add). The new cupboard: share of its observed points within 2 cm of the
+//                 meta-room after each update from its arrival; "in" at >= 90 %.
+//   objects       every update: GT objects present with >= `min_points` points in the
+//                 observation (DynamicClusterParams::min_points), dynamic as above, largest
+//                 box side >= 10 cm; found when a dynamic cluster has >= half its points with the
+//                 object's label. Precision: clusters whose majority label is a dynamic or
+//                 semi-dynamic object (clusters of static objects that just arrived or moved are
+//                 counted apart). Cups (8 cm) separately.
+
+#include "core/clustering.hpp"
+#include "core/difference.hpp"
+#include "core/metaroom.hpp"
+#include "core/observation.hpp"
+#include "core/voxel_grid.hpp"
+#include "sim/sweep_dir.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+using namespace metaroom;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Observation cache: a plain binary dump (magic, count, origin, stamp, xyz, rgb, label).
+
+constexpr std::uint32_t kMagic = 0x4d524f31;  // "MRO1"
+
+bool save_observation(const fs::path& file, const Observation& o) {
+  fs::create_directories(file.parent_path());
+  std::ofstream out(file, std::ios::binary);
+  const std::uint64_t n = o.cloud.size();
+  const std::uint8_t has_rgb = o.cloud.has_rgb(), has_label = o.cloud.has_label();
+  out.write(reinterpret_cast<const char*>(&kMagic), sizeof kMagic);
+  out.write(reinterpret_cast<const char*>(&n), sizeof n);
+  out.write(reinterpret_cast<const char*>(&has_rgb), 1);
+  out.write(reinterpret_cast<const char*>(&has_label), 1);
+  out.write(reinterpret_cast<const char*>(o.cloud.sensor_origin.data()), 3 * sizeof(float));
+  out.write(reinterpret_cast<const char*>(&o.stamp_ns), sizeof o.stamp_ns);
+  out.write(reinterpret_cast<const char*>(o.cloud.xyz.data()),
+            static_cast<std::streamsize>(n * sizeof(Eigen::Vector3f)));
+  if (has_rgb)
+    out.write(reinterpret_cast<const char*>(o.cloud.rgb.data()),
+              static_cast<std::streamsize>(n * sizeof(std::uint32_t)));
+  if (has_label)
+    out.write(reinterpret_cast<const char*>(o.cloud.label.data()),
+              static_cast<std::streamsize>(n * sizeof(std::uint32_t)));
+  return static_cast<bool>(out);
+}
+
+bool load_observation(const fs::path& file, Observation& o) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return false;
+  std::uint32_t magic = 0;
+  std::uint64_t n = 0;
+  std::uint8_t has_rgb = 0, has_label = 0;
+  in.read(reinterpret_cast<char*>(&magic), sizeof magic);
+  in.read(reinterpret_cast<char*>(&n), sizeof n);
+  in.read(reinterpret_cast<char*>(&has_rgb), 1);
+  in.read(reinterpret_cast<char*>(&has_label), 1);
+  if (!in || magic != kMagic || n > 100000000ull) return false;
+  in.read(reinterpret_cast<char*>(o.cloud.sensor_origin.data()), 3 * sizeof(float));
+  in.read(reinterpret_cast<char*>(&o.stamp_ns), sizeof o.stamp_ns);
+  o.cloud.xyz.resize(n);
+  in.read(reinterpret_cast<char*>(o.cloud.xyz.data()),
+          static_cast<std::streamsize>(n * sizeof(Eigen::Vector3f)));
+  o.cloud.rgb.resize(has_rgb ? n : 0);
+  o.cloud.label.resize(has_label ? n : 0);
+  if (has_rgb)
+    in.read(reinterpret_cast<char*>(o.cloud.rgb.data()),
+            static_cast<std::streamsize>(n * sizeof(std::uint32_t)));
+  if (has_label)
+    in.read(reinterpret_cast<char*>(o.cloud.label.data()),
+            static_cast<std::streamsize>(n * sizeof(std::uint32_t)));
+  return static_cast<bool>(in);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Ground-truth geometry: distance from a point to the solids of a set of objects, with a grid
+// of 10 cm cells listing the parts whose (grown) bounding box touches each cell.
+
+struct Part {
+  Eigen::Isometry3f T_part_map;
+  Shape shape;
+  Eigen::Vector3f half;  ///< half extents (cylinder: r, r, h/2; sphere: r, r, r)
+};
+
+float distance_to_part(const Part& p, const Eigen::Vector3f& x) {
+  const Eigen::Vector3f q = p.T_part_map * x;
+  switch (p.shape) {
+    case Shape::Box:
+      return (q.cwiseAbs() - p.half).cwiseMax(0.f).norm();
+    case Shape::Cylinder: {
+      const float radial = std::max(0.f, std::hypot(q.x(), q.y()) - p.half.x());
+      const float axial = std::max(0.f, std::abs(q.z()) - p.half.z());
+      return std::hypot(radial, axial);
+    }
+    case Shape::Sphere:
+      return std::max(0.f, q.norm() - p.half.x());
+  }
+  return 1e9f;
+}
+
+class GtGeometry {
+ public:
+  GtGeometry(const std::vector<const GtObject*>& objects, float reach) : reach_(reach) {
+    Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e9f), hi = -lo;
+    std::vector<std::pair<Eigen::Vector3f, Eigen::Vector3f>> boxes;
+    for (const GtObject* o : objects) {
+      for (const GtPart& gp : o->parts) {
+        const Eigen::Isometry3d T_map_part = o->T_map_object * gp.T_object_part;
+        Part p;
+        p.T_part_map = T_map_part.inverse().cast<float>();
+        p.shape = gp.shape;
+        p.half = (0.5 * gp.size).cast<float>();
+        Eigen::Vector3f blo = Eigen::Vector3f::Constant(1e9f), bhi = -blo;
+        for (int c = 0; c < 8; ++c) {
+          const Eigen::Vector3d corner((c & 1 ? 0.5 : -0.5) * gp.size.x(),
+                                       (c & 2 ? 0.5 : -0.5) * gp.size.y(),
+                                       (c & 4 ? 0.5 : -0.5) * gp.size.z());
+          const Eigen::Vector3f w = (T_map_part * corner).cast<float>();
+          blo = blo.cwiseMin(w);
+          bhi = bhi.cwiseMax(w);
+        }
+        blo.array() -= reach;
+        bhi.array() += reach;
+        lo = lo.cwiseMin(blo);
+        hi = hi.cwiseMax(bhi);
+        parts_.push_back(p);
+        boxes.emplace_back(blo, bhi);
+      }
+    }
+    if (parts_.empty()) return;
+    origin_ = lo;
+    for (int a = 0; a < 3; ++a) dims_[a] = static_cast<int>((hi[a] - lo[a]) / kCell) + 1;
+    cells_.resize(static_cast<std::size_t>(dims_[0]) * dims_[1] * dims_[2]);
+    for (std::size_t i = 0; i < parts_.size(); ++i) {
+      int c0[3], c1[3];
+      for (int a = 0; a < 3; ++a) {
+        c0[a] = std::clamp(static_cast<int>((boxes[i].first[a] - lo[a]) / kCell), 0, dims_[a] - 1);
+        c1[a] = std::clamp(static_cast<int>((boxes[i].second[a] - lo[a]) / kCell), 0, dims_[a] - 1);
+      }
+      for (int x = c0[0]; x <= c1[0]; ++x)
+        for (int y = c0[1]; y <= c1[1]; ++y)
+          for (int z = c0[2]; z <= c1[2]; ++z)
+            cells_[(static_cast<std::size_t>(z) * dims_[1] + y) * dims_[0] + x].push_back(
+                static_cast<std::uint32_t>(i));
+    }
+  }
+
+  /// True when `x` is within `reach` of one of the solids.
+  bool near(const Eigen::Vector3f& x) const {
+    if (parts_.empty()) return false;
+    int c[3];
+    for (int a = 0; a < 3; ++a) {
+      c[a] = static_cast<int>(std::floor((x[a] - origin_[a]) / kCell));
+      if (c[a] < 0 || c[a] >= dims_[a]) return false;
+    }
+    for (std::uint32_t i :
+         cells_[(static_cast<std::size_t>(c[2]) * dims_[1] + c[1]) * dims_[0] + c[0]])
+      if (distance_to_part(parts_[i], x) <= reach_) return true;
+    return false;
+  }
+
+ private:
+  static constexpr float kCell = 0.1f;
+  float reach_;
+  std::vector<Part> parts_;
+  Eigen::Vector3f origin_ = Eigen::Vector3f::Zero();
+  int dims_[3] = {0, 0, 0};
+  std::vector<std::vector<std::uint32_t>> cells_;
+};
+
+bool is_static(const GtObject* o) {
+  return o && (o->cls == ObjectClass::Structure || o->cls == ObjectClass::Static);
+}
+
+bool same_pose(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  return (a.translation() - b.translation()).norm() < 1e-4 &&
+         (a.linear() - b.linear()).cwiseAbs().maxCoeff() < 1e-6;
+}
+
+// ---------------------------------------------------------------------------------------------
+// One room's data.
+
+struct RoomObs {
+  fs::path dir;
+  GroundTruth gt;
+  Observation obs;
+  Eigen::Isometry3d C = Eigen::Isometry3d::Identity();  ///< estimated map -> true map
+  /// Object id -> "dynamic" for scoring (class dynamic, or semi-dynamic seen before elsewhere).
+  std::set<std::uint32_t> dynamic_ids;
+  std::set<std::uint32_t> static_changed;  ///< static objects that appeared/moved/vanished here
+};
+
+std::vector<RoomObs> load_room(const std::string& room, const std::vector<fs::path>& dirs,
+                               const fs::path& cache, const CoreParams& params, double& seconds) {
+  std::vector<RoomObs> out;
+  for (const fs::path& d : dirs) {
+    RoomObs o;
+    o.dir = d;
+    o.gt = read_ground_truth(d);
+    const fs::path file = cache / room / (d.filename().string() + ".obs");
+    if (cache.empty() || !load_observation(file, o.obs)) {
+      const auto t0 = Clock::now();
+      const Sweep sweep = read_sweep_dir(d);
+      const ObservationResult r = build_observation(sweep, params.observation);
+      seconds += since(t0);
+      std::fprintf(stderr, "  built %s: %zu points, %.1f s\n", d.filename().c_str(),
+                   r.observation.cloud.size(), since(t0));
+      if (!r.ok) {
+        std::fprintf(stderr, "%s: observation failed: %s\n", d.c_str(), r.failure.c_str());
+        continue;
+      }
+      o.obs = r.observation;
+      if (!cache.empty()) save_observation(file, o.obs);
+    }
+    o.C = o.gt.T_map_base * o.gt.T_map_base_estimate.inverse();
+    out.push_back(std::move(o));
+  }
+  std::sort(out.begin(), out.end(),
+            [](const RoomObs& a, const RoomObs& b) { return a.gt.observation < b.gt.observation; });
+  // Dynamic ids and static changes need the history of each object.
+  std::map<std::uint32_t, std::vector<Eigen::Isometry3d>> seen_at;  // poses where it was present
+  std::map<std::uint32_t, bool> was_present;
+  for (RoomObs& o : out) {
+    for (const GtObject& g : o.gt.objects) {
+      const bool before = was_present.count(g.id) && was_present[g.id];
+      if (g.cls == ObjectClass::Dynamic && g.present) o.dynamic_ids.insert(g.id);
+      if (g.cls == ObjectClass::SemiDynamic && g.present) {
+        bool moved = g.moves_so_far > 0;
+        for (const auto& T : seen_at[g.id]) moved = moved || !same_pose(T, g.T_map_object);
+        if (moved) o.dynamic_ids.insert(g.id);
+      }
+      if (is_static(&g) && &o != &out.front() && (g.present != before || g.moved))
+        o.static_changed.insert(g.id);
+      if (g.present) seen_at[g.id].push_back(g.T_map_object);
+      was_present[g.id] = g.present;
+    }
+  }
+  return out;
+}
+
+PointCloud to_true(const PointCloud& c, const Eigen::Isometry3d& C) { return transformed(c, C); }
+
+double share_within(const PointCloud& p, const PointCloud& q, double d) {
+  if (p.empty()) return 1.0;
+  DifferenceParams dp;
+  dp.distance = d;
+  const DifferenceResult r = difference(p, q, dp);
+  return 1.0 - static_cast<double>(r.indices.size()) / static_cast<double>(p.size());
+}
+
+struct Stats {
+  double sum = 0, max = 0;
+  std::size_t n = 0;
+  void add(double v) {
+    sum += v;
+    max = std::max(max, v);
+    ++n;
+  }
+  double mean() const { return n ? sum / static_cast<double>(n) : 0.0; }
+};
+
+struct Totals {
+  // per point, last observation of each room
+  std::size_t static_pts = 0, static_ok = 0, dyn_pts = 0, dyn_ok = 0;
+  // per point, every update from the 11th observation on
+  std::size_t static_pts_all = 0, static_ok_all = 0, dyn_pts_all = 0, dyn_ok_all = 0;
+  // objects
+  std::size_t obj = 0, obj_found = 0, cups = 0, cups_found = 0;
+  std::size_t clusters = 0, clusters_dynamic = 0, clusters_static_change = 0;
+  std::size_t semi_unmoved_clusters = 0;
+  // completeness
+  Stats seen_covered, mr_near_static, mr_outside;
+  // convergence
+  Stats change_quiet, change_changed;
+  std::size_t quiet_over = 0;
+  std::vector<int> cupboard_delay;  // observations after arrival until "in" (-1 never)
+  // consistency
+  Stats consistency;
+  // registration
+  Stats reg_err_t, reg_err_r;
+  std::size_t reg_failed = 0, updates = 0;
+  double update_seconds = 0;
+};
+
+struct Options {
+  std::vector<fs::path> data;
+  std::set<std::string> rooms;
+  int orderings = 6;
+  fs::path cache;
+  int frame_icp_iterations = -1;
+  bool verbose = false;
+  std::vector<std::string> sets;  ///< --set section.key=value overrides of CoreParams
+};
+
+/// The CoreParams fields this harness can override (for experiments; the figures recorded in
+/// BENCHMARKS.md say which, if any, were used).
+bool apply_set(CoreParams& p, const std::string& kv) {
+  const std::size_t eq = kv.find('=');
+  if (eq == std::string::npos) return false;
+  const std::string k = kv.substr(0, eq), v = kv.substr(eq + 1);
+  const double x = std::atof(v.c_str());
+  const int n = std::atoi(v.c_str());
+  if (k == "registration.method")
+    p.registration.method = v;
+  else if (k == "registration.source_voxel")
+    p.registration.source_voxel = x;
+  else if (k == "registration.target_voxel")
+    p.registration.target_voxel = x;
+  else if (k == "registration.ndt_resolution")
+    p.registration.ndt_resolution = x;
+  else if (k == "registration.ndt_step")
+    p.registration.ndt_step = x;
+  else if (k == "registration.epsilon")
+    p.registration.epsilon = x;
+  else if (k == "registration.icp_epsilon")
+    p.registration.icp_epsilon = x;
+  else if (k == "registration.max_correspondence")
+    p.registration.max_correspondence = x;
+  else if (k == "registration.max_iterations")
+    p.registration.max_iterations = n;
+  else if (k == "clustering.tolerance")
+    p.clustering.tolerance = x;
+  else if (k == "clustering.min_points")
+    p.clustering.min_points = n;
+  else if (k == "occlusion.range_margin")
+    p.occlusion.range_margin = x;
+  else if (k == "occlusion.min_free_fraction")
+    p.occlusion.min_free_fraction = x;
+  else if (k == "sliding_window.window")
+    p.sliding_window.window = n;
+  else if (k == "sliding_window.min_fraction")
+    p.sliding_window.min_fraction = x;
+  else if (k == "sliding_window.centroid_distance")
+    p.sliding_window.centroid_distance = x;
+  else if (k == "sliding_window.max_vfh_distance")
+    p.sliding_window.max_vfh_distance = x;
+  else if (k == "sliding_window.min_points")
+    p.sliding_window.min_points = n;
+  else if (k == "dynamic_clusters.tolerance")
+    p.dynamic_clusters.tolerance = x;
+  else if (k == "dynamic_clusters.min_points")
+    p.dynamic_clusters.min_points = n;
+  else if (k == "dynamic_clusters.max_planar_fraction")
+    p.dynamic_clusters.max_planar_fraction = x;
+  else if (k == "difference.distance")
+    p.difference.distance = x;
+  else
+    return false;
+  return true;
+}
+
+/// Runs the room's observations in `order` through update_metaroom(); returns the meta-room.
+MetaRoom build(const std::vector<RoomObs>& obs, const std::vector<std::size_t>& order,
+               const CoreParams& params, Totals& t,
+               const std::function<void(std::size_t, const UpdateResult&, const MetaRoom&)>& each) {
+  MetaRoom mr;
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    const RoomObs& o = obs[order[k]];
+    const auto t0 = Clock::now();
+    const UpdateResult r = update_metaroom(mr, o.obs, params);
+    t.update_seconds += since(t0);
+    ++t.updates;
+    if (!r.ok) {
+      ++t.reg_failed;
+      std::printf("    update %zu (obs %d) failed: %s\n", k, o.gt.observation, r.failure.c_str());
+      continue;
+    }
+    if (each) each(k, r, mr);
+  }
+  return mr;
+}
+
+void run_room(const std::string& name, const std::vector<RoomObs>& obs, const CoreParams& params,
+              const Options& opt, std::uint64_t seed, Totals& t) {
+  if (obs.size() < 2) return;
+  const auto t_room = Clock::now();
+  std::vector<std::size_t> chrono(obs.size());
+  for (std::size_t i = 0; i < obs.size(); ++i) chrono[i] = i;
+
+  // The cupboard that arrives during the week (a static object that appears, never present at
+  // the first observation).
+  std::uint32_t cupboard = 0;
+  std::size_t cupboard_arrival = 0;
+  for (std::size_t k = 1; k < obs.size() && !cupboard; ++k)
+    for (const GtObject& g : obs[k].gt.objects)
+      if (g.kind == "cupboard" && g.appeared) {
+        cupboard = g.id;
+        cupboard_arrival = k;
+      }
+  int cupboard_in = -1;
+  const int min_pts = params.dynamic_clusters.min_points;
+
+  std::printf("  %s: %zu observations\n", name.c_str(), obs.size());
+  const MetaRoom mr = build(
+      obs, chrono, params, t, [&](std::size_t k, const UpdateResult& r, const MetaRoom& room) {
+        if (r.initialised) return;
+        const RoomObs& o = obs[k];
+        // Registration error against the true correction.
+        const Eigen::Isometry3d ideal = obs[0].C.inverse() * o.C;
+        const Eigen::Isometry3d err = ideal.inverse() * r.registration.T_target_source;
+        const double et = err.translation().norm(), er = Eigen::AngleAxisd(err.linear()).angle();
+        t.reg_err_t.add(et);
+        t.reg_err_r.add(er);
+
+        // Convergence.
+        bool changed = false;
+        for (std::size_t j = k >= 2 ? k - 2 : 0; j <= k; ++j)
+          changed = changed || !obs[j].static_changed.empty();
+        const double change =
+            static_cast<double>(r.points_added + r.points_removed) /
+            static_cast<double>(std::max<std::size_t>(1, r.metaroom_points_before));
+        if (k >= 10) {
+          (changed ? t.change_changed : t.change_quiet).add(change);
+          if (!changed && change >= 0.01) ++t.quiet_over;
+        }
+
+        // Objects: labels of the observation and of each dynamic cluster.
+        std::map<std::uint32_t, std::size_t> visible;
+        for (std::uint32_t l : o.obs.cloud.label) ++visible[l];
+        std::set<std::uint32_t> found;
+        std::size_t static_in = 0, dyn_in = 0;
+        for (const DynamicCluster& c : r.dynamic.clusters) {
+          std::map<std::uint32_t, std::size_t> votes;
+          for (std::uint32_t l : c.points.label) ++votes[l];
+          for (const auto& [l, n] : votes) {
+            const GtObject* g = o.gt.find(l);
+            if (is_static(g)) static_in += n;
+            if (o.dynamic_ids.count(l)) dyn_in += n;
+          }
+          ++t.clusters;
+          std::uint32_t best = 0;
+          std::size_t bn = 0;
+          for (const auto& [l, n] : votes)
+            if (n > bn) bn = n, best = l;
+          const GtObject* g = 2 * bn >= c.points.size() ? o.gt.find(best) : nullptr;
+          if (g && (g->cls == ObjectClass::Dynamic || g->cls == ObjectClass::SemiDynamic)) {
+            ++t.clusters_dynamic;
+            found.insert(best);
+            if (!o.dynamic_ids.count(best)) ++t.semi_unmoved_clusters;
+          } else if (g && is_static(g) &&
+                     (o.static_changed.count(best) ||
+                      (k >= 1 && obs[k - 1].static_changed.count(best)) ||
+                      (k >= 2 && obs[k - 2].static_changed.count(best)))) {
+            ++t.clusters_static_change;
+          } else if (opt.verbose) {
+            std::printf("    obs %d: false cluster %zu pts, majority %u (%s) %zu pts\n",
+                        o.gt.observation, c.points.size(), best, g ? g->kind.c_str() : "none", bn);
+          }
+        }
+        std::size_t static_pts = 0, dyn_pts = 0;
+        for (const auto& [l, n] : visible) {
+          if (is_static(o.gt.find(l))) static_pts += n;
+          if (o.dynamic_ids.count(l)) dyn_pts += n;
+        }
+        for (std::uint32_t id : o.dynamic_ids) {
+          const GtObject* g = o.gt.find(id);
+          if (!g || !visible.count(id) || visible[id] < static_cast<std::size_t>(min_pts)) continue;
+          const bool hit = found.count(id) > 0;
+          if (g->kind == "cup") {
+            ++t.cups;
+            t.cups_found += hit;
+          } else if (g->box_size.maxCoeff() >= 0.10) {
+            ++t.obj;
+            t.obj_found += hit;
+            if (!hit && opt.verbose) {
+              // Why: its points in dynamic clusters (and whose clusters), in the meta-room.
+              std::size_t in_clusters = 0, in_mr = 0;
+              std::string owners;
+              for (const DynamicCluster& c : r.dynamic.clusters) {
+                const auto n = static_cast<std::size_t>(
+                    std::count(c.points.label.begin(), c.points.label.end(), id));
+                if (n) owners += " " + std::to_string(n) + "/" + std::to_string(c.points.size());
+                in_clusters += n;
+              }
+              in_mr = static_cast<std::size_t>(
+                  std::count(room.cloud.label.begin(), room.cloud.label.end(), id));
+              std::printf(
+                  "    obs %d: missed %s %u (%zu pts; %zu in clusters%s; meta-room holds %zu "
+                  "of its label; rejected: small %zu far %zu planar %zu)\n",
+                  o.gt.observation, g->kind.c_str(), id, visible[id], in_clusters, owners.c_str(),
+                  in_mr, r.dynamic.too_small, r.dynamic.too_far, r.dynamic.planar);
+            }
+          }
+        }
+        if (k >= 10) {
+          t.static_pts_all += static_pts;
+          t.static_ok_all += static_pts - static_in;
+          t.dyn_pts_all += dyn_pts;
+          t.dyn_ok_all += dyn_in;
+        }
+        if (k + 1 == obs.size()) {
+          t.static_pts += static_pts;
+          t.static_ok += static_pts - static_in;
+          t.dyn_pts += dyn_pts;
+          t.dyn_ok += dyn_in;
+          std::printf("    last observation: static %zu/%zu, dynamic %zu/%zu points\n",
+                      static_pts - static_in, static_pts, dyn_in, dyn_pts);
+        }
+
+        // The new cupboard: its observed points within 2 cm of the meta-room.
+        double cup_share = -1;
+        if (cupboard && k >= cupboard_arrival && k <= cupboard_arrival + 5) {
+          PointCloud pts;
+          for (std::size_t i = 0; i < o.obs.cloud.size(); ++i)
+            if (o.obs.cloud.label[i] == cupboard) pts.push_from(o.obs.cloud, i);
+          cup_share =
+              share_within(transformed(pts, r.registration.T_target_source), room.cloud, 0.02);
+          if (cup_share >= 0.9 && cupboard_in < 0)
+            cupboard_in = static_cast<int>(k - cupboard_arrival);
+        }
+        std::printf(
+            "    obs %2d: reg err %.1f mm %.2f mrad | %7zu -> %7zu (+%zu -%zu, window +%zu) "
+            "%.2f %%%s | clusters %zu%s",
+            o.gt.observation, 1000 * et, 1000 * er, r.metaroom_points_before,
+            r.metaroom_points_after, r.points_added, r.points_removed, r.points_added_window,
+            100 * change, changed ? " (room changed)" : "", r.dynamic.clusters.size(),
+            cup_share >= 0 ? "" : "\n");
+        if (cup_share >= 0) std::printf(" | cupboard in meta-room %.1f %%\n", 100 * cup_share);
+        if (opt.verbose) {
+          const SlidingWindowResult& w = r.sliding_window;
+          std::printf(
+              "      S1 %zu S2 %zu C1 %zu (removed %zu) C2 %zu (added %zu); window: candidates "
+              "%zu centroid matches %zu vfh rejected %zu added %zu; reg %s fitness %.6f %d it\n",
+              r.s1_points, r.s2_points, r.c1_clusters, r.occlusion.c1_removed, r.c2_clusters,
+              r.occlusion.c2_added, w.candidates, w.centroid_matches, w.vfh_rejected,
+              w.added_clusters, r.registration.method.c_str(), r.registration.fitness,
+              r.registration.iterations);
+        }
+      });
+  if (cupboard) t.cupboard_delay.push_back(cupboard_in);
+
+  // Completeness against the final static ground truth.
+  const GroundTruth& last = obs.back().gt;
+  std::vector<const GtObject*> statics;
+  for (const GtObject& g : last.objects)
+    if (g.present && is_static(&g)) statics.push_back(&g);
+  const GtGeometry geom(statics, 0.02f);
+  const PointCloud mr_true = to_true(mr.cloud, obs[0].C);
+  std::size_t near = 0, outside = 0;
+  for (std::size_t i = 0; i < mr_true.size(); ++i) {
+    near += geom.near(mr_true.xyz[i]);
+    const GtObject* g = last.find(mr_true.label[i]);
+    outside += g && g->cls == ObjectClass::Outside;
+  }
+  PointCloud seen;
+  for (const RoomObs& o : obs) {
+    const PointCloud c = to_true(o.obs.cloud, o.C);
+    for (std::size_t i = 0; i < c.size(); ++i)
+      if (is_static(last.find(c.label[i])) && geom.near(c.xyz[i])) seen.push_from(c, i);
+    seen = voxel_downsample(seen, 0.01);
+  }
+  const double covered = share_within(seen, mr_true, 0.02);
+  const double n_mr = static_cast<double>(std::max<std::size_t>(1, mr_true.size()));
+  t.seen_covered.add(covered);
+  t.mr_near_static.add(static_cast<double>(near) / n_mr);
+  t.mr_outside.add(static_cast<double>(outside) / n_mr);
+  std::printf(
+      "    final meta-room %zu points: seen static surface covered %.2f %% (of %zu voxels), "
+      "near static GT %.2f %%, outside %.3f %%; cupboard in after %d\n",
+      mr_true.size(), 100 * covered, seen.size(), 100.0 * static_cast<double>(near) / n_mr,
+      100.0 * static_cast<double>(outside) / n_mr, cupboard ? cupboard_in : -2);
+
+  // Consistency: random orders, meta-rooms compared in the true frame at 1 cm.
+  if (opt.orderings >= 2) {
+    std::vector<PointCloud> rooms;
+    std::uint64_t state = seed * 0x9e3779b97f4a7c15ull + std::hash<std::string>{}(name);
+    auto next = [&state]() {  // splitmix64: the same orders on every platform
+      std::uint64_t z = (state += 0x9e3779b97f4a7c15ull);
+      z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+      z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+      return z ^ (z >> 31);
+    };
+    for (int s = 0; s < opt.orderings; ++s) {
+      std::vector<std::size_t> order = chrono;
+      for (std::size_t i = order.size() - 1; i > 0; --i)
+        std::swap(order[i], order[next() % (i + 1)]);
+      Totals scratch;
+      const MetaRoom m = build(obs, order, params, scratch, nullptr);
+      t.reg_failed += scratch.reg_failed;
+      t.update_seconds += scratch.update_seconds;
+      t.updates += scratch.updates;
+      rooms.push_back(to_true(m.cloud, obs[order.front()].C));
+      std::printf("    order %d: first obs %d, %zu points\n", s, obs[order.front()].gt.observation,
+                  rooms.back().size());
+    }
+    std::printf("    consistency table (row A, column B: |A (-) B| / |A| at 1 cm, %%):\n");
+    DifferenceParams d1;
+    d1.distance = 0.01;
+    for (std::size_t a = 0; a < rooms.size(); ++a) {
+      std::printf("     ");
+      Stats row;
+      for (std::size_t b = 0; b < rooms.size(); ++b) {
+        const double v =
+            a == b
+                ? 0.0
+                : 100.0 * static_cast<double>(difference(rooms[a], rooms[b], d1).indices.size()) /
+                      static_cast<double>(std::max<std::size_t>(1, rooms[a].size()));
+        if (a != b) {
+          row.add(v);
+          t.consistency.add(v);
+        }
+        std::printf(" %6.2f", v);
+      }
+      std::printf("  | avg %.2f\n", row.mean());
+    }
+  }
+  std::printf("    room seconds %.0f\n", since(t_room));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options opt;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "%s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--data") {
+      opt.data.emplace_back(value());
+    } else if (a == "--rooms") {
+      std::string s = value();
+      for (std::size_t p = 0; p <= s.size();) {
+        const std::size_t q = std::min(s.find(',', p), s.size());
+        if (q > p) opt.rooms.insert(s.substr(p, q - p));
+        p = q + 1;
+      }
+    } else if (a == "--orderings") {
+      opt.orderings = std::atoi(value().c_str());
+    } else if (a == "--cache") {
+      opt.cache = value();
+    } else if (a == "--frame-icp-iterations") {
+      opt.frame_icp_iterations = std::atoi(value().c_str());
+    } else if (a == "--set") {
+      opt.sets.push_back(value());
+    } else if (a == "--verbose") {
+      opt.verbose = true;
+    } else {
+      std::fprintf(stderr,
+                   "usage: metaroom_accuracy --data DIR [--data DIR ...] [--rooms a,b] "
+                   "[--orderings 6] [--cache DIR] [--frame-icp-iterations N] [--set "
+                   "section.key=value] [--verbose]\n");
+      return 2;
+    }
+  }
+  if (opt.data.empty()) {
+    std::fprintf(stderr, "metaroom_accuracy: no --data DIR (an office-week dataset)\n");
+    return 2;
+  }
+  CoreParams params;
+  if (opt.frame_icp_iterations >= 0)
+    params.observation.icp_max_iterations = opt.frame_icp_iterations;
+  for (const std::string& kv : opt.sets) {
+    if (!apply_set(params, kv)) {
+      std::fprintf(stderr, "metaroom_accuracy: cannot --set %s\n", kv.c_str());
+      return 2;
+    }
+    std::printf("set %s\n", kv.c_str());
+  }
+
+  const auto t0 = Clock::now();
+  Totals t;
+  double obs_seconds = 0;
+  for (const fs::path& root : opt.data) {
+    std::map<std::string, std::vector<fs::path>> by_room;
+    for (const fs::path& d : list_sweep_dirs(root))
+      by_room[d.parent_path().filename().string()].push_back(d);
+    std::uint64_t seed = 0;
+    for (const auto& [room, dirs] : by_room) {
+      if (!opt.rooms.empty() && !opt.rooms.count(room)) continue;
+      const fs::path cache = opt.cache.empty() ? fs::path() : opt.cache / root.filename();
+      const std::vector<RoomObs> obs = load_room(room, dirs, cache, params, obs_seconds);
+      if (obs.empty()) continue;
+      seed = obs.front().gt.seed;
+      std::printf("%s seed %llu\n", root.c_str(), static_cast<unsigned long long>(seed));
+      run_room(room, obs, params, opt, seed, t);
+      std::fflush(stdout);
+    }
+  }
+  auto pct = [](std::size_t a, std::size_t b) {
+    return b ? 100.0 * static_cast<double>(a) / static_cast<double>(b) : 100.0;
+  };
+  std::printf("\n== summary ==\n");
+  std::printf(
+      "consistency: mean %.2f %% max %.2f %% over %zu ordered pairs (target mean <= 0.5, max <= "
+      "2)\n",
+      t.consistency.mean(), t.consistency.max, t.consistency.n);
+  std::printf(
+      "last observation per point: static %.2f %% (%zu/%zu, target >= 99), dynamic %.2f %% "
+      "(%zu/%zu, target >= 95)\n",
+      pct(t.static_ok, t.static_pts), t.static_ok, t.static_pts, pct(t.dyn_ok, t.dyn_pts), t.dyn_ok,
+      t.dyn_pts);
+  std::printf("every update from observation 10: static %.2f %%, dynamic %.2f %%\n",
+              pct(t.static_ok_all, t.static_pts_all), pct(t.dyn_ok_all, t.dyn_pts_all));
+  std::printf(
+      "completeness: seen static covered mean %.2f %% min-room see above; meta-room near static GT "
+      "mean %.2f %%; outside mean %.3f %% max %.3f %% (targets >= 97, >= 99, < 0.5)\n",
+      100 * t.seen_covered.mean(), 100 * t.mr_near_static.mean(), 100 * t.mr_outside.mean(),
+      100 * t.mr_outside.max);
+  std::printf(
+      "convergence after 10 observations: unchanged room mean %.2f %% max %.2f %% (%zu of %zu >= 1 "
+      "%%); room changed mean %.2f %% max %.2f %% (%zu updates)\n",
+      100 * t.change_quiet.mean(), 100 * t.change_quiet.max, t.quiet_over, t.change_quiet.n,
+      100 * t.change_changed.mean(), 100 * t.change_changed.max, t.change_changed.n);
+  std::printf("cupboard in the meta-room after (0 = its arrival observation):");
+  for (int d : t.cupboard_delay) std::printf(" %d", d);
+  std::printf(" (target <= 2; -1 never)\n");
+  std::printf(
+      "objects >= 10 cm: recall %.1f %% (%zu/%zu); precision %.1f %% (%zu of %zu clusters; %zu "
+      "more are static objects that just arrived or moved, %zu unmoved semi-dynamic)\n",
+      pct(t.obj_found, t.obj), t.obj_found, t.obj,
+      pct(t.clusters_dynamic, t.clusters - t.clusters_static_change), t.clusters_dynamic,
+      t.clusters - t.clusters_static_change, t.clusters_static_change, t.semi_unmoved_clusters);
+  std::printf("cups: recall %.1f %% (%zu/%zu, target >= 80)\n", pct(t.cups_found, t.cups),
+              t.cups_found, t.cups);
+  std::printf(
+      "registration error: mean %.1f mm max %.1f mm, mean %.2f mrad max %.2f mrad; %zu failed of "
+      "%zu updates\n",
+      1000 * t.reg_err_t.mean(), 1000 * t.reg_err_t.max, 1000 * t.reg_err_r.mean(),
+      1000 * t.reg_err_r.max, t.reg_failed, t.updates);
+  std::printf("seconds: observations built %.0f, updates %.0f (%.2f per update), total %.0f\n",
+              obs_seconds, t.update_seconds,
+              t.updates ? t.update_seconds / static_cast<double>(t.updates) : 0.0, since(t0));
+  return 0;
+}
