@@ -262,6 +262,13 @@ struct MovingSequenceParams {
   double min_travel = 0.2;  ///< frames' odometry positions spread farther: a moving sequence [m]
 };
 
+/// A meta-room update that would remove most of the meta-room is a registration that converged
+/// to a wrong pose (every point then differs by more than the difference threshold), not a room
+/// that changed: the pipeline keeps the meta-room and says so.
+struct UpdateGuardParams {
+  double max_removed_fraction = 0.3;  ///< an update removing more of the meta-room is refused [0,1]
+};
+
 /// Every core stage's parameters together, as the pipeline takes them.
 struct CoreParams {
   ObservationParams observation;
@@ -278,6 +285,7 @@ struct CoreParams {
   SweepSemanticsParams sweep_semantics;
   SequentialRegistrationParams sequential_registration;
   MovingSequenceParams moving_sequence;
+  UpdateGuardParams update_guard;
   ReidParams reid;
   ObjectClassParams object_class;
   PickupParams pickup;

@@ -381,6 +381,9 @@ void bind(Binder& b, DaemonConfig& c) {
     b.boolean("enabled", p.enabled);
     b.real("min_travel", p.min_travel, 0.0, 1000.0);
   });
+  b.section("update_guard", [&] {
+    b.real("max_removed_fraction", core.update_guard.max_removed_fraction, 0.0, 1.0);
+  });
   b.finish();
 }
 

@@ -276,6 +276,15 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
     //    apply -> sliding window -> dynamic clusters.
     u = update_metaroom(mr, built.observation, params_);
     check_cancelled(cancelled);
+    if (u.ok && !u.initialised &&
+        static_cast<double>(u.points_removed) > params_.update_guard.max_removed_fraction *
+                                                    static_cast<double>(u.metaroom_points_before)) {
+      // Every point moved: the registration converged to a wrong pose (UpdateGuardParams).
+      u.ok = false;
+      u.failure = "update refused: it would remove " + std::to_string(u.points_removed) + " of " +
+                  std::to_string(u.metaroom_points_before) +
+                  " meta-room points (registration presumably wrong)";
+    }
     if (!u.ok && !mr.initialised) {
       obs.status = storage::ObservationStatus::rejected;  // nothing to keep it against
       obs.reason = u.failure;

@@ -201,6 +201,34 @@ TEST(Pipeline, AnObservationOutsideTheRoomLeavesTheMetaRoomAsItWasAndIsStillKept
   EXPECT_GT(kept->cloud.size(), 0u);
 }
 
+TEST(Pipeline, AnUpdateRemovingMoreThanTheGuardAllowsIsRefusedAndTheMetaRoomKept) {
+  // A wrong registration makes every point differ: the update would remove the meta-room. Here the
+  // guard is set so low that an ordinary update's removals trip it.
+  metaroom::CoreParams params;
+  Store probe = Store::open(fresh_db("guard_probe").string());
+  Pipeline unguarded(params);
+  PipelineOutcome normal;
+  int k = 0;
+  while (k < kObservations && normal.points_removed == 0)
+    normal = store_and_process(probe, unguarded, sweep_dirs()[k++]);
+  ASSERT_GT(normal.points_removed, 0) << "no observation removed anything";
+  ASSERT_GT(k, 1);
+
+  Store store = Store::open(fresh_db("guard").string());
+  Pipeline pipeline(params);
+  for (int i = 0; i + 1 < k; ++i)
+    ASSERT_TRUE(store_and_process(store, pipeline, sweep_dirs()[i]).processed);
+  params.update_guard.max_removed_fraction =
+      0.5 * normal.points_removed / static_cast<double>(normal.metaroom_points);
+  Pipeline guarded(params);
+  const PipelineOutcome out = store_and_process(store, guarded, sweep_dirs()[k - 1]);
+  EXPECT_TRUE(out.processed);
+  EXPECT_FALSE(out.registered);
+  EXPECT_EQ(out.metaroom_version, k - 1);
+  EXPECT_NE(out.update_note.find("update refused"), std::string::npos) << out.update_note;
+  EXPECT_EQ(out.objects, 0u);
+}
+
 TEST(Pipeline, AMovingSequenceIsRegisteredFrameToFrameAndEveryFrameResultIsRecorded) {
   // The corridor of the semi-dynamic paper: 6 frames 1 m apart with noisy wheel odometry, a
   // person carrying a box, two resting boxes (all detected).
