@@ -7,6 +7,7 @@
 #include "core/sequential_registration.hpp"
 
 #include "core/pcl_adapters.hpp"
+#include "core/pcl_finite_point_to_plane.hpp"
 #include "core/pcl_normals.hpp"
 #include "core/voxel_grid.hpp"
 
@@ -19,6 +20,7 @@
 #include <cmath>
 #include <deque>
 #include <limits>
+#include <memory>
 
 #include <Eigen/Eigenvalues>
 
@@ -304,6 +306,10 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
                            fr.T_map_camera_prior, params);
         } else {
           pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal> solver;
+          // A corridor leaves the motion along it free: a degenerate step must not become NaN
+          // (core/pcl_finite_point_to_plane.hpp).
+          solver.setTransformationEstimation(
+              std::make_shared<FinitePointToPlaneLLS<pcl::PointNormal>>());
           const double radius = 3.0 * params.voxel_leaf;
           icp = run_icp(solver, with_normals(to_pcl_xyz(source), 0, radius),
                         with_normals(to_pcl_xyz(target), 0, radius), fr.T_map_camera_prior, params);
