@@ -44,7 +44,7 @@ struct IngestParams {
 struct ProcessingParams {
   int queue_capacity = 16;  ///< stored sweeps waiting for processing at most [count]
   int workers = 2;          ///< processing threads; one room is never processed by two [count]
-  int worker_nice = 10;  ///< nice value of processing threads, so ingest and acks come first [-]
+  int worker_nice = 10;     ///< nice value of processing threads, so ingest and acks come first [-]
 };
 
 struct DaemonConfig {
