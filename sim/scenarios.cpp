@@ -1118,7 +1118,9 @@ GenerateResult generate_corridor(const GenerateOptions& opt) {
       SceneObject pf = person, cf = carried;
       const double px = p0 + f * speed;
       pf.T_map_object = pose_xy_yaw(px, py, mrng.normal(0.0, 0.05));
-      cf.T_map_object = pf.T_map_object * pose_xy_yaw(0.38, 0.0, 0.0, 0.85);
+      // Held at the person's side, as one carries a box with one arm: the robot following them
+      // sees it (held in front, 0.38 m ahead, it was hidden behind the torso in every frame).
+      cf.T_map_object = pf.T_map_object * pose_xy_yaw(0.05, -0.42, 0.0, 0.85);
       scene.push_back(pf);
       scene.push_back(cf);
       RayCaster caster(scene);
@@ -1155,7 +1157,7 @@ GenerateResult generate_corridor(const GenerateOptions& opt) {
       sweep.frames.push_back(std::move(fr));
       gt.frames.push_back(gf);
       frames_gt.push_back(
-          json{{"frame", f}, {"person", {px, py}}, {"carried_box_to_person", 0.38}});
+          json{{"frame", f}, {"person", {px, py}}, {"carried_box_to_person", 0.42}});
     }
     gt.T_map_base = gt.frames.front().T_map_base;
     gt.T_map_base_estimate = T_map_odom;
@@ -1167,7 +1169,7 @@ GenerateResult generate_corridor(const GenerateOptions& opt) {
     // Moving objects: their pose at the last frame (per-frame poses are in scenario.json).
     SceneObject pf = person, cf = carried;
     pf.T_map_object = pose_xy_yaw(p0 + (n_frames - 1) * speed, py, 0.0);
-    cf.T_map_object = pf.T_map_object * pose_xy_yaw(0.38, 0.0, 0.0, 0.85);
+    cf.T_map_object = pf.T_map_object * pose_xy_yaw(0.05, -0.42, 0.0, 0.85);
     GtObject gp = gt_object(pf);
     gp.present = true;
     gp.moved = true;
