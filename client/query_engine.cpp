@@ -3,6 +3,7 @@
 #include "client/time_arg.hpp"
 #include "core/change_report.hpp"
 #include "storage/cloud_codec.hpp"
+#include "storage/object_box.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -198,16 +199,6 @@ json track_json(const storage::TrackRecord& t, const std::string& waypoint) {
           {"last_seen", stamp(t.last_seen_ns)},
           {"times_seen", t.times_seen},
           {"times_moved", t.times_moved}};
-}
-
-/// The core's gravity-aligned box (turns about z only) of a stored oriented box.
-ObjectBox object_box(const storage::OrientedBox& b) {
-  ObjectBox o;
-  o.centre = b.center;
-  const Eigen::Vector3d axis = b.rotation * Eigen::Vector3d::UnitX();
-  o.yaw = std::atan2(axis.y(), axis.x());
-  o.sides = b.extents;
-  return o;
 }
 
 /// The room's floor height [m]: `floor_z` (or `floor`) of the room's bounds JSON when the
@@ -634,11 +625,11 @@ class Runner {
     if (!moved.empty() || !added.empty()) {
       const OccupancyGrid grid = floor_occupancy({&metaroom_cloud, &observed}, floor_z, navigation);
       for (std::size_t i = 0; i < moved.size(); ++i)
-        moved[i]["goal"] =
-            goal_json(plan_goal(grid, object_box(moved_obj[i]->box), robot, navigation));
+        moved[i]["goal"] = goal_json(
+            plan_goal(grid, storage::from_store_box(moved_obj[i]->box), robot, navigation));
       for (std::size_t i = 0; i < added.size(); ++i)
-        added[i]["goal"] =
-            goal_json(plan_goal(grid, object_box(added_obj[i]->box), robot, navigation));
+        added[i]["goal"] = goal_json(
+            plan_goal(grid, storage::from_store_box(added_obj[i]->box), robot, navigation));
     }
     return {{"room", room.waypoint},
             {"from",

@@ -70,7 +70,7 @@ storage::ObjectRecord object_record(const PointCloud& points, const std::string&
   for (const auto& p : points.xyz) sum += p.cast<double>();
   o.centroid = points.empty() ? sum : Eigen::Vector3d(sum / static_cast<double>(points.size()));
   const ObjectBox box = fit_object_box(points);
-  o.box = to_store_box(box);
+  o.box = storage::to_store_box(box);
   const BoxFeatures f = box_features(box.sides);
   o.features.assign(f.begin(), f.end());
   o.pickup_probability = pickup_probability(model, f);
@@ -485,7 +485,7 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
         de.centroid = {o.centroid.x(), o.centroid.y(), o.centroid.z()};
         de.box_center = {o.box.center.x(), o.box.center.y(), o.box.center.z()};
         de.box_extent = {o.box.extents.x(), o.box.extents.y(), o.box.extents.z()};
-        de.box_yaw = from_store_box(o.box).yaw;
+        de.box_yaw = storage::from_store_box(o.box).yaw;
         de.points = static_cast<std::uint32_t>(o.cloud.size());
         de.class_score = o.class_confidence;
         de.pickup_score = o.pickup_probability;

@@ -9,22 +9,7 @@
 
 namespace metaroom::daemon {
 
-storage::OrientedBox to_store_box(const ObjectBox& box) {
-  storage::OrientedBox b;
-  b.center = box.centre;
-  b.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(box.yaw, Eigen::Vector3d::UnitZ()));
-  b.extents = box.sides;
-  return b;
-}
-
-ObjectBox from_store_box(const storage::OrientedBox& box) {
-  ObjectBox b;
-  b.centre = box.center;
-  const Eigen::Vector3d x = box.rotation * Eigen::Vector3d::UnitX();
-  b.yaw = std::atan2(x.y(), x.x());
-  b.sides = box.extents;
-  return b;
-}
+using storage::from_store_box;
 
 namespace {
 

@@ -15,6 +15,7 @@
 
 #include "core/params.hpp"
 #include "core/track.hpp"
+#include "storage/object_box.hpp"
 #include "storage/store.hpp"
 
 #include <mutex>
@@ -47,9 +48,5 @@ class TrackCache {
   bool loaded_ = false;
   TrackSet tracks_;
 };
-
-/// Conversions between the core's gravity-aligned box and the store's oriented box.
-storage::OrientedBox to_store_box(const ObjectBox& box);
-ObjectBox from_store_box(const storage::OrientedBox& box);
 
 }  // namespace metaroom::daemon
