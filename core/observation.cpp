@@ -220,6 +220,23 @@ constexpr double kStepRotation = 1e-4;     // [rad]
 // share of the correspondence count (a translation fully along every normal scores 1 per point).
 constexpr double kMinEigenShare = 0.02;
 
+/// Index of the target point nearest to `x` within sqrt(max_d2), or -1; `d2` gets its squared
+/// distance.
+std::int64_t nearest_target(const IcpTarget& tgt, const Eigen::Vector3f& x, float max_d2,
+                            float* d2_out) {
+  float best = max_d2;
+  std::int64_t bi = -1;
+  tgt.grid->near(x, [&](std::uint32_t j, const Eigen::Vector3f& q) {
+    const float d2 = (q - x).squaredNorm();
+    if (d2 <= best) {
+      best = d2;
+      bi = j;
+    }
+  });
+  *d2_out = best;
+  return bi;
+}
+
 /// The fit of `src` moved by T against the target.
 Fit evaluate_fit(const std::vector<Eigen::Vector3f>& src, const IcpTarget& tgt,
                  const Eigen::Isometry3f& T, double max_d) {
@@ -228,15 +245,8 @@ Fit evaluate_fit(const std::vector<Eigen::Vector3f>& src, const IcpTarget& tgt,
   std::size_t inliers = 0;
   for (const auto& s : src) {
     const Eigen::Vector3f x = T * s;
-    float best = max_d2;
-    std::int64_t bi = -1;
-    tgt.grid->near(x, [&](std::uint32_t j, const Eigen::Vector3f& q) {
-      const float d2 = (q - x).squaredNorm();
-      if (d2 <= best) {
-        best = d2;
-        bi = j;
-      }
-    });
+    float best = 0.f;
+    const std::int64_t bi = nearest_target(tgt, x, max_d2, &best);
     if (bi < 0) continue;
     const auto j = static_cast<std::size_t>(bi);
     const double r = tgt.normal[j].dot(x - tgt.xyz[j]);
@@ -276,15 +286,8 @@ IcpOutcome frame_icp(const std::vector<Eigen::Vector3f>& src, const IcpTarget& t
     std::size_t n = 0;
     for (const auto& s : src) {
       const Eigen::Vector3f x = Tf * s;
-      float best = max_d2;
-      std::int64_t bi = -1;
-      tgt.grid->near(x, [&](std::uint32_t j, const Eigen::Vector3f& q) {
-        const float d2 = (q - x).squaredNorm();
-        if (d2 <= best) {
-          best = d2;
-          bi = j;
-        }
-      });
+      float best = 0.f;
+      const std::int64_t bi = nearest_target(tgt, x, max_d2, &best);
       if (bi < 0) continue;
       const Eigen::Vector3d nq = tgt.normal[static_cast<std::size_t>(bi)].cast<double>();
       const Eigen::Vector3d xd = x.cast<double>();
