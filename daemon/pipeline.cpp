@@ -50,6 +50,19 @@ storage::ObjectClass to_store_class(TrackClass c) {
   }
 }
 
+TrackClass from_store_class(storage::ObjectClass c) {
+  switch (c) {
+    case storage::ObjectClass::static_:
+      return TrackClass::static_object;
+    case storage::ObjectClass::semi_dynamic:
+      return TrackClass::semi_dynamic;
+    case storage::ObjectClass::dynamic:
+      return TrackClass::dynamic;
+    default:
+      return TrackClass::unknown;
+  }
+}
+
 /// How much history a class rests on [0,1]: a kind prior is a guess (0.5); a learned class
 /// grows with the observations of its room the track has lived through (full at 10).
 double class_confidence(const ClassDecision& d) {
@@ -467,21 +480,7 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
         de.track_id = object_track[i];
         de.room = room;
         de.observation_id = res.observation_id;
-        de.class_name = track_class_name(static_cast<TrackClass>(0));
-        switch (o.object_class) {
-          case storage::ObjectClass::static_:
-            de.class_name = "static";
-            break;
-          case storage::ObjectClass::semi_dynamic:
-            de.class_name = "semi_dynamic";
-            break;
-          case storage::ObjectClass::dynamic:
-            de.class_name = "dynamic";
-            break;
-          default:
-            de.class_name = "unknown";
-            break;
-        }
+        de.class_name = track_class_name(from_store_class(o.object_class));
         de.centroid = {o.centroid.x(), o.centroid.y(), o.centroid.z()};
         de.box_center = {o.box.center.x(), o.box.center.y(), o.box.center.z()};
         de.box_extent = {o.box.extents.x(), o.box.extents.y(), o.box.extents.z()};
