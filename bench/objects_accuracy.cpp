@@ -4,9 +4,9 @@
 //   objects_accuracy --before-after DIR [--min-points N[,N...]] [--voxel M]
 // office-week: re-identification pairwise precision/recall vs ground-truth ids, class accuracy
 //   of tracks seen >= 5 times, anomalies found / false per 20 observations. The observations are
-//   loaded once; every --reid option is one more configuration evaluated on them (ReidParams
-//   fields by name on top of the defaults), so configurations are compared side by side in one
-//   run.
+//   loaded once; every --reid option is one more configuration evaluated on them (ReidParams,
+//   AnomalyParams (b) and ObjectClassParams fields by name on top of the defaults), so
+//   configurations are compared side by side in one run.
 // before-after: change-report recall of introduced objects, collision-free goals, pick-up LOOCV,
 //   for each min_points given.
 //
@@ -66,6 +66,7 @@ struct View {
   std::uint32_t truth = 0;
   std::string cls;
   bool moved = false;
+  std::string kind;  // ground-truth kind ("chair")
 };
 
 const char* cls_name(metaroom::ObjectClass c) { return metaroom::to_string(c); }
@@ -86,7 +87,7 @@ struct LoadedObservation {
 };
 
 // Sets a ReidParams / AnomalyParams field by its name ("k=v"); false when unknown.
-bool set_param(ReidParams& r, AnomalyParams& a, const std::string& kv) {
+bool set_param(ReidParams& r, AnomalyParams& a, ObjectClassParams& oc, const std::string& kv) {
   const auto eq = kv.find('=');
   if (eq == std::string::npos) return false;
   const std::string k = kv.substr(0, eq);
@@ -124,10 +125,19 @@ bool set_param(ReidParams& r, AnomalyParams& a, const std::string& kv) {
       {"min_kind_probability", &a.min_kind_probability},
   };
   const std::map<std::string, int*> an_i = {{"min_history", &a.min_history}};
+  const std::map<std::string, double*> oc_d = {
+      {"move_distance", &oc.move_distance},
+      {"dynamic_presence", &oc.dynamic_presence},
+      {"static_presence", &oc.static_presence},
+      {"dynamic_move_rate", &oc.dynamic_move_rate},
+  };
+  const std::map<std::string, int*> oc_i = {{"min_visits", &oc.min_visits}};
   if (auto it = reid_d.find(k); it != reid_d.end()) return *it->second = v, true;
   if (auto it = reid_i.find(k); it != reid_i.end()) return *it->second = static_cast<int>(v), true;
   if (auto it = an_d.find(k); it != an_d.end()) return *it->second = v, true;
   if (auto it = an_i.find(k); it != an_i.end()) return *it->second = static_cast<int>(v), true;
+  if (auto it = oc_d.find(k); it != oc_d.end()) return *it->second = v, true;
+  if (auto it = oc_i.find(k); it != oc_i.end()) return *it->second = static_cast<int>(v), true;
   return false;
 }
 
@@ -236,10 +246,10 @@ std::int64_t majority_track(const std::vector<View>& views, std::uint32_t truth)
 }
 
 void evaluate_office_week(const std::vector<LoadedObservation>& data, const std::string& label,
-                          const ReidParams& reid_params, const AnomalyParams& anomaly_params) {
+                          const ReidParams& reid_params, const AnomalyParams& anomaly_params,
+                          const ObjectClassParams& class_params) {
   const auto t0 = std::chrono::steady_clock::now();
   const bool verbose = std::getenv("OBJECTS_VERBOSE") != nullptr;
-  CoreParams core;
   TrackSet tracks;
   std::vector<View> views;
   int planted = 0, planted_found = 0, false_anomalies = 0, observations = 0;
@@ -287,7 +297,7 @@ void evaluate_office_week(const std::vector<LoadedObservation>& data, const std:
               r.matches[i].costs.colour, r.matches[i].costs.total);
         }
       }
-      views.push_back({r.matches[i].track_id, o.truth[i], cls_name(g->cls), g->moved});
+      views.push_back({r.matches[i].track_id, o.truth[i], cls_name(g->cls), g->moved, g->kind});
     }
 
     // Anomalies found at this observation.
@@ -372,16 +382,39 @@ void evaluate_office_week(const std::vector<LoadedObservation>& data, const std:
     int n = 0;
     for (const auto& [c, k] : cls_votes[t.id])
       if (k > n) n = k, truth = c;
-    const ClassDecision d = classify_track(t, core.object_class);
+    const ClassDecision d = classify_track(t, class_params);
     ++judged;
     const bool ok = truth == track_class_name(d.track_class);
     right += ok;
     per_class[truth].first += ok;
     per_class[truth].second += 1;
-    if (!ok)
-      std::printf("  class miss: track %lld truth %s got %s (visits %d sightings %d moves %d)\n",
-                  static_cast<long long>(t.id), truth.c_str(), track_class_name(d.track_class),
-                  d.visits, d.sightings, d.moves);
+    if (!ok || verbose) {
+      // What the track holds: ground-truth kinds and ids of its views, and its structure
+      // sightings (seen in place, not as a view).
+      std::map<std::string, int> kinds;
+      for (const View& v : views)
+        if (v.track == t.id) ++kinds[v.kind + ":" + std::to_string(v.truth)];
+      int structure = 0;
+      for (const TrajectoryPoint& tp : t.trajectory) structure += tp.as_structure;
+      std::string holds;
+      for (const auto& [k, c] : kinds) holds += " " + k + "x" + std::to_string(c);
+      if (std::getenv("OBJECTS_STEPS")) {
+        holds += "; steps";
+        char buf[32];
+        for (std::size_t i = 1; i < t.trajectory.size(); ++i) {
+          std::snprintf(
+              buf, sizeof buf, " %.2f",
+              (t.trajectory[i].centroid - t.trajectory[i - 1].centroid).head<2>().norm());
+          holds += buf;
+        }
+      }
+      std::printf(
+          "  class %s: track %lld truth %s got %s rule %d (kind '%s', visits %d sightings %d "
+          "structure %d moves %d presence %.2f move rate %.2f) holds%s\n",
+          ok ? "ok" : "miss", static_cast<long long>(t.id), truth.c_str(),
+          track_class_name(d.track_class), d.rule, t.kind.c_str(), d.visits, d.sightings,
+          structure, d.moves, d.presence_rate, d.move_rate, holds.c_str());
+    }
   }
   std::set<std::uint32_t> objects;
   for (const View& v : views) objects.insert(v.truth);
@@ -531,6 +564,7 @@ int main(int argc, char** argv) {
   fs::path office, ba;
   ReidParams reid;
   AnomalyParams anomaly;
+  ObjectClassParams object_class;
   std::vector<std::string> configs;
   double leaf = 0.02;
   std::vector<int> min_points;
@@ -548,7 +582,7 @@ int main(int argc, char** argv) {
       configs.push_back(argv[i + 1]);
     } else if (a == "--anomaly") {
       for (const auto& kv : split(argv[i + 1], ','))
-        if (!set_param(reid, anomaly, kv)) {
+        if (!set_param(reid, anomaly, object_class, kv)) {
           std::fprintf(stderr, "unknown parameter %s\n", kv.c_str());
           return 2;
         }
@@ -576,12 +610,13 @@ int main(int argc, char** argv) {
       for (const std::string& c : configs) {
         ReidParams p = reid;
         AnomalyParams ap = anomaly;
+        ObjectClassParams op = object_class;
         for (const auto& kv : split(c, ','))
-          if (!set_param(p, ap, kv)) {
+          if (!set_param(p, ap, op, kv)) {
             std::fprintf(stderr, "unknown parameter %s\n", kv.c_str());
             return 2;
           }
-        evaluate_office_week(data, c.empty() ? "defaults" : c, p, ap);
+        evaluate_office_week(data, c.empty() ? "defaults" : c, p, ap, op);
       }
     }
     if (!ba.empty()) before_after(ba, leaf, min_points);

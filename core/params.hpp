@@ -131,6 +131,13 @@ struct ReidParams {
   double stay_shape_cap = 0.5;  ///< shape cues (height, width, count) of a view within stay_radius
                                 ///< and inside the last footprint (or the reverse) cost at most
                                 ///< this: the object seen partly where it stood [-]
+  double presence_angular_bin = 0.00873;  ///< spherical bin of the presence test's range image
+                                          ///< around the sensor (about a pixel at 160x120) [rad]
+  double presence_range_margin = 0.05;    ///< a last point is seen through when every return in
+                                          ///< its 3x3 bins lies this far behind it [m]
+  double presence_min_observed = 0.1;  ///< share of the last points that must be observed (there
+                                       ///< or seen through, not hidden) for the presence share to
+                                       ///< leave the hidden ones out; else all count [0,1]
 };
 
 /// Objects 2: static / semi_dynamic / dynamic from a track's history (semi-dynamic paper's

@@ -2,6 +2,7 @@
 
 #include "core/assignment.hpp"
 #include "core/pcl_adapters.hpp"
+#include "core/range_image.hpp"
 
 #include <pcl/features/normal_3d.h>
 #include <pcl/features/vfh.h>
@@ -192,8 +193,14 @@ CueCosts match_cost(const ViewDescriptor& view, const Track& track, bool same_ro
     if (d > params.max_distance) return best;
     proximity = d / params.proximity_radius;
     prox_cost = proximity_cost(d, there_fraction, params);
+    // A view whose bottom is higher than the track's by more than height_tolerance rests on
+    // it (a laptop on the desk, a jacket on the seat): another object, not the track seen
+    // partly, so its shape counts in full.
+    const double last_bottom = last.box.centre.z() - 0.5 * last.box.sides.z();
+    const double view_bottom = view.box.centre.z() - 0.5 * view.box.sides.z();
+    const bool rests_higher = view_bottom > last_bottom + params.height_tolerance;
     in_place =
-        d <= params.stay_radius &&
+        !rests_higher && d <= params.stay_radius &&
         (box_footprint_contains(last.box, view.centroid.x(), view.centroid.y(), kBoxMargin) ||
          box_footprint_contains(view.box, last.centroid.x(), last.centroid.y(), kBoxMargin));
   }
@@ -370,15 +377,34 @@ ReidResult reidentify(TrackSet& set, const ReidInput& input, const ReidParams& p
   // that the observation still has there (-1: unknown). A share near 1 means it stayed (or was
   // absorbed into the structure), near 0 that its place is empty now: it moved or left.
   std::vector<double> there(set.tracks.size(), -1.0);
+  // The same share over the last points the sweep observed: hidden ones (something nearer in
+  // their direction: the chair in front of a desk) are no evidence either way, as in anomaly
+  // (a); -1 when too few were observed to judge (presence_min_observed).
+  std::vector<double> there_observed(set.tracks.size(), -1.0);
   std::unique_ptr<PointHash> hash;
+  std::unique_ptr<RangeImage> image;
   if (input.observation) {
     for (std::size_t j : cols) {
       const Track& t = set.tracks[j];
       if (t.room != input.room || t.last_points.empty()) continue;
       if (!hash) hash = std::make_unique<PointHash>(*input.observation, params.presence_distance);
-      std::size_t k = 0;
-      for (const auto& p : t.last_points) k += hash->near(p, params.presence_distance);
-      there[j] = static_cast<double>(k) / static_cast<double>(t.last_points.size());
+      if (!image && input.observation->sensor_origin.allFinite())
+        image = std::make_unique<RangeImage>(*input.observation, input.observation->sensor_origin,
+                                             params.presence_angular_bin);
+      std::size_t k = 0, through = 0;
+      for (const auto& p : t.last_points) {
+        const bool near = hash->near(p, params.presence_distance);
+        k += near;
+        float r = 0.0f;
+        if (!near && image &&
+            image->nearest_around(p, 1, &r) > r + static_cast<float>(params.presence_range_margin))
+          ++through;
+      }
+      const auto n = static_cast<double>(t.last_points.size());
+      there[j] = static_cast<double>(k) / n;
+      if (image && k + through > 0 &&
+          static_cast<double>(k + through) >= params.presence_min_observed * n)
+        there_observed[j] = static_cast<double>(k) / static_cast<double>(k + through);
     }
   }
 
@@ -440,8 +466,13 @@ ReidResult reidentify(TrackSet& set, const ReidInput& input, const ReidParams& p
     if (!t.open || t.room != input.room) continue;
     ++t.visits;
     if (matched[ti]) continue;
-    const bool present = ti < there.size() && !t.trajectory.empty() && there[ti] >= 0.0 &&
-                         there[ti] >= params.presence_fraction;
+    // Judged over the observed points when enough were observed (a desk half hidden by the
+    // chair in front of it is still there), otherwise over all of them (hidden counts as gone).
+    const double share = ti < there.size() && there_observed[ti] >= 0.0 ? there_observed[ti]
+                         : ti < there.size()                            ? there[ti]
+                                                                        : -1.0;
+    const bool present =
+        !t.trajectory.empty() && share >= 0.0 && share >= params.presence_fraction;
     if (present) {
       TrajectoryPoint tp = t.trajectory.back();
       tp.stamp_ns = input.stamp_ns;

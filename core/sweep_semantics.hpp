@@ -12,6 +12,10 @@
 //      head, whose centroids differ in height only), voxelised.
 //      They feed object tracking with their class as `kind` (issue 9: the objects the meta-room
 //      also learns to remove).
+//   4. detections of a class in none of the lists are not ignored for their class: their points
+//      (outside every known object's) are gathered the same way into `unknown_objects`, which
+//      change nothing in the map sweep; the pipeline gives their class as `kind` to a dynamic
+//      cluster standing where one of them is (the bicycle in the kitchen, issue 7).
 // A sweep without detections comes back unchanged (used == false): the plain pipeline.
 //
 // Threading: pure function.
@@ -46,6 +50,10 @@ struct SweepSemanticsResult {
   std::size_t removed_points = 0;          ///< pixels taken out of the map sweep [count]
   std::size_t carried_objects = 0;         ///< [count]
   std::size_t ignored_detections = 0;      ///< unknown class, low score or no points [count]
+  /// Detections of a class in none of the lists (a bicycle), gathered like `objects` with
+  /// category unknown. Their points stay in the map sweep (nothing says whether they move); they
+  /// only lend their class as `kind` to the dynamic cluster standing where they are (issue 7).
+  std::vector<DetectedObject> unknown_objects;  ///< largest first
 };
 
 SweepSemanticsResult select_sweep_points(const Sweep& sweep, const SemanticClasses& classes,

@@ -210,6 +210,9 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("weight_move", p.weight_move, 0.0, 100.0);
     b.real("left_place_fraction", p.left_place_fraction, 0.0, 1.0);
     b.real("stay_shape_cap", p.stay_shape_cap, 0.0, 1000.0);
+    b.real("presence_angular_bin", p.presence_angular_bin, 1e-5, 1.0);
+    b.real("presence_range_margin", p.presence_range_margin, 0.0, 10.0);
+    b.real("presence_min_observed", p.presence_min_observed, 0.0, 1.0);
   });
   b.section("object_class", [&] {
     auto& p = core.object_class;

@@ -17,6 +17,7 @@
 #include <cmath>
 #include <map>
 #include <stdexcept>
+#include <unordered_set>
 
 namespace metaroom::daemon {
 namespace {
@@ -211,9 +212,13 @@ PipelineOutcome Pipeline::process_sweep(storage::Store& store, storage::Id sweep
   built.observation.stamp_ns = rec->sweep.start_ns;
   const double seconds_observation = since(t0);
   check_cancelled(cancelled);
+  // Detections of classes in no semantic list come along (category unknown) for their kind.
+  std::vector<DetectedObject> detected = semantics.objects;
+  detected.insert(detected.end(), semantics.unknown_objects.begin(),
+                  semantics.unknown_objects.end());
   PipelineOutcome out =
       finish(store, rec->room_id, rec->sweep.room, rec->sweep.robot, rec->sweep.sweep_id,
-             sweep_row_id, built, semantics.objects, seconds_observation, cancelled, sequence);
+             sweep_row_id, built, detected, seconds_observation, cancelled, sequence);
   out.detected_objects = semantics.objects.size();
   out.seconds_total = since(t0);
   return out;
@@ -334,9 +339,28 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
       //    Detected objects (issue 9) are in the map frame at the pose estimates: registered with
       //    the observation. A dynamic cluster standing where one of them is is what the detection
       //    missed of it (its edges), not another object.
+      //    A detection of a class in no semantic list (category unknown: a bicycle) is no object
+      //    by itself, since its points stayed in the map; a dynamic cluster made mostly of its
+      //    points (at least half in its 3 cm voxels) takes its class as kind, the one sharing
+      //    most if several (a laptop on a desk is "laptop", the wall behind the desk nothing).
       std::vector<ObjectBox> detected_boxes;
+      std::vector<std::pair<std::unordered_set<std::int64_t>, std::string>> unknown_voxels;
+      constexpr double kKindVoxel = 0.03;  // [m]
+      auto voxel_key = [](const Eigen::Vector3f& p) {
+        const auto q = [](float v) {
+          return static_cast<std::int64_t>(std::floor(v / kKindVoxel)) & 0x1fffff;
+        };
+        return (q(p.x()) << 42) | (q(p.y()) << 21) | q(p.z());
+      };
       for (const DetectedObject& d : detected) {
         PointCloud pts = transformed(d.cloud, u.registration.T_target_source);
+        if (d.category == SemanticCategory::unknown) {
+          std::unordered_set<std::int64_t> cells;
+          for (const auto& p : pts.xyz)
+            if (p.allFinite()) cells.insert(voxel_key(p));
+          unknown_voxels.emplace_back(std::move(cells), d.kind);
+          continue;
+        }
         detected_boxes.push_back(fit_object_box(pts));
         commit.objects.push_back(object_record(pts, d.kind, obs.stamp_ns, pickup.model));
       }
@@ -346,7 +370,22 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
           part_of_detected =
               part_of_detected || box_footprint_contains(b, c.centroid.x(), c.centroid.y(), 0.1);
         if (part_of_detected) continue;
-        commit.objects.push_back(object_record(c.points, "", obs.stamp_ns, pickup.model));
+        std::string kind;
+        double best_share = 0.5;
+        for (const auto& [cells, k] : unknown_voxels) {
+          std::size_t in = 0, n = 0;
+          for (const auto& p : c.points.xyz) {
+            if (!p.allFinite()) continue;
+            ++n;
+            in += cells.count(voxel_key(p));
+          }
+          const double share = n ? static_cast<double>(in) / static_cast<double>(n) : 0.0;
+          if (share >= best_share) {
+            best_share = share;
+            kind = k;
+          }
+        }
+        commit.objects.push_back(object_record(c.points, kind, obs.stamp_ns, pickup.model));
       }
 
       // 4. Anomaly (a): parts of a converged meta-room the sensor saw through.

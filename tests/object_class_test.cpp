@@ -82,6 +82,58 @@ TEST(TrackClass, EachRuleDecidesItsOwnCase) {
             TrackClass::semi_dynamic);
 }
 
+// `t` with a box of footprint `sx` x `sy` (z up, yaw 0) around every sighting's centroid.
+Track with_boxes(Track t, double sx, double sy) {
+  for (TrajectoryPoint& p : t.trajectory) {
+    p.box.centre = p.centroid;
+    p.box.sides = Eigen::Vector3d(sx, sy, 0.75);
+  }
+  return t;
+}
+
+TEST(TrackClass, APartialViewWithinTheObjectsFootprintIsNoMove) {
+  const ObjectClassParams p;
+  // A 1.4 m desk whose centroid shifts 0.4 m when the chair in front hides half of it: the
+  // shifted centroid stays inside the other sighting's footprint, so it never moved.
+  const auto desk = classify_track(with_boxes(history(8, {0, 0.4, 0, 0.4, 0.4, 0, 0, 0}), 1.4, 0.7), p);
+  EXPECT_EQ(desk.moves, 0);
+  EXPECT_EQ(desk.track_class, TrackClass::static_object);
+  // The same 0.4 m steps of a 0.3 m box leave its footprint: moves.
+  const auto box = classify_track(with_boxes(history(8, {0, 0.4, 0, 0.4, 0.4, 0, 0, 0}), 0.3, 0.3), p);
+  EXPECT_EQ(box.moves, 4);
+  EXPECT_EQ(box.track_class, TrackClass::semi_dynamic);
+}
+
+TEST(TrackClass, AStaticKindThatNeverMovedIsStaticHoweverOftenItWasHidden) {
+  const ObjectClassParams p;
+  // Seen in 5 of 10 visits, never moved: a desk by its kind; without a kind, semi-dynamic.
+  const auto desk = classify_track(history(10, std::vector<double>(5, 1.0), "desk"), p);
+  EXPECT_EQ(desk.track_class, TrackClass::static_object);
+  EXPECT_EQ(desk.rule, 3);
+  EXPECT_TRUE(desk.from_prior);
+  EXPECT_EQ(classify_track(history(10, std::vector<double>(5, 1.0)), p).track_class,
+            TrackClass::semi_dynamic);
+  // A desk that moved is not static because of its kind.
+  EXPECT_EQ(classify_track(history(10, {1, 1, 1, 3, 3}, "desk"), p).track_class,
+            TrackClass::semi_dynamic);
+}
+
+TEST(TrackClass, APersonSeatedOnAChairIsDynamicByItsKind) {
+  const ObjectClassParams p;
+  // Present in 4 of 10 visits, moving with its chair in 1 of 3 steps: by history alone
+  // semi-dynamic; a person is dynamic (moves by itself), decided by the kind.
+  const std::vector<double> xs = {1, 1, 2.5, 2.5};
+  EXPECT_EQ(classify_track(history(10, xs), p).track_class, TrackClass::semi_dynamic);
+  const auto person = classify_track(history(10, xs, "person"), p);
+  EXPECT_EQ(person.track_class, TrackClass::dynamic);
+  EXPECT_EQ(person.rule, 4);
+  EXPECT_TRUE(person.from_prior);
+  // Moving every time, it is dynamic by its history, not by the kind.
+  const auto walker = classify_track(history(6, {0, 1, 2, 3, 4, 5}, "person"), p);
+  EXPECT_EQ(walker.rule, 4);
+  EXPECT_FALSE(walker.from_prior);
+}
+
 TEST(TrackClass, RatesMatchACountByHandOnRandomHistories) {
   std::mt19937_64 rng(3);
   std::uniform_int_distribution<int> len(1, 15);

@@ -6,6 +6,7 @@
 // meta-room as it was while the observation is still kept.
 
 #include "daemon/pipeline.hpp"
+#include "core/semantic_classes.hpp"
 #include "daemon/events.hpp"
 #include "daemon/room_state.hpp"
 #include "sim/scenarios.hpp"
@@ -15,6 +16,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <filesystem>
 #include <map>
 #include <set>
@@ -272,6 +274,44 @@ TEST(Pipeline, AMovingSequenceIsRegisteredFrameToFrameAndEveryFrameResultIsRecor
   q.room_id = obs->room_id;
   q.kind = "person";
   EXPECT_FALSE(store.objects(q).empty());
+}
+
+TEST(Pipeline, ADynamicClusterWhereADetectionOfAnUnlistedClassStandsTakesItsClassAsKind) {
+  // office-week's laptops, monitors ("tv") and backpacks come and go and their detector classes
+  // are in no semantic list (default: door; box, chair, cart; person). Their points stay in the
+  // map, the meta-room's dynamic clusters find them, and a cluster standing where such a
+  // detection is keeps its class as kind (the bicycle of scripts/demo). Checked against the
+  // ground truth: most of the object's points carry the label of an object of that detector
+  // class (a laptop on a desk is "laptop", not "desk").
+  const metaroom::SemanticClasses listed = metaroom::SemanticClasses::defaults();
+  Store store = Store::open(fresh_db("unlisted_kind").string());
+  Pipeline pipeline(metaroom::CoreParams{});
+  int unlisted = 0;
+  for (int k = 0; k < kObservations; ++k) {
+    const PipelineOutcome out = store_and_process(store, pipeline, sweep_dirs()[k]);
+    ASSERT_TRUE(out.processed) << k << ": " << out.failure;
+    const metaroom::GroundTruth gt = metaroom::read_ground_truth(sweep_dirs()[k]);
+    metaroom::storage::ObjectQuery q;
+    q.observation_id = out.observation_id;
+    q.with_points = true;
+    for (const auto& o : store.objects(q)) {
+      if (o.kind.empty() || listed.category(o.kind) != metaroom::SemanticCategory::unknown)
+        continue;
+      ++unlisted;
+      ASSERT_TRUE(o.cloud.has_label()) << "the simulator's labels should reach the store";
+      std::map<std::uint32_t, int> votes;
+      for (std::uint32_t l : o.cloud.label) ++votes[l];
+      const auto best = std::max_element(votes.begin(), votes.end(), [](const auto& a,
+                                                                         const auto& b) {
+        return a.second < b.second;
+      });
+      const metaroom::GtObject* g = gt.find(best->first);
+      EXPECT_TRUE(g && g->detector_class == o.kind)
+          << "observation " << k << ": object of kind " << o.kind << " at (" << o.centroid.x()
+          << ", " << o.centroid.y() << ") is mostly " << (g ? g->kind : "unlabelled points");
+    }
+  }
+  EXPECT_GT(unlisted, 0) << "no dynamic cluster took an unlisted detector class as its kind";
 }
 
 TEST(Pipeline, ASweepStandingStillIsNotAMovingSequence) {

@@ -250,6 +250,56 @@ TEST(Reidentification, AnObjectAbsorbedIntoTheStructureIsStillPresent) {
   EXPECT_EQ(tracks.tracks[0].misses, 1);
 }
 
+// A vertical rectangle x = const, y in [y0, y1], z in [z0, z1], sampled every `step` metres.
+PointCloud wall_cloud(double x, double y0, double y1, double z0, double z1, double step) {
+  PointCloud c;
+  for (double y = y0; y <= y1; y += step)
+    for (double z = z0; z <= z1; z += step) {
+      c.xyz.emplace_back(static_cast<float>(x), static_cast<float>(y), static_cast<float>(z));
+      c.rgb.push_back(0x808080);
+    }
+  return c;
+}
+
+TEST(Reidentification, ADeskHalfHiddenBehindSomethingNearerIsStillPresentAsStructure) {
+  // A desk (x 2.7-3.3, y -0.6-0.6) seen whole once, from a sensor at (0, 0, 0.5). Next time
+  // only its y >= 0 half is in the observation: behind a panel at x = 1.5 that hides the other
+  // half it is still there (the hidden half is no evidence); with nothing in front, the sensor
+  // saw through that half to the wall behind, and the desk is gone from there.
+  const Eigen::Vector3d sides(0.6, 1.2, 0.75);
+  TrackSet tracks;
+  ReidInput a = observation("office", 0);
+  a.views.push_back({box_cloud(3, 0, sides, 0x806040, 1), "desk"});
+  ASSERT_TRUE(reidentify(tracks, a, ReidParams{}).ok);
+  ASSERT_EQ(tracks.tracks.size(), 1u);
+
+  PointCloud half;
+  const PointCloud whole = box_cloud(3, 0, sides, 0x806040, 2);
+  for (std::size_t i = 0; i < whole.size(); ++i)
+    if (whole.xyz[i].y() >= 0.0f) half.push_from(whole, i);
+  const PointCloud back_wall = wall_cloud(5.0, -2.0, 2.0, 0.0, 1.5, 0.02);
+  PointCloud hidden = half, seen_through = half;
+  append(hidden, wall_cloud(1.5, -0.4, 0.02, 0.0, 1.0, 0.01));
+  append(hidden, back_wall);
+  append(seen_through, back_wall);
+  hidden.sensor_origin = seen_through.sensor_origin = Eigen::Vector3f(0.0f, 0.0f, 0.5f);
+
+  // Half of the last points are near the observation either way: below presence_fraction 0.7.
+  ReidInput b = observation("office", 1);
+  b.observation = &hidden;
+  const auto r = reidentify(tracks, b, ReidParams{});
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.present_as_structure, std::vector<std::int64_t>{tracks.tracks[0].id});
+  EXPECT_EQ(tracks.tracks[0].misses, 0);
+
+  ReidInput c = observation("office", 2);
+  c.observation = &seen_through;
+  const auto gone = reidentify(tracks, c, ReidParams{});
+  ASSERT_TRUE(gone.ok);
+  EXPECT_TRUE(gone.present_as_structure.empty());
+  EXPECT_EQ(tracks.tracks[0].misses, 1);
+}
+
 TEST(Reidentification, TracksUnseenForAWhileAreClosedAndNeverMatchedAgain) {
   ReidParams p;
   p.close_after_misses = 3;

@@ -102,4 +102,55 @@ TEST(SweepSemantics, DetectionsOfUnknownClassesAreIgnoredAndChangeNothing) {
   EXPECT_EQ(kept_share(s, r.map_sweep, kPerson), 1.0);
 }
 
+TEST(SweepSemantics, ADetectionOfAnUnknownClassKeepsItsKindAndLeavesTheMapAsItIs) {
+  // Box A detected as a "plant", a class no list knows: the map keeps all its pixels, and the
+  // object comes back with its class as kind, category unknown, where box A stands.
+  Sweep s = corridor_sweep(false);
+  for (Frame& f : s.frames) f.detections.push_back(detection_of(f, kBoxA, "plant"));
+  const SweepSemanticsResult r = select_sweep_points(s, SemanticClasses::defaults(), CoreParams{});
+  EXPECT_FALSE(r.used);
+  EXPECT_TRUE(r.objects.empty());
+  EXPECT_EQ(kept_share(s, r.map_sweep, kBoxA), 1.0);
+  ASSERT_EQ(r.unknown_objects.size(), 1u);
+  const DetectedObject& plant = r.unknown_objects[0];
+  EXPECT_EQ(plant.kind, "plant");
+  EXPECT_EQ(plant.category, SemanticCategory::unknown);
+  EXPECT_EQ(plant.frames, 2u);
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const auto& p : plant.cloud.xyz) c += p.cast<double>();
+  c /= static_cast<double>(plant.cloud.size());
+  // Box A spans x [3.0, 3.4], y [0.3, 0.7], z [0, 0.4]; the camera sees its x = 3.0 face.
+  EXPECT_NEAR(c.x(), 3.0, 0.15);
+  EXPECT_NEAR(c.y(), 0.5, 0.15);
+  EXPECT_LT(c.z(), 0.45);
+}
+
+TEST(SweepSemantics, AnUnknownClassChangesNeitherTheMapNorTheKnownObjects) {
+  // The corridor's person, carried box and box A detected as before, and the person's box once
+  // more as a "plant": the map sweep and the known objects are exactly those without the plant,
+  // which gets only pixels no known object claimed.
+  const Sweep plain = corridor_sweep(true);
+  Sweep s = plain;
+  for (Frame& f : s.frames) f.detections.push_back(detection_of(f, kPerson, "plant"));
+  const SweepSemanticsResult a = select_sweep_points(plain, SemanticClasses::defaults(), CoreParams{});
+  const SweepSemanticsResult b = select_sweep_points(s, SemanticClasses::defaults(), CoreParams{});
+  ASSERT_TRUE(a.used && b.used);
+  ASSERT_EQ(a.map_sweep.frames.size(), b.map_sweep.frames.size());
+  for (std::size_t f = 0; f < a.map_sweep.frames.size(); ++f) {
+    const auto& pa = a.map_sweep.frames[f].cloud_camera.xyz;
+    const auto& pb = b.map_sweep.frames[f].cloud_camera.xyz;
+    ASSERT_EQ(pa.size(), pb.size());
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < pa.size(); ++i) differ += pa[i].allFinite() != pb[i].allFinite();
+    EXPECT_EQ(differ, 0u) << "frame " << f;
+  }
+  ASSERT_EQ(a.objects.size(), b.objects.size());
+  for (std::size_t k = 0; k < a.objects.size(); ++k) {
+    EXPECT_EQ(a.objects[k].kind, b.objects[k].kind);
+    EXPECT_EQ(a.objects[k].cloud.size(), b.objects[k].cloud.size());
+  }
+  EXPECT_TRUE(a.unknown_objects.empty());
+  for (const DetectedObject& o : b.unknown_objects) EXPECT_EQ(o.kind, "plant");
+}
+
 }  // namespace
