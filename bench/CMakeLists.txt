@@ -28,4 +28,5 @@ metaroom_bench(objects_accuracy SOURCES objects_accuracy.cpp LIBS metaroom_core 
 # metaroomd (issue 6): stored-ack latency, 3-robot throughput, peak memory (real process).
 metaroom_bench(ingest_bench SOURCES ingest_bench.cpp LIBS metaroom_dds metaroom_storage)
 # Query API (issue 8): trajectory / object query latency over DDS loopback on a 100,000-object store.
-metaroom_bench(query_bench SOURCES query_bench.cpp LIBS metaroom_query_service metaroom_ctl_lib)
+metaroom_bench(query_bench SOURCES query_bench.cpp
+  LIBS metaroom_query_service metaroom_ctl_lib metaroom_daemon_lib)

@@ -15,15 +15,28 @@
 // ingest stays at normal priority: it separates what the service costs from what waiting for a
 // CPU among other processes costs (needs CAP_SYS_NICE).
 //
+// --config FILE runs the service exactly as metaroomd configures it from that metaroomd.toml
+// (daemon::query_service_options: [query] realtime_priority, the [change_report] navigation, and
+// the Cyclone XML of [dds] config_file, empty = embedded), with the client at normal priority as
+// metaroomctl would be. --cyclone FILE gives both processes that Cyclone XML instead (transport
+// variants). The service process's threads (name, policy, priority) and the UDP datagrams sent
+// on this host during the run (/proc/net/snmp, includes any other DDS traffic) are printed.
+//
+// --client-realtime P runs the client process (its thread and its Cyclone threads) at SCHED_FIFO
+// P: a real-time client of the daemon, as opposed to metaroomctl at normal priority.
+//
 // --without-page-indices drops schema 3's object-page indices from the store first (the plans
 // of schema 2, for comparison; the store is then no longer as the daemon writes it).
 //
 //   query_bench [--store PATH] [--queries N] [--keep] [--in-process] [--domain D] [--realtime P]
+//               [--client-realtime P] [--config metaroomd.toml] [--cyclone cyclonedds.xml]
 //               [--without-page-indices]
 // A plain harness (not Google Benchmark): the figures are latency percentiles.
 
 #include "client/query_client.hpp"
+#include "daemon/config.hpp"
 #include "daemon/query_service.hpp"
+#include "daemon/service.hpp"
 
 #include <pthread.h>
 #include <sched.h>
@@ -38,7 +51,10 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <memory>
 #include <random>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -109,6 +125,43 @@ std::string loadavg() {
   std::string a, b, c;
   in >> a >> b >> c;
   return a + " " + b + " " + c;
+}
+
+/// UDP datagrams sent (OutDatagrams of /proc/net/snmp), or -1.
+long long udp_out_datagrams() {
+  std::ifstream in("/proc/net/snmp");
+  std::string header, values;
+  while (std::getline(in, header) && std::getline(in, values)) {
+    if (header.rfind("Udp:", 0) != 0) continue;
+    std::istringstream h(header), v(values);
+    std::string name, value;
+    while (h >> name && v >> value)
+      if (name == "OutDatagrams") return std::stoll(value);
+  }
+  return -1;
+}
+
+/// This process's threads as "name policy/priority" (from /proc/self/task/*/stat).
+std::string thread_policies() {
+  std::string out;
+  for (const auto& task : std::filesystem::directory_iterator("/proc/self/task")) {
+    std::ifstream in(task.path() / "stat");
+    std::string stat;
+    std::getline(in, stat);
+    const auto open = stat.find('('), close = stat.rfind(')');
+    if (open == std::string::npos || close == std::string::npos) continue;
+    std::istringstream rest(stat.substr(close + 2));
+    std::vector<std::string> f((std::istream_iterator<std::string>(rest)),
+                               std::istream_iterator<std::string>());
+    // Fields from 3 (state) on: rt_priority is field 40, policy 41.
+    if (f.size() < 39) continue;
+    const int policy = std::stoi(f[38]);
+    out += " " + stat.substr(open + 1, close - open - 1) + ":" +
+           (policy == SCHED_FIFO ? "FIFO/" + f[37]
+            : policy == SCHED_RR ? "RR/" + f[37]
+                                 : "OTHER");
+  }
+  return out;
 }
 
 /// Where the service's time goes, without DDS and without the writer: the store read alone, the
@@ -223,8 +276,9 @@ int run_client(const dds::Domain& domain, int queries, std::int64_t tracks, std:
 
 int main(int argc, char** argv) {
   std::string path = (std::filesystem::temp_directory_path() / "query_bench.db").string();
-  int queries = 2000, domain_id = 213, realtime = 0;
+  int queries = 2000, domain_id = 213, realtime = 0, client_realtime = 0;
   bool keep = false, in_process = false, drop_indices = false;
+  std::string config_path, cyclone_path;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--store") && i + 1 < argc)
       path = argv[++i];
@@ -240,12 +294,40 @@ int main(int argc, char** argv) {
       drop_indices = true;
     else if (!std::strcmp(argv[i], "--realtime") && i + 1 < argc)
       realtime = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--client-realtime") && i + 1 < argc)
+      client_realtime = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--config") && i + 1 < argc)
+      config_path = argv[++i];
+    else if (!std::strcmp(argv[i], "--cyclone") && i + 1 < argc)
+      cyclone_path = argv[++i];
     else {
       std::fprintf(stderr,
                    "usage: query_bench [--store PATH] [--queries N] [--keep] [--in-process] "
-                   "[--domain D] [--realtime P] [--without-page-indices]\n");
+                   "[--domain D] [--realtime P] [--client-realtime P] [--config metaroomd.toml] "
+                   "[--cyclone cyclonedds.xml] "
+                   "[--without-page-indices]\n");
       return 64;
     }
+  }
+  // The service as the daemon would run it (--config), and the Cyclone XML of each side.
+  daemon::QueryServiceOptions service_options;
+  std::string service_xml, client_xml;
+  try {
+    if (!config_path.empty()) {
+      const daemon::DaemonConfig config = daemon::load_config(config_path);
+      service_options = daemon::query_service_options(config);
+      service_xml = dds::load_cyclone_config(config.dds.config_file);
+      std::printf("service configured from %s: realtime_priority %d, Cyclone XML %s\n",
+                  config_path.c_str(), service_options.realtime_priority,
+                  config.dds.config_file.empty() ? "embedded" : config.dds.config_file.c_str());
+    }
+    if (!cyclone_path.empty()) {
+      service_xml = client_xml = dds::load_cyclone_config(cyclone_path);
+      std::printf("Cyclone XML of both processes: %s\n", cyclone_path.c_str());
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s\n", e.what());
+    return 64;
   }
   std::mt19937 rng(8);
   std::vector<storage::Id> rooms;
@@ -303,13 +385,40 @@ int main(int argc, char** argv) {
   if (!in_process) {
     child = fork();
     if (child == 0) {
-      dds::Domain client_domain(static_cast<dds_domainid_t>(domain_id), "");
+      if (client_realtime > 0) {  // before the domain: its threads inherit the policy
+        sched_param sp{};
+        sp.sched_priority = client_realtime;
+        if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) != 0) {
+          std::fprintf(stderr, "--client-realtime: SCHED_FIFO %d refused\n", client_realtime);
+          std::_Exit(1);
+        }
+        std::printf("client process at SCHED_FIFO priority %d\n", client_realtime);
+        std::fflush(stdout);
+      }
+      dds::Domain client_domain(static_cast<dds_domainid_t>(domain_id), client_xml);
       std::_Exit(run_client(client_domain, queries, stats.tracks, rooms.size()));
     }
   }
-  dds::Domain domain(static_cast<dds_domainid_t>(domain_id), "");
-  daemon::QueryService service(domain, storage::Store::open_read_only(path));
+  const long long udp_before = udp_out_datagrams();
+  // With --config, the domain is opened as metaroomd opens it (its Cyclone threads at the
+  // query priority); --cyclone still overrides the XML.
+  std::unique_ptr<dds::Domain> domain_owner;
+  if (!config_path.empty()) {
+    daemon::DaemonConfig config = daemon::load_config(config_path);
+    config.dds.domain_id = domain_id;
+    if (!cyclone_path.empty()) config.dds.config_file = cyclone_path;
+    std::string warning;
+    domain_owner = daemon::open_daemon_domain(config, warning);
+    if (!warning.empty()) std::printf("warning: %s\n", warning.c_str());
+  } else {
+    domain_owner =
+        std::make_unique<dds::Domain>(static_cast<dds_domainid_t>(domain_id), service_xml);
+  }
+  dds::Domain& domain = *domain_owner;
+  daemon::QueryService service(domain, storage::Store::open_read_only(path), {}, service_options);
   service.start();
+  if (!service.priority_warning().empty())
+    std::printf("warning: %s\n", service.priority_warning().c_str());
 
   // The daemon ingesting meanwhile: one observation with 50 objects every 100 ms.
   std::atomic<bool> stop{false};
@@ -337,6 +446,8 @@ int main(int argc, char** argv) {
     waitpid(child, &status, 0);
     rc = WIFEXITED(status) ? WEXITSTATUS(status) : 1;
   }
+  const long long udp_after = udp_out_datagrams();
+  const std::string threads = thread_policies();
   stop = true;
   writer.join();
   service.stop();
@@ -347,6 +458,10 @@ int main(int argc, char** argv) {
       static_cast<long long>(stats.observations), static_cast<long long>(stats.objects),
       static_cast<long long>(stats.tracks), ingested.load(),
       in_process ? "in process (same participant)" : "in a child process (loopback)");
+  std::printf("UDP datagrams sent on this host during the run: %lld (%.1f per query)\n",
+              udp_after - udp_before,
+              static_cast<double>(udp_after - udp_before) / (3.0 * queries + 20));
+  std::printf("service process threads:%s\n", threads.c_str());
   // The service's own share of the round trip (engine + reply writes, in its thread).
   for (const char* kind : {"trajectory", "objects"}) {
     std::vector<double> ms, engine_ms;

@@ -183,6 +183,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.integer("workers", c.processing.workers, 1, 64);
     b.integer("worker_nice", c.processing.worker_nice, 0, 19);
   });
+  b.section("query", [&] { b.integer("realtime_priority", c.query.realtime_priority, 0, 99); });
 
   auto& core = c.core;
   b.section("reid", [&] {

@@ -47,12 +47,21 @@ struct ProcessingParams {
   int worker_nice = 10;     ///< nice value of processing threads, so ingest and acks come first [-]
 };
 
+/// [query]
+struct QueryParams {
+  /// SCHED_FIFO priority of the query service's thread (trajectories, object pages), [0, 99];
+  /// 0: normal scheduling. Refused without CAP_SYS_NICE or LimitRTPRIO= (a warning; it still
+  /// answers). docs/operations.md, "Query latency".
+  int realtime_priority = 0;
+};
+
 struct DaemonConfig {
   LogParams log;
   StoreParams store;
   DdsParams dds;
   IngestParams ingest;
   ProcessingParams processing;
+  QueryParams query;
   CoreParams core;
 };
 

@@ -2,9 +2,15 @@
 
 #include "proto/topics.h"
 
+#include <pthread.h>
+#include <sched.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cstring>
+#include <future>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -17,6 +23,19 @@ constexpr std::size_t kMaxTimes = 65536;
 
 void map_store(storage::Store& store, std::int64_t bytes) {
   if (bytes > 0) store.database().exec("PRAGMA mmap_size=" + std::to_string(bytes));
+}
+
+// SCHED_FIFO for the calling thread; "" when applied (or not asked for), else why not.
+std::string apply_realtime_priority(int priority) {
+  if (priority == 0) return "";
+  sched_param sp{};
+  sp.sched_priority = priority;
+  const int err = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+  if (err == 0) return "";
+  return "query service: SCHED_FIFO priority " + std::to_string(priority) + " refused (" +
+         std::strerror(err) +
+         "; needs CAP_SYS_NICE or RLIMIT_RTPRIO >= the priority, systemd LimitRTPRIO=): answering "
+         "at normal priority";
 }
 
 }  // namespace
@@ -55,8 +74,18 @@ QueryService::~QueryService() { stop(); }
 
 void QueryService::start() {
   if (thread_.joinable()) return;
+  if (options_.realtime_priority < 0 || options_.realtime_priority > 99)
+    throw std::invalid_argument("query service: realtime_priority " +
+                                std::to_string(options_.realtime_priority) +
+                                " is outside [0, 99] (0: normal scheduling)");
   stop_ = false;
-  thread_ = std::thread([this] { run(); });
+  std::promise<std::string> priority;
+  std::future<std::string> applied = priority.get_future();
+  thread_ = std::thread([this, &priority] {
+    priority.set_value(apply_realtime_priority(options_.realtime_priority));
+    run();
+  });
+  priority_warning_ = applied.get();
   if (slow_engine_) slow_thread_ = std::thread([this] { run_slow(); });
 }
 

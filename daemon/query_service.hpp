@@ -47,6 +47,14 @@ struct QueryServiceOptions {
   std::int64_t mmap_bytes = std::int64_t{1} << 30;
   /// Answer clouds, change reports and status on a second thread with its own connection.
   bool slow_lane = true;
+  /// SCHED_FIFO priority of the service thread that answers trajectories, object pages and the
+  /// other quick kinds, in [1, 99]; 0 leaves it at normal scheduling. On a loaded machine the
+  /// query's tail is waiting for a CPU (bench/BENCHMARKS.md, "Query API"), which only a
+  /// real-time class removes. The slow lane stays at normal priority: a cloud export or change
+  /// report at SCHED_FIFO would hold a core away from ingest for a long time. Needs CAP_SYS_NICE
+  /// or RLIMIT_RTPRIO >= the priority (systemd: LimitRTPRIO=); when refused, the thread runs at
+  /// normal priority and priority_warning() says why.
+  int realtime_priority = 0;
 };
 
 /// How long the service took for one request: engine and reply writes, in the service thread.
@@ -68,8 +76,13 @@ class QueryService {
   QueryService(const QueryService&) = delete;
   QueryService& operator=(const QueryService&) = delete;
 
+  /// Starts the threads; returns once the service thread has applied (or failed to apply)
+  /// `realtime_priority`. Throws std::invalid_argument when it is outside [0, 99].
   void start();
   void stop();
+  /// Empty when `realtime_priority` is 0 or was applied; else why it was not (valid after
+  /// start()). The service answers either way.
+  const std::string& priority_warning() const { return priority_warning_; }
   /// Requests answered so far (for status and tests).
   std::uint64_t served() const { return served_.load(); }
   /// The service-side time of the last (up to 65,536) answers, oldest first (benchmarks: what
@@ -105,6 +118,7 @@ class QueryService {
   mutable std::mutex times_mutex_;
   std::vector<AnswerTime> times_;  // ring of the last answers
   std::size_t times_next_ = 0;
+  std::string priority_warning_;
 };
 
 }  // namespace metaroom::daemon

@@ -13,6 +13,8 @@
 #include "topics.h"
 
 #include <poll.h>
+#include <pthread.h>
+#include <sched.h>
 #include <signal.h>
 #include <spdlog/spdlog.h>
 #include <sys/resource.h>
@@ -307,6 +309,39 @@ void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy
 
 }  // namespace
 
+QueryServiceOptions query_service_options(const DaemonConfig& config) {
+  QueryServiceOptions options;
+  options.navigation = config.core.change_report;
+  options.realtime_priority = config.query.realtime_priority;
+  return options;
+}
+
+std::unique_ptr<dds::Domain> open_daemon_domain(const DaemonConfig& config, std::string& warning) {
+  warning.clear();
+  const std::string xml = dds::load_cyclone_config(config.dds.config_file);
+  const int priority = config.query.realtime_priority;
+  if (priority <= 0) return std::make_unique<dds::Domain>(config.dds.domain_id, xml);
+  int old_policy = SCHED_OTHER;
+  sched_param old_param{};
+  pthread_getschedparam(pthread_self(), &old_policy, &old_param);
+  sched_param rt{};
+  rt.sched_priority = priority;
+  const int err = pthread_setschedparam(pthread_self(), SCHED_FIFO, &rt);
+  if (err != 0)
+    warning = "DDS threads: SCHED_FIFO priority " + std::to_string(priority) + " refused (" +
+              std::strerror(err) + "): Cyclone's threads run at normal priority";
+  // Threads created now (Cyclone's, by default inheriting) take the policy; restore ours after.
+  struct Restore {
+    bool on;
+    int policy;
+    sched_param param;
+    ~Restore() {
+      if (on) pthread_setschedparam(pthread_self(), policy, &param);
+    }
+  } restore{err == 0, old_policy, old_param};
+  return std::make_unique<dds::Domain>(config.dds.domain_id, xml);
+}
+
 int run_service(const DaemonConfig& config, const std::string& config_path) {
   // Signals: blocked in every thread (threads inherit the mask), read from a signalfd here.
   sigset_t mask;
@@ -328,7 +363,11 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
   }
   spdlog::info("store: {}", config.store.path);
 
-  dds::Domain domain(config.dds.domain_id, dds::load_cyclone_config(config.dds.config_file));
+  std::string dds_priority_warning;
+  const std::unique_ptr<dds::Domain> domain_owner =
+      open_daemon_domain(config, dds_priority_warning);
+  dds::Domain& domain = *domain_owner;
+  if (!dds_priority_warning.empty()) spdlog::warn("{}", dds_priority_warning);
   const dds_entity_t ack_topic =
       dds::create_topic(domain, &metaroom_msgs_msg_dds__SweepAck__desc, METAROOM_TOPIC_SWEEP_ACKS);
   dds::Entity ack_writer = dds::create_writer(domain, ack_topic, dds::TopicKind::sweep_acks);
@@ -351,8 +390,7 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
   // Query API (issue 8, docs/dds.md): its own thread and read-only connection (WAL: readers never
   // block the writers), on this participant. Status comes from atomics and the queue's mutex.
   const auto started = Clock::now();
-  QueryServiceOptions query_options;
-  query_options.navigation = config.core.change_report;
+  const QueryServiceOptions query_options = query_service_options(config);
   QueryService queries(
       domain, storage::Store::open_read_only(config.store.path),
       [&] {
@@ -363,6 +401,10 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
       },
       query_options);
   queries.start();
+  if (!queries.priority_warning().empty())
+    spdlog::warn("{}", queries.priority_warning());
+  else if (query_options.realtime_priority > 0)
+    spdlog::info("query service thread at SCHED_FIFO priority {}", query_options.realtime_priority);
 
   Heartbeat ingest_hb;
   Ingest ingest(shared, ingest_hb);

@@ -20,7 +20,9 @@
 // abandoned by exiting (no transaction is open then: commits are short and atomic).
 
 #include "daemon/config.hpp"
+#include "daemon/query_service.hpp"
 
+#include <memory>
 #include <string>
 
 namespace metaroom::daemon {
@@ -28,5 +30,18 @@ namespace metaroom::daemon {
 /// Runs until SIGTERM/SIGINT. Returns the process exit code. `config_path` ("" = none) is
 /// re-read on SIGHUP.
 int run_service(const DaemonConfig& config, const std::string& config_path);
+
+/// The query service's options as run_service() configures them from `config` (also used by
+/// bench/query_bench --config, so the bench measures the service the daemon runs).
+QueryServiceOptions query_service_options(const DaemonConfig& config);
+
+/// The daemon's DDS domain (domain_id, config_file) as run_service() opens it. With
+/// [query] realtime_priority > 0 it is created while the calling thread runs at SCHED_FIFO at
+/// that priority, so that Cyclone's threads (receive, timed events, delivery: every request
+/// and reply passes through them) inherit it; the calling thread then returns to its own
+/// policy. Cyclone 0.10's XML cannot name its unicast receive thread ("recvUC"), hence this
+/// way. When SCHED_FIFO is refused, the domain is created at normal priority and `warning`
+/// says why; else `warning` is left empty.
+std::unique_ptr<dds::Domain> open_daemon_domain(const DaemonConfig& config, std::string& warning);
 
 }  // namespace metaroom::daemon

@@ -2,6 +2,7 @@
 // defaults; bad files are errors that name the key and the line.
 
 #include "daemon/config.hpp"
+#include "daemon/service.hpp"
 
 #include <gtest/gtest.h>
 #include <toml++/toml.h>
@@ -120,6 +121,21 @@ TEST(Config, AnOutOfRangeValueIsNamedWithItsLineAndRange) {
 
   e = error_of("[observation]\nvoxel_leaf = nan\n");
   EXPECT_EQ(e.key(), "observation.voxel_leaf");
+}
+
+TEST(Config, TheQueryPriorityIsValidatedAndReachesTheQueryService) {
+  EXPECT_EQ(DaemonConfig{}.query.realtime_priority, 0);  // off unless asked for
+  EXPECT_EQ(metaroom::daemon::query_service_options(DaemonConfig{}).realtime_priority, 0);
+  const DaemonConfig c = parse_config("[query]\nrealtime_priority = 20\n");
+  EXPECT_EQ(c.query.realtime_priority, 20);
+  EXPECT_EQ(metaroom::daemon::query_service_options(c).realtime_priority, 20);
+  for (const char* bad :
+       {"[query]\nrealtime_priority = 100\n", "[query]\nrealtime_priority = -1\n"}) {
+    const auto e = error_of(bad);
+    EXPECT_EQ(e.key(), "query.realtime_priority") << bad;
+    EXPECT_EQ(e.line(), 2) << bad;
+    EXPECT_NE(std::string(e.what()).find("[0, 99]"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Config, ContradictoryValuesAreErrors) {

@@ -4,18 +4,26 @@
 
 #include "daemon/query_service.hpp"
 #include "client/query_client.hpp"
+#include "daemon/service.hpp"
 #include "query_fixture.hpp"
 #include "storage/cloud_codec.hpp"
 
 #include <gtest/gtest.h>
 
+#include <linux/capability.h>
+#include <sched.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <array>
 #include <atomic>
 #include <filesystem>
+#include <fstream>
 #include <future>
+#include <sstream>
+#include <stdexcept>
 #include <thread>
 
 namespace fs = std::filesystem;
@@ -33,6 +41,34 @@ std::uint64_t served_soon(const daemon::QueryService& s, std::uint64_t want) {
   while (s.served() < want && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(milliseconds(1));
   return s.served();
+}
+
+/// How many of this process's threads run at SCHED_FIFO `priority` (/proc/self/task/*/stat:
+/// rt_priority is field 40, policy field 41).
+int fifo_threads(int priority) {
+  int n = 0;
+  for (const auto& task : fs::directory_iterator("/proc/self/task")) {
+    std::ifstream in(task.path() / "stat");
+    std::string stat;
+    std::getline(in, stat);
+    const auto close = stat.rfind(')');
+    if (close == std::string::npos) continue;
+    std::istringstream rest(stat.substr(close + 2));
+    std::vector<std::string> f;
+    for (std::string field; rest >> field;) f.push_back(field);
+    if (f.size() >= 39 && std::stoi(f[38]) == SCHED_FIFO && std::stoi(f[37]) == priority) ++n;
+  }
+  return n;
+}
+
+/// Drops CAP_SYS_NICE from the calling thread's effective set (threads it creates inherit
+/// that); with RLIMIT_RTPRIO 0, SCHED_FIFO is then refused as for an unprivileged daemon.
+void drop_sys_nice_in_this_thread() {
+  __user_cap_header_struct header{_LINUX_CAPABILITY_VERSION_3, 0};
+  __user_cap_data_struct data[2] = {};
+  ASSERT_EQ(syscall(SYS_capget, &header, data), 0);
+  data[CAP_SYS_NICE / 32].effective &= ~(1u << (CAP_SYS_NICE % 32));
+  ASSERT_EQ(syscall(SYS_capset, &header, data), 0);
 }
 
 /// Points sorted, so that clouds in different (but each deterministic) orders compare.
@@ -283,6 +319,102 @@ TEST_F(QueryServiceTest, WithoutTheSlowLaneEveryKindStillAnswers) {
     ASSERT_EQ(r.status, query::Status::ok) << kind << ": " << r.error;
     EXPECT_EQ(r.results, local.run(kind, params).results) << kind;
   }
+}
+
+TEST_F(QueryServiceTest, AtARealTimePriorityTheServiceThreadRunsSchedFifoOrSaysWhyNot) {
+  daemon::QueryServiceOptions options;
+  options.realtime_priority = 7;
+  daemon::QueryService service(domain, storage::Store::open_read_only(*path_), {}, options);
+  service.start();
+  if (service.priority_warning().empty()) {
+    EXPECT_EQ(fifo_threads(7), 1);  // the service thread only: not the slow lane, not DDS's
+  } else {                          // an unprivileged run (no CAP_SYS_NICE, RLIMIT_RTPRIO below 7)
+    EXPECT_NE(service.priority_warning().find("SCHED_FIFO priority 7 refused"), std::string::npos)
+        << service.priority_warning();
+    EXPECT_EQ(fifo_threads(7), 0);
+  }
+  client::QueryClient client(domain);
+  auto local_store = storage::Store::open_read_only(*path_);
+  query::QueryEngine local(local_store);
+  const json params = {{"track", 1}};
+  const auto r = client.query("trajectory", params, kTimeout);
+  ASSERT_EQ(r.status, query::Status::ok) << r.error;
+  EXPECT_EQ(r.results, local.run("trajectory", params).results);
+  service.stop();
+  EXPECT_EQ(fifo_threads(7), 0);
+}
+
+TEST_F(QueryServiceTest, WhenTheRealTimePriorityIsRefusedRequestsAreStillAnswered) {
+  rlimit saved{};
+  ASSERT_EQ(getrlimit(RLIMIT_RTPRIO, &saved), 0);
+  rlimit none = saved;
+  none.rlim_cur = 0;
+  ASSERT_EQ(setrlimit(RLIMIT_RTPRIO, &none), 0);
+  std::string warning;
+  query::QueryResult r;
+  // The service starts from a thread without CAP_SYS_NICE, so its thread has none either.
+  std::thread unprivileged([&] {
+    drop_sys_nice_in_this_thread();
+    daemon::QueryServiceOptions options;
+    options.realtime_priority = 9;
+    daemon::QueryService service(domain, storage::Store::open_read_only(*path_), {}, options);
+    service.start();
+    warning = service.priority_warning();
+    client::QueryClient client(domain);
+    r = client.query("objects", {{"room", "kitchen"}, {"limit", 5}}, kTimeout);
+  });
+  unprivileged.join();
+  setrlimit(RLIMIT_RTPRIO, &saved);
+  EXPECT_NE(warning.find("SCHED_FIFO priority 9 refused"), std::string::npos) << warning;
+  EXPECT_NE(warning.find("LimitRTPRIO"), std::string::npos) << warning;
+  ASSERT_EQ(r.status, query::Status::ok) << r.error;
+  auto local_store = storage::Store::open_read_only(*path_);
+  query::QueryEngine local(local_store);
+  EXPECT_EQ(r.results, local.run("objects", json{{"room", "kitchen"}, {"limit", 5}}).results);
+}
+
+TEST_F(QueryServiceTest, APriorityOutsideTheSchedFifoRangeIsRefusedAtStart) {
+  for (const int bad : {-1, 100}) {
+    daemon::QueryServiceOptions options;
+    options.realtime_priority = bad;
+    daemon::QueryService service(domain, storage::Store::open_read_only(*path_), {}, options);
+    try {
+      service.start();
+      ADD_FAILURE() << "started with realtime_priority " << bad;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("outside [0, 99]"), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST_F(QueryServiceTest,
+       WithARealTimePriorityTheDaemonsDdsThreadsInheritItAndTheCallerKeepsItsOwn) {
+  daemon::DaemonConfig config;
+  config.dds.domain_id = 211;
+  std::string warning = "stale";
+  {
+    const auto plain = daemon::open_daemon_domain(config, warning);  // priority 0: untouched
+    EXPECT_EQ(warning, "");
+    EXPECT_EQ(fifo_threads(6), 0);
+  }
+  config.query.realtime_priority = 6;
+  const auto rt_domain = daemon::open_daemon_domain(config, warning);
+  if (warning.empty()) {
+    EXPECT_GE(fifo_threads(6), 2);  // at least Cyclone's receive threads
+  } else {                          // an unprivileged run
+    EXPECT_NE(warning.find("SCHED_FIFO priority 6 refused"), std::string::npos) << warning;
+    EXPECT_EQ(fifo_threads(6), 0);
+  }
+  int policy = -1;
+  sched_param param{};
+  ASSERT_EQ(pthread_getschedparam(pthread_self(), &policy, &param), 0);
+  EXPECT_EQ(policy, SCHED_OTHER);
+  // The domain works: a service on it answers.
+  daemon::QueryService service(*rt_domain, storage::Store::open_read_only(*path_));
+  service.start();
+  client::QueryClient client(*rt_domain);
+  const auto r = client.query("rooms", json::object(), kTimeout);
+  EXPECT_EQ(r.status, query::Status::ok) << r.error;
 }
 
 }  // namespace
