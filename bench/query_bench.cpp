@@ -165,7 +165,8 @@ std::string thread_policies() {
 }
 
 /// Where the service's time goes, without DDS and without the writer: the store read alone, the
-/// engine (store read + JSON building), and the JSON text (dump), per query kind.
+/// engine (store read + JSON building), the JSON text (dump), and the engine's direct text path
+/// (run_text, what the service uses: store read + text), per query kind.
 void profile_engine(const std::string& path, std::int64_t tracks,
                     const std::vector<storage::Id>& room_ids, int n) {
   auto store = storage::Store::open_read_only(path);
@@ -174,7 +175,7 @@ void profile_engine(const std::string& path, std::int64_t tracks,
   std::mt19937 rng(11);
   std::uniform_int_distribution<std::int64_t> pick_track(1, tracks);
   std::uniform_int_distribution<std::size_t> pick_room(0, room_ids.size() - 1);
-  std::vector<double> read_t, engine_t, dump_t, read_o, engine_o, dump_o;
+  std::vector<double> read_t, engine_t, dump_t, read_o, engine_o, dump_o, text_traj, text_obj;
   auto ms_since = [](Clock::time_point a) {
     return std::chrono::duration<double, std::milli>(Clock::now() - a).count();
   };
@@ -189,6 +190,10 @@ void profile_engine(const std::string& path, std::int64_t tracks,
     a = Clock::now();
     const std::string text = r.results.dump();
     dump_t.push_back(ms_since(a));
+    a = Clock::now();
+    const auto rt = engine.run_text("trajectory", nlohmann::json{{"track", track}}.dump());
+    text_traj.push_back(ms_since(a));
+    if (rt.results_text != text) std::fprintf(stderr, "profile: run_text differs (trajectory)\n");
 
     const std::size_t room = pick_room(rng);
     storage::ObjectQuery q;
@@ -207,6 +212,14 @@ void profile_engine(const std::string& path, std::int64_t tracks,
     a = Clock::now();
     const std::string text_o = ro.results.dump();
     dump_o.push_back(ms_since(a));
+    a = Clock::now();
+    const auto rto =
+        engine.run_text("objects", nlohmann::json{{"room", "room" + std::to_string(room)},
+                                                  {"class", classes[i % 3]},
+                                                  {"limit", 100}}
+                                       .dump());
+    text_obj.push_back(ms_since(a));
+    if (rto.results_text != text_o) std::fprintf(stderr, "profile: run_text differs (objects)\n");
     if (points.empty() || rows.empty() || text.empty() || text_o.empty())
       std::fprintf(stderr, "profile: empty answer\n");
   }
@@ -218,9 +231,11 @@ void profile_engine(const std::string& path, std::int64_t tracks,
   line("trajectory: store.trajectory()", read_t);
   line("trajectory: engine.run()", engine_t);
   line("trajectory: results.dump()", dump_t);
+  line("trajectory: engine.run_text()", text_traj);
   line("objects room+class: store.objects()", read_o);
   line("objects room+class: engine.run()", engine_o);
   line("objects room+class: results.dump()", dump_o);
+  line("objects room+class: run_text()", text_obj);
   std::fflush(stdout);
 }
 

@@ -5,8 +5,11 @@
 #include "storage/cloud_codec.hpp"
 #include "storage/object_box.hpp"
 
+#include <nlohmann/detail/conversions/to_chars.hpp>
+
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <exception>
 #include <map>
 #include <set>
@@ -109,6 +112,77 @@ json box_json(const storage::OrientedBox& b) {
           {"extents", vec3(b.extents)}};
 }
 
+/// JSON text written straight from rows, the same bytes as nlohmann's dump() of the tree that
+/// object_json() / box_json() / page() build: objects with their keys in std::map (byte) order,
+/// integers in decimal, doubles through nlohmann's own shortest round-trip formatting, non-finite
+/// doubles as null, strings escaped by nlohmann unless plainly printable ASCII. Building the tree
+/// is most of an object page's cost in the service (bench/BENCHMARKS.md, "Query API").
+class JsonText {
+ public:
+  std::string out;
+  JsonText() { out.reserve(32 * 1024); }
+  JsonText& open() { return sep(), out += '{', first_ = true, *this; }
+  JsonText& close() { return out += '}', first_ = false, *this; }
+  JsonText& open_array() { return sep(), out += '[', first_ = true, *this; }
+  JsonText& close_array() { return out += ']', first_ = false, *this; }
+  JsonText& key(const char* k) {
+    sep();
+    out += '"';
+    out += k;
+    out += "\":";
+    first_ = true;  // the value follows without a comma
+    return *this;
+  }
+  JsonText& integer(std::int64_t v) {
+    sep();
+    char buf[24];
+    const int n = std::snprintf(buf, sizeof buf, "%lld", static_cast<long long>(v));
+    out.append(buf, static_cast<std::size_t>(n));
+    return *this;
+  }
+  JsonText& real(double v) {
+    sep();
+    if (!std::isfinite(v)) return out += "null", *this;
+    char buf[64];
+    const char* end = nlohmann::detail::to_chars(buf, buf + sizeof buf, v);
+    out.append(buf, static_cast<std::size_t>(end - buf));
+    return *this;
+  }
+  JsonText& null() { return sep(), out += "null", *this; }
+  JsonText& text(const std::string& v) {
+    sep();
+    bool plain = true;
+    for (const char c : v) {
+      const auto u = static_cast<unsigned char>(c);
+      if (u < 0x20 || u >= 0x7f || c == '"' || c == '\\') {
+        plain = false;
+        break;
+      }
+    }
+    if (!plain) return out += json(v).dump(), *this;
+    out += '"';
+    out += v;
+    out += '"';
+    return *this;
+  }
+  JsonText& vec3(const Eigen::Vector3d& v) {
+    return open_array().real(v.x()).real(v.y()).real(v.z()).close_array();
+  }
+  JsonText& stamp(std::int64_t ns) { return ns == 0 ? null() : text(client::format_time(ns)); }
+  JsonText& box(const storage::OrientedBox& b) {
+    const auto& q = b.rotation;
+    open().key("center").vec3(b.center).key("extents").vec3(b.extents).key("rotation_wxyz");
+    return open_array().real(q.w()).real(q.x()).real(q.y()).real(q.z()).close_array().close();
+  }
+
+ private:
+  void sep() {
+    if (!first_) out += ',';
+    first_ = false;
+  }
+  bool first_ = true;
+};
+
 storage::RoomRecord resolve_room(storage::Store& store, const std::string& waypoint) {
   auto r = store.room(waypoint);
   if (!r) missing("unknown room \"" + waypoint + "\"");
@@ -201,6 +275,27 @@ json track_json(const storage::TrackRecord& t, const std::string& waypoint) {
           {"times_moved", t.times_moved}};
 }
 
+/// object_json(o, waypoint).dump(), written directly (keys in std::map order).
+void object_text(JsonText& w, const storage::ObjectRecord& o, const std::string& waypoint) {
+  w.open().key("box").box(o.box).key("centroid").vec3(o.centroid);
+  w.key("class").text(class_name(o.object_class)).key("class_confidence").real(o.class_confidence);
+  w.key("id").integer(o.id).key("kind").text(o.kind).key("match_score").real(o.match_score);
+  w.key("observation_id").integer(o.observation_id);
+  w.key("pickup_probability").real(o.pickup_probability).key("points").integer(o.point_count);
+  w.key("room").text(waypoint).key("stamp").stamp(o.stamp_ns).key("stamp_ns").integer(o.stamp_ns);
+  w.key("track_id").integer(o.track_id).close();
+}
+
+/// track_json(t, waypoint).dump(), written directly.
+void track_text(JsonText& w, const storage::TrackRecord& t, const std::string& waypoint) {
+  w.open().key("class").text(class_name(t.object_class)).key("first_seen").stamp(t.first_seen_ns);
+  w.key("first_seen_ns").integer(t.first_seen_ns).key("id").integer(t.id).key("kind").text(t.kind);
+  w.key("last_seen").stamp(t.last_seen_ns).key("last_seen_ns").integer(t.last_seen_ns);
+  w.key("room").text(waypoint);
+  w.key("state").text(t.state == storage::TrackState::open ? "open" : "closed");
+  w.key("times_moved").integer(t.times_moved).key("times_seen").integer(t.times_seen).close();
+}
+
 /// The room's floor height [m]: `floor_z` (or `floor`) of the room's bounds JSON when the
 /// pipeline stored them, else the lowest dense 2 cm layer of the meta-room: the floor is the
 /// lowest large horizontal surface (the room-bounds step, meta-rooms paper III-A), and a few
@@ -286,13 +381,21 @@ json page(const std::vector<T>& rows, int limit, const std::function<json(const 
 
 class Runner {
  public:
+  static constexpr std::initializer_list<const char*> kObjectParams = {
+      "room", "track", "observation", "since_ns", "until_ns", "class", "kind", "limit", "after_id"};
+
   Runner(storage::Store& s, const std::function<DaemonStatus()>& ds, const ChangeReportParams& nav,
          std::unordered_map<Id, std::string>& names)
       : store(s), daemon(ds), navigation(nav), room_names(names) {}
 
-  QueryResult run(const std::string& kind, const json& p) {
+  /// `text`: the latency-critical kinds write results_text directly (QueryEngine::run_text).
+  QueryResult run(const std::string& kind, const json& p, bool text = false) {
     QueryResult r;
-    if (kind == "status")
+    if (text && kind == "objects")
+      r.results_text = objects_text(Params(p, kObjectParams));
+    else if (text && kind == "trajectory")
+      r.results_text = trajectory_text(Params(p, {"track"}));
+    else if (kind == "status")
       r.results = status(Params(p, {}));
     else if (kind == "rooms")
       r.results = rooms(Params(p, {}));
@@ -305,8 +408,7 @@ class Runner {
     else if (kind == "observation")
       r = observation(Params(p, {"id", "cloud"}));
     else if (kind == "objects")
-      r.results = objects(Params(p, {"room", "track", "observation", "since_ns", "until_ns",
-                                     "class", "kind", "limit", "after_id"}));
+      r.results = objects(Params(p, kObjectParams));
     else if (kind == "object")
       r = object(Params(p, {"id", "cloud"}));
     else if (kind == "tracks")
@@ -440,7 +542,43 @@ class Runner {
     return r;
   }
 
+  struct ObjectPage {
+    std::vector<storage::ObjectRecord> rows;  // up to limit + 1: one more tells a next page
+    int limit = 0;
+    std::string waypoint;  // the room asked for, if any
+  };
+
   json objects(const Params& p) {
+    const ObjectPage pg = object_rows(p);
+    RoomNames names(store, room_names);
+    json out = page<storage::ObjectRecord>(
+        pg.rows, pg.limit,
+        [&](const storage::ObjectRecord& o) { return object_json(o, names(o.room_id)); },
+        "objects");
+    if (!pg.waypoint.empty()) out["room"] = pg.waypoint;
+    return out;
+  }
+
+  /// objects(p).dump() without the tree (keys in std::map order, as page() makes them).
+  std::string objects_text(const Params& p) {
+    const ObjectPage pg = object_rows(p);
+    RoomNames names(store, room_names);
+    const std::size_t n = std::min(pg.rows.size(), static_cast<std::size_t>(pg.limit));
+    JsonText w;
+    w.open().key("count").integer(static_cast<std::int64_t>(n)).key("next_after_id");
+    if (n == static_cast<std::size_t>(pg.limit) && pg.rows.size() > n)
+      w.integer(pg.rows[n - 1].id);
+    else
+      w.null();
+    w.key("objects").open_array();
+    for (std::size_t i = 0; i < n; ++i) object_text(w, pg.rows[i], names(pg.rows[i].room_id));
+    w.close_array();
+    if (!pg.waypoint.empty()) w.key("room").text(pg.waypoint);
+    w.close();
+    return std::move(w.out);
+  }
+
+  ObjectPage object_rows(const Params& p) {
     storage::ObjectQuery q;
     std::string waypoint;
     if (p.has("room")) {
@@ -470,14 +608,7 @@ class Runner {
     q.limit = limit + 1;
     q.after_id = p.integer("after_id", 0);
     if (q.after_id < 0) bad("parameter \"after_id\" must not be negative");
-    const auto rows = store.objects(q);
-    RoomNames names(store, room_names);
-    json out = page<storage::ObjectRecord>(
-        rows, limit,
-        [&](const storage::ObjectRecord& o) { return object_json(o, names(o.room_id)); },
-        "objects");
-    if (!waypoint.empty()) out["room"] = waypoint;
-    return out;
+    return {store.objects(q), limit, waypoint};
   }
 
   QueryResult object(const Params& p) {
@@ -518,13 +649,38 @@ class Runner {
     return out;
   }
 
-  json trajectory(const Params& p) {
+  storage::TrackRecord known_track(const Params& p) {
     const Id id = p.id("track");
-    const auto t = store.track(id, false);
+    auto t = store.track(id, false);
     if (!t) missing("unknown track " + std::to_string(id));
+    return *t;
+  }
+
+  /// trajectory(p).dump() without the tree.
+  std::string trajectory_text(const Params& p) {
+    const storage::TrackRecord t = known_track(p);
+    RoomNames names(store, room_names);
+    const auto points = store.trajectory(t.id);
+    JsonText w;
+    w.open().key("count").integer(static_cast<std::int64_t>(points.size())).key("points");
+    w.open_array();
+    for (const auto& tp : points) {
+      w.open().key("box").box(tp.box).key("centroid").vec3(tp.centroid);
+      w.key("object_id").integer(tp.object_id).key("room").text(names(tp.room_id));
+      w.key("stamp").stamp(tp.stamp_ns).key("stamp_ns").integer(tp.stamp_ns).close();
+    }
+    w.close_array().key("track");
+    track_text(w, t, names(t.room_id));
+    w.close();
+    return std::move(w.out);
+  }
+
+  json trajectory(const Params& p) {
+    const storage::TrackRecord track = known_track(p);
+    const auto* t = &track;
     RoomNames names(store, room_names);
     json points = json::array();
-    for (const auto& tp : store.trajectory(id))
+    for (const auto& tp : store.trajectory(t->id))
       points.push_back({{"object_id", tp.object_id},
                         {"room", names(tp.room_id)},
                         {"stamp_ns", tp.stamp_ns},
@@ -749,10 +905,31 @@ QueryResult QueryEngine::run(const std::string& kind, const std::string& params_
   return run(kind, p);
 }
 
+QueryResult QueryEngine::run_text(const std::string& kind, const std::string& params_json) {
+  const json p = params_json.empty() ? json::object() : json::parse(params_json, nullptr, false);
+  if (p.is_discarded()) return run(kind, params_json);  // the same error reply
+  QueryResult r = run(kind, p, true);
+  if (r.results_text.empty() && !r.results.is_null()) {
+    try {
+      r.results_text = r.results.dump();
+    } catch (const std::exception& e) {  // e.g. a stored string that is not UTF-8
+      r = {};
+      r.status = Status::internal;
+      r.error = std::string("internal error: ") + e.what();
+    }
+    r.results = nullptr;
+  }
+  return r;
+}
+
 QueryResult QueryEngine::run(const std::string& kind, const json& params) {
+  return run(kind, params, false);
+}
+
+QueryResult QueryEngine::run(const std::string& kind, const json& params, bool text) {
   QueryResult r;
   try {
-    r = Runner(store_, daemon_status_, navigation_, room_names_).run(kind, params);
+    r = Runner(store_, daemon_status_, navigation_, room_names_).run(kind, params, text);
   } catch (const QueryError& e) {
     r = {};
     r.status = e.status;

@@ -35,6 +35,9 @@ struct QueryResult {
   std::string error;                  ///< empty when ok
   nlohmann::json results;             ///< object (or null on error)
   std::vector<std::uint8_t> payload;  ///< cloud kinds: a cloud-codec blob
+  /// run_text() only: the results as JSON text (`results` is then null), the same bytes as
+  /// results.dump() would give.
+  std::string results_text;
 };
 
 /// Daemon-side facts the store does not know (filled by the query service; absent in --db mode).
@@ -60,8 +63,14 @@ class QueryEngine {
   /// a status with an error text.
   QueryResult run(const std::string& kind, const std::string& params_json);
   QueryResult run(const std::string& kind, const nlohmann::json& params);
+  /// As run(), with the results as text in `results_text` (the DDS reply's results_json):
+  /// object pages and trajectories, the latency-critical kinds, are written straight from the
+  /// rows without building a JSON tree (bench/BENCHMARKS.md, "Query API", session 3); the other
+  /// kinds are run() then dump(). Byte for byte what run() and dump() give.
+  QueryResult run_text(const std::string& kind, const std::string& params_json);
 
  private:
+  QueryResult run(const std::string& kind, const nlohmann::json& params, bool text);
   storage::Store& store_;
   std::function<DaemonStatus()> daemon_status_;
   ChangeReportParams navigation_;

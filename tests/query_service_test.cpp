@@ -22,6 +22,7 @@
 #include <filesystem>
 #include <fstream>
 #include <future>
+#include <random>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
@@ -415,6 +416,107 @@ TEST_F(QueryServiceTest,
   client::QueryClient client(*rt_domain);
   const auto r = client.query("rooms", json::object(), kTimeout);
   EXPECT_EQ(r.status, query::Status::ok) << r.error;
+}
+
+TEST_F(QueryServiceTest, TheTextPathWritesTheSameBytesAsTheJsonTree) {
+  // The fixture's kinds, then a store of awkward values: the direct writer of object pages and
+  // trajectories (QueryEngine::run_text) against nlohmann's dump of the tree run() builds.
+  auto store = storage::Store::open_read_only(*path_);
+  query::QueryEngine engine(store);
+  const std::vector<std::pair<std::string, json>> fixture_queries = {
+      {"objects", {{"room", "kitchen"}}},
+      {"objects", {{"room", "kitchen"}, {"limit", 2}}},
+      {"objects", {{"room", "kitchen"}, {"limit", 2}, {"after_id", 2}}},
+      {"objects", {{"track", 1}}},
+      {"objects", {{"class", "semi_dynamic"}}},
+      {"objects", json::object()},
+      {"trajectory", {{"track", 1}}},
+      {"trajectory", {{"track", 999}}},
+      {"objects", {{"room", "attic"}}},
+      {"rooms", json::object()},
+      {"history", {{"room", "kitchen"}}},
+      {"tracks", {{"room", "kitchen"}}},
+  };
+  for (const auto& [kind, params] : fixture_queries) {
+    const auto tree = engine.run(kind, params);
+    const auto text = engine.run_text(kind, params.dump());
+    EXPECT_EQ(text.status, tree.status) << kind << " " << params;
+    EXPECT_EQ(text.error, tree.error) << kind << " " << params;
+    EXPECT_TRUE(text.results.is_null());
+    EXPECT_EQ(text.results_text, tree.results.is_null() ? "" : tree.results.dump())
+        << kind << " " << params;
+  }
+
+  const std::string odd_path = *path_ + ".odd.db";
+  fs::remove(odd_path);
+  {
+    auto w = storage::Store::open(odd_path);
+    const auto room = w.ensure_room("hall \"B\"", "", qtest::kQueryT0);
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> u(-1e3, 1e3);
+    const double odd[] = {0.0, -0.0, 0.1, 1.0 / 3.0, 2.0, 1e-300, 1e300, -5e-7, 123456789.0, 1e21};
+    const char* kinds[] = {"chair", "", "caf\u00e9 \"t\u00f6\u00f6l\"", "tab\there", "back\\slash"};
+    std::vector<storage::Id> tracks;
+    for (int obs = 0; obs < 3; ++obs) {
+      storage::ObservationCommit c;
+      c.observation.room_id = room;
+      c.observation.stamp_ns = obs == 0 ? 0 : qtest::kQueryT0 + obs * qtest::kHour;
+      c.observation.cloud = qtest::grid(0, 1, 0, 1, 0, 0, 0.5, 0xffffff);
+      for (int k = 0; k < 12; ++k) {
+        storage::ObjectRecord o;
+        o.stamp_ns = c.observation.stamp_ns;
+        o.centroid = {odd[k % 10], u(rng), odd[(k + 3) % 10]};
+        o.box.center = {u(rng), odd[(k + 5) % 10], 0.5};
+        o.box.extents = {odd[(k + 1) % 10], 0.25, u(rng)};
+        o.box.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(u(rng), Eigen::Vector3d::UnitZ()));
+        o.object_class = static_cast<storage::ObjectClass>(k % 4);
+        o.kind = kinds[k % 5];
+        o.pickup_probability = k % 3 ? u(rng) / 1e3 : -1.0;
+        o.class_confidence = odd[(k + 7) % 10];
+        o.match_score = u(rng);
+        o.point_count = k * 7;
+        c.objects.push_back(o);
+        storage::TrackUpdate t;
+        t.track.id = tracks.empty() ? 0 : tracks[static_cast<std::size_t>(k)];
+        t.track.room_id = room;
+        t.track.object_class = o.object_class;
+        t.track.kind = o.kind;
+        t.track.first_seen_ns = qtest::kQueryT0;
+        t.track.last_seen_ns = o.stamp_ns;
+        t.object_indices = {static_cast<std::size_t>(k)};
+        c.tracks.push_back(t);
+      }
+      const auto res = w.commit_observation(c);
+      if (tracks.empty()) tracks = res.track_ids;
+    }
+  }
+  auto odd_store = storage::Store::open_read_only(odd_path);
+  query::QueryEngine odd_engine(odd_store);
+  std::vector<json> queries = {{{"room", "hall \"B\""}},
+                               {{"room", "hall \"B\""}, {"limit", 5}, {"after_id", 5}},
+                               {{"kind", "tab\there"}},
+                               {{"limit", 36}}};
+  int compared = 0;
+  for (const auto& params : queries) {
+    const auto tree = odd_engine.run("objects", params);
+    ASSERT_EQ(tree.status, query::Status::ok) << params << ": " << tree.error;
+    EXPECT_EQ(odd_engine.run_text("objects", params.dump()).results_text, tree.results.dump())
+        << params;
+    ++compared;
+  }
+  for (int track = 1; track <= 12; ++track) {
+    const json params = {{"track", track}};
+    const auto tree = odd_engine.run("trajectory", params);
+    ASSERT_EQ(tree.status, query::Status::ok) << tree.error;
+    EXPECT_EQ(tree.results["count"], 3);
+    EXPECT_EQ(odd_engine.run_text("trajectory", params.dump()).results_text, tree.results.dump())
+        << params;
+    ++compared;
+  }
+  EXPECT_EQ(compared, 16);
+  fs::remove(odd_path);
+  fs::remove(odd_path + "-wal");
+  fs::remove(odd_path + "-shm");
 }
 
 }  // namespace
