@@ -25,12 +25,15 @@
 // --client-realtime P runs the client process (its thread and its Cyclone threads) at SCHED_FIFO
 // P: a real-time client of the daemon, as opposed to metaroomctl at normal priority.
 //
+// --tree-json makes the service build each reply's JSON tree and dump it (the session-2 path)
+// instead of writing object pages and trajectories as text from the rows (the same bytes).
+//
 // --without-page-indices drops schema 3's object-page indices from the store first (the plans
 // of schema 2, for comparison; the store is then no longer as the daemon writes it).
 //
 //   query_bench [--store PATH] [--queries N] [--keep] [--in-process] [--domain D] [--realtime P]
 //               [--client-realtime P] [--config metaroomd.toml] [--cyclone cyclonedds.xml]
-//               [--without-page-indices]
+//               [--tree-json] [--without-page-indices]
 // A plain harness (not Google Benchmark): the figures are latency percentiles.
 
 #include "client/query_client.hpp"
@@ -175,7 +178,8 @@ void profile_engine(const std::string& path, std::int64_t tracks,
   std::mt19937 rng(11);
   std::uniform_int_distribution<std::int64_t> pick_track(1, tracks);
   std::uniform_int_distribution<std::size_t> pick_room(0, room_ids.size() - 1);
-  std::vector<double> read_t, engine_t, dump_t, read_o, engine_o, dump_o, text_traj, text_obj;
+  std::vector<double> read_t, engine_t, dump_t, read_o, engine_o, dump_o, text_traj, text_obj,
+      parse_o;
   auto ms_since = [](Clock::time_point a) {
     return std::chrono::duration<double, std::milli>(Clock::now() - a).count();
   };
@@ -219,8 +223,11 @@ void profile_engine(const std::string& path, std::int64_t tracks,
                                                   {"limit", 100}}
                                        .dump());
     text_obj.push_back(ms_since(a));
+    a = Clock::now();
+    const auto parsed = nlohmann::json::parse(rto.results_text);  // what the client does
+    parse_o.push_back(ms_since(a));
     if (rto.results_text != text_o) std::fprintf(stderr, "profile: run_text differs (objects)\n");
-    if (points.empty() || rows.empty() || text.empty() || text_o.empty())
+    if (points.empty() || rows.empty() || text.empty() || text_o.empty() || parsed.empty())
       std::fprintf(stderr, "profile: empty answer\n");
   }
   auto line = [](const char* what, const std::vector<double>& v) {
@@ -236,6 +243,7 @@ void profile_engine(const std::string& path, std::int64_t tracks,
   line("objects room+class: engine.run()", engine_o);
   line("objects room+class: results.dump()", dump_o);
   line("objects room+class: run_text()", text_obj);
+  line("objects room+class: client parse", parse_o);
   std::fflush(stdout);
 }
 
@@ -292,7 +300,7 @@ int run_client(const dds::Domain& domain, int queries, std::int64_t tracks, std:
 int main(int argc, char** argv) {
   std::string path = (std::filesystem::temp_directory_path() / "query_bench.db").string();
   int queries = 2000, domain_id = 213, realtime = 0, client_realtime = 0;
-  bool keep = false, in_process = false, drop_indices = false;
+  bool keep = false, in_process = false, drop_indices = false, tree_json = false;
   std::string config_path, cyclone_path;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--store") && i + 1 < argc)
@@ -305,6 +313,8 @@ int main(int argc, char** argv) {
       keep = true;
     else if (!std::strcmp(argv[i], "--in-process"))
       in_process = true;
+    else if (!std::strcmp(argv[i], "--tree-json"))
+      tree_json = true;
     else if (!std::strcmp(argv[i], "--without-page-indices"))
       drop_indices = true;
     else if (!std::strcmp(argv[i], "--realtime") && i + 1 < argc)
@@ -320,7 +330,7 @@ int main(int argc, char** argv) {
                    "usage: query_bench [--store PATH] [--queries N] [--keep] [--in-process] "
                    "[--domain D] [--realtime P] [--client-realtime P] [--config metaroomd.toml] "
                    "[--cyclone cyclonedds.xml] "
-                   "[--without-page-indices]\n");
+                   "[--tree-json] [--without-page-indices]\n");
       return 64;
     }
   }
@@ -430,6 +440,8 @@ int main(int argc, char** argv) {
         std::make_unique<dds::Domain>(static_cast<dds_domainid_t>(domain_id), service_xml);
   }
   dds::Domain& domain = *domain_owner;
+  service_options.text_rows = !tree_json;
+  if (tree_json) std::printf("service: JSON tree then dump (--tree-json)\n");
   daemon::QueryService service(domain, storage::Store::open_read_only(path), {}, service_options);
   service.start();
   if (!service.priority_warning().empty())

@@ -178,9 +178,11 @@ void QueryService::answer(query::QueryEngine& engine, const Request& rq) {
     r.status = query::Status::bad_request;
     r.error = "request has an empty client_id";
   } else {
-    r = engine.run_text(rq.kind, rq.params_json);
+    r = options_.text_rows ? engine.run_text(rq.kind, rq.params_json)
+                           : engine.run(rq.kind, rq.params_json);
   }
-  std::string results = std::move(r.results_text);
+  std::string results =
+      options_.text_rows || r.results.is_null() ? std::move(r.results_text) : r.results.dump();
   if (results.size() > options_.max_results_bytes) {
     r.status = query::Status::bad_request;
     r.error = "result of " + std::to_string(results.size()) + " bytes exceeds the limit of " +

@@ -55,6 +55,10 @@ struct QueryServiceOptions {
   /// or RLIMIT_RTPRIO >= the priority (systemd: LimitRTPRIO=); when refused, the thread runs at
   /// normal priority and priority_warning() says why.
   int realtime_priority = 0;
+  /// Object pages and trajectories written as JSON text straight from the rows
+  /// (QueryEngine::run_text); false builds the JSON tree and dumps it, the same bytes slower
+  /// (the session-2 path, kept for query_bench --tree-json).
+  bool text_rows = true;
 };
 
 /// How long the service took for one request: engine and reply writes, in the service thread.
