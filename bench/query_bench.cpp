@@ -25,6 +25,10 @@
 // --client-realtime P runs the client process (its thread and its Cyclone threads) at SCHED_FIFO
 // P: a real-time client of the daemon, as opposed to metaroomctl at normal priority.
 //
+// --service-thread-only (with --config) creates the service's DDS domain plainly, so that only
+// the query service thread gets the configured priority and Cyclone's threads do not (the
+// daemon's open_daemon_domain gives them the priority too): does their priority matter?
+//
 // --tree-json makes the service build each reply's JSON tree and dump it (the session-2 path)
 // instead of writing object pages and trajectories as text from the rows (the same bytes).
 //
@@ -33,7 +37,7 @@
 //
 //   query_bench [--store PATH] [--queries N] [--keep] [--in-process] [--domain D] [--realtime P]
 //               [--client-realtime P] [--config metaroomd.toml] [--cyclone cyclonedds.xml]
-//               [--tree-json] [--without-page-indices]
+//               [--tree-json] [--service-thread-only] [--without-page-indices]
 // A plain harness (not Google Benchmark): the figures are latency percentiles.
 
 #include "client/query_client.hpp"
@@ -300,7 +304,8 @@ int run_client(const dds::Domain& domain, int queries, std::int64_t tracks, std:
 int main(int argc, char** argv) {
   std::string path = (std::filesystem::temp_directory_path() / "query_bench.db").string();
   int queries = 2000, domain_id = 213, realtime = 0, client_realtime = 0;
-  bool keep = false, in_process = false, drop_indices = false, tree_json = false;
+  bool keep = false, in_process = false, drop_indices = false, tree_json = false,
+       service_thread_only = false;
   std::string config_path, cyclone_path;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--store") && i + 1 < argc)
@@ -313,6 +318,8 @@ int main(int argc, char** argv) {
       keep = true;
     else if (!std::strcmp(argv[i], "--in-process"))
       in_process = true;
+    else if (!std::strcmp(argv[i], "--service-thread-only"))
+      service_thread_only = true;
     else if (!std::strcmp(argv[i], "--tree-json"))
       tree_json = true;
     else if (!std::strcmp(argv[i], "--without-page-indices"))
@@ -330,7 +337,7 @@ int main(int argc, char** argv) {
                    "usage: query_bench [--store PATH] [--queries N] [--keep] [--in-process] "
                    "[--domain D] [--realtime P] [--client-realtime P] [--config metaroomd.toml] "
                    "[--cyclone cyclonedds.xml] "
-                   "[--tree-json] [--without-page-indices]\n");
+                   "[--tree-json] [--service-thread-only] [--without-page-indices]\n");
       return 64;
     }
   }
@@ -428,7 +435,7 @@ int main(int argc, char** argv) {
   // With --config, the domain is opened as metaroomd opens it (its Cyclone threads at the
   // query priority); --cyclone still overrides the XML.
   std::unique_ptr<dds::Domain> domain_owner;
-  if (!config_path.empty()) {
+  if (!config_path.empty() && !service_thread_only) {
     daemon::DaemonConfig config = daemon::load_config(config_path);
     config.dds.domain_id = domain_id;
     if (!cyclone_path.empty()) config.dds.config_file = cyclone_path;
