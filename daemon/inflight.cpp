@@ -33,4 +33,13 @@ void InflightJournal::end(std::int64_t sweep_id) {
   std::filesystem::remove(file(sweep_id), ec);
 }
 
+void InflightJournal::abandon(std::int64_t sweep_id) {
+  const int n = starts(sweep_id) - 1;
+  if (n <= 0) {
+    end(sweep_id);
+    return;
+  }
+  std::ofstream(file(sweep_id), std::ios::trunc) << n << "\n";
+}
+
 }  // namespace metaroom::daemon

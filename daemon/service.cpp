@@ -242,7 +242,10 @@ class Ingest {
 
 // ---- workers -------------------------------------------------------------------------------
 
-void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy_since, int index) {
+// `current_sweep` holds the sweep id being processed (0 when idle), for a forced shutdown to take
+// its inflight start back (abandon_unfinished).
+void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy_since,
+                 std::atomic<std::int64_t>& current_sweep, int index) {
   try {
     // Processing yields the cores to ingest: the `stored` ack is what the robot waits for.
     // Linux nice values are per thread (setpriority on the thread id).
@@ -259,6 +262,7 @@ void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy
       if (!item) continue;
       busy_since.store(mono_ms());
       const double waited = std::chrono::duration<double>(Clock::now() - item->enqueued).count();
+      current_sweep.store(item->sweep_id);
       s.inflight.begin(item->sweep_id);
       try {
         PipelineOutcome out = pipeline.process_sweep(store, item->sweep_id, cancelled);
@@ -296,6 +300,7 @@ void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy
                      std::string("internal error: ") + e.what(), 0, 0, 0});
       }
       s.inflight.end(item->sweep_id);  // finished, failed cleanly or abandoned cleanly
+      current_sweep.store(0);
       busy_since.store(0);
       s.queue.done(item->room);
     }
@@ -303,6 +308,19 @@ void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy
     spdlog::critical("worker {}: {}", index, e.what());
     s.stop.store(true);
   }
+}
+
+// A shutdown that cannot wait for a worker (a long library call with no cancellation point)
+// exits with the sweep unfinished: that start was not a crash, so it is taken back and restarts
+// alone never give a sweep up as a crash loop (inflight.hpp).
+void abandon_unfinished(InflightJournal journal,
+                        const std::vector<std::atomic<std::int64_t>>& current_sweeps) {
+  for (const auto& c : current_sweeps)
+    if (const std::int64_t id = c.load(); id != 0) {
+      journal.abandon(id);
+      spdlog::info("sweep {} abandoned unfinished at shutdown; it is processed after the restart",
+                   id);
+    }
 }
 
 }  // namespace
@@ -377,12 +395,15 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
   const int nworkers = std::max(1, config.processing.workers);
   std::vector<Heartbeat> worker_hb(static_cast<std::size_t>(nworkers));
   std::vector<std::atomic<std::int64_t>> busy(static_cast<std::size_t>(nworkers));
+  // Shared with the detached shutdown guard, which may outlive this frame by a moment.
+  auto current_sweeps =
+      std::make_shared<std::vector<std::atomic<std::int64_t>>>(static_cast<std::size_t>(nworkers));
   std::vector<std::thread> workers;
   std::atomic<int> workers_running{nworkers};
   for (int i = 0; i < nworkers; ++i) {
     workers.emplace_back([&, i] {
-      worker_main(shared, worker_hb[static_cast<std::size_t>(i)], busy[static_cast<std::size_t>(i)],
-                  i);
+      const auto k = static_cast<std::size_t>(i);
+      worker_main(shared, worker_hb[k], busy[k], (*current_sweeps)[k], i);
       workers_running.fetch_sub(1);
     });
   }
@@ -457,9 +478,10 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
   // The 5 s promise holds whatever hangs below (a busy ingest commit, DDS teardown waiting for
   // peers): after 4.5 s the process exits. Safe, since SQLite commits are atomic and nothing
   // acked depends on a clean DDS teardown.
-  std::thread([exit_code] {
+  std::thread([exit_code, journal = inflight, current_sweeps] {
     std::this_thread::sleep_for(std::chrono::milliseconds(4500));
     spdlog::warn("shutdown took over 4.5 s: exiting now (pending work is redone at start)");
+    abandon_unfinished(journal, *current_sweeps);
     spdlog::default_logger()->flush();
     std::_Exit(exit_code);
   }).detach();
@@ -477,6 +499,7 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
         "{} worker(s) still computing after 4 s: abandoned (their sweeps stay pending "
         "and are processed after the restart)",
         workers_running.load());
+    abandon_unfinished(inflight, *current_sweeps);
     spdlog::default_logger()->flush();
     std::_Exit(exit_code);
   }

@@ -92,6 +92,10 @@ TEST(DaemonIntegration, APatrolIsAckedProcessedAndVisibleInTheStore) {
   const auto t0 = std::chrono::steady_clock::now();
   EXPECT_EQ(fx.daemon.wait_exit(std::chrono::seconds(10)), 0) << fx.daemon.log_text();
   EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(5));
+  // A stop is not a crash: no sweep keeps a counted start in the inflight journal.
+  const fs::path inflight = fx.daemon.db().string() + ".inflight";
+  ASSERT_TRUE(fs::is_directory(inflight));
+  EXPECT_TRUE(fs::is_empty(inflight));
 
   auto store = metaroom::storage::Store::open_read_only(fx.daemon.db().string());
   const auto stats = store.stats();

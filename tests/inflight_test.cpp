@@ -35,6 +35,24 @@ TEST(InflightJournal, CountsStartsAcrossRestartsUntilProcessingEnds) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(InflightJournal, AStartCutShortByShutdownIsTakenBackAndEarlierCrashesStayCounted) {
+  const auto dir =
+      std::filesystem::path(METAROOM_BINARY_DIR) / ("inflight_abandon_" + std::to_string(getpid()));
+  std::filesystem::remove_all(dir);
+  metaroom::daemon::InflightJournal j(dir);
+  EXPECT_EQ(j.begin(3), 1);
+  j.abandon(3);  // stopped by SIGTERM while computing: not a crash
+  EXPECT_EQ(j.starts(3), 0);
+  EXPECT_FALSE(std::filesystem::exists(dir / "3"));
+  EXPECT_EQ(j.begin(4), 1);  // crashed once ...
+  EXPECT_EQ(j.begin(4), 2);  // ... and abandoned at shutdown on the retry
+  j.abandon(4);
+  EXPECT_EQ(j.starts(4), 1);
+  j.abandon(99);  // taking back what never began is harmless
+  EXPECT_EQ(j.starts(99), 0);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(InflightJournal, AnUnreadableMarkerCountsAsNoStart) {
   const auto dir =
       std::filesystem::path(METAROOM_BINARY_DIR) / ("inflight_garbage_" + std::to_string(getpid()));
