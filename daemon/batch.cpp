@@ -137,6 +137,10 @@ BatchResult batch_rebuild(const DaemonConfig& config, const std::string& db,
       generation = std::max(generation, o.generation);
   ++generation;
   spdlog::info("rebuild: generation {}", generation);
+  // The new generation re-identifies from no tracks; the old generation's tracks stay as history,
+  // closed, so that the daemon's restart (which continues every open track) sees one generation.
+  const int closed = store.close_open_tracks(only ? only->id : 0);
+  spdlog::info("rebuild: closed {} open track(s) of the previous generation", closed);
   Pipeline pipeline(config.core, generation, true);
   BatchResult r;
   for (const auto& s : store.pending_sweeps(generation, 1000000)) {

@@ -402,6 +402,20 @@ void Store::set_room_bounds(Id room_id, const std::string& bounds, std::int64_t 
   tx.commit();
 }
 
+int Store::close_open_tracks(Id room_id) {
+  impl_->require_writer();
+  Transaction tx(impl_->db);
+  auto& st = impl_->db.cached("UPDATE tracks SET state=? WHERE state=? AND (?=0 OR room_id=?)");
+  st.bind(1, static_cast<int>(TrackState::closed))
+      .bind(2, static_cast<int>(TrackState::open))
+      .bind(3, room_id)
+      .bind(4, room_id)
+      .run();
+  const int n = impl_->db.changes();
+  tx.commit();
+  return n;
+}
+
 StoreSweepResult Store::store_sweep(const Sweep& sweep, std::int64_t received_ns) {
   impl_->require_writer();
   if (sweep.robot.empty() || sweep.room.empty() || sweep.sweep_id.empty()) {

@@ -60,6 +60,10 @@ class Store {
   /// in one transaction: all or nothing. Throws StoreError/SqliteError (nothing written then).
   ObservationCommitResult commit_observation(const ObservationCommit& commit);
   Id add_label(const LabelRecord& label);
+  /// Closes every open track whose home room is `room_id` (0: every room); returns how many.
+  /// `rebuild` supersedes them: its new generation re-identifies from scratch, and a restart
+  /// must not match against two generations' tracks of the same objects.
+  int close_open_tracks(Id room_id = 0);
   /// Stores a model as the next version of its name; returns the row id (version is assigned).
   Id store_model(const ModelRecord& model);
   void mark_published(const std::vector<Id>& event_ids, std::int64_t now_ns);

@@ -6,8 +6,10 @@
 // meta-room as it was while the observation is still kept.
 
 #include "daemon/pipeline.hpp"
+#include "daemon/batch.hpp"
 #include "daemon/events.hpp"
 #include "daemon/room_state.hpp"
+#include "daemon/track_cache.hpp"
 #include "sim/scenarios.hpp"
 #include "sim/sweep_dir.hpp"
 #include "storage/store.hpp"
@@ -282,6 +284,43 @@ TEST(Pipeline, ASweepStandingStillIsNotAMovingSequence) {
   EXPECT_FALSE(out.moving_sequence);
   const auto obs = store.observation(out.observation_id, false);
   EXPECT_FALSE(nlohmann::json::parse(obs->timings).contains("sequence_registration"));
+}
+
+TEST(Pipeline, ARebuildClosesTheOldGenerationsTracksSoARestartContinuesOnlyTheNewOnes) {
+  const fs::path db = fresh_db("rebuild");
+  std::size_t first_run_tracks = 0;
+  {
+    Store store = Store::open(db.string());
+    Pipeline pipeline(metaroom::CoreParams{});
+    for (int k = 0; k < 3; ++k)
+      ASSERT_TRUE(store_and_process(store, pipeline, sweep_dirs()[k]).processed);
+    first_run_tracks = store.tracks().size();
+    ASSERT_GT(first_run_tracks, 0u);
+  }
+  const auto result =
+      metaroom::daemon::batch_rebuild(metaroom::daemon::DaemonConfig{}, db.string(), "");
+  EXPECT_EQ(result.processed, 3);
+  EXPECT_EQ(result.failed, 0);
+  Store store = Store::open(db.string());
+  std::set<Id> open_now;
+  for (const auto& t : store.tracks())
+    if (t.state == metaroom::storage::TrackState::open) open_now.insert(t.id);
+  // Every track of the first generation is closed (kept as history); the open ones are the
+  // rebuild's, and they are what a restarted daemon continues.
+  std::size_t closed = 0;
+  for (const auto& t : store.tracks())
+    if (t.state == metaroom::storage::TrackState::closed) ++closed;
+  EXPECT_GE(closed, first_run_tracks);
+  const auto loaded = metaroom::daemon::load_tracks(store, metaroom::CoreParams{});
+  ASSERT_FALSE(loaded.tracks.empty());
+  for (const auto& t : loaded.tracks) {
+    EXPECT_TRUE(open_now.count(t.id)) << t.id;
+    for (const auto& p : store.trajectory(t.id)) {
+      const auto o = store.object(p.object_id, false);
+      ASSERT_TRUE(o);
+      EXPECT_EQ(store.observation(o->observation_id, false)->generation, 1) << "track " << t.id;
+    }
+  }
 }
 
 }  // namespace
