@@ -13,6 +13,8 @@
 #include "topics.h"
 
 #include <poll.h>
+#include <pthread.h>
+#include <sched.h>
 #include <signal.h>
 #include <spdlog/spdlog.h>
 #include <sys/resource.h>
@@ -242,7 +244,10 @@ class Ingest {
 
 // ---- workers -------------------------------------------------------------------------------
 
-void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy_since, int index) {
+// `current_sweep` holds the sweep id being processed (0 when idle), for a forced shutdown to take
+// its inflight start back (abandon_unfinished).
+void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy_since,
+                 std::atomic<std::int64_t>& current_sweep, int index) {
   try {
     // Processing yields the cores to ingest: the `stored` ack is what the robot waits for.
     // Linux nice values are per thread (setpriority on the thread id).
@@ -259,6 +264,7 @@ void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy
       if (!item) continue;
       busy_since.store(mono_ms());
       const double waited = std::chrono::duration<double>(Clock::now() - item->enqueued).count();
+      current_sweep.store(item->sweep_id);
       s.inflight.begin(item->sweep_id);
       try {
         PipelineOutcome out = pipeline.process_sweep(store, item->sweep_id, cancelled);
@@ -296,6 +302,7 @@ void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy
                      std::string("internal error: ") + e.what(), 0, 0, 0});
       }
       s.inflight.end(item->sweep_id);  // finished, failed cleanly or abandoned cleanly
+      current_sweep.store(0);
       busy_since.store(0);
       s.queue.done(item->room);
     }
@@ -305,7 +312,53 @@ void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy
   }
 }
 
+// A shutdown that cannot wait for a worker (a long library call with no cancellation point)
+// exits with the sweep unfinished: that start was not a crash, so it is taken back and restarts
+// alone never give a sweep up as a crash loop (inflight.hpp).
+void abandon_unfinished(InflightJournal journal,
+                        const std::vector<std::atomic<std::int64_t>>& current_sweeps) {
+  for (const auto& c : current_sweeps)
+    if (const std::int64_t id = c.load(); id != 0) {
+      journal.abandon(id);
+      spdlog::info("sweep {} abandoned unfinished at shutdown; it is processed after the restart",
+                   id);
+    }
+}
+
 }  // namespace
+
+QueryServiceOptions query_service_options(const DaemonConfig& config) {
+  QueryServiceOptions options;
+  options.navigation = config.core.change_report;
+  options.realtime_priority = config.query.realtime_priority;
+  return options;
+}
+
+std::unique_ptr<dds::Domain> open_daemon_domain(const DaemonConfig& config, std::string& warning) {
+  warning.clear();
+  const std::string xml = dds::load_cyclone_config(config.dds.config_file);
+  const int priority = config.query.realtime_priority;
+  if (priority <= 0) return std::make_unique<dds::Domain>(config.dds.domain_id, xml);
+  int old_policy = SCHED_OTHER;
+  sched_param old_param{};
+  pthread_getschedparam(pthread_self(), &old_policy, &old_param);
+  sched_param rt{};
+  rt.sched_priority = priority;
+  const int err = pthread_setschedparam(pthread_self(), SCHED_FIFO, &rt);
+  if (err != 0)
+    warning = "DDS threads: SCHED_FIFO priority " + std::to_string(priority) + " refused (" +
+              std::strerror(err) + "): Cyclone's threads run at normal priority";
+  // Threads created now (Cyclone's, by default inheriting) take the policy; restore ours after.
+  struct Restore {
+    bool on;
+    int policy;
+    sched_param param;
+    ~Restore() {
+      if (on) pthread_setschedparam(pthread_self(), policy, &param);
+    }
+  } restore{err == 0, old_policy, old_param};
+  return std::make_unique<dds::Domain>(config.dds.domain_id, xml);
+}
 
 int run_service(const DaemonConfig& config, const std::string& config_path) {
   // Signals: blocked in every thread (threads inherit the mask), read from a signalfd here.
@@ -328,7 +381,11 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
   }
   spdlog::info("store: {}", config.store.path);
 
-  dds::Domain domain(config.dds.domain_id, dds::load_cyclone_config(config.dds.config_file));
+  std::string dds_priority_warning;
+  const std::unique_ptr<dds::Domain> domain_owner =
+      open_daemon_domain(config, dds_priority_warning);
+  dds::Domain& domain = *domain_owner;
+  if (!dds_priority_warning.empty()) spdlog::warn("{}", dds_priority_warning);
   const dds_entity_t ack_topic =
       dds::create_topic(domain, &metaroom_msgs_msg_dds__SweepAck__desc, METAROOM_TOPIC_SWEEP_ACKS);
   dds::Entity ack_writer = dds::create_writer(domain, ack_topic, dds::TopicKind::sweep_acks);
@@ -351,8 +408,7 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
   // Query API (issue 8, docs/dds.md): its own thread and read-only connection (WAL: readers never
   // block the writers), on this participant. Status comes from atomics and the queue's mutex.
   const auto started = Clock::now();
-  QueryServiceOptions query_options;
-  query_options.navigation = config.core.change_report;
+  const QueryServiceOptions query_options = query_service_options(config);
   QueryService queries(
       domain, storage::Store::open_read_only(config.store.path),
       [&] {
@@ -363,6 +419,10 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
       },
       query_options);
   queries.start();
+  if (!queries.priority_warning().empty())
+    spdlog::warn("{}", queries.priority_warning());
+  else if (query_options.realtime_priority > 0)
+    spdlog::info("query service thread at SCHED_FIFO priority {}", query_options.realtime_priority);
 
   Heartbeat ingest_hb;
   Ingest ingest(shared, ingest_hb);
@@ -377,12 +437,15 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
   const int nworkers = std::max(1, config.processing.workers);
   std::vector<Heartbeat> worker_hb(static_cast<std::size_t>(nworkers));
   std::vector<std::atomic<std::int64_t>> busy(static_cast<std::size_t>(nworkers));
+  // Shared with the detached shutdown guard, which may outlive this frame by a moment.
+  auto current_sweeps =
+      std::make_shared<std::vector<std::atomic<std::int64_t>>>(static_cast<std::size_t>(nworkers));
   std::vector<std::thread> workers;
   std::atomic<int> workers_running{nworkers};
   for (int i = 0; i < nworkers; ++i) {
     workers.emplace_back([&, i] {
-      worker_main(shared, worker_hb[static_cast<std::size_t>(i)], busy[static_cast<std::size_t>(i)],
-                  i);
+      const auto k = static_cast<std::size_t>(i);
+      worker_main(shared, worker_hb[k], busy[k], (*current_sweeps)[k], i);
       workers_running.fetch_sub(1);
     });
   }
@@ -457,9 +520,10 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
   // The 5 s promise holds whatever hangs below (a busy ingest commit, DDS teardown waiting for
   // peers): after 4.5 s the process exits. Safe, since SQLite commits are atomic and nothing
   // acked depends on a clean DDS teardown.
-  std::thread([exit_code] {
+  std::thread([exit_code, journal = inflight, current_sweeps] {
     std::this_thread::sleep_for(std::chrono::milliseconds(4500));
     spdlog::warn("shutdown took over 4.5 s: exiting now (pending work is redone at start)");
+    abandon_unfinished(journal, *current_sweeps);
     spdlog::default_logger()->flush();
     std::_Exit(exit_code);
   }).detach();
@@ -477,6 +541,7 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
         "{} worker(s) still computing after 4 s: abandoned (their sweeps stay pending "
         "and are processed after the restart)",
         workers_running.load());
+    abandon_unfinished(inflight, *current_sweeps);
     spdlog::default_logger()->flush();
     std::_Exit(exit_code);
   }
