@@ -8,9 +8,10 @@
 // compared with the view of its back from last week, not only with yesterday's front.
 // Tracks of other rooms are candidates too (objects travel) when they were missing at their own
 // room's last observation, with other_room_cost replacing proximity. An unmatched track whose last
-// points are still all there in the observation counts as seen "as structure" (it stands still and
-// was absorbed into the meta-room); a track unseen for close_after_misses observations of its room,
-// or close_after_seconds, is closed.
+// points are still there in the observation (presence_fraction of those the sweep observed; hidden
+// ones, behind something nearer, are no evidence) counts as seen "as structure" (it stands still
+// and was absorbed into the meta-room); a track unseen for close_after_misses observations of its
+// room, or close_after_seconds, is closed.
 //
 // Threading: pure functions; reidentify() mutates only the TrackSet it is given.
 
