@@ -380,6 +380,8 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.occlusion.range_margin = x;
   else if (k == "occlusion.min_free_fraction")
     p.occlusion.min_free_fraction = x;
+  else if (k == "occlusion.unknown_fraction")
+    p.occlusion.unknown_fraction = x;
   else if (k == "sliding_window.window")
     p.sliding_window.window = n;
   else if (k == "sliding_window.min_fraction")
@@ -390,6 +392,12 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.sliding_window.max_vfh_distance = x;
   else if (k == "sliding_window.min_points")
     p.sliding_window.min_points = n;
+  else if (k == "sliding_window.mover_memory")
+    p.sliding_window.mover_memory = n;
+  else if (k == "sliding_window.mover_max_extent")
+    p.sliding_window.mover_max_extent = x;
+  else if (k == "sliding_window.mover_tolerance")
+    p.sliding_window.mover_tolerance = x;
   else if (k == "dynamic_clusters.tolerance")
     p.dynamic_clusters.tolerance = x;
   else if (k == "dynamic_clusters.min_points")
@@ -528,6 +536,14 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
               }
               in_mr = static_cast<std::size_t>(
                   std::count(room.cloud.label.begin(), room.cloud.label.end(), id));
+              PointCloud pts;
+              for (std::size_t i = 0; i < o.obs.cloud.size(); ++i)
+                if (o.obs.cloud.label[i] == id) pts.push_from(o.obs.cloud, i);
+              const double range = (centroid(pts) - o.obs.cloud.sensor_origin).norm();
+              const double near_mr = share_within(
+                  transformed(pts, r.registration.T_target_source), room.cloud, 0.02);
+              owners += " | range " + std::to_string(range).substr(0, 4) + " m, within 2 cm of " +
+                        "the meta-room " + std::to_string(100 * near_mr).substr(0, 4) + " %";
               std::printf(
                   "    obs %d: missed %s %u (%zu pts; %zu in clusters%s; meta-room holds %zu "
                   "of its label; rejected: small %zu far %zu planar %zu)\n",
@@ -574,10 +590,13 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
           const SlidingWindowResult& w = r.sliding_window;
           std::printf(
               "      S1 %zu S2 %zu C1 %zu (removed %zu) C2 %zu (added %zu); window: candidates "
-              "%zu centroid matches %zu vfh rejected %zu added %zu; reg %s fitness %.6f %d it\n",
+              "%zu centroid matches %zu vfh rejected %zu added %zu mover rejected %zu (movers %zu, "
+              "+%zu; occlusion adds unknown %zu, undone as movers %zu); reg %s fitness %.6f %d it\n",
               r.s1_points, r.s2_points, r.c1_clusters, r.occlusion.c1_removed, r.c2_clusters,
               r.occlusion.c2_added, w.candidates, w.centroid_matches, w.vfh_rejected,
-              w.added_clusters, r.registration.method.c_str(), r.registration.fitness,
+              w.added_clusters, w.mover_rejected, room.movers.size(), r.movers_remembered,
+              r.occlusion.c2_added_unknown, r.occlusion_mover_rejected,
+              r.registration.method.c_str(), r.registration.fitness,
               r.registration.iterations);
         }
       });
@@ -604,6 +623,22 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
     seen = voxel_downsample(seen, 0.01);
   }
   const double covered = share_within(seen, mr_true, 0.02);
+  if (opt.verbose) {  // what of the seen static surface is missing, by kind, and cropped?
+    DifferenceParams d2;
+    d2.distance = 0.02;
+    const PointCloud miss = select(seen, difference(seen, mr_true, d2).indices);
+    std::map<std::string, std::size_t> by_kind;
+    for (std::uint32_t l : miss.label) {
+      const GtObject* g = last.find(l);
+      by_kind[g ? g->kind + "/" + std::to_string(l) : "?" + std::to_string(l)]++;
+    }
+    const CropResult crop = crop_to_room(to_true(miss, obs[0].C.inverse()), mr.bounds,
+                                         params.room_bounds);
+    std::printf("    uncovered seen static: %zu voxels, %zu outside the room bounds;", miss.size(),
+                crop.outside);
+    for (const auto& [k, n] : by_kind) std::printf(" %s %zu", k.c_str(), n);
+    std::printf("\n");
+  }
   const double n_mr = static_cast<double>(std::max<std::size_t>(1, mr_true.size()));
   t.seen_covered.add(covered);
   t.mr_near_static.add(static_cast<double>(near) / n_mr);

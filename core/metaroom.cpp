@@ -2,7 +2,9 @@
 
 #include "core/clustering.hpp"
 #include "core/difference.hpp"
+#include "core/dynamic_clusters.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <utility>
 #include <vector>
@@ -74,6 +76,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     room.initialised = true;
     room.version = 1;
     room.history.clear();
+    room.movers.clear();
     remember(room, std::move(crop.inside), params.sliding_window.window);
     r.ok = true;
     r.initialised = true;
@@ -155,13 +158,47 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // ---- Algorithm 1, lines 8-15: occlusion check -> toRemove (from C1), toAdd (from C2).
   t0 = Clock::now();
   r.occlusion =
-      check_occlusions(s1, c1.clusters, s2, c2.clusters, obs, obs.sensor_origin, params.occlusion);
+      check_occlusions(s1, c1.clusters, s2, c2.clusters, obs, obs.sensor_origin, params.occlusion,
+                       &room.cloud);
   r.seconds.occlusion = since(t0);
   if (!r.occlusion.ok) {
     r.failure = "occlusion: " + r.occlusion.failure;
     r.version = room.version;
     return r;
   }
+
+  // ---- Movers: what the occlusion rule removed left its place; remember its shape so that the
+  // window does not take it for new furniture where it stands next (docs/metaroom.md "Movers").
+  t0 = Clock::now();
+  std::vector<Mover> movers = room.movers;
+  const SlidingWindowParams& swp = params.sliding_window;
+  for (std::size_t k = 0; k < c1.clusters.size() && swp.mover_memory > 0; ++k) {
+    if (!r.occlusion.remove[k]) continue;
+    if (c1.clusters[k].size() < static_cast<std::size_t>(std::max(1, swp.min_points))) continue;
+    const PointCloud pts = select(s1, c1.clusters[k]);
+    Mover m = describe_mover(pts);
+    if (m.extent > swp.mover_max_extent) continue;  // furniture or structure
+    if (planar_fraction(pts, swp.mover_plane_distance) > swp.mover_max_planar_fraction) continue;
+    m.version = room.version + 1;
+    remember_mover(movers, m, swp.mover_tolerance, swp.mover_memory);
+    ++r.movers_remembered;
+  }
+  // No occlusion addition that looks like a remembered mover either: a chair that moved behind
+  // where a person stood is "behind" removed content, yet it has moved before (issue 4).
+  for (std::size_t k = 0; k < c2.clusters.size() && !movers.empty(); ++k) {
+    if (!r.occlusion.add[k]) continue;
+    const PointCloud pts = select(s2, c2.clusters[k]);
+    const Mover d = describe_mover(pts);
+    const bool any = std::any_of(movers.begin(), movers.end(), [&](const Mover& m) {
+      return matches_mover(d, m, swp.mover_tolerance);
+    });
+    if (any && planar_fraction(pts, swp.mover_plane_distance) <= swp.mover_max_planar_fraction) {
+      r.occlusion.add[k] = 0;
+      --r.occlusion.c2_added;
+      ++r.occlusion_mover_rejected;
+    }
+  }
+  r.seconds.occlusion += since(t0);
 
   // ---- Algorithm 1, lines 16-17: mr += toAdd; mr -= toRemove.
   t0 = Clock::now();
@@ -187,7 +224,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   while (window.size() > static_cast<std::size_t>(std::max(1, params.sliding_window.window)))
     window.pop_front();
   r.sliding_window = analyse_sliding_window(window, updated, params.difference, params.clustering,
-                                            params.sliding_window);
+                                            params.sliding_window, movers);
   r.seconds.sliding_window = since(t0);
   if (!r.sliding_window.ok) {
     r.failure = "sliding window: " + r.sliding_window.failure;
@@ -203,6 +240,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   room.cloud.sensor_origin = obs.sensor_origin;
   ++room.version;
   room.history = std::move(window);
+  room.movers = std::move(movers);
   r.points_added = r.points_added_occlusion + r.points_added_window;
   r.points_removed = r.points_removed_occlusion;
   r.metaroom_points_after = room.cloud.size();

@@ -25,6 +25,7 @@
 #include <cstdint>
 #include <deque>
 #include <string>
+#include <vector>
 
 namespace metaroom {
 
@@ -36,6 +37,9 @@ struct MetaRoom {
   /// The last observations registered into the meta-room frame and cropped, oldest first: the
   /// sliding window of paper IV-C (at most SlidingWindowParams::window kept).
   std::deque<PointCloud> history;
+  /// What the occlusion rule removed (things that left their place), newest last: the sliding
+  /// window adds no candidate that matches one (docs/metaroom.md "Movers").
+  std::vector<Mover> movers;
 };
 
 /// Wall time of each stage [s].
@@ -67,6 +71,8 @@ struct UpdateResult {
   std::size_t points_removed_occlusion = 0, points_added_occlusion = 0;  ///< [count]
   SlidingWindowResult sliding_window;   ///< its to_add is moved into the meta-room (left empty)
   std::size_t points_added_window = 0;  ///< [count]
+  std::size_t movers_remembered = 0;    ///< removed clusters remembered as movers [count]
+  std::size_t occlusion_mover_rejected = 0;  ///< C2 additions undone: they match a mover [count]
   DynamicClustersResult dynamic;        ///< of observation (-) updated meta-room
   UpdateSeconds seconds;
 };

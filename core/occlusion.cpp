@@ -73,7 +73,7 @@ OcclusionResult check_occlusions(const PointCloud& s1,
                                  const PointCloud& s2,
                                  const std::vector<std::vector<std::size_t>>& c2,
                                  const PointCloud& room, const Eigen::Vector3f& origin,
-                                 const OcclusionParams& params) {
+                                 const OcclusionParams& params, const PointCloud* metaroom) {
   const auto t0 = std::chrono::steady_clock::now();
   OcclusionResult r;
   if (!(params.angular_bin > 1e-4) || !(params.angular_bin <= M_PI)) {
@@ -87,6 +87,10 @@ OcclusionResult check_occlusions(const PointCloud& s1,
   }
   if (!(params.min_free_fraction > 0.0 && params.min_free_fraction <= 1.0)) {
     r.failure = "occlusion min_free_fraction must be in (0, 1]";
+    return r;
+  }
+  if (!(params.unknown_fraction >= 0.0 && params.unknown_fraction <= 1.0)) {
+    r.failure = "occlusion unknown_fraction must be in [0, 1]";
     return r;
   }
   if (!origin.allFinite()) {
@@ -143,6 +147,10 @@ OcclusionResult check_occlusions(const PointCloud& s1,
     }
   }
 
+  const bool use_unknown = metaroom && params.unknown_fraction > 0.0;
+  SphericalRangeImage mr_image(origin, use_unknown ? params.angular_bin : M_PI);
+  if (use_unknown) mr_image.insert(*metaroom);
+
   r.add.assign(c2.size(), 0);
   r.c2_bins.resize(c2.size());
   for (std::size_t k = 0; k < c2.size(); ++k) {
@@ -156,14 +164,22 @@ OcclusionResult check_occlusions(const PointCloud& s1,
       } else {
         ++t.present;
       }
+      if (use_unknown && std::isinf(mr_image.nearest(b.bin))) ++t.unknown;
     }
     const std::size_t counted = t.free_or_behind + t.present;
-    if (counted == 0) {
-      ++r.c2_kept_undecidable;
-    } else if (t.free_or_behind > 0 &&
-               static_cast<double>(t.free_or_behind) >= f * static_cast<double>(counted)) {
+    const std::size_t bins = t.free_or_behind + t.present + t.unobserved;
+    if (counted > 0 && t.free_or_behind > 0 &&
+        static_cast<double>(t.free_or_behind) >= f * static_cast<double>(counted)) {
       r.add[k] = 1;
       ++r.c2_added;
+    } else if (use_unknown && t.unknown > 0 &&
+               static_cast<double>(t.unknown) >=
+                   params.unknown_fraction * static_cast<double>(bins)) {
+      r.add[k] = 1;
+      ++r.c2_added;
+      ++r.c2_added_unknown;
+    } else if (counted == 0) {
+      ++r.c2_kept_undecidable;
     } else {
       ++r.c2_kept_not_behind;
     }

@@ -30,6 +30,10 @@
 //     not behind  otherwise
 //   ADD iff behind > 0 and behind >= min_free_fraction * (behind + not behind). Else keep out
 //   (a new object in the open is for the sliding window to judge, paper IV-C).
+//   Unknown directions (when the meta-room is given and unknown_fraction > 0): a C2 cluster not
+//   added above is added when at least unknown_fraction of its bins hold NO meta-room point at
+//   any range: surface seen for the first time where the meta-room knows nothing (dropouts,
+//   views past furniture). An object standing in front of known content is not added.
 //
 // Undecidable clusters (no counted bins) keep the status quo: C1 stays, C2 stays out.
 //
@@ -53,6 +57,7 @@ struct OcclusionBins {
   std::size_t present = 0;         ///< C1: present bins; C2: not-behind bins
   std::size_t occluded = 0;        ///< C1 only: bins with something in front
   std::size_t unobserved = 0;      ///< C1: no return; C2: no S1 point
+  std::size_t unknown = 0;         ///< C2 only: no meta-room point at all in the bin
 };
 
 struct OcclusionResult {
@@ -64,7 +69,8 @@ struct OcclusionResult {
   std::size_t c1_removed = 0;            ///< [count]
   std::size_t c1_kept_present = 0;       ///< decidable, not enough free space seen [count]
   std::size_t c1_kept_undecidable = 0;   ///< no counted bin [count]
-  std::size_t c2_added = 0;              ///< [count]
+  std::size_t c2_added = 0;              ///< [count] (behind or unknown)
+  std::size_t c2_added_unknown = 0;      ///< of those, added as unknown directions [count]
   std::size_t c2_kept_not_behind = 0;    ///< decidable, not behind meta-room content [count]
   std::size_t c2_kept_undecidable = 0;   ///< no counted bin [count]
   int azimuth_bins = 0, polar_bins = 0;  ///< the range image [count]
@@ -80,7 +86,8 @@ OcclusionResult check_occlusions(const PointCloud& s1,
                                  const PointCloud& s2,
                                  const std::vector<std::vector<std::size_t>>& c2,
                                  const PointCloud& room, const Eigen::Vector3f& origin,
-                                 const OcclusionParams& params);
+                                 const OcclusionParams& params,
+                                 const PointCloud* metaroom = nullptr);
 
 /// A spherical range image around an origin: the nearest range per bin (+inf when empty).
 class SphericalRangeImage {

@@ -73,6 +73,10 @@ struct OcclusionParams {
   double range_margin = 0.05;    ///< a ray must pass this far beyond a point to see through it [m]
   double min_free_fraction =
       0.5;  ///< share of a cluster's observed bins that must be seen through [0,1]
+  /// A C2 cluster not added as "behind" is added when at least this share of its bins hold no
+  /// meta-room point at all: surface seen where the meta-room knows nothing (docs/metaroom.md,
+  /// coverage). 0: off (measured: covers more, absorbs dynamic objects; BENCHMARKS.md) [0,1]
+  double unknown_fraction = 0.0;
 };
 
 /// Stage 7: the sliding-window analyser for static clusters left out (paper IV-C).
@@ -83,6 +87,15 @@ struct SlidingWindowParams {
   double max_vfh_distance =
       0.25;              ///< VFH histograms this close (normalised L1) look the same [0,2]
   int min_points = 100;  ///< smaller clusters are not considered [count]
+  /// Movers (docs/metaroom.md "Movers"): clusters the occlusion rule removed are remembered and
+  /// no window candidate that matches one is added. Newest kept; 0: no memory [count]
+  int mover_memory = 64;
+  double mover_max_extent = 1.0;  ///< removed clusters wider (horizontal diagonal) are furniture
+                                  ///< or structure, not remembered [m]
+  double mover_tolerance = 0.1;   ///< a candidate matches a mover when its top is this close to
+                                  ///< the mover's and it is at most this much wider [m]
+  double mover_max_planar_fraction = 0.9;  ///< more planar clusters are surfaces, never movers
+  double mover_plane_distance = 0.02;      ///< RANSAC distance for that planarity test [m]
 };
 
 /// Stage 8: dynamic clusters of observation (-) meta-room.

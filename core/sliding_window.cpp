@@ -2,10 +2,13 @@
 
 #include "core/clustering.hpp"
 #include "core/difference.hpp"
+#include "core/dynamic_clusters.hpp"
 #include "core/vfh.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <nanoflann.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -69,13 +72,71 @@ bool clusters_of(const PointCloud& obs, const PointCloud& metaroom, const Differ
   return true;
 }
 
+/// The q-quantile of `v` (0 <= q <= 1), v non-empty; reorders v.
+float quantile(std::vector<float>& v, double q) {
+  const auto k = static_cast<std::size_t>(std::lround(q * static_cast<double>(v.size() - 1)));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
+}
+
 }  // namespace
+
+Mover describe_mover(const PointCloud& cluster) {
+  Mover m;
+  m.points = cluster.size();
+  if (cluster.empty()) return m;
+  m.centroid = centroid(cluster);
+  // Percentiles, not extremes: one stray point must not make a chair a table.
+  std::vector<float> z;
+  z.reserve(cluster.size());
+  for (const auto& p : cluster.xyz) z.push_back(p.z());
+  m.z_max = quantile(z, 0.99);
+  // Horizontal PCA: the footprint's axes, whatever the object's yaw.
+  Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+  const Eigen::Vector2d c = m.centroid.head<2>().cast<double>();
+  for (const auto& p : cluster.xyz) {
+    const Eigen::Vector2d d = p.head<2>().cast<double>() - c;
+    cov += d * d.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(cov);
+  const Eigen::Matrix2d axes = eig.eigenvectors();
+  std::vector<float> u, v;
+  u.reserve(cluster.size());
+  v.reserve(cluster.size());
+  for (const auto& p : cluster.xyz) {
+    const Eigen::Vector2d d = p.head<2>().cast<double>() - c;
+    u.push_back(static_cast<float>(axes.col(0).dot(d)));
+    v.push_back(static_cast<float>(axes.col(1).dot(d)));
+  }
+  const float du = quantile(u, 0.99) - quantile(u, 0.01);
+  const float dv = quantile(v, 0.99) - quantile(v, 0.01);
+  m.extent = std::hypot(du, dv);
+  return m;
+}
+
+bool matches_mover(const Mover& candidate, const Mover& mover, double tolerance) {
+  const auto tol = static_cast<float>(tolerance);
+  return std::abs(candidate.z_max - mover.z_max) <= tol && candidate.extent <= mover.extent + tol;
+}
+
+void remember_mover(std::vector<Mover>& movers, const Mover& m, double tolerance, int memory) {
+  if (memory <= 0) return;
+  movers.erase(std::remove_if(movers.begin(), movers.end(),
+                              [&](const Mover& o) {
+                                return matches_mover(m, o, tolerance) &&
+                                       matches_mover(o, m, tolerance);
+                              }),
+               movers.end());
+  movers.push_back(m);
+  while (movers.size() > static_cast<std::size_t>(memory)) movers.erase(movers.begin());
+}
 
 SlidingWindowResult analyse_sliding_window(const std::deque<PointCloud>& window,
                                            const PointCloud& metaroom,
                                            const DifferenceParams& difference_params,
                                            const ClusteringParams& clustering,
-                                           const SlidingWindowParams& params) {
+                                           const SlidingWindowParams& params,
+                                           const std::vector<Mover>& movers) {
   const auto t0 = std::chrono::steady_clock::now();
   SlidingWindowResult r;
   if (params.window < 1 || !(params.min_fraction > 0.0 && params.min_fraction <= 1.0) ||
@@ -83,6 +144,13 @@ SlidingWindowResult analyse_sliding_window(const std::deque<PointCloud>& window,
     r.failure =
         "sliding window needs window >= 1, min_fraction in (0, 1], centroid_distance > 0, "
         "max_vfh_distance >= 0";
+    return r;
+  }
+  if (!(params.mover_tolerance >= 0.0) || !(params.mover_plane_distance > 0.0) ||
+      !(params.mover_max_planar_fraction >= 0.0 && params.mover_max_planar_fraction <= 1.0)) {
+    r.failure =
+        "sliding window needs mover_tolerance >= 0, mover_plane_distance > 0, "
+        "mover_max_planar_fraction in [0, 1]";
     return r;
   }
   const std::size_t n = std::min(window.size(), static_cast<std::size_t>(params.window));
@@ -135,6 +203,17 @@ SlidingWindowResult analyse_sliding_window(const std::deque<PointCloud>& window,
   }
   for (std::size_t c = 0; c < candidates.size(); ++c) {
     if (r.support[c] >= r.required_support) {
+      if (!movers.empty()) {  // rule 4: something that moved before is not static
+        const Mover d = describe_mover(candidates[c].points);
+        const bool any = std::any_of(movers.begin(), movers.end(), [&](const Mover& m) {
+          return matches_mover(d, m, params.mover_tolerance);
+        });
+        if (any && planar_fraction(candidates[c].points, params.mover_plane_distance) <=
+                       params.mover_max_planar_fraction) {
+          ++r.mover_rejected;
+          continue;
+        }
+      }
       append(r.to_add, candidates[c].points);
       ++r.added_clusters;
     }

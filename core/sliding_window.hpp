@@ -10,18 +10,49 @@
 //      is added to the meta-room (its points from the newest observation).
 // The count is against the configured window N, not the history held so far: early on, when
 // fewer than that many observations exist, nothing is added yet.
+//   4. Movers: a candidate that reaches the support but matches a remembered mover (a cluster
+//      the occlusion rule removed earlier: something that left its place) is NOT added. IV-C
+//      cannot tell a chair that stood still for 3 observations from a new cupboard; a thing that
+//      has moved before is dynamic (issue 4), a new cupboard never moved, so it is still added.
+//      Match: the candidate is not planar, its top (z up) is within mover_tolerance of the
+//      mover's and its horizontal extent is at most the mover's + mover_tolerance (a view of it
+//      may be partial); anywhere in the room, because movers move.
 //
 // Threading: pure function; safe to call concurrently.
 
 #include "core/cloud.hpp"
 #include "core/params.hpp"
 
+#include <Eigen/Core>
+
 #include <cstddef>
+#include <cstdint>
 #include <deque>
 #include <string>
 #include <vector>
 
 namespace metaroom {
+
+/// What the occlusion rule removed from the meta-room: something that left its place (paper
+/// IV-B). Kept in MetaRoom::movers (docs/metaroom.md "Movers").
+struct Mover {
+  Eigen::Vector3f centroid = Eigen::Vector3f::Zero();  ///< where it stood, meta-room frame [m]
+  float z_max = 0.f;   ///< its top: 99th percentile of z (z is up) [m]
+  float extent = 0.f;  ///< diagonal of its horizontal PCA rectangle (1st-99th percentiles) [m]
+  std::size_t points = 0;     ///< [count]
+  std::uint64_t version = 0;  ///< the meta-room version whose update removed it
+};
+
+/// The shape descriptor of a cluster (z is up). An empty cloud gives a zero mover.
+Mover describe_mover(const PointCloud& cluster);
+
+/// True when `candidate` may be the remembered `mover` seen again (rule 4 above; planarity is
+/// checked by the caller).
+bool matches_mover(const Mover& candidate, const Mover& mover, double tolerance);
+
+/// Remembers `m` in `movers` (newest last, at most `memory` kept): an entry of the same shape
+/// (each matches the other) is replaced, so one thing moving often holds one entry.
+void remember_mover(std::vector<Mover>& movers, const Mover& m, double tolerance, int memory);
 
 struct SlidingWindowResult {
   bool ok = false;
@@ -33,6 +64,7 @@ struct SlidingWindowResult {
   std::size_t centroid_matches = 0;  ///< (candidate, older obs) pairs with a near centroid
   std::size_t vfh_rejected = 0;      ///< of those, rejected because VFH differed [count]
   std::size_t added_clusters = 0;    ///< [count]
+  std::size_t mover_rejected = 0;    ///< reached the support but match a remembered mover [count]
   std::vector<std::size_t> support;  ///< per candidate, observations it recurs in
   double seconds = 0.0;              ///< [s]
 };
@@ -43,6 +75,7 @@ SlidingWindowResult analyse_sliding_window(const std::deque<PointCloud>& window,
                                            const PointCloud& metaroom,
                                            const DifferenceParams& difference,
                                            const ClusteringParams& clustering,
-                                           const SlidingWindowParams& params);
+                                           const SlidingWindowParams& params,
+                                           const std::vector<Mover>& movers = {});
 
 }  // namespace metaroom

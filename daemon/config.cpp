@@ -317,6 +317,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("angular_bin", p.angular_bin, 1e-4, 0.5);
     b.real("range_margin", p.range_margin, 0.0, 5.0);
     b.real("min_free_fraction", p.min_free_fraction, 0.0, 1.0);
+    b.real("unknown_fraction", p.unknown_fraction, 0.0, 1.0);
   });
   b.section("sliding_window", [&] {
     auto& p = core.sliding_window;
@@ -325,6 +326,11 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("centroid_distance", p.centroid_distance, 0.0, 10.0);
     b.real("max_vfh_distance", p.max_vfh_distance, 0.0, 2.0);
     b.integer("min_points", p.min_points, 1, 100000000);
+    b.integer("mover_memory", p.mover_memory, 0, 100000);
+    b.real("mover_max_extent", p.mover_max_extent, 0.0, 100.0);
+    b.real("mover_tolerance", p.mover_tolerance, 0.0, 10.0);
+    b.real("mover_max_planar_fraction", p.mover_max_planar_fraction, 0.0, 1.0);
+    b.real("mover_plane_distance", p.mover_plane_distance, 1e-4, 1.0);
   });
   b.section("dynamic_clusters", [&] {
     auto& p = core.dynamic_clusters;

@@ -8,19 +8,64 @@
 
 namespace metaroom::daemon {
 
-std::string room_bounds_to_json(const RoomBounds& b) {
+namespace {
+constexpr int kMoversFormat = 1;
+}  // namespace
+
+std::string room_bounds_to_json(const RoomBounds& b, const std::vector<Mover>& movers) {
   nlohmann::json walls = nlohmann::json::array();
   for (const Eigen::Vector4d& w : b.walls) walls.push_back({w.x(), w.y(), w.z(), w.w()});
   nlohmann::json polygon = nlohmann::json::array();
   for (const Eigen::Vector2d& p : b.polygon) polygon.push_back({p.x(), p.y()});
+  nlohmann::json ms = nlohmann::json::array();
+  for (const Mover& m : movers)
+    ms.push_back({{"centroid", {m.centroid.x(), m.centroid.y(), m.centroid.z()}},
+                  {"z_max", m.z_max},
+                  {"extent", m.extent},
+                  {"points", m.points},
+                  {"version", m.version}});
   const nlohmann::json j = {{"floor_z", b.floor_z},
                             {"ceiling_z", b.ceiling_z},
                             {"walls", walls},
                             {"polygon", polygon},
                             {"from_walls", b.from_walls},
                             {"centre", {b.centre.x(), b.centre.y()}},
-                            {"fallback_range", b.fallback_range}};
+                            {"fallback_range", b.fallback_range},
+                            {"movers_format", kMoversFormat},
+                            {"movers", ms}};
   return j.dump();
+}
+
+std::optional<std::vector<Mover>> movers_from_json(const std::string& text, std::string* error) {
+  auto fail = [&](const std::string& why) -> std::optional<std::vector<Mover>> {
+    if (error) *error = "movers: " + why;
+    return std::nullopt;
+  };
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return fail("not a JSON object");
+  std::vector<Mover> out;
+  if (!j.contains("movers")) return out;  // written before movers existed
+  try {
+    const int format = j.at("movers_format").get<int>();
+    if (format != kMoversFormat) return fail("format " + std::to_string(format) + " unknown");
+    for (const auto& e : j.at("movers")) {
+      Mover m;
+      const auto& c = e.at("centroid");
+      if (c.size() != 3) return fail("a centroid is not [x, y, z]");
+      m.centroid = Eigen::Vector3f(c[0].get<float>(), c[1].get<float>(), c[2].get<float>());
+      m.z_max = e.at("z_max").get<float>();
+      m.extent = e.at("extent").get<float>();
+      m.points = e.at("points").get<std::size_t>();
+      m.version = e.at("version").get<std::uint64_t>();
+      if (!m.centroid.allFinite() || !std::isfinite(m.z_max) || !std::isfinite(m.extent) ||
+          m.extent < 0.f)
+        return fail("a value is not finite (or a negative extent)");
+      out.push_back(m);
+    }
+    return out;
+  } catch (const nlohmann::json::exception& e) {
+    return fail(e.what());
+  }
 }
 
 std::optional<RoomBounds> room_bounds_from_json(const std::string& text, std::string* error) {
@@ -75,6 +120,14 @@ LoadedRoom load_room_state(storage::Store& store, storage::Id room_id, int gener
   std::optional<RoomBounds> bounds =
       rec ? room_bounds_from_json(rec->bounds, &error) : std::nullopt;
   if (!rec) error = "room record missing";
+  if (rec) {
+    std::string why;
+    if (auto movers = movers_from_json(rec->bounds, &why)) {
+      room.movers = std::move(*movers);
+    } else if (bounds) {  // bounds readable, movers not: start without (noted)
+      out.note = why;
+    }
+  }
   if (bounds) {
     room.bounds = *bounds;
   } else {

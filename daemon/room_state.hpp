@@ -5,6 +5,9 @@
 //   bounds   = the room record's `bounds` (JSON below), found once at initialisation (paper IV-A);
 //   history  = the room's last sliding-window observations of this generation that were
 //              registered (stored registered and cropped, map frame), oldest first (paper IV-C).
+//   movers   = the room record's `bounds` JSON, key "movers" (format "movers_format": 1): what
+//              the occlusion rule removed (docs/metaroom.md "Movers"). Records written before it
+//              existed have no such key: no movers. Rewritten whenever an update remembers one.
 //
 // Threading: free functions; the Store they are given is used by the calling thread only.
 
@@ -13,12 +16,18 @@
 
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace metaroom::daemon {
 
 /// RoomBounds as JSON (floor_z, ceiling_z, walls [[nx,ny,nz,d]...], polygon [[x,y]...],
-/// from_walls, centre [x,y], fallback_range).
-std::string room_bounds_to_json(const RoomBounds& bounds);
+/// from_walls, centre [x,y], fallback_range), with the meta-room's movers (movers_format 1,
+/// movers [{centroid [x,y,z], z_max, extent, points, version}...]).
+std::string room_bounds_to_json(const RoomBounds& bounds, const std::vector<Mover>& movers = {});
+
+/// The movers of room_bounds_to_json()'s form; none when the key is absent (older records);
+/// nullopt (with `error` set) when they are malformed or of another format.
+std::optional<std::vector<Mover>> movers_from_json(const std::string& text, std::string* error);
 
 /// Parses room_bounds_to_json()'s form; nullopt (with `error` set) for anything else.
 std::optional<RoomBounds> room_bounds_from_json(const std::string& text, std::string* error);

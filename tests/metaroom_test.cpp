@@ -91,6 +91,46 @@ TEST(MetaRoom, RemovesAPersonWhoLeftAddsWhatTheyHidAndFindsANewChairAsDynamic) {
   EXPECT_LT(r4.points_added + r4.points_removed, room.cloud.size() / 100);
 }
 
+TEST(MetaRoom, AChairThatMovedStaysOutOfTheMetaRoomWhereItStandsStillButANewCupboardJoins) {
+  // The chair (8) stands at A when the meta-room is initialised, then moves to B (label 9 there,
+  // for scoring) and stays there; a cupboard (10) arrives with the chair's move and stays.
+  const Box chair_b{{0.4f, -1.6f, 0.f}, {0.8f, -1.2f, 0.9f}, 9};
+  const Box cupboard{{-0.5f, 1.5f, 0.f}, {0.5f, 1.95f, 1.9f}, 10};
+  std::size_t chair_at_a = 0;
+  auto run = [&](const metaroom::CoreParams& p, MetaRoom& room) {
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet, kChair}), p).ok);
+    chair_at_a = count_label(room.cloud, 8);
+    metaroom::UpdateResult last;
+    for (int k = 0; k < 6; ++k) {
+      last = metaroom::update_metaroom(room, observe({kCabinet, chair_b, cupboard}), p);
+      EXPECT_TRUE(last.ok) << last.failure;
+    }
+    return last;
+  };
+  MetaRoom room;
+  const auto r = run(params(), room);
+  // The chair left A: removed there (but what the cabinet hides of it) and remembered.
+  ASSERT_GT(chair_at_a, 1000u);
+  EXPECT_LT(count_label(room.cloud, 8), chair_at_a / 10);
+  ASSERT_EQ(room.movers.size(), 1u);
+  EXPECT_NEAR(room.movers[0].z_max, 0.9f, 0.03f);
+  // At B it is still a dynamic cluster after six observations; the cupboard has joined.
+  EXPECT_LT(count_label(room.cloud, 9), 50u);
+  EXPECT_GT(count_label(room.cloud, 10), 2000u);
+  std::size_t chair_in_clusters = 0;
+  for (const auto& c : r.dynamic.clusters) chair_in_clusters += count_label(c.points, 9);
+  EXPECT_GT(chair_in_clusters, 500u);
+
+  // Without the memory (paper IV-C alone) the window absorbs the chair at B.
+  auto off = params();
+  off.sliding_window.mover_memory = 0;
+  MetaRoom plain;
+  run(off, plain);
+  EXPECT_TRUE(plain.movers.empty());
+  EXPECT_GT(count_label(plain.cloud, 9), 500u);
+  EXPECT_GT(count_label(plain.cloud, 10), 2000u);
+}
+
 TEST(MetaRoom, AFailedRegistrationLeavesTheMetaRoomUntouchedAndSaysWhy) {
   MetaRoom room;
   const auto p = params();

@@ -142,6 +142,57 @@ TEST(Occlusion, RemovesAClusterPartlyHiddenWhenTheVisiblePartIsSeenThrough) {
   EXPECT_TRUE(person_removed);
 }
 
+TEST(Occlusion, AddsSurfaceSeenWhereTheMetaRoomKnowsNothingButNotANewObjectInFrontOfAWall) {
+  // The meta-room never saw the room's end beyond x = 2 m (label 0 there); now the observation
+  // sees it, and a person (7) standing in front of the known wall at y = -2 m.
+  const Box person{{-0.5f, -1.5f, 0.f}, {-0.2f, -1.2f, 1.7f}, 7};
+  PointCloud full = metaroom::test::observe(kRoom, {}, kOrigin, kStep);
+  PointCloud mr;
+  for (std::size_t i = 0; i < full.size(); ++i)
+    if (full.xyz[i].x() <= 2.f) mr.push_from(full, i);
+  mr.sensor_origin = kOrigin;
+  const PointCloud room = metaroom::test::observe(kRoom, {person}, kOrigin, kStep);
+  metaroom::DifferenceParams dp;
+  const PointCloud s1 = metaroom::difference_cloud(mr, room, dp);
+  const PointCloud s2 = metaroom::difference_cloud(room, mr, dp);
+  metaroom::ClusteringParams cp;
+  cp.tolerance = 0.025;
+  const auto c1 = metaroom::cluster_euclidean(s1, cp).clusters;
+  const auto c2 = metaroom::cluster_euclidean(s2, cp).clusters;
+  ASSERT_FALSE(c2.empty());
+  metaroom::OcclusionParams on;
+  on.unknown_fraction = 0.9;  // off by default (BENCHMARKS.md, session 3)
+  const auto occ =
+      metaroom::check_occlusions(s1, c1, s2, c2, room, room.sensor_origin, on, &mr);
+  ASSERT_TRUE(occ.ok) << occ.failure;
+  std::size_t unseen_pts = 0, unseen_added = 0, person_clusters = 0;
+  for (std::size_t k = 0; k < c2.size(); ++k) {
+    if (label_of(s2, c2[k]) == 7) {
+      ++person_clusters;
+      EXPECT_FALSE(occ.add[k]) << "the person stands in front of known wall";
+      continue;
+    }
+    // Ground truth: every point of the room's end lies beyond x = 2 m.
+    double mean_x = 0;
+    for (std::size_t i : c2[k]) mean_x += s2.xyz[i].x();
+    mean_x /= static_cast<double>(c2[k].size());
+    if (mean_x > 2.0) {
+      unseen_pts += c2[k].size();
+      if (occ.add[k]) unseen_added += c2[k].size();
+    }
+  }
+  EXPECT_EQ(person_clusters, 1u);
+  ASSERT_GT(unseen_pts, 10000u);
+  EXPECT_GT(unseen_added, unseen_pts * 95 / 100);
+  EXPECT_GE(occ.c2_added_unknown, 1u);
+  // With the rule off (the default) the same clusters are undecidable: kept out.
+  const auto o2 = metaroom::check_occlusions(s1, c1, s2, c2, room, room.sensor_origin,
+                                             metaroom::OcclusionParams{}, &mr);
+  ASSERT_TRUE(o2.ok);
+  EXPECT_EQ(o2.c2_added, 0u);
+  EXPECT_EQ(o2.c2_added_unknown, 0u);
+}
+
 TEST(Occlusion, RejectsBadParametersAndIndices) {
   PointCloud a;
   a.xyz = {{1, 0, 0}};

@@ -91,6 +91,7 @@ TEST(Pipeline, TheFirstObservationInitialisesTheMetaRoomAndEveryLaterOneMakesANe
   ASSERT_TRUE(bounds) << error;
   EXPECT_LT(bounds->floor_z, 0.2);
   EXPECT_GT(bounds->ceiling_z, 2.0);
+  EXPECT_TRUE(metaroom::daemon::movers_from_json(room.bounds, &error)) << error;
 
   // Every observation is stored registered, in the map frame, inside the room.
   for (const auto& o : store.observations(room.id, 0, 0, 100, true)) {
@@ -117,6 +118,49 @@ TEST(Pipeline, TheFirstObservationInitialisesTheMetaRoomAndEveryLaterOneMakesANe
   std::size_t trajectory_points = 0;
   for (const auto& t : store.tracks(room.id)) trajectory_points += store.trajectory(t.id).size();
   EXPECT_EQ(trajectory_points, objects);
+}
+
+TEST(RoomState, TheRoomRecordKeepsTheMoversAndARecordWithoutThemHasNone) {
+  metaroom::RoomBounds b;
+  b.floor_z = 0.01;
+  b.ceiling_z = 2.6;
+  b.polygon = {{0, 0}, {4, 0}, {4, 3}, {0, 3}};
+  metaroom::Mover m;
+  m.centroid = {1.5f, -0.25f, 0.45f};
+  m.z_max = 0.93f;
+  m.extent = 0.66f;
+  m.points = 2345;
+  m.version = 7;
+  const std::string text = metaroom::daemon::room_bounds_to_json(b, {m, m});
+  std::string error;
+  const auto movers = metaroom::daemon::movers_from_json(text, &error);
+  ASSERT_TRUE(movers) << error;
+  ASSERT_EQ(movers->size(), 2u);
+  EXPECT_EQ((*movers)[1].centroid, m.centroid);
+  EXPECT_EQ((*movers)[1].z_max, m.z_max);
+  EXPECT_EQ((*movers)[1].extent, m.extent);
+  EXPECT_EQ((*movers)[1].points, m.points);
+  EXPECT_EQ((*movers)[1].version, m.version);
+  // The bounds read as before.
+  const auto back = metaroom::daemon::room_bounds_from_json(text, &error);
+  ASSERT_TRUE(back) << error;
+  EXPECT_EQ(back->polygon.size(), 4u);
+  // A record written before movers existed: bounds only, no movers.
+  nlohmann::json old = nlohmann::json::parse(text);
+  old.erase("movers");
+  old.erase("movers_format");
+  const auto none = metaroom::daemon::movers_from_json(old.dump(), &error);
+  ASSERT_TRUE(none) << error;
+  EXPECT_TRUE(none->empty());
+  // Another format or a damaged entry is an error that says so.
+  nlohmann::json future = nlohmann::json::parse(text);
+  future["movers_format"] = 2;
+  EXPECT_FALSE(metaroom::daemon::movers_from_json(future.dump(), &error));
+  EXPECT_NE(error.find("format 2"), std::string::npos) << error;
+  nlohmann::json broken = nlohmann::json::parse(text);
+  broken["movers"][0]["centroid"] = {1.0, 2.0};
+  EXPECT_FALSE(metaroom::daemon::movers_from_json(broken.dump(), &error));
+  EXPECT_NE(error.find("centroid"), std::string::npos) << error;
 }
 
 TEST(Pipeline, EventsCarryTheIdsTheCommitAssigned) {

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 namespace {
@@ -121,6 +122,57 @@ TEST(Vfh, SameShapeIsCloseAndDifferentShapeIsFar) {
   EXPECT_LT(same, metaroom::SlidingWindowParams{}.max_vfh_distance);
   EXPECT_GT(diff, metaroom::SlidingWindowParams{}.max_vfh_distance);
   EXPECT_NEAR(metaroom::vfh_distance(a, a), 0.0, 1e-9);
+}
+
+TEST(SlidingWindow, AThingThatMovedBeforeIsNotAddedWhereItStandsStillButANewCupboardIs) {
+  // The chair (9) stands still at place 4 through the whole window, the cupboard (5) too: IV-C
+  // alone adds both. The chair left its first place earlier (the occlusion rule removed it
+  // there: it is a remembered mover), the cupboard never moved.
+  std::deque<PointCloud> window;
+  for (std::uint32_t k = 0; k < 5; ++k) window.push_back(scene(true, 4, 30 + k));
+  const auto plain = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, {});
+  ASSERT_TRUE(plain.ok) << plain.failure;
+  EXPECT_EQ(plain.added_clusters, 2u);
+
+  // Where it stood before: the same chair shape at place 0 (as the meta-room held it).
+  const PointCloud before = box_surface({-2.f, -1.f, 0.f}, {-1.6f, -0.6f, 0.8f}, 9, 77);
+  const std::vector<metaroom::Mover> movers = {metaroom::describe_mover(before)};
+  const auto r = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, {}, movers);
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_EQ(r.added_clusters, 1u);
+  EXPECT_EQ(r.mover_rejected, 1u);
+  ASSERT_GT(r.to_add.size(), 0u);
+  for (auto l : r.to_add.label) EXPECT_EQ(l, 5u);  // only the cupboard
+}
+
+TEST(SlidingWindow, AMoverIsDescribedByItsTopAndItsHorizontalDiagonalWhateverItsYaw) {
+  // A 0.6 x 0.3 x 0.8 m box turned by 30 degrees: top 0.8 m, diagonal hypot(0.6, 0.3).
+  PointCloud c = box_surface({-0.3f, -0.15f, 0.f}, {0.3f, 0.15f, 0.8f}, 1, 5);
+  const Eigen::AngleAxisf yaw(static_cast<float>(M_PI / 6), Eigen::Vector3f::UnitZ());
+  for (auto& p : c.xyz) p = yaw * p + Eigen::Vector3f(1.f, 2.f, 0.f);
+  const metaroom::Mover m = metaroom::describe_mover(c);
+  EXPECT_NEAR(m.z_max, 0.8f, 0.01f);
+  EXPECT_NEAR(m.extent, std::hypot(0.6f, 0.3f), 0.03f);
+  EXPECT_NEAR(m.centroid.x(), 1.f, 0.05f);
+  EXPECT_EQ(m.points, c.size());
+  // Matching: the same thing seen partly (narrower) matches, a taller or wider one does not.
+  metaroom::Mover partial = m, taller = m, wider = m;
+  partial.extent = m.extent - 0.3f;
+  taller.z_max = m.z_max + 0.3f;
+  wider.extent = m.extent + 0.3f;
+  EXPECT_TRUE(metaroom::matches_mover(partial, m, 0.1));
+  EXPECT_FALSE(metaroom::matches_mover(taller, m, 0.1));
+  EXPECT_FALSE(metaroom::matches_mover(wider, m, 0.1));
+  // Memory: the same shape again replaces its entry; the oldest go beyond `memory`.
+  std::vector<metaroom::Mover> movers;
+  metaroom::remember_mover(movers, m, 0.1, 2);
+  metaroom::remember_mover(movers, m, 0.1, 2);
+  EXPECT_EQ(movers.size(), 1u);
+  metaroom::remember_mover(movers, taller, 0.1, 2);
+  metaroom::remember_mover(movers, wider, 0.1, 2);
+  ASSERT_EQ(movers.size(), 2u);
+  EXPECT_EQ(movers[0].z_max, taller.z_max);
+  EXPECT_EQ(movers[1].extent, wider.extent);
 }
 
 TEST(SlidingWindow, RejectsBadParameters) {
