@@ -382,6 +382,12 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.occlusion.min_free_fraction = x;
   else if (k == "occlusion.unknown_fraction")
     p.occlusion.unknown_fraction = x;
+  else if (k == "occlusion.structure_distance")
+    p.occlusion.structure_distance = x;
+  else if (k == "occlusion.structure_hole")
+    p.occlusion.structure_hole = x;
+  else if (k == "dynamic_clusters.planar_keep_extent")
+    p.dynamic_clusters.planar_keep_extent = x;
   else if (k == "sliding_window.window")
     p.sliding_window.window = n;
   else if (k == "sliding_window.min_fraction")
@@ -591,11 +597,11 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
           std::printf(
               "      S1 %zu S2 %zu C1 %zu (removed %zu) C2 %zu (added %zu); window: candidates "
               "%zu centroid matches %zu vfh rejected %zu added %zu mover rejected %zu (movers %zu, "
-              "+%zu; occlusion adds unknown %zu, undone as movers %zu); reg %s fitness %.6f %d it\n",
+              "+%zu; occlusion adds unknown %zu, undone as movers %zu; shell +%zu); reg %s fitness %.6f %d it\n",
               r.s1_points, r.s2_points, r.c1_clusters, r.occlusion.c1_removed, r.c2_clusters,
               r.occlusion.c2_added, w.candidates, w.centroid_matches, w.vfh_rejected,
               w.added_clusters, w.mover_rejected, room.movers.size(), r.movers_remembered,
-              r.occlusion.c2_added_unknown, r.occlusion_mover_rejected,
+              r.occlusion.c2_added_unknown, r.occlusion_mover_rejected, r.points_added_structure,
               r.registration.method.c_str(), r.registration.fitness,
               r.registration.iterations);
         }

@@ -17,6 +17,27 @@ namespace {
 double since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
+/// A planar cluster that is no wall or floor sliver: small, and (bounds given) no point near the
+/// floor, the ceiling or a bounding wall plane.
+bool small_and_inside(const DynamicCluster& c, const DynamicClusterParams& p,
+                      const RoomBounds* bounds) {
+  if (!(p.planar_keep_extent > 0.0)) return false;
+  if (static_cast<double>(c.box.sides.maxCoeff()) > p.planar_keep_extent) return false;
+  // A strip is the edge of a board or a desk re-seen; a horizontal patch a table or shelf top.
+  if (static_cast<double>(c.box.sides[1]) < p.planar_min_width) return false;
+  if (std::abs(static_cast<double>(c.box.axes.col(2).z())) > p.planar_max_normal_z) return false;
+  if (!bounds) return false;  // without the bounds a poster on a wall looks like a screen
+  const double d = p.planar_bound_distance;
+  for (const auto& q : c.points.xyz) {
+    const Eigen::Vector3d x = q.cast<double>();
+    if (x.z() < bounds->floor_z + d || x.z() > bounds->ceiling_z - d) return false;
+    if (bounds->from_walls)
+      for (const Eigen::Vector4d& w : bounds->walls)
+        if (std::abs(w.head<3>().dot(x) + w.w()) < d) return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 double planar_fraction(const PointCloud& cloud, double distance) {
@@ -38,14 +59,16 @@ double planar_fraction(const PointCloud& cloud, double distance) {
 DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
                                                const PointCloud& metaroom,
                                                const DifferenceParams& difference_params,
-                                               const DynamicClusterParams& params) {
+                                               const DynamicClusterParams& params,
+                                               const RoomBounds* bounds) {
   DynamicClustersResult r;
   if (!(params.max_range > 0.0) || !(params.plane_distance > 0.0) ||
       !(params.max_planar_fraction > 0.0 && params.max_planar_fraction <= 1.0) ||
-      !(params.range_coefficient >= 0.0) || !std::isfinite(params.range_coefficient)) {
+      !(params.range_coefficient >= 0.0) || !std::isfinite(params.range_coefficient) ||
+      !(params.planar_keep_extent >= 0.0) || !(params.planar_bound_distance >= 0.0)) {
     r.failure =
         "dynamic clusters need max_range > 0, plane_distance > 0, max_planar_fraction in (0, 1], "
-        "range_coefficient >= 0";
+        "range_coefficient >= 0, planar_keep_extent >= 0, planar_bound_distance >= 0";
     return r;
   }
   auto t0 = std::chrono::steady_clock::now();
@@ -94,13 +117,16 @@ DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
       continue;
     }
     dc.planar_fraction = planar_fraction(dc.points, params.plane_distance);
+    dc.box = oriented_box(dc.points);
     if (dc.planar_fraction > params.max_planar_fraction) {
-      ++r.planar;
-      continue;
+      if (!small_and_inside(dc, params, bounds)) {
+        ++r.planar;
+        continue;
+      }
+      ++r.planar_kept;
     }
     dc.indices.reserve(c.size());
     for (std::size_t i : c) dc.indices.push_back(diff.indices[i]);
-    dc.box = oriented_box(dc.points);
     dc.point_count = c.size();
     r.clusters.push_back(std::move(dc));
   }

@@ -1,7 +1,11 @@
 #pragma once
 // Stage 8: dynamic clusters = observation (-) updated meta-room, clustered (3 cm, as the
 // reference), with tiny and huge clusters, far clusters (centroid over 4 m from the sensor) and
-// planar ones (more than 90 % RANSAC plane inliers at 2 cm: wall slivers) rejected.
+// planar ones (more than 90 % RANSAC plane inliers at 2 cm) rejected when they are wall or
+// floor slivers: larger than planar_keep_extent, or (when the room bounds are given) within
+// planar_bound_distance of the floor, the ceiling or a bounding wall. A small planar cluster
+// inside the room that is a patch (second box side >= planar_min_width) and not horizontal (a
+// screen) is kept. Without the bounds every planar cluster is rejected.
 // Each cluster carries its points, centroid, PCA-oriented box and point count.
 //
 // Threading: pure function; safe to call concurrently.
@@ -9,6 +13,7 @@
 #include "core/cloud.hpp"
 #include "core/oriented_box.hpp"
 #include "core/params.hpp"
+#include "core/room_bounds.hpp"
 
 #include <Eigen/Core>
 
@@ -37,7 +42,8 @@ struct DynamicClustersResult {
   std::size_t too_small = 0;             ///< [count]
   std::size_t too_large = 0;             ///< [count]
   std::size_t too_far = 0;               ///< centroid beyond max_range [count]
-  std::size_t planar = 0;                ///< planar fraction above max_planar_fraction [count]
+  std::size_t planar = 0;                ///< planar slivers rejected [count]
+  std::size_t planar_kept = 0;           ///< planar but small and off the bounds: kept [count]
   double seconds_difference = 0.0, seconds_clustering = 0.0, seconds_filter = 0.0;  ///< [s]
 };
 
@@ -46,7 +52,8 @@ struct DynamicClustersResult {
 DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
                                                const PointCloud& metaroom,
                                                const DifferenceParams& difference,
-                                               const DynamicClusterParams& params);
+                                               const DynamicClusterParams& params,
+                                               const RoomBounds* bounds = nullptr);
 
 /// Share of `cloud`'s points within `distance` of its best RANSAC plane (deterministic seed).
 double planar_fraction(const PointCloud& cloud, double distance);

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <utility>
 #include <vector>
 
@@ -21,6 +22,16 @@ void remember(MetaRoom& room, PointCloud observation, int window) {
   room.history.push_back(std::move(observation));
   while (room.history.size() > static_cast<std::size_t>(std::max(1, window)))
     room.history.pop_front();
+}
+
+/// On the room's floor, ceiling or a bounding wall plane (within `d`).
+bool on_room_shell(const Eigen::Vector3f& p, const RoomBounds& b, double d) {
+  const Eigen::Vector3d x = p.cast<double>();
+  if (std::abs(x.z() - b.floor_z) < d || std::abs(x.z() - b.ceiling_z) < d) return true;
+  if (b.from_walls)
+    for (const Eigen::Vector4d& w : b.walls)
+      if (std::abs(w.head<3>().dot(x) + w.w()) < d) return true;
+  return false;
 }
 
 /// Indices into `base` of the points of `clusters` (indices into the difference cloud whose
@@ -215,6 +226,29 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   append(updated, select(obs, to_add));
   r.points_removed_occlusion = to_remove.size();
   r.points_added_occlusion = to_add.size();
+
+  // Holes in the room's shell: S2 points on the floor, ceiling or a bounding wall (static by
+  // definition, paper IV-A) far from every meta-room point. Far only: the 1-3 cm of depth noise
+  // on a wall is not a hole, and adding it would change the meta-room at every update.
+  const OcclusionParams& op = params.occlusion;
+  if (op.structure_distance > 0.0 && op.structure_hole > 0.0) {
+    std::vector<char> added(obs.size(), 0);
+    for (std::size_t i : to_add) added[i] = 1;
+    std::vector<std::size_t> shell;
+    for (std::size_t i : d2.indices)
+      if (!added[i] && on_room_shell(obs.xyz[i], room.bounds, op.structure_distance))
+        shell.push_back(i);
+    if (!shell.empty()) {
+      const PointCloud candidates = select(obs, shell);
+      DifferenceParams hole;
+      hole.distance = op.structure_hole;
+      const DifferenceResult far = difference(candidates, room.cloud, hole);
+      if (far.ok) {
+        append(updated, select(candidates, far.indices));
+        r.points_added_structure = far.indices.size();
+      }
+    }
+  }
   r.seconds.apply = since(t0);
 
   // ---- IV-C: the sliding window re-adds static clusters that keep recurring.
@@ -241,13 +275,14 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   ++room.version;
   room.history = std::move(window);
   room.movers = std::move(movers);
-  r.points_added = r.points_added_occlusion + r.points_added_window;
+  r.points_added = r.points_added_occlusion + r.points_added_window + r.points_added_structure;
   r.points_removed = r.points_removed_occlusion;
   r.metaroom_points_after = room.cloud.size();
 
   // ---- Dynamic clusters: observation (-) updated meta-room.
   t0 = Clock::now();
-  r.dynamic = extract_dynamic_clusters(obs, room.cloud, params.difference, params.dynamic_clusters);
+  r.dynamic = extract_dynamic_clusters(obs, room.cloud, params.difference, params.dynamic_clusters,
+                                       &room.bounds);
   r.seconds.dynamic_clusters = since(t0);
   r.ok = true;
   r.version = room.version;

@@ -77,6 +77,11 @@ struct OcclusionParams {
   /// meta-room point at all: surface seen where the meta-room knows nothing (docs/metaroom.md,
   /// coverage). 0: off (measured: covers more, absorbs dynamic objects; BENCHMARKS.md) [0,1]
   double unknown_fraction = 0.0;
+  /// Structure holes: an S2 point within structure_distance of the room's floor, ceiling or a
+  /// bounding wall (paper IV-A: the bounding primitives are static) with no meta-room point
+  /// within structure_hole is added: it fills a hole in the room's shell. 0: off [m]
+  double structure_distance = 0.02;
+  double structure_hole = 0.03;  ///< see structure_distance [m]
 };
 
 /// Stage 7: the sliding-window analyser for static clusters left out (paper IV-C).
@@ -111,6 +116,15 @@ struct DynamicClusterParams {
   /// sqrt(15) (Kinect axial noise, Nguyen et al. 2012; 15 frames averaged as in the paper's
   /// sweeps). 0: the plain 1 cm difference, which calls noisy far walls dynamic [1/m]
   double range_coefficient = 0.002;
+  /// A planar cluster is rejected only when it is larger than this (largest box side) or lies
+  /// within planar_bound_distance of the room's floor, ceiling or a bounding wall: a wall or
+  /// floor sliver. Smaller planar clusters inside the room (a screen) are kept. 0 (or no room
+  /// bounds): every planar cluster is rejected [m]
+  double planar_keep_extent = 0.8;
+  double planar_bound_distance = 0.05;  ///< "on a room bound" (see above) [m]
+  double planar_min_width = 0.1;  ///< kept planar clusters are patches: second side >= this [m]
+  double planar_max_normal_z = 0.7;  ///< ... and not horizontal: |normal z| <= this (a screen,
+                                     ///< not a table or shelf top) [0,1]
 };
 
 /// Objects 1: re-identification of dynamic clusters into tracks (meta-rooms paper, end of VI;

@@ -318,6 +318,8 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("range_margin", p.range_margin, 0.0, 5.0);
     b.real("min_free_fraction", p.min_free_fraction, 0.0, 1.0);
     b.real("unknown_fraction", p.unknown_fraction, 0.0, 1.0);
+    b.real("structure_distance", p.structure_distance, 0.0, 1.0);
+    b.real("structure_hole", p.structure_hole, 0.0, 1.0);
   });
   b.section("sliding_window", [&] {
     auto& p = core.sliding_window;
@@ -341,6 +343,10 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("max_planar_fraction", p.max_planar_fraction, 0.0, 1.0);
     b.real("plane_distance", p.plane_distance, 1e-4, 1.0);
     b.real("range_coefficient", p.range_coefficient, 0.0, 1.0);
+    b.real("planar_keep_extent", p.planar_keep_extent, 0.0, 100.0);
+    b.real("planar_bound_distance", p.planar_bound_distance, 0.0, 10.0);
+    b.real("planar_min_width", p.planar_min_width, 0.0, 10.0);
+    b.real("planar_max_normal_z", p.planar_max_normal_z, 0.0, 1.0);
   });
   // Semi-dynamic paper (seeds/001): classes, object points, the lambda rule, sequential ICP.
   b.section("semantic_classes", [&] {

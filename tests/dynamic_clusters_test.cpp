@@ -83,6 +83,34 @@ TEST(DynamicClusters, KeepsObjectsAndRejectsTinyFarAndPlanarClusters) {
   EXPECT_GE(r.too_small, 1u);
 }
 
+TEST(DynamicClusters, KeepsAScreenInsideTheRoomButRejectsAPosterOnTheWall) {
+  // Both are thin slabs (> 90 % on one plane); the poster lies 4 cm from the wall x = 2 m, the
+  // screen stands 1 m inside the room at desk height.
+  const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
+  const Eigen::Vector3f origin(0.f, 0.f, 1.2f);
+  const PointCloud metaroom_cloud = metaroom::test::observe(room, {}, origin, 0.01f);
+  const Box poster{{1.94f, -1.f, 1.f}, {1.96f, -0.2f, 1.6f}, 13};
+  const Box screen{{0.98f, 0.6f, 0.75f}, {1.f, 1.1f, 1.1f}, 15};
+  const PointCloud obs = metaroom::test::observe(room, {poster, screen}, origin, 0.01f);
+  metaroom::RoomBounds bounds;
+  bounds.floor_z = 0.0;
+  bounds.ceiling_z = 2.5;
+  bounds.from_walls = true;
+  bounds.walls = {{1, 0, 0, 2}, {-1, 0, 0, 2}, {0, 1, 0, 6}, {0, -1, 0, 6}};  // n.p + d = 0
+  const auto r = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, {}, &bounds);
+  ASSERT_TRUE(r.ok) << r.failure;
+  ASSERT_EQ(r.clusters.size(), 1u);
+  for (auto l : r.clusters[0].points.label) EXPECT_EQ(l, 15u);
+  EXPECT_GT(r.clusters[0].planar_fraction, 0.9);
+  EXPECT_EQ(r.planar, 1u);
+  EXPECT_EQ(r.planar_kept, 1u);
+  // Without the bounds (or with planar_keep_extent 0) both are rejected, as before.
+  const auto plain = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, {});
+  ASSERT_TRUE(plain.ok);
+  EXPECT_TRUE(plain.clusters.empty());
+  EXPECT_EQ(plain.planar, 2u);
+}
+
 TEST(DynamicClusters, RejectsBadParameters) {
   PointCloud a;
   a.xyz = {{1, 0, 0}};

@@ -131,6 +131,42 @@ TEST(MetaRoom, AChairThatMovedStaysOutOfTheMetaRoomWhereItStandsStillButANewCupb
   EXPECT_GT(count_label(plain.cloud, 10), 2000u);
 }
 
+TEST(MetaRoom, FillsAHoleInTheWallButAddsNothingOfANewPerson) {
+  // The first observation lost a 0.6 x 0.6 m patch of the wall y = -2 m (dropouts); the second
+  // sees it, and a person who stands in the open.
+  Observation first = observe({kCabinet});
+  auto in_patch = [](const Eigen::Vector3f& p) {
+    return p.y() < -1.95f && std::abs(p.x() + 0.5f) < 0.3f && std::abs(p.z() - 1.2f) < 0.3f;
+  };
+  Observation holed;
+  for (std::size_t i = 0; i < first.cloud.size(); ++i)
+    if (!in_patch(first.cloud.xyz[i])) holed.cloud.push_from(first.cloud, i);
+  holed.cloud.sensor_origin = first.cloud.sensor_origin;
+  MetaRoom room;
+  ASSERT_TRUE(metaroom::update_metaroom(room, holed, params()).ok);
+  auto patch_points = [&](const PointCloud& c) {
+    std::size_t n = 0;
+    for (const auto& p : c.xyz) n += in_patch(p);
+    return n;
+  };
+  ASSERT_EQ(patch_points(room.cloud), 0u);
+  const std::size_t seen = patch_points(first.cloud);
+  ASSERT_GT(seen, 500u);
+  const auto r = metaroom::update_metaroom(room, observe({kCabinet, kPerson}), params());
+  ASSERT_TRUE(r.ok) << r.failure;
+  // The hole is filled but for a rim of structure_hole (3 cm) around it; the person is not added.
+  EXPECT_GT(patch_points(room.cloud), seen * 7 / 10);
+  EXPECT_GT(r.points_added_structure, seen * 7 / 10);
+  EXPECT_LT(count_label(room.cloud, 7), 30u);  // at most its feet on the floor
+  // Off: the hole stays (nothing occluded it, so Algorithm 1 cannot decide it).
+  auto off = params();
+  off.occlusion.structure_distance = 0.0;
+  MetaRoom plain;
+  ASSERT_TRUE(metaroom::update_metaroom(plain, holed, off).ok);
+  ASSERT_TRUE(metaroom::update_metaroom(plain, observe({kCabinet, kPerson}), off).ok);
+  EXPECT_LT(patch_points(plain.cloud), seen / 10);
+}
+
 TEST(MetaRoom, AFailedRegistrationLeavesTheMetaRoomUntouchedAndSaysWhy) {
   MetaRoom room;
   const auto p = params();
