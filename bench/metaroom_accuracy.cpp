@@ -388,6 +388,10 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.occlusion.structure_hole = x;
   else if (k == "dynamic_clusters.planar_keep_extent")
     p.dynamic_clusters.planar_keep_extent = x;
+  else if (k == "dynamic_clusters.planar_min_width")
+    p.dynamic_clusters.planar_min_width = x;
+  else if (k == "dynamic_clusters.planar_max_normal_z")
+    p.dynamic_clusters.planar_max_normal_z = x;
   else if (k == "sliding_window.window")
     p.sliding_window.window = n;
   else if (k == "sliding_window.min_fraction")

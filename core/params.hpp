@@ -122,7 +122,7 @@ struct DynamicClusterParams {
   /// bounds): every planar cluster is rejected [m]
   double planar_keep_extent = 0.8;
   double planar_bound_distance = 0.05;  ///< "on a room bound" (see above) [m]
-  double planar_min_width = 0.1;  ///< kept planar clusters are patches: second side >= this [m]
+  double planar_min_width = 0.05;  ///< kept planar clusters are patches: second side >= this [m]
   double planar_max_normal_z = 0.7;  ///< ... and not horizontal: |normal z| <= this (a screen,
                                      ///< not a table or shelf top) [0,1]
 };
