@@ -4,18 +4,27 @@
 
 #include "daemon/query_service.hpp"
 #include "client/query_client.hpp"
+#include "daemon/service.hpp"
 #include "query_fixture.hpp"
 #include "storage/cloud_codec.hpp"
 
 #include <gtest/gtest.h>
 
+#include <linux/capability.h>
+#include <sched.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <array>
 #include <atomic>
 #include <filesystem>
+#include <fstream>
 #include <future>
+#include <random>
+#include <sstream>
+#include <stdexcept>
 #include <thread>
 
 namespace fs = std::filesystem;
@@ -33,6 +42,34 @@ std::uint64_t served_soon(const daemon::QueryService& s, std::uint64_t want) {
   while (s.served() < want && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(milliseconds(1));
   return s.served();
+}
+
+/// How many of this process's threads run at SCHED_FIFO `priority` (/proc/self/task/*/stat:
+/// rt_priority is field 40, policy field 41).
+int fifo_threads(int priority) {
+  int n = 0;
+  for (const auto& task : fs::directory_iterator("/proc/self/task")) {
+    std::ifstream in(task.path() / "stat");
+    std::string stat;
+    std::getline(in, stat);
+    const auto close = stat.rfind(')');
+    if (close == std::string::npos) continue;
+    std::istringstream rest(stat.substr(close + 2));
+    std::vector<std::string> f;
+    for (std::string field; rest >> field;) f.push_back(field);
+    if (f.size() >= 39 && std::stoi(f[38]) == SCHED_FIFO && std::stoi(f[37]) == priority) ++n;
+  }
+  return n;
+}
+
+/// Drops CAP_SYS_NICE from the calling thread's effective set (threads it creates inherit
+/// that); with RLIMIT_RTPRIO 0, SCHED_FIFO is then refused as for an unprivileged daemon.
+void drop_sys_nice_in_this_thread() {
+  __user_cap_header_struct header{_LINUX_CAPABILITY_VERSION_3, 0};
+  __user_cap_data_struct data[2] = {};
+  ASSERT_EQ(syscall(SYS_capget, &header, data), 0);
+  data[CAP_SYS_NICE / 32].effective &= ~(1u << (CAP_SYS_NICE % 32));
+  ASSERT_EQ(syscall(SYS_capset, &header, data), 0);
 }
 
 /// Points sorted, so that clouds in different (but each deterministic) orders compare.
@@ -283,6 +320,203 @@ TEST_F(QueryServiceTest, WithoutTheSlowLaneEveryKindStillAnswers) {
     ASSERT_EQ(r.status, query::Status::ok) << kind << ": " << r.error;
     EXPECT_EQ(r.results, local.run(kind, params).results) << kind;
   }
+}
+
+TEST_F(QueryServiceTest, AtARealTimePriorityTheServiceThreadRunsSchedFifoOrSaysWhyNot) {
+  daemon::QueryServiceOptions options;
+  options.realtime_priority = 7;
+  daemon::QueryService service(domain, storage::Store::open_read_only(*path_), {}, options);
+  service.start();
+  if (service.priority_warning().empty()) {
+    EXPECT_EQ(fifo_threads(7), 1);  // the service thread only: not the slow lane, not DDS's
+  } else {                          // an unprivileged run (no CAP_SYS_NICE, RLIMIT_RTPRIO below 7)
+    EXPECT_NE(service.priority_warning().find("SCHED_FIFO priority 7 refused"), std::string::npos)
+        << service.priority_warning();
+    EXPECT_EQ(fifo_threads(7), 0);
+  }
+  client::QueryClient client(domain);
+  auto local_store = storage::Store::open_read_only(*path_);
+  query::QueryEngine local(local_store);
+  const json params = {{"track", 1}};
+  const auto r = client.query("trajectory", params, kTimeout);
+  ASSERT_EQ(r.status, query::Status::ok) << r.error;
+  EXPECT_EQ(r.results, local.run("trajectory", params).results);
+  service.stop();
+  EXPECT_EQ(fifo_threads(7), 0);
+}
+
+TEST_F(QueryServiceTest, WhenTheRealTimePriorityIsRefusedRequestsAreStillAnswered) {
+  rlimit saved{};
+  ASSERT_EQ(getrlimit(RLIMIT_RTPRIO, &saved), 0);
+  rlimit none = saved;
+  none.rlim_cur = 0;
+  ASSERT_EQ(setrlimit(RLIMIT_RTPRIO, &none), 0);
+  std::string warning;
+  query::QueryResult r;
+  // The service starts from a thread without CAP_SYS_NICE, so its thread has none either.
+  std::thread unprivileged([&] {
+    drop_sys_nice_in_this_thread();
+    daemon::QueryServiceOptions options;
+    options.realtime_priority = 9;
+    daemon::QueryService service(domain, storage::Store::open_read_only(*path_), {}, options);
+    service.start();
+    warning = service.priority_warning();
+    client::QueryClient client(domain);
+    r = client.query("objects", {{"room", "kitchen"}, {"limit", 5}}, kTimeout);
+  });
+  unprivileged.join();
+  setrlimit(RLIMIT_RTPRIO, &saved);
+  EXPECT_NE(warning.find("SCHED_FIFO priority 9 refused"), std::string::npos) << warning;
+  EXPECT_NE(warning.find("LimitRTPRIO"), std::string::npos) << warning;
+  ASSERT_EQ(r.status, query::Status::ok) << r.error;
+  auto local_store = storage::Store::open_read_only(*path_);
+  query::QueryEngine local(local_store);
+  EXPECT_EQ(r.results, local.run("objects", json{{"room", "kitchen"}, {"limit", 5}}).results);
+}
+
+TEST_F(QueryServiceTest, APriorityOutsideTheSchedFifoRangeIsRefusedAtStart) {
+  for (const int bad : {-1, 100}) {
+    daemon::QueryServiceOptions options;
+    options.realtime_priority = bad;
+    daemon::QueryService service(domain, storage::Store::open_read_only(*path_), {}, options);
+    try {
+      service.start();
+      ADD_FAILURE() << "started with realtime_priority " << bad;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("outside [0, 99]"), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST_F(QueryServiceTest,
+       WithARealTimePriorityTheDaemonsDdsThreadsInheritItAndTheCallerKeepsItsOwn) {
+  daemon::DaemonConfig config;
+  config.dds.domain_id = 211;
+  std::string warning = "stale";
+  {
+    const auto plain = daemon::open_daemon_domain(config, warning);  // priority 0: untouched
+    EXPECT_EQ(warning, "");
+    EXPECT_EQ(fifo_threads(6), 0);
+  }
+  config.query.realtime_priority = 6;
+  const auto rt_domain = daemon::open_daemon_domain(config, warning);
+  if (warning.empty()) {
+    EXPECT_GE(fifo_threads(6), 2);  // at least Cyclone's receive threads
+  } else {                          // an unprivileged run
+    EXPECT_NE(warning.find("SCHED_FIFO priority 6 refused"), std::string::npos) << warning;
+    EXPECT_EQ(fifo_threads(6), 0);
+  }
+  int policy = -1;
+  sched_param param{};
+  ASSERT_EQ(pthread_getschedparam(pthread_self(), &policy, &param), 0);
+  EXPECT_EQ(policy, SCHED_OTHER);
+  // The domain works: a service on it answers.
+  daemon::QueryService service(*rt_domain, storage::Store::open_read_only(*path_));
+  service.start();
+  client::QueryClient client(*rt_domain);
+  const auto r = client.query("rooms", json::object(), kTimeout);
+  EXPECT_EQ(r.status, query::Status::ok) << r.error;
+}
+
+TEST_F(QueryServiceTest, TheTextPathWritesTheSameBytesAsTheJsonTree) {
+  // The fixture's kinds, then a store of awkward values: the direct writer of object pages and
+  // trajectories (QueryEngine::run_text) against nlohmann's dump of the tree run() builds.
+  auto store = storage::Store::open_read_only(*path_);
+  query::QueryEngine engine(store);
+  const std::vector<std::pair<std::string, json>> fixture_queries = {
+      {"objects", {{"room", "kitchen"}}},
+      {"objects", {{"room", "kitchen"}, {"limit", 2}}},
+      {"objects", {{"room", "kitchen"}, {"limit", 2}, {"after_id", 2}}},
+      {"objects", {{"track", 1}}},
+      {"objects", {{"class", "semi_dynamic"}}},
+      {"objects", json::object()},
+      {"trajectory", {{"track", 1}}},
+      {"trajectory", {{"track", 999}}},
+      {"objects", {{"room", "attic"}}},
+      {"rooms", json::object()},
+      {"history", {{"room", "kitchen"}}},
+      {"tracks", {{"room", "kitchen"}}},
+  };
+  for (const auto& [kind, params] : fixture_queries) {
+    const auto tree = engine.run(kind, params);
+    const auto text = engine.run_text(kind, params.dump());
+    EXPECT_EQ(text.status, tree.status) << kind << " " << params;
+    EXPECT_EQ(text.error, tree.error) << kind << " " << params;
+    EXPECT_TRUE(text.results.is_null());
+    EXPECT_EQ(text.results_text, tree.results.is_null() ? "" : tree.results.dump())
+        << kind << " " << params;
+  }
+
+  const std::string odd_path = *path_ + ".odd.db";
+  fs::remove(odd_path);
+  {
+    auto w = storage::Store::open(odd_path);
+    const auto room = w.ensure_room("hall \"B\"", "", qtest::kQueryT0);
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> u(-1e3, 1e3);
+    const double odd[] = {0.0, -0.0, 0.1, 1.0 / 3.0, 2.0, 1e-300, 1e300, -5e-7, 123456789.0, 1e21};
+    const char* kinds[] = {"chair", "", "caf\u00e9 \"t\u00f6\u00f6l\"", "tab\there", "back\\slash"};
+    std::vector<storage::Id> tracks;
+    for (int obs = 0; obs < 3; ++obs) {
+      storage::ObservationCommit c;
+      c.observation.room_id = room;
+      c.observation.stamp_ns = obs == 0 ? 0 : qtest::kQueryT0 + obs * qtest::kHour;
+      c.observation.cloud = qtest::grid(0, 1, 0, 1, 0, 0, 0.5, 0xffffff);
+      for (int k = 0; k < 12; ++k) {
+        storage::ObjectRecord o;
+        o.stamp_ns = c.observation.stamp_ns;
+        o.centroid = {odd[k % 10], u(rng), odd[(k + 3) % 10]};
+        o.box.center = {u(rng), odd[(k + 5) % 10], 0.5};
+        o.box.extents = {odd[(k + 1) % 10], 0.25, u(rng)};
+        o.box.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(u(rng), Eigen::Vector3d::UnitZ()));
+        o.object_class = static_cast<storage::ObjectClass>(k % 4);
+        o.kind = kinds[k % 5];
+        o.pickup_probability = k % 3 ? u(rng) / 1e3 : -1.0;
+        o.class_confidence = odd[(k + 7) % 10];
+        o.match_score = u(rng);
+        o.point_count = k * 7;
+        c.objects.push_back(o);
+        storage::TrackUpdate t;
+        t.track.id = tracks.empty() ? 0 : tracks[static_cast<std::size_t>(k)];
+        t.track.room_id = room;
+        t.track.object_class = o.object_class;
+        t.track.kind = o.kind;
+        t.track.first_seen_ns = qtest::kQueryT0;
+        t.track.last_seen_ns = o.stamp_ns;
+        t.object_indices = {static_cast<std::size_t>(k)};
+        c.tracks.push_back(t);
+      }
+      const auto res = w.commit_observation(c);
+      if (tracks.empty()) tracks = res.track_ids;
+    }
+  }
+  auto odd_store = storage::Store::open_read_only(odd_path);
+  query::QueryEngine odd_engine(odd_store);
+  std::vector<json> queries = {{{"room", "hall \"B\""}},
+                               {{"room", "hall \"B\""}, {"limit", 5}, {"after_id", 5}},
+                               {{"kind", "tab\there"}},
+                               {{"limit", 36}}};
+  int compared = 0;
+  for (const auto& params : queries) {
+    const auto tree = odd_engine.run("objects", params);
+    ASSERT_EQ(tree.status, query::Status::ok) << params << ": " << tree.error;
+    EXPECT_EQ(odd_engine.run_text("objects", params.dump()).results_text, tree.results.dump())
+        << params;
+    ++compared;
+  }
+  for (int track = 1; track <= 12; ++track) {
+    const json params = {{"track", track}};
+    const auto tree = odd_engine.run("trajectory", params);
+    ASSERT_EQ(tree.status, query::Status::ok) << tree.error;
+    EXPECT_EQ(tree.results["count"], 3);
+    EXPECT_EQ(odd_engine.run_text("trajectory", params.dump()).results_text, tree.results.dump())
+        << params;
+    ++compared;
+  }
+  EXPECT_EQ(compared, 16);
+  fs::remove(odd_path);
+  fs::remove(odd_path + "-wal");
+  fs::remove(odd_path + "-shm");
 }
 
 }  // namespace
