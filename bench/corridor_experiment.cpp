@@ -5,7 +5,7 @@
 //
 //   corridor_experiment [--seeds N] [--first-seed S] [--resolution WxH] [--method icp|icp_plane]
 //                       [--local-map N] [--max-fitness F] [--max-correction M] [--fine D]
-//                       [--work DIR]
+//                       [--min-constraint C] [--gating 0|1] [--verbose] [--work DIR]
 //
 // Each seed's sequence is generated with sim::generate (deterministic), read back through the
 // sweep directory reader (as the daemon's batch mode would), and registered in all three modes
@@ -42,6 +42,8 @@ struct Args {
   double max_fitness = -1.0;     // < 0: the default of SequentialRegistrationParams
   double max_correction = -1.0;  // < 0: the default (max_correction_translation)
   double fine = -1.0;            // < 0: the default (fine_correspondence)
+  double min_constraint = -1.0;  // < 0: the default (min_constraint)
+  int gating = -1;               // < 0: the default (overlap_gating); 0 off, 1 on
   bool verbose = false;          // every frame's result on stderr
   fs::path work = fs::temp_directory_path() / "metaroom_corridor_experiment";
 };
@@ -50,7 +52,7 @@ struct Args {
   std::cerr << "corridor_experiment: " << why
             << "\nusage: corridor_experiment [--seeds N] [--first-seed S] [--resolution WxH] "
                "[--method icp|icp_plane] [--local-map N] [--max-fitness F] [--max-correction M] "
-               "[--fine D] [--verbose] [--work DIR]\n";
+               "[--fine D] [--min-constraint C] [--gating 0|1] [--verbose] [--work DIR]\n";
   std::exit(2);
 }
 
@@ -84,6 +86,10 @@ Args parse(int argc, char** argv) {
         a.max_correction = std::stod(value);
       } else if (key == "--fine") {
         a.fine = std::stod(value);
+      } else if (key == "--min-constraint") {
+        a.min_constraint = std::stod(value);
+      } else if (key == "--gating") {
+        a.gating = std::stoi(value);
       } else if (key == "--work") {
         a.work = value;
       } else {
@@ -197,6 +203,8 @@ int main(int argc, char** argv) {
         if (args.max_fitness >= 0.0) p.max_fitness = args.max_fitness;
         if (args.max_correction >= 0.0) p.max_correction_translation = args.max_correction;
         if (args.fine >= 0.0) p.fine_correspondence = args.fine;
+        if (args.min_constraint >= 0.0) p.min_constraint = args.min_constraint;
+        if (args.gating >= 0) p.overlap_gating = args.gating != 0;
         const SequenceResult r = register_sequence(input, classes, points_params, semi_params, p);
         if (!r.ok) {
           std::cerr << "seed " << seed << " " << names[m] << ": " << r.failure << "\n";

@@ -239,8 +239,10 @@ struct SweepSemanticsParams {
 /// Semi-dynamic paper III-A: sequential ICP from the wheel-odometry prior.
 struct SequentialRegistrationParams {
   std::string selection = "semi_dynamic";  ///< "all", "remove_dynamic" or "semi_dynamic"
-  std::string method =
-      "icp_plane";  ///< "icp_plane" (point-to-plane) or "icp" (point-to-point, as the paper)
+  /// "icp_planar" (point-to-plane in x, y and yaw, overlap-gated, degeneracy-aware: the corridor
+  /// experiment's best, bench/BENCHMARKS.md), "icp_plane" (PCL point-to-plane, 6 DOF) or "icp"
+  /// (PCL point-to-point, as the paper)
+  std::string method = "icp_planar";
   int local_map_frames = 1;  ///< target: this many previous frames (1: frame to frame) [count]
   double voxel_leaf = 0.05;  ///< source and target downsampling [m]
   double max_range = 8.0;    ///< farther returns are not registered [m]
@@ -253,6 +255,13 @@ struct SequentialRegistrationParams {
   double max_correction_rotation =
       0.1745;               ///< a larger correction of the odometry: fall back [rad]
   double map_voxel = 0.02;  ///< voxel leaf of the map built from the registered frames [m]
+  /// icp_planar: an eigen-direction of the pairs' normal equations with less information than
+  /// this (sum of squared normal components along it, about that many pairs facing it) keeps
+  /// the odometry prior (solution remapping) [count]
+  double min_constraint = 0.5;
+  /// icp_planar: only points some frame of the target could see are paired (else they pull the
+  /// estimate towards zero motion along a corridor)
+  bool overlap_gating = true;
 };
 
 /// Moving sequences (issue 9): a sweep recorded while the robot drove is registered frame to

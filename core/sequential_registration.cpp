@@ -16,6 +16,7 @@
 #include <pcl/registration/icp.h>
 #include <pcl/search/kdtree.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <deque>
@@ -100,15 +101,47 @@ IcpOutcome run_icp(Icp& icp, const Cloud& source, const Cloud& target,
   return out;
 }
 
+// What one frame of the local map could see: its camera (at its estimate), image and depth
+// range. A point of the frame being registered that none of these views could have seen has no
+// counterpart in the target; paired with the target's edge it pulls the estimate towards the
+// pose where both views cover the same ground (zero motion). In a corridor, whose geometry leaves
+// the motion along it almost free, that pull alone slid ICP back by the whole 1 m step. Such
+// points are left out of the pairs (overlap gating, as Turk and Levoy reject pairs on a mesh's
+// boundary).
+struct TargetView {
+  Eigen::Isometry3d T_camera_map = Eigen::Isometry3d::Identity();
+  Intrinsics k;
+  int width = 0;
+  int height = 0;
+  double z_min = 0.0;  ///< nearest depth of the frame's registered points [m]
+  double z_max = 0.0;  ///< farthest depth [m]
+};
+
+// Inside a view by at least `margin` (in depth, and sideways at the point's depth).
+bool seen_by(const std::vector<TargetView>& views, const Eigen::Vector3d& p_map, double margin) {
+  for (const TargetView& v : views) {
+    const Eigen::Vector3d q = v.T_camera_map * p_map;
+    if (!(q.z() >= v.z_min + margin && q.z() <= v.z_max - margin)) continue;
+    const double u = v.k.fx * q.x() / q.z() + v.k.cx;
+    const double w = v.k.fy * q.y() / q.z() + v.k.cy;
+    const double mu = v.k.fx * margin / q.z();
+    const double mv = v.k.fy * margin / q.z();
+    if (u >= mu && u <= v.width - 1 - mu && w >= mv && w <= v.height - 1 - mv) return true;
+  }
+  return false;
+}
+
 // Point-to-plane ICP restricted to planar motion: x, y and yaw about the map's up axis (z). A
 // robot driving on a flat floor moves only so; its odometry prior already carries the camera's
 // height, roll and pitch, and the camera's 1.6 m above the base turn every roll or pitch error a
 // free 6-DOF ICP makes into base position error (1 degree: 2.8 cm). Gauss-Newton on
 // r = n.(R p + t - q) with the target's normals, rotation about the source centroid (better
-// conditioned than the map origin), same two stages and fitness as run_icp().
+// conditioned than the map origin), same two stages and fitness as run_icp(). Source points no
+// target view could see are not paired (TargetView); `views` empty: no such gating.
 IcpOutcome planar_icp(const PointCloud& source_camera,
                       const pcl::PointCloud<pcl::PointNormal>::Ptr& target,
-                      const Eigen::Isometry3d& guess, const SequentialRegistrationParams& params) {
+                      const std::vector<TargetView>& views, const Eigen::Isometry3d& guess,
+                      const SequentialRegistrationParams& params) {
   IcpOutcome out;
   out.T_map_camera = guess;
   if (!target || target->size() < 3 || source_camera.size() < 3) return out;
@@ -127,14 +160,18 @@ IcpOutcome planar_icp(const PointCloud& source_camera,
     *d2 = k_dist[0];
     return true;
   };
+  const double margin = params.voxel_leaf;
+  auto gated = [&](const Eigen::Vector3d& p) { return views.empty() || seen_by(views, p, margin); };
   bool converged = false;
+  std::vector<Eigen::Vector3d> moved(source_camera.size());
   for (double distance : {params.max_correspondence, params.fine_correspondence}) {
     const float max_d2 = static_cast<float>(distance * distance);
     converged = false;
+    Eigen::Vector3d previous = Eigen::Vector3d::Zero();
+    double damping = 1.0;
     for (int it = 0; it < params.max_iterations; ++it) {
       Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
       Eigen::Vector3d b = Eigen::Vector3d::Zero();
-      std::vector<Eigen::Vector3d> moved(source_camera.size());
       Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
       for (std::size_t i = 0; i < source_camera.size(); ++i) {
         moved[i] = T * source_camera.xyz[i].cast<double>();
@@ -143,6 +180,7 @@ IcpOutcome planar_icp(const PointCloud& source_camera,
       centroid /= static_cast<double>(moved.size());
       std::size_t pairs = 0;
       for (const Eigen::Vector3d& p : moved) {
+        if (!gated(p)) continue;
         int j = -1;
         float d2 = 0.0f;
         if (!nearest(p, &j, &d2) || d2 > max_d2) continue;
@@ -153,25 +191,36 @@ IcpOutcome planar_icp(const PointCloud& source_camera,
         // d/d(tx, ty, yaw) of n.(R p + t - q) at zero motion; R about z through the centroid.
         const Eigen::Vector3d J(n.x(), n.y(), n.y() * c.x() - n.x() * c.y());
         const double r = n.dot(p - Eigen::Vector3d(q.x, q.y, q.z));
-        A += J * J.transpose();
-        b -= J * r;
+        // A pair's weight falls to zero at the correspondence distance (Tukey's biweight on the
+        // pair's distance): with a hard cut a few pairs at the gate enter and leave on
+        // alternate iterations and the estimate oscillates between two poses forever.
+        const double u = 1.0 - static_cast<double>(d2) / static_cast<double>(max_d2);
+        const double w = u * u;
+        A += w * (J * J.transpose());
+        b -= w * (J * r);
         ++pairs;
       }
       if (pairs < 3) return out;
       // Solve; a direction the pairs hardly constrain (a straight corridor along its axis, with
       // no door or box facing the robot) is left where the odometry prior put it: the update is
-      // projected out of eigen-directions of J^T J below kMinConstraint, about that many pairs
+      // projected out of eigen-directions of J^T J below min_constraint, about that many pairs
       // whose normal lies along the direction (solution remapping, Zhang, Kaess and Singh,
       // "On degeneracy of optimization-based state estimation problems", ICRA 2016).
-      constexpr double kMinConstraint = 20.0;
       Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(A);
       Eigen::Vector3d delta = Eigen::Vector3d::Zero();
       for (int k = 0; k < 3; ++k) {
         const double lambda = eig.eigenvalues()[k];
-        if (!(lambda > kMinConstraint)) continue;
+        if (!(lambda > params.min_constraint)) continue;
         const Eigen::Vector3d v = eig.eigenvectors().col(k);
         delta += v * (v.dot(b) / lambda);
       }
+      // A step that turns back on the previous one halves the step size from then on: in the
+      // weakly constrained direction the nearest neighbours change under the step, and the full
+      // Gauss-Newton step overshoots, alternating with a growing amplitude (measured on the
+      // corridor: +-5 mm steps along it for 100 iterations).
+      if (it > 0 && delta.dot(previous) < 0.0) damping *= 0.5;
+      previous = delta;
+      delta *= damping;
       Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
       step.linear() = Eigen::AngleAxisd(delta.z(), Eigen::Vector3d::UnitZ()).toRotationMatrix();
       step.translation() =
@@ -190,9 +239,10 @@ IcpOutcome planar_icp(const PointCloud& source_camera,
   std::size_t count = 0;
   const float fine_d2 = static_cast<float>(params.fine_correspondence * params.fine_correspondence);
   for (std::size_t i = 0; i < source_camera.size(); ++i) {
+    const Eigen::Vector3d p = T * source_camera.xyz[i].cast<double>();
     int j = -1;
     float d2 = 0.0f;
-    if (nearest(T * source_camera.xyz[i].cast<double>(), &j, &d2) && d2 <= fine_d2) {
+    if (gated(p) && nearest(p, &j, &d2) && d2 <= fine_d2) {
       sum += d2;
       ++count;
     }
@@ -253,8 +303,13 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
   }
   const bool use_odometry = odometry_usable(input);
 
-  // Registration points of the previous frames, in the map frame, for the target.
-  std::deque<PointCloud> recent;
+  // Registration points of the previous frames, in the map frame, for the target, with what each
+  // frame could see (TargetView).
+  struct LocalMapFrame {
+    PointCloud points_map;
+    TargetView view;
+  };
+  std::deque<LocalMapFrame> recent;
   PointCloud map_points;
   for (std::size_t k = 0; k < input.frames.size(); ++k) {
     const auto frame_start = Clock::now();
@@ -287,7 +342,11 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
           result.frames[k - 1].T_map_camera * odometry_delta(input, k - 1, k, use_odometry);
       fr.T_map_camera = fr.T_map_camera_prior;
       PointCloud target;
-      for (const PointCloud& c : recent) append(target, c);
+      std::vector<TargetView> views;
+      for (const LocalMapFrame& m : recent) {
+        append(target, m.points_map);
+        if (params.overlap_gating) views.push_back(m.view);
+      }
       target = voxel_downsample(target, params.voxel_leaf);
       fr.target_points = target.size();
       constexpr std::size_t kMinPoints = 20;
@@ -303,7 +362,7 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
                         params);
         } else if (params.method == "icp_planar") {
           icp = planar_icp(source, with_normals(to_pcl_xyz(target), 0, 3.0 * params.voxel_leaf),
-                           fr.T_map_camera_prior, params);
+                           views, fr.T_map_camera_prior, params);
         } else {
           pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal> solver;
           // A corridor leaves the motion along it free: a degenerate step must not become NaN
@@ -337,8 +396,21 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
     }
 
     // This frame joins the local map (registration points) and the map (map points).
-    PointCloud source_map = transformed(source, fr.T_map_camera);
-    recent.push_back(std::move(source_map));
+    LocalMapFrame lm;
+    lm.points_map = transformed(source, fr.T_map_camera);
+    lm.view.T_camera_map = fr.T_map_camera.inverse();
+    lm.view.k = frame.intrinsics;
+    lm.view.width = frame.width;
+    lm.view.height = frame.height;
+    if (!source.empty()) {
+      lm.view.z_min = std::numeric_limits<double>::max();
+      lm.view.z_max = 0.0;
+      for (const Eigen::Vector3f& p : source.xyz) {
+        lm.view.z_min = std::min(lm.view.z_min, static_cast<double>(p.z()));
+        lm.view.z_max = std::max(lm.view.z_max, static_cast<double>(p.z()));
+      }
+    }
+    recent.push_back(std::move(lm));
     while (recent.size() > static_cast<std::size_t>(params.local_map_frames)) recent.pop_front();
     append(map_points,
            transformed(finite_only(select(frame.cloud_camera, sel.map_indices)), fr.T_map_camera));

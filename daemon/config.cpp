@@ -363,7 +363,7 @@ void bind(Binder& b, DaemonConfig& c) {
   b.section("sequential_registration", [&] {
     auto& p = core.sequential_registration;
     b.choice("selection", p.selection, {"all", "remove_dynamic", "semi_dynamic"});
-    b.choice("method", p.method, {"icp", "icp_plane"});
+    b.choice("method", p.method, {"icp", "icp_plane", "icp_planar"});
     b.integer("local_map_frames", p.local_map_frames, 1, 1000);
     b.real("voxel_leaf", p.voxel_leaf, 0.001, 1.0);
     b.real("max_range", p.max_range, 0.1, 1000.0);
@@ -375,6 +375,8 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("max_correction_translation", p.max_correction_translation, 0.0, 100.0);
     b.real("max_correction_rotation", p.max_correction_rotation, 0.0, 3.1416);
     b.real("map_voxel", p.map_voxel, 0.001, 1.0);
+    b.real("min_constraint", p.min_constraint, 0.0, kHuge);
+    b.boolean("overlap_gating", p.overlap_gating);
   });
   b.section("moving_sequence", [&] {
     auto& p = core.moving_sequence;

@@ -72,13 +72,17 @@ SequenceResult run(const SequenceInput& input, const std::string& selection,
                            SemiDynamicParams{}, p);
 }
 
-// KNOWN FAILING (docs/semi_dynamic.md, "Status"): with the joint detection assignment the
-// selection is right in every frame, but point-to-plane ICP on this 160x120 corridor drifts about
-// 7 mm per frame along it (errors 2-4 cm from frame 3, above the 2 cm asked).
-TEST(SequentialRegistration, DISABLED_TheSemiDynamicMethodRecoversTheTruePosesFromNoisyOdometry) {
+// The default method (icp_planar: x, y and yaw, overlap-gated) on the hand-built corridor. It was
+// disabled with PCL's 6-DOF point-to-plane, which drifted about 7 mm per frame along it.
+TEST(SequentialRegistration, TheSemiDynamicMethodRecoversTheTruePosesFromNoisyOdometry) {
   const Corridor c = make_corridor(3);
   const auto odometry = odometry_chain(c.input);
-  const auto r = run(c.input, "semi_dynamic");
+  SequentialRegistrationParams p;
+  // Registered as far as the scene is rendered: with the default 8 m the end wall (x = 12 m)
+  // is in frame 5's points but not in frame 4's, and nothing else in frame 5's view fixes the
+  // motion along the corridor (box B is rightly taken for carried there).
+  p.max_range = 13.0;
+  const auto r = run(c.input, "semi_dynamic", p);
   ASSERT_TRUE(r.ok) << r.failure;
   ASSERT_EQ(r.frames.size(), 6u);
   EXPECT_EQ(r.frames[0].T_map_camera.matrix(), c.input.frames[0].T_map_camera.matrix());
@@ -95,8 +99,8 @@ TEST(SequentialRegistration, DISABLED_TheSemiDynamicMethodRecoversTheTruePosesFr
   }
 }
 
-// KNOWN FAILING (docs/semi_dynamic.md, "Status"): with a 3-frame local map frames 4-5 are off
-// by about 10 cm (not investigated).
+// KNOWN FAILING (docs/semi_dynamic.md, "Status"): PCL's 6-DOF point-to-plane (method icp_plane,
+// not the default) with a 3-frame local map: frames 4-5 off by about 10 cm (not investigated).
 TEST(SequentialRegistration, DISABLED_PointToPlaneAndALocalMapAlsoRecoverThePoses) {
   const Corridor c = make_corridor(4);
   SequentialRegistrationParams p;
