@@ -9,9 +9,9 @@
 // registered and which enter the map is select_frame_points()'s selection mode (Table I's rows).
 // Frame 0 anchors the sequence at its own T_map_camera.
 // Methods (params.method): "icp" (PCL point-to-point, as the paper), "icp_plane" (PCL
-// point-to-plane, 6 DOF) and "icp_planar" (our point-to-plane in x, y and yaw only, for a robot on
-// a flat floor; directions the pairs hardly constrain stay at the odometry prior). "icp_planar" is
-// not in the daemon config's choices yet.
+// point-to-plane, 6 DOF) and "icp_planar", the default (our point-to-plane in x, y and yaw only,
+// for a robot on a flat floor: pairs only points some target frame could see, `overlap_gating`;
+// directions the pairs hardly constrain stay at the odometry prior, `min_constraint`).
 // Pure: no threads, no shared state; call from any thread.
 
 #include "core/cloud.hpp"

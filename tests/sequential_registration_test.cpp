@@ -157,8 +157,8 @@ TEST(SequentialRegistration, PlanarPointToPlaneCorrectsOnlyXYAndYawAndBeatsOdome
   for (std::size_t k = 1; k < 6; ++k) {
     const auto& f = r.frames[k];
     EXPECT_FALSE(f.fallback) << k << ": " << f.note;
-    // Closer to the truth than odometry at every frame (not to 2 cm: it drifts like the 6-DOF
-    // method, see the disabled tests above).
+    // Closer to the truth than odometry at every frame (the 2 cm bound is the first test's, at the
+    // 13 m range this scene needs; here the default 8 m).
     EXPECT_LT(position_error(f.T_map_camera, c.truth[k]), position_error(odometry[k], c.truth[k]))
         << "frame " << k;
     // Height, roll and pitch are the prior's: the correction is a motion in the floor plane.
