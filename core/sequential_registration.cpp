@@ -361,8 +361,20 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
           icp = run_icp(solver, to_pcl_xyz(source), to_pcl_xyz(target), fr.T_map_camera_prior,
                         params);
         } else if (params.method == "icp_planar") {
-          icp = planar_icp(source, with_normals(to_pcl_xyz(target), 0, 3.0 * params.voxel_leaf),
-                           views, fr.T_map_camera_prior, params);
+          const auto target_normals = with_normals(to_pcl_xyz(target), 0, 3.0 * params.voxel_leaf);
+          icp = planar_icp(source, target_normals, views, fr.T_map_camera_prior, params);
+          // An implausibly large correction is the coarse stage's 0.3 m pairs drawing the
+          // estimate along the corridor (to a carried box or person moving with the robot, the
+          // zero-motion pose): retried once from the prior with the fine pairs only before the
+          // fallback (corridor, 20 seeds: the one remaining slide of 100 frames then converges
+          // 2 cm from the truth, bench/BENCHMARKS.md).
+          if ((fr.T_map_camera_prior.inverse() * icp.T_map_camera).translation().norm() >
+              params.max_correction_translation) {
+            SequentialRegistrationParams fine = params;
+            fine.max_correspondence = params.fine_correspondence;
+            icp = planar_icp(source, target_normals, views, fr.T_map_camera_prior, fine);
+            fr.retried = true;
+          }
         } else {
           pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal> solver;
           // A corridor leaves the motion along it free: a degenerate step must not become NaN

@@ -127,6 +127,7 @@ TEST(SequentialRegistration, AnImplausibleCorrectionFallsBackToOdometry) {
     EXPECT_TRUE(f.registered);
     EXPECT_TRUE(f.fallback);
     EXPECT_EQ(f.note, "correction above max_correction_translation");
+    EXPECT_TRUE(f.retried) << "icp_planar retries with fine pairs only before falling back";
     EXPECT_GT(f.correction_translation, 0.001);
     EXPECT_TRUE(f.T_map_camera.isApprox(f.T_map_camera_prior, 1e-12));
     EXPECT_TRUE(f.T_map_camera.isApprox(odometry[k], 1e-9)) << k;
