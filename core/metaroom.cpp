@@ -2,8 +2,11 @@
 
 #include "core/clustering.hpp"
 #include "core/difference.hpp"
+#include "core/dynamic_clusters.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <utility>
 #include <vector>
 
@@ -19,6 +22,16 @@ void remember(MetaRoom& room, PointCloud observation, int window) {
   room.history.push_back(std::move(observation));
   while (room.history.size() > static_cast<std::size_t>(std::max(1, window)))
     room.history.pop_front();
+}
+
+/// On the room's floor, ceiling or a bounding wall plane (within `d`).
+bool on_room_shell(const Eigen::Vector3f& p, const RoomBounds& b, double d) {
+  const Eigen::Vector3d x = p.cast<double>();
+  if (std::abs(x.z() - b.floor_z) < d || std::abs(x.z() - b.ceiling_z) < d) return true;
+  if (b.from_walls)
+    for (const Eigen::Vector4d& w : b.walls)
+      if (std::abs(w.head<3>().dot(x) + w.w()) < d) return true;
+  return false;
 }
 
 /// Indices into `base` of the points of `clusters` (indices into the difference cloud whose
@@ -74,6 +87,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     room.initialised = true;
     room.version = 1;
     room.history.clear();
+    room.movers.clear();
     remember(room, std::move(crop.inside), params.sliding_window.window);
     r.ok = true;
     r.initialised = true;
@@ -155,13 +169,47 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // ---- Algorithm 1, lines 8-15: occlusion check -> toRemove (from C1), toAdd (from C2).
   t0 = Clock::now();
   r.occlusion =
-      check_occlusions(s1, c1.clusters, s2, c2.clusters, obs, obs.sensor_origin, params.occlusion);
+      check_occlusions(s1, c1.clusters, s2, c2.clusters, obs, obs.sensor_origin, params.occlusion,
+                       &room.cloud);
   r.seconds.occlusion = since(t0);
   if (!r.occlusion.ok) {
     r.failure = "occlusion: " + r.occlusion.failure;
     r.version = room.version;
     return r;
   }
+
+  // ---- Movers: what the occlusion rule removed left its place; remember its shape so that the
+  // window does not take it for new furniture where it stands next (docs/metaroom.md "Movers").
+  t0 = Clock::now();
+  std::vector<Mover> movers = room.movers;
+  const SlidingWindowParams& swp = params.sliding_window;
+  for (std::size_t k = 0; k < c1.clusters.size() && swp.mover_memory > 0; ++k) {
+    if (!r.occlusion.remove[k]) continue;
+    if (c1.clusters[k].size() < static_cast<std::size_t>(std::max(1, swp.min_points))) continue;
+    const PointCloud pts = select(s1, c1.clusters[k]);
+    Mover m = describe_mover(pts);
+    if (m.extent > swp.mover_max_extent) continue;  // furniture or structure
+    if (planar_fraction(pts, swp.mover_plane_distance) > swp.mover_max_planar_fraction) continue;
+    m.version = room.version + 1;
+    remember_mover(movers, m, swp.mover_tolerance, swp.mover_memory);
+    ++r.movers_remembered;
+  }
+  // No occlusion addition that looks like a remembered mover either: a chair that moved behind
+  // where a person stood is "behind" removed content, yet it has moved before (issue 4).
+  for (std::size_t k = 0; k < c2.clusters.size() && !movers.empty(); ++k) {
+    if (!r.occlusion.add[k]) continue;
+    const PointCloud pts = select(s2, c2.clusters[k]);
+    const Mover d = describe_mover(pts);
+    const bool any = std::any_of(movers.begin(), movers.end(), [&](const Mover& m) {
+      return matches_mover(d, m, swp.mover_tolerance);
+    });
+    if (any && planar_fraction(pts, swp.mover_plane_distance) <= swp.mover_max_planar_fraction) {
+      r.occlusion.add[k] = 0;
+      --r.occlusion.c2_added;
+      ++r.occlusion_mover_rejected;
+    }
+  }
+  r.seconds.occlusion += since(t0);
 
   // ---- Algorithm 1, lines 16-17: mr += toAdd; mr -= toRemove.
   t0 = Clock::now();
@@ -178,6 +226,29 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   append(updated, select(obs, to_add));
   r.points_removed_occlusion = to_remove.size();
   r.points_added_occlusion = to_add.size();
+
+  // Holes in the room's shell: S2 points on the floor, ceiling or a bounding wall (static by
+  // definition, paper IV-A) far from every meta-room point. Far only: the 1-3 cm of depth noise
+  // on a wall is not a hole, and adding it would change the meta-room at every update.
+  const OcclusionParams& op = params.occlusion;
+  if (op.structure_distance > 0.0 && op.structure_hole > 0.0) {
+    std::vector<char> added(obs.size(), 0);
+    for (std::size_t i : to_add) added[i] = 1;
+    std::vector<std::size_t> shell;
+    for (std::size_t i : d2.indices)
+      if (!added[i] && on_room_shell(obs.xyz[i], room.bounds, op.structure_distance))
+        shell.push_back(i);
+    if (!shell.empty()) {
+      const PointCloud candidates = select(obs, shell);
+      DifferenceParams hole;
+      hole.distance = op.structure_hole;
+      const DifferenceResult far = difference(candidates, room.cloud, hole);
+      if (far.ok) {
+        append(updated, select(candidates, far.indices));
+        r.points_added_structure = far.indices.size();
+      }
+    }
+  }
   r.seconds.apply = since(t0);
 
   // ---- IV-C: the sliding window re-adds static clusters that keep recurring.
@@ -187,7 +258,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   while (window.size() > static_cast<std::size_t>(std::max(1, params.sliding_window.window)))
     window.pop_front();
   r.sliding_window = analyse_sliding_window(window, updated, params.difference, params.clustering,
-                                            params.sliding_window);
+                                            params.sliding_window, movers);
   r.seconds.sliding_window = since(t0);
   if (!r.sliding_window.ok) {
     r.failure = "sliding window: " + r.sliding_window.failure;
@@ -203,13 +274,15 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   room.cloud.sensor_origin = obs.sensor_origin;
   ++room.version;
   room.history = std::move(window);
-  r.points_added = r.points_added_occlusion + r.points_added_window;
+  room.movers = std::move(movers);
+  r.points_added = r.points_added_occlusion + r.points_added_window + r.points_added_structure;
   r.points_removed = r.points_removed_occlusion;
   r.metaroom_points_after = room.cloud.size();
 
   // ---- Dynamic clusters: observation (-) updated meta-room.
   t0 = Clock::now();
-  r.dynamic = extract_dynamic_clusters(obs, room.cloud, params.difference, params.dynamic_clusters);
+  r.dynamic = extract_dynamic_clusters(obs, room.cloud, params.difference, params.dynamic_clusters,
+                                       &room.bounds);
   r.seconds.dynamic_clusters = since(t0);
   r.ok = true;
   r.version = room.version;

@@ -73,6 +73,15 @@ struct OcclusionParams {
   double range_margin = 0.05;    ///< a ray must pass this far beyond a point to see through it [m]
   double min_free_fraction =
       0.5;  ///< share of a cluster's observed bins that must be seen through [0,1]
+  /// A C2 cluster not added as "behind" is added when at least this share of its bins hold no
+  /// meta-room point at all: surface seen where the meta-room knows nothing (docs/metaroom.md,
+  /// coverage). 0: off (measured: covers more, absorbs dynamic objects; BENCHMARKS.md) [0,1]
+  double unknown_fraction = 0.0;
+  /// Structure holes: an S2 point within structure_distance of the room's floor, ceiling or a
+  /// bounding wall (paper IV-A: the bounding primitives are static) with no meta-room point
+  /// within structure_hole is added: it fills a hole in the room's shell. 0: off [m]
+  double structure_distance = 0.02;
+  double structure_hole = 0.03;  ///< see structure_distance [m]
 };
 
 /// Stage 7: the sliding-window analyser for static clusters left out (paper IV-C).
@@ -83,6 +92,15 @@ struct SlidingWindowParams {
   double max_vfh_distance =
       0.25;              ///< VFH histograms this close (normalised L1) look the same [0,2]
   int min_points = 100;  ///< smaller clusters are not considered [count]
+  /// Movers (docs/metaroom.md "Movers"): clusters the occlusion rule removed are remembered and
+  /// no window candidate that matches one is added. Newest kept; 0: no memory [count]
+  int mover_memory = 64;
+  double mover_max_extent = 1.0;  ///< removed clusters wider (horizontal diagonal) are furniture
+                                  ///< or structure, not remembered [m]
+  double mover_tolerance = 0.1;   ///< a candidate matches a mover when its top is this close to
+                                  ///< the mover's and it is at most this much wider [m]
+  double mover_max_planar_fraction = 0.9;  ///< more planar clusters are surfaces, never movers
+  double mover_plane_distance = 0.02;      ///< RANSAC distance for that planarity test [m]
 };
 
 /// Stage 8: dynamic clusters of observation (-) meta-room.
@@ -98,6 +116,15 @@ struct DynamicClusterParams {
   /// sqrt(15) (Kinect axial noise, Nguyen et al. 2012; 15 frames averaged as in the paper's
   /// sweeps). 0: the plain 1 cm difference, which calls noisy far walls dynamic [1/m]
   double range_coefficient = 0.002;
+  /// A planar cluster is rejected only when it is larger than this (largest box side) or lies
+  /// within planar_bound_distance of the room's floor, ceiling or a bounding wall: a wall or
+  /// floor sliver. Smaller planar clusters inside the room (a screen) are kept. 0 (or no room
+  /// bounds): every planar cluster is rejected [m]
+  double planar_keep_extent = 0.8;
+  double planar_bound_distance = 0.05;  ///< "on a room bound" (see above) [m]
+  double planar_min_width = 0.05;  ///< kept planar clusters are patches: second side >= this [m]
+  double planar_max_normal_z = 0.7;  ///< ... and not horizontal: |normal z| <= this (a screen,
+                                     ///< not a table or shelf top) [0,1]
 };
 
 /// Objects 1: re-identification of dynamic clusters into tracks (meta-rooms paper, end of VI;
@@ -246,8 +273,10 @@ struct SweepSemanticsParams {
 /// Semi-dynamic paper III-A: sequential ICP from the wheel-odometry prior.
 struct SequentialRegistrationParams {
   std::string selection = "semi_dynamic";  ///< "all", "remove_dynamic" or "semi_dynamic"
-  std::string method =
-      "icp_plane";  ///< "icp_plane" (point-to-plane) or "icp" (point-to-point, as the paper)
+  /// "icp_planar" (point-to-plane in x, y and yaw, overlap-gated, degeneracy-aware: the corridor
+  /// experiment's best, bench/BENCHMARKS.md), "icp_plane" (PCL point-to-plane, 6 DOF) or "icp"
+  /// (PCL point-to-point, as the paper)
+  std::string method = "icp_planar";
   int local_map_frames = 1;  ///< target: this many previous frames (1: frame to frame) [count]
   double voxel_leaf = 0.05;  ///< source and target downsampling [m]
   double max_range = 8.0;    ///< farther returns are not registered [m]
@@ -260,6 +289,13 @@ struct SequentialRegistrationParams {
   double max_correction_rotation =
       0.1745;               ///< a larger correction of the odometry: fall back [rad]
   double map_voxel = 0.02;  ///< voxel leaf of the map built from the registered frames [m]
+  /// icp_planar: an eigen-direction of the pairs' normal equations with less information than
+  /// this (sum of squared normal components along it, about that many pairs facing it) keeps
+  /// the odometry prior (solution remapping) [count]
+  double min_constraint = 0.5;
+  /// icp_planar: only points some frame of the target could see are paired (else they pull the
+  /// estimate towards zero motion along a corridor)
+  bool overlap_gating = true;
 };
 
 /// Moving sequences (issue 9): a sweep recorded while the robot drove is registered frame to

@@ -321,6 +321,9 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("angular_bin", p.angular_bin, 1e-4, 0.5);
     b.real("range_margin", p.range_margin, 0.0, 5.0);
     b.real("min_free_fraction", p.min_free_fraction, 0.0, 1.0);
+    b.real("unknown_fraction", p.unknown_fraction, 0.0, 1.0);
+    b.real("structure_distance", p.structure_distance, 0.0, 1.0);
+    b.real("structure_hole", p.structure_hole, 0.0, 1.0);
   });
   b.section("sliding_window", [&] {
     auto& p = core.sliding_window;
@@ -329,6 +332,11 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("centroid_distance", p.centroid_distance, 0.0, 10.0);
     b.real("max_vfh_distance", p.max_vfh_distance, 0.0, 2.0);
     b.integer("min_points", p.min_points, 1, 100000000);
+    b.integer("mover_memory", p.mover_memory, 0, 100000);
+    b.real("mover_max_extent", p.mover_max_extent, 0.0, 100.0);
+    b.real("mover_tolerance", p.mover_tolerance, 0.0, 10.0);
+    b.real("mover_max_planar_fraction", p.mover_max_planar_fraction, 0.0, 1.0);
+    b.real("mover_plane_distance", p.mover_plane_distance, 1e-4, 1.0);
   });
   b.section("dynamic_clusters", [&] {
     auto& p = core.dynamic_clusters;
@@ -339,6 +347,10 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("max_planar_fraction", p.max_planar_fraction, 0.0, 1.0);
     b.real("plane_distance", p.plane_distance, 1e-4, 1.0);
     b.real("range_coefficient", p.range_coefficient, 0.0, 1.0);
+    b.real("planar_keep_extent", p.planar_keep_extent, 0.0, 100.0);
+    b.real("planar_bound_distance", p.planar_bound_distance, 0.0, 10.0);
+    b.real("planar_min_width", p.planar_min_width, 0.0, 10.0);
+    b.real("planar_max_normal_z", p.planar_max_normal_z, 0.0, 1.0);
   });
   // Semi-dynamic paper (seeds/001): classes, object points, the lambda rule, sequential ICP.
   b.section("semantic_classes", [&] {
@@ -367,7 +379,7 @@ void bind(Binder& b, DaemonConfig& c) {
   b.section("sequential_registration", [&] {
     auto& p = core.sequential_registration;
     b.choice("selection", p.selection, {"all", "remove_dynamic", "semi_dynamic"});
-    b.choice("method", p.method, {"icp", "icp_plane"});
+    b.choice("method", p.method, {"icp", "icp_plane", "icp_planar"});
     b.integer("local_map_frames", p.local_map_frames, 1, 1000);
     b.real("voxel_leaf", p.voxel_leaf, 0.001, 1.0);
     b.real("max_range", p.max_range, 0.1, 1000.0);
@@ -379,6 +391,8 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("max_correction_translation", p.max_correction_translation, 0.0, 100.0);
     b.real("max_correction_rotation", p.max_correction_rotation, 0.0, 3.1416);
     b.real("map_voxel", p.map_voxel, 0.001, 1.0);
+    b.real("min_constraint", p.min_constraint, 0.0, kHuge);
+    b.boolean("overlap_gating", p.overlap_gating);
   });
   b.section("moving_sequence", [&] {
     auto& p = core.moving_sequence;

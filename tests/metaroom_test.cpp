@@ -91,6 +91,82 @@ TEST(MetaRoom, RemovesAPersonWhoLeftAddsWhatTheyHidAndFindsANewChairAsDynamic) {
   EXPECT_LT(r4.points_added + r4.points_removed, room.cloud.size() / 100);
 }
 
+TEST(MetaRoom, AChairThatMovedStaysOutOfTheMetaRoomWhereItStandsStillButANewCupboardJoins) {
+  // The chair (8) stands at A when the meta-room is initialised, then moves to B (label 9 there,
+  // for scoring) and stays there; a cupboard (10) arrives with the chair's move and stays.
+  const Box chair_b{{0.4f, -1.6f, 0.f}, {0.8f, -1.2f, 0.9f}, 9};
+  const Box cupboard{{-0.5f, 1.5f, 0.f}, {0.5f, 1.95f, 1.9f}, 10};
+  std::size_t chair_at_a = 0;
+  auto run = [&](const metaroom::CoreParams& p, MetaRoom& room) {
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet, kChair}), p).ok);
+    chair_at_a = count_label(room.cloud, 8);
+    metaroom::UpdateResult last;
+    for (int k = 0; k < 6; ++k) {
+      last = metaroom::update_metaroom(room, observe({kCabinet, chair_b, cupboard}), p);
+      EXPECT_TRUE(last.ok) << last.failure;
+    }
+    return last;
+  };
+  MetaRoom room;
+  const auto r = run(params(), room);
+  // The chair left A: removed there (but what the cabinet hides of it) and remembered.
+  ASSERT_GT(chair_at_a, 1000u);
+  EXPECT_LT(count_label(room.cloud, 8), chair_at_a / 10);
+  ASSERT_EQ(room.movers.size(), 1u);
+  EXPECT_NEAR(room.movers[0].z_max, 0.9f, 0.03f);
+  // At B it is still a dynamic cluster after six observations; the cupboard has joined.
+  EXPECT_LT(count_label(room.cloud, 9), 50u);
+  EXPECT_GT(count_label(room.cloud, 10), 2000u);
+  std::size_t chair_in_clusters = 0;
+  for (const auto& c : r.dynamic.clusters) chair_in_clusters += count_label(c.points, 9);
+  EXPECT_GT(chair_in_clusters, 500u);
+
+  // Without the memory (paper IV-C alone) the window absorbs the chair at B.
+  auto off = params();
+  off.sliding_window.mover_memory = 0;
+  MetaRoom plain;
+  run(off, plain);
+  EXPECT_TRUE(plain.movers.empty());
+  EXPECT_GT(count_label(plain.cloud, 9), 500u);
+  EXPECT_GT(count_label(plain.cloud, 10), 2000u);
+}
+
+TEST(MetaRoom, FillsAHoleInTheWallButAddsNothingOfANewPerson) {
+  // The first observation lost a 0.6 x 0.6 m patch of the wall y = -2 m (dropouts); the second
+  // sees it, and a person who stands in the open.
+  Observation first = observe({kCabinet});
+  auto in_patch = [](const Eigen::Vector3f& p) {
+    return p.y() < -1.95f && std::abs(p.x() + 0.5f) < 0.3f && std::abs(p.z() - 1.2f) < 0.3f;
+  };
+  Observation holed;
+  for (std::size_t i = 0; i < first.cloud.size(); ++i)
+    if (!in_patch(first.cloud.xyz[i])) holed.cloud.push_from(first.cloud, i);
+  holed.cloud.sensor_origin = first.cloud.sensor_origin;
+  MetaRoom room;
+  ASSERT_TRUE(metaroom::update_metaroom(room, holed, params()).ok);
+  auto patch_points = [&](const PointCloud& c) {
+    std::size_t n = 0;
+    for (const auto& p : c.xyz) n += in_patch(p);
+    return n;
+  };
+  ASSERT_EQ(patch_points(room.cloud), 0u);
+  const std::size_t seen = patch_points(first.cloud);
+  ASSERT_GT(seen, 500u);
+  const auto r = metaroom::update_metaroom(room, observe({kCabinet, kPerson}), params());
+  ASSERT_TRUE(r.ok) << r.failure;
+  // The hole is filled but for a rim of structure_hole (3 cm) around it; the person is not added.
+  EXPECT_GT(patch_points(room.cloud), seen * 7 / 10);
+  EXPECT_GT(r.points_added_structure, seen * 7 / 10);
+  EXPECT_LT(count_label(room.cloud, 7), 30u);  // at most its feet on the floor
+  // Off: the hole stays (nothing occluded it, so Algorithm 1 cannot decide it).
+  auto off = params();
+  off.occlusion.structure_distance = 0.0;
+  MetaRoom plain;
+  ASSERT_TRUE(metaroom::update_metaroom(plain, holed, off).ok);
+  ASSERT_TRUE(metaroom::update_metaroom(plain, observe({kCabinet, kPerson}), off).ok);
+  EXPECT_LT(patch_points(plain.cloud), seen / 10);
+}
+
 TEST(MetaRoom, AFailedRegistrationLeavesTheMetaRoomUntouchedAndSaysWhy) {
   MetaRoom room;
   const auto p = params();

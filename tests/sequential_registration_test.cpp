@@ -72,13 +72,17 @@ SequenceResult run(const SequenceInput& input, const std::string& selection,
                            SemiDynamicParams{}, p);
 }
 
-// KNOWN FAILING (docs/semi_dynamic.md, "Status"): with the joint detection assignment the
-// selection is right in every frame, but point-to-plane ICP on this 160x120 corridor drifts about
-// 7 mm per frame along it (errors 2-4 cm from frame 3, above the 2 cm asked).
-TEST(SequentialRegistration, DISABLED_TheSemiDynamicMethodRecoversTheTruePosesFromNoisyOdometry) {
+// The default method (icp_planar: x, y and yaw, overlap-gated) on the hand-built corridor. It was
+// disabled with PCL's 6-DOF point-to-plane, which drifted about 7 mm per frame along it.
+TEST(SequentialRegistration, TheSemiDynamicMethodRecoversTheTruePosesFromNoisyOdometry) {
   const Corridor c = make_corridor(3);
   const auto odometry = odometry_chain(c.input);
-  const auto r = run(c.input, "semi_dynamic");
+  SequentialRegistrationParams p;
+  // Registered as far as the scene is rendered: with the default 8 m the end wall (x = 12 m)
+  // is in frame 5's points but not in frame 4's, and nothing else in frame 5's view fixes the
+  // motion along the corridor (box B is rightly taken for carried there).
+  p.max_range = 13.0;
+  const auto r = run(c.input, "semi_dynamic", p);
   ASSERT_TRUE(r.ok) << r.failure;
   ASSERT_EQ(r.frames.size(), 6u);
   EXPECT_EQ(r.frames[0].T_map_camera.matrix(), c.input.frames[0].T_map_camera.matrix());
@@ -95,8 +99,8 @@ TEST(SequentialRegistration, DISABLED_TheSemiDynamicMethodRecoversTheTruePosesFr
   }
 }
 
-// KNOWN FAILING (docs/semi_dynamic.md, "Status"): with a 3-frame local map frames 4-5 are off
-// by about 10 cm (not investigated).
+// KNOWN FAILING (docs/semi_dynamic.md, "Status"): PCL's 6-DOF point-to-plane (method icp_plane,
+// not the default) with a 3-frame local map: frames 4-5 off by about 10 cm (not investigated).
 TEST(SequentialRegistration, DISABLED_PointToPlaneAndALocalMapAlsoRecoverThePoses) {
   const Corridor c = make_corridor(4);
   SequentialRegistrationParams p;
@@ -123,6 +127,7 @@ TEST(SequentialRegistration, AnImplausibleCorrectionFallsBackToOdometry) {
     EXPECT_TRUE(f.registered);
     EXPECT_TRUE(f.fallback);
     EXPECT_EQ(f.note, "correction above max_correction_translation");
+    EXPECT_TRUE(f.retried) << "icp_planar retries with fine pairs only before falling back";
     EXPECT_GT(f.correction_translation, 0.001);
     EXPECT_TRUE(f.T_map_camera.isApprox(f.T_map_camera_prior, 1e-12));
     EXPECT_TRUE(f.T_map_camera.isApprox(odometry[k], 1e-9)) << k;
@@ -153,8 +158,8 @@ TEST(SequentialRegistration, PlanarPointToPlaneCorrectsOnlyXYAndYawAndBeatsOdome
   for (std::size_t k = 1; k < 6; ++k) {
     const auto& f = r.frames[k];
     EXPECT_FALSE(f.fallback) << k << ": " << f.note;
-    // Closer to the truth than odometry at every frame (not to 2 cm: it drifts like the 6-DOF
-    // method, see the disabled tests above).
+    // Closer to the truth than odometry at every frame (the 2 cm bound is the first test's, at the
+    // 13 m range this scene needs; here the default 8 m).
     EXPECT_LT(position_error(f.T_map_camera, c.truth[k]), position_error(odometry[k], c.truth[k]))
         << "frame " << k;
     // Height, roll and pitch are the prior's: the correction is a motion in the floor plane.
