@@ -550,8 +550,8 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
               for (std::size_t i = 0; i < o.obs.cloud.size(); ++i)
                 if (o.obs.cloud.label[i] == id) pts.push_from(o.obs.cloud, i);
               const double range = (centroid(pts) - o.obs.cloud.sensor_origin).norm();
-              const double near_mr = share_within(
-                  transformed(pts, r.registration.T_target_source), room.cloud, 0.02);
+              const double near_mr =
+                  share_within(transformed(pts, r.registration.T_target_source), room.cloud, 0.02);
               owners += " | range " + std::to_string(range).substr(0, 4) + " m, within 2 cm of " +
                         "the meta-room " + std::to_string(100 * near_mr).substr(0, 4) + " %";
               std::printf(
@@ -601,13 +601,13 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
           std::printf(
               "      S1 %zu S2 %zu C1 %zu (removed %zu) C2 %zu (added %zu); window: candidates "
               "%zu centroid matches %zu vfh rejected %zu added %zu mover rejected %zu (movers %zu, "
-              "+%zu; occlusion adds unknown %zu, undone as movers %zu; shell +%zu); reg %s fitness %.6f %d it\n",
+              "+%zu; occlusion adds unknown %zu, undone as movers %zu; shell +%zu); reg %s fitness "
+              "%.6f %d it\n",
               r.s1_points, r.s2_points, r.c1_clusters, r.occlusion.c1_removed, r.c2_clusters,
               r.occlusion.c2_added, w.candidates, w.centroid_matches, w.vfh_rejected,
               w.added_clusters, w.mover_rejected, room.movers.size(), r.movers_remembered,
               r.occlusion.c2_added_unknown, r.occlusion_mover_rejected, r.points_added_structure,
-              r.registration.method.c_str(), r.registration.fitness,
-              r.registration.iterations);
+              r.registration.method.c_str(), r.registration.fitness, r.registration.iterations);
         }
       });
   if (cupboard) t.cupboard_delay.push_back(cupboard_in);
@@ -642,8 +642,8 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
       const GtObject* g = last.find(l);
       by_kind[g ? g->kind + "/" + std::to_string(l) : "?" + std::to_string(l)]++;
     }
-    const CropResult crop = crop_to_room(to_true(miss, obs[0].C.inverse()), mr.bounds,
-                                         params.room_bounds);
+    const CropResult crop =
+        crop_to_room(to_true(miss, obs[0].C.inverse()), mr.bounds, params.room_bounds);
     std::printf("    uncovered seen static: %zu voxels, %zu outside the room bounds;", miss.size(),
                 crop.outside);
     for (const auto& [k, n] : by_kind) std::printf(" %s %zu", k.c_str(), n);

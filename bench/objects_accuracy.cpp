@@ -402,9 +402,8 @@ void evaluate_office_week(const std::vector<LoadedObservation>& data, const std:
         holds += "; steps";
         char buf[32];
         for (std::size_t i = 1; i < t.trajectory.size(); ++i) {
-          std::snprintf(
-              buf, sizeof buf, " %.2f",
-              (t.trajectory[i].centroid - t.trajectory[i - 1].centroid).head<2>().norm());
+          std::snprintf(buf, sizeof buf, " %.2f",
+                        (t.trajectory[i].centroid - t.trajectory[i - 1].centroid).head<2>().norm());
           holds += buf;
         }
       }
@@ -412,8 +411,8 @@ void evaluate_office_week(const std::vector<LoadedObservation>& data, const std:
           "  class %s: track %lld truth %s got %s rule %d (kind '%s', visits %d sightings %d "
           "structure %d moves %d presence %.2f move rate %.2f) holds%s\n",
           ok ? "ok" : "miss", static_cast<long long>(t.id), truth.c_str(),
-          track_class_name(d.track_class), d.rule, t.kind.c_str(), d.visits, d.sightings,
-          structure, d.moves, d.presence_rate, d.move_rate, holds.c_str());
+          track_class_name(d.track_class), d.rule, t.kind.c_str(), d.visits, d.sightings, structure,
+          d.moves, d.presence_rate, d.move_rate, holds.c_str());
     }
   }
   std::set<std::uint32_t> objects;

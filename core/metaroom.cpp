@@ -168,9 +168,8 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
 
   // ---- Algorithm 1, lines 8-15: occlusion check -> toRemove (from C1), toAdd (from C2).
   t0 = Clock::now();
-  r.occlusion =
-      check_occlusions(s1, c1.clusters, s2, c2.clusters, obs, obs.sensor_origin, params.occlusion,
-                       &room.cloud);
+  r.occlusion = check_occlusions(s1, c1.clusters, s2, c2.clusters, obs, obs.sensor_origin,
+                                 params.occlusion, &room.cloud);
   r.seconds.occlusion = since(t0);
   if (!r.occlusion.ok) {
     r.failure = "occlusion: " + r.occlusion.failure;

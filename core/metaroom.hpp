@@ -74,7 +74,7 @@ struct UpdateResult {
   std::size_t movers_remembered = 0;    ///< removed clusters remembered as movers [count]
   std::size_t occlusion_mover_rejected = 0;  ///< C2 additions undone: they match a mover [count]
   std::size_t points_added_structure = 0;    ///< holes in the room's shell filled [count]
-  DynamicClustersResult dynamic;        ///< of observation (-) updated meta-room
+  DynamicClustersResult dynamic;             ///< of observation (-) updated meta-room
   UpdateSeconds seconds;
 };
 

@@ -94,8 +94,8 @@ ClassDecision classify_track(const Track& track, const ObjectClassParams& params
   if (d.presence_rate < params.dynamic_presence) {
     d.rule = 2;
     d.track_class = TrackClass::dynamic;
-  } else if (d.moves == 0 && (d.presence_rate >= params.static_presence ||
-                              prior == TrackClass::static_object)) {
+  } else if (d.moves == 0 &&
+             (d.presence_rate >= params.static_presence || prior == TrackClass::static_object)) {
     d.rule = 3;
     d.track_class = TrackClass::static_object;
     d.from_prior = d.presence_rate < params.static_presence;

@@ -122,7 +122,7 @@ struct DynamicClusterParams {
   /// bounds): every planar cluster is rejected [m]
   double planar_keep_extent = 0.8;
   double planar_bound_distance = 0.05;  ///< "on a room bound" (see above) [m]
-  double planar_min_width = 0.05;  ///< kept planar clusters are patches: second side >= this [m]
+  double planar_min_width = 0.05;    ///< kept planar clusters are patches: second side >= this [m]
   double planar_max_normal_z = 0.7;  ///< ... and not horizontal: |normal z| <= this (a screen,
                                      ///< not a table or shelf top) [0,1]
 };
@@ -162,7 +162,7 @@ struct ReidParams {
                                           ///< around the sensor (about a pixel at 160x120) [rad]
   double presence_range_margin = 0.05;    ///< a last point is seen through when every return in
                                           ///< its 3x3 bins lies this far behind it [m]
-  double presence_min_observed = 0.1;  ///< share of the last points that must be observed (there
+  double presence_min_observed = 0.1;     ///< share of the last points that must be observed (there
                                        ///< or seen through, not hidden) for the presence share to
                                        ///< leave the hidden ones out; else all count [0,1]
 };

@@ -471,8 +471,7 @@ ReidResult reidentify(TrackSet& set, const ReidInput& input, const ReidParams& p
     const double share = ti < there.size() && there_observed[ti] >= 0.0 ? there_observed[ti]
                          : ti < there.size()                            ? there[ti]
                                                                         : -1.0;
-    const bool present =
-        !t.trajectory.empty() && share >= 0.0 && share >= params.presence_fraction;
+    const bool present = !t.trajectory.empty() && share >= 0.0 && share >= params.presence_fraction;
     if (present) {
       TrajectoryPoint tp = t.trajectory.back();
       tp.stamp_ns = input.stamp_ns;

@@ -35,8 +35,8 @@ struct SequenceFrameResult {
   bool converged = false;   ///< PCL's ICP reported convergence
   bool fallback = false;    ///< the odometry prior was kept (ICP failed or was implausible)
   std::string note;         ///< why the prior was kept (empty when ICP was accepted)
-  bool retried = false;     ///< icp_planar: an implausible correction was retried with fine pairs only
-  double fitness = 0.0;     ///< mean squared residual of correspondences [m^2]
+  bool retried = false;  ///< icp_planar: an implausible correction was retried with fine pairs only
+  double fitness = 0.0;  ///< mean squared residual of correspondences [m^2]
   double correction_translation = 0.0;  ///< |t| of prior^-1 * ICP result [m]
   double correction_rotation = 0.0;     ///< angle of prior^-1 * ICP result [rad]
   Eigen::Isometry3d T_map_camera_prior = Eigen::Isometry3d::Identity();  ///< from odometry

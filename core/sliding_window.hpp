@@ -37,9 +37,9 @@ namespace metaroom {
 /// IV-B). Kept in MetaRoom::movers (docs/metaroom.md "Movers").
 struct Mover {
   Eigen::Vector3f centroid = Eigen::Vector3f::Zero();  ///< where it stood, meta-room frame [m]
-  float z_max = 0.f;   ///< its top: 99th percentile of z (z is up) [m]
-  float extent = 0.f;  ///< diagonal of its horizontal PCA rectangle (1st-99th percentiles) [m]
-  std::size_t points = 0;     ///< [count]
+  float z_max = 0.f;       ///< its top: 99th percentile of z (z is up) [m]
+  float extent = 0.f;      ///< diagonal of its horizontal PCA rectangle (1st-99th percentiles) [m]
+  std::size_t points = 0;  ///< [count]
   std::uint64_t version = 0;  ///< the meta-room version whose update removed it
 };
 

@@ -80,8 +80,9 @@ SweepSemanticsResult select_sweep_points(const Sweep& sweep, const SemanticClass
       const DetectionPointsResult dp =
           detection_points(frame, det, params.detection_points, &sel.floor, &claimed);
       if (!dp.found || dp.indices.empty()) continue;
-      gather(gathered_unknown, transformed(select(frame.cloud_camera, dp.indices), frame.T_map_camera),
-             o.class_name, SemanticCategory::unknown, det.score);
+      gather(gathered_unknown,
+             transformed(select(frame.cloud_camera, dp.indices), frame.T_map_camera), o.class_name,
+             SemanticCategory::unknown, det.score);
     }
     if (sel.map_indices.size() == sel.finite_points) continue;  // nothing taken out
     // 2. What the map receives.

@@ -95,11 +95,13 @@ TEST(TrackClass, APartialViewWithinTheObjectsFootprintIsNoMove) {
   const ObjectClassParams p;
   // A 1.4 m desk whose centroid shifts 0.4 m when the chair in front hides half of it: the
   // shifted centroid stays inside the other sighting's footprint, so it never moved.
-  const auto desk = classify_track(with_boxes(history(8, {0, 0.4, 0, 0.4, 0.4, 0, 0, 0}), 1.4, 0.7), p);
+  const auto desk =
+      classify_track(with_boxes(history(8, {0, 0.4, 0, 0.4, 0.4, 0, 0, 0}), 1.4, 0.7), p);
   EXPECT_EQ(desk.moves, 0);
   EXPECT_EQ(desk.track_class, TrackClass::static_object);
   // The same 0.4 m steps of a 0.3 m box leave its footprint: moves.
-  const auto box = classify_track(with_boxes(history(8, {0, 0.4, 0, 0.4, 0.4, 0, 0, 0}), 0.3, 0.3), p);
+  const auto box =
+      classify_track(with_boxes(history(8, {0, 0.4, 0, 0.4, 0.4, 0, 0, 0}), 0.3, 0.3), p);
   EXPECT_EQ(box.moves, 4);
   EXPECT_EQ(box.track_class, TrackClass::semi_dynamic);
 }

@@ -162,8 +162,7 @@ TEST(Occlusion, AddsSurfaceSeenWhereTheMetaRoomKnowsNothingButNotANewObjectInFro
   ASSERT_FALSE(c2.empty());
   metaroom::OcclusionParams on;
   on.unknown_fraction = 0.9;  // off by default (BENCHMARKS.md, session 3)
-  const auto occ =
-      metaroom::check_occlusions(s1, c1, s2, c2, room, room.sensor_origin, on, &mr);
+  const auto occ = metaroom::check_occlusions(s1, c1, s2, c2, room, room.sensor_origin, on, &mr);
   ASSERT_TRUE(occ.ok) << occ.failure;
   std::size_t unseen_pts = 0, unseen_added = 0, person_clusters = 0;
   for (std::size_t k = 0; k < c2.size(); ++k) {

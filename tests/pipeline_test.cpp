@@ -347,10 +347,9 @@ TEST(Pipeline, ADynamicClusterWhereADetectionOfAnUnlistedClassStandsTakesItsClas
       ASSERT_TRUE(o.cloud.has_label()) << "the simulator's labels should reach the store";
       std::map<std::uint32_t, int> votes;
       for (std::uint32_t l : o.cloud.label) ++votes[l];
-      const auto best = std::max_element(votes.begin(), votes.end(), [](const auto& a,
-                                                                         const auto& b) {
-        return a.second < b.second;
-      });
+      const auto best =
+          std::max_element(votes.begin(), votes.end(),
+                           [](const auto& a, const auto& b) { return a.second < b.second; });
       const metaroom::GtObject* g = gt.find(best->first);
       EXPECT_TRUE(g && g->detector_class == o.kind)
           << "observation " << k << ": object of kind " << o.kind << " at (" << o.centroid.x()

@@ -132,7 +132,8 @@ TEST(SweepSemantics, AnUnknownClassChangesNeitherTheMapNorTheKnownObjects) {
   const Sweep plain = corridor_sweep(true);
   Sweep s = plain;
   for (Frame& f : s.frames) f.detections.push_back(detection_of(f, kPerson, "plant"));
-  const SweepSemanticsResult a = select_sweep_points(plain, SemanticClasses::defaults(), CoreParams{});
+  const SweepSemanticsResult a =
+      select_sweep_points(plain, SemanticClasses::defaults(), CoreParams{});
   const SweepSemanticsResult b = select_sweep_points(s, SemanticClasses::defaults(), CoreParams{});
   ASSERT_TRUE(a.used && b.used);
   ASSERT_EQ(a.map_sweep.frames.size(), b.map_sweep.frames.size());
