@@ -114,6 +114,10 @@ TEST(StoreCrash, SurvivesFiftyRandomSigkillsWithEveryReturnedWriteIntact) {
     for (const auto& o : observations) present.insert(o.stamp_ns - crash_scenario::kT0);
     for (std::int64_t i : acked_all)
       ASSERT_TRUE(present.count(i)) << "acked observation " << i << " lost in round " << round;
+    if (present.empty()) {  // killed after the room's commit, before the first observation's
+      ASSERT_TRUE(acked_all.empty()) << "round " << round;
+      continue;
+    }
     // Contiguous: the writer only moves forward, so the stored indices are 0..n-1.
     ASSERT_EQ(static_cast<std::int64_t>(present.size()), *present.rbegin() + 1)
         << "round " << round;
