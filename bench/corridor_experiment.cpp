@@ -3,7 +3,8 @@
 // semi-dynamic method, over many seeds; and what each does to the map (points of people and
 // carried boxes left in it, static points wrongly dropped). Plain harness: prints a table.
 //
-//   corridor_experiment [--seeds N] [--first-seed S] [--resolution WxH] [--method icp|icp_plane]
+//   corridor_experiment [--seeds N] [--first-seed S] [--resolution WxH] [--method
+//   icp_planar|icp_plane|icp]
 //                       [--local-map N] [--max-fitness F] [--max-correction M] [--fine D]
 //                       [--min-constraint C] [--gating 0|1] [--verbose] [--work DIR]
 //
@@ -37,7 +38,7 @@ struct Args {
   std::uint64_t first_seed = 1;
   int width = 640;
   int height = 480;
-  std::string method = "icp";
+  std::string method = metaroom::SequentialRegistrationParams{}.method;  // the pipeline's default
   int local_map = 1;
   double max_fitness = -1.0;     // < 0: the default of SequentialRegistrationParams
   double max_correction = -1.0;  // < 0: the default (max_correction_translation)
@@ -51,7 +52,8 @@ struct Args {
 [[noreturn]] void usage(const std::string& why) {
   std::cerr << "corridor_experiment: " << why
             << "\nusage: corridor_experiment [--seeds N] [--first-seed S] [--resolution WxH] "
-               "[--method icp|icp_plane] [--local-map N] [--max-fitness F] [--max-correction M] "
+               "[--method icp_planar|icp_plane|icp] [--local-map N] [--max-fitness F] "
+               "[--max-correction M] "
                "[--fine D] [--min-constraint C] [--gating 0|1] [--verbose] [--work DIR]\n";
   std::exit(2);
 }
