@@ -119,6 +119,7 @@ bool set_param(ReidParams& r, AnomalyParams& a, ObjectClassParams& oc, const std
   const std::map<std::string, double*> an_d = {
       {"removed_tolerance", &a.removed_tolerance},
       {"removed_min_seen_through", &a.removed_min_seen_through},
+      {"removed_min_observed", &a.removed_min_observed},
       {"place_radius", &a.place_radius},
       {"min_room_probability", &a.min_room_probability},
       {"min_place_probability", &a.min_place_probability},

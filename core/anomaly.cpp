@@ -189,8 +189,14 @@ RemovedStructureResult detect_removed_structure(const RemovedStructureInput& inp
     const double share = static_cast<double>(seen) / static_cast<double>(part.cloud.size());
     const double observed_share =
         seen + there > 0 ? static_cast<double>(seen) / static_cast<double>(seen + there) : 0.0;
+    // A floor-to-ceiling part the sweep looked at through a few percent of its points (the rest
+    // out of view or hidden) is not "removed with strong evidence", whatever that few percent
+    // shows (end-to-end demo: 1-7 % seen through, false every time).
+    const double looked_at =
+        static_cast<double>(seen + there) / static_cast<double>(part.cloud.size());
     if (observed_share < params.removed_min_seen_through ||
-        static_cast<int>(seen) < params.removed_min_seen_points) {
+        static_cast<int>(seen) < params.removed_min_seen_points ||
+        looked_at < params.removed_min_observed) {
       Anomaly w;
       w.room = input.room;
       w.position = part.centroid;

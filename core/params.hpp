@@ -222,6 +222,10 @@ struct AnomalyParams {
                                           ///< through or still there; hidden ones left out)
                                           ///< that the sweep saw through [0,1]
   int removed_min_seen_points = 150;      ///< (a) and at least this many seen through [count]
+  double removed_min_observed = 0.2;      ///< (a) and the sweep observed (saw through or saw
+                                          ///< still there) at least this share of the part's
+                                          ///< points: a part it barely looked at is no evidence
+                                          ///< [0,1]
   double angular_bin = 0.00873;           ///< (a) spherical bin around the sensor [rad]
   double range_margin = 0.05;             ///< (a) a ray must pass this far beyond a point [m]
   double missing_distance = 0.04;         ///< (a) a meta-room point with no observation point this

@@ -258,6 +258,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.integer("removed_min_points", p.removed_min_points, 1, 100000000);
     b.real("removed_min_seen_through", p.removed_min_seen_through, 0.0, 1.0);
     b.integer("removed_min_seen_points", p.removed_min_seen_points, 0, 100000000);
+    b.real("removed_min_observed", p.removed_min_observed, 0.0, 1.0);
     b.real("angular_bin", p.angular_bin, 1e-4, 0.5);
     b.real("range_margin", p.range_margin, 0.0, 5.0);
     b.real("missing_distance", p.missing_distance, 1e-4, 1.0);

@@ -154,6 +154,30 @@ TEST(Anomaly, AYoungMetaRoomJudgesNothing) {
   EXPECT_TRUE(r.anomalies.empty());
 }
 
+TEST(Anomaly, ACupboardTheSweepBarelyLookedAtIsNoEvidenceEvenIfWhatItSawIsGone) {
+  // A panel hides all of the vanished cupboard but a sliver at its far end (y > ~2.7): what the
+  // sweep did observe of it was seen through, but that is a small share of its points.
+  Scene s = scene();
+  std::mt19937_64 rng(11);
+  add_box(s.observation, {2.0, 1.5, 0.0}, {2.3, 2.58, 2.2}, 0.02, rng);
+  RemovedStructureInput in{&s.metaroom, 10, &s.observation, "office"};
+  AnomalyParams p = test_params();
+  const auto r = detect_removed_structure(in, p);
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_TRUE(r.anomalies.empty());
+  // The cupboard is among the parts judged and not reported, with little of it seen through.
+  bool cupboard_weak = false;
+  for (const auto& w : r.weak)
+    cupboard_weak |= (w.position - 0.5 * (kCupLo + kCupHi)).head<2>().norm() < 0.3 &&
+                     w.seen_through < p.removed_min_observed && w.score >= 0.6;
+  EXPECT_TRUE(cupboard_weak);
+  // The same scene with the rule off is reported: the share observed is what decided it.
+  p.removed_min_observed = 0.0;
+  const auto off = detect_removed_structure(in, p);
+  ASSERT_TRUE(off.ok);
+  EXPECT_EQ(off.anomalies.size(), 1u);
+}
+
 TEST(Anomaly, HiddenOrUnobservedIsNoEvidence) {
   // A panel between the sensor and the cupboard: the cupboard's points are missing but hidden.
   Scene s = scene();
