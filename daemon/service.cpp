@@ -315,10 +315,12 @@ void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy
 // A shutdown that cannot wait for a worker (a long library call with no cancellation point)
 // exits with the sweep unfinished: that start was not a crash, so it is taken back and restarts
 // alone never give a sweep up as a crash loop (inflight.hpp).
+// Each id is taken (exchanged to 0), so the shutdown guard and the forced exit of run_service,
+// which may both get here, never take one start back twice.
 void abandon_unfinished(InflightJournal journal,
-                        const std::vector<std::atomic<std::int64_t>>& current_sweeps) {
-  for (const auto& c : current_sweeps)
-    if (const std::int64_t id = c.load(); id != 0) {
+                        std::vector<std::atomic<std::int64_t>>& current_sweeps) {
+  for (auto& c : current_sweeps)
+    if (const std::int64_t id = c.exchange(0); id != 0) {
       journal.abandon(id);
       spdlog::info("sweep {} abandoned unfinished at shutdown; it is processed after the restart",
                    id);
