@@ -47,6 +47,7 @@
 
 #include <pthread.h>
 #include <sched.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -64,6 +65,7 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <unordered_map>
 #include <vector>
 
 using namespace metaroom;
@@ -251,9 +253,24 @@ void profile_engine(const std::string& path, std::int64_t tracks,
   std::fflush(stdout);
 }
 
+std::int64_t ns_of(Clock::time_point t) {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
+}
+
+/// One query as the client saw it (steady_clock ns, comparable with the service's AnswerTime),
+/// with the client thread's minor page faults and context switches during it.
+struct ClientRecord {
+  std::uint64_t request_id = 0;
+  int kind = 0;  // 0 trajectory, 1 objects room+class, 2 objects by track
+  std::int64_t start_ns = 0, sent_ns = 0, received_ns = 0, decoded_ns = 0;
+  long minflt = 0, nvcsw = 0, nivcsw = 0;
+};
+
 /// The client's side: `queries` rounds of a trajectory, an objects-by-room+class page and an
-/// objects-by-track page; prints the percentiles.
-int run_client(const dds::Domain& domain, int queries, std::int64_t tracks, std::size_t rooms) {
+/// objects-by-track page; prints the percentiles and writes one ClientRecord per query to
+/// `records_path` (for the parent's breakdown).
+int run_client(const dds::Domain& domain, int queries, std::int64_t tracks, std::size_t rooms,
+               const std::string& records_path) {
   client::QueryClient client(domain);
   if (!client.wait_for_service(std::chrono::seconds(20))) {
     std::fprintf(stderr, "query service not matched\n");
@@ -266,10 +283,24 @@ int run_client(const dds::Domain& domain, int queries, std::int64_t tracks, std:
   std::vector<double> traj_ms, obj_ms, obj_track_ms;
   std::size_t traj_points = 0, obj_rows = 0;
   int failures = 0;
+  std::vector<ClientRecord> records;
+  records.reserve(3 * static_cast<std::size_t>(queries));
   auto timed = [&](const char* kind, const nlohmann::json& p, std::vector<double>& out) {
+    rusage u0{}, u1{};
+    getrusage(RUSAGE_THREAD, &u0);
     const auto a = Clock::now();
     const auto r = client.query(kind, p, std::chrono::seconds(10));
-    out.push_back(std::chrono::duration<double, std::milli>(Clock::now() - a).count());
+    const auto b = Clock::now();
+    getrusage(RUSAGE_THREAD, &u1);
+    out.push_back(std::chrono::duration<double, std::milli>(b - a).count());
+    const auto& t = client.last_timing();
+    records.push_back({t.request_id,
+                       &out == &traj_ms  ? 0
+                       : &out == &obj_ms ? 1
+                                         : 2,
+                       ns_of(a), ns_of(t.sent), ns_of(t.received), ns_of(b),
+                       u1.ru_minflt - u0.ru_minflt, u1.ru_nvcsw - u0.ru_nvcsw,
+                       u1.ru_nivcsw - u0.ru_nivcsw});
     if (r.status != query::Status::ok) {
       ++failures;
       std::fprintf(stderr, "%s failed: %s\n", kind, r.error.c_str());
@@ -296,7 +327,133 @@ int run_client(const dds::Domain& domain, int queries, std::int64_t tracks, std:
   std::printf("objects by track (limit 100)         n=%zu p50 %.3f ms  p99 %.3f ms  max %.3f ms\n",
               obj_track_ms.size(), ot.p50, ot.p99, ot.max);
   std::fflush(stdout);
+  if (!records_path.empty()) {
+    std::ofstream f(records_path, std::ios::binary);
+    f.write(reinterpret_cast<const char*>(records.data()),
+            static_cast<std::streamsize>(records.size() * sizeof(ClientRecord)));
+  }
   return failures == 0 ? 0 : 1;
+}
+
+struct Window {
+  std::int64_t begin_ns, end_ns;
+};
+
+/// Where the slow round trips went: each client record joined with the service's answer of the
+/// same request id, split into request transit (client write returned -> service took it),
+/// service (took -> last reply written), reply transit (written -> client's take returned, which
+/// includes waking the client), client decode (-> parsed) and client send (start -> write
+/// returned); and whether a writer commit or a heavy worker burst overlapped it.
+void breakdown(const std::vector<ClientRecord>& client,
+               const std::vector<daemon::AnswerTime>& service, const std::vector<Window>& commits,
+               const std::string& trace_path) {
+  std::unordered_map<std::uint64_t, const daemon::AnswerTime*> by_id;
+  for (const auto& a : service) by_id[a.request_id] = &a;
+  struct Row {
+    double total, send, req, svc, engine, rep, decode;
+    bool commit;
+    long minflt, nivcsw;
+    double engine_cpu;
+    long s_minflt, s_nvcsw, s_nivcsw;
+  };
+  std::vector<Row> rows;
+  std::ofstream trace;
+  if (!trace_path.empty()) {
+    trace.open(trace_path);
+    trace << "request_id,kind,total_ms,send_ms,request_ms,service_ms,engine_ms,reply_ms,decode_ms,"
+             "commit_overlap,client_minflt,client_nvcsw,client_nivcsw,engine_cpu_ms,service_minflt,"
+             "service_nvcsw,service_nivcsw\n";
+  }
+  auto ms = [](std::int64_t a, std::int64_t b) { return (b - a) / 1e6; };
+  for (const auto& c : client) {
+    const auto it = by_id.find(c.request_id);
+    if (it == by_id.end()) continue;
+    const auto& a = *it->second;
+    bool overlap = false;
+    for (const auto& w : commits)
+      if (w.begin_ns < c.decoded_ns && w.end_ns > c.start_ns) overlap = true;
+    Row r{ms(c.start_ns, c.decoded_ns),
+          ms(c.start_ns, c.sent_ns),
+          ms(c.sent_ns, a.taken_ns),
+          ms(a.taken_ns, a.written_ns),
+          a.engine_ms,
+          ms(a.written_ns, c.received_ns),
+          ms(c.received_ns, c.decoded_ns),
+          overlap,
+          c.minflt,
+          c.nivcsw,
+          a.engine_cpu_ms,
+          a.minflt,
+          a.nvcsw,
+          a.nivcsw};
+    rows.push_back(r);
+    if (trace)
+      trace << c.request_id << ',' << c.kind << ',' << r.total << ',' << r.send << ',' << r.req
+            << ',' << r.svc << ',' << r.engine << ',' << r.rep << ',' << r.decode << ',' << overlap
+            << ',' << c.minflt << ',' << c.nvcsw << ',' << c.nivcsw << ',' << a.engine_cpu_ms << ','
+            << a.minflt << ',' << a.nvcsw << ',' << a.nivcsw << '\n';
+  }
+  if (rows.empty()) return;
+  auto summary = [&](const char* what, const std::vector<const Row*>& sel) {
+    if (sel.empty()) return;
+    std::vector<double> t, sd, rq, sv, en, rp, dc, cpu;
+    int commit = 0;
+    long flt = 0, ivc = 0, sflt = 0, svc_v = 0, svc_iv = 0;
+    for (const Row* r : sel) {
+      cpu.push_back(r->engine_cpu);
+      sflt += r->s_minflt;
+      svc_v += r->s_nvcsw;
+      svc_iv += r->s_nivcsw;
+      t.push_back(r->total);
+      sd.push_back(r->send);
+      rq.push_back(r->req);
+      sv.push_back(r->svc);
+      en.push_back(r->engine);
+      rp.push_back(r->rep);
+      dc.push_back(r->decode);
+      commit += r->commit;
+      flt += r->minflt;
+      ivc += r->nivcsw;
+    }
+    auto med = [](std::vector<double> v) { return percentiles(std::move(v)).p50; };
+    auto mean = [](const std::vector<double>& v) {
+      double s = 0;
+      for (double x : v) s += x;
+      return s / static_cast<double>(v.size());
+    };
+    std::printf(
+        "  %-22s n=%-5zu total %.2f | send %.2f  request %.2f  service %.2f (engine %.2f)  reply "
+        "%.2f  decode %.2f ms (median; mean %.2f: %.2f %.2f %.2f %.2f %.2f)  commit overlap %.0f %%"
+        "  client minflt %.1f  involuntary switches %.2f per query\n",
+        what, sel.size(), med(t), med(sd), med(rq), med(sv), med(en), med(rp), med(dc), mean(t),
+        mean(sd), mean(rq), mean(sv), mean(rp), mean(dc), 100.0 * commit / sel.size(),
+        static_cast<double>(flt) / sel.size(), static_cast<double>(ivc) / sel.size());
+    const double n = static_cast<double>(sel.size());
+    std::printf(
+        "  %-22s engine CPU %.2f ms (median; mean %.2f, engine wall mean %.2f); service thread "
+        "per query: minflt %.1f, blocked %.2f, preempted %.2f\n",
+        "", med(cpu), mean(cpu), mean(en), sflt / n, svc_v / n, svc_iv / n);
+  };
+  std::vector<const Row*> all, slow, top;
+  std::vector<double> totals;
+  for (const auto& r : rows) totals.push_back(r.total);
+  const double p99 = percentiles(totals).p99;
+  for (const auto& r : rows) {
+    all.push_back(&r);
+    if (r.total >= 5.0) slow.push_back(&r);
+    if (r.total >= p99) top.push_back(&r);
+  }
+  std::printf(
+      "round trip breakdown (all three kinds; commits: %zu, %.1f %% of the run's time):\n",
+      commits.size(), commits.empty() ? 0.0 : [&] {
+        double busy = 0;
+        for (const auto& w : commits) busy += (w.end_ns - w.begin_ns);
+        return 100.0 * busy / static_cast<double>(commits.back().end_ns - commits.front().begin_ns);
+      }());
+  summary("all", all);
+  summary(">= 5 ms", slow);
+  summary(">= p99", top);
+  std::fflush(stdout);
 }
 
 }  // namespace
@@ -306,7 +463,10 @@ int main(int argc, char** argv) {
   int queries = 2000, domain_id = 213, realtime = 0, client_realtime = 0;
   bool keep = false, in_process = false, drop_indices = false, tree_json = false,
        service_thread_only = false;
-  std::string config_path, cyclone_path;
+  std::string config_path, cyclone_path, trace_path;
+  int busy_workers = 0;
+  bool no_writer = false;
+  daemon::ProcessingParams worker_sched;  // --worker-policy / --worker-nice of --workers
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--store") && i + 1 < argc)
       path = argv[++i];
@@ -332,12 +492,24 @@ int main(int argc, char** argv) {
       config_path = argv[++i];
     else if (!std::strcmp(argv[i], "--cyclone") && i + 1 < argc)
       cyclone_path = argv[++i];
+    else if (!std::strcmp(argv[i], "--no-writer"))
+      no_writer = true;
+    else if (!std::strcmp(argv[i], "--trace") && i + 1 < argc)
+      trace_path = argv[++i];
+    else if (!std::strcmp(argv[i], "--workers") && i + 1 < argc)
+      busy_workers = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--worker-policy") && i + 1 < argc)
+      worker_sched.worker_policy = argv[++i];
+    else if (!std::strcmp(argv[i], "--worker-nice") && i + 1 < argc)
+      worker_sched.worker_nice = std::atoi(argv[++i]);
     else {
       std::fprintf(stderr,
                    "usage: query_bench [--store PATH] [--queries N] [--keep] [--in-process] "
                    "[--domain D] [--realtime P] [--client-realtime P] [--config metaroomd.toml] "
                    "[--cyclone cyclonedds.xml] "
-                   "[--tree-json] [--service-thread-only] [--without-page-indices]\n");
+                   "[--tree-json] [--service-thread-only] [--without-page-indices] [--trace "
+                   "FILE.csv] [--no-writer] "
+                   "[--workers N [--worker-policy other|batch|idle] [--worker-nice K]]\n");
       return 64;
     }
   }
@@ -413,6 +585,9 @@ int main(int argc, char** argv) {
   }
 
   // The client process, forked before this process has any DDS entity or thread.
+  const std::string records_path = (std::filesystem::temp_directory_path() /
+                                    ("query_bench_client_" + std::to_string(getpid()) + ".bin"))
+                                       .string();
   pid_t child = -1;
   if (!in_process) {
     child = fork();
@@ -428,7 +603,7 @@ int main(int argc, char** argv) {
         std::fflush(stdout);
       }
       dds::Domain client_domain(static_cast<dds_domainid_t>(domain_id), client_xml);
-      std::_Exit(run_client(client_domain, queries, stats.tracks, rooms.size()));
+      std::_Exit(run_client(client_domain, queries, stats.tracks, rooms.size(), records_path));
     }
   }
   const long long udp_before = udp_out_datagrams();
@@ -457,24 +632,51 @@ int main(int argc, char** argv) {
   // The daemon ingesting meanwhile: one observation with 50 objects every 100 ms.
   std::atomic<bool> stop{false};
   std::atomic<int> ingested{0};
+  std::vector<Window> commits;  // the writer's only, read after join
   std::thread writer([&] {
     sched_param normal{};
     pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal);
     auto w = storage::Store::open(path);
     std::mt19937 wrng(9);
     std::int64_t t = kT0 + 10 * 24 * 60 * kMinute;
-    while (!stop) {
+    while (!stop && !no_writer) {
+      const auto c0 = Clock::now();
       w.commit_observation(
           make_commit(wrng, rooms[static_cast<std::size_t>(ingested % kRooms)], t, {}, false));
+      commits.push_back({ns_of(c0), ns_of(Clock::now())});
       t += kMinute;
       ++ingested;
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
   });
 
+  // Processing meanwhile (--workers): CPU-bound threads in the daemon's worker scheduling
+  // class (daemon::apply_worker_scheduling), each sorting 1 M floats over and over, as the
+  // pipeline's workers keep both cores busy while sweeps arrive.
+  std::vector<std::thread> workers;
+  std::atomic<long> worker_rounds{0};
+  if (busy_workers > 0)
+    std::printf("%d busy worker thread(s) at worker_policy %s, worker_nice %d\n", busy_workers,
+                worker_sched.worker_policy.c_str(), worker_sched.worker_nice);
+  for (int k = 0; k < busy_workers; ++k)
+    workers.emplace_back([&, k] {
+      sched_param normal{};
+      pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal);
+      const std::string w = daemon::apply_worker_scheduling(worker_sched);
+      if (!w.empty()) std::fprintf(stderr, "worker: %s\n", w.c_str());
+      std::mt19937 r(static_cast<unsigned>(100 + k));
+      std::uniform_real_distribution<float> u(0.f, 1.f);
+      std::vector<float> v(1 << 20);
+      while (!stop) {
+        for (float& x : v) x = u(r);
+        std::sort(v.begin(), v.end());
+        ++worker_rounds;
+      }
+    });
+
   int rc = 0;
   if (in_process) {
-    rc = run_client(domain, queries, stats.tracks, rooms.size());
+    rc = run_client(domain, queries, stats.tracks, rooms.size(), records_path);
   } else {
     int status = 0;
     waitpid(child, &status, 0);
@@ -484,7 +686,9 @@ int main(int argc, char** argv) {
   const std::string threads = thread_policies();
   stop = true;
   writer.join();
+  for (auto& w : workers) w.join();
   service.stop();
+  if (busy_workers > 0) std::printf("busy workers: %ld sort rounds\n", worker_rounds.load());
 
   std::printf(
       "store: %lld observations, %lld objects, %lld tracks; %d observations ingested during the "
@@ -510,6 +714,14 @@ int main(int argc, char** argv) {
                 ms.size(), p.p50, p.p99, p.max);
     std::printf("  of which engine + JSON text       p50 %.3f ms  p99 %.3f ms  max %.3f ms\n",
                 e.p50, e.p99, e.max);
+  }
+  {
+    std::vector<ClientRecord> records;
+    std::ifstream f(records_path, std::ios::binary);
+    ClientRecord r;
+    while (f.read(reinterpret_cast<char*>(&r), sizeof r)) records.push_back(r);
+    std::filesystem::remove(records_path);
+    breakdown(records, service.answer_times(), commits, trace_path);
   }
   std::printf("load average after: %s\n", loadavg().c_str());
   if (!keep) {

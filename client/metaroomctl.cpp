@@ -26,6 +26,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <iostream>
@@ -156,6 +157,37 @@ void check_out_ext(const std::string& path, std::initializer_list<const char*> e
   throw Failure{kUsage, "output \"" + path + "\" must end in " + list};
 }
 
+/// A progress bar on stderr for long work (render's per-track trajectory queries, publish's
+/// sweeps), drawn only when stderr is a terminal: "\r<what> [i/n] ####....\x1b[K", cleared
+/// (a newline) by done(). On a pipe or file it prints nothing, so scripts and --json see no
+/// control characters.
+class Progress {
+ public:
+  Progress(std::string what, std::size_t total)
+      : what_(std::move(what)), total_(total), tty_(isatty(STDERR_FILENO) != 0) {}
+  ~Progress() { done(); }
+  bool on_tty() const { return tty_; }
+  void step(const std::string& line = "") {
+    ++count_;
+    if (!tty_) return;
+    constexpr std::size_t kWidth = 20;
+    const std::size_t filled = total_ == 0 ? kWidth : std::min(kWidth, count_ * kWidth / total_);
+    std::cerr << '\r' << what_ << " [" << count_ << '/' << total_ << "] "
+              << std::string(filled, '#') << std::string(kWidth - filled, '.')
+              << (line.empty() ? "" : " " + line) << "\x1b[K" << std::flush;
+    drawn_ = true;
+  }
+  void done() {
+    if (drawn_) std::cerr << '\n';
+    drawn_ = false;
+  }
+
+ private:
+  std::string what_;
+  std::size_t total_, count_ = 0;
+  bool tty_, drawn_ = false;
+};
+
 metaroom::storage::OrientedBox box_of(const json& j) {
   metaroom::storage::OrientedBox b;
   const auto& c = j.at("center");
@@ -252,8 +284,8 @@ int main(int argc, char** argv) {
   exp_object->add_option("id", id, "object id")->required();
   exp_object->add_option("file", out, "output .pcd or .ply")->required();
 
-  CLI::App* label =
-      app.add_subcommand("label", "label an object for the pick-up classifier (needs --db)");
+  CLI::App* label = app.add_subcommand(
+      "label", "label an object for the pick-up classifier (the daemon, or --db, writes it)");
   label->add_option("object", id, "object id")->required();
   label->add_option("label", label_text, "pickup or leave")
       ->required()
@@ -469,24 +501,29 @@ int main(int argc, char** argv) {
       else
         std::cout << "wrote " << cloud.size() << " points to " << out << '\n';
     } else if (label->parsed()) {
-      if (g.db.empty())
-        throw Failure{kUsage, "label writes to the database: give --db FILE (the daemon's store)"};
-      if (access(g.db.c_str(), F_OK) != 0)
-        throw Failure{kNotFound, "database \"" + g.db + "\" does not exist"};
-      auto store = metaroom::storage::Store::open(g.db);
-      if (!store.object(id, false))
-        throw Failure{kNotFound, "unknown object " + std::to_string(id)};
-      metaroom::storage::LabelRecord l;
-      l.object_id = id;
-      l.label = label_text;
-      l.source = "metaroomctl";
-      l.created_ns = metaroom::client::now_ns();
-      const auto label_id = store.add_label(l);
+      // The one write: over DDS the daemon stores it; with --db, a writable connection here.
+      const json p = {{"object", id}, {"label", label_text}};
+      metaroom::query::QueryResult r;
+      if (g.db.empty()) {
+        r = s.ask("label", p);
+      } else {
+        if (access(g.db.c_str(), F_OK) != 0)
+          throw Failure{kNotFound, "database \"" + g.db + "\" does not exist"};
+        std::optional<metaroom::storage::Store> store;
+        try {
+          store.emplace(metaroom::storage::Store::open(g.db));
+        } catch (const std::exception& e) {
+          throw Failure{kInternal,
+                        std::string("cannot open the database for writing: ") + e.what()};
+        }
+        r = metaroom::query::add_label(*store, p, "metaroomctl", metaroom::client::now_ns());
+        if (r.status != Status::ok) throw Failure{code_of(r.status), r.error};
+      }
       if (s.json_out())
-        print_json({{"label_id", label_id}, {"object_id", id}, {"label", label_text}});
+        print_json(r.results);
       else
-        std::cout << "object " << id << " labelled " << label_text << " (label " << label_id
-                  << ")\n";
+        std::cout << "object " << id << " labelled " << label_text << " (label "
+                  << r.results.at("label_id") << ")\n";
     } else if (publish->parsed()) {
       // The robot's side of the sweep protocol (daemon/dds_publish_dirs.hpp, the daemon
       // engineer's): frames out, acks back, resends when no ack came.
@@ -497,26 +534,21 @@ int main(int argc, char** argv) {
       o.pace = pace;
       o.discovery_timeout = g.timeout_s;
       o.publish.wait_processed = wait_processed;
-      const bool tty = isatty(STDERR_FILENO) != 0;
-      std::size_t done = 0;
+      Progress bar("publish", sweep_dirs.size());
       o.progress = [&](const std::string& line) {
-        ++done;
-        if (tty)
-          std::cerr << "\r[" << done << "/" << sweep_dirs.size() << "] " << line << "\x1b[K"
-                    << std::flush;
-        else if (!s.json_out())
-          std::cerr << line << '\n';
+        bar.step(line);
+        if (!bar.on_tty() && !s.json_out()) std::cerr << line << '\n';
       };
       std::vector<std::filesystem::path> dirs(sweep_dirs.begin(), sweep_dirs.end());
       metaroom::dds::PublishDirsResult res;
       try {
         res = metaroom::dds::publish_sweep_dirs(dirs, o);
       } catch (const std::runtime_error& e) {
-        if (tty) std::cerr << '\n';
+        bar.done();
         const std::string what = e.what();
         throw Failure{what.find("daemon") != std::string::npos ? kUnavailable : kNotFound, what};
       }
-      if (tty) std::cerr << '\n';
+      bar.done();
       const json j = {{"sent", res.sent},         {"stored", res.stored},
                       {"rejected", res.rejected}, {"processed", res.processed},
                       {"failed", res.failed},     {"unacked", res.unacked},
@@ -547,7 +579,10 @@ int main(int argc, char** argv) {
       json tp = {{"room", room}, {"limit", 10000}};
       // Keep the reply alive: a range-for over a temporary's member would dangle.
       const auto track_list = s.ask("tracks", tp);
+      // One trajectory query per track: over DDS with hundreds of tracks, seconds of work.
+      Progress bar("render: trajectories", track_list.results["tracks"].size());
       for (const auto& t : track_list.results["tracks"]) {
+        bar.step();
         const auto tr = s.ask("trajectory", {{"track", t["id"]}});
         metaroom::client::RenderTrack rt;
         rt.id = t["id"].get<std::int64_t>();
@@ -557,6 +592,7 @@ int main(int argc, char** argv) {
                                    pt["centroid"][2].get<double>());
         if (rt.points.size() >= 2) in.tracks.push_back(std::move(rt));
       }
+      bar.done();
       metaroom::client::RenderInfo info;
       try {
         info = metaroom::client::render_topdown(in, out);

@@ -104,6 +104,7 @@ query::QueryResult QueryClient::query_raw(const std::string& kind, const std::st
   rq.kind = const_cast<char*>(kind.c_str());
   rq.params_json = const_cast<char*>(params_json.c_str());
   dds::check(dds_write(impl_->writer.get(), &rq), "dds_write(QueryRequest)");
+  timing_ = {request_id, std::chrono::steady_clock::now(), {}, {}};
 
   query::QueryResult result;
   std::map<std::uint32_t, std::vector<std::uint8_t>> chunks;
@@ -120,11 +121,14 @@ query::QueryResult QueryClient::query_raw(const std::string& kind, const std::st
       if (r->request_id != request_id) continue;  // a late reply to an abandoned request
       chunk_count = r->chunk_count;
       if (r->chunk_index == 0) {
+        timing_.received = std::chrono::steady_clock::now();
         result.status = static_cast<query::Status>(r->status);
         result.error = r->error ? r->error : "";
-        const std::string text = r->results_json ? r->results_json : "";
+        // Parsed in place from the sample (no copy of the text first).
+        const char* text = r->results_json ? r->results_json : "";
+        const std::size_t len = std::strlen(text);
         result.results =
-            text.empty() ? nlohmann::json() : nlohmann::json::parse(text, nullptr, false);
+            len == 0 ? nlohmann::json() : nlohmann::json::parse(text, text + len, nullptr, false);
         have_json = true;
       }
       chunks[r->chunk_index].assign(r->payload._buffer, r->payload._buffer + r->payload._length);
@@ -145,6 +149,7 @@ query::QueryResult QueryClient::query_raw(const std::string& kind, const std::st
   }
   for (auto& [index, bytes] : chunks)
     result.payload.insert(result.payload.end(), bytes.begin(), bytes.end());
+  timing_.decoded = std::chrono::steady_clock::now();
   return result;
 }
 

@@ -12,10 +12,20 @@
 #include "daemon/dds_entity.hpp"
 
 #include <chrono>
+#include <cstdint>
 #include <memory>
 #include <string>
 
 namespace metaroom::client {
+
+/// When the last query's steps happened (steady_clock: CLOCK_MONOTONIC, comparable with the
+/// query service's AnswerTime in another process on the same host).
+struct QueryTiming {
+  std::uint64_t request_id = 0;
+  std::chrono::steady_clock::time_point sent;      ///< dds_write of the request returned
+  std::chrono::steady_clock::time_point received;  ///< the take that got the reply's first sample
+  std::chrono::steady_clock::time_point decoded;   ///< results parsed, payload joined
+};
 
 class QueryClient {
  public:
@@ -36,11 +46,14 @@ class QueryClient {
   query::QueryResult query_raw(const std::string& kind, const std::string& params_json,
                                std::chrono::milliseconds timeout);
   const std::string& client_id() const { return client_id_; }
+  /// The last query's request id and step times (benchmarks: where a slow round trip went).
+  const QueryTiming& last_timing() const { return timing_; }
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
   std::string client_id_;
+  QueryTiming timing_;
 };
 
 /// A Backend over DDS: its own Domain (the embedded loopback config when `cyclone_config` is

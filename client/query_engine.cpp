@@ -419,6 +419,9 @@ class Runner {
       r.results = changes(Params(p, {"room", "from", "to"}));
     else if (kind == "anomalies")
       r.results = anomalies(Params(p, {"room", "since_ns", "until_ns", "limit"}));
+    else if (kind == "label")
+      bad("\"label\" writes: the engine reads only (query::add_label writes; the daemon's query "
+          "service and metaroomctl --db use it)");
     else {
       std::string list;
       for (const auto& k : query_kinds()) list += (list.empty() ? "" : ", ") + k;
@@ -888,6 +891,35 @@ std::string anomaly_kind_name(storage::AnomalyKind k) {
       return "other";
   }
   return "other";
+}
+
+QueryResult add_label(storage::Store& store, const json& params, const std::string& source,
+                      std::int64_t created_ns) {
+  QueryResult r;
+  try {
+    const Params p(params, {"object", "label"});
+    const Id object = p.id("object");
+    const std::string label = p.required_text("label");
+    if (label != "pickup" && label != "leave")
+      bad("parameter \"label\" must be \"pickup\" or \"leave\", got \"" + label + "\"");
+    if (!store.object(object, false)) missing("unknown object " + std::to_string(object));
+    storage::LabelRecord l;
+    l.object_id = object;
+    l.label = label;
+    l.source = source;
+    l.created_ns = created_ns;
+    const Id label_id = store.add_label(l);
+    r.results = {{"label_id", label_id}, {"object_id", object}, {"label", label}};
+  } catch (const QueryError& e) {
+    r = {};
+    r.status = e.status;
+    r.error = e.what();
+  } catch (const std::exception& e) {
+    r = {};
+    r.status = Status::internal;
+    r.error = std::string("internal error: ") + e.what();
+  }
+  return r;
 }
 
 QueryEngine::QueryEngine(storage::Store& store, std::function<DaemonStatus()> daemon_status,

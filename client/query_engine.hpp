@@ -77,6 +77,15 @@ class QueryEngine {
   std::unordered_map<storage::Id, std::string> room_names_;  ///< waypoint by room id (cache)
 };
 
+/// The Query API's one write, kind "label" (`metaroomctl label OBJECT pickup|leave`): stores a
+/// pick-up label for the object (parameters {"object": id, "label": "pickup"|"leave"}) through
+/// `store`, which must be a writable connection, as given by `source` at `created_ns`. Results:
+/// {"label_id", "object_id", "label"}. Unknown objects are not_found ("unknown object 17"), bad
+/// parameters bad_request. Never throws. Used by the daemon's query service (over DDS) and by
+/// metaroomctl --db, so both write and answer alike.
+QueryResult add_label(storage::Store& store, const nlohmann::json& params,
+                      const std::string& source, std::int64_t created_ns);
+
 /// Names used in JSON for the storage enums ("static", "semi_dynamic", "dynamic", "unknown").
 std::string class_name(storage::ObjectClass c);
 /// Parses a class name; false when unknown.

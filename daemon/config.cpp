@@ -182,6 +182,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.integer("queue_capacity", c.processing.queue_capacity, 1, 100000);
     b.integer("workers", c.processing.workers, 1, 64);
     b.integer("worker_nice", c.processing.worker_nice, 0, 19);
+    b.choice("worker_policy", c.processing.worker_policy, {"other", "batch", "idle"});
   });
   b.section("query", [&] { b.integer("realtime_priority", c.query.realtime_priority, 0, 99); });
 

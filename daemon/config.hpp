@@ -45,6 +45,11 @@ struct ProcessingParams {
   int queue_capacity = 16;  ///< stored sweeps waiting for processing at most [count]
   int workers = 2;          ///< processing threads; one room is never processed by two [count]
   int worker_nice = 10;     ///< nice value of processing threads, so ingest and acks come first [-]
+  /// Linux scheduling class of the processing threads: "other" (SCHED_OTHER at worker_nice),
+  /// "batch" (SCHED_BATCH at worker_nice: never preempts on wake-up) or "idle" (SCHED_IDLE: any
+  /// normal thread of the daemon, as the query service and ingest, preempts it at once on
+  /// wake-up). docs/operations.md, "Query latency".
+  std::string worker_policy = "other";
 };
 
 /// [query]

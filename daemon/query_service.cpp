@@ -4,6 +4,8 @@
 
 #include <pthread.h>
 #include <sched.h>
+#include <sys/resource.h>
+#include <time.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -20,6 +22,12 @@ namespace {
 
 constexpr int kTakeBatch = 16;
 constexpr std::size_t kMaxTimes = 65536;
+
+double thread_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) / 1e6;
+}
 
 void map_store(storage::Store& store, std::int64_t bytes) {
   if (bytes > 0) store.database().exec("PRAGMA mmap_size=" + std::to_string(bytes));
@@ -106,7 +114,8 @@ void QueryService::stop() {
 }
 
 bool QueryService::is_slow(const std::string& kind, const std::string& params_json) {
-  if (kind == "metaroom" || kind == "changes" || kind == "status") return true;
+  // label: a write may wait for the ingest's commit (busy_timeout).
+  if (kind == "metaroom" || kind == "changes" || kind == "status" || kind == "label") return true;
   if (kind != "observation" && kind != "object") return false;
   // Rows alone are quick; their clouds are not.
   const nlohmann::json p = nlohmann::json::parse(params_json, nullptr, false);
@@ -124,11 +133,13 @@ void QueryService::run() {
       const dds_return_t n = dds_take(reader_.get(), samples, infos, kTakeBatch, kTakeBatch);
       if (n <= 0) break;
       std::vector<Request> requests;
+      const auto taken = std::chrono::steady_clock::now();
       for (int i = 0; i < n; ++i) {
         if (!infos[i].valid_data) continue;
         const auto* rq = static_cast<const metaroom_msgs_msg_dds__QueryRequest_*>(samples[i]);
         requests.push_back({rq->client_id ? rq->client_id : "", rq->request_id,
-                            rq->kind ? rq->kind : "", rq->params_json ? rq->params_json : ""});
+                            rq->kind ? rq->kind : "", rq->params_json ? rq->params_json : "",
+                            taken});
       }
       dds_return_loan(reader_.get(), samples, n);  // before answering: the loan is not held long
       for (Request& rq : requests) {
@@ -162,6 +173,40 @@ void QueryService::run_slow() {
   }
 }
 
+query::QueryResult QueryService::label(const Request& rq) {
+  query::QueryResult r;
+  if (!options_.labels) {
+    r.status = query::Status::bad_request;
+    r.error =
+        "this query service does not take labels (read-only); metaroomctl --db FILE label "
+        "writes to the database directly";
+    return r;
+  }
+  const nlohmann::json p = rq.params_json.empty()
+                               ? nlohmann::json::object()
+                               : nlohmann::json::parse(rq.params_json, nullptr, false);
+  if (p.is_discarded()) {
+    r.status = query::Status::bad_request;
+    r.error = "parameters are not valid JSON";
+    return r;
+  }
+  try {
+    if (!label_store_) {
+      storage::StoreOptions o;
+      o.busy_timeout_ms = store_.options().busy_timeout_ms;
+      label_store_.emplace(storage::Store::open(store_.database().path(), o));
+    }
+  } catch (const std::exception& e) {
+    r.status = query::Status::internal;
+    r.error = std::string("cannot open the store for writing: ") + e.what();
+    return r;
+  }
+  const auto now = std::chrono::system_clock::now().time_since_epoch();
+  // The label's source names the DDS client that gave it.
+  return query::add_label(*label_store_, p, "dds:" + rq.client_id,
+                          std::chrono::duration_cast<std::chrono::nanoseconds>(now).count());
+}
+
 std::vector<AnswerTime> QueryService::answer_times() const {
   std::lock_guard<std::mutex> lock(times_mutex_);
   if (times_.size() < kMaxTimes) return times_;
@@ -173,16 +218,21 @@ std::vector<AnswerTime> QueryService::answer_times() const {
 
 void QueryService::answer(query::QueryEngine& engine, const Request& rq) {
   const auto t0 = std::chrono::steady_clock::now();
+  const double cpu0 = thread_cpu_ms();
+  rusage u0{}, u1{};
+  getrusage(RUSAGE_THREAD, &u0);
   query::QueryResult r;
   if (rq.client_id.empty()) {
     r.status = query::Status::bad_request;
     r.error = "request has an empty client_id";
+  } else if (rq.kind == "label") {
+    r = label(rq);
   } else {
     r = options_.text_rows ? engine.run_text(rq.kind, rq.params_json)
                            : engine.run(rq.kind, rq.params_json);
   }
-  std::string results =
-      options_.text_rows || r.results.is_null() ? std::move(r.results_text) : r.results.dump();
+  // run_text fills results_text; run() and label() fill the tree.
+  std::string results = r.results.is_null() ? std::move(r.results_text) : r.results.dump();
   if (results.size() > options_.max_results_bytes) {
     r.status = query::Status::bad_request;
     r.error = "result of " + std::to_string(results.size()) + " bytes exceeds the limit of " +
@@ -191,6 +241,8 @@ void QueryService::answer(query::QueryEngine& engine, const Request& rq) {
     results.clear();
   }
   const auto t_engine = std::chrono::steady_clock::now();
+  const double engine_cpu = thread_cpu_ms() - cpu0;
+  getrusage(RUSAGE_THREAD, &u1);
   const std::size_t chunk = std::max<std::size_t>(1, options_.chunk_bytes);
   const std::size_t count = r.payload.empty() ? 1 : (r.payload.size() + chunk - 1) / chunk;
   for (std::size_t i = 0; i < count; ++i) {
@@ -215,12 +267,25 @@ void QueryService::answer(query::QueryEngine& engine, const Request& rq) {
   const auto t_end = std::chrono::steady_clock::now();
   const double ms = std::chrono::duration<double, std::milli>(t_end - t0).count();
   const double engine_ms = std::chrono::duration<double, std::milli>(t_engine - t0).count();
+  const auto ns = [](std::chrono::steady_clock::time_point t) {
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
+  };
+  const AnswerTime at{rq.kind,
+                      ms,
+                      engine_ms,
+                      rq.request_id,
+                      ns(rq.taken),
+                      ns(t_end),
+                      engine_cpu,
+                      u1.ru_minflt - u0.ru_minflt,
+                      u1.ru_nvcsw - u0.ru_nvcsw,
+                      u1.ru_nivcsw - u0.ru_nivcsw};
   {
     std::lock_guard<std::mutex> lock(times_mutex_);
     if (times_.size() < kMaxTimes) {
-      times_.push_back({rq.kind, ms, engine_ms});
+      times_.push_back(at);
     } else {
-      times_[times_next_] = {rq.kind, ms, engine_ms};
+      times_[times_next_] = at;
       times_next_ = (times_next_ + 1) % kMaxTimes;
     }
   }

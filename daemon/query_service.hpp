@@ -24,6 +24,7 @@
 #include "storage/store.hpp"
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -59,6 +60,10 @@ struct QueryServiceOptions {
   /// (QueryEngine::run_text); false builds the JSON tree and dumps it, the same bytes slower
   /// (the session-2 path, kept for query_bench --tree-json).
   bool text_rows = true;
+  /// Answer the `label` kind (`metaroomctl label` over DDS): the slow lane writes the label
+  /// through a writable connection of its own (query::add_label), opened on the first label.
+  /// false (a read-only deployment, the benchmarks): label requests get a bad_request reply.
+  bool labels = false;
 };
 
 /// How long the service took for one request: engine and reply writes, in the service thread.
@@ -66,6 +71,16 @@ struct AnswerTime {
   std::string kind;
   double ms = 0.0;         ///< request taken to last reply sample written [ms]
   double engine_ms = 0.0;  ///< of which the engine's answer and its JSON text [ms]
+  std::uint64_t request_id = 0;
+  /// steady_clock (CLOCK_MONOTONIC, comparable across processes on one host) when the request
+  /// was taken from DDS and when its last reply sample was written [ns]: a benchmark lines them
+  /// up with the client's send and receive times.
+  std::int64_t taken_ns = 0, written_ns = 0;
+  /// The service thread's own during the engine's answer: CPU time [ms] (wall engine_ms much
+  /// above it: the thread waited, for a CPU or a lock or I/O), minor page faults, voluntary
+  /// (blocked) and involuntary (preempted) context switches.
+  double engine_cpu_ms = 0.0;
+  long minflt = 0, nvcsw = 0, nivcsw = 0;
 };
 
 class QueryService {
@@ -100,16 +115,19 @@ class QueryService {
     std::string client_id;
     std::uint64_t request_id = 0;
     std::string kind, params_json;
+    std::chrono::steady_clock::time_point taken;
   };
   void run();
   void run_slow();
   void answer(query::QueryEngine& engine, const Request& rq);
+  query::QueryResult label(const Request& rq);
 
   const dds::Domain& domain_;
   QueryServiceOptions options_;
   storage::Store store_;
   query::QueryEngine engine_;
   std::optional<storage::Store> slow_store_;
+  std::optional<storage::Store> label_store_;  // writable; slow lane only, opened lazily
   std::unique_ptr<query::QueryEngine> slow_engine_;
   dds_entity_t request_topic_ = 0, reply_topic_ = 0;
   dds::Entity reader_, writer_, guard_, waitset_;

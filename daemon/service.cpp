@@ -249,12 +249,10 @@ class Ingest {
 void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy_since,
                  std::atomic<std::int64_t>& current_sweep, int index) {
   try {
-    // Processing yields the cores to ingest: the `stored` ack is what the robot waits for.
-    // Linux nice values are per thread (setpriority on the thread id).
-    if (setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)),
-                    s.config.processing.worker_nice) != 0)
-      spdlog::warn("worker {}: could not set nice {}: {}", index, s.config.processing.worker_nice,
-                   std::strerror(errno));
+    // Processing yields the cores to ingest and queries: the `stored` ack is what the robot
+    // waits for, a query answer what a node waits for.
+    if (const std::string w = apply_worker_scheduling(s.config.processing); !w.empty())
+      spdlog::warn("worker {}: {}", index, w);
     storage::Store store = storage::Store::open(s.config.store.path, store_options(s.config));
     Pipeline pipeline(s.config.core, 0, false, s.tracks);
     auto cancelled = [&] { return s.stop.load(); };
@@ -329,10 +327,26 @@ void abandon_unfinished(InflightJournal journal,
 
 }  // namespace
 
+std::string apply_worker_scheduling(const ProcessingParams& processing) {
+  const int policy = processing.worker_policy == "idle"    ? SCHED_IDLE
+                     : processing.worker_policy == "batch" ? SCHED_BATCH
+                                                           : SCHED_OTHER;
+  sched_param sp{};  // priority 0: the only one of these three classes
+  if (const int err = pthread_setschedparam(pthread_self(), policy, &sp); err != 0)
+    return "could not set scheduling class " + processing.worker_policy + ": " + std::strerror(err);
+  // Linux nice values are per thread (setpriority on the thread id).
+  if (setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), processing.worker_nice) !=
+      0)
+    return "could not set nice " + std::to_string(processing.worker_nice) + ": " +
+           std::strerror(errno);
+  return "";
+}
+
 QueryServiceOptions query_service_options(const DaemonConfig& config) {
   QueryServiceOptions options;
   options.navigation = config.core.change_report;
   options.realtime_priority = config.query.realtime_priority;
+  options.labels = true;  // metaroomctl label over DDS: the daemon writes it
   return options;
 }
 

@@ -35,6 +35,11 @@ int run_service(const DaemonConfig& config, const std::string& config_path);
 /// bench/query_bench --config, so the bench measures the service the daemon runs).
 QueryServiceOptions query_service_options(const DaemonConfig& config);
 
+/// Puts the calling thread (a processing worker) in [processing] worker_policy's scheduling
+/// class at worker_nice (SCHED_IDLE ignores the nice value). Returns "" when applied, else
+/// why not (the thread then runs as it was). Also used by bench/query_bench --workers.
+std::string apply_worker_scheduling(const ProcessingParams& processing);
+
 /// The daemon's DDS domain (domain_id, config_file) as run_service() opens it. With
 /// [query] realtime_priority > 0 it is created while the calling thread runs at SCHED_FIFO at
 /// that priority, so that Cyclone's threads (receive, timed events, delivery: every request

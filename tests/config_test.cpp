@@ -7,12 +7,20 @@
 #include <gtest/gtest.h>
 #include <toml++/toml.h>
 
+#include <pthread.h>
+#include <sched.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cstdint>
 #include <fstream>
 #include <set>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -135,6 +143,38 @@ TEST(Config, TheQueryPriorityIsValidatedAndReachesTheQueryService) {
     EXPECT_EQ(e.key(), "query.realtime_priority") << bad;
     EXPECT_EQ(e.line(), 2) << bad;
     EXPECT_NE(std::string(e.what()).find("[0, 99]"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Config, TheWorkerPolicyIsValidatedAndAppliedToTheCallingThread) {
+  EXPECT_EQ(DaemonConfig{}.processing.worker_policy, "other");
+  const DaemonConfig c = parse_config("[processing]\nworker_policy = \"idle\"\n");
+  EXPECT_EQ(c.processing.worker_policy, "idle");
+  const auto e = error_of("[processing]\nworker_policy = \"fifo\"\n");
+  EXPECT_EQ(e.key(), "processing.worker_policy");
+  EXPECT_EQ(e.line(), 2);
+  EXPECT_NE(std::string(e.what()).find("other, batch, idle"), std::string::npos) << e.what();
+  // Each class reaches the thread that asks (a fresh thread each: leaving SCHED_IDLE needs
+  // privileges a daemon does not have, so the test's own thread is not touched).
+  for (const auto& [name, policy] : std::vector<std::pair<std::string, int>>{
+           {"other", SCHED_OTHER}, {"batch", SCHED_BATCH}, {"idle", SCHED_IDLE}}) {
+    metaroom::daemon::ProcessingParams p;
+    p.worker_policy = name;
+    p.worker_nice = 7;
+    std::string warning;
+    int got = -1, nice_value = -100;
+    std::thread([&] {
+      warning = metaroom::daemon::apply_worker_scheduling(p);
+      sched_param sp{};
+      pthread_getschedparam(pthread_self(), &got, &sp);
+      errno = 0;
+      nice_value = getpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)));
+    }).join();
+    EXPECT_EQ(warning, "") << name;
+    EXPECT_EQ(got, policy) << name;
+    if (policy != SCHED_IDLE) {
+      EXPECT_EQ(nice_value, 7) << name;
+    }
   }
 }
 

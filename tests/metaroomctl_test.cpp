@@ -15,10 +15,13 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <poll.h>
+#include <pty.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -27,6 +30,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -83,6 +87,32 @@ class Ctl : public ::testing::Test {
     return r;
   }
   static CtlRun db_ctl(const std::string& args) { return ctl("--db " + db() + " " + args); }
+  /// Runs metaroomctl with stdout and stderr on a pseudo-terminal (as a person at a shell), and
+  /// returns what the terminal received (`out`, both streams interleaved) and the exit code.
+  static CtlRun tty_ctl(const std::string& args) {
+    CtlRun r;
+    int master = -1;
+    const pid_t pid = forkpty(&master, nullptr, nullptr, nullptr);
+    if (pid < 0) return r;
+    if (pid == 0) {
+      const std::string cmd = std::string(METAROOMCTL_PATH) + " " + args;
+      execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    char buf[4096];
+    for (;;) {  // until the child closes the terminal (EIO on Linux) or 120 s pass
+      pollfd p{master, POLLIN, 0};
+      if (poll(&p, 1, 120000) <= 0) break;
+      const ssize_t n = read(master, buf, sizeof buf);
+      if (n <= 0) break;
+      r.out.append(buf, static_cast<std::size_t>(n));
+    }
+    int st = 0;
+    waitpid(pid, &st, 0);
+    close(master);
+    r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    return r;
+  }
   static json db_json(const std::string& args) {
     const CtlRun r = db_ctl("--json " + args);
     EXPECT_EQ(r.code, 0) << args << ": " << r.err;
@@ -249,17 +279,42 @@ TEST_F(Ctl, JsonOutputMatchesGoldenFiles) {
       {"changes", "changes kitchen --from 1 --to 2"},
       {"anomalies", "anomalies"},
   };
-  for (const auto& [name, args] : cases) {
+  // The subcommands that write a file or report the store: their output names the file (in
+  // this run's temporary directory: compared by file name) and the store's size in bytes
+  // (SQLite's page allocation: checked to be positive, not compared).
+  const std::vector<std::pair<std::string, std::string>> file_cases = {
+      {"status", "status"},
+      {"export_metaroom", "export metaroom kitchen --version 2 " + file("g.pcd")},
+      {"export_metaroom_at", "export metaroom kitchen --at 2026-12-01T10:30:00Z " + file("g.ply")},
+      {"export_observation", "export observation 2 " + file("g.ply")},
+      {"export_object", "export object 1 " + file("g.pcd")},
+      {"render", "render kitchen " + file("g.png")},
+      {"render_version", "render kitchen --version 1 --observation 2 " + file("g.png")},
+      {"plot_png", "plot convergence kitchen " + file("g.png")},
+      {"plot_svg", "plot convergence kitchen " + file("g.svg")},
+  };
+  std::vector<std::pair<std::string, std::string>> all = cases;
+  all.insert(all.end(), file_cases.begin(), file_cases.end());
+  for (const auto& [name, args] : all) {
     CtlRun r = db_ctl("--json " + args);
     ASSERT_EQ(r.code, 0) << args << ": " << r.err;
     // Room timestamps are set from the fixture's constants, so the whole output is stable.
+    json got = json::parse(r.out);
+    if (got.contains("file")) {
+      ASSERT_TRUE(fs::exists(got["file"].get<std::string>())) << args;
+      got["file"] = fs::path(got["file"].get<std::string>()).filename().string();
+    }
+    if (got.contains("store_bytes")) {
+      EXPECT_GT(got["store_bytes"].get<std::int64_t>(), 0) << args;
+      got.erase("store_bytes");
+    }
     const std::string path = golden_dir + name + ".json";
     if (update) {
-      std::ofstream(path) << r.out;
+      std::ofstream(path) << got.dump(2) << '\n';
       continue;
     }
     ASSERT_TRUE(fs::exists(path)) << path;
-    EXPECT_EQ(json::parse(r.out), json::parse(slurp(path))) << args;
+    EXPECT_EQ(got, json::parse(slurp(path))) << args;
   }
 }
 
@@ -277,6 +332,129 @@ TEST_F(Ctl, TablesHaveAHeaderAndOneLinePerRow) {
   const CtlRun none = db_ctl("tracks office");
   ASSERT_EQ(none.code, 0);
   EXPECT_EQ(none.out, "(none)\n");
+}
+
+// Relative time arguments (`2h`, `yesterday`, `today`, `now`, `3d`) are counted back from the
+// clock when metaroomctl runs, through every option that takes a time: on a copy of the fixture
+// with a room whose observations, objects and anomalies lie at known distances before now and
+// on either side of yesterday's midnight (UTC), each argument selects exactly the rows the
+// test's own arithmetic says. (A run that straddles midnight UTC or takes over 20 minutes
+// could differ; the rows sit 20 minutes or more from every boundary.)
+TEST_F(Ctl, RelativeTimesAreCountedBackFromNowThroughTheCli) {
+  const std::string path = file("relative.db");
+  fs::copy_file(db(), path, fs::copy_options::overwrite_existing);
+  const std::int64_t now = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                               std::chrono::system_clock::now().time_since_epoch())
+                               .count();
+  constexpr std::int64_t kDay = 24 * qtest::kHour, kMin = qtest::kHour / 60;
+  const std::int64_t today = now - now % kDay, yesterday = today - kDay;
+  // Stamps, oldest first: 3 days back; yesterday's midnight -/+ 30 min; 3 h and 1 h back.
+  const std::vector<std::int64_t> stamps = {now - 3 * kDay - qtest::kHour, yesterday - 30 * kMin,
+                                            yesterday + 30 * kMin, now - 3 * qtest::kHour,
+                                            now - qtest::kHour};
+  {
+    auto store = storage::Store::open(path);
+    const auto lab = store.ensure_room("lab", "", stamps.front());
+    for (const std::int64_t t : stamps) {
+      storage::ObservationCommit c;
+      c.observation.room_id = lab;
+      c.observation.stamp_ns = t;
+      c.observation.cloud = qtest::grid(0, 1, 0, 1, 0, 0, 0.1, 0x808080u);
+      c.objects.push_back(
+          qtest::make_object(0.5, 0.5, 0.2, storage::ObjectClass::dynamic, "box", t));
+      storage::TrackUpdate tu;
+      tu.track.room_id = lab;
+      tu.track.object_class = storage::ObjectClass::dynamic;
+      tu.track.kind = "box";
+      tu.track.first_seen_ns = tu.track.last_seen_ns = t;
+      tu.track.times_seen = 1;
+      tu.object_indices = {0};
+      c.tracks.push_back(tu);
+      storage::AnomalyRecord a;
+      a.room_id = lab;
+      a.kind = storage::AnomalyKind::unexpected_object;
+      a.stamp_ns = t;
+      a.score = 0.5;
+      a.description = "box";
+      a.evidence = "{}";
+      c.anomalies.push_back(a);
+      c.anomaly_object_index.push_back(0);
+      store.commit_observation(c);
+    }
+  }
+  // The stamps an interval [since, until) keeps (until 0: open).
+  auto expected = [&](std::int64_t since, std::int64_t until) {
+    std::vector<std::int64_t> out;
+    for (const std::int64_t t : stamps)
+      if (t >= since && (until == 0 || t < until)) out.push_back(t);
+    return out;
+  };
+  auto got = [&](const std::string& args, const char* key) {
+    const CtlRun r = ctl("--db " + path + " --json " + args);
+    EXPECT_EQ(r.code, 0) << args << ": " << r.err;
+    std::vector<std::int64_t> out;
+    if (r.code != 0) return out;
+    const json j = json::parse(r.out);  // kept: a range-for over a temporary's member dangles
+    for (const auto& row : j[key]) out.push_back(row["stamp_ns"]);
+    return out;
+  };
+  struct Case {
+    std::string since, until;
+    std::int64_t since_ns, until_ns;
+  };
+  const std::vector<Case> cases = {
+      {"2h", "", now - 2 * qtest::kHour, 0},
+      {"4h", "", now - 4 * qtest::kHour, 0},
+      {"yesterday", "", yesterday, 0},
+      {"yesterday", "today", yesterday, today},
+      {"3d", "2h", now - 3 * kDay, now - 2 * qtest::kHour},
+      {"1w", "now", now - 7 * kDay, now},
+      {"", "yesterday", 0, yesterday},
+      {"200m", "", now - 200 * kMin, 0},
+      {"7200s", "30m", now - 2 * qtest::kHour, now - 30 * kMin},
+  };
+  for (const Case& c : cases) {
+    std::string opts;
+    if (!c.since.empty()) opts += " --since " + c.since;
+    if (!c.until.empty()) opts += " --until " + c.until;
+    const auto want = expected(c.since_ns, c.until_ns);
+    EXPECT_EQ(got("observations lab" + opts, "observations"), want) << opts;
+    EXPECT_EQ(got("objects lab" + opts, "objects"), want) << opts;
+    EXPECT_EQ(got("anomalies --room lab" + opts, "anomalies"), want) << opts;
+  }
+  // export --at with a relative time: the fixture's kitchen versions are all weeks old, so "1h"
+  // gives the latest (3); a time before the first version is an error naming it.
+  const CtlRun at =
+      ctl("--db " + path + " --json export metaroom kitchen --at 1h " + file("r.pcd"));
+  ASSERT_EQ(at.code, 0) << at.err;
+  EXPECT_EQ(json::parse(at.out)["version"]["version"], 3);
+  EXPECT_EQ(ctl("--db " + path + " export metaroom kitchen --at 100w " + file("r.pcd")).code, 66);
+  // A relative form that is not one is a usage error naming it.
+  const CtlRun bad = ctl("--db " + path + " observations lab --since 2 hours");
+  EXPECT_EQ(bad.code, 64);
+  const CtlRun bad2 = ctl("--db " + path + " objects lab --until 5y");
+  EXPECT_EQ(bad2.code, 64);
+  EXPECT_NE(bad2.err.find("5y"), std::string::npos) << bad2.err;
+}
+
+// Long work shows a progress bar on a terminal and nothing on a pipe: render asks for every
+// track's trajectory (one query each) behind "render: trajectories [i/n]".
+TEST_F(Ctl, RenderShowsAProgressBarOnATerminalOnly) {
+  const CtlRun tty = tty_ctl("--db " + db() + " render kitchen " + file("tty.png"));
+  ASSERT_EQ(tty.code, 0) << tty.out;
+  // The fixture's kitchen has three tracks (chair, person, box): three steps, the last full.
+  EXPECT_NE(tty.out.find("\rrender: trajectories [1/3] "), std::string::npos) << tty.out;
+  EXPECT_NE(tty.out.find("\rrender: trajectories [3/3] ####################\x1b[K"),
+            std::string::npos)
+      << tty.out;
+  EXPECT_NE(tty.out.find("wrote " + file("tty.png")), std::string::npos) << tty.out;
+  // The same picture as without a terminal, and on a pipe no control characters at all.
+  const CtlRun pipe = db_ctl("render kitchen " + file("pipe.png"));
+  ASSERT_EQ(pipe.code, 0) << pipe.err;
+  EXPECT_EQ(slurp(file("tty.png")), slurp(file("pipe.png")));
+  EXPECT_EQ(pipe.err, "");
+  EXPECT_EQ(pipe.out.find('\r'), std::string::npos);
+  EXPECT_EQ(pipe.out.find('\x1b'), std::string::npos);
 }
 
 TEST_F(Ctl, ErrorsNameWhatIsWrongAndHaveTheirExitCodes) {
@@ -301,7 +479,7 @@ TEST_F(Ctl, ErrorsNameWhatIsWrongAndHaveTheirExitCodes) {
       {"--db " + db() + " render kitchen " + file("o.jpg"), 64, ".png"},
       {"--db " + db() + " label 999 pickup", 66, "unknown object 999"},
       {"--db " + db() + " label 1 maybe", 64, "maybe"},
-      {"label 1 pickup", 64, "--db"},
+      {"--domain 219 --timeout 0.3 label 1 pickup", 69, "no metaroomd"},
       {"--db " + file("missing.db") + " rooms", 66, "does not exist"},
       {"--db " + db() + " frobnicate", 64, "subcommand"},
       {"--domain 219 --timeout 0.3 rooms", 69, "no metaroomd"},
@@ -489,8 +667,58 @@ TEST_F(Ctl, DdsAnswersEqualDbAnswers) {
   EXPECT_NE(bad.err.find("unknown room \"attic\""), std::string::npos) << bad.err;
   const CtlRun bad_class = ctl(dds + "objects kitchen --class furniture");
   EXPECT_EQ(bad_class.code, 65);
+  // This service was not given labels (a read-only deployment): a label is refused, not lost.
+  const CtlRun no_label = ctl(dds + "label 1 pickup");
+  EXPECT_EQ(no_label.code, 65);
+  EXPECT_NE(no_label.err.find("does not take labels"), std::string::npos) << no_label.err;
   service.stop();
   EXPECT_GE(service.served(), 10u);
+}
+
+// `label` over DDS: the query service (with labels, as metaroomd runs it) writes the label to
+// its store, answering what --db answers; errors have the codes and texts of --db.
+TEST_F(Ctl, LabelOverDdsIsWrittenByTheQueryService) {
+  constexpr int kDomain = 214;  // 211: DdsAnswersEqualDbAnswers, 212: query_service_test
+  fs::copy_file(db(), file("dds_label.db"), fs::copy_options::overwrite_existing);
+  fs::copy_file(db(), file("db_label.db"), fs::copy_options::overwrite_existing);
+  dds::Domain domain(kDomain, "");
+  daemon::QueryServiceOptions options;
+  options.labels = true;
+  daemon::QueryService service(domain, storage::Store::open_read_only(file("dds_label.db")), {},
+                               options);
+  service.start();
+  const std::string dds = "--domain " + std::to_string(kDomain) + " --timeout 10 ";
+  const std::string direct = "--db " + file("db_label.db") + " ";
+  const CtlRun a = ctl(dds + "--json label 2 pickup"), b = ctl(direct + "--json label 2 pickup");
+  ASSERT_EQ(a.code, 0) << a.err;
+  ASSERT_EQ(b.code, 0) << b.err;
+  EXPECT_EQ(json::parse(a.out), json::parse(b.out));
+  const CtlRun t = ctl(dds + "label 3 leave");
+  ASSERT_EQ(t.code, 0) << t.err;
+  EXPECT_EQ(t.out, "object 3 labelled leave (label 2)\n");
+  {
+    auto store = storage::Store::open_read_only(file("dds_label.db"));
+    const auto labels = store.labels(0);
+    ASSERT_EQ(labels.size(), 2u);
+    EXPECT_EQ(labels[0].object_id, 2);
+    EXPECT_EQ(labels[0].label, "pickup");
+    EXPECT_EQ(labels[0].source.rfind("dds:metaroomctl-", 0), 0u) << labels[0].source;
+    EXPECT_EQ(labels[1].object_id, 3);
+    EXPECT_EQ(labels[1].label, "leave");
+    EXPECT_GT(labels[1].created_ns, qtest::kQueryT0);
+  }
+  for (const std::string args : {"label 999 pickup", "label 0 pickup"}) {
+    const CtlRun over = ctl(dds + args), here = ctl(direct + args);
+    EXPECT_NE(over.code, 0) << args;
+    EXPECT_EQ(over.code, here.code) << args << "\n" << over.err;
+    EXPECT_EQ(over.err, here.err) << args;
+  }
+  EXPECT_EQ(ctl(dds + "label 999 pickup").code, 66);
+  EXPECT_NE(ctl(dds + "label 999 pickup").err.find("unknown object 999"), std::string::npos);
+  EXPECT_EQ(ctl(dds + "label 1 maybe").code, 64);  // CLI11 refuses it before any request
+  service.stop();
+  // The refused ones wrote nothing.
+  EXPECT_EQ(storage::Store::open_read_only(file("dds_label.db")).labels(0).size(), 2u);
 }
 
 // A real metaroomd (its own process, a copy of the fixture store, DDS domain 65 over the embedded
@@ -596,9 +824,19 @@ TEST_F(Ctl, ARealDaemonAnswersEverySubcommandAsDbDoes) {
     EXPECT_EQ(over.code, direct.code) << c.args;
     EXPECT_EQ(over.err, direct.err) << c.args;
   }
-  const CtlRun label = ctl(dds + "label 1 pickup");
-  EXPECT_EQ(label.code, 64);
-  EXPECT_NE(label.err.find("--db"), std::string::npos) << label.err;
+  // label: the one write, done by the daemon; its error texts are --db's.
+  const CtlRun label = ctl(dds + "--json label 1 pickup");
+  ASSERT_EQ(label.code, 0) << label.err << "\n" << daemon.log_text();
+  EXPECT_EQ(json::parse(label.out)["object_id"], 1);
+  {
+    const auto labels = storage::Store::open_read_only(daemon.db().string()).labels(1);
+    ASSERT_EQ(labels.size(), 1u);
+    EXPECT_EQ(labels[0].label, "pickup");
+    EXPECT_EQ(json::parse(label.out)["label_id"], labels[0].id);
+  }
+  const CtlRun bad_label = ctl(dds + "label 999 leave");
+  EXPECT_EQ(bad_label.code, 66);
+  EXPECT_EQ(bad_label.err, ctl(live + "label 999 leave").err);
   // Usage errors are caught before any request.
   EXPECT_EQ(ctl(dds + "render kitchen " + file("o.jpg")).code, 64);
   EXPECT_EQ(ctl(dds + "observations kitchen --since lastweek").code, 64);
@@ -626,6 +864,25 @@ TEST_F(Ctl, ARealDaemonAnswersEverySubcommandAsDbDoes) {
   EXPECT_EQ(json::parse(ctl(dds + "--json observations lab").out),
             json::parse(ctl(live + "--json observations lab").out));
   EXPECT_EQ(json::parse(ctl(dds + "--json rooms").out)["rooms"].size(), 3u);
+  // On a terminal, publish draws a progress bar, one step per sweep, and ends the line.
+  const auto sweep2 = metaroom::testing::render_sweep("ctl-robot", "lab", "lab-1", 6, 64, 48,
+                                                      {{{1.0, 0.5, 0.0}, {1.5, 1.0, 0.8}}},
+                                                      qtest::kQueryT0 + 11 * qtest::kHour);
+  metaroom::write_sweep_dir(*dir_ / "sweep-lab-1", sweep2);
+  const CtlRun tty = tty_ctl(dds + "publish " + (*dir_ / "sweep-lab-1").string());
+  ASSERT_EQ(tty.code, 0) << tty.out << "\n" << daemon.log_text();
+  EXPECT_NE(tty.out.find("\rpublish [1/1] ####################"), std::string::npos) << tty.out;
+  EXPECT_NE(tty.out.find("\x1b[K\r\n"), std::string::npos) << tty.out;  // the pty's CR LF
+  // Without a terminal and without --json: one plain line per sweep on stderr, no bar.
+  const auto sweep3 = metaroom::testing::render_sweep("ctl-robot", "lab", "lab-2", 6, 64, 48,
+                                                      {{{1.0, 0.5, 0.0}, {1.5, 1.0, 0.8}}},
+                                                      qtest::kQueryT0 + 12 * qtest::kHour);
+  metaroom::write_sweep_dir(*dir_ / "sweep-lab-2", sweep3);
+  const CtlRun plain = ctl(dds + "publish " + (*dir_ / "sweep-lab-2").string());
+  ASSERT_EQ(plain.code, 0) << plain.err;
+  EXPECT_NE(plain.err.find("stored in "), std::string::npos) << plain.err;
+  EXPECT_EQ(plain.err.find('\r'), std::string::npos) << plain.err;
+  EXPECT_EQ(plain.err.find('\x1b'), std::string::npos) << plain.err;
   // A sweep directory that does not exist is a usage error.
   EXPECT_EQ(ctl(dds + "publish " + file("no-such-sweep")).code, 64);
 

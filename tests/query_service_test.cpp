@@ -418,6 +418,64 @@ TEST_F(QueryServiceTest,
   EXPECT_EQ(r.status, query::Status::ok) << r.error;
 }
 
+// The one write: with `labels` the service stores a label through its own writable connection
+// and answers what query::add_label answers; without, it refuses (a read-only deployment); the
+// read-only engine refuses too. Bad labels and unknown objects are errors that name them.
+TEST_F(QueryServiceTest, ALabelIsWrittenOnlyByAServiceThatTakesLabels) {
+  const std::string copy = *path_ + ".labels.db";
+  fs::copy_file(*path_, copy, fs::copy_options::overwrite_existing);
+  client::QueryClient client(domain);
+  {
+    daemon::QueryService refusing(domain, storage::Store::open_read_only(copy));
+    refusing.start();
+    const auto r = client.query("label", {{"object", 2}, {"label", "pickup"}}, kTimeout);
+    EXPECT_EQ(r.status, query::Status::bad_request);
+    EXPECT_NE(r.error.find("does not take labels"), std::string::npos) << r.error;
+  }
+  EXPECT_TRUE(storage::Store::open_read_only(copy).labels(0).empty());
+  {
+    auto ro = storage::Store::open_read_only(copy);
+    const auto r = query::QueryEngine(ro).run("label", json{{"object", 2}, {"label", "pickup"}});
+    EXPECT_EQ(r.status, query::Status::bad_request);
+    EXPECT_NE(r.error.find("writes"), std::string::npos) << r.error;
+  }
+  daemon::QueryServiceOptions options;
+  options.labels = true;
+  daemon::QueryService service(domain, storage::Store::open_read_only(copy), {}, options);
+  service.start();
+  const auto ok = client.query("label", {{"object", 2}, {"label", "leave"}}, kTimeout);
+  ASSERT_EQ(ok.status, query::Status::ok) << ok.error;
+  const auto labels = storage::Store::open_read_only(copy).labels(2);
+  ASSERT_EQ(labels.size(), 1u);
+  EXPECT_EQ(ok.results, (json{{"label_id", labels[0].id}, {"object_id", 2}, {"label", "leave"}}));
+  EXPECT_EQ(labels[0].label, "leave");
+  EXPECT_EQ(labels[0].source, "dds:" + client.client_id());
+  struct Case {
+    json params;
+    query::Status status;
+    std::string says;
+  };
+  for (const Case& c : std::vector<Case>{
+           {{{"object", 999}, {"label", "pickup"}}, query::Status::not_found, "unknown object 999"},
+           {{{"object", 2}, {"label", "maybe"}}, query::Status::bad_request, "\"maybe\""},
+           {{{"object", 2}}, query::Status::bad_request, "missing parameter \"label\""},
+           {{{"object", -1}, {"label", "pickup"}}, query::Status::bad_request, "positive id"},
+           {{{"object", 2}, {"label", "pickup"}, {"by", "me"}},
+            query::Status::bad_request,
+            "unknown parameter \"by\""}}) {
+    const auto r = client.query("label", c.params, kTimeout);
+    EXPECT_EQ(r.status, c.status) << c.params.dump();
+    EXPECT_NE(r.error.find(c.says), std::string::npos) << c.params.dump() << ": " << r.error;
+  }
+  const auto garbled = client.query_raw("label", "{not json", kTimeout);
+  EXPECT_EQ(garbled.status, query::Status::bad_request);
+  service.stop();
+  EXPECT_EQ(storage::Store::open_read_only(copy).labels(0).size(), 1u);  // errors wrote nothing
+  fs::remove(copy);
+  fs::remove(copy + "-wal");
+  fs::remove(copy + "-shm");
+}
+
 TEST_F(QueryServiceTest, TheTextPathWritesTheSameBytesAsTheJsonTree) {
   // The fixture's kinds, then a store of awkward values: the direct writer of object pages and
   // trajectories (QueryEngine::run_text) against nlohmann's dump of the tree run() builds.
