@@ -35,9 +35,23 @@
 // --without-page-indices drops schema 3's object-page indices from the store first (the plans
 // of schema 2, for comparison; the store is then no longer as the daemon writes it).
 //
+// Where the time goes (session 4): every query is timed on both sides with CLOCK_MONOTONIC
+// (steady_clock, one clock for both processes): client write, service take, service's last
+// reply write, client take, client parse; the service thread's own CPU time, minor faults and
+// context switches during the engine's answer; whether a writer commit overlapped. The
+// breakdown prints medians for all queries, those over 5 ms and those at or over the p99;
+// --trace FILE.csv writes one row per query.
+//
+// --workers N adds N CPU-bound threads (sorting 1 M floats over and over) in the daemon's worker
+// scheduling class (daemon::apply_worker_scheduling: --worker-policy other|batch|idle,
+// --worker-nice K, default other at 10), as the pipeline's workers are while sweeps arrive.
+// --no-writer leaves the ingest writer out (is it the commits?). --mmap BYTES sets the
+// service's PRAGMA mmap_size (QueryServiceOptions::mmap_bytes; 0: read with pread).
+//
 //   query_bench [--store PATH] [--queries N] [--keep] [--in-process] [--domain D] [--realtime P]
 //               [--client-realtime P] [--config metaroomd.toml] [--cyclone cyclonedds.xml]
-//               [--tree-json] [--service-thread-only] [--without-page-indices]
+//               [--tree-json] [--service-thread-only] [--without-page-indices] [--trace CSV]
+//               [--no-writer] [--mmap BYTES] [--workers N [--worker-policy P] [--worker-nice K]]
 // A plain harness (not Google Benchmark): the figures are latency percentiles.
 
 #include "client/query_client.hpp"
@@ -360,7 +374,8 @@ void breakdown(const std::vector<ClientRecord>& client,
   std::ofstream trace;
   if (!trace_path.empty()) {
     trace.open(trace_path);
-    trace << "request_id,kind,total_ms,send_ms,request_ms,service_ms,engine_ms,reply_ms,decode_ms,"
+    trace << "request_id,kind,start_ns,taken_ns,total_ms,send_ms,request_ms,service_ms,engine_ms,"
+             "reply_ms,decode_ms,"
              "commit_overlap,client_minflt,client_nvcsw,client_nivcsw,engine_cpu_ms,service_minflt,"
              "service_nvcsw,service_nivcsw\n";
   }
@@ -388,10 +403,16 @@ void breakdown(const std::vector<ClientRecord>& client,
           a.nivcsw};
     rows.push_back(r);
     if (trace)
-      trace << c.request_id << ',' << c.kind << ',' << r.total << ',' << r.send << ',' << r.req
-            << ',' << r.svc << ',' << r.engine << ',' << r.rep << ',' << r.decode << ',' << overlap
-            << ',' << c.minflt << ',' << c.nvcsw << ',' << c.nivcsw << ',' << a.engine_cpu_ms << ','
-            << a.minflt << ',' << a.nvcsw << ',' << a.nivcsw << '\n';
+      trace << c.request_id << ',' << c.kind << ',' << c.start_ns << ',' << a.taken_ns << ','
+            << r.total << ',' << r.send << ',' << r.req << ',' << r.svc << ',' << r.engine << ','
+            << r.rep << ',' << r.decode << ',' << overlap << ',' << c.minflt << ',' << c.nvcsw
+            << ',' << c.nivcsw << ',' << a.engine_cpu_ms << ',' << a.minflt << ',' << a.nvcsw << ','
+            << a.nivcsw << '\n';
+  }
+  if (trace) {
+    std::ofstream w(trace_path + ".commits.csv");
+    w << "begin_ns,end_ns\n";
+    for (const auto& c : commits) w << c.begin_ns << ',' << c.end_ns << '\n';
   }
   if (rows.empty()) return;
   auto summary = [&](const char* what, const std::vector<const Row*>& sel) {
@@ -466,6 +487,7 @@ int main(int argc, char** argv) {
   std::string config_path, cyclone_path, trace_path;
   int busy_workers = 0;
   bool no_writer = false;
+  long long mmap_bytes = -1;  // --mmap: the service's PRAGMA mmap_size (-1: its default)
   daemon::ProcessingParams worker_sched;  // --worker-policy / --worker-nice of --workers
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--store") && i + 1 < argc)
@@ -492,6 +514,8 @@ int main(int argc, char** argv) {
       config_path = argv[++i];
     else if (!std::strcmp(argv[i], "--cyclone") && i + 1 < argc)
       cyclone_path = argv[++i];
+    else if (!std::strcmp(argv[i], "--mmap") && i + 1 < argc)
+      mmap_bytes = std::atoll(argv[++i]);
     else if (!std::strcmp(argv[i], "--no-writer"))
       no_writer = true;
     else if (!std::strcmp(argv[i], "--trace") && i + 1 < argc)
@@ -623,6 +647,10 @@ int main(int argc, char** argv) {
   }
   dds::Domain& domain = *domain_owner;
   service_options.text_rows = !tree_json;
+  if (mmap_bytes >= 0) {
+    service_options.mmap_bytes = mmap_bytes;
+    std::printf("service: PRAGMA mmap_size=%lld (--mmap)\n", mmap_bytes);
+  }
   if (tree_json) std::printf("service: JSON tree then dump (--tree-json)\n");
   daemon::QueryService service(domain, storage::Store::open_read_only(path), {}, service_options);
   service.start();
