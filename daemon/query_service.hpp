@@ -42,10 +42,13 @@ struct QueryServiceOptions {
   std::size_t chunk_bytes = 1 << 20;         ///< payload bytes per reply sample [bytes]
   std::size_t max_results_bytes = 16 << 20;  ///< results_json larger than this is refused [bytes]
   ChangeReportParams navigation;             ///< plans the `changes` kind's navigation goals
-  /// SQLite memory-maps this much of the store (PRAGMA mmap_size) [bytes]: the writer's every
-  /// commit empties a reader's page cache (WAL), and mapped pages are then read without a
-  /// system call and a copy each. 0 leaves SQLite's default (no mapping).
-  std::int64_t mmap_bytes = std::int64_t{1} << 30;
+  /// SQLite memory-maps this much of the store (PRAGMA mmap_size) [bytes]; 0 (the default)
+  /// leaves SQLite's default, no mapping: pages are read with pread. After every writer commit
+  /// a WAL reader's next transaction resets its page cache and, when mapped, also unmaps the
+  /// whole file (SQLite pagerBeginReadTransaction), so each commit costs the mapped reader a
+  /// munmap and a fault per page touched again; with the ingest committing, the mapped store
+  /// had 2-5x more slow (>= 2 ms) engine answers (bench/BENCHMARKS.md, "Query API", session 4).
+  std::int64_t mmap_bytes = 0;
   /// Answer clouds, change reports and status on a second thread with its own connection.
   bool slow_lane = true;
   /// SCHED_FIFO priority of the service thread that answers trajectories, object pages and the
