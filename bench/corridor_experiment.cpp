@@ -6,7 +6,12 @@
 //   corridor_experiment [--seeds N] [--first-seed S] [--resolution WxH] [--method
 //   icp_planar|icp_plane|icp]
 //                       [--local-map N] [--max-fitness F] [--max-correction M] [--fine D]
-//                       [--min-constraint C] [--gating 0|1] [--verbose] [--work DIR]
+//                       [--min-constraint C] [--gating 0|1] [--free-space 0|1]
+//                       [--carried-rule lambda|lambda_motion] [--verbose] [--work DIR]
+//
+// A fifth row, "oracle", registers with every pixel of a person or carried box removed by the
+// ground-truth labels (selection "all" on the masked frames): the error no selection rule can
+// beat with this ICP, i.e. what of (a)'s and (b)'s error is drift rather than moving objects.
 //
 // Each seed's sequence is generated with sim::generate (deterministic), read back through the
 // sweep directory reader (as the daemon's batch mode would), and registered in all three modes
@@ -45,6 +50,8 @@ struct Args {
   double fine = -1.0;            // < 0: the default (fine_correspondence)
   double min_constraint = -1.0;  // < 0: the default (min_constraint)
   int gating = -1;               // < 0: the default (overlap_gating); 0 off, 1 on
+  int free_space = -1;           // < 0: the default (free_space_filter); 0 off, 1 on
+  std::string carried_rule;      // empty: the default (SemiDynamicParams::carried_rule)
   bool verbose = false;          // every frame's result on stderr
   fs::path work = fs::temp_directory_path() / "metaroom_corridor_experiment";
 };
@@ -54,7 +61,8 @@ struct Args {
             << "\nusage: corridor_experiment [--seeds N] [--first-seed S] [--resolution WxH] "
                "[--method icp_planar|icp_plane|icp] [--local-map N] [--max-fitness F] "
                "[--max-correction M] "
-               "[--fine D] [--min-constraint C] [--gating 0|1] [--verbose] [--work DIR]\n";
+               "[--fine D] [--min-constraint C] [--gating 0|1] [--free-space 0|1] "
+               "[--carried-rule lambda|lambda_motion] [--verbose] [--work DIR]\n";
   std::exit(2);
 }
 
@@ -92,6 +100,10 @@ Args parse(int argc, char** argv) {
         a.min_constraint = std::stod(value);
       } else if (key == "--gating") {
         a.gating = std::stoi(value);
+      } else if (key == "--free-space") {
+        a.free_space = std::stoi(value);
+      } else if (key == "--carried-rule") {
+        a.carried_rule = value;
       } else if (key == "--work") {
         a.work = value;
       } else {
@@ -115,6 +127,7 @@ struct Stats {
   std::size_t static_seen = 0;     // full-resolution structure / static points
   std::size_t static_dropped = 0;  // of those, not given to the map
   std::size_t semi_in_map = 0;     // resting semi-dynamic boxes in the map
+  std::size_t seen_through = 0;    // map points the free-space evidence dropped
   // Moving points left in the map by object, and of those, in frames whose detector missed it.
   std::size_t person_in_map = 0, person_in_map_undetected = 0;
   std::size_t carried_in_map = 0, carried_in_map_undetected = 0;
@@ -144,15 +157,16 @@ double max_of(const std::vector<double>& v) {
 
 int main(int argc, char** argv) {
   const Args args = parse(argc, argv);
-  const char* names[] = {"ICP only", "person removal", "semi-dynamic", "odometry only"};
-  const char* selections[] = {"all", "remove_dynamic", "semi_dynamic"};
-  std::vector<Stats> stats(4);
+  const char* names[] = {"ICP only", "person removal", "semi-dynamic", "odometry only", "oracle"};
+  const char* selections[] = {"all", "remove_dynamic", "semi_dynamic", "", "all"};
+  std::vector<Stats> stats(5);
   constexpr std::size_t kFrames = 6;
   for (auto& s : stats) s.error.assign(kFrames, {});
 
   const SemanticClasses classes = SemanticClasses::defaults();
   const DetectionPointsParams points_params;
-  const SemiDynamicParams semi_params;
+  SemiDynamicParams semi_params;
+  if (!args.carried_rule.empty()) semi_params.carried_rule = args.carried_rule;
 
   for (int run = 0; run < args.seeds; ++run) {
     const std::uint64_t seed = args.first_seed + static_cast<std::uint64_t>(run);
@@ -191,8 +205,17 @@ int main(int argc, char** argv) {
     input.frames = sweep.frames;
     input.T_base_camera = gt.frames[0].T_map_base.inverse() * gt.frames[0].T_map_camera;
     const Eigen::Isometry3d T_camera_base = input.T_base_camera->inverse();
+    // The oracle's input: every pixel of a person or the carried box removed by its label.
+    SequenceInput oracle = input;
+    for (Frame& f : oracle.frames) {
+      std::vector<std::size_t> keep;
+      for (std::size_t i = 0; i < f.cloud_camera.size(); ++i) {
+        if (!moving.count(f.cloud_camera.label[i])) keep.push_back(i);
+      }
+      f = masked_frame(f, keep);
+    }
 
-    for (int m = 0; m < 4; ++m) {
+    for (int m = 0; m < 5; ++m) {
       Stats& st = stats[static_cast<std::size_t>(m)];
       std::vector<Eigen::Isometry3d> poses;
       if (m == 3) {
@@ -207,7 +230,9 @@ int main(int argc, char** argv) {
         if (args.fine >= 0.0) p.fine_correspondence = args.fine;
         if (args.min_constraint >= 0.0) p.min_constraint = args.min_constraint;
         if (args.gating >= 0) p.overlap_gating = args.gating != 0;
-        const SequenceResult r = register_sequence(input, classes, points_params, semi_params, p);
+        if (args.free_space >= 0) p.free_space_filter = args.free_space != 0;
+        const SequenceResult r =
+            register_sequence(m == 4 ? oracle : input, classes, points_params, semi_params, p);
         if (!r.ok) {
           std::cerr << "seed " << seed << " " << names[m] << ": " << r.failure << "\n";
           return 1;
@@ -224,11 +249,12 @@ int main(int argc, char** argv) {
                                       gt.frames[k].T_map_base.translation();
             std::fprintf(stderr,
                          "  seed %llu %-14s frame %zu: error (%+.3f %+.3f %+.3f) %s%s fitness "
-                         "%.5f correction %.3f m %.2f deg, src %zu tgt %zu carried %zu\n",
+                         "%.5f correction %.3f m %.2f deg, src %zu tgt %zu carried %zu resting "
+                         "%zu\n",
                          static_cast<unsigned long long>(seed), names[m], k, e.x(), e.y(), e.z(),
                          f.fallback ? "FALLBACK " : "", f.note.c_str(), f.fitness,
                          f.correction_translation, f.correction_rotation * 180.0 / M_PI,
-                         f.source_points, f.target_points, f.carried_objects);
+                         f.source_points, f.target_points, f.carried_objects, f.resting_by_motion);
           }
           if (f.fallback && f.registered) {
             std::fprintf(stderr, "  seed %llu %s: fallback (%s, fitness %.5f, correction %.3f m)\n",
@@ -237,16 +263,21 @@ int main(int argc, char** argv) {
           }
         }
         for (std::uint32_t label : r.map.label) st.moving_in_map_voxels += moving.count(label);
-        // Full-resolution map selection, per frame, against the labels.
+        // Full-resolution map points of every frame (the selection less what other frames saw
+        // through), against the labels. The oracle's map is not evaluated (it knows the labels).
+        // The motion evidence changes what registers, not the map (carried and resting boxes
+        // both stay out of it), so the frame's own selection gives the map points.
         SelectionMode mode = SelectionMode::all;
         parse_selection_mode(p.selection, &mode);
-        for (std::size_t k = 0; k < input.frames.size(); ++k) {
+        for (std::size_t k = 0; k < input.frames.size() && m != 4; ++k) {
           const Frame& frame = input.frames[k];
           const auto& ids = gt.frames[k].detection_ids;
           const FrameSelection sel =
               select_frame_points(frame, classes, points_params, semi_params, mode);
           std::vector<bool> in_map(frame.cloud_camera.size(), false);
           for (std::size_t i : sel.map_indices) in_map[i] = true;
+          for (std::size_t i : r.frames[k].seen_through) in_map[i] = false;
+          st.seen_through += r.frames[k].seen_through_points;
           for (std::size_t i = 0; i < frame.cloud_camera.size(); ++i) {
             if (!frame.cloud_camera.xyz[i].allFinite()) continue;
             const std::uint32_t label = frame.cloud_camera.label[i];
@@ -277,9 +308,12 @@ int main(int argc, char** argv) {
         st.error[k].push_back((base.translation() - gt.frames[k].T_map_base.translation()).norm());
       }
     }
-    std::fprintf(stderr, "seed %llu: frame 5 error  icp %.3f  people %.3f  semi %.3f  odo %.3f\n",
+    std::fprintf(stderr,
+                 "seed %llu: frame 5 error  icp %.3f  people %.3f  semi %.3f  odo %.3f  oracle "
+                 "%.3f\n",
                  static_cast<unsigned long long>(seed), stats[0].error[5].back(),
-                 stats[1].error[5].back(), stats[2].error[5].back(), stats[3].error[5].back());
+                 stats[1].error[5].back(), stats[2].error[5].back(), stats[3].error[5].back(),
+                 stats[4].error[5].back());
   }
 
   std::printf("corridor experiment: %d seeds from %llu, %dx%d, method %s, local map %d frame(s)\n",
@@ -289,7 +323,7 @@ int main(int argc, char** argv) {
   std::printf("%-16s", "method");
   for (std::size_t k = 0; k < kFrames; ++k) std::printf("  frame %zu             ", k);
   std::printf("\n");
-  for (int m = 0; m < 4; ++m) {
+  for (int m = 0; m < 5; ++m) {
     const Stats& st = stats[static_cast<std::size_t>(m)];
     std::printf("%-16s", names[m]);
     for (std::size_t k = 0; k < kFrames; ++k) {
@@ -322,6 +356,8 @@ int main(int argc, char** argv) {
       "(resting semi-dynamic box points in the map: ICP only %zu, person removal %zu, "
       "semi-dynamic %zu)\n",
       stats[0].semi_in_map, stats[1].semi_in_map, stats[2].semi_in_map);
+  std::printf("(map points dropped as seen through by another frame: %zu, %zu, %zu)\n",
+              stats[0].seen_through, stats[1].seen_through, stats[2].seen_through);
   std::printf(
       "\nmoving points left in the map, by object (of those: in frames whose detector "
       "missed the object)\n");

@@ -263,6 +263,11 @@ struct DetectionPointsParams {
 /// Semi-dynamic paper II-E: the lambda rule.
 struct SemiDynamicParams {
   double lambda = 1.0;  ///< a semi-dynamic centroid this close to a dynamic one is dynamic [m]
+  /// Moving sequences: "lambda" (the paper's rule alone) or "lambda_motion" (ours: an object the
+  /// lambda rule takes for carried stays semi-dynamic when an adjacent frame saw a semi-dynamic
+  /// object of its class where it is, in the map frame under the odometry prior: it did not move)
+  std::string carried_rule = "lambda_motion";
+  double carried_min_motion = 0.3;  ///< lambda_motion: an object that moved less is resting [m]
 };
 
 /// The semi-dynamic selection over a whole sweep before its observation is built
@@ -300,6 +305,14 @@ struct SequentialRegistrationParams {
   /// icp_planar: only points some frame of the target could see are paired (else they pull the
   /// estimate towards zero motion along a corridor)
   bool overlap_gating = true;
+  /// Free-space evidence across the sequence's frames: a map point that another frame, at its
+  /// estimated pose, saw clearly past (every pixel around its projection returned from farther
+  /// behind it) was not there then: a moving person or carried box, detected or not; dropped
+  bool free_space_filter = true;
+  double free_space_margin = 0.1;  ///< seen past: the return lies this much behind it, at least [m]
+  /// ... plus this times the viewing frame's depth squared (a Kinect's noise grows so) [1/m]
+  double free_space_margin_quadratic = 0.01;
+  int free_space_window = 1;  ///< every pixel this close to the projection must see past [px]
 };
 
 /// Moving sequences (issue 9): a sweep recorded while the robot drove is registered frame to

@@ -45,6 +45,65 @@ std::vector<bool> lambda_rule(const std::vector<Eigen::Vector3f>& semi_dynamic_c
   return carried;
 }
 
+namespace {
+
+// Pixel roles from the objects' categories and treated_dynamic, then the counts and the two index
+// lists of the selection's mode (recomputed whole: apply_motion_evidence() changes objects).
+void assign_roles(const Frame& frame, FrameSelection* sel) {
+  const std::size_t n = frame.cloud_camera.size();
+  const SelectionMode mode = sel->mode;
+  sel->roles.assign(n, PointRole::background);
+  sel->registration_indices.clear();
+  sel->map_indices.clear();
+  sel->finite_points = sel->dynamic_points = sel->carried_points = sel->semi_dynamic_points = 0;
+  // Pixel roles, most restrictive wins.
+  for (const FrameObject& object : sel->objects) {
+    if (!object.points.found) continue;
+    PointRole role = PointRole::background;
+    switch (object.category) {
+      case SemanticCategory::dynamic:
+        role = PointRole::dynamic;
+        break;
+      case SemanticCategory::semi_dynamic:
+        role = object.treated_dynamic ? PointRole::carried : PointRole::semi_dynamic;
+        break;
+      case SemanticCategory::static_object:
+        role = PointRole::static_object;
+        break;
+      case SemanticCategory::unknown:
+        continue;
+    }
+    for (std::size_t i : object.points.indices) sel->roles[i] = std::max(sel->roles[i], role);
+  }
+
+  const auto& xyz = frame.cloud_camera.xyz;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!xyz[i].allFinite()) continue;
+    ++sel->finite_points;
+    const PointRole role = sel->roles[i];
+    if (role == PointRole::dynamic) ++sel->dynamic_points;
+    if (role == PointRole::carried) ++sel->carried_points;
+    if (role == PointRole::semi_dynamic) ++sel->semi_dynamic_points;
+    bool for_registration = true;
+    bool for_map = true;
+    switch (mode) {
+      case SelectionMode::all:
+        break;
+      case SelectionMode::remove_dynamic:
+        for_registration = for_map = role != PointRole::dynamic;
+        break;
+      case SelectionMode::semi_dynamic:
+        for_registration = role <= PointRole::semi_dynamic;
+        for_map = role <= PointRole::static_object;
+        break;
+    }
+    if (for_registration) sel->registration_indices.push_back(i);
+    if (for_map) sel->map_indices.push_back(i);
+  }
+}
+
+}  // namespace
+
 FrameSelection select_frame_points(const Frame& frame, const SemanticClasses& classes,
                                    const DetectionPointsParams& points_params,
                                    const SemiDynamicParams& params, SelectionMode mode) {
@@ -117,52 +176,57 @@ FrameSelection select_frame_points(const Frame& frame, const SemanticClasses& cl
     if (carried[k]) ++sel.carried_objects;
   }
 
-  // Pixel roles, most restrictive wins.
-  for (const FrameObject& object : sel.objects) {
-    if (!object.points.found) continue;
-    PointRole role = PointRole::background;
-    switch (object.category) {
-      case SemanticCategory::dynamic:
-        role = PointRole::dynamic;
-        break;
-      case SemanticCategory::semi_dynamic:
-        role = object.treated_dynamic ? PointRole::carried : PointRole::semi_dynamic;
-        break;
-      case SemanticCategory::static_object:
-        role = PointRole::static_object;
-        break;
-      case SemanticCategory::unknown:
-        continue;
-    }
-    for (std::size_t i : object.points.indices) sel.roles[i] = std::max(sel.roles[i], role);
-  }
-
-  const auto& xyz = frame.cloud_camera.xyz;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!xyz[i].allFinite()) continue;
-    ++sel.finite_points;
-    const PointRole role = sel.roles[i];
-    if (role == PointRole::dynamic) ++sel.dynamic_points;
-    if (role == PointRole::carried) ++sel.carried_points;
-    if (role == PointRole::semi_dynamic) ++sel.semi_dynamic_points;
-    bool for_registration = true;
-    bool for_map = true;
-    switch (mode) {
-      case SelectionMode::all:
-        break;
-      case SelectionMode::remove_dynamic:
-        for_registration = for_map = role != PointRole::dynamic;
-        break;
-      case SelectionMode::semi_dynamic:
-        for_registration = role <= PointRole::semi_dynamic;
-        for_map = role <= PointRole::static_object;
-        break;
-    }
-    if (for_registration) sel.registration_indices.push_back(i);
-    if (for_map) sel.map_indices.push_back(i);
-  }
+  assign_roles(frame, &sel);
   sel.ok = true;
   return sel;
+}
+
+bool apply_motion_evidence(const std::vector<Frame>& frames,
+                           const std::vector<Eigen::Isometry3d>& T_map_camera,
+                           const SemiDynamicParams& params,
+                           std::vector<FrameSelection>* selections) {
+  if (!selections || selections->size() != frames.size() || T_map_camera.size() != frames.size()) {
+    return false;
+  }
+  if (params.carried_rule != "lambda_motion") return true;
+  // Every frame's found semi-dynamic centroids in the map frame, before any change.
+  struct Seen {
+    std::string class_name;
+    Eigen::Vector3d centroid_map;
+  };
+  std::vector<std::vector<Seen>> seen(frames.size());
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    for (const FrameObject& o : (*selections)[k].objects) {
+      if (!o.points.found || o.category != SemanticCategory::semi_dynamic) continue;
+      seen[k].push_back({o.class_name, T_map_camera[k] * o.points.centroid_camera.cast<double>()});
+    }
+  }
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    FrameSelection& sel = (*selections)[k];
+    if (!sel.ok || sel.mode != SelectionMode::semi_dynamic) continue;
+    bool changed = false;
+    for (FrameObject& o : sel.objects) {
+      if (!o.points.found || o.category != SemanticCategory::semi_dynamic || !o.treated_dynamic)
+        continue;
+      const Eigen::Vector3d c = T_map_camera[k] * o.points.centroid_camera.cast<double>();
+      bool resting = false;
+      for (std::size_t j : {k - 1, k + 1}) {  // k - 1 wraps for k = 0: out of range, skipped
+        if (j >= frames.size()) continue;
+        for (const Seen& other : seen[j]) {
+          resting = resting || (other.class_name == o.class_name &&
+                                (other.centroid_map - c).norm() <= params.carried_min_motion);
+        }
+      }
+      if (!resting) continue;
+      o.treated_dynamic = false;
+      o.resting_by_motion = true;
+      --sel.carried_objects;
+      ++sel.resting_by_motion;
+      changed = true;
+    }
+    if (changed) assign_roles(frames[k], &sel);
+  }
+  return true;
 }
 
 Frame masked_frame(const Frame& frame, const std::vector<std::size_t>& keep) {

@@ -62,6 +62,9 @@ struct FrameObject {
   SemanticCategory category = SemanticCategory::unknown;
   DetectionPointsResult points;  ///< its object points (empty when ignored or not found)
   bool treated_dynamic = false;  ///< dynamic, or semi-dynamic caught by the lambda rule
+  /// The lambda rule took it for carried, but an adjacent frame saw it in place (motion evidence,
+  /// apply_motion_evidence()): treated as a resting semi-dynamic object
+  bool resting_by_motion = false;
   double nearest_dynamic_distance = std::numeric_limits<double>::infinity();  ///< [m]
 };
 
@@ -78,8 +81,9 @@ struct FrameSelection {
   std::size_t carried_points = 0;                 ///< pixels with role carried [count]
   std::size_t semi_dynamic_points = 0;            ///< pixels with role semi_dynamic [count]
   std::size_t ignored_detections = 0;             ///< unknown class, low score or no points [count]
-  std::size_t carried_objects = 0;  ///< semi-dynamic objects the lambda rule made dynamic
-  FloorPlane floor;                 ///< the floor used to separate resting objects
+  std::size_t carried_objects = 0;    ///< semi-dynamic objects the lambda rule made dynamic
+  std::size_t resting_by_motion = 0;  ///< of the lambda rule's, found resting by motion evidence
+  FloorPlane floor;                   ///< the floor used to separate resting objects
 };
 
 /// Splits one organized frame's points by `mode` (see the file comment). Bad frames (cloud not
@@ -87,6 +91,24 @@ struct FrameSelection {
 FrameSelection select_frame_points(const Frame& frame, const SemanticClasses& classes,
                                    const DetectionPointsParams& points_params,
                                    const SemiDynamicParams& params, SelectionMode mode);
+
+/// Motion evidence for the lambda rule (our refinement of paper II-E, which decides from one frame
+/// alone): a person walking past a resting box puts it within lambda, and the box, a feature that
+/// may be the only one fixing the motion along a corridor, is lost to registration. A box being
+/// carried moves with its carrier between frames; a resting one stays. So in a sequence, an
+/// object the lambda rule took for carried in frame k is resting (semi-dynamic again:
+/// registration yes, map still no) when frame k-1 or k+1 found a semi-dynamic object of the same
+/// class whose centroid lies within params.carried_min_motion of its centroid in the map frame,
+/// under `T_map_camera` (the odometry prior is enough: adjacent frames' odometry errs by
+/// centimetres, a carried box moves with a walking person, 0.6-1 m per frame here). Without such
+/// an observation the paper's rule stands (safe side). A person standing still holding a box is
+/// then taken for resting: harmless, the box stays out of the map and does not move. Does nothing
+/// unless params.carried_rule is "lambda_motion" and the mode is semi_dynamic. `selections` and
+/// `frames` are parallel to `T_map_camera`; sizes that differ are an error (false).
+bool apply_motion_evidence(const std::vector<Frame>& frames,
+                           const std::vector<Eigen::Isometry3d>& T_map_camera,
+                           const SemiDynamicParams& params,
+                           std::vector<FrameSelection>* selections);
 
 /// A copy of `frame` with every pixel not in `keep` set to NaN (organized layout, channels and
 /// detections kept): how a selection is handed to a stage that knows nothing of detections, e.g.

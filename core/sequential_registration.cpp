@@ -20,6 +20,7 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <iterator>
 #include <limits>
 #include <memory>
 
@@ -255,6 +256,56 @@ IcpOutcome planar_icp(const PointCloud& source_camera,
 
 }  // namespace
 
+std::vector<std::vector<std::size_t>> drop_seen_through(
+    const std::vector<Frame>& frames, const std::vector<Eigen::Isometry3d>& T_map_camera,
+    const std::vector<std::vector<std::size_t>>& map_indices,
+    const SequentialRegistrationParams& params) {
+  std::vector<std::vector<std::size_t>> kept;
+  if (T_map_camera.size() != frames.size() || map_indices.size() != frames.size()) return kept;
+  kept.resize(frames.size());
+  const int r = std::max(0, params.free_space_window);
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    const Frame& fk = frames[k];
+    // Frame k's camera to each other frame's camera.
+    std::vector<Eigen::Isometry3d> T_j_k(frames.size());
+    for (std::size_t j = 0; j < frames.size(); ++j) {
+      T_j_k[j] = T_map_camera[j].inverse() * T_map_camera[k];
+    }
+    for (std::size_t i : map_indices[k]) {
+      if (i >= fk.cloud_camera.size()) continue;
+      const Eigen::Vector3d p = fk.cloud_camera.xyz[i].cast<double>();
+      bool seen_past = false;
+      for (std::size_t j = 0; j < frames.size() && !seen_past; ++j) {
+        if (j == k) continue;
+        const Frame& fj = frames[j];
+        const Eigen::Vector3d q = T_j_k[j] * p;
+        if (!(q.z() > 0.1)) continue;
+        const Intrinsics& in = fj.intrinsics;
+        const int u = static_cast<int>(std::lround(in.fx * q.x() / q.z() + in.cx));
+        const int v = static_cast<int>(std::lround(in.fy * q.y() / q.z() + in.cy));
+        if (u - r < 0 || v - r < 0 || u + r >= fj.width || v + r >= fj.height) continue;
+        const double margin =
+            params.free_space_margin + params.free_space_margin_quadratic * q.z() * q.z();
+        const float behind = static_cast<float>(q.z() + margin);
+        bool all_behind = true;
+        for (int dv = -r; dv <= r && all_behind; ++dv) {
+          for (int du = -r; du <= r && all_behind; ++du) {
+            const std::size_t n =
+                static_cast<std::size_t>(v + dv) * static_cast<std::size_t>(fj.width) +
+                static_cast<std::size_t>(u + du);
+            const float z = fj.cloud_camera.xyz[n].z();
+            // No return (NaN) is no evidence: a dropout as likely as open space.
+            all_behind = std::isfinite(z) && z > behind;
+          }
+        }
+        seen_past = all_behind;
+      }
+      if (!seen_past) kept[k].push_back(i);
+    }
+  }
+  return kept;
+}
+
 std::vector<Eigen::Isometry3d> odometry_chain(const SequenceInput& input) {
   std::vector<Eigen::Isometry3d> chain;
   if (input.frames.empty()) return chain;
@@ -301,7 +352,29 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
       return result;
     }
   }
+  if (semi_params.carried_rule != "lambda" && semi_params.carried_rule != "lambda_motion") {
+    result.failure = "unknown carried_rule \"" + semi_params.carried_rule + "\"";
+    return result;
+  }
   const bool use_odometry = odometry_usable(input);
+
+  // Every frame's selection first: the motion evidence compares adjacent frames' objects, in
+  // the map frame under the odometry prior (only adjacent frames' relative odometry matters).
+  std::vector<FrameSelection> selections;
+  std::vector<double> selection_seconds;
+  for (std::size_t k = 0; k < input.frames.size(); ++k) {
+    const auto selection_start = Clock::now();
+    selections.push_back(
+        select_frame_points(input.frames[k], classes, points_params, semi_params, result.mode));
+    if (!selections.back().ok) {
+      result.failure = "frame " + std::to_string(k) + ": " + selections.back().failure;
+      return result;
+    }
+    selection_seconds.push_back(seconds_since(selection_start));
+  }
+  if (result.mode == SelectionMode::semi_dynamic) {
+    apply_motion_evidence(input.frames, odometry_chain(input), semi_params, &selections);
+  }
 
   // Registration points of the previous frames, in the map frame, for the target, with what each
   // frame could see (TargetView).
@@ -310,23 +383,16 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
     TargetView view;
   };
   std::deque<LocalMapFrame> recent;
-  PointCloud map_points;
   for (std::size_t k = 0; k < input.frames.size(); ++k) {
     const auto frame_start = Clock::now();
     const Frame& frame = input.frames[k];
     SequenceFrameResult fr;
-    const FrameSelection sel =
-        select_frame_points(frame, classes, points_params, semi_params, result.mode);
-    if (!sel.ok) {
-      result.failure = "frame " + std::to_string(k) + ": " + sel.failure;
-      result.frames.clear();
-      result.map.clear();
-      return result;
-    }
+    const FrameSelection& sel = selections[k];
     fr.registration_points = sel.registration_indices.size();
     fr.map_points = sel.map_indices.size();
     fr.carried_objects = sel.carried_objects;
     fr.dynamic_points = sel.dynamic_points;
+    fr.resting_by_motion = sel.resting_by_motion;
 
     const PointCloud source = voxel_downsample(
         range_filtered(select(frame.cloud_camera, sel.registration_indices), params.max_range),
@@ -424,11 +490,36 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
     }
     recent.push_back(std::move(lm));
     while (recent.size() > static_cast<std::size_t>(params.local_map_frames)) recent.pop_front();
-    append(map_points,
-           transformed(finite_only(select(frame.cloud_camera, sel.map_indices)), fr.T_map_camera));
-
-    fr.seconds = seconds_since(frame_start);
+    fr.seconds = seconds_since(frame_start) + selection_seconds[k];
     result.frames.push_back(std::move(fr));
+  }
+
+  // The map: every frame's map points at its estimate, less what other frames saw through.
+  std::vector<std::vector<std::size_t>> map_indices;
+  std::vector<Eigen::Isometry3d> estimates;
+  for (std::size_t k = 0; k < input.frames.size(); ++k) {
+    map_indices.push_back(selections[k].map_indices);
+    estimates.push_back(result.frames[k].T_map_camera);
+  }
+  if (params.free_space_filter) {
+    const auto filter_start = Clock::now();
+    std::vector<std::vector<std::size_t>> kept =
+        drop_seen_through(input.frames, estimates, map_indices, params);
+    const double share = seconds_since(filter_start) / static_cast<double>(input.frames.size());
+    for (std::size_t k = 0; k < input.frames.size(); ++k) {
+      auto& dropped = result.frames[k].seen_through;
+      std::set_difference(map_indices[k].begin(), map_indices[k].end(), kept[k].begin(),
+                          kept[k].end(), std::back_inserter(dropped));
+      result.frames[k].seen_through_points = dropped.size();
+      result.frames[k].seconds += share;
+    }
+    map_indices = std::move(kept);
+  }
+  PointCloud map_points;
+  for (std::size_t k = 0; k < input.frames.size(); ++k) {
+    append(map_points,
+           transformed(finite_only(select(input.frames[k].cloud_camera, map_indices[k])),
+                       estimates[k]));
   }
   result.map = voxel_downsample(map_points, params.map_voxel);
   result.map.sensor_origin = result.frames.front().T_map_camera.translation().cast<float>();

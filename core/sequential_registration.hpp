@@ -47,7 +47,12 @@ struct SequenceFrameResult {
   std::size_t map_points = 0;           ///< selected for the map (full resolution) [count]
   std::size_t carried_objects = 0;      ///< semi-dynamic objects made dynamic by the lambda rule
   std::size_t dynamic_points = 0;       ///< [count]
-  double seconds = 0.0;                 ///< selection + registration of this frame [s]
+  std::size_t resting_by_motion = 0;    ///< lambda-rule objects motion evidence found resting
+  std::size_t seen_through_points = 0;  ///< map points another frame saw past, dropped [count]
+  /// The selection's map pixels another frame saw past, sorted: left out of `map`; the daemon
+  /// blanks them before the sweep's observation is built
+  std::vector<std::size_t> seen_through;
+  double seconds = 0.0;  ///< selection + registration of this frame [s]
 };
 
 struct SequenceResult {
@@ -76,6 +81,19 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
                                  const DetectionPointsParams& points_params,
                                  const SemiDynamicParams& semi_params,
                                  const SequentialRegistrationParams& params);
+
+/// Free-space evidence across a sequence (params.free_space_*): for every frame k, the pixels of
+/// map_indices[k] that no other frame j, at T_map_camera[j], saw clearly past: projected into
+/// frame j's organized image (its own range image), every pixel within free_space_window of the
+/// projection returned a depth more than free_space_margin + free_space_margin_quadratic * z^2
+/// behind the point's depth z there. A point seen past was not there when frame j looked: a
+/// person or carried box that moved, whether or not the detector found it (a point frame j could
+/// not see, being out of its view, occluded or without return, is kept). Sorted; parallel to
+/// `frames`; empty when the sizes differ.
+std::vector<std::vector<std::size_t>> drop_seen_through(
+    const std::vector<Frame>& frames, const std::vector<Eigen::Isometry3d>& T_map_camera,
+    const std::vector<std::vector<std::size_t>>& map_indices,
+    const SequentialRegistrationParams& params);
 
 /// The odometry priors alone (what every frame falls back to), frame 0 at its T_map_camera.
 /// Empty when the input has no frames or a non-finite pose.

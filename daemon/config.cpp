@@ -369,7 +369,11 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("central_fraction", p.central_fraction, 0.01, 1.0);
     b.real("floor_margin", p.floor_margin, 0.0, 1.0);
   });
-  b.section("semi_dynamic", [&] { b.real("lambda", core.semi_dynamic.lambda, 0.0, 100.0); });
+  b.section("semi_dynamic", [&] {
+    b.real("lambda", core.semi_dynamic.lambda, 0.0, 100.0);
+    b.choice("carried_rule", core.semi_dynamic.carried_rule, {"lambda", "lambda_motion"});
+    b.real("carried_min_motion", core.semi_dynamic.carried_min_motion, 0.0, 100.0);
+  });
   b.section("sweep_semantics", [&] {
     auto& p = core.sweep_semantics;
     b.boolean("enabled", p.enabled);
@@ -394,6 +398,10 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("map_voxel", p.map_voxel, 0.001, 1.0);
     b.real("min_constraint", p.min_constraint, 0.0, kHuge);
     b.boolean("overlap_gating", p.overlap_gating);
+    b.boolean("free_space_filter", p.free_space_filter);
+    b.real("free_space_margin", p.free_space_margin, 0.0, 10.0);
+    b.real("free_space_margin_quadratic", p.free_space_margin_quadratic, 0.0, 10.0);
+    b.integer("free_space_window", p.free_space_window, 0, 20);
   });
   b.section("moving_sequence", [&] {
     auto& p = core.moving_sequence;

@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <stdexcept>
 #include <unordered_set>
@@ -144,7 +145,9 @@ nlohmann::json sequence_report(const SequenceResult& r) {
                       {"fitness", f.fitness},
                       {"correction_translation", f.correction_translation},
                       {"correction_rotation", f.correction_rotation},
-                      {"carried_objects", f.carried_objects}});
+                      {"carried_objects", f.carried_objects},
+                      {"resting_by_motion", f.resting_by_motion},
+                      {"seen_through_points", f.seen_through_points}});
   }
   return {{"ok", r.ok},
           {"failure", r.failure},
@@ -199,9 +202,15 @@ PipelineOutcome Pipeline::process_sweep(storage::Store& store, storage::Id sweep
           register_sequence(in, classes_, params_.detection_points, params_.semi_dynamic,
                             params_.sequential_registration);
       sequence = sequence_report(seq);
+      // Pixels another frame of the sequence saw past (a person or carried box that moved,
+      // detected or not) are blanked: they never reach the map.
       if (seq.ok)
-        for (std::size_t k = 0; k < sweep.frames.size() && k < seq.frames.size(); ++k)
+        for (std::size_t k = 0; k < sweep.frames.size() && k < seq.frames.size(); ++k) {
           sweep.frames[k].T_map_camera = seq.frames[k].T_map_camera;
+          auto& xyz = sweep.frames[k].cloud_camera.xyz;
+          for (std::size_t i : seq.frames[k].seen_through)
+            if (i < xyz.size()) xyz[i].setConstant(std::numeric_limits<float>::quiet_NaN());
+        }
     }
     check_cancelled(cancelled);
     // Issue 9: detected people, carried boxes and resting semi-dynamic objects never reach

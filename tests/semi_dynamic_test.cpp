@@ -300,6 +300,111 @@ TEST(FrameSelection, ABadFrameIsReported) {
   EXPECT_EQ(sel.failure, "frame cloud channels do not match its points");
 }
 
+// --- motion evidence (our refinement of the lambda rule, moving sequences) ---
+
+// Two frames of a robot 0.5 m apart (exact poses): the person walks 0.6 m with the carried box
+// and passes box B, within lambda of it in frame 0 only.
+struct TwoFrames {
+  std::vector<Frame> frames;
+  std::vector<Eigen::Isometry3d> T_map_camera;
+  std::vector<FrameSelection> selections;
+};
+TwoFrames person_passing_box_b(const SemiDynamicParams& params, const char* box_b_class_1 = "box") {
+  TwoFrames t;
+  for (int k = 0; k < 2; ++k) {
+    const Eigen::Isometry3d T = camera_looking_along_x({0.5 * k, 0.0, 0.8});
+    Frame f = render(corridor(7.6 + 0.6 * k), T, small_intrinsics(), 13.0);
+    f.detections.push_back(detection_of(f, kPerson, "person"));
+    f.detections.push_back(detection_of(f, kCarried, "box"));
+    f.detections.push_back(detection_of(f, kBoxB, k == 1 ? box_b_class_1 : "box"));
+    t.selections.push_back(select_frame_points(f, SemanticClasses::defaults(),
+                                               DetectionPointsParams{}, params,
+                                               SelectionMode::semi_dynamic));
+    t.frames.push_back(std::move(f));
+    t.T_map_camera.push_back(T);
+  }
+  return t;
+}
+
+TEST(MotionEvidence, ARestingBoxAPersonWalksPastIsNotCarriedButTheCarriedBoxIs) {
+  TwoFrames t = person_passing_box_b(SemiDynamicParams{});
+  ASSERT_TRUE(t.selections[0].ok && t.selections[1].ok);
+  // The paper's rule alone, frame 0: both boxes are within lambda of the person.
+  ASSERT_TRUE(t.selections[0].objects[1].treated_dynamic);
+  ASSERT_TRUE(t.selections[0].objects[2].treated_dynamic)
+      << t.selections[0].objects[2].nearest_dynamic_distance;
+  ASSERT_FALSE(t.selections[1].objects[2].treated_dynamic)
+      << t.selections[1].objects[2].nearest_dynamic_distance;
+  const std::vector<std::size_t> map_before = t.selections[0].map_indices;
+  ASSERT_TRUE(apply_motion_evidence(t.frames, t.T_map_camera, SemiDynamicParams{}, &t.selections));
+  const FrameSelection& s = t.selections[0];
+  EXPECT_TRUE(s.objects[1].treated_dynamic) << "the carried box moved 0.6 m with the person";
+  EXPECT_FALSE(s.objects[1].resting_by_motion);
+  EXPECT_FALSE(s.objects[2].treated_dynamic) << "box B stayed where frame 1 saw it";
+  EXPECT_TRUE(s.objects[2].resting_by_motion);
+  EXPECT_EQ(s.carried_objects, 1u);
+  EXPECT_EQ(s.resting_by_motion, 1u);
+  // Box B serves registration again, never the map; the map is unchanged.
+  const auto reg = by_label(t.frames[0], s.registration_indices);
+  EXPECT_GE(reg.at(kBoxB), pixels_of(t.frames[0], kBoxB).size() * 8 / 10);
+  EXPECT_EQ(reg.count(kCarried), 0u);
+  EXPECT_EQ(reg.count(kPerson), 0u);
+  EXPECT_EQ(s.map_indices, map_before);
+  EXPECT_EQ(s.semi_dynamic_points, s.objects[2].points.indices.size());
+  // Frame 1 had nothing to change.
+  EXPECT_EQ(t.selections[1].resting_by_motion, 0u);
+  EXPECT_TRUE(t.selections[1].objects[1].treated_dynamic);
+}
+
+TEST(MotionEvidence, HoldsUpToAndIncludingTheMinimumMotionAndNotBeyond) {
+  TwoFrames t = person_passing_box_b(SemiDynamicParams{});
+  const auto centroid = [&](std::size_t k) {
+    return (t.T_map_camera[k] * t.selections[k].objects[2].points.centroid_camera.cast<double>())
+        .eval();
+  };
+  // Box B's centroid shifts a little between the views (a different side of it is seen).
+  const double moved = (centroid(0) - centroid(1)).norm();
+  ASSERT_GT(moved, 0.0);
+  ASSERT_LT(moved, 0.3);
+  for (double limit : {moved, moved - 1e-6}) {
+    SemiDynamicParams p;
+    p.carried_min_motion = limit;
+    TwoFrames u = person_passing_box_b(p);
+    ASSERT_TRUE(apply_motion_evidence(u.frames, u.T_map_camera, p, &u.selections));
+    EXPECT_EQ(u.selections[0].objects[2].resting_by_motion, limit == moved) << limit;
+    EXPECT_EQ(u.selections[0].objects[2].treated_dynamic, limit != moved) << limit;
+  }
+}
+
+TEST(MotionEvidence, ThePapersRuleAnotherClassOrBadSizesLeaveTheLambdaRule) {
+  SemiDynamicParams paper;
+  paper.carried_rule = "lambda";
+  TwoFrames t = person_passing_box_b(paper);
+  ASSERT_TRUE(apply_motion_evidence(t.frames, t.T_map_camera, paper, &t.selections));
+  EXPECT_TRUE(t.selections[0].objects[2].treated_dynamic);
+  EXPECT_EQ(t.selections[0].resting_by_motion, 0u);
+
+  // Frame 1 calls box B a chair: no box was seen there, the box stays carried.
+  TwoFrames c = person_passing_box_b(SemiDynamicParams{}, "chair");
+  ASSERT_TRUE(apply_motion_evidence(c.frames, c.T_map_camera, SemiDynamicParams{}, &c.selections));
+  EXPECT_TRUE(c.selections[0].objects[2].treated_dynamic);
+
+  // One frame alone has no motion evidence.
+  TwoFrames one = person_passing_box_b(SemiDynamicParams{});
+  one.frames.pop_back();
+  one.T_map_camera.pop_back();
+  one.selections.pop_back();
+  ASSERT_TRUE(
+      apply_motion_evidence(one.frames, one.T_map_camera, SemiDynamicParams{}, &one.selections));
+  EXPECT_TRUE(one.selections[0].objects[2].treated_dynamic);
+
+  TwoFrames bad = person_passing_box_b(SemiDynamicParams{});
+  bad.T_map_camera.pop_back();
+  EXPECT_FALSE(
+      apply_motion_evidence(bad.frames, bad.T_map_camera, SemiDynamicParams{}, &bad.selections));
+  EXPECT_FALSE(apply_motion_evidence(bad.frames, bad.T_map_camera, SemiDynamicParams{}, nullptr));
+}
+
 TEST(MaskedFrame, KeepsOnlyTheSelectedPixelsInTheOrganizedLayout) {
   const Frame f = detected_corridor(5.5);
   const auto sel = select_frame_points(f, SemanticClasses::defaults(), DetectionPointsParams{},

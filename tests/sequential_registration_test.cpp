@@ -7,7 +7,9 @@
 
 #include <gtest/gtest.h>
 
+#include <map>
 #include <random>
+#include <set>
 
 namespace {
 
@@ -15,6 +17,7 @@ using namespace metaroom;
 using namespace metaroom::testing;
 
 constexpr double kCameraHeight = 0.8;
+constexpr std::uint32_t kCeiling = 6;
 
 struct Corridor {
   SequenceInput input;
@@ -23,7 +26,15 @@ struct Corridor {
 
 // Six frames 1 m apart; the person walks ahead of the robot at 0.6 m per frame with the box. The
 // frames' T_map_camera is the odometry estimate: true steps with seeded noise (x, y, yaw).
-Corridor make_corridor(std::uint64_t seed, double step_noise = 0.04, bool detections = true) {
+// A ceiling at 2.5 m closes the corridor (free-space tests: a ray into the open sky returns
+// nothing, which is no evidence).
+std::vector<SceneBox> with_ceiling(std::vector<SceneBox> scene) {
+  scene.push_back({{-2, -1.2, 2.5}, {14, 1.2, 2.6}, kCeiling});
+  return scene;
+}
+
+Corridor make_corridor(std::uint64_t seed, double step_noise = 0.04, bool detections = true,
+                       bool ceiling = false) {
   Corridor c;
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> g(0.0, 1.0);
@@ -42,8 +53,8 @@ Corridor make_corridor(std::uint64_t seed, double step_noise = 0.04, bool detect
     // The range reaches the end wall (x = 12 m) from every frame: without it, frame 5's only
     // features along the corridor are box B, which the lambda rule rightly takes for carried as
     // the person passes it, and no method can observe x there.
-    Frame f =
-        render(corridor(3.5 + 0.6 * k), truth, small_intrinsics(), 13.0, 0.002, seed * 10 + k);
+    Frame f = render(ceiling ? with_ceiling(corridor(3.5 + 0.6 * k)) : corridor(3.5 + 0.6 * k),
+                     truth, small_intrinsics(), 13.0, 0.002, seed * 10 + k);
     f.T_map_camera = estimate;
     if (detections) {
       for (auto [label, cls] : {std::pair{kPerson, "person"},
@@ -216,6 +227,120 @@ TEST(SequentialRegistration, DISABLED_OnlyTheSemiDynamicMapIsFreeOfPeopleAndCarr
   EXPECT_GT(count(all.map, kCarried), 0u);
 }
 
+// Free-space evidence, brute force on two frames from one pose: frame 0 sees a person at x = 3,
+// frame 1 the same corridor without them. Every person pixel of frame 0 is seen past by frame 1
+// (dropped), no structure pixel is; frame 1 has nothing frame 0 saw past but the wall and floor
+// the person hid from frame 0 (kept: hidden is not seen past).
+TEST(FreeSpaceEvidence, APointAnotherFrameSawClearlyPastIsDroppedAndNothingElse) {
+  const Eigen::Isometry3d T = camera_looking_along_x({0, 0, kCameraHeight});
+  std::vector<Frame> frames = {
+      render(with_ceiling(corridor(3.0, true, false)), T, small_intrinsics(), 13.0),
+      render(with_ceiling(corridor(3.0, false, false)), T, small_intrinsics(), 13.0)};
+  std::vector<std::vector<std::size_t>> all(2);
+  for (std::size_t k = 0; k < 2; ++k) {
+    for (std::size_t i = 0; i < frames[k].cloud_camera.size(); ++i) {
+      if (frames[k].cloud_camera.xyz[i].allFinite()) all[k].push_back(i);
+    }
+  }
+  const SequentialRegistrationParams p;
+  const auto kept = drop_seen_through(frames, {T, T}, all, p);
+  ASSERT_EQ(kept.size(), 2u);
+  EXPECT_EQ(kept[1], all[1]);
+  const std::set<std::size_t> k0(kept[0].begin(), kept[0].end());
+  std::size_t person = 0, person_kept = 0;
+  for (std::size_t i : all[0]) {
+    const std::uint32_t label = frames[0].cloud_camera.label[i];
+    if (label == kPerson) {
+      ++person;
+      person_kept += k0.count(i);
+      continue;
+    }
+    // Brute force: the identical pose and noise-free render see every static point again.
+    ASSERT_TRUE(k0.count(i)) << "static pixel " << i << " label " << label;
+  }
+  ASSERT_GT(person, 100u);
+  // Where the person stands, the ray past their feet meets the floor right behind them (within
+  // the margin): those are kept; every pixel of the person higher than that is seen past.
+  double highest_kept = 0.0;
+  for (std::size_t i : kept[0]) {
+    if (frames[0].cloud_camera.label[i] != kPerson) continue;
+    highest_kept = std::max(highest_kept, (T * frames[0].cloud_camera.xyz[i].cast<double>()).z());
+  }
+  std::printf("person %zu kept %zu highest kept %.3f\n", person, person_kept, highest_kept);
+  EXPECT_LT(highest_kept, 0.1);
+  EXPECT_LT(person_kept, person / 10);
+
+  // The window: with frame 1's returns missing (NaN) around the person, nothing is evidence.
+  std::vector<Frame> dropout = frames;
+  for (std::size_t i : all[0]) {
+    if (frames[0].cloud_camera.label[i] == kPerson) dropout[1].cloud_camera.xyz[i].setConstant(NAN);
+  }
+  EXPECT_EQ(drop_seen_through(dropout, {T, T}, all, p)[0], all[0]);
+  // A margin larger than the corridor behind the person: nothing is seen past either.
+  SequentialRegistrationParams wide = p;
+  wide.free_space_margin = 20.0;
+  EXPECT_EQ(drop_seen_through(frames, {T, T}, all, wide)[0], all[0]);
+  // Sizes that differ: empty.
+  EXPECT_TRUE(drop_seen_through(frames, {T}, all, p).empty());
+}
+
+// The filter needs no detections. On the hand-built corridor at the true poses: no structure
+// pixel of any frame is dropped, and the person and the carried box are dropped where a later
+// frame saw past them. A person walking ahead of the robot along its line of sight hides from
+// every earlier frame the places they will be, so the evidence comes from later frames only:
+// the first frames lose nearly all of the person, the last frame keeps it (the filter's limit,
+// which the detections cover).
+TEST(FreeSpaceEvidence, WithoutDetectionsThePersonAndTheCarriedBoxLeaveWhereALaterFrameSawPast) {
+  const Corridor c = make_corridor(11, 0.04, /*detections=*/false, /*ceiling=*/true);
+  std::vector<std::vector<std::size_t>> all(6);
+  for (std::size_t k = 0; k < 6; ++k) {
+    for (std::size_t i = 0; i < c.input.frames[k].cloud_camera.size(); ++i) {
+      if (c.input.frames[k].cloud_camera.xyz[i].allFinite()) all[k].push_back(i);
+    }
+  }
+  const auto kept = drop_seen_through(c.input.frames, c.truth, all, SequentialRegistrationParams{});
+  ASSERT_EQ(kept.size(), 6u);
+  std::vector<std::size_t> person(6, 0), person_kept(6, 0), carried(6, 0), carried_kept(6, 0);
+  for (std::size_t k = 0; k < 6; ++k) {
+    const Frame& f = c.input.frames[k];
+    const std::set<std::size_t> kk(kept[k].begin(), kept[k].end());
+    for (std::size_t i : all[k]) {
+      const std::uint32_t label = f.cloud_camera.label[i];
+      if (label == kPerson) {
+        ++person[k];
+        person_kept[k] += kk.count(i);
+      } else if (label == kCarried) {
+        ++carried[k];
+        carried_kept[k] += kk.count(i);
+      } else if (label != kBoxA && label != kBoxB) {
+        ASSERT_TRUE(kk.count(i)) << "frame " << k << " static pixel " << i << " label " << label;
+      }
+    }
+  }
+  for (std::size_t k : {0u, 1u}) {
+    EXPECT_LT(person_kept[k], person[k] * 15 / 100) << k;
+    EXPECT_EQ(carried_kept[k], 0u) << k;
+  }
+  EXPECT_GE(person_kept[5], person[5] * 99 / 100) << "no frame after the last";
+  EXPECT_GE(carried_kept[5], carried[5] * 99 / 100);
+
+  // In the pipeline it acts on the map after the registration, which it leaves alone.
+  SequentialRegistrationParams off;
+  off.free_space_filter = false;
+  const auto with = run(c.input, "semi_dynamic");
+  const auto without = run(c.input, "semi_dynamic", off);
+  ASSERT_TRUE(with.ok && without.ok);
+  std::size_t dropped = 0;
+  for (std::size_t k = 0; k < 6; ++k) {
+    EXPECT_TRUE(with.frames[k].T_map_camera.isApprox(without.frames[k].T_map_camera, 1e-12)) << k;
+    EXPECT_EQ(with.frames[k].seen_through.size(), with.frames[k].seen_through_points) << k;
+    EXPECT_TRUE(without.frames[k].seen_through.empty()) << k;
+    dropped += with.frames[k].seen_through_points;
+  }
+  EXPECT_GT(dropped, 0u);
+  EXPECT_LT(with.map.size(), without.map.size());
+}
+
 TEST(SequentialRegistration, WithoutDetectionsEveryModeIsThePlainPipeline) {
   const Corridor c = make_corridor(9, 0.04, /*detections=*/false);
   const auto semi = run(c.input, "semi_dynamic");
@@ -249,6 +374,12 @@ TEST(SequentialRegistration, BadInputIsReportedNotThrown) {
   const auto r = run(bad_frame, "semi_dynamic");
   EXPECT_FALSE(r.ok);
   EXPECT_EQ(r.failure, "frame 1: frame cloud does not match width x height");
+  SemiDynamicParams rule;
+  rule.carried_rule = "motion";
+  EXPECT_EQ(register_sequence(c.input, SemanticClasses::defaults(), DetectionPointsParams{}, rule,
+                              SequentialRegistrationParams{})
+                .failure,
+            "unknown carried_rule \"motion\"");
   EXPECT_TRUE(r.frames.empty());
 }
 
