@@ -7,7 +7,8 @@
 //   icp_planar|icp_plane|icp]
 //                       [--local-map N] [--max-fitness F] [--max-correction M] [--fine D]
 //                       [--min-constraint C] [--gating 0|1] [--free-space 0|1]
-//                       [--carried-rule lambda|lambda_motion] [--verbose] [--work DIR]
+//                       [--carried-rule lambda|lambda_motion] [--fs-margin M]
+//                       [--fs-quadratic Q] [--fs-window W] [--verbose] [--work DIR]
 //
 // A fifth row, "oracle", registers with every pixel of a person or carried box removed by the
 // ground-truth labels (selection "all" on the masked frames): the error no selection rule can
@@ -52,6 +53,9 @@ struct Args {
   int gating = -1;               // < 0: the default (overlap_gating); 0 off, 1 on
   int free_space = -1;           // < 0: the default (free_space_filter); 0 off, 1 on
   std::string carried_rule;      // empty: the default (SemiDynamicParams::carried_rule)
+  double fs_margin = -1.0;       // < 0: the default (free_space_margin)
+  double fs_quadratic = -1.0;    // < 0: the default (free_space_margin_quadratic)
+  int fs_window = -1;            // < 0: the default (free_space_window)
   bool verbose = false;          // every frame's result on stderr
   fs::path work = fs::temp_directory_path() / "metaroom_corridor_experiment";
 };
@@ -62,7 +66,8 @@ struct Args {
                "[--method icp_planar|icp_plane|icp] [--local-map N] [--max-fitness F] "
                "[--max-correction M] "
                "[--fine D] [--min-constraint C] [--gating 0|1] [--free-space 0|1] "
-               "[--carried-rule lambda|lambda_motion] [--verbose] [--work DIR]\n";
+               "[--carried-rule lambda|lambda_motion] [--fs-margin M] [--fs-quadratic Q] "
+               "[--fs-window W] [--verbose] [--work DIR]\n";
   std::exit(2);
 }
 
@@ -102,6 +107,12 @@ Args parse(int argc, char** argv) {
         a.gating = std::stoi(value);
       } else if (key == "--free-space") {
         a.free_space = std::stoi(value);
+      } else if (key == "--fs-margin") {
+        a.fs_margin = std::stod(value);
+      } else if (key == "--fs-quadratic") {
+        a.fs_quadratic = std::stod(value);
+      } else if (key == "--fs-window") {
+        a.fs_window = std::stoi(value);
       } else if (key == "--carried-rule") {
         a.carried_rule = value;
       } else if (key == "--work") {
@@ -128,6 +139,7 @@ struct Stats {
   std::size_t static_dropped = 0;  // of those, not given to the map
   std::size_t semi_in_map = 0;     // resting semi-dynamic boxes in the map
   std::size_t seen_through = 0;    // map points the free-space evidence dropped
+  std::vector<std::size_t> moving_in_map_at = std::vector<std::size_t>(6, 0);  // by frame
   // Moving points left in the map by object, and of those, in frames whose detector missed it.
   std::size_t person_in_map = 0, person_in_map_undetected = 0;
   std::size_t carried_in_map = 0, carried_in_map_undetected = 0;
@@ -231,6 +243,9 @@ int main(int argc, char** argv) {
         if (args.min_constraint >= 0.0) p.min_constraint = args.min_constraint;
         if (args.gating >= 0) p.overlap_gating = args.gating != 0;
         if (args.free_space >= 0) p.free_space_filter = args.free_space != 0;
+        if (args.fs_margin >= 0.0) p.free_space_margin = args.fs_margin;
+        if (args.fs_quadratic >= 0.0) p.free_space_margin_quadratic = args.fs_quadratic;
+        if (args.fs_window >= 0) p.free_space_window = args.fs_window;
         const SequenceResult r =
             register_sequence(m == 4 ? oracle : input, classes, points_params, semi_params, p);
         if (!r.ok) {
@@ -284,6 +299,7 @@ int main(int argc, char** argv) {
             if (moving.count(label)) {
               ++st.moving_seen;
               st.moving_in_map += in_map[i];
+              st.moving_in_map_at[k] += in_map[i];
               const bool undetected = std::find(ids.begin(), ids.end(), label) == ids.end();
               if (label == carried_id) {
                 ++st.carried_seen;
@@ -368,6 +384,14 @@ int main(int argc, char** argv) {
                 st.person_seen, st.person_in_map_undetected, st.carried_in_map, st.carried_seen,
                 st.carried_in_map_undetected);
     for (std::size_t k = 1; k < kFrames; ++k) std::printf(" %zu", st.fallbacks_at[k]);
+    std::printf("\n");
+  }
+  std::printf("\nmoving points left in the map, by frame 0-5\n");
+  for (int m = 0; m < 3; ++m) {
+    std::printf("%-16s", names[m]);
+    for (std::size_t k = 0; k < kFrames; ++k) {
+      std::printf(" %9zu", stats[static_cast<std::size_t>(m)].moving_in_map_at[k]);
+    }
     std::printf("\n");
   }
   return met ? 0 : 3;

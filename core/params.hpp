@@ -264,8 +264,8 @@ struct DetectionPointsParams {
 struct SemiDynamicParams {
   double lambda = 1.0;  ///< a semi-dynamic centroid this close to a dynamic one is dynamic [m]
   /// Moving sequences: "lambda" (the paper's rule alone) or "lambda_motion" (ours: an object the
-  /// lambda rule takes for carried stays semi-dynamic when an adjacent frame saw a semi-dynamic
-  /// object of its class where it is, in the map frame under the odometry prior: it did not move)
+  /// lambda rule takes for carried stays semi-dynamic when an adjacent frame saw it in place, by
+  /// its detections or its depth image, under the odometry prior: it did not move)
   std::string carried_rule = "lambda_motion";
   double carried_min_motion = 0.3;  ///< lambda_motion: an object that moved less is resting [m]
 };

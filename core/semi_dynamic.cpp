@@ -1,6 +1,7 @@
 #include "core/semi_dynamic.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 namespace metaroom {
 
@@ -216,6 +217,35 @@ bool apply_motion_evidence(const std::vector<Frame>& frames,
           resting = resting || (other.class_name == o.class_name &&
                                 (other.centroid_map - c).norm() <= params.carried_min_motion);
         }
+      }
+      // The same question asked of the adjacent frames' depth images, which need no detection
+      // there (seed 15 of the corridor: a resting box detected in one frame only): projected
+      // at the prior, do the object's points meet a return at their own depth (still there)
+      // or see past it (gone)? Resting when most points with an answer were still there.
+      for (std::size_t j : {k - 1, k + 1}) {
+        if (resting || j >= frames.size()) continue;
+        const Frame& fj = frames[j];
+        const Eigen::Isometry3d T_j_k = T_map_camera[j].inverse() * T_map_camera[k];
+        std::size_t still = 0, gone = 0;
+        for (std::size_t i : o.points.indices) {
+          const Eigen::Vector3d q = T_j_k * frames[k].cloud_camera.xyz[i].cast<double>();
+          if (!(q.z() > 0.1)) continue;
+          const long u = std::lround(fj.intrinsics.fx * q.x() / q.z() + fj.intrinsics.cx);
+          const long v = std::lround(fj.intrinsics.fy * q.y() / q.z() + fj.intrinsics.cy);
+          if (u < 0 || v < 0 || u >= fj.width || v >= fj.height) continue;
+          const std::size_t n = static_cast<std::size_t>(v) * static_cast<std::size_t>(fj.width) +
+                                static_cast<std::size_t>(u);
+          if (n >= fj.cloud_camera.size()) continue;
+          const double z = fj.cloud_camera.xyz[n].z();
+          if (!std::isfinite(z)) continue;  // no return: no answer
+          if (std::abs(z - q.z()) <= params.carried_min_motion) {
+            ++still;
+          } else if (z > q.z()) {
+            ++gone;  // (a nearer return hides the place: no answer)
+          }
+        }
+        constexpr std::size_t kMinAnswers = 10;
+        resting = still + gone >= kMinAnswers && still > gone;
       }
       if (!resting) continue;
       o.treated_dynamic = false;

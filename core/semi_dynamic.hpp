@@ -100,8 +100,11 @@ FrameSelection select_frame_points(const Frame& frame, const SemanticClasses& cl
 /// registration yes, map still no) when frame k-1 or k+1 found a semi-dynamic object of the same
 /// class whose centroid lies within params.carried_min_motion of its centroid in the map frame,
 /// under `T_map_camera` (the odometry prior is enough: adjacent frames' odometry errs by
-/// centimetres, a carried box moves with a walking person, 0.6-1 m per frame here). Without such
-/// an observation the paper's rule stands (safe side). A person standing still holding a box is
+/// centimetres, a carried box moves with a walking person, 0.6-1 m per frame here), or, needing
+/// no detection there, when most of its points, projected into frame k-1's or k+1's depth image,
+/// meet a return within carried_min_motion of their own depth rather than seeing past it (at
+/// least 10 points answering; a nearer return or none is no answer). Without such evidence the
+/// paper's rule stands (safe side). A person standing still holding a box is
 /// then taken for resting: harmless, the box stays out of the map and does not move. Does nothing
 /// unless params.carried_rule is "lambda_motion" and the mode is semi_dynamic. `selections` and
 /// `frames` are parallel to `T_map_camera`; sizes that differ are an error (false).

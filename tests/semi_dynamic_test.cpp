@@ -309,14 +309,17 @@ struct TwoFrames {
   std::vector<Eigen::Isometry3d> T_map_camera;
   std::vector<FrameSelection> selections;
 };
-TwoFrames person_passing_box_b(const SemiDynamicParams& params, const char* box_b_class_1 = "box") {
+// `box_b_class_1` empty: frame 1's detector misses box B; `carried_1` false: the carried box.
+TwoFrames person_passing_box_b(const SemiDynamicParams& params, const char* box_b_class_1 = "box",
+                               bool carried_1 = true) {
   TwoFrames t;
   for (int k = 0; k < 2; ++k) {
     const Eigen::Isometry3d T = camera_looking_along_x({0.5 * k, 0.0, 0.8});
     Frame f = render(corridor(7.6 + 0.6 * k), T, small_intrinsics(), 13.0);
     f.detections.push_back(detection_of(f, kPerson, "person"));
-    f.detections.push_back(detection_of(f, kCarried, "box"));
-    f.detections.push_back(detection_of(f, kBoxB, k == 1 ? box_b_class_1 : "box"));
+    if (k == 0 || carried_1) f.detections.push_back(detection_of(f, kCarried, "box"));
+    const std::string b_class = k == 1 ? box_b_class_1 : "box";
+    if (!b_class.empty()) f.detections.push_back(detection_of(f, kBoxB, b_class));
     t.selections.push_back(select_frame_points(f, SemanticClasses::defaults(),
                                                DetectionPointsParams{}, params,
                                                SelectionMode::semi_dynamic));
@@ -356,38 +359,69 @@ TEST(MotionEvidence, ARestingBoxAPersonWalksPastIsNotCarriedButTheCarriedBoxIs) 
   EXPECT_TRUE(t.selections[1].objects[1].treated_dynamic);
 }
 
-TEST(MotionEvidence, HoldsUpToAndIncludingTheMinimumMotionAndNotBeyond) {
-  TwoFrames t = person_passing_box_b(SemiDynamicParams{});
-  const auto centroid = [&](std::size_t k) {
-    return (t.T_map_camera[k] * t.selections[k].objects[2].points.centroid_camera.cast<double>())
-        .eval();
-  };
-  // Box B's centroid shifts a little between the views (a different side of it is seen).
-  const double moved = (centroid(0) - centroid(1)).norm();
-  ASSERT_GT(moved, 0.0);
-  ASSERT_LT(moved, 0.3);
-  for (double limit : {moved, moved - 1e-6}) {
-    SemiDynamicParams p;
-    p.carried_min_motion = limit;
-    TwoFrames u = person_passing_box_b(p);
-    ASSERT_TRUE(apply_motion_evidence(u.frames, u.T_map_camera, p, &u.selections));
-    EXPECT_EQ(u.selections[0].objects[2].resting_by_motion, limit == moved) << limit;
-    EXPECT_EQ(u.selections[0].objects[2].treated_dynamic, limit != moved) << limit;
+// Without a detection in frame 1 the depth image answers: box B's points meet frame 1's returns
+// at their own depth (still there), the carried box's old place is seen past or hidden (gone).
+TEST(MotionEvidence, TheAdjacentFramesDepthAnswersWhereTheirDetectorSawNothing) {
+  for (const char* b_class : {"", "chair"}) {
+    TwoFrames t = person_passing_box_b(SemiDynamicParams{}, b_class, /*carried_1=*/false);
+    ASSERT_TRUE(t.selections[0].objects[2].treated_dynamic);
+    ASSERT_TRUE(
+        apply_motion_evidence(t.frames, t.T_map_camera, SemiDynamicParams{}, &t.selections));
+    EXPECT_TRUE(t.selections[0].objects[2].resting_by_motion) << "box B, frame 1 class " << b_class;
+    EXPECT_FALSE(t.selections[0].objects[2].treated_dynamic);
+    EXPECT_TRUE(t.selections[0].objects[1].treated_dynamic) << "the carried box moved";
+    EXPECT_FALSE(t.selections[0].objects[1].resting_by_motion);
+  }
+  // The carried box alone, 0.6 m a frame: no depth within carried_min_motion = 0.3 m of its old
+  // place. Allowed 0.7 m, its old points meet frame 1's returns from it: "resting".
+  SemiDynamicParams loose;
+  loose.carried_min_motion = 0.7;
+  TwoFrames t = person_passing_box_b(loose, "", /*carried_1=*/false);
+  ASSERT_TRUE(apply_motion_evidence(t.frames, t.T_map_camera, loose, &t.selections));
+  EXPECT_TRUE(t.selections[0].objects[1].resting_by_motion);
+}
+
+// Box B pushed along the corridor by `shift` between the frames (no one carries it): resting
+// while it moved less than carried_min_motion (0.3 m), carried (as the lambda rule said) beyond.
+// Both answers agree: its centroid moves by the shift, and the depth of its front face too.
+TEST(MotionEvidence, ABoxThatMovedLessThanTheMinimumMotionIsRestingAndMoreIsNot) {
+  for (double shift : {0.0, 0.2, 0.25, 0.35, 0.45}) {
+    for (bool detected_1 : {true, false}) {
+      TwoFrames t;
+      for (int k = 0; k < 2; ++k) {
+        const Eigen::Isometry3d T = camera_looking_along_x({0.5 * k, 0.0, 0.8});
+        std::vector<SceneBox> scene = corridor(7.6 + 0.6 * k);
+        for (SceneBox& b : scene) {
+          if (b.id == kBoxB && k == 1) b.min.x() += shift, b.max.x() += shift;
+        }
+        Frame f = render(scene, T, small_intrinsics(), 13.0);
+        f.detections.push_back(detection_of(f, kPerson, "person"));
+        f.detections.push_back(detection_of(f, kCarried, "box"));
+        if (k == 0 || detected_1) f.detections.push_back(detection_of(f, kBoxB, "box"));
+        t.selections.push_back(select_frame_points(f, SemanticClasses::defaults(),
+                                                   DetectionPointsParams{}, SemiDynamicParams{},
+                                                   SelectionMode::semi_dynamic));
+        t.frames.push_back(std::move(f));
+        t.T_map_camera.push_back(T);
+      }
+      ASSERT_TRUE(t.selections[0].objects[2].treated_dynamic);
+      ASSERT_TRUE(
+          apply_motion_evidence(t.frames, t.T_map_camera, SemiDynamicParams{}, &t.selections));
+      const bool resting = shift < 0.3;
+      EXPECT_EQ(t.selections[0].objects[2].resting_by_motion, resting)
+          << "shift " << shift << " detected in frame 1 " << detected_1;
+      EXPECT_EQ(t.selections[0].objects[2].treated_dynamic, !resting) << shift;
+    }
   }
 }
 
-TEST(MotionEvidence, ThePapersRuleAnotherClassOrBadSizesLeaveTheLambdaRule) {
+TEST(MotionEvidence, ThePapersRuleOneFrameOrBadSizesLeaveTheLambdaRule) {
   SemiDynamicParams paper;
   paper.carried_rule = "lambda";
   TwoFrames t = person_passing_box_b(paper);
   ASSERT_TRUE(apply_motion_evidence(t.frames, t.T_map_camera, paper, &t.selections));
   EXPECT_TRUE(t.selections[0].objects[2].treated_dynamic);
   EXPECT_EQ(t.selections[0].resting_by_motion, 0u);
-
-  // Frame 1 calls box B a chair: no box was seen there, the box stays carried.
-  TwoFrames c = person_passing_box_b(SemiDynamicParams{}, "chair");
-  ASSERT_TRUE(apply_motion_evidence(c.frames, c.T_map_camera, SemiDynamicParams{}, &c.selections));
-  EXPECT_TRUE(c.selections[0].objects[2].treated_dynamic);
 
   // One frame alone has no motion evidence.
   TwoFrames one = person_passing_box_b(SemiDynamicParams{});

@@ -207,6 +207,9 @@ TEST(SequentialRegistration, OdometryWithTheCameraExtrinsicGivesThePrior) {
 
 // KNOWN FAILING (docs/semi_dynamic.md, "Status"): 5 map voxels of the person stay in the
 // semi-dynamic and person-removal maps (sparse grazing side-face pixels not joined to the person).
+// Session 4: the free-space evidence (free_space_filter, on here) cannot remove them: measured,
+// all are 8 pixels of frame 5, the last, and every earlier frame saw that place hidden behind
+// the person walking ahead of it (frames 0-4 leave no person pixel in the selection's map).
 TEST(SequentialRegistration, DISABLED_OnlyTheSemiDynamicMapIsFreeOfPeopleAndCarriedBoxes) {
   const Corridor c = make_corridor(8);
   auto count = [](const PointCloud& map, std::uint32_t label) {
