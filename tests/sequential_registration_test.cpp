@@ -110,13 +110,17 @@ TEST(SequentialRegistration, TheSemiDynamicMethodRecoversTheTruePosesFromNoisyOd
   }
 }
 
-// KNOWN FAILING (docs/semi_dynamic.md, "Status"): PCL's 6-DOF point-to-plane (method icp_plane,
-// not the default) with a 3-frame local map: frames 4-5 off by about 10 cm (not investigated).
-TEST(SequentialRegistration, DISABLED_PointToPlaneAndALocalMapAlsoRecoverThePoses) {
+// PCL's 6-DOF point-to-plane (method icp_plane, not the default) with a 3-frame local map. It was
+// disabled (frames 4-5 off by about 10 cm) for the reason of the test above, found in session 4:
+// at the default 8 m max_range no frame before 5 registers the end wall, and nothing else in
+// frames 4-5's views fixes the motion along the corridor, so the odometry's drift stays. At the
+// scene's 13 m render range every frame is within 3.2 mm.
+TEST(SequentialRegistration, PointToPlaneAndALocalMapAlsoRecoverThePoses) {
   const Corridor c = make_corridor(4);
   SequentialRegistrationParams p;
   p.method = "icp_plane";
   p.local_map_frames = 3;
+  p.max_range = 13.0;
   const auto r = run(c.input, "semi_dynamic", p);
   ASSERT_TRUE(r.ok) << r.failure;
   for (std::size_t k = 1; k < 6; ++k) {
