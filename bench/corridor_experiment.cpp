@@ -8,7 +8,8 @@
 //                       [--local-map N] [--max-fitness F] [--max-correction M] [--fine D]
 //                       [--min-constraint C] [--gating 0|1] [--free-space 0|1]
 //                       [--carried-rule lambda|lambda_motion] [--fs-margin M]
-//                       [--fs-quadratic Q] [--fs-window W] [--verbose] [--work DIR]
+//                       [--fs-quadratic Q] [--fs-window W] [--fs-no-return R] [--verbose]
+//                       [--work DIR]
 //
 // A fifth row, "oracle", registers with every pixel of a person or carried box removed by the
 // ground-truth labels (selection "all" on the masked frames): the error no selection rule can
@@ -56,6 +57,7 @@ struct Args {
   double fs_margin = -1.0;       // < 0: the default (free_space_margin)
   double fs_quadratic = -1.0;    // < 0: the default (free_space_margin_quadratic)
   int fs_window = -1;            // < 0: the default (free_space_window)
+  double fs_no_return = -1.0;    // < 0: the default (free_space_no_return_range)
   bool verbose = false;          // every frame's result on stderr
   fs::path work = fs::temp_directory_path() / "metaroom_corridor_experiment";
 };
@@ -67,7 +69,7 @@ struct Args {
                "[--max-correction M] "
                "[--fine D] [--min-constraint C] [--gating 0|1] [--free-space 0|1] "
                "[--carried-rule lambda|lambda_motion] [--fs-margin M] [--fs-quadratic Q] "
-               "[--fs-window W] [--verbose] [--work DIR]\n";
+               "[--fs-window W] [--fs-no-return R] [--verbose] [--work DIR]\n";
   std::exit(2);
 }
 
@@ -111,6 +113,8 @@ Args parse(int argc, char** argv) {
         a.fs_margin = std::stod(value);
       } else if (key == "--fs-quadratic") {
         a.fs_quadratic = std::stod(value);
+      } else if (key == "--fs-no-return") {
+        a.fs_no_return = std::stod(value);
       } else if (key == "--fs-window") {
         a.fs_window = std::stoi(value);
       } else if (key == "--carried-rule") {
@@ -246,6 +250,7 @@ int main(int argc, char** argv) {
         if (args.fs_margin >= 0.0) p.free_space_margin = args.fs_margin;
         if (args.fs_quadratic >= 0.0) p.free_space_margin_quadratic = args.fs_quadratic;
         if (args.fs_window >= 0) p.free_space_window = args.fs_window;
+        if (args.fs_no_return >= 0.0) p.free_space_no_return_range = args.fs_no_return;
         const SequenceResult r =
             register_sequence(m == 4 ? oracle : input, classes, points_params, semi_params, p);
         if (!r.ok) {

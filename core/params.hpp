@@ -313,6 +313,10 @@ struct SequentialRegistrationParams {
   /// ... plus this times the viewing frame's depth squared (a Kinect's noise grows so) [1/m]
   double free_space_margin_quadratic = 0.01;
   int free_space_window = 1;  ///< every pixel this close to the projection must see past [px]
+  /// > 0: a window with no return at all counts as seen past when the point lies nearer than
+  /// this to the other frame (a sensor's range limit: a ray with nothing within it); 0: no return
+  /// is no evidence [m]
+  double free_space_no_return_range = 0.0;
 };
 
 /// Moving sequences (issue 9): a sweep recorded while the robot drove is registered frame to

@@ -288,17 +288,25 @@ std::vector<std::vector<std::size_t>> drop_seen_through(
             params.free_space_margin + params.free_space_margin_quadratic * q.z() * q.z();
         const float behind = static_cast<float>(q.z() + margin);
         bool all_behind = true;
+        std::size_t returns = 0;
+        const bool no_return_is_past = q.z() < params.free_space_no_return_range;
         for (int dv = -r; dv <= r && all_behind; ++dv) {
           for (int du = -r; du <= r && all_behind; ++du) {
             const std::size_t n =
                 static_cast<std::size_t>(v + dv) * static_cast<std::size_t>(fj.width) +
                 static_cast<std::size_t>(u + du);
             const float z = fj.cloud_camera.xyz[n].z();
-            // No return (NaN) is no evidence: a dropout as likely as open space.
-            all_behind = std::isfinite(z) && z > behind;
+            // No return (NaN) is no evidence (a dropout as likely as open space), unless the
+            // whole window has none within free_space_no_return_range.
+            if (std::isfinite(z)) {
+              ++returns;
+              all_behind = z > behind;
+            } else {
+              all_behind = no_return_is_past;
+            }
           }
         }
-        seen_past = all_behind;
+        seen_past = all_behind && (returns > 0 || no_return_is_past);
       }
       if (!seen_past) kept[k].push_back(i);
     }

@@ -291,6 +291,43 @@ TEST(FreeSpaceEvidence, APointAnotherFrameSawClearlyPastIsDroppedAndNothingElse)
   EXPECT_TRUE(drop_seen_through(frames, {T}, all, p).empty());
 }
 
+// A sensor with a range limit: behind the person frame 1 has no return at all (the corridor
+// lies beyond 4.5 m there). No return is no evidence by default; with free_space_no_return_range
+// a point nearer than it with no return anywhere around its projection counts as seen past.
+TEST(FreeSpaceEvidence, NoReturnIsEvidenceOnlyWithinTheGivenRange) {
+  const Eigen::Isometry3d T = camera_looking_along_x({0, 0, kCameraHeight});
+  std::vector<Frame> frames = {
+      render(with_ceiling(corridor(3.0, true, false)), T, small_intrinsics(), 4.5),
+      render(with_ceiling(corridor(3.0, false, false)), T, small_intrinsics(), 4.5)};
+  std::vector<std::vector<std::size_t>> all(2);
+  std::size_t person = 0;
+  for (std::size_t k = 0; k < 2; ++k) {
+    for (std::size_t i = 0; i < frames[k].cloud_camera.size(); ++i) {
+      if (!frames[k].cloud_camera.xyz[i].allFinite()) continue;
+      all[k].push_back(i);
+      person += k == 0 && frames[0].cloud_camera.label[i] == kPerson;
+    }
+  }
+  ASSERT_GT(person, 100u);
+  SequentialRegistrationParams p;
+  const auto by_default = drop_seen_through(frames, {T, T}, all, p);
+  const std::size_t dropped_by_default = all[0].size() - by_default[0].size();
+  EXPECT_LT(dropped_by_default, person / 2) << "most of the person has only range limit behind it";
+  p.free_space_no_return_range = 4.0;
+  const auto within = drop_seen_through(frames, {T, T}, all, p);
+  std::size_t person_kept = 0;
+  const std::set<std::size_t> k0(within[0].begin(), within[0].end());
+  for (std::size_t i : all[0]) {
+    if (frames[0].cloud_camera.label[i] == kPerson) {
+      person_kept += k0.count(i);
+    } else {
+      ASSERT_TRUE(k0.count(i)) << "static pixel " << i;  // every one is still there in frame 1
+    }
+  }
+  EXPECT_LT(person_kept, person / 10);
+  EXPECT_EQ(within[1], all[1]);
+}
+
 // The filter needs no detections. On the hand-built corridor at the true poses: no structure
 // pixel of any frame is dropped, and the person and the carried box are dropped where a later
 // frame saw past them. A person walking ahead of the robot along its line of sight hides from
