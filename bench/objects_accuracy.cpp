@@ -20,6 +20,7 @@
 
 #include "core/anomaly.hpp"
 #include "core/change_report.hpp"
+#include "core/clustering.hpp"
 #include "core/difference.hpp"
 #include "core/object_class.hpp"
 #include "core/pickup.hpp"
@@ -34,6 +35,7 @@
 #include <cstring>
 #include <functional>
 #include <map>
+#include <memory>
 #include <set>
 #include <sstream>
 #include <string>
@@ -84,7 +86,27 @@ struct LoadedObservation {
   std::vector<Anomaly> weak;         // (a) parts judged and not reported
   std::map<std::uint32_t, Eigen::Vector3d> planted_before;  // planted object -> previous place
   std::size_t structural_parts = 0;                         // missing parts considered [count]
+  std::shared_ptr<const PointCloud> metaroom;  // (a) the meta-room before it (null: first)
 };
+
+// Anomaly (a) of one observation with `anomaly`: independent of re-identification.
+void judge_structural(LoadedObservation& o, const AnomalyParams& anomaly) {
+  o.structural.clear();
+  o.weak.clear();
+  o.structural_parts = 0;
+  if (!o.metaroom) return;
+  RemovedStructureInput rin{o.metaroom.get(), o.index, &o.cloud, o.room};
+  const auto rr = detect_removed_structure(rin, anomaly);
+  if (rr.ok) {
+    o.structural = rr.anomalies;
+    o.weak = rr.weak;
+    o.structural_parts = rr.parts;
+  }
+}
+
+// Anomaly (b) judges tracks its history classes dynamic by their kind (the pipeline's rule);
+// "dynamic_by_kind=0" in a configuration measures the earlier rule (every track by itself).
+bool g_dynamic_by_kind = true;
 
 // Sets a ReidParams / AnomalyParams field by its name ("k=v"); false when unknown.
 bool set_param(ReidParams& r, AnomalyParams& a, ObjectClassParams& oc, const std::string& kv) {
@@ -92,6 +114,7 @@ bool set_param(ReidParams& r, AnomalyParams& a, ObjectClassParams& oc, const std
   if (eq == std::string::npos) return false;
   const std::string k = kv.substr(0, eq);
   const double v = std::stod(kv.substr(eq + 1));
+  if (k == "dynamic_by_kind") return g_dynamic_by_kind = v != 0.0, true;
   const std::map<std::string, double*> reid_d = {
       {"proximity_radius", &r.proximity_radius},
       {"max_distance", &r.max_distance},
@@ -113,6 +136,7 @@ bool set_param(ReidParams& r, AnomalyParams& a, ObjectClassParams& oc, const std
       {"weight_move", &r.weight_move},
       {"left_place_fraction", &r.left_place_fraction},
       {"stay_shape_cap", &r.stay_shape_cap},
+      {"kind_mismatch_cost", &r.kind_mismatch_cost},
   };
   const std::map<std::string, int*> reid_i = {{"model_views", &r.model_views},
                                               {"close_after_misses", &r.close_after_misses}};
@@ -125,7 +149,10 @@ bool set_param(ReidParams& r, AnomalyParams& a, ObjectClassParams& oc, const std
       {"min_place_probability", &a.min_place_probability},
       {"min_kind_probability", &a.min_kind_probability},
   };
-  const std::map<std::string, int*> an_i = {{"min_history", &a.min_history}};
+  const std::map<std::string, int*> an_i = {
+      {"min_history", &a.min_history},
+      {"removed_min_points", &a.removed_min_points},
+      {"removed_min_piece_points", &a.removed_min_piece_points}};
   const std::map<std::string, double*> oc_d = {
       {"move_distance", &oc.move_distance},
       {"dynamic_presence", &oc.dynamic_presence},
@@ -210,16 +237,30 @@ std::vector<LoadedObservation> load_office_week(const fs::path& root, double lea
         std::printf("  planted %s %s obs %d object %u: %zu meta-room points, %zu missing\n",
                     a.type.c_str(), sweep.room.c_str(), o.index, a.object_id, idx.size(),
                     gone.size());
+        // How its missing points cluster at removed_tolerance (pieces below a tenth of
+        // removed_min_points are dropped before parts are joined).
+        const ClusteringResult pieces =
+            cluster_euclidean(gone, anomaly.removed_tolerance, 1, 100000000);
+        std::vector<std::size_t> sizes;
+        for (const auto& c : pieces.clusters) sizes.push_back(c.size());
+        std::sort(sizes.rbegin(), sizes.rend());
+        std::string list;
+        for (std::size_t k = 0; k < sizes.size() && k < 12; ++k)
+          list += " " + std::to_string(sizes[k]);
+        std::printf("    its missing points in %zu pieces at %.2f m, largest:%s\n", sizes.size(),
+                    anomaly.removed_tolerance, list.c_str());
+        for (const auto& c : pieces.clusters) {
+          if (c.size() < 20) continue;
+          const ObjectBox b = fit_object_box(select(gone, c));
+          std::printf("      piece %zu at (%.2f, %.2f, %.2f) sides %.2f %.2f %.2f\n", c.size(),
+                      b.centre.x(), b.centre.y(), b.centre.z(), b.sides.x(), b.sides.y(),
+                      b.sides.z());
+        }
       }
     }
     if (last_static.count(sweep.room)) {
-      RemovedStructureInput rin{&last_static[sweep.room], o.index, &o.cloud, sweep.room};
-      const auto rr = detect_removed_structure(rin, anomaly);
-      if (rr.ok) {
-        o.structural = rr.anomalies;
-        o.weak = rr.weak;
-        o.structural_parts = rr.parts;
-      }
+      o.metaroom = std::make_shared<const PointCloud>(last_static[sweep.room]);
+      judge_structural(o, anomaly);
     }
     last_static[sweep.room] = voxel_downsample(statics, leaf);
     if (last_gt.count(sweep.room))
@@ -246,7 +287,7 @@ std::int64_t majority_track(const std::vector<View>& views, std::uint32_t truth)
   return best;
 }
 
-void evaluate_office_week(const std::vector<LoadedObservation>& data, const std::string& label,
+void evaluate_office_week(std::vector<LoadedObservation>& data, const std::string& label,
                           const ReidParams& reid_params, const AnomalyParams& anomaly_params,
                           const ObjectClassParams& class_params) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -256,7 +297,8 @@ void evaluate_office_week(const std::vector<LoadedObservation>& data, const std:
   int planted = 0, planted_found = 0, false_anomalies = 0, observations = 0;
   std::map<std::string, int> found_by_type, planted_by_type;
   std::printf("== configuration %s\n", label.c_str());
-  for (const LoadedObservation& o : data) {
+  for (LoadedObservation& o : data) {
+    judge_structural(o, anomaly_params);  // (a) with this configuration's parameters
     ++observations;
     ReidInput in;
     in.room = o.room;
@@ -280,8 +322,8 @@ void evaluate_office_week(const std::vector<LoadedObservation>& data, const std:
         const std::int64_t right = majority_track(earlier, o.truth[i]);
         const Track* rt = before.find(right);
         if (right != 0 && right != r.matches[i].track_id) {
-          const ViewDescriptor d =
-              describe_view(o.views[i].cloud, 0.0, reid_params.weight_vfh > 0.0);
+          ViewDescriptor d = describe_view(o.views[i].cloud, 0.0, reid_params.weight_vfh > 0.0);
+          d.kind = o.views[i].kind;
           const CueCosts c = rt ? match_cost(d, *rt, rt->room == o.room, reid_params) : CueCosts{};
           const double dist =
               rt ? (d.centroid - rt->trajectory.back().centroid).head<2>().norm() : -1.0;
@@ -302,7 +344,9 @@ void evaluate_office_week(const std::vector<LoadedObservation>& data, const std:
     }
 
     // Anomalies found at this observation.
-    std::vector<Anomaly> found = location_anomalies(tracks, r, o.room, anomaly_params);
+    std::vector<Anomaly> found =
+        g_dynamic_by_kind ? location_anomalies(tracks, r, o.room, anomaly_params, class_params)
+                          : location_anomalies(tracks, r, o.room, anomaly_params);
     found.insert(found.end(), o.structural.begin(), o.structural.end());
     std::vector<char> used(found.size(), 0);
     for (const GtAnomaly& p : o.gt.anomalies) {
@@ -351,6 +395,29 @@ void evaluate_office_week(const std::vector<LoadedObservation>& data, const std:
       std::printf("  false anomaly: %s obs %d %s at (%.2f, %.2f): %s\n", o.room.c_str(), o.index,
                   found[k].type.c_str(), found[k].position.x(), found[k].position.y(),
                   found[k].evidence.c_str());
+      if (verbose && found[k].track_id != 0) {
+        // Which object the view was, which the track held, and where the track stood before.
+        std::uint32_t view_truth = 0;
+        for (std::size_t i = 0; i < r.matches.size(); ++i)
+          if (r.matches[i].track_id == found[k].track_id) view_truth = o.truth[i];
+        std::vector<View> earlier(views.begin(), views.begin() + static_cast<long>(first_view));
+        std::map<std::uint32_t, int> held;
+        for (const View& v : earlier)
+          if (v.track == found[k].track_id) ++held[v.truth];
+        std::string holds;
+        for (const auto& [id, c] : held)
+          holds += " " + std::to_string(id) + "x" + std::to_string(c);
+        const Track* bt = before.find(found[k].track_id);
+        const std::int64_t own = majority_track(earlier, view_truth);
+        const Track* ot = before.find(own);
+        std::printf(
+            "    view is object %u; track %lld held%s; before: room %s misses %d visits %d; the "
+            "object's own track %lld (room %s, misses %d, open %d)\n",
+            view_truth, static_cast<long long>(found[k].track_id), holds.c_str(),
+            bt ? bt->room.c_str() : "(new)", bt ? bt->misses : -1, bt ? bt->visits : -1,
+            static_cast<long long>(own), ot ? ot->room.c_str() : "?", ot ? ot->misses : -1,
+            ot ? ot->open : -1);
+      }
     }
   }
 
@@ -606,11 +673,12 @@ int main(int argc, char** argv) {
   if (min_points.empty()) min_points.push_back(0);
   try {
     if (!office.empty()) {
-      const auto data = load_office_week(office, leaf, anomaly);
+      auto data = load_office_week(office, leaf, anomaly);
       for (const std::string& c : configs) {
         ReidParams p = reid;
         AnomalyParams ap = anomaly;
         ObjectClassParams op = object_class;
+        g_dynamic_by_kind = true;
         for (const auto& kv : split(c, ','))
           if (!set_param(p, ap, op, kv)) {
             std::fprintf(stderr, "unknown parameter %s\n", kv.c_str());

@@ -32,8 +32,8 @@ struct Part {
 std::vector<Part> parts_of(const PointCloud& cloud, const AnomalyParams& params,
                            std::string* failure) {
   std::vector<Part> out;
-  // Small pieces are kept for joining (a tenth of the part minimum, at least 10 points).
-  const int piece_min = std::max(10, params.removed_min_points / 10);
+  // Small pieces are kept for joining (removed_min_piece_points).
+  const int piece_min = std::max(1, params.removed_min_piece_points);
   const ClusteringResult cr =
       cluster_euclidean(cloud, params.removed_tolerance, piece_min, 100000000);
   if (!cr.ok) {
@@ -288,8 +288,11 @@ std::vector<Sighting> sightings_of(const Track& t, std::size_t drop_last) {
 
 }  // namespace
 
-std::vector<Anomaly> location_anomalies(const TrackSet& tracks, const ReidResult& reid,
-                                        const std::string& room, const AnomalyParams& params) {
+namespace {
+
+std::vector<Anomaly> location_anomalies_impl(const TrackSet& tracks, const ReidResult& reid,
+                                             const std::string& room, const AnomalyParams& params,
+                                             const ObjectClassParams* classes) {
   std::vector<Anomaly> out;
   if (!reid.ok) return out;
   for (const ViewMatch& m : reid.matches) {
@@ -300,10 +303,20 @@ std::vector<Anomaly> location_anomalies(const TrackSet& tracks, const ReidResult
     std::vector<Sighting> history;
     bool by_kind = false;
     std::set<std::int64_t> kind_stamps;  // this room's observations that had the kind
-    if (!m.new_track) {
+    // A track whose history says it comes and goes and moves nearly every time has no place it
+    // never is, and its identity across rooms is the weakest (office-week seed 2: a laptop taken
+    // for a laptop track of another room was an unusual_room): judged by its kind instead.
+    const bool wanders =
+        classes && !m.new_track && classify_track(*t, *classes).track_class == TrackClass::dynamic;
+    if (!m.new_track && !wanders) {
       history = sightings_of(*t, 1);
     } else if (!t->kind.empty()) {
       by_kind = true;
+      if (wanders) {
+        history = sightings_of(*t, 1);
+        for (std::size_t i = 0; i + 1 < t->trajectory.size(); ++i)
+          if (t->trajectory[i].room == room) kind_stamps.insert(t->trajectory[i].stamp_ns);
+      }
       for (const Track& other : tracks.tracks) {
         if (other.id == t->id || other.kind != t->kind) continue;
         const auto s = sightings_of(other, 0);
@@ -342,7 +355,9 @@ std::vector<Anomaly> location_anomalies(const TrackSet& tracks, const ReidResult
       }
       continue;
     }
-    if (!c.anomalous) continue;
+    // A wandering object has no place it never is (office-week seed 1: a backpack dropped 1 m
+    // from where backpacks were seen before is no anomaly); only its room is judged.
+    if (!c.anomalous || (wanders && c.type == "unusual_place")) continue;
     Anomaly a;
     a.type = c.type;
     a.room = room;
@@ -367,6 +382,19 @@ std::vector<Anomaly> location_anomalies(const TrackSet& tracks, const ReidResult
     out.push_back(std::move(a));
   }
   return out;
+}
+
+}  // namespace
+
+std::vector<Anomaly> location_anomalies(const TrackSet& tracks, const ReidResult& reid,
+                                        const std::string& room, const AnomalyParams& params) {
+  return location_anomalies_impl(tracks, reid, room, params, nullptr);
+}
+
+std::vector<Anomaly> location_anomalies(const TrackSet& tracks, const ReidResult& reid,
+                                        const std::string& room, const AnomalyParams& params,
+                                        const ObjectClassParams& classes) {
+  return location_anomalies_impl(tracks, reid, room, params, &classes);
 }
 
 }  // namespace metaroom

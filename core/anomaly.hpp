@@ -16,6 +16,7 @@
 // Threading: pure functions.
 
 #include "core/cloud.hpp"
+#include "core/object_class.hpp"
 #include "core/params.hpp"
 #include "core/reidentification.hpp"
 #include "core/track.hpp"
@@ -100,5 +101,14 @@ LocationCheck check_location(const std::vector<Sighting>& history, const Sightin
 /// that kind. `tracks` is the set after reidentify().
 std::vector<Anomaly> location_anomalies(const TrackSet& tracks, const ReidResult& reid,
                                         const std::string& room, const AnomalyParams& params);
+
+/// The same, and a known track that its history classes dynamic (classify_track with
+/// `classes`: comes and goes, moves nearly every time) is judged by its kind like a new track
+/// (its own earlier sightings and all other tracks of that kind), or not at all without a kind:
+/// such a track's identity across rooms and places is weak (look-alike laptops taken for one
+/// another), and a wandering object has no place it never is.
+std::vector<Anomaly> location_anomalies(const TrackSet& tracks, const ReidResult& reid,
+                                        const std::string& room, const AnomalyParams& params,
+                                        const ObjectClassParams& classes);
 
 }  // namespace metaroom

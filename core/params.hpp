@@ -165,6 +165,8 @@ struct ReidParams {
   double presence_min_observed = 0.1;     ///< share of the last points that must be observed (there
                                        ///< or seen through, not hidden) for the presence share to
                                        ///< leave the hidden ones out; else all count [0,1]
+  double kind_mismatch_cost = 3.0;  ///< added when the view's detector class and the track's kind
+                                    ///< are both known and differ [-]
 };
 
 /// Objects 2: static / semi_dynamic / dynamic from a track's history (semi-dynamic paper's
@@ -238,6 +240,8 @@ struct AnomalyParams {
                                         ///< the room, below this: unusual_kind [0,1]
   double part_merge_distance = 0.1;     ///< (a) missing parts whose footprints are this close
                                         ///< are one object (a shelf's boards) [m]
+  int removed_min_piece_points = 10;    ///< (a) smaller missing clusters are dropped before
+                                        ///< they are joined into parts [count]
 };
 
 /// Semi-dynamic paper (seeds/001) II-B: detector class -> category. Comma-separated class

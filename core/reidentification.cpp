@@ -215,6 +215,12 @@ CueCosts match_cost(const ViewDescriptor& view, const Track& track, bool same_ro
   }
   best.proximity = proximity;
   best.total += prox_cost;
+  // The detector's class is a cue too: a laptop on the chair's seat, or a bicycle where a
+  // backpack stood, is not that track, however alike their boxes.
+  if (!view.kind.empty() && !track.kind.empty() && view.kind != track.kind) {
+    best.kind = 1.0;
+    best.total += params.kind_mismatch_cost;
+  }
   return best;
 }
 
@@ -352,6 +358,7 @@ ReidResult reidentify(TrackSet& set, const ReidInput& input, const ReidParams& p
   std::vector<std::size_t> rows;  // views with points
   for (std::size_t i = 0; i < input.views.size(); ++i) {
     desc[i] = describe_view(input.views[i].cloud, input.floor_z, with_vfh);
+    desc[i].kind = input.views[i].kind;
     if (desc[i].points == 0) {
       ++result.empty_views;
     } else {

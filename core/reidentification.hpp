@@ -50,6 +50,7 @@ struct CueCosts {
   double count = 0.0;
   double colour = 0.0;
   double vfh = 0.0;
+  double kind = 0.0;   ///< 1 when the view's detector class and the track's kind differ
   double total = 0.0;  ///< weighted sum
 };
 

@@ -45,6 +45,7 @@ struct ViewDescriptor {
   bool has_colour = false;   ///< false when the cloud had no rgb
   ColourHistogram colour{};  ///< normalised
   std::vector<float> vfh;    ///< VFH signature normalised to sum 1; empty when not computed
+  std::string kind;          ///< detector class of the view ("" when none)
 };
 
 /// One place and time the track was seen.

@@ -214,6 +214,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("presence_angular_bin", p.presence_angular_bin, 1e-5, 1.0);
     b.real("presence_range_margin", p.presence_range_margin, 0.0, 10.0);
     b.real("presence_min_observed", p.presence_min_observed, 0.0, 1.0);
+    b.real("kind_mismatch_cost", p.kind_mismatch_cost, 0.0, 1000.0);
   });
   b.section("object_class", [&] {
     auto& p = core.object_class;
@@ -268,6 +269,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("min_place_probability", p.min_place_probability, 0.0, 1.0);
     b.real("min_kind_probability", p.min_kind_probability, 0.0, 1.0);
     b.real("part_merge_distance", p.part_merge_distance, 0.0, 10.0);
+    b.integer("removed_min_piece_points", p.removed_min_piece_points, 1, 100000000);
   });
   b.section("observation", [&] {
     auto& p = core.observation;

@@ -449,7 +449,8 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
         commit.tracks.push_back(std::move(tu));
         update_track.push_back(id);
       }
-      for (const Anomaly& a : location_anomalies(tracks, reid, room, params_.anomaly)) {
+      for (const Anomaly& a :
+           location_anomalies(tracks, reid, room, params_.anomaly, params_.object_class)) {
         long index = -1;
         for (std::size_t i = 0; i < reid.matches.size(); ++i)
           if (reid.matches[i].track_id == a.track_id) index = static_cast<long>(i);

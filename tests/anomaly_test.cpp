@@ -145,6 +145,32 @@ TEST(Anomaly, AShelfThatFallsApartIntoBoardsIsOneAnomaly) {
   EXPECT_EQ(detect_removed_structure(in2, apart).anomalies.size(), 2u);
 }
 
+TEST(Anomaly, ADeskSeenSparselyIsJoinedFromItsSmallPieces) {
+  // A far desk top seen by a low-resolution sweep: rows 7 cm apart of 10-point strips 6 cm
+  // apart, so at removed_tolerance (5 cm) it is 45 pieces of 10 points (office-week seed 2: two
+  // moved desks of 484 and 488 missing points in 40-47 pieces, the largest 209 and 196). Pieces
+  // are joined by footprint before the part minimum is applied; dropping the small ones first
+  // (30 points, the earlier rule) left nothing to judge.
+  PointCloud metaroom = room(1), observation = room(2);
+  std::size_t desk = 0;
+  for (int row = 0; row < 9; ++row)
+    for (int strip = 0; strip < 5; ++strip)
+      for (int k = 0; k < 10; ++k, ++desk)
+        metaroom.xyz.emplace_back(static_cast<float>(4.0 + 0.24 * strip + 0.02 * k),
+                                  static_cast<float>(1.0 + 0.07 * row), 0.75f);
+  ASSERT_EQ(desk, 450u);
+  RemovedStructureInput in{&metaroom, 10, &observation, "office"};
+  const auto r = detect_removed_structure(in, test_params());
+  ASSERT_TRUE(r.ok) << r.failure;
+  ASSERT_EQ(r.anomalies.size(), 1u);
+  EXPECT_EQ(r.anomalies[0].type, "static_vanished");
+  EXPECT_EQ(r.anomalies[0].points, 450u);
+  EXPECT_LT((r.anomalies[0].position - Eigen::Vector3d(4.59, 1.28, 0.75)).norm(), 0.05);
+  AnomalyParams earlier = test_params();
+  earlier.removed_min_piece_points = 30;
+  EXPECT_TRUE(detect_removed_structure(in, earlier).anomalies.empty());
+}
+
 TEST(Anomaly, AYoungMetaRoomJudgesNothing) {
   Scene s = scene();
   RemovedStructureInput in{&s.metaroom, 2, &s.observation, "office"};
@@ -337,6 +363,56 @@ TEST(Anomaly, AKnownTrackIsJudgedByItsOwnEarlierSightings) {
   EXPECT_EQ(anomalies[0].type, "unusual_place");
   EXPECT_EQ(anomalies[0].history, 20);
   EXPECT_DOUBLE_EQ(anomalies[0].place_probability, 1.0 / 22.0);
+}
+
+TEST(Anomaly, ATrackThatWandersIsJudgedByItsKindNotByItself) {
+  // A laptop track: 12 sightings in room b, a different desk each time (moves every time, there
+  // half the visits: dynamic by its history), now matched in room a. By its own sightings it is
+  // an unusual_room (p = 1 / 14); judged by its kind, with another laptop seen 10 times in room
+  // a, it is not. A chair that moved once in 13 sightings (semi-dynamic) is still judged by
+  // itself.
+  TrackSet tracks;
+  Track laptop = track_with(1, "laptop", "b", 12, {10, 0, 0});
+  for (std::size_t i = 0; i < laptop.trajectory.size(); ++i)
+    laptop.trajectory[i].centroid.x() += i % 2 == 0 ? 0.0 : 1.5;
+  laptop.visits = 24;
+  TrajectoryPoint now;
+  now.room = "a";
+  now.centroid = {0, 0, 0};
+  laptop.trajectory.push_back(now);
+  laptop.room = "a";
+  tracks.tracks.push_back(laptop);
+  tracks.tracks.push_back(track_with(2, "laptop", "a", 10, {0.5, 0, 0}));
+  Track chair = track_with(3, "chair", "b", 12, {12, 2, 0});
+  chair.visits = 13;
+  chair.trajectory.push_back(now);
+  chair.trajectory.back().centroid = {2, 2, 0};
+  chair.room = "a";
+  tracks.tracks.push_back(chair);
+  ReidResult reid;
+  reid.ok = true;
+  reid.matches.push_back({1, false, true, {}});
+  reid.matches.push_back({3, false, true, {}});
+  const ObjectClassParams classes;
+  ASSERT_EQ(classify_track(tracks.tracks[0], classes).track_class, TrackClass::dynamic);
+  ASSERT_EQ(classify_track(tracks.tracks[2], classes).track_class, TrackClass::semi_dynamic);
+  const auto by_track = location_anomalies(tracks, reid, "a", AnomalyParams{});
+  ASSERT_EQ(by_track.size(), 2u);
+  EXPECT_EQ(by_track[0].track_id, 1);
+  EXPECT_EQ(by_track[0].type, "unusual_room");
+  EXPECT_DOUBLE_EQ(by_track[0].room_probability, 1.0 / 14.0);
+  const auto by_class = location_anomalies(tracks, reid, "a", AnomalyParams{}, classes);
+  ASSERT_EQ(by_class.size(), 1u);
+  EXPECT_EQ(by_class[0].track_id, 3);
+  EXPECT_EQ(by_class[0].type, "unusual_room");
+  EXPECT_DOUBLE_EQ(by_class[0].room_probability, 1.0 / 14.0);
+  // With no other laptop anywhere, its own sightings are all its kind has: unusual again, and
+  // the evidence says it was judged by its kind.
+  tracks.tracks.erase(tracks.tracks.begin() + 1);
+  const auto alone = location_anomalies(tracks, reid, "a", AnomalyParams{}, classes);
+  ASSERT_EQ(alone.size(), 2u);
+  EXPECT_EQ(alone[0].track_id, 1);
+  EXPECT_NE(alone[0].evidence.find("kind 'laptop'"), std::string::npos) << alone[0].evidence;
 }
 
 }  // namespace

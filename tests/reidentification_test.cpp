@@ -488,4 +488,44 @@ TEST(Reidentification, VfhIsComputedWhenWeighted) {
   EXPECT_NEAR(with.width, 0.4, 0.02);
 }
 
+TEST(Reidentification, TheDetectorClassIsACue) {
+  // A backpack and a bicycle of the same box and colour (the detector tells them apart, the
+  // geometry does not) both leave; one view of kind "bicycle" appears 0.9 m from the backpack's
+  // place and 1.1 m from the bicycle's. By proximity it is the backpack; the kind says bicycle.
+  const Thing& same = kThings[2];
+  ReidParams p;
+  ASSERT_GT(p.kind_mismatch_cost, 0.2);  // more than the proximity difference
+  auto run = [&](const ReidParams& params, const std::string& kind) {
+    TrackSet tracks;
+    ReidInput a = observation("office", 0);
+    a.views.push_back({box_cloud(0.0, 0.0, same.sides, same.rgb, 1), "backpack"});
+    a.views.push_back({box_cloud(2.0, 0.0, same.sides, same.rgb, 2), "bicycle"});
+    EXPECT_TRUE(reidentify(tracks, a, params).ok);
+    ReidInput b = observation("office", 1);
+    b.views.push_back({box_cloud(0.9, 0.0, same.sides, same.rgb, 3), kind});
+    const ReidResult r = reidentify(tracks, b, params);
+    EXPECT_TRUE(r.ok);
+    return r.matches.at(0).track_id;
+  };
+  EXPECT_EQ(run(p, "bicycle"), 2);
+  EXPECT_EQ(run(p, "backpack"), 1);
+  EXPECT_EQ(run(p, ""), 1);  // no detection: the geometry decides
+  ReidParams no_kind = p;
+  no_kind.kind_mismatch_cost = 0.0;
+  EXPECT_EQ(run(no_kind, "bicycle"), 1);
+  // The cost itself: the same view against the same track, with and without a class clash.
+  TrackSet tracks;
+  ReidInput a = observation("office", 0);
+  a.views.push_back({box_cloud(0.0, 0.0, same.sides, same.rgb, 1), "backpack"});
+  ASSERT_TRUE(reidentify(tracks, a, p).ok);
+  ViewDescriptor v = describe_view(box_cloud(0.5, 0.0, same.sides, same.rgb, 4), 0.0, false);
+  const CueCosts unknown = match_cost(v, tracks.tracks[0], true, p);
+  v.kind = "bicycle";
+  const CueCosts clash = match_cost(v, tracks.tracks[0], true, p);
+  EXPECT_DOUBLE_EQ(clash.kind, 1.0);
+  EXPECT_DOUBLE_EQ(clash.total, unknown.total + p.kind_mismatch_cost);
+  v.kind = "backpack";
+  EXPECT_DOUBLE_EQ(match_cost(v, tracks.tracks[0], true, p).total, unknown.total);
+}
+
 }  // namespace
