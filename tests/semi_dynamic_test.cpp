@@ -300,6 +300,145 @@ TEST(FrameSelection, ABadFrameIsReported) {
   EXPECT_EQ(sel.failure, "frame cloud channels do not match its points");
 }
 
+// --- motion evidence (our refinement of the lambda rule, moving sequences) ---
+
+// Two frames of a robot 0.5 m apart (exact poses): the person walks 0.6 m with the carried box
+// and passes box B, within lambda of it in frame 0 only.
+struct TwoFrames {
+  std::vector<Frame> frames;
+  std::vector<Eigen::Isometry3d> T_map_camera;
+  std::vector<FrameSelection> selections;
+};
+// `box_b_class_1` empty: frame 1's detector misses box B; `carried_1` false: the carried box.
+TwoFrames person_passing_box_b(const SemiDynamicParams& params, const char* box_b_class_1 = "box",
+                               bool carried_1 = true) {
+  TwoFrames t;
+  for (int k = 0; k < 2; ++k) {
+    const Eigen::Isometry3d T = camera_looking_along_x({0.5 * k, 0.0, 0.8});
+    Frame f = render(corridor(7.6 + 0.6 * k), T, small_intrinsics(), 13.0);
+    f.detections.push_back(detection_of(f, kPerson, "person"));
+    if (k == 0 || carried_1) f.detections.push_back(detection_of(f, kCarried, "box"));
+    const std::string b_class = k == 1 ? box_b_class_1 : "box";
+    if (!b_class.empty()) f.detections.push_back(detection_of(f, kBoxB, b_class));
+    t.selections.push_back(select_frame_points(f, SemanticClasses::defaults(),
+                                               DetectionPointsParams{}, params,
+                                               SelectionMode::semi_dynamic));
+    t.frames.push_back(std::move(f));
+    t.T_map_camera.push_back(T);
+  }
+  return t;
+}
+
+TEST(MotionEvidence, ARestingBoxAPersonWalksPastIsNotCarriedButTheCarriedBoxIs) {
+  TwoFrames t = person_passing_box_b(SemiDynamicParams{});
+  ASSERT_TRUE(t.selections[0].ok && t.selections[1].ok);
+  // The paper's rule alone, frame 0: both boxes are within lambda of the person.
+  ASSERT_TRUE(t.selections[0].objects[1].treated_dynamic);
+  ASSERT_TRUE(t.selections[0].objects[2].treated_dynamic)
+      << t.selections[0].objects[2].nearest_dynamic_distance;
+  ASSERT_FALSE(t.selections[1].objects[2].treated_dynamic)
+      << t.selections[1].objects[2].nearest_dynamic_distance;
+  const std::vector<std::size_t> map_before = t.selections[0].map_indices;
+  ASSERT_TRUE(apply_motion_evidence(t.frames, t.T_map_camera, SemiDynamicParams{}, &t.selections));
+  const FrameSelection& s = t.selections[0];
+  EXPECT_TRUE(s.objects[1].treated_dynamic) << "the carried box moved 0.6 m with the person";
+  EXPECT_FALSE(s.objects[1].resting_by_motion);
+  EXPECT_FALSE(s.objects[2].treated_dynamic) << "box B stayed where frame 1 saw it";
+  EXPECT_TRUE(s.objects[2].resting_by_motion);
+  EXPECT_EQ(s.carried_objects, 1u);
+  EXPECT_EQ(s.resting_by_motion, 1u);
+  // Box B serves registration again, never the map; the map is unchanged.
+  const auto reg = by_label(t.frames[0], s.registration_indices);
+  EXPECT_GE(reg.at(kBoxB), pixels_of(t.frames[0], kBoxB).size() * 8 / 10);
+  EXPECT_EQ(reg.count(kCarried), 0u);
+  EXPECT_EQ(reg.count(kPerson), 0u);
+  EXPECT_EQ(s.map_indices, map_before);
+  EXPECT_EQ(s.semi_dynamic_points, s.objects[2].points.indices.size());
+  // Frame 1 had nothing to change.
+  EXPECT_EQ(t.selections[1].resting_by_motion, 0u);
+  EXPECT_TRUE(t.selections[1].objects[1].treated_dynamic);
+}
+
+// Without a detection in frame 1 the depth image answers: box B's points meet frame 1's returns
+// at their own depth (still there), the carried box's old place is seen past or hidden (gone).
+TEST(MotionEvidence, TheAdjacentFramesDepthAnswersWhereTheirDetectorSawNothing) {
+  for (const char* b_class : {"", "chair"}) {
+    TwoFrames t = person_passing_box_b(SemiDynamicParams{}, b_class, /*carried_1=*/false);
+    ASSERT_TRUE(t.selections[0].objects[2].treated_dynamic);
+    ASSERT_TRUE(
+        apply_motion_evidence(t.frames, t.T_map_camera, SemiDynamicParams{}, &t.selections));
+    EXPECT_TRUE(t.selections[0].objects[2].resting_by_motion) << "box B, frame 1 class " << b_class;
+    EXPECT_FALSE(t.selections[0].objects[2].treated_dynamic);
+    EXPECT_TRUE(t.selections[0].objects[1].treated_dynamic) << "the carried box moved";
+    EXPECT_FALSE(t.selections[0].objects[1].resting_by_motion);
+  }
+  // The carried box alone, 0.6 m a frame: no depth within carried_min_motion = 0.3 m of its old
+  // place. Allowed 0.7 m, its old points meet frame 1's returns from it: "resting".
+  SemiDynamicParams loose;
+  loose.carried_min_motion = 0.7;
+  TwoFrames t = person_passing_box_b(loose, "", /*carried_1=*/false);
+  ASSERT_TRUE(apply_motion_evidence(t.frames, t.T_map_camera, loose, &t.selections));
+  EXPECT_TRUE(t.selections[0].objects[1].resting_by_motion);
+}
+
+// Box B pushed along the corridor by `shift` between the frames (no one carries it): resting
+// while it moved less than carried_min_motion (0.3 m), carried (as the lambda rule said) beyond.
+// Both answers agree: its centroid moves by the shift, and the depth of its front face too.
+TEST(MotionEvidence, ABoxThatMovedLessThanTheMinimumMotionIsRestingAndMoreIsNot) {
+  for (double shift : {0.0, 0.2, 0.25, 0.35, 0.45}) {
+    for (bool detected_1 : {true, false}) {
+      TwoFrames t;
+      for (int k = 0; k < 2; ++k) {
+        const Eigen::Isometry3d T = camera_looking_along_x({0.5 * k, 0.0, 0.8});
+        std::vector<SceneBox> scene = corridor(7.6 + 0.6 * k);
+        for (SceneBox& b : scene) {
+          if (b.id == kBoxB && k == 1) b.min.x() += shift, b.max.x() += shift;
+        }
+        Frame f = render(scene, T, small_intrinsics(), 13.0);
+        f.detections.push_back(detection_of(f, kPerson, "person"));
+        f.detections.push_back(detection_of(f, kCarried, "box"));
+        if (k == 0 || detected_1) f.detections.push_back(detection_of(f, kBoxB, "box"));
+        t.selections.push_back(select_frame_points(f, SemanticClasses::defaults(),
+                                                   DetectionPointsParams{}, SemiDynamicParams{},
+                                                   SelectionMode::semi_dynamic));
+        t.frames.push_back(std::move(f));
+        t.T_map_camera.push_back(T);
+      }
+      ASSERT_TRUE(t.selections[0].objects[2].treated_dynamic);
+      ASSERT_TRUE(
+          apply_motion_evidence(t.frames, t.T_map_camera, SemiDynamicParams{}, &t.selections));
+      const bool resting = shift < 0.3;
+      EXPECT_EQ(t.selections[0].objects[2].resting_by_motion, resting)
+          << "shift " << shift << " detected in frame 1 " << detected_1;
+      EXPECT_EQ(t.selections[0].objects[2].treated_dynamic, !resting) << shift;
+    }
+  }
+}
+
+TEST(MotionEvidence, ThePapersRuleOneFrameOrBadSizesLeaveTheLambdaRule) {
+  SemiDynamicParams paper;
+  paper.carried_rule = "lambda";
+  TwoFrames t = person_passing_box_b(paper);
+  ASSERT_TRUE(apply_motion_evidence(t.frames, t.T_map_camera, paper, &t.selections));
+  EXPECT_TRUE(t.selections[0].objects[2].treated_dynamic);
+  EXPECT_EQ(t.selections[0].resting_by_motion, 0u);
+
+  // One frame alone has no motion evidence.
+  TwoFrames one = person_passing_box_b(SemiDynamicParams{});
+  one.frames.pop_back();
+  one.T_map_camera.pop_back();
+  one.selections.pop_back();
+  ASSERT_TRUE(
+      apply_motion_evidence(one.frames, one.T_map_camera, SemiDynamicParams{}, &one.selections));
+  EXPECT_TRUE(one.selections[0].objects[2].treated_dynamic);
+
+  TwoFrames bad = person_passing_box_b(SemiDynamicParams{});
+  bad.T_map_camera.pop_back();
+  EXPECT_FALSE(
+      apply_motion_evidence(bad.frames, bad.T_map_camera, SemiDynamicParams{}, &bad.selections));
+  EXPECT_FALSE(apply_motion_evidence(bad.frames, bad.T_map_camera, SemiDynamicParams{}, nullptr));
+}
+
 TEST(MaskedFrame, KeepsOnlyTheSelectedPixelsInTheOrganizedLayout) {
   const Frame f = detected_corridor(5.5);
   const auto sel = select_frame_points(f, SemanticClasses::defaults(), DetectionPointsParams{},
