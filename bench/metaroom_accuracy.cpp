@@ -343,6 +343,7 @@ struct Options {
   fs::path cache;
   int frame_icp_iterations = -1;
   bool verbose = false;
+  std::set<std::uint32_t> trace;  ///< --trace: object ids followed through every update
   std::vector<std::string> sets;  ///< --set section.key=value overrides of CoreParams
 };
 
@@ -402,6 +403,10 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.sliding_window.max_vfh_distance = x;
   else if (k == "sliding_window.min_points")
     p.sliding_window.min_points = n;
+  else if (k == "sliding_window.mover_from_dynamic")
+    p.sliding_window.mover_from_dynamic = n != 0;
+  else if (k == "sliding_window.min_overlap")
+    p.sliding_window.min_overlap = x;
   else if (k == "sliding_window.mover_memory")
     p.sliding_window.mover_memory = n;
   else if (k == "sliding_window.mover_max_extent")
@@ -412,6 +417,10 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.dynamic_clusters.tolerance = x;
   else if (k == "dynamic_clusters.min_points")
     p.dynamic_clusters.min_points = n;
+  else if (k == "dynamic_clusters.max_range")
+    p.dynamic_clusters.max_range = x;
+  else if (k == "dynamic_clusters.range_coefficient")
+    p.dynamic_clusters.range_coefficient = x;
   else if (k == "dynamic_clusters.max_planar_fraction")
     p.dynamic_clusters.max_planar_fraction = x;
   else if (k == "difference.distance")
@@ -460,11 +469,85 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
         cupboard_arrival = k;
       }
   int cupboard_in = -1;
+  std::map<std::uint32_t, std::size_t> trace_before;  // --trace: label count in the meta-room
   const int min_pts = params.dynamic_clusters.min_points;
 
   std::printf("  %s: %zu observations\n", name.c_str(), obs.size());
   const MetaRoom mr = build(
       obs, chrono, params, t, [&](std::size_t k, const UpdateResult& r, const MetaRoom& room) {
+        // --trace: where each traced object's points went in this update. The updated cloud is
+        // [kept][occlusion adds][shell adds][window adds] (update_metaroom's append order), so
+        // the stages' additions are slices from the end.
+        if (!opt.trace.empty()) {
+          const std::size_t n = room.cloud.size(), nw = r.points_added_window,
+                            ns = r.points_added_structure, no = r.points_added_occlusion;
+          const PointCloud obs_mr =
+              transformed(obs[k].obs.cloud, r.initialised ? Eigen::Isometry3d::Identity()
+                                                          : r.registration.T_target_source);
+          const DifferenceResult dd = difference_range_scaled(
+              obs_mr, room.cloud, params.difference, params.dynamic_clusters.range_coefficient,
+              obs_mr.sensor_origin);
+          const PointCloud dpts = select(obs_mr, dd.indices);
+          const ClusteringResult cl =
+              cluster_euclidean(dpts, params.dynamic_clusters.tolerance, 1, 100000000);
+          for (std::uint32_t id : opt.trace) {
+            std::size_t in_obs = 0, now = 0, by_w = 0, by_s = 0, by_o = 0;
+            for (std::uint32_t l : obs_mr.label) in_obs += l == id;
+            for (std::size_t i = 0; i < n; ++i)
+              if (room.cloud.label[i] == id) {
+                ++now;
+                if (i >= n - nw)
+                  ++by_w;
+                else if (i >= n - nw - ns)
+                  ++by_s;
+                else if (i >= n - nw - ns - no)
+                  ++by_o;
+              }
+            const std::size_t before = trace_before[id], kept = now - by_w - by_s - by_o;
+            std::size_t in_diff = 0, best = 0, best_k = 0;
+            for (std::size_t c = 0; c < cl.clusters.size(); ++c) {
+              std::size_t m = 0;
+              for (std::size_t i : cl.clusters[c]) m += dpts.label[i] == id;
+              in_diff += m;
+              if (m > best) best = m, best_k = c;
+            }
+            std::string comp;
+            if (best) {
+              const PointCloud cp = select(dpts, cl.clusters[best_k]);
+              const OrientedBox b = oriented_box(cp);
+              char buf[300];
+              std::snprintf(buf, sizeof buf,
+                            "; its largest component %zu of %zu pts at (%.2f %.2f %.2f), range "
+                            "%.2f m, planar %.2f, box %.2f x %.2f x %.2f",
+                            best, cp.size(), centroid(cp).x(), centroid(cp).y(), centroid(cp).z(),
+                            (centroid(cp) - obs_mr.sensor_origin).norm(),
+                            planar_fraction(cp, params.dynamic_clusters.plane_distance), b.sides[0],
+                            b.sides[1], b.sides[2]);
+              comp = buf;
+            }
+            std::size_t in_dyn = 0;
+            for (const DynamicCluster& c : r.dynamic.clusters)
+              for (std::uint32_t l : c.points.label) in_dyn += l == id;
+            std::printf(
+                "    trace %u obs %d: %zu in obs | meta-room %zu -> %zu (removed %zu, occlusion "
+                "+%zu, "
+                "shell +%zu, window +%zu) | in dynamic difference %zu%s | in dynamic clusters "
+                "%zu\n",
+                id, obs[k].gt.observation, in_obs, before, now, before - kept, by_o, by_s, by_w,
+                in_diff, comp.c_str(), in_dyn);
+            trace_before[id] = now;
+          }
+        }
+        if (opt.verbose && !opt.trace.empty()) {  // what the window added, and the movers
+          for (const Mover& a : r.sliding_window.added)
+            std::printf("    window added: %zu pts at (%.2f %.2f), top %.2f, extent %.2f\n",
+                        a.points, a.centroid.x(), a.centroid.y(), a.z_max, a.extent);
+          if (r.sliding_window.added_clusters)
+            for (const Mover& m : room.movers)
+              std::printf("      mover v%llu: %zu pts at (%.2f %.2f), top %.2f, extent %.2f\n",
+                          static_cast<unsigned long long>(m.version), m.points, m.centroid.x(),
+                          m.centroid.y(), m.z_max, m.extent);
+        }
         if (r.initialised) return;
         const RoomObs& o = obs[k];
         // Registration error against the true correction.
@@ -600,14 +683,16 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
           const SlidingWindowResult& w = r.sliding_window;
           std::printf(
               "      S1 %zu S2 %zu C1 %zu (removed %zu) C2 %zu (added %zu); window: candidates "
-              "%zu centroid matches %zu vfh rejected %zu added %zu mover rejected %zu (movers %zu, "
+              "%zu centroid matches %zu vfh rejected %zu overlap %zu added %zu mover rejected %zu "
+              "(movers %zu, "
               "+%zu; occlusion adds unknown %zu, undone as movers %zu; shell +%zu); reg %s fitness "
               "%.6f %d it\n",
               r.s1_points, r.s2_points, r.c1_clusters, r.occlusion.c1_removed, r.c2_clusters,
               r.occlusion.c2_added, w.candidates, w.centroid_matches, w.vfh_rejected,
-              w.added_clusters, w.mover_rejected, room.movers.size(), r.movers_remembered,
-              r.occlusion.c2_added_unknown, r.occlusion_mover_rejected, r.points_added_structure,
-              r.registration.method.c_str(), r.registration.fitness, r.registration.iterations);
+              w.overlap_matches, w.added_clusters, w.mover_rejected, room.movers.size(),
+              r.movers_remembered, r.occlusion.c2_added_unknown, r.occlusion_mover_rejected,
+              r.points_added_structure, r.registration.method.c_str(), r.registration.fitness,
+              r.registration.iterations);
         }
       });
   if (cupboard) t.cupboard_delay.push_back(cupboard_in);
@@ -736,13 +821,21 @@ int main(int argc, char** argv) {
       opt.frame_icp_iterations = std::atoi(value().c_str());
     } else if (a == "--set") {
       opt.sets.push_back(value());
+    } else if (a == "--trace") {
+      std::string s = value();
+      for (std::size_t p = 0; p <= s.size();) {
+        const std::size_t q = std::min(s.find(',', p), s.size());
+        if (q > p)
+          opt.trace.insert(static_cast<std::uint32_t>(std::atoi(s.substr(p, q - p).c_str())));
+        p = q + 1;
+      }
     } else if (a == "--verbose") {
       opt.verbose = true;
     } else {
       std::fprintf(stderr,
                    "usage: metaroom_accuracy --data DIR [--data DIR ...] [--rooms a,b] "
                    "[--orderings 6] [--cache DIR] [--frame-icp-iterations N] [--set "
-                   "section.key=value] [--verbose]\n");
+                   "section.key=value] [--verbose] [--trace ID,ID]\n");
       return 2;
     }
   }

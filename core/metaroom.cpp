@@ -185,7 +185,8 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   for (std::size_t k = 0; k < c1.clusters.size() && swp.mover_memory > 0; ++k) {
     if (!r.occlusion.remove[k]) continue;
     if (c1.clusters[k].size() < static_cast<std::size_t>(std::max(1, swp.min_points))) continue;
-    const PointCloud pts = select(s1, c1.clusters[k]);
+    const PointCloud pts = off_room_shell(select(s1, c1.clusters[k]), room.bounds,
+                                          params.occlusion.structure_distance);
     Mover m = describe_mover(pts);
     if (m.extent > swp.mover_max_extent) continue;  // furniture or structure
     if (planar_fraction(pts, swp.mover_plane_distance) > swp.mover_max_planar_fraction) continue;
@@ -197,7 +198,8 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // where a person stood is "behind" removed content, yet it has moved before (issue 4).
   for (std::size_t k = 0; k < c2.clusters.size() && !movers.empty(); ++k) {
     if (!r.occlusion.add[k]) continue;
-    const PointCloud pts = select(s2, c2.clusters[k]);
+    const PointCloud pts = off_room_shell(select(s2, c2.clusters[k]), room.bounds,
+                                          params.occlusion.structure_distance);
     const Mover d = describe_mover(pts);
     const bool any = std::any_of(movers.begin(), movers.end(), [&](const Mover& m) {
       return matches_mover(d, m, swp.mover_tolerance);
@@ -257,7 +259,8 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   while (window.size() > static_cast<std::size_t>(std::max(1, params.sliding_window.window)))
     window.pop_front();
   r.sliding_window = analyse_sliding_window(window, updated, params.difference, params.clustering,
-                                            params.sliding_window, movers);
+                                            params.sliding_window, movers, &room.bounds,
+                                            params.occlusion.structure_distance);
   r.seconds.sliding_window = since(t0);
   if (!r.sliding_window.ok) {
     r.failure = "sliding window: " + r.sliding_window.failure;
@@ -282,6 +285,25 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   t0 = Clock::now();
   r.dynamic = extract_dynamic_clusters(obs, room.cloud, params.difference, params.dynamic_clusters,
                                        &room.bounds);
+  // Movers seen where they arrived (SlidingWindowParams::mover_from_dynamic): an object-sized,
+  // non-planar dynamic cluster is something that is not part of the room; if it stands still
+  // there, the window must not take it for new furniture (issue 4 counts it as dynamic once it
+  // has moved, and the meta-room never held it where it stood before, so no C1 removal
+  // remembered it).
+  if (swp.mover_from_dynamic && swp.mover_memory > 0 && r.dynamic.ok) {
+    for (const DynamicCluster& c : r.dynamic.clusters) {
+      if (c.point_count < static_cast<std::size_t>(std::max(1, swp.min_points))) continue;
+      const PointCloud pts =
+          off_room_shell(c.points, room.bounds, params.occlusion.structure_distance);
+      Mover m = describe_mover(pts);
+      if (m.extent > swp.mover_max_extent) continue;
+      if (planar_fraction(pts, swp.mover_plane_distance) > swp.mover_max_planar_fraction) continue;
+      m.version = room.version;
+      remember_mover(room.movers, m, swp.mover_tolerance, swp.mover_memory);
+      ++r.movers_remembered;
+      ++r.movers_from_dynamic;
+    }
+  }
   r.seconds.dynamic_clusters = since(t0);
   r.ok = true;
   r.version = room.version;

@@ -72,6 +72,7 @@ struct UpdateResult {
   SlidingWindowResult sliding_window;   ///< its to_add is moved into the meta-room (left empty)
   std::size_t points_added_window = 0;  ///< [count]
   std::size_t movers_remembered = 0;    ///< removed clusters remembered as movers [count]
+  std::size_t movers_from_dynamic = 0;  ///< of those, dynamic clusters (mover_from_dynamic) [count]
   std::size_t occlusion_mover_rejected = 0;  ///< C2 additions undone: they match a mover [count]
   std::size_t points_added_structure = 0;    ///< holes in the room's shell filled [count]
   DynamicClustersResult dynamic;             ///< of observation (-) updated meta-room

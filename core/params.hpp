@@ -101,6 +101,13 @@ struct SlidingWindowParams {
                                   ///< the mover's and it is at most this much wider [m]
   double mover_max_planar_fraction = 0.9;  ///< more planar clusters are surfaces, never movers
   double mover_plane_distance = 0.02;      ///< RANSAC distance for that planarity test [m]
+  /// An older cluster also supports a candidate when this share of the smaller one's points lie
+  /// within centroid_distance of the other: the same surface re-seen from another viewpoint,
+  /// whose centroid and VFH move with what is visible (a new cupboard). 0: off [0,1]
+  double min_overlap = 0.5;
+  /// Dynamic clusters (>= min_points, at most mover_max_extent across, not planar) are
+  /// remembered as movers too: a chair that arrived is not absorbed where it then stands still.
+  bool mover_from_dynamic = false;
 };
 
 /// Stage 8: dynamic clusters of observation (-) meta-room.

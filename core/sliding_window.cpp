@@ -18,6 +18,7 @@ namespace {
 struct WindowCluster {
   PointCloud points;
   Eigen::Vector3f centroid;
+  Eigen::Vector3f lo, hi;  ///< axis-aligned bounds of the points [m]
   Eigen::Vector3f viewpoint;
   bool has_vfh = false;
   VfhSignature vfh{};
@@ -66,10 +67,32 @@ bool clusters_of(const PointCloud& obs, const PointCloud& metaroom, const Differ
     WindowCluster w;
     w.points = select(d, c);
     w.centroid = centroid(w.points);
+    w.lo = w.hi = w.points.xyz.front();
+    for (const auto& p : w.points.xyz) {
+      w.lo = w.lo.cwiseMin(p);
+      w.hi = w.hi.cwiseMax(p);
+    }
     w.viewpoint = obs.sensor_origin;
     out.push_back(std::move(w));
   }
   return true;
+}
+
+/// The same surface re-seen: at least `share` of the smaller cluster's points lie within `d` of
+/// the other's (exact, the difference operator). Viewpoint-independent, unlike the centroid and
+/// the VFH of what happens to be visible.
+bool overlaps(const WindowCluster& a, const WindowCluster& b, double d, double share) {
+  const auto df = static_cast<float>(d);
+  if (((a.lo.array() - df) > b.hi.array()).any() || ((b.lo.array() - df) > a.hi.array()).any())
+    return false;
+  const WindowCluster& small = a.points.size() <= b.points.size() ? a : b;
+  const WindowCluster& big = &small == &a ? b : a;
+  DifferenceParams dp;
+  dp.distance = d;
+  const DifferenceResult r = difference(small.points, big.points, dp);
+  if (!r.ok) return false;
+  const double within = static_cast<double>(small.points.size() - r.indices.size());
+  return within >= share * static_cast<double>(small.points.size());
 }
 
 /// The q-quantile of `v` (0 <= q <= 1), v non-empty; reorders v.
@@ -80,6 +103,20 @@ float quantile(std::vector<float>& v, double q) {
 }
 
 }  // namespace
+
+PointCloud off_room_shell(const PointCloud& cluster, const RoomBounds& b, double d) {
+  if (!(d > 0.0)) return cluster;
+  std::vector<std::size_t> keep;
+  for (std::size_t i = 0; i < cluster.size(); ++i) {
+    const Eigen::Vector3d x = cluster.xyz[i].cast<double>();
+    bool shell = std::abs(x.z() - b.floor_z) < d || std::abs(x.z() - b.ceiling_z) < d;
+    if (b.from_walls)
+      for (const Eigen::Vector4d& w : b.walls)
+        shell = shell || std::abs(w.head<3>().dot(x) + w.w()) < d;
+    if (!shell) keep.push_back(i);
+  }
+  return keep.empty() ? cluster : select(cluster, keep);
+}
 
 Mover describe_mover(const PointCloud& cluster) {
   Mover m;
@@ -136,14 +173,16 @@ SlidingWindowResult analyse_sliding_window(const std::deque<PointCloud>& window,
                                            const DifferenceParams& difference_params,
                                            const ClusteringParams& clustering,
                                            const SlidingWindowParams& params,
-                                           const std::vector<Mover>& movers) {
+                                           const std::vector<Mover>& movers,
+                                           const RoomBounds* bounds, double shell_distance) {
   const auto t0 = std::chrono::steady_clock::now();
   SlidingWindowResult r;
   if (params.window < 1 || !(params.min_fraction > 0.0 && params.min_fraction <= 1.0) ||
-      !(params.centroid_distance > 0.0) || !(params.max_vfh_distance >= 0.0)) {
+      !(params.centroid_distance > 0.0) || !(params.max_vfh_distance >= 0.0) ||
+      !(params.min_overlap >= 0.0 && params.min_overlap <= 1.0)) {
     r.failure =
         "sliding window needs window >= 1, min_fraction in (0, 1], centroid_distance > 0, "
-        "max_vfh_distance >= 0";
+        "max_vfh_distance >= 0, min_overlap in [0, 1]";
     return r;
   }
   if (!(params.mover_tolerance >= 0.0) || !(params.mover_plane_distance > 0.0) ||
@@ -184,37 +223,48 @@ SlidingWindowResult analyse_sliding_window(const std::deque<PointCloud>& window,
     for (std::size_t c = 0; c < candidates.size(); ++c) {
       matches.clear();
       tree.radiusSearch(candidates[c].centroid.data(), radius2, matches, nanoflann::SearchParams());
-      if (matches.empty()) continue;
-      ++r.centroid_matches;
       bool same = false;
-      for (const auto& m : matches) {
-        if (vfh_distance(candidates[c].signature(), per_obs[k][m.first].signature()) <=
-            params.max_vfh_distance) {
-          same = true;
-          break;
+      if (!matches.empty()) {
+        ++r.centroid_matches;
+        for (const auto& m : matches) {
+          if (vfh_distance(candidates[c].signature(), per_obs[k][m.first].signature()) <=
+              params.max_vfh_distance) {
+            same = true;
+            break;
+          }
         }
+        if (!same) ++r.vfh_rejected;
       }
-      if (same) {
-        ++r.support[c];
-      } else {
-        ++r.vfh_rejected;
+      // Or the same surface from another viewpoint (SlidingWindowParams::min_overlap).
+      if (!same && params.min_overlap > 0.0) {
+        for (const WindowCluster& o : per_obs[k])
+          if (overlaps(candidates[c], o, params.centroid_distance, params.min_overlap)) {
+            same = true;
+            ++r.overlap_matches;
+            break;
+          }
       }
+      if (same) ++r.support[c];
     }
   }
   for (std::size_t c = 0; c < candidates.size(); ++c) {
     if (r.support[c] >= r.required_support) {
       if (!movers.empty()) {  // rule 4: something that moved before is not static
-        const Mover d = describe_mover(candidates[c].points);
+        const PointCloud pts = bounds
+                                   ? off_room_shell(candidates[c].points, *bounds, shell_distance)
+                                   : candidates[c].points;
+        const Mover d = describe_mover(pts);
         const bool any = std::any_of(movers.begin(), movers.end(), [&](const Mover& m) {
           return matches_mover(d, m, params.mover_tolerance);
         });
-        if (any && planar_fraction(candidates[c].points, params.mover_plane_distance) <=
-                       params.mover_max_planar_fraction) {
+        if (any &&
+            planar_fraction(pts, params.mover_plane_distance) <= params.mover_max_planar_fraction) {
           ++r.mover_rejected;
           continue;
         }
       }
       append(r.to_add, candidates[c].points);
+      r.added.push_back(describe_mover(candidates[c].points));
       ++r.added_clusters;
     }
   }

@@ -6,6 +6,9 @@
 //   2. each cluster of the NEWEST difference is a candidate; in every older D_j it is supported
 //      when some cluster's centroid lies within centroid_distance (nanoflann kd-tree on D_j's
 //      centroids) AND its VFH (core/vfh.hpp) is within max_vfh_distance;
+//      or (min_overlap > 0) when at least min_overlap of the smaller cluster's points lie within
+//      centroid_distance of the other's: the same surface seen from another viewpoint (the
+//      centroid and the VFH of a large cluster move with what is visible);
 //   3. a candidate seen in at least ceil(min_fraction * window) observations (itself included)
 //      is added to the meta-room (its points from the newest observation).
 // The count is against the configured window N, not the history held so far: early on, when
@@ -22,6 +25,7 @@
 
 #include "core/cloud.hpp"
 #include "core/params.hpp"
+#include "core/room_bounds.hpp"
 
 #include <Eigen/Core>
 
@@ -54,6 +58,12 @@ bool matches_mover(const Mover& candidate, const Mover& mover, double tolerance)
 /// (each matches the other) is replaced, so one thing moving often holds one entry.
 void remember_mover(std::vector<Mover>& movers, const Mover& m, double tolerance, int memory);
 
+/// `cluster` without its points on the room's shell (within `d` of the floor, the ceiling or a
+/// bounding wall): a mover's shape is the object's, not the object's plus the floor around it
+/// (a bin that moved a little uncovers floor that joins its difference cluster). All of it when
+/// nothing would remain or d <= 0.
+PointCloud off_room_shell(const PointCloud& cluster, const RoomBounds& bounds, double d);
+
 struct SlidingWindowResult {
   bool ok = false;
   std::string failure;
@@ -63,19 +73,22 @@ struct SlidingWindowResult {
   std::size_t candidates = 0;        ///< clusters of the newest difference [count]
   std::size_t centroid_matches = 0;  ///< (candidate, older obs) pairs with a near centroid
   std::size_t vfh_rejected = 0;      ///< of those, rejected because VFH differed [count]
+  std::size_t overlap_matches = 0;   ///< pairs supported by surface overlap instead [count]
   std::size_t added_clusters = 0;    ///< [count]
   std::size_t mover_rejected = 0;    ///< reached the support but match a remembered mover [count]
   std::vector<std::size_t> support;  ///< per candidate, observations it recurs in
+  std::vector<Mover> added;          ///< the added clusters' shape descriptors (diagnostics)
   double seconds = 0.0;              ///< [s]
 };
 
 /// `window`: the last observations registered into the meta-room frame, oldest first (only the
 /// last params.window are used). `metaroom`: the meta-room after this update's occlusion step.
-SlidingWindowResult analyse_sliding_window(const std::deque<PointCloud>& window,
-                                           const PointCloud& metaroom,
-                                           const DifferenceParams& difference,
-                                           const ClusteringParams& clustering,
-                                           const SlidingWindowParams& params,
-                                           const std::vector<Mover>& movers = {});
+/// With `bounds`, candidates are compared with the movers without their points within
+/// `shell_distance` of the room's shell (off_room_shell).
+SlidingWindowResult analyse_sliding_window(
+    const std::deque<PointCloud>& window, const PointCloud& metaroom,
+    const DifferenceParams& difference, const ClusteringParams& clustering,
+    const SlidingWindowParams& params, const std::vector<Mover>& movers = {},
+    const RoomBounds* bounds = nullptr, double shell_distance = 0.0);
 
 }  // namespace metaroom

@@ -338,6 +338,8 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("mover_tolerance", p.mover_tolerance, 0.0, 10.0);
     b.real("mover_max_planar_fraction", p.mover_max_planar_fraction, 0.0, 1.0);
     b.real("mover_plane_distance", p.mover_plane_distance, 1e-4, 1.0);
+    b.real("min_overlap", p.min_overlap, 0.0, 1.0);
+    b.boolean("mover_from_dynamic", p.mover_from_dynamic);
   });
   b.section("dynamic_clusters", [&] {
     auto& p = core.dynamic_clusters;

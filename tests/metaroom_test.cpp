@@ -131,6 +131,42 @@ TEST(MetaRoom, AChairThatMovedStaysOutOfTheMetaRoomWhereItStandsStillButANewCupb
   EXPECT_GT(count_label(plain.cloud, 10), 2000u);
 }
 
+TEST(MetaRoom, ABinMovedBehindItsOldPlaceIsNotAddedWithTheFloorItUncovered) {
+  // The bin (11) stood at A when the meta-room was initialised and moved 0.2 m away from the
+  // sensor and 0.2 m aside to B (12): B lies behind where A stood, so the occlusion rule would
+  // add it, and the floor A uncovered joins B's difference cluster. The mover A left matches B
+  // only without that floor patch (off_shell in update_metaroom).
+  const Box bin_a{{0.8f, -0.15f, 0.f}, {1.1f, 0.15f, 0.4f}, 11};
+  const Box bin_b{{1.0f, 0.05f, 0.f}, {1.3f, 0.35f, 0.4f}, 12};
+  auto run = [&](const metaroom::CoreParams& p, MetaRoom& room) {
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet, bin_a}), p).ok);
+    const auto r = metaroom::update_metaroom(room, observe({kCabinet, bin_b}), p);
+    EXPECT_TRUE(r.ok) << r.failure;
+    return r;
+  };
+  MetaRoom room;
+  const auto r = run(params(), room);
+  const Observation seen_b = observe({kCabinet, bin_b});
+  const std::size_t b_seen = count_label(seen_b.cloud, 12);
+  ASSERT_GT(b_seen, 1000u);
+  EXPECT_LT(count_label(room.cloud, 11), 150u);  // A was removed (but its foot) and remembered
+  ASSERT_EQ(room.movers.size(), 1u);
+  EXPECT_GE(r.occlusion_mover_rejected, 1u);
+  // B stays out (but the ring within 2 cm of the floor that the shell rule fills) and is a
+  // dynamic cluster.
+  EXPECT_LT(count_label(room.cloud, 12), b_seen / 10);
+  std::size_t b_in_clusters = 0;
+  for (const auto& c : r.dynamic.clusters) b_in_clusters += count_label(c.points, 12);
+  EXPECT_GT(b_in_clusters, b_seen / 2);
+  // With the floor patch in the descriptor (shell distance 0) B is wider than A and is added.
+  auto whole = params();
+  whole.occlusion.structure_distance = 0.0;
+  MetaRoom plain;
+  const auto w = run(whole, plain);
+  EXPECT_EQ(w.occlusion_mover_rejected, 0u);
+  EXPECT_GT(count_label(plain.cloud, 12), b_seen / 2);
+}
+
 TEST(MetaRoom, FillsAHoleInTheWallButAddsNothingOfANewPerson) {
   // The first observation lost a 0.6 x 0.6 m patch of the wall y = -2 m (dropouts); the second
   // sees it, and a person who stands in the open.

@@ -112,6 +112,70 @@ TEST(SlidingWindow, ClustersAtTheSamePlaceThatLookDifferentAreNotTheSameCluster)
   EXPECT_TRUE(r.to_add.empty());
 }
 
+/// The points of `c` on the faces the view sees: the front face (y at lo.y) and, by `side`,
+/// the left (x at lo.x, -1), the right (x at hi.x, +1) or no side face (0).
+PointCloud view_of(const PointCloud& c, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi,
+                   int side) {
+  PointCloud v;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    const Eigen::Vector3f& p = c.xyz[i];
+    const bool front = std::abs(p.y() - lo.y()) < 0.01f;
+    const bool left = side < 0 && std::abs(p.x() - lo.x()) < 0.01f;
+    const bool right = side > 0 && std::abs(p.x() - hi.x()) < 0.01f;
+    if (front || left || right) v.push_from(c, i);
+  }
+  v.sensor_origin = {0.f, -2.f, 1.2f};
+  return v;
+}
+
+TEST(SlidingWindow, ANewCupboardSeenFromThreeViewpointsIsAddedBecauseItsSurfacesOverlap) {
+  // A 1.2 x 0.6 x 2 m cupboard arrives at the third observation; the robot sees its front with
+  // the left side, then with the right side, then the front alone. The three views' centroids
+  // lie 20-40 cm apart (the paper's 5 cm centroid test never matches them), yet each view's
+  // surface lies on the others'.
+  const Eigen::Vector3f lo(1.f, 1.f, 0.f), hi(2.2f, 1.6f, 2.f);
+  std::deque<PointCloud> window;
+  window.push_back(scene(false, 0, 1));
+  window.push_back(scene(false, 1, 2));
+  for (int k = 0; k < 3; ++k) {
+    PointCloud v = view_of(box_surface(lo, hi, 5, 30 + k, 200000), lo, hi,
+                           k == 0   ? -1
+                           : k == 1 ? 1
+                                    : 0);
+    v.sensor_origin = {0.f, -2.f, 1.2f};
+    window.push_back(v);
+  }
+  ASSERT_GT((metaroom::centroid(window[2]) - metaroom::centroid(window[4])).norm(), 0.15f);
+  ASSERT_GT((metaroom::centroid(window[3]) - metaroom::centroid(window[4])).norm(), 0.15f);
+  metaroom::SlidingWindowParams paper;
+  paper.min_overlap = 0.0;  // centroid and VFH only: never added
+  const auto p = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, paper);
+  ASSERT_TRUE(p.ok) << p.failure;
+  EXPECT_EQ(p.centroid_matches, 0u);
+  EXPECT_TRUE(p.to_add.empty());
+  const auto r = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, {});
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_EQ(r.overlap_matches, 2u);  // the front view lies on both older views
+  ASSERT_EQ(r.added_clusters, 1u);
+  EXPECT_EQ(r.to_add.size(), window.back().size());
+  for (auto l : r.to_add.label) EXPECT_EQ(l, 5u);
+}
+
+TEST(SlidingWindow, ClustersSideBySideDoNotOverlap) {
+  // Two chairs' worth of boxes 0.3 m apart in successive observations: nearby, not the same.
+  std::deque<PointCloud> window;
+  for (int k = 0; k < 5; ++k) {
+    const float x = 0.3f * static_cast<float>(k);
+    PointCloud c = box_surface({x, 1.f, 0.f}, {x + 0.25f, 1.25f, 0.8f}, 9, 40 + k);
+    c.sensor_origin = {0.f, 0.f, 1.2f};
+    window.push_back(c);
+  }
+  const auto r = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, {});
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_EQ(r.overlap_matches, 0u);
+  EXPECT_TRUE(r.to_add.empty());
+}
+
 TEST(Vfh, SameShapeIsCloseAndDifferentShapeIsFar) {
   const Eigen::Vector3f view(0.f, 0.f, 1.2f);
   const auto a = metaroom::vfh_signature(box_surface({1, 1, 0}, {1.4f, 1.4f, 1.2f}, 1, 1), view);
@@ -184,6 +248,11 @@ TEST(SlidingWindow, RejectsBadParameters) {
   const auto r = metaroom::analyse_sliding_window({}, floor_patch(), {}, {}, p);
   EXPECT_FALSE(r.ok);
   EXPECT_NE(r.failure.find("min_fraction"), std::string::npos);
+  p = {};
+  p.min_overlap = 1.5;
+  const auto o = metaroom::analyse_sliding_window({}, floor_patch(), {}, {}, p);
+  EXPECT_FALSE(o.ok);
+  EXPECT_NE(o.failure.find("min_overlap"), std::string::npos);
 }
 
 }  // namespace
