@@ -131,6 +131,37 @@ TEST(MetaRoom, AChairThatMovedStaysOutOfTheMetaRoomWhereItStandsStillButANewCupb
   EXPECT_GT(count_label(plain.cloud, 10), 2000u);
 }
 
+TEST(MetaRoom, WithMoversFromDynamicClustersAChairThatArrivedIsNotAbsorbedButTheCupboardIs) {
+  // The meta-room never held the chair (9): it arrives with a cupboard (10) and both stand still
+  // for six observations. The chair is a dynamic cluster at its arrival, remembered as a mover,
+  // so the window does not absorb it; the cupboard (1.1 m across) is not remembered and joins.
+  const Box chair_b{{0.4f, -1.6f, 0.f}, {0.8f, -1.2f, 0.9f}, 9};
+  const Box cupboard{{-0.5f, 1.5f, 0.f}, {0.5f, 1.95f, 1.9f}, 10};
+  auto run = [&](const metaroom::CoreParams& p, MetaRoom& room) {
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
+    std::size_t from_dynamic = 0;
+    for (int k = 0; k < 6; ++k) {
+      const auto r = metaroom::update_metaroom(room, observe({kCabinet, chair_b, cupboard}), p);
+      EXPECT_TRUE(r.ok) << r.failure;
+      from_dynamic += r.movers_from_dynamic;
+    }
+    return from_dynamic;
+  };
+  auto on = params();
+  on.sliding_window.mover_from_dynamic = true;
+  MetaRoom room;
+  EXPECT_GE(run(on, room), 1u);
+  EXPECT_LT(count_label(room.cloud, 9), 50u);
+  EXPECT_GT(count_label(room.cloud, 10), 2000u);
+  // Off: nothing ever removed the chair, so no mover matches it and the window absorbs it.
+  auto off = params();
+  off.sliding_window.mover_from_dynamic = false;
+  MetaRoom plain;
+  EXPECT_EQ(run(off, plain), 0u);
+  EXPECT_GT(count_label(plain.cloud, 9), 500u);
+  EXPECT_GT(count_label(plain.cloud, 10), 2000u);
+}
+
 TEST(MetaRoom, ABinMovedBehindItsOldPlaceIsNotAddedWithTheFloorItUncovered) {
   // The bin (11) stood at A when the meta-room was initialised and moved 0.2 m away from the
   // sensor and 0.2 m aside to B (12): B lies behind where A stood, so the occlusion rule would
