@@ -103,11 +103,12 @@ struct SlidingWindowParams {
   double mover_plane_distance = 0.02;      ///< RANSAC distance for that planarity test [m]
   /// An older cluster also supports a candidate when this share of the smaller one's points lie
   /// within centroid_distance of the other: the same surface re-seen from another viewpoint,
-  /// whose centroid and VFH move with what is visible (a new cupboard). 0: off [0,1]
-  double min_overlap = 0.5;
+  /// whose centroid and VFH move with what is visible (a new cupboard). 0: off (office-week:
+  /// it also absorbs boxes that stand still, BENCHMARKS.md "Session 4 (dyn)") [0,1]
+  double min_overlap = 0.0;
   /// Dynamic clusters (>= min_points, at most mover_max_extent across, not planar) are
   /// remembered as movers too: a chair that arrived is not absorbed where it then stands still.
-  bool mover_from_dynamic = false;
+  bool mover_from_dynamic = true;
 };
 
 /// Stage 8: dynamic clusters of observation (-) meta-room.

@@ -153,7 +153,9 @@ TEST(SlidingWindow, ANewCupboardSeenFromThreeViewpointsIsAddedBecauseItsSurfaces
   ASSERT_TRUE(p.ok) << p.failure;
   EXPECT_EQ(p.centroid_matches, 0u);
   EXPECT_TRUE(p.to_add.empty());
-  const auto r = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, {});
+  metaroom::SlidingWindowParams overlap;
+  overlap.min_overlap = 0.5;
+  const auto r = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, overlap);
   ASSERT_TRUE(r.ok) << r.failure;
   EXPECT_EQ(r.overlap_matches, 2u);  // the front view lies on both older views
   ASSERT_EQ(r.added_clusters, 1u);
@@ -170,7 +172,9 @@ TEST(SlidingWindow, ClustersSideBySideDoNotOverlap) {
     c.sensor_origin = {0.f, 0.f, 1.2f};
     window.push_back(c);
   }
-  const auto r = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, {});
+  metaroom::SlidingWindowParams overlap;
+  overlap.min_overlap = 0.5;
+  const auto r = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, overlap);
   ASSERT_TRUE(r.ok) << r.failure;
   EXPECT_EQ(r.overlap_matches, 0u);
   EXPECT_TRUE(r.to_add.empty());
