@@ -343,7 +343,8 @@ struct Options {
   fs::path cache;
   int frame_icp_iterations = -1;
   bool verbose = false;
-  std::vector<std::string> sets;  ///< --set section.key=value overrides of CoreParams
+  bool consistency_detail = false;  ///< --consistency-detail: decompose each pair's A (-) B
+  std::vector<std::string> sets;    ///< --set section.key=value overrides of CoreParams
 };
 
 /// The CoreParams fields this harness can override (for experiments; the figures recorded in
@@ -414,6 +415,10 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.dynamic_clusters.min_points = n;
   else if (k == "dynamic_clusters.max_planar_fraction")
     p.dynamic_clusters.max_planar_fraction = x;
+  else if (k == "occlusion.structure_densify")
+    p.occlusion.structure_densify = x;
+  else if (k == "room_bounds.refine_distance")
+    p.room_bounds.refine_distance = x;
   else if (k == "difference.distance")
     p.difference.distance = x;
   else
@@ -440,6 +445,101 @@ MetaRoom build(const std::vector<RoomObs>& obs, const std::vector<std::size_t>& 
     if (each) each(k, r, mr);
   }
   return mr;
+}
+
+/// --consistency-detail: what the points of A (-) B (1 cm) are, summed over all ordered pairs.
+/// By ground-truth label (kind/id), by range from the room centre (mean true sensor origin), by
+/// whether the point is one of A's first observation's own samples (within 1 mm of it), and by
+/// how far B is: within 2 cm (sampling noise), 2-3 cm, beyond 3 cm (content B lacks).
+void consistency_detail(const std::vector<PointCloud>& rooms, const std::vector<PointCloud>& firsts,
+                        const GroundTruth& last, const Eigen::Vector3f& centre) {
+  struct Row {
+    std::size_t n = 0, b2 = 0, b3 = 0, far = 0, first = 0;
+  };
+  std::map<std::string, Row> by_label, by_range, by_class;
+  Row all;
+  auto kind_of = [&](std::uint32_t l) {
+    const GtObject* g = last.find(l);
+    return g ? g->kind + "/" + std::to_string(l) : "none/" + std::to_string(l);
+  };
+  auto class_of = [&](std::uint32_t l) -> std::string {
+    const GtObject* g = last.find(l);
+    if (!g) return "none";
+    switch (g->cls) {
+      case ObjectClass::Structure:
+        return "structure";
+      case ObjectClass::Static:
+        return "static";
+      case ObjectClass::SemiDynamic:
+        return "semi_dynamic";
+      case ObjectClass::Dynamic:
+        return "dynamic";
+      case ObjectClass::Outside:
+        return "outside";
+    }
+    return "?";
+  };
+  DifferenceParams d1, d2, d3, d0;
+  d1.distance = 0.01;
+  d2.distance = 0.02;
+  d3.distance = 0.03;
+  d0.distance = 0.001;
+  for (std::size_t a = 0; a < rooms.size(); ++a)
+    for (std::size_t b = 0; b < rooms.size(); ++b) {
+      if (a == b) continue;
+      const PointCloud s = select(rooms[a], difference(rooms[a], rooms[b], d1).indices);
+      std::vector<char> beyond2(s.size(), 0), beyond3(s.size(), 0), own(s.size(), 1);
+      for (std::size_t i : difference(s, rooms[b], d2).indices) beyond2[i] = 1;
+      for (std::size_t i : difference(s, rooms[b], d3).indices) beyond3[i] = 1;
+      for (std::size_t i : difference(s, firsts[a], d0).indices) own[i] = 0;
+      std::map<std::string, std::size_t> far_by;
+      for (std::size_t i = 0; i < s.size(); ++i)
+        if (beyond3[i]) ++far_by[kind_of(s.label[i])];
+      std::printf("      pair %zu-%zu: %zu (%.2f %%), beyond 3 cm %zu:", a, b, s.size(),
+                  100.0 * s.size() / std::max<std::size_t>(1, rooms[a].size()),
+                  static_cast<std::size_t>(std::count(beyond3.begin(), beyond3.end(), 1)));
+      for (const auto& [k, n] : far_by)
+        if (n >= 2000) std::printf(" %s %zu", k.c_str(), n);
+      std::printf("\n");
+      for (std::size_t i = 0; i < s.size(); ++i) {
+        const double r = (s.xyz[i] - centre).norm();
+        char rb[32];
+        std::snprintf(rb, sizeof rb, "%d-%d m", static_cast<int>(r), static_cast<int>(r) + 1);
+        for (Row* row : {&all, &by_label[kind_of(s.label[i])], &by_range[rb],
+                         &by_class[class_of(s.label[i])]}) {
+          ++row->n;
+          row->first += own[i];
+          if (!beyond2[i])
+            ++row->b2;
+          else if (!beyond3[i])
+            ++row->b3;
+          else
+            ++row->far;
+        }
+      }
+    }
+  auto print = [&](const char* title, const std::map<std::string, Row>& m) {
+    std::printf(
+        "    A (-) B by %s (all ordered pairs; B within 2 cm / 2-3 cm / beyond 3 cm; "
+        "own = a sample of A's first observation):\n",
+        title);
+    for (const auto& [k, row] : m) {
+      if (row.n * 1000 < all.n) continue;  // under 0.1 %: not worth a line
+      std::printf("      %-22s %9zu (%5.1f %%)  2cm %5.1f  3cm %5.1f  far %5.1f  own %5.1f %%\n",
+                  k.c_str(), row.n, 100.0 * row.n / all.n, 100.0 * row.b2 / row.n,
+                  100.0 * row.b3 / row.n, 100.0 * row.far / row.n, 100.0 * row.first / row.n);
+    }
+  };
+  std::printf(
+      "    consistency detail: %zu A (-) B points over %zu pairs; B within 2 cm %.1f %%, "
+      "2-3 cm %.1f %%, beyond %.1f %%; own %.1f %%\n",
+      all.n, rooms.size() * (rooms.size() - 1), 100.0 * all.b2 / std::max<std::size_t>(1, all.n),
+      100.0 * all.b3 / std::max<std::size_t>(1, all.n),
+      100.0 * all.far / std::max<std::size_t>(1, all.n),
+      100.0 * all.first / std::max<std::size_t>(1, all.n));
+  print("class", by_class);
+  print("label", by_label);
+  print("range from the room centre", by_range);
 }
 
 void run_room(const std::string& name, const std::vector<RoomObs>& obs, const CoreParams& params,
@@ -661,7 +761,7 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
 
   // Consistency: random orders, meta-rooms compared in the true frame at 1 cm.
   if (opt.orderings >= 2) {
-    std::vector<PointCloud> rooms;
+    std::vector<PointCloud> rooms, firsts;
     std::uint64_t state = seed * 0x9e3779b97f4a7c15ull + std::hash<std::string>{}(name);
     auto next = [&state]() {  // splitmix64: the same orders on every platform
       std::uint64_t z = (state += 0x9e3779b97f4a7c15ull);
@@ -674,11 +774,52 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
       for (std::size_t i = order.size() - 1; i > 0; --i)
         std::swap(order[i], order[next() % (i + 1)]);
       Totals scratch;
-      const MetaRoom m = build(obs, order, params, scratch, nullptr);
+      // With --consistency-detail: each order's registration error against the truth, and the
+      // updates off by more than 5 mm (a misregistered update leaves a ghost surface).
+      Stats order_err;
+      std::function<void(std::size_t, const UpdateResult&, const MetaRoom&)> each;
+      if (opt.consistency_detail)
+        each = [&](std::size_t k, const UpdateResult& r, const MetaRoom&) {
+          if (r.initialised) return;
+          const Eigen::Isometry3d ideal = obs[order.front()].C.inverse() * obs[order[k]].C;
+          const Eigen::Isometry3d err = ideal.inverse() * r.registration.T_target_source;
+          order_err.add(err.translation().norm());
+          if (err.translation().norm() > 0.005)
+            std::printf(
+                "      order %d update %zu (obs %d): registration off by %.1f mm %.2f mrad, "
+                "+%zu -%zu (window +%zu, shell +%zu, densify +%zu)\n",
+                s, k, obs[order[k]].gt.observation, 1000 * err.translation().norm(),
+                1000 * Eigen::AngleAxisd(err.linear()).angle(), r.points_added, r.points_removed,
+                r.points_added_window, r.points_added_structure, r.points_added_densify);
+        };
+      const MetaRoom m = build(obs, order, params, scratch, each);
+      if (opt.consistency_detail)
+        std::printf("      order %d registration error mean %.1f max %.1f mm\n", s,
+                    1000 * order_err.mean(), 1000 * order_err.max);
       t.reg_failed += scratch.reg_failed;
       t.update_seconds += scratch.update_seconds;
       t.updates += scratch.updates;
       rooms.push_back(to_true(m.cloud, obs[order.front()].C));
+      firsts.push_back(to_true(obs[order.front()].obs.cloud, obs[order.front()].C));
+      if (opt.consistency_detail) {  // how well each bound fits the meta-room's own shell points
+        std::printf("      bounds: floor %.3f ceiling %.3f, %zu walls (estimated frame):",
+                    m.bounds.floor_z, m.bounds.ceiling_z, m.bounds.walls.size());
+        for (const Eigen::Vector4d& w : m.bounds.walls) {
+          std::vector<double> d;
+          for (const Eigen::Vector3f& p : m.cloud.xyz) {
+            const double e = w.head<3>().dot(p.cast<double>()) + w.w();
+            if (std::abs(e) < 0.10) d.push_back(e);
+          }
+          std::sort(d.begin(), d.end());
+          auto q = [&](double f) {
+            return d.empty() ? 0.0 : d[static_cast<std::size_t>(f * (d.size() - 1))];
+          };
+          std::printf(
+              " [n %.3f %.3f d %.3f: %zu pts within 10 cm, 5/50/95 %% at %.1f/%.1f/%.1f mm]", w.x(),
+              w.y(), w.w(), d.size(), 1000 * q(0.05), 1000 * q(0.5), 1000 * q(0.95));
+        }
+        std::printf("\n");
+      }
       std::printf("    order %d: first obs %d, %zu points\n", s, obs[order.front()].gt.observation,
                   rooms.back().size());
     }
@@ -701,6 +842,45 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
         std::printf(" %6.2f", v);
       }
       std::printf("  | avg %.2f\n", row.mean());
+    }
+    if (opt.consistency_detail) {
+      // The same measure restricted to what never changed: A's points within 2 cm of a
+      // structure/static object present at the same pose in every observation, over A's such
+      // points (the room's permanent changes, cupboard and desk, legitimately differ by order).
+      std::vector<const GtObject*> fixed;
+      for (const GtObject& g : obs.front().gt.objects) {
+        if (!g.present || !is_static(&g)) continue;
+        bool same = true;
+        for (const RoomObs& o : obs) {
+          const GtObject* h = o.gt.find(g.id);
+          same = same && h && h->present && same_pose(h->T_map_object, g.T_map_object);
+        }
+        if (same) fixed.push_back(&g);
+      }
+      const GtGeometry never(fixed, 0.02f);
+      Stats restricted;
+      double worst = 0;
+      for (std::size_t a = 0; a < rooms.size(); ++a) {
+        std::vector<std::size_t> keep;
+        for (std::size_t i = 0; i < rooms[a].size(); ++i)
+          if (never.near(rooms[a].xyz[i])) keep.push_back(i);
+        const PointCloud ra = select(rooms[a], keep);
+        for (std::size_t b = 0; b < rooms.size(); ++b) {
+          if (a == b) continue;
+          const double v = 100.0 *
+                           static_cast<double>(difference(ra, rooms[b], d1).indices.size()) /
+                           static_cast<double>(std::max<std::size_t>(1, ra.size()));
+          restricted.add(v);
+          worst = std::max(worst, v);
+        }
+      }
+      std::printf(
+          "    consistency on never-changed static GT (%zu objects): mean %.2f %% max %.2f %%\n",
+          fixed.size(), restricted.mean(), worst);
+      Eigen::Vector3f centre = Eigen::Vector3f::Zero();
+      for (const RoomObs& o : obs)
+        centre += (o.C.cast<float>() * o.obs.cloud.sensor_origin) / static_cast<float>(obs.size());
+      consistency_detail(rooms, firsts, obs.back().gt, centre);
     }
   }
   std::printf("    room seconds %.0f\n", since(t_room));
@@ -738,11 +918,13 @@ int main(int argc, char** argv) {
       opt.sets.push_back(value());
     } else if (a == "--verbose") {
       opt.verbose = true;
+    } else if (a == "--consistency-detail") {
+      opt.consistency_detail = true;
     } else {
       std::fprintf(stderr,
                    "usage: metaroom_accuracy --data DIR [--data DIR ...] [--rooms a,b] "
                    "[--orderings 6] [--cache DIR] [--frame-icp-iterations N] [--set "
-                   "section.key=value] [--verbose]\n");
+                   "section.key=value] [--verbose] [--consistency-detail]\n");
       return 2;
     }
   }

@@ -83,6 +83,9 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     }
     r.cropped_outside = crop.outside;
     room.bounds = r.room_bounds.bounds;
+    if (params.room_bounds.refine_distance > 0.0)
+      refine_room_bounds(room.bounds, crop.inside, params.room_bounds.refine_distance,
+                         static_cast<std::size_t>(std::max(1, params.room_bounds.min_wall_points)));
     room.cloud = crop.inside;
     room.initialised = true;
     room.version = 1;
@@ -274,6 +277,10 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   ++room.version;
   room.history = std::move(window);
   room.movers = std::move(movers);
+  // The bounds (IV-A) on everything the meta-room now holds, not on its first observation alone.
+  if (params.room_bounds.refine_distance > 0.0)
+    refine_room_bounds(room.bounds, room.cloud, params.room_bounds.refine_distance,
+                       static_cast<std::size_t>(std::max(1, params.room_bounds.min_wall_points)));
   r.points_added = r.points_added_occlusion + r.points_added_window + r.points_added_structure;
   r.points_removed = r.points_removed_occlusion;
   r.metaroom_points_after = room.cloud.size();
@@ -283,6 +290,35 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   r.dynamic = extract_dynamic_clusters(obs, room.cloud, params.difference, params.dynamic_clusters,
                                        &room.bounds);
   r.seconds.dynamic_clusters = since(t0);
+
+  // ---- Shell densification: the samples of the room's shell (static by definition, IV-A) that
+  // this observation adds at structure_densify spacing, except the dynamic clusters' points. Each
+  // meta-room then holds the shell samples of all its observations, not mostly its first one's:
+  // two orders otherwise differ by two samplings of the far walls at 1 cm (Table I; BENCHMARKS.md
+  // issue 4, session 4: 88 % of seed 2's A (-) B points had a B point within 2 cm).
+  if (op.structure_distance > 0.0 && op.structure_densify > 0.0) {
+    t0 = Clock::now();
+    std::vector<char> in_cluster(obs.size(), 0);
+    for (const DynamicCluster& c : r.dynamic.clusters)
+      for (std::size_t i : c.indices) in_cluster[i] = 1;
+    std::vector<std::size_t> shell;
+    for (std::size_t i = 0; i < obs.size(); ++i)
+      if (!in_cluster[i] && on_room_shell(obs.xyz[i], room.bounds, op.structure_distance))
+        shell.push_back(i);
+    if (!shell.empty()) {
+      const PointCloud candidates = select(obs, shell);
+      DifferenceParams gap;
+      gap.distance = op.structure_densify;
+      const DifferenceResult add = difference(candidates, room.cloud, gap);
+      if (add.ok) {
+        append(room.cloud, select(candidates, add.indices));
+        r.points_added_densify = add.indices.size();
+        r.points_added += r.points_added_densify;
+        r.metaroom_points_after = room.cloud.size();
+      }
+    }
+    r.seconds.apply += since(t0);
+  }
   r.ok = true;
   r.version = room.version;
   r.seconds.total = since(t_start);

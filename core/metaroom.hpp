@@ -75,6 +75,8 @@ struct UpdateResult {
   std::size_t occlusion_mover_rejected = 0;  ///< C2 additions undone: they match a mover [count]
   std::size_t points_added_structure = 0;    ///< holes in the room's shell filled [count]
   DynamicClustersResult dynamic;             ///< of observation (-) updated meta-room
+  /// Shell samples added after the dynamic clusters (OcclusionParams::structure_densify) [count]
+  std::size_t points_added_densify = 0;
   UpdateSeconds seconds;
 };
 

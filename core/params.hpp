@@ -35,6 +35,9 @@ struct RoomBoundsParams {
   double max_wall_tilt = 0.1745;  ///< walls are within this of vertical [rad] (10 deg)
   double crop_margin = 0.10;      ///< points this far beyond a bounding wall are still inside [m]
   double fallback_range = 4.5;    ///< horizontal range cut-off when walls are not found [m]
+  /// After every update floor, ceiling and walls are refit to the meta-room's points within this
+  /// of them (refine_room_bounds), so they do not depend on the first observation. 0: off [m]
+  double refine_distance = 0.03;
 };
 
 /// Stage 3: registration of an observation to the meta-room (paper IV-B).
@@ -82,6 +85,11 @@ struct OcclusionParams {
   /// within structure_hole is added: it fills a hole in the room's shell. 0: off [m]
   double structure_distance = 0.02;
   double structure_hole = 0.03;  ///< see structure_distance [m]
+  /// Shell densification: after the dynamic clusters, an observation point within
+  /// structure_distance of the shell, in no dynamic cluster, with no meta-room point within this
+  /// is added, so every meta-room holds the shell's samples of every observation (up to this
+  /// spacing) whatever the order (paper Table I: 1 cm differences are sampling). 0: off [m]
+  double structure_densify = 0.008;
 };
 
 /// Stage 7: the sliding-window analyser for static clusters left out (paper IV-C).

@@ -19,6 +19,8 @@
 #include <pcl/sample_consensus/model_types.h>
 #include <pcl/segmentation/sac_segmentation.h>
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -312,6 +314,63 @@ RoomBoundsResult compute_room_bounds(const PointCloud& cloud_map, const RoomBoun
   r.walls_found = true;
   return done("room polygon from " + counts + (h.floor ? "" : "; no floor peak") +
               (h.ceiling ? "" : "; no ceiling peak"));
+}
+
+void refine_room_bounds(RoomBounds& rb, const PointCloud& cloud, double distance,
+                        std::size_t min_points) {
+  if (!(distance > 0.0) || cloud.empty()) return;
+  for (int pass = 0; pass < 2; ++pass) {
+    // Floor and ceiling: horizontal (z is up in the map frame), the mean height of their band.
+    for (double* z : {&rb.floor_z, &rb.ceiling_z}) {
+      double sum = 0.0;
+      std::size_t n = 0;
+      for (const auto& p : cloud.xyz)
+        if (std::abs(p.z() - *z) < distance) {
+          sum += p.z();
+          ++n;
+        }
+      if (n >= min_points) *z = sum / static_cast<double>(n);
+    }
+    // Walls: a total least-squares line through the inliers' x-y, normal kept pointing inward.
+    const double zlo = rb.floor_z + 3.0 * distance, zhi = rb.ceiling_z - 3.0 * distance;
+    for (Eigen::Vector4d& w : rb.walls) {
+      const Eigen::Vector2d n0 = w.head<2>();
+      Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+      std::vector<Eigen::Vector2d> in;
+      for (const auto& p : cloud.xyz) {
+        if (p.z() < zlo || p.z() > zhi) continue;
+        const Eigen::Vector2d q = p.head<2>().cast<double>();
+        if (std::abs(n0.dot(q) + w.w()) >= distance) continue;
+        // Only where the wall bounds the room: not its plane's extension past a corner.
+        if (!inside_room(rb, q.x(), q.y(), distance)) continue;
+        in.push_back(q);
+        mean += q;
+      }
+      if (in.size() < min_points) continue;
+      mean /= static_cast<double>(in.size());
+      Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+      for (const auto& q : in) cov += (q - mean) * (q - mean).transpose();
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(cov);
+      Eigen::Vector2d n = es.eigenvectors().col(0);  // smallest eigenvalue: the normal
+      if (n.dot(n0) < 0) n = -n;
+      w = Eigen::Vector4d(n.x(), n.y(), 0.0, -n.dot(mean));
+    }
+    if (rb.from_walls && rb.walls.size() >= 3 && rb.polygon.size() >= 3) {
+      // Rebuild the polygon: a box around the old one, clipped by every refined wall.
+      Eigen::Vector2d lo = rb.polygon.front(), hi = lo;
+      for (const auto& v : rb.polygon) {
+        lo = lo.cwiseMin(v);
+        hi = hi.cwiseMax(v);
+      }
+      const double pad = 1.0;
+      std::vector<Eigen::Vector2d> poly = {{lo.x() - pad, lo.y() - pad},
+                                           {hi.x() + pad, lo.y() - pad},
+                                           {hi.x() + pad, hi.y() + pad},
+                                           {lo.x() - pad, hi.y() + pad}};
+      for (const Eigen::Vector4d& w : rb.walls) poly = clip(poly, w.head<2>(), w.w());
+      if (poly.size() >= 3) rb.polygon = poly;
+    }
+  }
 }
 
 bool inside_room(const RoomBounds& bounds, double x, double y, double margin) {

@@ -60,6 +60,18 @@ struct CropResult {
 CropResult crop_to_room(const PointCloud& cloud_map, const RoomBounds& bounds,
                         const RoomBoundsParams& params);
 
+/// Refines `bounds` on `cloud` (the meta-room, map frame), which holds more of the room's shell
+/// than the first observation alone: the floor and ceiling heights become the mean z of the
+/// points within `distance` of them, each bounding wall the least-squares vertical plane (a
+/// line fit in x-y) of the points within `distance` of it between floor and ceiling, twice
+/// (the second pass on the first's plane). The number and orientation of the primitives are
+/// kept and the polygon rebuilt from the refined walls. A primitive with fewer than
+/// `min_points` inliers is left as it was. So the bounds no longer depend on which observation
+/// came first (BENCHMARKS.md issue 4, session 4: a wall plane off by 1-3 cm at one end left
+/// the shell-hole rule blind there, and the meta-room's shell order-dependent).
+void refine_room_bounds(RoomBounds& bounds, const PointCloud& cloud, double distance,
+                        std::size_t min_points);
+
 /// True when (x, y) is inside `bounds` grown by `margin` [m].
 bool inside_room(const RoomBounds& bounds, double x, double y, double margin);
 

@@ -293,6 +293,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("max_wall_tilt", p.max_wall_tilt, 0.0, 1.5708);
     b.real("crop_margin", p.crop_margin, 0.0, 10.0);
     b.real("fallback_range", p.fallback_range, 0.1, 1000.0);
+    b.real("refine_distance", p.refine_distance, 0.0, 1.0);
   });
   b.section("registration", [&] {
     auto& p = core.registration;
@@ -325,6 +326,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("unknown_fraction", p.unknown_fraction, 0.0, 1.0);
     b.real("structure_distance", p.structure_distance, 0.0, 1.0);
     b.real("structure_hole", p.structure_hole, 0.0, 1.0);
+    b.real("structure_densify", p.structure_densify, 0.0, 1.0);
   });
   b.section("sliding_window", [&] {
     auto& p = core.sliding_window;

@@ -1,4 +1,5 @@
 #include "core/metaroom.hpp"
+#include "core/difference.hpp"
 #include "core/pcl_adapters.hpp"
 
 #include "tests/scene_raycast.hpp"
@@ -165,6 +166,56 @@ TEST(MetaRoom, FillsAHoleInTheWallButAddsNothingOfANewPerson) {
   ASSERT_TRUE(metaroom::update_metaroom(plain, holed, off).ok);
   ASSERT_TRUE(metaroom::update_metaroom(plain, observe({kCabinet, kPerson}), off).ok);
   EXPECT_LT(patch_points(plain.cloud), seen / 10);
+}
+
+TEST(MetaRoom, DensifiesTheShellWithANewSamplingButAddsNothingOfANewPerson) {
+  // The second observation samples the room's shell half a sample step (7.5 mm) along each
+  // surface from the first's, so its samples fall between them (as two sweeps' do); a person
+  // stands in the open. After the update every shell sample of the second lies within
+  // structure_densify (+1 mm for the registration) of the meta-room; without densification
+  // most lie farther.
+  Observation second = observe({kCabinet, kPerson});
+  for (std::size_t i = 0; i < second.cloud.size(); ++i) {
+    if (second.cloud.label[i] != 0) continue;  // the room's own faces only
+    Eigen::Vector3f& p = second.cloud.xyz[i];
+    const float h = 0.0075f;
+    if (std::abs(p.z()) < 1e-3f || std::abs(p.z() - 2.5f) < 1e-3f)
+      p += Eigen::Vector3f(h, h, 0.f);
+    else if (std::abs(std::abs(p.x()) - 2.5f) < 1e-3f)
+      p += Eigen::Vector3f(0.f, h, h);
+    else
+      p += Eigen::Vector3f(h, 0.f, h);
+  }
+  auto shell_share = [&](const MetaRoom& room, double d) {
+    PointCloud shell;
+    for (std::size_t i = 0; i < second.cloud.size(); ++i) {
+      const Eigen::Vector3f& p = second.cloud.xyz[i];
+      const bool on = std::abs(p.z()) < 0.01f || std::abs(p.z() - 2.5f) < 0.01f ||
+                      std::abs(std::abs(p.x()) - 2.5f) < 0.01f ||
+                      std::abs(std::abs(p.y()) - 2.f) < 0.01f;
+      if (on && second.cloud.label[i] != 7) shell.push_from(second.cloud, i);
+    }
+    metaroom::DifferenceParams dp;
+    dp.distance = d;
+    return 1.0 - static_cast<double>(metaroom::difference(shell, room.cloud, dp).indices.size()) /
+                     static_cast<double>(shell.size());
+  };
+  const auto p = params();
+  MetaRoom room;
+  ASSERT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
+  const auto r = metaroom::update_metaroom(room, second, p);
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_GT(r.points_added_densify, 1000u);
+  EXPECT_GT(shell_share(room, p.occlusion.structure_densify + 0.001), 0.99);
+  EXPECT_LT(count_label(room.cloud, 7), 30u);  // at most its feet on the floor
+  auto off = params();
+  off.occlusion.structure_densify = 0.0;
+  MetaRoom plain;
+  ASSERT_TRUE(metaroom::update_metaroom(plain, observe({kCabinet}), off).ok);
+  const auto r_off = metaroom::update_metaroom(plain, second, off);
+  ASSERT_TRUE(r_off.ok) << r_off.failure;
+  EXPECT_EQ(r_off.points_added_densify, 0u);
+  EXPECT_LT(shell_share(plain, p.occlusion.structure_densify + 0.001), 0.5);
 }
 
 TEST(MetaRoom, AFailedRegistrationLeavesTheMetaRoomUntouchedAndSaysWhy) {

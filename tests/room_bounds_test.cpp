@@ -71,6 +71,41 @@ TEST_P(RoomBoundsYaw, FindsFloorCeilingAndTheFourBoundingWalls) {
 
 INSTANTIATE_TEST_SUITE_P(Yaws, RoomBoundsYaw, ::testing::Values(0.0, 0.3, -1.0));
 
+TEST(RoomBounds, RefiningOnTheRoomsPointsMovesOffWallsFloorAndCeilingOntoThem) {
+  // Bounds found on the room, then spoilt as a partial first view can spoil them: one wall
+  // turned by 0.5 deg and shifted 2 cm, the floor 1.5 cm high. Refining on the room's points
+  // puts every primitive back within 3 mm of the true one and rebuilds the polygon.
+  RoomSpec spec;
+  const Eigen::Isometry3d T = yaw(0.3);
+  const PointCloud c = transformed(room_cloud(spec, 3), T);
+  const RoomBoundsResult r = compute_room_bounds(c, RoomBoundsParams{});
+  ASSERT_TRUE(r.walls_found) << r.note;
+  RoomBounds b = r.bounds;
+  const double a = 0.5 * M_PI / 180.0;
+  const Eigen::Vector2d n = Eigen::Rotation2Dd(a) * Eigen::Vector2d(b.walls[0].head<2>());
+  b.walls[0] = Eigen::Vector4d(n.x(), n.y(), 0.0, b.walls[0].w() + 0.02);
+  b.floor_z += 0.015;
+  refine_room_bounds(b, c, 0.03, 2000);
+  EXPECT_NEAR(b.floor_z, spec.min.z(), 0.003);
+  EXPECT_NEAR(b.ceiling_z, spec.max.z(), 0.003);
+  ASSERT_EQ(b.walls.size(), 4u);
+  // Each refined wall: the true corners on it lie within 3 mm of its plane.
+  const std::vector<Eigen::Vector2d> corners = {{spec.min.x(), spec.min.y()},
+                                                {spec.max.x(), spec.min.y()},
+                                                {spec.max.x(), spec.max.y()},
+                                                {spec.min.x(), spec.max.y()}};
+  for (const Eigen::Vector4d& w : b.walls) {
+    std::size_t on = 0;
+    for (const auto& k : corners) {
+      const Eigen::Vector2d t = (T * Eigen::Vector3d(k.x(), k.y(), 0)).head<2>();
+      on += std::abs(w.head<2>().dot(t) + w.w()) < 0.003;
+    }
+    EXPECT_EQ(on, 2u) << "wall " << w.transpose();
+    EXPECT_GT(w.head<3>().dot(c.sensor_origin.cast<double>()) + w[3], 0.0);  // still inward
+  }
+  expect_rectangle(b.polygon, spec, T, 0.005);
+}
+
 TEST(RoomBounds, CropRemovesWhatWasSeenThroughTheDoorAndKeepsTheRoom) {
   RoomSpec spec;
   const PointCloud c = room_cloud(spec, 2);
