@@ -88,8 +88,10 @@ struct OcclusionParams {
   /// Shell densification: after the dynamic clusters, an observation point within
   /// structure_distance of the shell, in no dynamic cluster, with no meta-room point within this
   /// is added, so every meta-room holds the shell's samples of every observation (up to this
-  /// spacing) whatever the order (paper Table I: 1 cm differences are sampling). 0: off [m]
-  double structure_densify = 0.008;
+  /// spacing) whatever the order (paper Table I: 1 cm differences are sampling). Off: at 0.008
+  /// consistency 6.8 -> 2.1 % but registration errors up to 2-4 cm and > 1 % change per update
+  /// (BENCHMARKS.md issue 4, session 4). 0: off [m]
+  double structure_densify = 0.0;
 };
 
 /// Stage 7: the sliding-window analyser for static clusters left out (paper IV-C).

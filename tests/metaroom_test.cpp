@@ -200,7 +200,8 @@ TEST(MetaRoom, DensifiesTheShellWithANewSamplingButAddsNothingOfANewPerson) {
     return 1.0 - static_cast<double>(metaroom::difference(shell, room.cloud, dp).indices.size()) /
                      static_cast<double>(shell.size());
   };
-  const auto p = params();
+  auto p = params();
+  p.occlusion.structure_densify = 0.008;  // off by default (BENCHMARKS.md issue 4, session 4)
   MetaRoom room;
   ASSERT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
   const auto r = metaroom::update_metaroom(room, second, p);
