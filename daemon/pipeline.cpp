@@ -326,7 +326,9 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
       obs.registration.iterations = u.registration.iterations;
       obs.registration.T_map_observation = u.registration.T_target_source;
       out.registered = true;
-      if (u.initialised || state.bounds_recomputed || u.movers_remembered > 0)
+      // The bounds are refit after every update when room_bounds.refine_distance > 0: persist them.
+      if (u.initialised || state.bounds_recomputed || u.movers_remembered > 0 ||
+          params_.room_bounds.refine_distance > 0.0)
         store.set_room_bounds(room_id, room_bounds_to_json(mr.bounds, mr.movers), wall_ns());
       if (first_of_run) started_rooms_.insert(room_id);
       storage::MetaroomUpdate update;
