@@ -36,8 +36,10 @@ struct RoomBoundsParams {
   double crop_margin = 0.10;      ///< points this far beyond a bounding wall are still inside [m]
   double fallback_range = 4.5;    ///< horizontal range cut-off when walls are not found [m]
   /// After every update floor, ceiling and walls are refit to the meta-room's points within this
-  /// of them (refine_room_bounds), so they do not depend on the first observation. 0: off [m]
-  double refine_distance = 0.03;
+  /// of them (refine_room_bounds), so they do not depend on the first observation. Off: at 0.03
+  /// seed 1's consistency 6.82 -> 5.96 %, seed 2's unchanged with a 42 mm registration slip
+  /// (BENCHMARKS.md issue 4, session 4). 0: off [m]
+  double refine_distance = 0.0;
 };
 
 /// Stage 3: registration of an observation to the meta-room (paper IV-B).
