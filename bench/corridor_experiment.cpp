@@ -8,7 +8,8 @@
 //                       [--local-map N] [--max-fitness F] [--max-correction M] [--fine D]
 //                       [--min-constraint C] [--gating 0|1] [--free-space 0|1]
 //                       [--carried-rule lambda|lambda_motion] [--fs-margin M]
-//                       [--fs-quadratic Q] [--fs-window W] [--fs-no-return R] [--verbose]
+//                       [--fs-quadratic Q] [--fs-window W] [--fs-no-return R] [--predict 0|1]
+//                       [--predict-margin M] [--verbose]
 //                       [--work DIR]
 //
 // A fifth row, "oracle", registers with every pixel of a person or carried box removed by the
@@ -58,18 +59,22 @@ struct Args {
   double fs_quadratic = -1.0;    // < 0: the default (free_space_margin_quadratic)
   int fs_window = -1;            // < 0: the default (free_space_window)
   double fs_no_return = -1.0;    // < 0: the default (free_space_no_return_range)
+  int predict = -1;              // < 0: the default (predict_missed)
+  double predict_margin = -1.0;  // < 0: the default (predict_margin)
   bool verbose = false;          // every frame's result on stderr
   fs::path work = fs::temp_directory_path() / "metaroom_corridor_experiment";
 };
 
 [[noreturn]] void usage(const std::string& why) {
-  std::cerr << "corridor_experiment: " << why
-            << "\nusage: corridor_experiment [--seeds N] [--first-seed S] [--resolution WxH] "
-               "[--method icp_planar|icp_plane|icp] [--local-map N] [--max-fitness F] "
-               "[--max-correction M] "
-               "[--fine D] [--min-constraint C] [--gating 0|1] [--free-space 0|1] "
-               "[--carried-rule lambda|lambda_motion] [--fs-margin M] [--fs-quadratic Q] "
-               "[--fs-window W] [--fs-no-return R] [--verbose] [--work DIR]\n";
+  std::cerr
+      << "corridor_experiment: " << why
+      << "\nusage: corridor_experiment [--seeds N] [--first-seed S] [--resolution WxH] "
+         "[--method icp_planar|icp_plane|icp] [--local-map N] [--max-fitness F] "
+         "[--max-correction M] "
+         "[--fine D] [--min-constraint C] [--gating 0|1] [--free-space 0|1] "
+         "[--carried-rule lambda|lambda_motion] [--fs-margin M] [--fs-quadratic Q] "
+         "[--fs-window W] [--fs-no-return R] [--predict 0|1] [--predict-margin M] [--verbose] "
+         "[--work DIR]\n";
   std::exit(2);
 }
 
@@ -117,6 +122,10 @@ Args parse(int argc, char** argv) {
         a.fs_no_return = std::stod(value);
       } else if (key == "--fs-window") {
         a.fs_window = std::stoi(value);
+      } else if (key == "--predict") {
+        a.predict = std::stoi(value);
+      } else if (key == "--predict-margin") {
+        a.predict_margin = std::stod(value);
       } else if (key == "--carried-rule") {
         a.carried_rule = value;
       } else if (key == "--work") {
@@ -143,7 +152,9 @@ struct Stats {
   std::size_t static_dropped = 0;  // of those, not given to the map
   std::size_t semi_in_map = 0;     // resting semi-dynamic boxes in the map
   std::size_t seen_through = 0;    // map points the free-space evidence dropped
-  std::vector<std::size_t> moving_in_map_at = std::vector<std::size_t>(6, 0);  // by frame
+  std::vector<std::size_t> moving_in_map_at = std::vector<std::size_t>(6, 0);      // by frame
+  std::vector<std::size_t> predicted_objects_at = std::vector<std::size_t>(6, 0);  // by frame
+  std::vector<std::size_t> predicted_points_at = std::vector<std::size_t>(6, 0);
   // Moving points left in the map by object, and of those, in frames whose detector missed it.
   std::size_t person_in_map = 0, person_in_map_undetected = 0;
   std::size_t carried_in_map = 0, carried_in_map_undetected = 0;
@@ -183,6 +194,8 @@ int main(int argc, char** argv) {
   const DetectionPointsParams points_params;
   SemiDynamicParams semi_params;
   if (!args.carried_rule.empty()) semi_params.carried_rule = args.carried_rule;
+  if (args.predict >= 0) semi_params.predict_missed = args.predict != 0;
+  if (args.predict_margin >= 0.0) semi_params.predict_margin = args.predict_margin;
 
   for (int run = 0; run < args.seeds; ++run) {
     const std::uint64_t seed = args.first_seed + static_cast<std::uint64_t>(run);
@@ -297,6 +310,9 @@ int main(int argc, char** argv) {
           std::vector<bool> in_map(frame.cloud_camera.size(), false);
           for (std::size_t i : sel.map_indices) in_map[i] = true;
           for (std::size_t i : r.frames[k].seen_through) in_map[i] = false;
+          for (std::size_t i : r.frames[k].predicted) in_map[i] = false;
+          st.predicted_objects_at[k] += r.frames[k].predicted_objects;
+          st.predicted_points_at[k] += r.frames[k].predicted_points;
           st.seen_through += r.frames[k].seen_through_points;
           for (std::size_t i = 0; i < frame.cloud_camera.size(); ++i) {
             if (!frame.cloud_camera.xyz[i].allFinite()) continue;
@@ -399,5 +415,13 @@ int main(int argc, char** argv) {
     }
     std::printf("\n");
   }
+  std::printf(
+      "\npredicted detections (missed people / carried boxes), by frame 0-5: objects, "
+      "pixels taken\n");
+  std::printf("%-16s", names[2]);
+  for (std::size_t k = 0; k < kFrames; ++k) {
+    std::printf(" %4zu %8zu", stats[2].predicted_objects_at[k], stats[2].predicted_points_at[k]);
+  }
+  std::printf("\n");
   return met ? 0 : 3;
 }

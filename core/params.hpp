@@ -268,6 +268,14 @@ struct SemiDynamicParams {
   /// its detections or its depth image, under the odometry prior: it did not move)
   std::string carried_rule = "lambda_motion";
   double carried_min_motion = 0.3;  ///< lambda_motion: an object that moved less is resting [m]
+  /// Moving sequences: a person or carried box found in adjacent frames but missed in frame k is
+  /// predicted there (constant velocity from its centroids, or held) and frame k's cluster in
+  /// the predicted region is taken as it (semi_dynamic.hpp predict_missed_detections())
+  bool predict_missed = true;
+  double predict_margin = 0.3;    ///< the predicted region: the object's box grown by this [m]
+  double predict_max_step = 1.5;  ///< one object's centroids in adjacent frames: closer [m]
+  double predict_match_distance =
+      0.6;  ///< a found object this close to a prediction: not missed [m]
 };
 
 /// The semi-dynamic selection over a whole sweep before its observation is built

@@ -259,6 +259,206 @@ bool apply_motion_evidence(const std::vector<Frame>& frames,
   return true;
 }
 
+namespace {
+
+// A person, or a semi-dynamic object taken for carried: what predict_missed_detections() follows.
+bool moving_object(const FrameObject& o) {
+  return o.points.found && !o.predicted &&
+         (o.category == SemanticCategory::dynamic ||
+          (o.category == SemanticCategory::semi_dynamic && o.treated_dynamic));
+}
+
+}  // namespace
+
+bool predict_missed_detections(const std::vector<Frame>& frames,
+                               const std::vector<Eigen::Isometry3d>& T_map_camera,
+                               const DetectionPointsParams& points_params,
+                               const SemiDynamicParams& params,
+                               std::vector<FrameSelection>* selections) {
+  if (!selections || selections->size() != frames.size() || T_map_camera.size() != frames.size()) {
+    return false;
+  }
+  if (!params.predict_missed) return true;
+  const std::size_t n_frames = frames.size();
+  // Every frame's found objects in the map frame, before any prediction.
+  struct Seen {
+    std::string class_name;
+    SemanticCategory category = SemanticCategory::unknown;
+    bool moving = false;
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    Eigen::Vector3d lo = Eigen::Vector3d::Zero();  // axis-aligned box of its points
+    Eigen::Vector3d hi = Eigen::Vector3d::Zero();
+  };
+  std::vector<std::vector<Seen>> seen(n_frames);
+  for (std::size_t k = 0; k < n_frames; ++k) {
+    for (const FrameObject& o : (*selections)[k].objects) {
+      if (!o.points.found || o.predicted) continue;
+      Seen s;
+      s.class_name = o.class_name;
+      s.category = o.category;
+      s.moving = moving_object(o);
+      s.centroid = T_map_camera[k] * o.points.centroid_camera.cast<double>();
+      s.lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::max());
+      s.hi = -s.lo;
+      for (std::size_t i : o.points.indices) {
+        const Eigen::Vector3d p = T_map_camera[k] * frames[k].cloud_camera.xyz[i].cast<double>();
+        s.lo = s.lo.cwiseMin(p);
+        s.hi = s.hi.cwiseMax(p);
+      }
+      seen[k].push_back(s);
+    }
+  }
+  // The nearest moving object of `cls` in frame j within `reach` of c (null if none).
+  auto linked = [&](std::size_t j, const std::string& cls, const Eigen::Vector3d& c,
+                    double reach) -> const Seen* {
+    const Seen* best = nullptr;
+    double best_d = reach;
+    if (j >= n_frames) return best;
+    for (const Seen& s : seen[j]) {
+      const double d = (s.centroid - c).norm();
+      if (s.moving && s.class_name == cls && d <= best_d) {
+        best = &s;
+        best_d = d;
+      }
+    }
+    return best;
+  };
+  for (std::size_t k = 0; k < n_frames; ++k) {
+    FrameSelection& sel = (*selections)[k];
+    if (!sel.ok || sel.mode != SelectionMode::semi_dynamic) continue;
+    const Frame& fk = frames[k];
+    const std::size_t n = fk.cloud_camera.size();
+    std::vector<std::uint8_t> claimed(n, 0);
+    for (std::size_t i = 0; i < n && i < sel.roles.size(); ++i) {
+      claimed[i] = sel.roles[i] != PointRole::background || !fk.cloud_camera.xyz[i].allFinite();
+    }
+    std::vector<Eigen::Vector3d> predicted_at;  // this frame's predictions so far
+    std::vector<std::string> predicted_class;
+    const Eigen::Isometry3d T_k_map = T_map_camera[k].inverse();
+    for (std::size_t j : {k - 1, k + 1}) {  // k - 1 wraps for k = 0: out of range, skipped
+      if (j >= n_frames) continue;
+      for (const Seen& t : seen[j]) {
+        if (!t.moving) continue;
+        // Constant velocity: midway between the two neighbours, else on from the far side.
+        const std::size_t other = 2 * k - j;   // the neighbour on k's other side
+        const std::size_t beyond = 2 * j - k;  // the next frame past j
+        Eigen::Vector3d c = t.centroid;
+        if (const Seen* o =
+                linked(other, t.class_name, t.centroid, 2.0 * params.predict_max_step)) {
+          c = 0.5 * (t.centroid + o->centroid);
+        } else if (const Seen* b =
+                       linked(beyond, t.class_name, t.centroid, params.predict_max_step)) {
+          c = 2.0 * t.centroid - b->centroid;
+        }
+        bool found_here = false;
+        for (const Seen& s : seen[k]) {
+          found_here = found_here || (s.class_name == t.class_name &&
+                                      (s.centroid - c).norm() <= params.predict_match_distance);
+        }
+        for (std::size_t q = 0; q < predicted_at.size(); ++q) {
+          found_here =
+              found_here || (predicted_class[q] == t.class_name &&
+                             (predicted_at[q] - c).norm() <= params.predict_match_distance);
+        }
+        if (found_here) continue;
+        predicted_at.push_back(c);
+        predicted_class.push_back(t.class_name);
+        const Eigen::Vector3d shift = c - t.centroid;
+        const Eigen::Vector3d lo = t.lo + shift - Eigen::Vector3d::Constant(params.predict_margin);
+        const Eigen::Vector3d hi = t.hi + shift + Eigen::Vector3d::Constant(params.predict_margin);
+        // The region as a detection of frame k: its corners' image box.
+        double u0 = std::numeric_limits<double>::max(), v0 = u0, u1 = -u0, v1 = -u0;
+        for (int corner = 0; corner < 8; ++corner) {
+          const Eigen::Vector3d p_map((corner & 1) ? hi.x() : lo.x(),
+                                      (corner & 2) ? hi.y() : lo.y(),
+                                      (corner & 4) ? hi.z() : lo.z());
+          const Eigen::Vector3d q = T_k_map * p_map;
+          if (!(q.z() > 0.1)) continue;
+          const double u = fk.intrinsics.fx * q.x() / q.z() + fk.intrinsics.cx;
+          const double v = fk.intrinsics.fy * q.y() / q.z() + fk.intrinsics.cy;
+          u0 = std::min(u0, u);
+          u1 = std::max(u1, u);
+          v0 = std::min(v0, v);
+          v1 = std::max(v1, v);
+        }
+        if (!(u1 >= 0.0 && v1 >= 0.0 && u0 <= fk.width - 1 && v0 <= fk.height - 1)) continue;
+        Detection det;
+        det.class_name = t.class_name;
+        det.score = 1.0;
+        det.x_min = static_cast<int>(std::max(0.0, std::floor(u0)));
+        det.y_min = static_cast<int>(std::max(0.0, std::floor(v0)));
+        det.x_max = static_cast<int>(std::min<double>(fk.width - 1, std::ceil(u1)));
+        det.y_max = static_cast<int>(std::min<double>(fk.height - 1, std::ceil(v1)));
+        // Candidates: unclaimed pixels inside the region.
+        std::vector<std::uint8_t> excluded(claimed);
+        for (std::size_t i = 0; i < n; ++i) {
+          if (excluded[i]) continue;
+          const Eigen::Vector3d p = T_map_camera[k] * fk.cloud_camera.xyz[i].cast<double>();
+          excluded[i] = (p.array() < lo.array()).any() || (p.array() > hi.array()).any();
+        }
+        DetectionPointsParams pp = points_params;
+        pp.min_score = 0.0;
+        DetectionPointsResult found = detection_points(fk, det, pp, &sel.floor, &excluded);
+        if (!found.found) continue;
+        // Something static stands there when an adjacent frame meets it at its depth (returns of
+        // that frame's people and carried boxes are no answer: a person standing still).
+        bool occupied = false;
+        for (std::size_t a : {k - 1, k + 1}) {
+          if (occupied || a >= n_frames) continue;
+          const Frame& fa = frames[a];
+          const FrameSelection& sa = (*selections)[a];
+          const Eigen::Isometry3d T_a_k = T_map_camera[a].inverse() * T_map_camera[k];
+          std::size_t still = 0, gone = 0;
+          for (std::size_t i : found.indices) {
+            const Eigen::Vector3d q = T_a_k * fk.cloud_camera.xyz[i].cast<double>();
+            if (!(q.z() > 0.1)) continue;
+            const long u = std::lround(fa.intrinsics.fx * q.x() / q.z() + fa.intrinsics.cx);
+            const long v = std::lround(fa.intrinsics.fy * q.y() / q.z() + fa.intrinsics.cy);
+            if (u < 0 || v < 0 || u >= fa.width || v >= fa.height) continue;
+            const std::size_t m = static_cast<std::size_t>(v) * static_cast<std::size_t>(fa.width) +
+                                  static_cast<std::size_t>(u);
+            if (m >= fa.cloud_camera.size()) continue;
+            if (m < sa.roles.size() && sa.roles[m] >= PointRole::carried) continue;
+            const double z = fa.cloud_camera.xyz[m].z();
+            if (!std::isfinite(z)) continue;
+            if (std::abs(z - q.z()) <= params.carried_min_motion) {
+              ++still;
+            } else if (z > q.z()) {
+              ++gone;
+            }
+          }
+          constexpr std::size_t kMinAnswers = 10;
+          occupied = still + gone >= kMinAnswers && still > gone;
+        }
+        if (occupied) continue;
+        for (std::size_t i : found.indices) claimed[i] = 1;
+        FrameObject object;
+        object.detection = fk.detections.size();
+        object.class_name = t.class_name;
+        object.category = t.category;
+        object.points = std::move(found);
+        object.treated_dynamic = true;
+        object.predicted = true;
+        sel.objects.push_back(std::move(object));
+        ++sel.predicted_objects;
+      }
+    }
+    if (sel.predicted_objects == 0) continue;
+    assign_roles(fk, &sel);
+    sel.predicted_indices.clear();
+    for (const FrameObject& o : sel.objects) {
+      if (!o.predicted) continue;
+      sel.predicted_indices.insert(sel.predicted_indices.end(), o.points.indices.begin(),
+                                   o.points.indices.end());
+    }
+    std::sort(sel.predicted_indices.begin(), sel.predicted_indices.end());
+    sel.predicted_indices.erase(
+        std::unique(sel.predicted_indices.begin(), sel.predicted_indices.end()),
+        sel.predicted_indices.end());
+  }
+  return true;
+}
+
 Frame masked_frame(const Frame& frame, const std::vector<std::size_t>& keep) {
   Frame out = frame;
   std::vector<std::uint8_t> kept(frame.cloud_camera.size(), 0);

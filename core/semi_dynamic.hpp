@@ -65,6 +65,10 @@ struct FrameObject {
   /// The lambda rule took it for carried, but an adjacent frame saw it in place (motion evidence,
   /// apply_motion_evidence()): treated as a resting semi-dynamic object
   bool resting_by_motion = false;
+  /// Not a detection of this frame: predicted from adjacent frames' detections of a person or
+  /// carried box the detector missed here (predict_missed_detections(); `detection` is then
+  /// frame.detections.size())
+  bool predicted = false;
   double nearest_dynamic_distance = std::numeric_limits<double>::infinity();  ///< [m]
 };
 
@@ -83,7 +87,9 @@ struct FrameSelection {
   std::size_t ignored_detections = 0;             ///< unknown class, low score or no points [count]
   std::size_t carried_objects = 0;    ///< semi-dynamic objects the lambda rule made dynamic
   std::size_t resting_by_motion = 0;  ///< of the lambda rule's, found resting by motion evidence
-  FloorPlane floor;                   ///< the floor used to separate resting objects
+  std::size_t predicted_objects = 0;  ///< missed people / carried boxes predicted here [count]
+  std::vector<std::size_t> predicted_indices;  ///< pixels predicted objects took, sorted
+  FloorPlane floor;                            ///< the floor used to separate resting objects
 };
 
 /// Splits one organized frame's points by `mode` (see the file comment). Bad frames (cloud not
@@ -112,6 +118,30 @@ bool apply_motion_evidence(const std::vector<Frame>& frames,
                            const std::vector<Eigen::Isometry3d>& T_map_camera,
                            const SemiDynamicParams& params,
                            std::vector<FrameSelection>* selections);
+
+/// Detections propagated across a sequence (ours; the paper decides from each frame's detector
+/// alone, whose misses leave a person or the box they carry in the map: about 7 % of detections
+/// and more at the image border in the corridor experiment). A person, or a semi-dynamic object
+/// treated as carried (and not found resting by motion evidence), found in frame k-1 or k+1 but
+/// with no found object of its class within params.predict_match_distance of its predicted
+/// centroid in frame k is PREDICTED in frame k, in the map frame under `T_map_camera`: midway
+/// between its centroids in k-1 and k+1 (constant velocity), else extrapolated from k-1 and k-2
+/// (or k+1 and k+2), else held where the one neighbour saw it. Centroids of one class in
+/// adjacent frames closer than params.predict_max_step link. The predicted region is the
+/// neighbour's object box (axis-aligned in the map frame) moved to the prediction and grown by
+/// params.predict_margin; it is projected into frame k's image as a detection, and
+/// detection_points() finds the object's cluster among the pixels inside the region that no
+/// object of frame k claimed. The cluster is taken as the object (out of registration and map)
+/// unless an adjacent frame's depth image says the place is occupied there too (most of its
+/// points, at least 10 answering, meet a return within carried_min_motion of their depth that
+/// is not a person's or carried box's: something static stands there). Predictions use found
+/// detections only (a prediction does not feed another). Does nothing unless
+/// params.predict_missed and the mode is semi_dynamic. Sizes that differ are an error (false).
+bool predict_missed_detections(const std::vector<Frame>& frames,
+                               const std::vector<Eigen::Isometry3d>& T_map_camera,
+                               const DetectionPointsParams& points_params,
+                               const SemiDynamicParams& params,
+                               std::vector<FrameSelection>* selections);
 
 /// A copy of `frame` with every pixel not in `keep` set to NaN (organized layout, channels and
 /// detections kept): how a selection is handed to a stage that knows nothing of detections, e.g.

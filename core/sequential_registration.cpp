@@ -381,7 +381,11 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
     selection_seconds.push_back(seconds_since(selection_start));
   }
   if (result.mode == SelectionMode::semi_dynamic) {
-    apply_motion_evidence(input.frames, odometry_chain(input), semi_params, &selections);
+    const std::vector<Eigen::Isometry3d> chain = odometry_chain(input);
+    apply_motion_evidence(input.frames, chain, semi_params, &selections);
+    // Under the odometry prior too: the selection precedes the registration it feeds (adjacent
+    // frames' odometry errs by centimetres, less than predict_margin).
+    predict_missed_detections(input.frames, chain, points_params, semi_params, &selections);
   }
 
   // Registration points of the previous frames, in the map frame, for the target, with what each
@@ -401,6 +405,9 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
     fr.carried_objects = sel.carried_objects;
     fr.dynamic_points = sel.dynamic_points;
     fr.resting_by_motion = sel.resting_by_motion;
+    fr.predicted_objects = sel.predicted_objects;
+    fr.predicted_points = sel.predicted_indices.size();
+    fr.predicted = sel.predicted_indices;
 
     const PointCloud source = voxel_downsample(
         range_filtered(select(frame.cloud_camera, sel.registration_indices), params.max_range),

@@ -49,6 +49,11 @@ struct SequenceFrameResult {
   std::size_t dynamic_points = 0;       ///< [count]
   std::size_t resting_by_motion = 0;    ///< lambda-rule objects motion evidence found resting
   std::size_t seen_through_points = 0;  ///< map points another frame saw past, dropped [count]
+  std::size_t predicted_objects = 0;    ///< missed people / carried boxes predicted here [count]
+  std::size_t predicted_points = 0;     ///< pixels those predictions took from registration and map
+  /// Those pixels, sorted (predict_missed_detections()): the frame's own detections alone would
+  /// have given them to the map
+  std::vector<std::size_t> predicted;
   /// The selection's map pixels another frame saw past, sorted: left out of `map`; the daemon
   /// blanks them before the sweep's observation is built
   std::vector<std::size_t> seen_through;

@@ -373,6 +373,10 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("lambda", core.semi_dynamic.lambda, 0.0, 100.0);
     b.choice("carried_rule", core.semi_dynamic.carried_rule, {"lambda", "lambda_motion"});
     b.real("carried_min_motion", core.semi_dynamic.carried_min_motion, 0.0, 100.0);
+    b.boolean("predict_missed", core.semi_dynamic.predict_missed);
+    b.real("predict_margin", core.semi_dynamic.predict_margin, 0.0, 10.0);
+    b.real("predict_max_step", core.semi_dynamic.predict_max_step, 0.0, 100.0);
+    b.real("predict_match_distance", core.semi_dynamic.predict_match_distance, 0.0, 100.0);
   });
   b.section("sweep_semantics", [&] {
     auto& p = core.sweep_semantics;

@@ -439,6 +439,116 @@ TEST(MotionEvidence, ThePapersRuleOneFrameOrBadSizesLeaveTheLambdaRule) {
   EXPECT_FALSE(apply_motion_evidence(bad.frames, bad.T_map_camera, SemiDynamicParams{}, nullptr));
 }
 
+// --- predicted detections (ours: a missed person or carried box, predicted from its neighbours)
+// ---
+
+// Three frames of a robot 0.5 m apart (exact poses), the person walking 0.6 m a frame with the
+// carried box towards box B (never detected: an undetected static object next to the path).
+// Frame `missed` has no detection of the person or the carried box (-1: none missed).
+struct Sequence3 {
+  std::vector<Frame> frames;
+  std::vector<Eigen::Isometry3d> T_map_camera;
+  std::vector<FrameSelection> selections;
+};
+Sequence3 person_walking(int missed, bool any_detections = true) {
+  Sequence3 t;
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Isometry3d T = camera_looking_along_x({0.5 * k, 0.0, 0.8});
+    Frame f = render(corridor(5.5 + 0.6 * k), T, small_intrinsics(), 13.0);
+    if (any_detections && k != missed) {
+      f.detections.push_back(detection_of(f, kPerson, "person"));
+      f.detections.push_back(detection_of(f, kCarried, "box"));
+    }
+    if (any_detections) f.detections.push_back(detection_of(f, kDoor, "door"));
+    t.selections.push_back(select_frame_points(f, SemanticClasses::defaults(),
+                                               DetectionPointsParams{}, SemiDynamicParams{},
+                                               SelectionMode::semi_dynamic));
+    t.frames.push_back(std::move(f));
+    t.T_map_camera.push_back(T);
+  }
+  return t;
+}
+
+TEST(PredictedDetections, APersonMissedInTheMiddleOrTheLastFrameIsStillRemoved) {
+  for (int missed : {1, 2}) {
+    Sequence3 t = person_walking(missed);
+    const Frame& f = t.frames[static_cast<std::size_t>(missed)];
+    const FrameSelection& s = t.selections[static_cast<std::size_t>(missed)];
+    const std::size_t person = pixels_of(f, kPerson).size();
+    const std::size_t carried = pixels_of(f, kCarried).size();
+    ASSERT_GT(person, 100u);
+    ASSERT_GT(carried, 20u);
+    ASSERT_EQ(by_label(f, s.map_indices).at(kPerson), person) << "the detector missed them";
+    ASSERT_TRUE(predict_missed_detections(t.frames, t.T_map_camera, DetectionPointsParams{},
+                                          SemiDynamicParams{}, &t.selections));
+    EXPECT_GE(s.predicted_objects, 1u) << "frame " << missed;
+    const auto reg = by_label(f, s.registration_indices);
+    const auto map = by_label(f, s.map_indices);
+    // The person's bottom 3 cm is floor band: a few pixels may stay (as with a detection).
+    EXPECT_LE(map.count(kPerson) ? map.at(kPerson) : 0u, person / 50) << "frame " << missed;
+    EXPECT_LE(map.count(kCarried) ? map.at(kCarried) : 0u, carried / 50) << "frame " << missed;
+    EXPECT_LE(reg.count(kPerson) ? reg.at(kPerson) : 0u, person / 50) << "frame " << missed;
+    // Frames whose detector fired are unchanged.
+    for (std::size_t k = 0; k < 3; ++k) {
+      if (static_cast<int>(k) != missed) {
+        EXPECT_EQ(t.selections[k].predicted_objects, 0u);
+      }
+    }
+  }
+}
+
+TEST(PredictedDetections, AStaticObjectIsNeverTakenByAPrediction) {
+  for (int missed : {1, 2}) {
+    Sequence3 t = person_walking(missed);
+    ASSERT_TRUE(predict_missed_detections(t.frames, t.T_map_camera, DetectionPointsParams{},
+                                          SemiDynamicParams{}, &t.selections));
+    const Frame& f = t.frames[static_cast<std::size_t>(missed)];
+    const auto taken =
+        by_label(f, t.selections[static_cast<std::size_t>(missed)].predicted_indices);
+    for (std::uint32_t label : {kBoxA, kBoxB, kDoor, kWallLeft, kWallRight, kEnd}) {
+      EXPECT_EQ(taken.count(label), 0u) << "label " << label << ", frame " << missed;
+    }
+    // The floor at the person's feet may go with them, as with a detection (bottom band).
+    EXPECT_LE(taken.count(kFloor) ? taken.at(kFloor) : 0u, 20u);
+  }
+  // Held in place (one neighbour, no velocity) over box B, the prediction finds box B's cluster,
+  // which the other frame's depth image sees at its own depth: occupied, not taken.
+  Sequence3 t = person_walking(1);
+  t.selections[2] = select_frame_points(t.frames[2], SemanticClasses::defaults(),
+                                        DetectionPointsParams{}, SemiDynamicParams{},
+                                        SelectionMode::all);  // frame 2 gives no objects
+  SemiDynamicParams wide;
+  wide.predict_margin = 2.0;
+  ASSERT_TRUE(predict_missed_detections(t.frames, t.T_map_camera, DetectionPointsParams{}, wide,
+                                        &t.selections));
+  const auto taken = by_label(t.frames[1], t.selections[1].predicted_indices);
+  for (std::uint32_t label : {kBoxA, kBoxB, kDoor, kWallLeft, kWallRight, kEnd}) {
+    EXPECT_EQ(taken.count(label), 0u) << "label " << label << " (wide margin)";
+  }
+}
+
+TEST(PredictedDetections, NoDetectionsOrThePredictionOffChangeNothing) {
+  Sequence3 t = person_walking(-1, /*any_detections=*/false);
+  const std::vector<FrameSelection> before = t.selections;
+  ASSERT_TRUE(predict_missed_detections(t.frames, t.T_map_camera, DetectionPointsParams{},
+                                        SemiDynamicParams{}, &t.selections));
+  for (std::size_t k = 0; k < 3; ++k) {
+    EXPECT_EQ(t.selections[k].predicted_objects, 0u);
+    EXPECT_EQ(t.selections[k].map_indices, before[k].map_indices);
+    EXPECT_EQ(t.selections[k].registration_indices, before[k].registration_indices);
+  }
+  SemiDynamicParams off;
+  off.predict_missed = false;
+  Sequence3 m = person_walking(1);
+  const std::vector<std::size_t> map_before = m.selections[1].map_indices;
+  ASSERT_TRUE(predict_missed_detections(m.frames, m.T_map_camera, DetectionPointsParams{}, off,
+                                        &m.selections));
+  EXPECT_EQ(m.selections[1].map_indices, map_before);
+  m.T_map_camera.pop_back();
+  EXPECT_FALSE(predict_missed_detections(m.frames, m.T_map_camera, DetectionPointsParams{},
+                                         SemiDynamicParams{}, &m.selections));
+}
+
 TEST(MaskedFrame, KeepsOnlyTheSelectedPixelsInTheOrganizedLayout) {
   const Frame f = detected_corridor(5.5);
   const auto sel = select_frame_points(f, SemanticClasses::defaults(), DetectionPointsParams{},
