@@ -101,6 +101,14 @@ struct SlidingWindowParams {
                                   ///< the mover's and it is at most this much wider [m]
   double mover_max_planar_fraction = 0.9;  ///< more planar clusters are surfaces, never movers
   double mover_plane_distance = 0.02;      ///< RANSAC distance for that planarity test [m]
+  /// An older cluster also supports a candidate when this share of the smaller one's points lie
+  /// within centroid_distance of the other: the same surface re-seen from another viewpoint,
+  /// whose centroid and VFH move with what is visible (a new cupboard). 0: off (office-week:
+  /// it also absorbs boxes that stand still, BENCHMARKS.md "Session 4 (dyn)") [0,1]
+  double min_overlap = 0.0;
+  /// Dynamic clusters (>= min_points, at most mover_max_extent across, not planar) are
+  /// remembered as movers too: a chair that arrived is not absorbed where it then stands still.
+  bool mover_from_dynamic = true;
 };
 
 /// Stage 8: dynamic clusters of observation (-) meta-room.
@@ -165,6 +173,8 @@ struct ReidParams {
   double presence_min_observed = 0.1;     ///< share of the last points that must be observed (there
                                        ///< or seen through, not hidden) for the presence share to
                                        ///< leave the hidden ones out; else all count [0,1]
+  double kind_mismatch_cost = 3.0;  ///< added when the view's detector class and the track's kind
+                                    ///< are both known and differ [-]
 };
 
 /// Objects 2: static / semi_dynamic / dynamic from a track's history (semi-dynamic paper's
@@ -238,6 +248,8 @@ struct AnomalyParams {
                                         ///< the room, below this: unusual_kind [0,1]
   double part_merge_distance = 0.1;     ///< (a) missing parts whose footprints are this close
                                         ///< are one object (a shelf's boards) [m]
+  int removed_min_piece_points = 10;    ///< (a) smaller missing clusters are dropped before
+                                        ///< they are joined into parts [count]
 };
 
 /// Semi-dynamic paper (seeds/001) II-B: detector class -> category. Comma-separated class

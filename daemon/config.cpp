@@ -182,6 +182,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.integer("queue_capacity", c.processing.queue_capacity, 1, 100000);
     b.integer("workers", c.processing.workers, 1, 64);
     b.integer("worker_nice", c.processing.worker_nice, 0, 19);
+    b.choice("worker_policy", c.processing.worker_policy, {"other", "batch", "idle"});
   });
   b.section("query", [&] { b.integer("realtime_priority", c.query.realtime_priority, 0, 99); });
 
@@ -214,6 +215,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("presence_angular_bin", p.presence_angular_bin, 1e-5, 1.0);
     b.real("presence_range_margin", p.presence_range_margin, 0.0, 10.0);
     b.real("presence_min_observed", p.presence_min_observed, 0.0, 1.0);
+    b.real("kind_mismatch_cost", p.kind_mismatch_cost, 0.0, 1000.0);
   });
   b.section("object_class", [&] {
     auto& p = core.object_class;
@@ -268,6 +270,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("min_place_probability", p.min_place_probability, 0.0, 1.0);
     b.real("min_kind_probability", p.min_kind_probability, 0.0, 1.0);
     b.real("part_merge_distance", p.part_merge_distance, 0.0, 10.0);
+    b.integer("removed_min_piece_points", p.removed_min_piece_points, 1, 100000000);
   });
   b.section("observation", [&] {
     auto& p = core.observation;
@@ -338,6 +341,8 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("mover_tolerance", p.mover_tolerance, 0.0, 10.0);
     b.real("mover_max_planar_fraction", p.mover_max_planar_fraction, 0.0, 1.0);
     b.real("mover_plane_distance", p.mover_plane_distance, 1e-4, 1.0);
+    b.real("min_overlap", p.min_overlap, 0.0, 1.0);
+    b.boolean("mover_from_dynamic", p.mover_from_dynamic);
   });
   b.section("dynamic_clusters", [&] {
     auto& p = core.dynamic_clusters;
