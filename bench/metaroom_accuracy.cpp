@@ -473,20 +473,7 @@ void consistency_detail(const std::vector<PointCloud>& rooms, const std::vector<
   };
   auto class_of = [&](std::uint32_t l) -> std::string {
     const GtObject* g = last.find(l);
-    if (!g) return "none";
-    switch (g->cls) {
-      case ObjectClass::Structure:
-        return "structure";
-      case ObjectClass::Static:
-        return "static";
-      case ObjectClass::SemiDynamic:
-        return "semi_dynamic";
-      case ObjectClass::Dynamic:
-        return "dynamic";
-      case ObjectClass::Outside:
-        return "outside";
-    }
-    return "?";
+    return g ? to_string(g->cls) : "none";
   };
   DifferenceParams d1, d2, d3, d0;
   d1.distance = 0.01;

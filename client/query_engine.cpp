@@ -893,10 +893,32 @@ std::string anomaly_kind_name(storage::AnomalyKind k) {
   return "other";
 }
 
-QueryResult add_label(storage::Store& store, const json& params, const std::string& source,
-                      std::int64_t created_ns) {
+namespace {
+
+/// Runs one request's work; a bad request or an internal failure becomes the error reply, so no
+/// exception ever reaches the service thread.
+template <class Work>
+QueryResult answer_or_error(Work&& work) {
   QueryResult r;
   try {
+    work(r);
+  } catch (const QueryError& e) {
+    r = {};
+    r.status = e.status;
+    r.error = e.what();
+  } catch (const std::exception& e) {
+    r = {};
+    r.status = Status::internal;
+    r.error = std::string("internal error: ") + e.what();
+  }
+  return r;
+}
+
+}  // namespace
+
+QueryResult add_label(storage::Store& store, const json& params, const std::string& source,
+                      std::int64_t created_ns) {
+  return answer_or_error([&](QueryResult& r) {
     const Params p(params, {"object", "label"});
     const Id object = p.id("object");
     const std::string label = p.required_text("label");
@@ -910,16 +932,7 @@ QueryResult add_label(storage::Store& store, const json& params, const std::stri
     l.created_ns = created_ns;
     const Id label_id = store.add_label(l);
     r.results = {{"label_id", label_id}, {"object_id", object}, {"label", label}};
-  } catch (const QueryError& e) {
-    r = {};
-    r.status = e.status;
-    r.error = e.what();
-  } catch (const std::exception& e) {
-    r = {};
-    r.status = Status::internal;
-    r.error = std::string("internal error: ") + e.what();
-  }
-  return r;
+  });
 }
 
 QueryEngine::QueryEngine(storage::Store& store, std::function<DaemonStatus()> daemon_status,
@@ -959,19 +972,9 @@ QueryResult QueryEngine::run(const std::string& kind, const json& params) {
 }
 
 QueryResult QueryEngine::run(const std::string& kind, const json& params, bool text) {
-  QueryResult r;
-  try {
+  return answer_or_error([&](QueryResult& r) {
     r = Runner(store_, daemon_status_, navigation_, room_names_).run(kind, params, text);
-  } catch (const QueryError& e) {
-    r = {};
-    r.status = e.status;
-    r.error = e.what();
-  } catch (const std::exception& e) {
-    r = {};
-    r.status = Status::internal;
-    r.error = std::string("internal error: ") + e.what();
-  }
-  return r;
+  });
 }
 
 }  // namespace metaroom::query
