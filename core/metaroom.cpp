@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <numeric>
 #include <utility>
 #include <vector>
 
@@ -44,6 +45,24 @@ std::vector<std::size_t> flagged_points(const std::vector<std::vector<std::size_
     if (flag[k])
       for (std::size_t i : clusters[k]) out.push_back(diff[i]);
   return out;
+}
+
+/// The points of `obs` at `candidates` that are not `excluded`, lie on the room's shell (within
+/// `shell_distance`) and are farther than `far_distance` from every `metaroom` point: the shell
+/// samples the meta-room lacks (empty when the difference fails).
+PointCloud shell_points_missing(const PointCloud& obs, const std::vector<std::size_t>& candidates,
+                                const std::vector<char>& excluded, const RoomBounds& bounds,
+                                double shell_distance, const PointCloud& metaroom,
+                                double far_distance) {
+  std::vector<std::size_t> shell;
+  for (std::size_t i : candidates)
+    if (!excluded[i] && on_room_shell(obs.xyz[i], bounds, shell_distance)) shell.push_back(i);
+  if (shell.empty()) return {};
+  const PointCloud on_shell = select(obs, shell);
+  DifferenceParams far;
+  far.distance = far_distance;
+  const DifferenceResult missing = difference(on_shell, metaroom, far);
+  return missing.ok ? select(on_shell, missing.indices) : PointCloud{};
 }
 
 }  // namespace
@@ -238,19 +257,11 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   if (op.structure_distance > 0.0 && op.structure_hole > 0.0) {
     std::vector<char> added(obs.size(), 0);
     for (std::size_t i : to_add) added[i] = 1;
-    std::vector<std::size_t> shell;
-    for (std::size_t i : d2.indices)
-      if (!added[i] && on_room_shell(obs.xyz[i], room.bounds, op.structure_distance))
-        shell.push_back(i);
-    if (!shell.empty()) {
-      const PointCloud candidates = select(obs, shell);
-      DifferenceParams hole;
-      hole.distance = op.structure_hole;
-      const DifferenceResult far = difference(candidates, room.cloud, hole);
-      if (far.ok) {
-        append(updated, select(candidates, far.indices));
-        r.points_added_structure = far.indices.size();
-      }
+    const PointCloud holes = shell_points_missing(
+        obs, d2.indices, added, room.bounds, op.structure_distance, room.cloud, op.structure_hole);
+    if (!holes.empty()) {
+      append(updated, holes);
+      r.points_added_structure = holes.size();
     }
   }
   r.seconds.apply = since(t0);
@@ -323,21 +334,15 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     std::vector<char> in_cluster(obs.size(), 0);
     for (const DynamicCluster& c : r.dynamic.clusters)
       for (std::size_t i : c.indices) in_cluster[i] = 1;
-    std::vector<std::size_t> shell;
-    for (std::size_t i = 0; i < obs.size(); ++i)
-      if (!in_cluster[i] && on_room_shell(obs.xyz[i], room.bounds, op.structure_distance))
-        shell.push_back(i);
-    if (!shell.empty()) {
-      const PointCloud candidates = select(obs, shell);
-      DifferenceParams gap;
-      gap.distance = op.structure_densify;
-      const DifferenceResult add = difference(candidates, room.cloud, gap);
-      if (add.ok) {
-        append(room.cloud, select(candidates, add.indices));
-        r.points_added_densify = add.indices.size();
-        r.points_added += r.points_added_densify;
-        r.metaroom_points_after = room.cloud.size();
-      }
+    std::vector<std::size_t> all(obs.size());
+    std::iota(all.begin(), all.end(), std::size_t{0});
+    const PointCloud samples = shell_points_missing(
+        obs, all, in_cluster, room.bounds, op.structure_distance, room.cloud, op.structure_densify);
+    if (!samples.empty()) {
+      append(room.cloud, samples);
+      r.points_added_densify = samples.size();
+      r.points_added += r.points_added_densify;
+      r.metaroom_points_after = room.cloud.size();
     }
     r.seconds.apply += since(t0);
   }
