@@ -408,6 +408,10 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.sliding_window.mover_from_dynamic = n != 0;
   else if (k == "sliding_window.min_overlap")
     p.sliding_window.min_overlap = x;
+  else if (k == "sliding_window.mover_planar_extent")
+    p.sliding_window.mover_planar_extent = x;
+  else if (k == "dynamic_clusters.planar_mover_keep")
+    p.dynamic_clusters.planar_mover_keep = n != 0;
   else if (k == "sliding_window.mover_memory")
     p.sliding_window.mover_memory = n;
   else if (k == "sliding_window.mover_max_extent")

@@ -9,6 +9,7 @@
 #include <pcl/sample_consensus/model_types.h>
 #include <pcl/segmentation/sac_segmentation.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -20,7 +21,7 @@ double since(std::chrono::steady_clock::time_point t0) {
 /// A planar cluster that is no wall or floor sliver: small, and (bounds given) no point near the
 /// floor, the ceiling or a bounding wall plane.
 bool small_and_inside(const DynamicCluster& c, const DynamicClusterParams& p,
-                      const RoomBounds* bounds) {
+                      const RoomBounds* bounds, bool floor_allowed = false) {
   if (!(p.planar_keep_extent > 0.0)) return false;
   if (static_cast<double>(c.box.sides.maxCoeff()) > p.planar_keep_extent) return false;
   // A strip is the edge of a board or a desk re-seen; a horizontal patch a table or shelf top.
@@ -30,7 +31,8 @@ bool small_and_inside(const DynamicCluster& c, const DynamicClusterParams& p,
   const double d = p.planar_bound_distance;
   for (const auto& q : c.points.xyz) {
     const Eigen::Vector3d x = q.cast<double>();
-    if (x.z() < bounds->floor_z + d || x.z() > bounds->ceiling_z - d) return false;
+    if ((!floor_allowed && x.z() < bounds->floor_z + d) || x.z() > bounds->ceiling_z - d)
+      return false;
     if (bounds->from_walls)
       for (const Eigen::Vector4d& w : bounds->walls)
         if (std::abs(w.head<3>().dot(x) + w.w()) < d) return false;
@@ -56,11 +58,10 @@ double planar_fraction(const PointCloud& cloud, double distance) {
   return static_cast<double>(inliers.indices.size()) / static_cast<double>(cloud.size());
 }
 
-DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
-                                               const PointCloud& metaroom,
-                                               const DifferenceParams& difference_params,
-                                               const DynamicClusterParams& params,
-                                               const RoomBounds* bounds) {
+DynamicClustersResult extract_dynamic_clusters(
+    const PointCloud& observation, const PointCloud& metaroom,
+    const DifferenceParams& difference_params, const DynamicClusterParams& params,
+    const RoomBounds* bounds, const std::vector<Mover>* movers, double mover_tolerance) {
   DynamicClustersResult r;
   if (!(params.max_range > 0.0) || !(params.plane_distance > 0.0) ||
       !(params.max_planar_fraction > 0.0 && params.max_planar_fraction <= 1.0) ||
@@ -119,7 +120,22 @@ DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
     dc.planar_fraction = planar_fraction(dc.points, params.plane_distance);
     dc.box = oriented_box(dc.points);
     if (dc.planar_fraction > params.max_planar_fraction) {
-      if (!small_and_inside(dc, params, bounds)) {
+      // Or a patch standing on the floor shaped like something that moved before: a box seen
+      // face-on (planar_mover_keep; its descriptor without the floor, as the movers').
+      const auto mover_like = [&] {
+        if (!params.planar_mover_keep || !movers || movers->empty() ||
+            !small_and_inside(dc, params, bounds, true))
+          return false;
+        const Mover m =
+            describe_mover(off_room_shell(dc.points, *bounds, params.planar_bound_distance));
+        // ... where that mover stood (its footprint): a box stays where it was put, while
+        // shelf and desk faces on the floor would match some mover's shape anywhere.
+        return std::any_of(movers->begin(), movers->end(), [&](const Mover& o) {
+          return o.seen_standing && matches_mover(m, o, mover_tolerance) &&
+                 within_footprint(m, o, mover_tolerance);
+        });
+      };
+      if (!small_and_inside(dc, params, bounds) && !mover_like()) {
         ++r.planar;
         continue;
       }

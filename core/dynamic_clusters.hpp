@@ -5,7 +5,9 @@
 // floor slivers: larger than planar_keep_extent, or (when the room bounds are given) within
 // planar_bound_distance of the floor, the ceiling or a bounding wall. A small planar cluster
 // inside the room that is a patch (second box side >= planar_min_width) and not horizontal (a
-// screen) is kept. Without the bounds every planar cluster is rejected.
+// screen) is kept; with planar_mover_keep and `movers`, such a patch may also touch the floor
+// when its shape matches a remembered mover (a box seen face-on, Mover / matches_mover with
+// `mover_tolerance`). Without the bounds every planar cluster is rejected.
 // Each cluster carries its points, centroid, PCA-oriented box and point count.
 //
 // Threading: pure function; safe to call concurrently.
@@ -14,6 +16,7 @@
 #include "core/oriented_box.hpp"
 #include "core/params.hpp"
 #include "core/room_bounds.hpp"
+#include "core/sliding_window.hpp"
 
 #include <Eigen/Core>
 
@@ -49,11 +52,10 @@ struct DynamicClustersResult {
 
 /// Dynamic clusters of `observation` against `metaroom` (same frame); distances are measured
 /// from observation.sensor_origin.
-DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
-                                               const PointCloud& metaroom,
-                                               const DifferenceParams& difference,
-                                               const DynamicClusterParams& params,
-                                               const RoomBounds* bounds = nullptr);
+DynamicClustersResult extract_dynamic_clusters(
+    const PointCloud& observation, const PointCloud& metaroom, const DifferenceParams& difference,
+    const DynamicClusterParams& params, const RoomBounds* bounds = nullptr,
+    const std::vector<Mover>* movers = nullptr, double mover_tolerance = 0.1);
 
 /// Share of `cloud`'s points within `distance` of its best RANSAC plane (deterministic seed).
 double planar_fraction(const PointCloud& cloud, double distance);

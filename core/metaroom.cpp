@@ -222,11 +222,9 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     if (!r.occlusion.add[k]) continue;
     const PointCloud pts = off_room_shell(select(s2, c2.clusters[k]), room.bounds,
                                           params.occlusion.structure_distance);
-    const Mover d = describe_mover(pts);
-    const bool any = std::any_of(movers.begin(), movers.end(), [&](const Mover& m) {
-      return matches_mover(d, m, swp.mover_tolerance);
-    });
-    if (any && planar_fraction(pts, swp.mover_plane_distance) <= swp.mover_max_planar_fraction) {
+    // A small plane matches a mover of its shape anywhere here (planar_anywhere): it would
+    // join the meta-room now, not after recurring (seed 2 obs 20: chair 1017 seen back-on).
+    if (matches_any_mover(pts, movers, swp, true)) {
       r.occlusion.add[k] = 0;
       --r.occlusion.c2_added;
       ++r.occlusion_mover_rejected;
@@ -302,7 +300,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // ---- Dynamic clusters: observation (-) updated meta-room.
   t0 = Clock::now();
   r.dynamic = extract_dynamic_clusters(obs, room.cloud, params.difference, params.dynamic_clusters,
-                                       &room.bounds);
+                                       &room.bounds, &room.movers, swp.mover_tolerance);
   // Movers seen where they arrived (SlidingWindowParams::mover_from_dynamic): an object-sized,
   // non-planar dynamic cluster is something that is not part of the room; if it stands still
   // there, the window must not take it for new furniture (issue 4 counts it as dynamic once it
@@ -317,6 +315,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
       if (m.extent > swp.mover_max_extent) continue;
       if (planar_fraction(pts, swp.mover_plane_distance) > swp.mover_max_planar_fraction) continue;
       m.version = room.version;
+      m.seen_standing = true;
       remember_mover(room.movers, m, swp.mover_tolerance, swp.mover_memory);
       ++r.movers_remembered;
       ++r.movers_from_dynamic;

@@ -116,11 +116,16 @@ struct SlidingWindowParams {
   /// An older cluster also supports a candidate when this share of the smaller one's points lie
   /// within centroid_distance of the other: the same surface re-seen from another viewpoint,
   /// whose centroid and VFH move with what is visible (a new cupboard). 0: off (office-week:
-  /// it also absorbs boxes that stand still, BENCHMARKS.md "Session 4 (dyn)") [0,1]
-  double min_overlap = 0.0;
+  /// with session 5's mover rules for planes it meets the new-cupboard target, BENCHMARKS.md
+  /// "Session 5 (dyn)") [0,1]
+  double min_overlap = 0.5;
   /// Dynamic clusters (>= min_points, at most mover_max_extent across, not planar) are
   /// remembered as movers too: a chair that arrived is not absorbed where it then stands still.
   bool mover_from_dynamic = true;
+  /// Planar candidates are surfaces (walls, furniture faces) and exempt from the mover rule only
+  /// when their longest oriented-box side exceeds this: a cardboard box seen face-on is one plane
+  /// too (office-week seed 2, obs 20). 0: every planar candidate exempt [m]
+  double mover_planar_extent = 0.8;
 };
 
 /// Stage 8: dynamic clusters of observation (-) meta-room.
@@ -145,6 +150,10 @@ struct DynamicClusterParams {
   double planar_min_width = 0.05;    ///< kept planar clusters are patches: second side >= this [m]
   double planar_max_normal_z = 0.7;  ///< ... and not horizontal: |normal z| <= this (a screen,
                                      ///< not a table or shelf top) [0,1]
+  /// A planar cluster on the floor (but off the walls and the ceiling) that passes the tests
+  /// above and matches a mover seen standing there (its shape, sliding_window.mover_tolerance,
+  /// and its footprint) is kept: a box seen face-on where it stood before, not a floor sliver.
+  bool planar_mover_keep = true;
 };
 
 /// Objects 1: re-identification of dynamic clusters into tracks (meta-rooms paper, end of VI;

@@ -3,6 +3,7 @@
 #include "core/clustering.hpp"
 #include "core/difference.hpp"
 #include "core/dynamic_clusters.hpp"
+#include "core/oriented_box.hpp"
 #include "core/vfh.hpp"
 
 #include <Eigen/Eigenvalues>
@@ -156,12 +157,43 @@ bool matches_mover(const Mover& candidate, const Mover& mover, double tolerance)
   return std::abs(candidate.z_max - mover.z_max) <= tol && candidate.extent <= mover.extent + tol;
 }
 
-void remember_mover(std::vector<Mover>& movers, const Mover& m, double tolerance, int memory) {
+bool within_footprint(const Mover& candidate, const Mover& mover, double tolerance) {
+  const float reach = 0.5f * mover.extent + static_cast<float>(tolerance);
+  return (candidate.centroid.head<2>() - mover.centroid.head<2>()).norm() <= reach;
+}
+
+bool matches_any_mover(const PointCloud& cluster, const std::vector<Mover>& movers,
+                       const SlidingWindowParams& params, bool planar_anywhere) {
+  if (movers.empty()) return false;
+  const Mover d = describe_mover(cluster);
+  const auto shape = [&](const Mover& m) { return matches_mover(d, m, params.mover_tolerance); };
+  if (!std::any_of(movers.begin(), movers.end(), shape)) return false;
+  if (planar_fraction(cluster, params.mover_plane_distance) <= params.mover_max_planar_fraction)
+    return true;
+  if (!(params.mover_planar_extent > 0.0) ||
+      static_cast<double>(oriented_box(cluster).sides.maxCoeff()) > params.mover_planar_extent)
+    return false;  // a surface
+  if (planar_anywhere) return true;
+  return std::any_of(movers.begin(), movers.end(), [&](const Mover& m) {
+    return m.seen_standing && shape(m) && within_footprint(d, m, params.mover_tolerance);
+  });
+}
+
+void remember_mover(std::vector<Mover>& movers, const Mover& m_in, double tolerance, int memory) {
   if (memory <= 0) return;
+  // The replaced entry's extent is kept when larger: a partial view of the same thing must not
+  // shrink it below the full view the window will see next (office-week seed 2, bin 1019: its
+  // 0.31 m view at obs 14 replaced 0.4 m, and the 0.43 m candidate at obs 15 matched nothing).
+  Mover m = m_in;
   movers.erase(std::remove_if(movers.begin(), movers.end(),
                               [&](const Mover& o) {
-                                return matches_mover(m, o, tolerance) &&
-                                       matches_mover(o, m, tolerance);
+                                const bool same = matches_mover(m_in, o, tolerance) &&
+                                                  matches_mover(o, m_in, tolerance);
+                                if (same) {
+                                  m.extent = std::max(m.extent, o.extent);
+                                  m.seen_standing = m.seen_standing || o.seen_standing;
+                                }
+                                return same;
                               }),
                movers.end());
   movers.push_back(m);
@@ -186,9 +218,11 @@ SlidingWindowResult analyse_sliding_window(const std::deque<PointCloud>& window,
     return r;
   }
   if (!(params.mover_tolerance >= 0.0) || !(params.mover_plane_distance > 0.0) ||
+      !(params.mover_planar_extent >= 0.0) ||
       !(params.mover_max_planar_fraction >= 0.0 && params.mover_max_planar_fraction <= 1.0)) {
     r.failure =
         "sliding window needs mover_tolerance >= 0, mover_plane_distance > 0, "
+        "mover_planar_extent >= 0, "
         "mover_max_planar_fraction in [0, 1]";
     return r;
   }
@@ -253,12 +287,7 @@ SlidingWindowResult analyse_sliding_window(const std::deque<PointCloud>& window,
         const PointCloud pts = bounds
                                    ? off_room_shell(candidates[c].points, *bounds, shell_distance)
                                    : candidates[c].points;
-        const Mover d = describe_mover(pts);
-        const bool any = std::any_of(movers.begin(), movers.end(), [&](const Mover& m) {
-          return matches_mover(d, m, params.mover_tolerance);
-        });
-        if (any &&
-            planar_fraction(pts, params.mover_plane_distance) <= params.mover_max_planar_fraction) {
+        if (matches_any_mover(pts, movers, params)) {
           ++r.mover_rejected;
           continue;
         }

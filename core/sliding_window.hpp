@@ -17,7 +17,8 @@
 //      the occlusion rule removed earlier: something that left its place) is NOT added. IV-C
 //      cannot tell a chair that stood still for 3 observations from a new cupboard; a thing that
 //      has moved before is dynamic (issue 4), a new cupboard never moved, so it is still added.
-//      Match: the candidate is not planar, its top (z up) is within mover_tolerance of the
+//      Match (matches_any_mover): the candidate is not planar (or a small plane within the
+//      mover's footprint), its top (z up) is within mover_tolerance of the
 //      mover's and its horizontal extent is at most the mover's + mover_tolerance (a view of it
 //      may be partial); anywhere in the room, because movers move.
 //
@@ -45,6 +46,9 @@ struct Mover {
   float extent = 0.f;      ///< diagonal of its horizontal PCA rectangle (1st-99th percentiles) [m]
   std::size_t points = 0;  ///< [count]
   std::uint64_t version = 0;  ///< the meta-room version whose update removed it
+  /// Remembered from a dynamic cluster standing there (mover_from_dynamic), not from a C1
+  /// removal: it was seen as an object at that place.
+  bool seen_standing = false;
 };
 
 /// The shape descriptor of a cluster (z is up). An empty cloud gives a zero mover.
@@ -53,6 +57,21 @@ Mover describe_mover(const PointCloud& cluster);
 /// True when `candidate` may be the remembered `mover` seen again (rule 4 above; planarity is
 /// checked by the caller).
 bool matches_mover(const Mover& candidate, const Mover& mover, double tolerance);
+
+/// True when the mover's footprint holds the candidate: their horizontal centroids are at most
+/// half the mover's extent + tolerance apart.
+bool within_footprint(const Mover& candidate, const Mover& mover, double tolerance);
+
+/// Rule 4 for one cluster (its points without the room's shell): true when it matches a mover.
+/// A planar cluster (more than mover_max_planar_fraction within mover_plane_distance of one
+/// plane) is a surface, a wall or furniture face, and never matches, unless mover_planar_extent
+/// > 0 and its longest side is at most that: then it matches a mover seen standing there
+/// (seen_standing) whose footprint holds it: a cardboard box seen face-on where it stood before
+/// is one plane too. (Not a C1 removal's footprint: office-week seed 2 removes a low shelf face
+/// at obs 2 and 6, and that face must return.) With `planar_anywhere` such a small plane matches
+/// a mover of its shape wherever it stood (the occlusion rule's additions, docs/metaroom.md).
+bool matches_any_mover(const PointCloud& cluster, const std::vector<Mover>& movers,
+                       const SlidingWindowParams& params, bool planar_anywhere = false);
 
 /// Remembers `m` in `movers` (newest last, at most `memory` kept): an entry of the same shape
 /// (each matches the other) is replaced, so one thing moving often holds one entry.

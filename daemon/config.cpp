@@ -345,6 +345,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("mover_plane_distance", p.mover_plane_distance, 1e-4, 1.0);
     b.real("min_overlap", p.min_overlap, 0.0, 1.0);
     b.boolean("mover_from_dynamic", p.mover_from_dynamic);
+    b.real("mover_planar_extent", p.mover_planar_extent, 0.0, 100.0);
   });
   b.section("dynamic_clusters", [&] {
     auto& p = core.dynamic_clusters;
@@ -359,6 +360,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("planar_bound_distance", p.planar_bound_distance, 0.0, 10.0);
     b.real("planar_min_width", p.planar_min_width, 0.0, 10.0);
     b.real("planar_max_normal_z", p.planar_max_normal_z, 0.0, 1.0);
+    b.boolean("planar_mover_keep", p.planar_mover_keep);
   });
   // Semi-dynamic paper (seeds/001): classes, object points, the lambda rule, sequential ICP.
   b.section("semantic_classes", [&] {

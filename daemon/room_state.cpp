@@ -23,7 +23,8 @@ std::string room_bounds_to_json(const RoomBounds& b, const std::vector<Mover>& m
                   {"z_max", m.z_max},
                   {"extent", m.extent},
                   {"points", m.points},
-                  {"version", m.version}});
+                  {"version", m.version},
+                  {"seen_standing", m.seen_standing}});
   const nlohmann::json j = {{"floor_z", b.floor_z},
                             {"ceiling_z", b.ceiling_z},
                             {"walls", walls},
@@ -57,6 +58,8 @@ std::optional<std::vector<Mover>> movers_from_json(const std::string& text, std:
       m.extent = e.at("extent").get<float>();
       m.points = e.at("points").get<std::size_t>();
       m.version = e.at("version").get<std::uint64_t>();
+      if (e.contains("seen_standing"))  // absent before session 5
+        m.seen_standing = e.at("seen_standing").get<bool>();
       if (!m.centroid.allFinite() || !std::isfinite(m.z_max) || !std::isfinite(m.extent) ||
           m.extent < 0.f)
         return fail("a value is not finite (or a negative extent)");

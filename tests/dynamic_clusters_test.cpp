@@ -111,6 +111,44 @@ TEST(DynamicClusters, KeepsAScreenInsideTheRoomButRejectsAPosterOnTheWall) {
   EXPECT_EQ(plain.planar, 2u);
 }
 
+TEST(DynamicClusters, KeepsABoxSeenFaceOnOnTheFloorWhereAMoverStoodButNotAPanelElsewhere) {
+  // Two thin 0.4 x 0.4 m slabs standing on the floor, facing the sensor: a cardboard box seen
+  // face-on where a box was seen standing before (a mover), and a panel 1.6 m away.
+  const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
+  const Eigen::Vector3f origin(-1.f, 0.f, 1.2f);
+  const PointCloud metaroom_cloud = metaroom::test::observe(room, {}, origin, 0.01f);
+  const Box box_face{{0.98f, 0.6f, 0.f}, {1.f, 1.f, 0.4f}, 15};
+  const Box panel{{0.98f, -1.f, 0.f}, {1.f, -0.6f, 0.4f}, 16};
+  const PointCloud obs = metaroom::test::observe(room, {box_face, panel}, origin, 0.01f);
+  metaroom::RoomBounds bounds;
+  bounds.floor_z = 0.0;
+  bounds.ceiling_z = 2.5;
+  bounds.from_walls = true;
+  bounds.walls = {{1, 0, 0, 2}, {-1, 0, 0, 2}, {0, 1, 0, 6}, {0, -1, 0, 6}};  // n.p + d = 0
+  metaroom::Mover box;
+  box.centroid = {1.2f, 0.8f, 0.2f};
+  box.z_max = 0.4f;
+  box.extent = std::hypot(0.4f, 0.4f);
+  box.seen_standing = true;
+  const std::vector<metaroom::Mover> movers = {box};
+  const metaroom::DynamicClusterParams p;  // planar_mover_keep on
+  const auto r = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds, &movers);
+  ASSERT_TRUE(r.ok) << r.failure;
+  ASSERT_EQ(r.clusters.size(), 1u);
+  for (auto l : r.clusters[0].points.label) EXPECT_EQ(l, 15u);
+  EXPECT_EQ(r.planar, 1u);  // the panel: on the floor, where nothing stood
+  EXPECT_EQ(r.planar_kept, 1u);
+  // Without the movers (or with planar_mover_keep off) both touch the floor: slivers.
+  const auto plain = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(plain.ok);
+  EXPECT_TRUE(plain.clusters.empty());
+  EXPECT_EQ(plain.planar, 2u);
+  metaroom::DynamicClusterParams off = p;
+  off.planar_mover_keep = false;
+  EXPECT_TRUE(metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, off, &bounds, &movers)
+                  .clusters.empty());
+}
+
 TEST(DynamicClusters, RejectsBadParameters) {
   PointCloud a;
   a.xyz = {{1, 0, 0}};

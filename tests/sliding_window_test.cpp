@@ -213,6 +213,63 @@ TEST(SlidingWindow, AThingThatMovedBeforeIsNotAddedWhereItStandsStillButANewCupb
   for (auto l : r.to_add.label) EXPECT_EQ(l, 5u);  // only the cupboard
 }
 
+TEST(SlidingWindow, ABoxSeenFaceOnWhereItStoodIsNotAddedButTheSameFaceElsewhereIs) {
+  // A cardboard box (9) seen face-on is one plane, 0.4 x 0.4 m; a shelf face (5) of the same
+  // shape stands 2 m away. Both recur through the whole window. The box was seen standing
+  // there before (a dynamic cluster: a mover seen standing), nothing ever stood at the shelf.
+  std::deque<PointCloud> window;
+  for (std::uint32_t k = 0; k < 5; ++k) {
+    PointCloud o = box_surface({0.f, -1.f, 0.f}, {0.4f, -0.99f, 0.4f}, 9, 40 + k, 4000);
+    metaroom::append(o, box_surface({-2.f, -1.f, 0.f}, {-1.6f, -0.99f, 0.4f}, 5, 60 + k, 4000));
+    o.sensor_origin = {0.f, -3.f, 1.2f};
+    window.push_back(o);
+  }
+  metaroom::Mover box = metaroom::describe_mover(
+      box_surface({0.f, -1.f, 0.f}, {0.4f, -0.6f, 0.4f}, 9, 80));  // the whole box
+  box.seen_standing = true;
+  const metaroom::SlidingWindowParams p;  // mover_planar_extent 0.8
+  const auto r = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, p, {box});
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_EQ(r.candidates, 2u);
+  EXPECT_EQ(r.mover_rejected, 1u);
+  ASSERT_EQ(r.added_clusters, 1u);
+  for (auto l : r.to_add.label) EXPECT_EQ(l, 5u);  // only the shelf face
+  // A mover only known as a removal (not seen standing) does not claim planes; nor does any
+  // mover with mover_planar_extent 0 (every plane is a surface, as before session 5).
+  metaroom::Mover removed = box;
+  removed.seen_standing = false;
+  EXPECT_EQ(
+      metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, p, {removed}).added_clusters,
+      2u);
+  metaroom::SlidingWindowParams all_surfaces;
+  all_surfaces.mover_planar_extent = 0.0;
+  EXPECT_EQ(metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, all_surfaces, {box})
+                .added_clusters,
+            2u);
+  // The same check for one cluster: the face matches the box where it stood, and anywhere with
+  // planar_anywhere (the occlusion rule's additions).
+  const PointCloud face = box_surface({0.f, -1.f, 0.f}, {0.4f, -0.99f, 0.4f}, 9, 91, 4000);
+  EXPECT_TRUE(metaroom::matches_any_mover(face, {box}, p));
+  const PointCloud shelf = box_surface({-2.f, -1.f, 0.f}, {-1.6f, -0.99f, 0.4f}, 5, 90, 4000);
+  EXPECT_FALSE(metaroom::matches_any_mover(shelf, {box}, p));
+  EXPECT_TRUE(metaroom::matches_any_mover(shelf, {box}, p, true));
+}
+
+TEST(SlidingWindow, APartialViewOfARememberedMoverDoesNotShrinkIt) {
+  metaroom::Mover full;
+  full.z_max = 0.4f;
+  full.extent = 0.45f;
+  metaroom::Mover partial = full;
+  partial.extent = 0.38f;  // the same thing seen from one side: replaces the entry
+  partial.seen_standing = true;
+  std::vector<metaroom::Mover> movers;
+  metaroom::remember_mover(movers, full, 0.1, 8);
+  metaroom::remember_mover(movers, partial, 0.1, 8);
+  ASSERT_EQ(movers.size(), 1u);
+  EXPECT_EQ(movers[0].extent, full.extent);
+  EXPECT_TRUE(movers[0].seen_standing);
+}
+
 TEST(SlidingWindow, AMoverIsDescribedByItsTopAndItsHorizontalDiagonalWhateverItsYaw) {
   // A 0.6 x 0.3 x 0.8 m box turned by 30 degrees: top 0.8 m, diagonal hypot(0.6, 0.3).
   PointCloud c = box_surface({-0.3f, -0.15f, 0.f}, {0.3f, 0.15f, 0.8f}, 1, 5);
