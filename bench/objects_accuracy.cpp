@@ -90,12 +90,16 @@ struct LoadedObservation {
 };
 
 // Anomaly (a) of one observation with `anomaly`: independent of re-identification.
-void judge_structural(LoadedObservation& o, const AnomalyParams& anomaly) {
+// `tracks` (may be null): the tracks before this observation, whose absorbed objects are the
+// meta-room's object segmentation (the pipeline's rule).
+void judge_structural(LoadedObservation& o, const AnomalyParams& anomaly,
+                      const TrackSet* tracks = nullptr) {
   o.structural.clear();
   o.weak.clear();
   o.structural_parts = 0;
   if (!o.metaroom) return;
-  RemovedStructureInput rin{o.metaroom.get(), o.index, &o.cloud, o.room};
+  RemovedStructureInput rin{o.metaroom.get(), o.index, &o.cloud, o.room, {}};
+  if (tracks) rin.object_boxes = metaroom_object_boxes(*tracks, o.room);
   const auto rr = detect_removed_structure(rin, anomaly);
   if (rr.ok) {
     o.structural = rr.anomalies;
@@ -107,6 +111,9 @@ void judge_structural(LoadedObservation& o, const AnomalyParams& anomaly) {
 // Anomaly (b) judges tracks its history classes dynamic by their kind (the pipeline's rule);
 // "dynamic_by_kind=0" in a configuration measures the earlier rule (every track by itself).
 bool g_dynamic_by_kind = true;
+// Anomaly (a) joins missing pieces by the meta-room's known objects (tracks absorbed into the
+// structure); "object_boxes=0" measures the earlier rule (footprint gaps only).
+bool g_object_boxes = true;
 
 // Sets a ReidParams / AnomalyParams field by its name ("k=v"); false when unknown.
 bool set_param(ReidParams& r, AnomalyParams& a, ObjectClassParams& oc, const std::string& kv) {
@@ -115,6 +122,7 @@ bool set_param(ReidParams& r, AnomalyParams& a, ObjectClassParams& oc, const std
   const std::string k = kv.substr(0, eq);
   const double v = std::stod(kv.substr(eq + 1));
   if (k == "dynamic_by_kind") return g_dynamic_by_kind = v != 0.0, true;
+  if (k == "object_boxes") return g_object_boxes = v != 0.0, true;
   const std::map<std::string, double*> reid_d = {
       {"proximity_radius", &r.proximity_radius},
       {"max_distance", &r.max_distance},
@@ -298,7 +306,8 @@ void evaluate_office_week(std::vector<LoadedObservation>& data, const std::strin
   std::map<std::string, int> found_by_type, planted_by_type;
   std::printf("== configuration %s\n", label.c_str());
   for (LoadedObservation& o : data) {
-    judge_structural(o, anomaly_params);  // (a) with this configuration's parameters
+    // (a) with this configuration's parameters and the tracks before this observation.
+    judge_structural(o, anomaly_params, g_object_boxes ? &tracks : nullptr);
     ++observations;
     ReidInput in;
     in.room = o.room;
@@ -339,6 +348,17 @@ void evaluate_office_week(std::vector<LoadedObservation>& data, const std::strin
               r.matches[i].costs.height, r.matches[i].costs.width, r.matches[i].costs.count,
               r.matches[i].costs.colour, r.matches[i].costs.total);
         }
+      }
+      if (const char* tr = std::getenv("OBJECTS_TRACE")) {
+        // Every view of the listed ground-truth ids: its track, place and cost.
+        for (const auto& id : split(tr, ','))
+          if (std::stoul(id) == o.truth[i]) {
+            const Eigen::Vector3d c = centroid(finite_only(o.views[i].cloud)).cast<double>();
+            std::printf(
+                "  trace %s obs %d %u -> track %lld%s at (%.2f, %.2f) cost %.2f\n", o.room.c_str(),
+                o.index, o.truth[i], static_cast<long long>(r.matches[i].track_id),
+                r.matches[i].new_track ? " (new)" : "", c.x(), c.y(), r.matches[i].costs.total);
+          }
       }
       views.push_back({r.matches[i].track_id, o.truth[i], cls_name(g->cls), g->moved, g->kind});
     }
@@ -422,12 +442,23 @@ void evaluate_office_week(std::vector<LoadedObservation>& data, const std::strin
   }
 
   // Pairwise same-object precision / recall over views (semi-dynamic objects, and all).
-  for (const char* scope : {"semi_dynamic", "all"}) {
+  // OBJECTS_EXCLUDE=id,id (diagnosis only) adds the semi-dynamic figure without those objects'
+  // views: how much of the error a given pair of look-alikes makes.
+  std::set<std::uint32_t> excluded;
+  if (const char* ex = std::getenv("OBJECTS_EXCLUDE"))
+    for (const auto& id : split(ex, ','))
+      excluded.insert(static_cast<std::uint32_t>(std::stoul(id)));
+  for (const char* scope : {"semi_dynamic", "all", "semi_dynamic, excluded ids"}) {
+    const bool without = std::strcmp(scope, "semi_dynamic, excluded ids") == 0;
+    if (without && excluded.empty()) continue;
+    const char* cls = without ? "semi_dynamic" : scope;
     std::size_t tp = 0, fp = 0, fn = 0;
     for (std::size_t i = 0; i < views.size(); ++i) {
-      if (std::strcmp(scope, "all") && views[i].cls != scope) continue;
+      if (std::strcmp(cls, "all") && views[i].cls != cls) continue;
+      if (without && excluded.count(views[i].truth)) continue;
       for (std::size_t j = i + 1; j < views.size(); ++j) {
-        if (std::strcmp(scope, "all") && views[j].cls != scope) continue;
+        if (std::strcmp(cls, "all") && views[j].cls != cls) continue;
+        if (without && excluded.count(views[j].truth)) continue;
         const bool same_truth = views[i].truth == views[j].truth;
         const bool same_track = views[i].track == views[j].track;
         tp += same_truth && same_track;
@@ -679,6 +710,7 @@ int main(int argc, char** argv) {
         AnomalyParams ap = anomaly;
         ObjectClassParams op = object_class;
         g_dynamic_by_kind = true;
+        g_object_boxes = true;
         for (const auto& kv : split(c, ','))
           if (!set_param(p, ap, op, kv)) {
             std::fprintf(stderr, "unknown parameter %s\n", kv.c_str());

@@ -29,8 +29,12 @@ struct Part {
 // into several clusters when it is missing (a shelf's boards, a desk's top and legs are more
 // than 3 cm apart), and it is one anomaly, not one per board. Parts smaller than
 // removed_min_points after joining are dropped.
+// `objects` (may be null): footprints of the meta-room's known objects; the pieces whose
+// centroids lie within part_merge_distance of one footprint are one part however far apart they
+// are (a moved desk leaves its two end panels 0.7 m apart when its top was never in the
+// meta-room): the meta-room's object segmentation says they were one thing.
 std::vector<Part> parts_of(const PointCloud& cloud, const AnomalyParams& params,
-                           std::string* failure) {
+                           const std::vector<ObjectBox>* objects, std::string* failure) {
   std::vector<Part> out;
   // Small pieces are kept for joining (removed_min_piece_points).
   const int piece_min = std::max(1, params.removed_min_piece_points);
@@ -61,6 +65,22 @@ std::vector<Part> parts_of(const PointCloud& cloud, const AnomalyParams& params,
           (lo[b] - hi[a]).cwiseMax(lo[a] - hi[b]).cwiseMax(Eigen::Vector2f::Zero());
       if (d.norm() <= gap) root[find(a)] = find(b);
     }
+  if (objects) {
+    for (const ObjectBox& box : *objects) {
+      std::size_t first = n;
+      for (std::size_t k = 0; k < n; ++k) {
+        Eigen::Vector3f c = Eigen::Vector3f::Zero();
+        for (std::size_t i : cr.clusters[k]) c += cloud.xyz[i];
+        c /= static_cast<float>(cr.clusters[k].size());
+        if (!box_footprint_contains(box, c.x(), c.y(), params.part_merge_distance)) continue;
+        if (first == n) {
+          first = k;
+        } else {
+          root[find(k)] = find(first);
+        }
+      }
+    }
+  }
   std::map<std::size_t, std::vector<std::size_t>> groups;
   for (std::size_t k = 0; k < n; ++k) {
     auto& g = groups[find(k)];
@@ -151,7 +171,7 @@ RemovedStructureResult detect_removed_structure(const RemovedStructureInput& inp
   }
   // Parts are clusters of the missing points; the share seen through is judged per part.
   std::string failure;
-  std::vector<Part> parts = parts_of(missing, params, &failure);
+  std::vector<Part> parts = parts_of(missing, params, &input.object_boxes, &failure);
   if (!failure.empty()) {
     result.ok = false;
     result.failure = failure;
@@ -162,7 +182,7 @@ RemovedStructureResult detect_removed_structure(const RemovedStructureInput& inp
   DifferenceResult added_result;
   const PointCloud added = difference_cloud(*input.observation, *input.metaroom, dp, &added_result);
   std::vector<Part> news;
-  if (added_result.ok && !added.empty()) news = parts_of(added, params, &failure);
+  if (added_result.ok && !added.empty()) news = parts_of(added, params, nullptr, &failure);
 
   std::vector<Anomaly> found;
   for (const Part& part : parts) {
@@ -250,6 +270,14 @@ RemovedStructureResult detect_removed_structure(const RemovedStructureInput& inp
   result.anomalies = std::move(found);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return result;
+}
+
+std::vector<ObjectBox> metaroom_object_boxes(const TrackSet& tracks, const std::string& room) {
+  std::vector<ObjectBox> out;
+  for (const Track& t : tracks.tracks)
+    if (t.open && t.room == room && !t.trajectory.empty() && t.trajectory.back().as_structure)
+      out.push_back(t.trajectory.back().box);
+  return out;
 }
 
 LocationCheck check_location(const std::vector<Sighting>& history, const Sighting& now,

@@ -3,8 +3,10 @@
 //  (a) something static moved or vanished: part of a CONVERGED meta-room is missing from a new
 //      observation, and the sensor saw through where it was (every return in those directions
 //      lies behind it). Missing clusters whose footprints nearly touch are one part (a shelf's
-//      boards). Points merely hidden or not observed are no evidence. When a cluster of
-//      similar box appears elsewhere in the observation, the part "moved", otherwise "vanished".
+//      boards), and so are those inside the footprint of one of the meta-room's known objects
+//      (a track absorbed into the structure: a desk's two end panels). Points merely hidden or not
+//      observed are no evidence. When a cluster of similar box appears elsewhere in the
+//      observation, the part "moved", otherwise "vanished".
 //  (b) something where it never is: an object (by its track, or by its kind across all tracks)
 //      sighted in a room, or a place within a room, where its history gives it low smoothed
 //      likelihood: p(room) = (n_room + 1) / (n + 2), p(place | room) = (n_near + 1) / (n_room + 2),
@@ -55,6 +57,9 @@ struct RemovedStructureInput {
   int metaroom_observations = 0;            ///< observations merged into it so far [count]
   const PointCloud* observation = nullptr;  ///< registered, map frame; sensor_origin set
   std::string room;
+  /// Footprints of the meta-room's known objects (metaroom_object_boxes()); may be empty.
+  /// Missing pieces within part_merge_distance of one footprint are one part.
+  std::vector<ObjectBox> object_boxes;
 };
 
 struct RemovedStructureResult {
@@ -75,6 +80,10 @@ struct RemovedStructureResult {
 /// (a) Parts of a converged meta-room that the observation shows removed.
 RemovedStructureResult detect_removed_structure(const RemovedStructureInput& input,
                                                 const AnomalyParams& params);
+
+/// The meta-room's object segmentation for (a): the last boxes of `room`'s open tracks whose
+/// last sighting was in place as part of the structure (absorbed into the meta-room).
+std::vector<ObjectBox> metaroom_object_boxes(const TrackSet& tracks, const std::string& room);
 
 /// One sighting of an object for (b).
 struct Sighting {

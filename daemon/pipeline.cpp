@@ -283,6 +283,10 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
   double seconds_room_state = 0.0;
   std::vector<Anomaly> anomalies;
   ReidResult reid;
+  // Anomaly (a) is judged against the meta-room before this update, with the tracks (step 5).
+  PointCloud metaroom_before;
+  int merged = 0;
+  bool judge_removed = false;
   if (!built.ok) {
     obs.status = storage::ObservationStatus::rejected;
     obs.reason = built.failure.empty() ? "observation could not be built" : built.failure;
@@ -295,8 +299,8 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
     if (!first_of_run) state = load_room_state(store, room_id, generation_, params_);
     seconds_room_state = since(t_state);
     MetaRoom& mr = state.room;
-    const PointCloud metaroom_before = mr.cloud;  // anomaly (a) compares against it
-    const int merged = previous && !first_of_run ? previous->version : 0;
+    metaroom_before = mr.cloud;  // anomaly (a) compares against it
+    merged = previous && !first_of_run ? previous->version : 0;
     check_cancelled(cancelled);
 
     // 2. Paper IV: initialise, or register -> difference both ways -> cluster -> occlusion ->
@@ -399,17 +403,8 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
         commit.objects.push_back(object_record(c.points, kind, obs.stamp_ns, pickup.model));
       }
 
-      // 4. Anomaly (a): parts of a converged meta-room the sensor saw through.
-      if (!u.initialised) {
-        RemovedStructureInput in;
-        in.metaroom = &metaroom_before;
-        in.metaroom_observations = merged;
-        in.observation = &obs.cloud;
-        in.room = room;
-        const RemovedStructureResult removed = detect_removed_structure(in, params_.anomaly);
-        if (removed.ok)
-          for (const Anomaly& a : removed.anomalies) anomalies.push_back(a);
-      }
+      // 4. Anomaly (a) after the tracks are loaded (step 5).
+      judge_removed = !u.initialised;
     }
   }
 
@@ -417,6 +412,19 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
   //    the commit so the tracks in memory change only with what was committed.
   std::unique_lock<std::mutex> track_lock = tracks_->lock();
   TrackSet tracks = tracks_->tracks(store, params_);
+  // 4. Anomaly (a): parts of a converged meta-room the sensor saw through, joined by the
+  //    meta-room's known objects (its tracks absorbed into the structure, before this update).
+  if (judge_removed) {
+    RemovedStructureInput in;
+    in.metaroom = &metaroom_before;
+    in.metaroom_observations = merged;
+    in.observation = &obs.cloud;
+    in.room = room;
+    in.object_boxes = metaroom_object_boxes(tracks, room);
+    const RemovedStructureResult removed = detect_removed_structure(in, params_.anomaly);
+    if (removed.ok)
+      for (const Anomaly& a : removed.anomalies) anomalies.push_back(a);
+  }
   std::vector<long> anomaly_object(anomalies.size(), -1);
   std::vector<std::int64_t> update_track;  // per commit.tracks: core id (provisional if new)
   if (out.registered && (!u.initialised || !commit.objects.empty())) {

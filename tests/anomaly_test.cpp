@@ -76,7 +76,7 @@ Scene scene() {
 
 TEST(Anomaly, AVanishedCupboardOfAConvergedMetaRoomIsReportedWithEvidence) {
   Scene s = scene();
-  RemovedStructureInput in{&s.metaroom, 10, &s.observation, "office"};
+  RemovedStructureInput in{&s.metaroom, 10, &s.observation, "office", {}};
   const auto r = detect_removed_structure(in, test_params());
   ASSERT_TRUE(r.ok) << r.failure;
   EXPECT_TRUE(r.converged);
@@ -96,7 +96,7 @@ TEST(Anomaly, AMovedCupboardSaysWhereItWent) {
   std::mt19937_64 rng(3);
   const Eigen::Vector3d shift(0.0, -1.5, 0.0);  // along the wall
   add_box(s.observation, kCupLo + shift, kCupHi + shift, 0.02, rng);
-  RemovedStructureInput in{&s.metaroom, 10, &s.observation, "office"};
+  RemovedStructureInput in{&s.metaroom, 10, &s.observation, "office", {}};
   const auto r = detect_removed_structure(in, test_params());
   ASSERT_TRUE(r.ok) << r.failure;
   ASSERT_EQ(r.anomalies.size(), 1u);
@@ -111,7 +111,7 @@ TEST(Anomaly, ACupboardHalfHiddenBehindAPanelIsStillSeenGone) {
   Scene s = scene();
   std::mt19937_64 rng(7);
   add_box(s.observation, {2.0, 2.3, 0.0}, {2.3, 2.5, 2.2}, 0.02, rng);
-  RemovedStructureInput in{&s.metaroom, 10, &s.observation, "office"};
+  RemovedStructureInput in{&s.metaroom, 10, &s.observation, "office", {}};
   const auto r = detect_removed_structure(in, test_params());
   ASSERT_TRUE(r.ok) << r.failure;
   ASSERT_EQ(r.anomalies.size(), 1u);
@@ -129,7 +129,7 @@ TEST(Anomaly, AShelfThatFallsApartIntoBoardsIsOneAnomaly) {
   PointCloud metaroom = room(1), observation = room(2);
   for (double z : {0.4, 0.8, 1.2, 1.6})
     add_box(metaroom, {0.5, 2.0, z}, {0.9, 2.8, z + 0.02}, 0.02, rng);
-  RemovedStructureInput in{&metaroom, 10, &observation, "office"};
+  RemovedStructureInput in{&metaroom, 10, &observation, "office", {}};
   const auto r = detect_removed_structure(in, test_params());
   ASSERT_TRUE(r.ok) << r.failure;
   ASSERT_EQ(r.anomalies.size(), 1u);
@@ -141,7 +141,7 @@ TEST(Anomaly, AShelfThatFallsApartIntoBoardsIsOneAnomaly) {
   PointCloud two = room(1);
   add_box(two, {0.5, 0.5, 0.0}, {0.9, 1.0, 1.0}, 0.02, rng);
   add_box(two, {0.5, 3.5, 0.0}, {0.9, 4.0, 1.0}, 0.02, rng);
-  RemovedStructureInput in2{&two, 10, &observation, "office"};
+  RemovedStructureInput in2{&two, 10, &observation, "office", {}};
   EXPECT_EQ(detect_removed_structure(in2, apart).anomalies.size(), 2u);
 }
 
@@ -159,7 +159,7 @@ TEST(Anomaly, ADeskSeenSparselyIsJoinedFromItsSmallPieces) {
         metaroom.xyz.emplace_back(static_cast<float>(4.0 + 0.24 * strip + 0.02 * k),
                                   static_cast<float>(1.0 + 0.07 * row), 0.75f);
   ASSERT_EQ(desk, 450u);
-  RemovedStructureInput in{&metaroom, 10, &observation, "office"};
+  RemovedStructureInput in{&metaroom, 10, &observation, "office", {}};
   const auto r = detect_removed_structure(in, test_params());
   ASSERT_TRUE(r.ok) << r.failure;
   ASSERT_EQ(r.anomalies.size(), 1u);
@@ -171,9 +171,65 @@ TEST(Anomaly, ADeskSeenSparselyIsJoinedFromItsSmallPieces) {
   EXPECT_TRUE(detect_removed_structure(in, earlier).anomalies.empty());
 }
 
+TEST(Anomaly, TwoEndPanelsOfOneKnownDeskFarApartAreOnePart) {
+  // A moved desk whose top was never in the meta-room leaves its two end panels missing, 0.7 m
+  // apart, each below removed_min_points (office-week seed 2, desk 2009: 252 and 118 points).
+  // The footprints are too far apart to join; the desk's box (a track absorbed into the
+  // meta-room) says they were one object.
+  PointCloud metaroom = room(1), observation = room(2);
+  for (const double x : {4.0, 4.7})
+    for (double y = 1.0; y <= 1.6 + 1e-9; y += 0.04)
+      for (double z = 0.05; z <= 0.7 + 1e-9; z += 0.04)
+        metaroom.xyz.emplace_back(static_cast<float>(x), static_cast<float>(y),
+                                  static_cast<float>(z));
+  const std::size_t panels = metaroom.size() - room(1).size();
+  ASSERT_EQ(panels, 2u * 16u * 17u);
+  RemovedStructureInput in{&metaroom, 10, &observation, "office", {}};
+  const auto alone = detect_removed_structure(in, test_params());
+  ASSERT_TRUE(alone.ok) << alone.failure;
+  EXPECT_TRUE(alone.anomalies.empty());  // each panel alone is below removed_min_points
+  ObjectBox desk;
+  desk.centre = Eigen::Vector3d(4.35, 1.3, 0.375);
+  desk.sides = Eigen::Vector3d(0.75, 0.65, 0.7);
+  in.object_boxes = {desk};
+  const auto joined = detect_removed_structure(in, test_params());
+  ASSERT_TRUE(joined.ok) << joined.failure;
+  ASSERT_EQ(joined.anomalies.size(), 1u);
+  EXPECT_EQ(joined.anomalies[0].type, "static_vanished");
+  EXPECT_EQ(joined.anomalies[0].points, panels);
+  EXPECT_LT((joined.anomalies[0].position - Eigen::Vector3d(4.35, 1.3, 0.37)).norm(), 0.05);
+  // A known object elsewhere joins nothing.
+  desk.centre = Eigen::Vector3d(2.0, 4.0, 0.375);
+  in.object_boxes = {desk};
+  EXPECT_TRUE(detect_removed_structure(in, test_params()).anomalies.empty());
+}
+
+TEST(Anomaly, TheMetaRoomsObjectsAreTheRoomsOpenTracksLastSeenAsStructure) {
+  auto track = [](std::int64_t id, const std::string& room, bool as_structure, bool open) {
+    Track t;
+    t.id = id;
+    t.room = room;
+    t.open = open;
+    TrajectoryPoint tp;
+    tp.room = room;
+    tp.box.centre = Eigen::Vector3d(static_cast<double>(id), 0.0, 0.4);
+    tp.box.sides = Eigen::Vector3d(1.0, 0.5, 0.8);
+    tp.as_structure = as_structure;
+    t.trajectory.push_back(tp);
+    return t;
+  };
+  TrackSet set;
+  set.tracks = {track(1, "office", true, true), track(2, "office", false, true),
+                track(3, "kitchen", true, true), track(4, "office", true, false)};
+  const auto boxes = metaroom_object_boxes(set, "office");
+  ASSERT_EQ(boxes.size(), 1u);
+  EXPECT_EQ(boxes[0].centre.x(), 1.0);
+  EXPECT_TRUE(metaroom_object_boxes(set, "hall").empty());
+}
+
 TEST(Anomaly, AYoungMetaRoomJudgesNothing) {
   Scene s = scene();
-  RemovedStructureInput in{&s.metaroom, 2, &s.observation, "office"};
+  RemovedStructureInput in{&s.metaroom, 2, &s.observation, "office", {}};
   const auto r = detect_removed_structure(in, test_params());
   ASSERT_TRUE(r.ok);
   EXPECT_FALSE(r.converged);
@@ -186,7 +242,7 @@ TEST(Anomaly, ACupboardTheSweepBarelyLookedAtIsNoEvidenceEvenIfWhatItSawIsGone) 
   Scene s = scene();
   std::mt19937_64 rng(11);
   add_box(s.observation, {2.0, 1.5, 0.0}, {2.3, 2.58, 2.2}, 0.02, rng);
-  RemovedStructureInput in{&s.metaroom, 10, &s.observation, "office"};
+  RemovedStructureInput in{&s.metaroom, 10, &s.observation, "office", {}};
   AnomalyParams p = test_params();
   const auto r = detect_removed_structure(in, p);
   ASSERT_TRUE(r.ok) << r.failure;
@@ -209,7 +265,7 @@ TEST(Anomaly, HiddenOrUnobservedIsNoEvidence) {
   Scene s = scene();
   std::mt19937_64 rng(4);
   add_box(s.observation, {2.0, 1.5, 0.0}, {2.3, 3.5, 2.2}, 0.02, rng);
-  RemovedStructureInput in{&s.metaroom, 10, &s.observation, "office"};
+  RemovedStructureInput in{&s.metaroom, 10, &s.observation, "office", {}};
   const auto hidden = detect_removed_structure(in, test_params());
   ASSERT_TRUE(hidden.ok);
   EXPECT_TRUE(hidden.anomalies.empty());
@@ -220,7 +276,7 @@ TEST(Anomaly, HiddenOrUnobservedIsNoEvidence) {
   half.sensor_origin = t.observation.sensor_origin;
   for (const auto& p : t.observation.xyz)
     if (p.x() > 3.2f) half.xyz.push_back(p);
-  RemovedStructureInput in2{&t.metaroom, 10, &half, "office"};
+  RemovedStructureInput in2{&t.metaroom, 10, &half, "office", {}};
   const auto unobserved = detect_removed_structure(in2, test_params());
   ASSERT_TRUE(unobserved.ok);
   EXPECT_TRUE(unobserved.anomalies.empty());
@@ -231,7 +287,7 @@ TEST(Anomaly, NothingChangedMeansNoAnomaly) {
   Scene s = scene();
   std::mt19937_64 rng(5);
   add_box(s.observation, kCupLo, kCupHi, 0.02, rng);
-  RemovedStructureInput in{&s.metaroom, 10, &s.observation, "office"};
+  RemovedStructureInput in{&s.metaroom, 10, &s.observation, "office", {}};
   const auto r = detect_removed_structure(in, test_params());
   ASSERT_TRUE(r.ok);
   EXPECT_TRUE(r.anomalies.empty());
@@ -241,7 +297,7 @@ TEST(Anomaly, BadInputForRemovedStructureIsReported) {
   Scene s = scene();
   EXPECT_FALSE(detect_removed_structure({}, test_params()).ok);
   s.observation.sensor_origin.x() = std::nanf("");
-  RemovedStructureInput in{&s.metaroom, 10, &s.observation, "office"};
+  RemovedStructureInput in{&s.metaroom, 10, &s.observation, "office", {}};
   const auto r = detect_removed_structure(in, test_params());
   EXPECT_FALSE(r.ok);
   EXPECT_NE(r.failure.find("sensor origin"), std::string::npos) << r.failure;
