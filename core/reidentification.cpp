@@ -161,8 +161,13 @@ double proximity_cost(double d, double there_fraction, const ReidParams& p) {
   // track instead of paying d / proximity_radius. A track still there, or of unknown state,
   // keeps the paper's proximity cue (1 m radius).
   const bool left = there_fraction >= 0.0 && there_fraction <= p.left_place_fraction;
-  if (!left || d <= p.stay_radius || p.move_radius <= p.stay_radius) return linear;
+  if (!left || p.move_radius <= p.stay_radius) return linear;
   const double at_stay = p.weight_proximity * p.stay_radius / p.proximity_radius;
+  // A track that left its place did not stay: a view near that place is the object put down
+  // again, so it pays a move's base cost however near it stands. Otherwise a short move costs
+  // more per metre than a long one, and for two look-alikes that both moved, one short and one
+  // long move beat two medium ones (office-week seed 3, chairs 1015/1016 at observation 10).
+  if (d <= p.stay_radius) return at_stay;
   double c = at_stay + p.weight_move * (std::min(d, p.move_radius) - p.stay_radius) /
                            (p.move_radius - p.stay_radius);
   if (d > p.move_radius) c += p.weight_proximity * (d - p.move_radius) / p.proximity_radius;

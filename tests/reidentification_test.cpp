@@ -382,8 +382,11 @@ PointCloud room_with(const std::vector<const PointCloud*>& views, double x0, dou
 
 TEST(Reidentification, TheProximityCostIsCheapForMovesOfATrackThatLeftItsPlace) {
   const ReidParams p;
-  // Brute force over distances: never above the paper's linear cue, equal to it while the track
-  // is still in place or its state is unknown, continuous and non-decreasing when it left.
+  // Brute force over distances: equal to the paper's linear cue while the track is still in
+  // place or its state is unknown; when it left, the base cost of a move (the linear cue at
+  // stay_radius) within stay_radius, never above the linear cue beyond it, continuous and
+  // non-decreasing.
+  const double at_stay = p.weight_proximity * p.stay_radius / p.proximity_radius;
   double previous = -1.0;
   for (int i = 0; i <= 300; ++i) {
     const double d = 0.01 * i;
@@ -391,7 +394,11 @@ TEST(Reidentification, TheProximityCostIsCheapForMovesOfATrackThatLeftItsPlace) 
     EXPECT_DOUBLE_EQ(proximity_cost(d, -1.0, p), linear) << d;
     EXPECT_DOUBLE_EQ(proximity_cost(d, 0.9, p), linear) << d;
     const double left = proximity_cost(d, 0.0, p);
-    EXPECT_LE(left, linear + 1e-12) << d;
+    if (d <= p.stay_radius) {
+      EXPECT_DOUBLE_EQ(left, at_stay) << d;
+    } else {
+      EXPECT_LE(left, linear + 1e-12) << d;
+    }
     EXPECT_GE(left, previous - 1e-12) << d;
     if (previous >= 0.0) {
       EXPECT_LE(left - previous, 0.011 * p.weight_proximity / p.proximity_radius + 1e-12) << d;
@@ -401,7 +408,42 @@ TEST(Reidentification, TheProximityCostIsCheapForMovesOfATrackThatLeftItsPlace) 
   // The 2 m move of a chair whose place is empty costs stay + weight_move, not 2.
   EXPECT_NEAR(proximity_cost(p.move_radius, 0.0, p),
               p.weight_proximity * p.stay_radius / p.proximity_radius + p.weight_move, 1e-12);
-  EXPECT_DOUBLE_EQ(proximity_cost(0.2, 0.0, p), 0.2);
+  // A track that left its place did not stay: 0.2 m from it costs a move's base, not 0.2.
+  EXPECT_DOUBLE_EQ(proximity_cost(0.2, 0.0, p), at_stay);
+}
+
+TEST(Reidentification, OfTwoIdenticalChairsThatBothLeftTheOneSetDownNearTheOthersPlaceIsNoStay) {
+  // Chairs A at (0, 0) and B at (1.2, 0), identical. Next day both places are empty; one
+  // chair stands at (0.1, 0.1), 0.14 m from A's old place, the other at (-0.78, 0.63). Either
+  // chair could be either: by the distance moved beyond stay_radius, B -> (0.1, 0.1) and
+  // A -> (-0.78, 0.63) move less (0.81 + 0.70 m) than the swap (0 + 1.78 m). Taking the near
+  // view for A "staying" (the linear cue, 0.14) made the swap cheaper (office-week seed 3,
+  // chairs 1015/1016 at observation 10); A left its place, so it moved, and the near view
+  // pays a move's base cost like any move.
+  const Thing chair{{0.5, 0.4, 0.9}, 0x2040c0};
+  const ReidParams p;
+  const PointCloud a0 = box_cloud(0.0, 0.0, chair.sides, chair.rgb, 1);
+  const PointCloud b0 = box_cloud(1.2, 0.0, chair.sides, chair.rgb, 2);
+  const PointCloud near = box_cloud(0.1, 0.1, chair.sides, chair.rgb, 3);
+  const PointCloud far = box_cloud(-0.778, 0.629, chair.sides, chair.rgb, 4);
+  PointCloud room0 = room_with({&a0, &b0}, -2, 2, -1, 2);
+  PointCloud room1 = room_with({&near, &far}, -2, 2, -1, 2);
+  // The sensor stands in front of the chairs: it sees through both old places to the floor.
+  room0.sensor_origin = room1.sensor_origin = Eigen::Vector3f(0.6f, -1.5f, 1.2f);
+  TrackSet tracks;
+  ReidInput d0 = observation("office", 0);
+  d0.views = {{a0, "chair"}, {b0, "chair"}};
+  d0.observation = &room0;
+  const auto r0 = reidentify(tracks, d0, p);
+  ASSERT_TRUE(r0.ok);
+  ReidInput d1 = observation("office", 1);
+  d1.views = {{near, "chair"}, {far, "chair"}};
+  d1.observation = &room1;
+  const auto r1 = reidentify(tracks, d1, p);
+  ASSERT_TRUE(r1.ok) << r1.failure;
+  EXPECT_EQ(r1.matches[0].track_id, r0.matches[1].track_id);  // B moved next to A's place
+  EXPECT_EQ(r1.matches[1].track_id, r0.matches[0].track_id);  // A moved away
+  EXPECT_TRUE(r1.new_tracks.empty());
 }
 
 TEST(Reidentification, AMovedChairWhosePlaceIsEmptyKeepsItsTrack) {
