@@ -527,6 +527,10 @@ int main(int argc, char** argv) {
     } else if (publish->parsed()) {
       // The robot's side of the sweep protocol (daemon/dds_publish_dirs.hpp, the daemon
       // engineer's): frames out, acks back, resends when no ack came.
+      // Sweeps go to the daemon, which alone writes observations: a database file cannot take
+      // them, so --db is refused rather than silently ignored.
+      if (!g.db.empty())
+        throw Failure{kUsage, "publish sends sweeps to metaroomd over DDS; --db does not apply"};
       metaroom::dds::PublishDirsOptions o;
       o.domain_id = g.domain;
       o.config_file = g.dds_config;

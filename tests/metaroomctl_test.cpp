@@ -482,6 +482,7 @@ TEST_F(Ctl, ErrorsNameWhatIsWrongAndHaveTheirExitCodes) {
       {"--domain 219 --timeout 0.3 label 1 pickup", 69, "no metaroomd"},
       {"--db " + file("missing.db") + " rooms", 66, "does not exist"},
       {"--db " + db() + " frobnicate", 64, "subcommand"},
+      {"--db " + db() + " publish " + dir_->string(), 64, "--db does not apply"},
       {"--domain 219 --timeout 0.3 rooms", 69, "no metaroomd"},
   };
   for (const auto& c : cases) {
