@@ -48,10 +48,15 @@
 // --no-writer leaves the ingest writer out (is it the commits?). --mmap BYTES sets the
 // service's PRAGMA mmap_size (QueryServiceOptions::mmap_bytes; 0: read with pread).
 //
+// Session 5: the service answers trajectories and object pages from the read model
+// (client/read_model.hpp) as metaroomd's does, and the writer refreshes the model after each
+// commit on its own connection, as metaroomd's pipeline workers do. --no-read-model: SQLite only.
+//
 //   query_bench [--store PATH] [--queries N] [--keep] [--in-process] [--domain D] [--realtime P]
 //               [--client-realtime P] [--config metaroomd.toml] [--cyclone cyclonedds.xml]
 //               [--tree-json] [--service-thread-only] [--without-page-indices] [--trace CSV]
-//               [--no-writer] [--mmap BYTES] [--workers N [--worker-policy P] [--worker-nice K]]
+//               [--no-writer] [--no-read-model] [--mmap BYTES]
+//               [--workers N [--worker-policy P] [--worker-nice K]]
 // A plain harness (not Google Benchmark): the figures are latency percentiles.
 
 #include "client/query_client.hpp"
@@ -143,6 +148,14 @@ Percentiles percentiles(std::vector<double> ms) {
   return {at(0.50), at(0.99), ms.back()};
 }
 
+/// This process's resident set (VmRSS of /proc/self/status) [kB], or 0.
+long rss_kb() {
+  std::ifstream in("/proc/self/status");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("VmRSS:", 0) == 0) return std::atol(line.c_str() + 6);
+  return 0;
+}
+
 std::string loadavg() {
   std::ifstream in("/proc/loadavg");
   std::string a, b, c;
@@ -195,6 +208,12 @@ void profile_engine(const std::string& path, std::int64_t tracks,
   auto store = storage::Store::open_read_only(path);
   store.database().exec("PRAGMA mmap_size=1073741824");
   query::QueryEngine engine(store);
+  auto model_store = storage::Store::open_read_only(path);
+  const query::ReadModel model(model_store);
+  query::QueryEngine model_engine(model_store);
+  model_engine.use_read_model(&model);
+  std::vector<double> model_traj, model_obj;
+  int model_differs = 0;
   std::mt19937 rng(11);
   std::uniform_int_distribution<std::int64_t> pick_track(1, tracks);
   std::uniform_int_distribution<std::size_t> pick_room(0, room_ids.size() - 1);
@@ -218,6 +237,10 @@ void profile_engine(const std::string& path, std::int64_t tracks,
     const auto rt = engine.run_text("trajectory", nlohmann::json{{"track", track}}.dump());
     text_traj.push_back(ms_since(a));
     if (rt.results_text != text) std::fprintf(stderr, "profile: run_text differs (trajectory)\n");
+    a = Clock::now();
+    const auto mt = model_engine.run_text("trajectory", nlohmann::json{{"track", track}}.dump());
+    model_traj.push_back(ms_since(a));
+    model_differs += mt.results_text != text;
 
     const std::size_t room = pick_room(rng);
     storage::ObjectQuery q;
@@ -244,6 +267,14 @@ void profile_engine(const std::string& path, std::int64_t tracks,
                                        .dump());
     text_obj.push_back(ms_since(a));
     a = Clock::now();
+    const auto mo =
+        model_engine.run_text("objects", nlohmann::json{{"room", "room" + std::to_string(room)},
+                                                        {"class", classes[i % 3]},
+                                                        {"limit", 100}}
+                                             .dump());
+    model_obj.push_back(ms_since(a));
+    model_differs += mo.results_text != rto.results_text;
+    a = Clock::now();
     const auto parsed = nlohmann::json::parse(rto.results_text);  // what the client does
     parse_o.push_back(ms_since(a));
     if (rto.results_text != text_o) std::fprintf(stderr, "profile: run_text differs (objects)\n");
@@ -264,6 +295,10 @@ void profile_engine(const std::string& path, std::int64_t tracks,
   line("objects room+class: results.dump()", dump_o);
   line("objects room+class: run_text()", text_obj);
   line("objects room+class: client parse", parse_o);
+  line("trajectory: run_text(), read model", model_traj);
+  line("objects room+class: run_text(), model", model_obj);
+  if (model_differs != 0)
+    std::printf("  read model answers differing from SQL: %d (should be 0)\n", model_differs);
   std::fflush(stdout);
 }
 
@@ -486,7 +521,7 @@ int main(int argc, char** argv) {
        service_thread_only = false;
   std::string config_path, cyclone_path, trace_path;
   int busy_workers = 0;
-  bool no_writer = false;
+  bool no_writer = false, no_read_model = false;
   long long mmap_bytes = -1;  // --mmap: the service's PRAGMA mmap_size (-1: its default)
   daemon::ProcessingParams worker_sched;  // --worker-policy / --worker-nice of --workers
   for (int i = 1; i < argc; ++i) {
@@ -518,6 +553,8 @@ int main(int argc, char** argv) {
       mmap_bytes = std::atoll(argv[++i]);
     else if (!std::strcmp(argv[i], "--no-writer"))
       no_writer = true;
+    else if (!std::strcmp(argv[i], "--no-read-model"))
+      no_read_model = true;
     else if (!std::strcmp(argv[i], "--trace") && i + 1 < argc)
       trace_path = argv[++i];
     else if (!std::strcmp(argv[i], "--workers") && i + 1 < argc)
@@ -532,7 +569,7 @@ int main(int argc, char** argv) {
                    "[--domain D] [--realtime P] [--client-realtime P] [--config metaroomd.toml] "
                    "[--cyclone cyclonedds.xml] "
                    "[--tree-json] [--service-thread-only] [--without-page-indices] [--trace "
-                   "FILE.csv] [--no-writer] "
+                   "FILE.csv] [--no-writer] [--no-read-model] "
                    "[--workers N [--worker-policy other|batch|idle] [--worker-nice K]]\n");
       return 64;
     }
@@ -652,7 +689,26 @@ int main(int argc, char** argv) {
     std::printf("service: PRAGMA mmap_size=%lld (--mmap)\n", mmap_bytes);
   }
   if (tree_json) std::printf("service: JSON tree then dump (--tree-json)\n");
-  daemon::QueryService service(domain, storage::Store::open_read_only(path), {}, service_options);
+  // The read model as metaroomd has it (client/read_model.hpp): loaded before the service,
+  // refreshed by the writer after each commit on the writer's own connection, as a pipeline
+  // worker does. --no-read-model: every answer from SQLite (sessions 1-4).
+  std::shared_ptr<query::ReadModel> model;
+  if (!no_read_model) {
+    const long rss0 = rss_kb();
+    const auto t0 = Clock::now();
+    auto reader = storage::Store::open_read_only(path);
+    model = std::make_shared<query::ReadModel>(reader);
+    const auto m = model->stats();
+    std::printf(
+        "read model: %zu objects, %zu tracks, %zu rooms, ~%.1f MB estimated, RSS +%.1f MB, "
+        "loaded in %.2f s\n",
+        m.objects, m.tracks, m.rooms, m.bytes / 1e6, (rss_kb() - rss0) / 1e3,
+        std::chrono::duration<double>(Clock::now() - t0).count());
+  } else {
+    std::printf("service: no read model (--no-read-model), every answer from SQLite\n");
+  }
+  daemon::QueryService service(domain, storage::Store::open_read_only(path), {}, service_options,
+                               model);
   service.start();
   if (!service.priority_warning().empty())
     std::printf("warning: %s\n", service.priority_warning().c_str());
@@ -669,8 +725,9 @@ int main(int argc, char** argv) {
     std::int64_t t = kT0 + 10 * 24 * 60 * kMinute;
     while (!stop && !no_writer) {
       const auto c0 = Clock::now();
-      w.commit_observation(
+      const auto res = w.commit_observation(
           make_commit(wrng, rooms[static_cast<std::size_t>(ingested % kRooms)], t, {}, false));
+      if (model) model->refresh(w, res.track_ids);  // what a metaroomd worker does next
       commits.push_back({ns_of(c0), ns_of(Clock::now())});
       t += kMinute;
       ++ingested;

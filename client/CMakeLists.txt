@@ -5,7 +5,7 @@ metaroom_target(metaroom_client)
 
 # metaroom_query: the query engine (every Query API kind over a read-only store), shared by the
 # daemon's DDS query service and `metaroomctl --db`.
-add_library(metaroom_query query_engine.cpp)
+add_library(metaroom_query query_engine.cpp read_model.cpp)
 target_include_directories(metaroom_query PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(metaroom_query PUBLIC metaroom_storage metaroom_client nlohmann_json::nlohmann_json)
 metaroom_target(metaroom_query)

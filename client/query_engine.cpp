@@ -385,8 +385,8 @@ class Runner {
       "room", "track", "observation", "since_ns", "until_ns", "class", "kind", "limit", "after_id"};
 
   Runner(storage::Store& s, const std::function<DaemonStatus()>& ds, const ChangeReportParams& nav,
-         std::unordered_map<Id, std::string>& names)
-      : store(s), daemon(ds), navigation(nav), room_names(names) {}
+         std::unordered_map<Id, std::string>& names, const ReadModel* m)
+      : store(s), daemon(ds), navigation(nav), room_names(names), model(m) {}
 
   /// `text`: the latency-critical kinds write results_text directly (QueryEngine::run_text).
   QueryResult run(const std::string& kind, const json& p, bool text = false) {
@@ -584,14 +584,27 @@ class Runner {
   ObjectPage object_rows(const Params& p) {
     storage::ObjectQuery q;
     std::string waypoint;
+    // The read model answers when it knows the room and track asked for (ReadModel::objects
+    // says whether it can); else, or for an unknown one, the store does, with its errors.
+    bool from_model = model != nullptr;
     if (p.has("room")) {
-      const auto room = resolve_room(store, p.required_text("room"));
-      q.room_id = room.id;
-      waypoint = room.waypoint;
+      const std::string name = p.required_text("room");
+      if (from_model && model->room_id(name, q.room_id)) {
+        waypoint = name;
+      } else {
+        from_model = false;
+        const auto room = resolve_room(store, name);
+        q.room_id = room.id;
+        waypoint = room.waypoint;
+      }
     }
     if (p.has("track")) {
       q.track_id = p.id("track");
-      if (!store.track(q.track_id, false)) missing("unknown track " + std::to_string(q.track_id));
+      storage::TrackRecord t;
+      if (!(from_model && model->track(q.track_id, t))) {
+        from_model = false;
+        if (!store.track(q.track_id, false)) missing("unknown track " + std::to_string(q.track_id));
+      }
     }
     if (p.has("observation")) {
       q.observation_id = p.id("observation");
@@ -611,7 +624,9 @@ class Runner {
     q.limit = limit + 1;
     q.after_id = p.integer("after_id", 0);
     if (q.after_id < 0) bad("parameter \"after_id\" must not be negative");
-    return {store.objects(q), limit, waypoint};
+    ObjectPage page{{}, limit, waypoint};
+    if (!(from_model && model->objects(q, page.rows))) page.rows = store.objects(q);
+    return page;
   }
 
   QueryResult object(const Params& p) {
@@ -659,11 +674,20 @@ class Runner {
     return *t;
   }
 
+  /// The track and its points: from the read model when it knows the track, else the store.
+  std::pair<storage::TrackRecord, std::vector<storage::TrajectoryPoint>> track_points(
+      const Params& p) {
+    std::pair<storage::TrackRecord, std::vector<storage::TrajectoryPoint>> out;
+    if (model && model->trajectory(p.id("track"), out.first, out.second)) return out;
+    out.first = known_track(p);
+    out.second = store.trajectory(out.first.id);
+    return out;
+  }
+
   /// trajectory(p).dump() without the tree.
   std::string trajectory_text(const Params& p) {
-    const storage::TrackRecord t = known_track(p);
+    const auto [t, points] = track_points(p);
     RoomNames names(store, room_names);
-    const auto points = store.trajectory(t.id);
     JsonText w;
     w.open().key("count").integer(static_cast<std::int64_t>(points.size())).key("points");
     w.open_array();
@@ -679,11 +703,11 @@ class Runner {
   }
 
   json trajectory(const Params& p) {
-    const storage::TrackRecord track = known_track(p);
+    const auto [track, track_pts] = track_points(p);
     const auto* t = &track;
     RoomNames names(store, room_names);
     json points = json::array();
-    for (const auto& tp : store.trajectory(t->id))
+    for (const auto& tp : track_pts)
       points.push_back({{"object_id", tp.object_id},
                         {"room", names(tp.room_id)},
                         {"stamp_ns", tp.stamp_ns},
@@ -842,6 +866,7 @@ class Runner {
   const std::function<DaemonStatus()>& daemon;
   const ChangeReportParams& navigation;
   std::unordered_map<Id, std::string>& room_names;
+  const ReadModel* model;  ///< null: every answer from the store
 };
 
 }  // namespace
@@ -973,7 +998,7 @@ QueryResult QueryEngine::run(const std::string& kind, const json& params) {
 
 QueryResult QueryEngine::run(const std::string& kind, const json& params, bool text) {
   return answer_or_error([&](QueryResult& r) {
-    r = Runner(store_, daemon_status_, navigation_, room_names_).run(kind, params, text);
+    r = Runner(store_, daemon_status_, navigation_, room_names_, model_).run(kind, params, text);
   });
 }
 

@@ -11,6 +11,7 @@
 //
 // Threading: an engine uses its Store from the calling thread only; one engine per thread.
 
+#include "client/read_model.hpp"
 #include "core/params.hpp"
 #include "storage/store.hpp"
 
@@ -68,6 +69,11 @@ class QueryEngine {
   /// rows without building a JSON tree (bench/BENCHMARKS.md, "Query API", session 3); the other
   /// kinds are run() then dump(). Byte for byte what run() and dump() give.
   QueryResult run_text(const std::string& kind, const std::string& params_json);
+  /// Answers trajectories and object pages by track or room [+ class] from `model` (which must
+  /// outlive the engine) when it knows the ids asked for, the rest from the store; null (the
+  /// default, metaroomctl --db) reads the store only. The same answers either way, as of the
+  /// model's last refresh (client/read_model.hpp).
+  void use_read_model(const ReadModel* model) { model_ = model; }
 
  private:
   QueryResult run(const std::string& kind, const nlohmann::json& params, bool text);
@@ -75,6 +81,7 @@ class QueryEngine {
   std::function<DaemonStatus()> daemon_status_;
   ChangeReportParams navigation_;
   std::unordered_map<storage::Id, std::string> room_names_;  ///< waypoint by room id (cache)
+  const ReadModel* model_ = nullptr;
 };
 
 /// The Query API's one write, kind "label" (`metaroomctl label OBJECT pickup|leave`): stores a

@@ -581,6 +581,7 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
   out.anomalies = res.anomaly_ids.size();
   out.new_tracks = reid.new_tracks.size();
   out.event_ids = res.event_ids;
+  out.track_ids = res.track_ids;
   if (res.version > 0) {
     if (auto v = store.version_info(room_id, res.version))
       out.metaroom_points = static_cast<std::size_t>(v->point_count);

@@ -54,6 +54,8 @@ struct PipelineOutcome {
   bool registered = false;  ///< registered to the meta-room (or initialised it)
   std::string update_note;  ///< why the meta-room was left untouched (observation still kept)
   std::vector<storage::Id> event_ids;  ///< outbox rows written in the same transaction
+  std::vector<storage::Id> track_ids;  ///< tracks the commit wrote (the query read model's
+                                       ///< refresh re-reads them)
   double seconds_observation = 0.0;
   double seconds_update = 0.0;
   double seconds_total = 0.0;

@@ -50,18 +50,22 @@ std::string apply_realtime_priority(int priority) {
 
 QueryService::QueryService(const dds::Domain& domain, storage::Store store,
                            std::function<query::DaemonStatus()> daemon_status,
-                           QueryServiceOptions options)
+                           QueryServiceOptions options,
+                           std::shared_ptr<const query::ReadModel> read_model)
     : domain_(domain),
       options_(options),
       store_(std::move(store)),
+      read_model_(std::move(read_model)),
       engine_(store_, daemon_status, options.navigation) {
   map_store(store_, options_.mmap_bytes);
+  engine_.use_read_model(read_model_.get());
   if (options_.slow_lane) {
     slow_store_.emplace(
         storage::Store::open_read_only(store_.database().path(), store_.options().busy_timeout_ms));
     map_store(*slow_store_, options_.mmap_bytes);
     slow_engine_ =
         std::make_unique<query::QueryEngine>(*slow_store_, daemon_status, options.navigation);
+    slow_engine_->use_read_model(read_model_.get());
   }
   request_topic_ = dds::create_topic(domain_, &metaroom_msgs_msg_dds__QueryRequest__desc,
                                      METAROOM_TOPIC_QUERY_REQUESTS);

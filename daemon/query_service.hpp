@@ -91,9 +91,12 @@ class QueryService {
   /// `domain` must outlive the service. `store` should be a read-only connection
   /// (Store::open_read_only); the service thread becomes its only user. The slow lane opens its
   /// own read-only connection to the same file.
+  /// `read_model` (optional; shared with the pipeline, which refreshes it after each commit):
+  /// both engines answer trajectories and object pages from it (client/read_model.hpp).
   QueryService(const dds::Domain& domain, storage::Store store,
                std::function<query::DaemonStatus()> daemon_status = {},
-               QueryServiceOptions options = {});
+               QueryServiceOptions options = {},
+               std::shared_ptr<const query::ReadModel> read_model = nullptr);
   ~QueryService();
   QueryService(const QueryService&) = delete;
   QueryService& operator=(const QueryService&) = delete;
@@ -128,6 +131,7 @@ class QueryService {
   const dds::Domain& domain_;
   QueryServiceOptions options_;
   storage::Store store_;
+  std::shared_ptr<const query::ReadModel> read_model_;
   query::QueryEngine engine_;
   std::optional<storage::Store> slow_store_;
   std::optional<storage::Store> label_store_;  // writable; slow lane only, opened lazily

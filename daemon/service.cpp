@@ -66,7 +66,23 @@ struct Shared {
   std::atomic<std::int64_t>& last_processed_ns;  ///< wall clock of the last `processed` [ns]
   /// The site's tracks, shared by the workers (track_cache.hpp: its lock rule).
   std::shared_ptr<TrackCache> tracks = std::make_shared<TrackCache>();
+  /// The query service's read model; each worker refreshes it after its commits.
+  std::shared_ptr<query::ReadModel> read_model = nullptr;
 };
+
+/// After a worker's commit (its own connection, pages warm): the query service's read model takes
+/// the committed rows (client/read_model.hpp, threading rule). A failure costs the model its
+/// freshness, never the sweep: the next refresh reads every object since the last one it holds.
+void refresh_read_model(const Shared& s, storage::Store& store,
+                        const std::vector<storage::Id>& touched_tracks, bool all_tracks) {
+  if (!s.read_model) return;
+  try {
+    s.read_model->refresh(store, touched_tracks);
+    if (all_tracks) s.read_model->refresh_all_tracks(store);
+  } catch (const std::exception& e) {
+    spdlog::warn("query read model: refresh failed: {}", e.what());
+  }
+}
 
 storage::StoreOptions store_options(const DaemonConfig& c) {
   storage::StoreOptions o;
@@ -266,6 +282,8 @@ void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy
       s.inflight.begin(item->sweep_id);
       try {
         PipelineOutcome out = pipeline.process_sweep(store, item->sweep_id, cancelled);
+        refresh_read_model(s, store, out.track_ids, false);  // before the ack: a robot that
+                                                             // reads its result finds it
         std::vector<storage::OutboxEvent> mine;
         for (auto& ev : store.pending_events(1000))
           if (std::find(out.event_ids.begin(), out.event_ids.end(), ev.id) != out.event_ids.end())
@@ -294,6 +312,7 @@ void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy
             index, item->robot, item->sweep_uid);
       } catch (const std::exception& e) {
         // Left pending in the store: processed again after a restart (or by `rebuild`).
+        refresh_read_model(s, store, {}, true);  // in case it failed after its commit
         spdlog::error("worker {}: sweep {}/{} room {}: {}", index, item->robot, item->sweep_uid,
                       item->room, e.what());
         send_ack(s, {item->robot, item->sweep_uid, METAROOM_ACK_FAILED,
@@ -425,6 +444,16 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
   // block the writers), on this participant. Status comes from atomics and the queue's mutex.
   const auto started = Clock::now();
   const QueryServiceOptions query_options = query_service_options(config);
+  {
+    const auto t0 = Clock::now();
+    storage::Store reader = storage::Store::open_read_only(config.store.path);
+    shared.read_model = std::make_shared<query::ReadModel>(reader);
+    const query::ReadModelStats m = shared.read_model->stats();
+    spdlog::info(
+        "query read model: {} objects, {} tracks, {} rooms, ~{:.1f} MB, loaded in {:.2f} s",
+        m.objects, m.tracks, m.rooms, m.bytes / 1e6,
+        std::chrono::duration<double>(Clock::now() - t0).count());
+  }
   QueryService queries(
       domain, storage::Store::open_read_only(config.store.path),
       [&] {
@@ -433,7 +462,7 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
                                    std::chrono::duration<double>(Clock::now() - started).count(),
                                    static_cast<std::int64_t>(queue.busy_rooms())};
       },
-      query_options);
+      query_options, shared.read_model);
   queries.start();
   if (!queries.priority_warning().empty())
     spdlog::warn("{}", queries.priority_warning());
