@@ -716,7 +716,8 @@ int main(int argc, char** argv) {
   // The daemon ingesting meanwhile: one observation with 50 objects every 100 ms.
   std::atomic<bool> stop{false};
   std::atomic<int> ingested{0};
-  std::vector<Window> commits;  // the writer's only, read after join
+  std::vector<Window> commits;     // the writer's only, read after join
+  std::vector<double> refresh_ms;  // the writer's read model refreshes [ms], read after join
   std::thread writer([&] {
     sched_param normal{};
     pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal);
@@ -727,8 +728,11 @@ int main(int argc, char** argv) {
       const auto c0 = Clock::now();
       const auto res = w.commit_observation(
           make_commit(wrng, rooms[static_cast<std::size_t>(ingested % kRooms)], t, {}, false));
+      const auto c1 = Clock::now();
       if (model) model->refresh(w, res.track_ids);  // what a metaroomd worker does next
       commits.push_back({ns_of(c0), ns_of(Clock::now())});
+      if (model)
+        refresh_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - c1).count());
       t += kMinute;
       ++ingested;
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -774,6 +778,14 @@ int main(int argc, char** argv) {
   for (auto& w : workers) w.join();
   service.stop();
   if (busy_workers > 0) std::printf("busy workers: %ld sort rounds\n", worker_rounds.load());
+  if (!refresh_ms.empty()) {
+    const auto p = percentiles(refresh_ms);
+    const auto m = model->stats();
+    std::printf(
+        "read model refresh after each commit (writer thread): n=%zu p50 %.3f ms  p99 %.3f ms  "
+        "max %.3f ms; now %zu objects, %zu tracks, ~%.1f MB\n",
+        refresh_ms.size(), p.p50, p.p99, p.max, m.objects, m.tracks, m.bytes / 1e6);
+  }
 
   std::printf(
       "store: %lld observations, %lld objects, %lld tracks; %d observations ingested during the "

@@ -3,8 +3,8 @@
 // track's trajectory and object pages by track, room, room + class (+ kind, time range), with
 // paging limits, unknown ids, and rows written after the model was loaded.
 
-#include "client/query_engine.hpp"
 #include "client/read_model.hpp"
+#include "client/query_engine.hpp"
 #include "storage/store.hpp"
 
 #include <gtest/gtest.h>
@@ -165,8 +165,9 @@ TEST_F(ReadModelTest, ObjectPagesByTrackRoomAndClassAreTheStoresWithEveryLimit) 
 }
 
 TEST_F(ReadModelTest, PagingWalksTheSameRowsAsTheStore) {
-  for (const json& base : {json{{"room", "room1"}, {"class", "dynamic"}, {"limit", 2}},
-                           json{{"track", 4}, {"limit", 5}}, json{{"room", "room2"}, {"limit", 9}}}) {
+  for (const json& base :
+       {json{{"room", "room1"}, {"class", "dynamic"}, {"limit", 2}},
+        json{{"track", 4}, {"limit", 5}}, json{{"room", "room2"}, {"limit", 9}}}) {
     json p = base;
     int pages = 0;
     for (;; ++pages) {
