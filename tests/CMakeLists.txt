@@ -57,7 +57,7 @@ add_dependencies(store_crash_test store_crash_writer)
 metaroom_test(sweep_dir_test SOURCES sweep_dir_test.cpp LIBS metaroom_sweep_dir nlohmann_json::nlohmann_json)
 metaroom_test(sim_test SOURCES sim_test.cpp LIBS metaroom_sim nlohmann_json::nlohmann_json)
 metaroom_test(daemon_integration_test SOURCES daemon_integration_test.cpp
-  LIBS metaroom_dds metaroom_daemon_lib metaroom_storage TIMEOUT 600 LABELS integration)
+  LIBS metaroom_dds metaroom_daemon_lib metaroom_storage metaroom_ctl_lib TIMEOUT 600 LABELS integration)
 target_compile_definitions(daemon_integration_test PRIVATE METAROOMD_PATH="$<TARGET_FILE:metaroomd>")
 add_dependencies(daemon_integration_test metaroomd)
 # Query API and metaroomctl (issue 8).

@@ -3,6 +3,8 @@
 // and the robot's resends complete the rest; every kind of bad input is rejected with a reason
 // while a good sweep sent alongside still goes through; systemd notify, watchdog, SIGHUP, SIGTERM.
 
+#include "client/query_client.hpp"
+#include "client/query_engine.hpp"
 #include "daemon/dds_sweep_publisher.hpp"
 #include "daemon/ingest_validate.hpp"
 #include "daemon_test_support.hpp"
@@ -169,6 +171,37 @@ TEST(DaemonIntegration, ObservationAndDynamicObjectEventsNameWhatTheStoreHolds) 
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   take_all(obj_reader.get(), objects);
+  // The query service answers object pages and trajectories from its read model, which each
+  // worker refreshes after its commit and before the ack: what the daemon answers over DDS now
+  // is what the store holds (the engine over SQLite, as metaroomctl --db reads it).
+  {
+    auto sql_store = metaroom::storage::Store::open_read_only(fx.daemon.db().string());
+    metaroom::query::QueryEngine sql(sql_store);
+    EXPECT_NE(fx.daemon.log_text().find("query read model: "), std::string::npos)
+        << fx.daemon.log_text();
+    metaroom::client::QueryClient client(fx.domain);
+    ASSERT_TRUE(client.wait_for_service(std::chrono::milliseconds(10000)));
+    const nlohmann::json page = {{"room", "hall"}, {"limit", 1000}};
+    const auto over_dds = client.query("objects", page, std::chrono::milliseconds(10000));
+    const auto from_sql = sql.run("objects", page);
+    ASSERT_EQ(over_dds.status, metaroom::query::Status::ok) << over_dds.error;
+    EXPECT_EQ(over_dds.results, from_sql.results);
+    EXPECT_FALSE(over_dds.results["objects"].empty());
+    std::set<std::int64_t> track_ids;
+    for (const auto& o : from_sql.results["objects"])
+      if (o["track_id"].get<std::int64_t>() != 0)
+        track_ids.insert(o["track_id"].get<std::int64_t>());
+    EXPECT_FALSE(track_ids.empty());
+    for (const std::int64_t t : track_ids) {
+      const nlohmann::json p = {{"track", t}};
+      EXPECT_EQ(client.query("trajectory", p, std::chrono::milliseconds(10000)).results,
+                sql.run("trajectory", p).results)
+          << "track " << t;
+      EXPECT_EQ(client.query("objects", p, std::chrono::milliseconds(10000)).results,
+                sql.run("objects", p).results)
+          << "track " << t;
+    }
+  }
   fx.daemon.signal(SIGTERM);
   EXPECT_EQ(fx.daemon.wait_exit(std::chrono::seconds(10)), 0) << fx.daemon.log_text();
 
