@@ -59,7 +59,6 @@
 //               [--workers N [--worker-policy P] [--worker-nice K]]
 // A plain harness (not Google Benchmark): the figures are latency percentiles.
 
-#include "client/plain_json.hpp"
 #include "client/query_client.hpp"
 #include "daemon/config.hpp"
 #include "daemon/query_service.hpp"
@@ -213,7 +212,7 @@ void profile_engine(const std::string& path, std::int64_t tracks,
   const query::ReadModel model(model_store);
   query::QueryEngine model_engine(model_store);
   model_engine.use_read_model(&model);
-  std::vector<double> model_traj, model_obj, plain_o;
+  std::vector<double> model_traj, model_obj;
   int model_differs = 0;
   std::mt19937 rng(11);
   std::uniform_int_distribution<std::int64_t> pick_track(1, tracks);
@@ -276,14 +275,8 @@ void profile_engine(const std::string& path, std::int64_t tracks,
     model_obj.push_back(ms_since(a));
     model_differs += mo.results_text != rto.results_text;
     a = Clock::now();
-    const auto parsed = nlohmann::json::parse(rto.results_text);  // the client until session 4
+    const auto parsed = nlohmann::json::parse(rto.results_text);  // what the client does
     parse_o.push_back(ms_since(a));
-    a = Clock::now();
-    nlohmann::json plain;  // what the client does since session 5
-    const bool plain_ok = client::parse_plain_json(
-        rto.results_text.data(), rto.results_text.data() + rto.results_text.size(), plain);
-    plain_o.push_back(ms_since(a));
-    if (!plain_ok || plain != parsed) ++model_differs;
     if (rto.results_text != text_o) std::fprintf(stderr, "profile: run_text differs (objects)\n");
     if (points.empty() || rows.empty() || text.empty() || text_o.empty() || parsed.empty())
       std::fprintf(stderr, "profile: empty answer\n");
@@ -302,14 +295,10 @@ void profile_engine(const std::string& path, std::int64_t tracks,
   line("objects room+class: results.dump()", dump_o);
   line("objects room+class: run_text()", text_obj);
   line("objects room+class: json::parse", parse_o);
-  line("objects room+class: plain parse", plain_o);
   line("trajectory: run_text(), read model", model_traj);
   line("objects room+class: run_text(), model", model_obj);
   if (model_differs != 0)
-    std::printf(
-        "  read model answers differing from SQL, or plain parses from json::parse: %d "
-        "(should be 0)\n",
-        model_differs);
+    std::printf("  read model answers differing from SQL: %d (should be 0)\n", model_differs);
   std::fflush(stdout);
 }
 

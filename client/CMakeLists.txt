@@ -18,7 +18,7 @@ target_link_libraries(metaroom_query_service PUBLIC metaroom_query metaroom_dds)
 metaroom_target(metaroom_query_service)
 
 # metaroom_ctl_lib: DDS query client, backends, tables, cloud files, pictures.
-add_library(metaroom_ctl_lib backend.cpp query_client.cpp plain_json.cpp table.cpp cloud_file.cpp canvas.cpp render.cpp)
+add_library(metaroom_ctl_lib backend.cpp query_client.cpp table.cpp cloud_file.cpp canvas.cpp render.cpp)
 target_include_directories(metaroom_ctl_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(metaroom_ctl_lib PUBLIC metaroom_query metaroom_dds)
 metaroom_target(metaroom_ctl_lib)

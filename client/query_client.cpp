@@ -1,5 +1,4 @@
 #include "client/query_client.hpp"
-#include "client/plain_json.hpp"
 
 #include "proto/topics.h"
 
@@ -128,12 +127,8 @@ query::QueryResult QueryClient::query_raw(const std::string& kind, const std::st
         // Parsed in place from the sample (no copy of the text first).
         const char* text = r->results_json ? r->results_json : "";
         const std::size_t len = std::strlen(text);
-        // The service's pages and trajectories are plain JSON (client/plain_json.hpp: half of
-        // nlohmann's parse time); anything else, and any error, goes through nlohmann.
-        if (len == 0)
-          result.results = nlohmann::json();
-        else if (!parse_plain_json(text, text + len, result.results))
-          result.results = nlohmann::json::parse(text, text + len, nullptr, false);
+        result.results =
+            len == 0 ? nlohmann::json() : nlohmann::json::parse(text, text + len, nullptr, false);
         have_json = true;
       }
       chunks[r->chunk_index].assign(r->payload._buffer, r->payload._buffer + r->payload._length);

@@ -62,7 +62,6 @@ target_compile_definitions(daemon_integration_test PRIVATE METAROOMD_PATH="$<TAR
 add_dependencies(daemon_integration_test metaroomd)
 # Query API and metaroomctl (issue 8).
 metaroom_test(read_model_test SOURCES read_model_test.cpp LIBS metaroom_query)
-metaroom_test(plain_json_test SOURCES plain_json_test.cpp LIBS metaroom_ctl_lib)
 metaroom_test(query_service_test SOURCES query_service_test.cpp
   LIBS metaroom_query_service metaroom_ctl_lib metaroom_daemon_lib)
 metaroom_test(metaroomctl_test SOURCES metaroomctl_test.cpp
