@@ -346,6 +346,8 @@ struct Options {
   std::set<std::uint32_t> trace;    ///< --trace: object ids followed through every update
   bool consistency_detail = false;  ///< --consistency-detail: decompose each pair's A (-) B
   std::vector<std::string> sets;    ///< --set section.key=value overrides of CoreParams
+  std::set<int>
+      only_orders;  ///< --only-orders: build just these random orders (0-based; empty: all)
 };
 
 /// The CoreParams fields this harness can override (for experiments; the figures recorded in
@@ -374,6 +376,10 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.registration.max_correspondence = x;
   else if (k == "registration.max_iterations")
     p.registration.max_iterations = n;
+  else if (k == "registration.retry_fitness")
+    p.registration.retry_fitness = x;
+  else if (k == "registration.retry_offset")
+    p.registration.retry_offset = x;
   else if (k == "clustering.tolerance")
     p.clustering.tolerance = x;
   else if (k == "clustering.min_points")
@@ -845,6 +851,7 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
       std::vector<std::size_t> order = chrono;
       for (std::size_t i = order.size() - 1; i > 0; --i)
         std::swap(order[i], order[next() % (i + 1)]);
+      if (!opt.only_orders.empty() && !opt.only_orders.count(s)) continue;  // same orders, fewer
       Totals scratch;
       // With --consistency-detail: each order's registration error against the truth, and the
       // updates off by more than 5 mm (a misregistered update leaves a ghost surface).
@@ -863,6 +870,15 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
                 s, k, obs[order[k]].gt.observation, 1000 * err.translation().norm(),
                 1000 * Eigen::AngleAxisd(err.linear()).angle(), r.points_added, r.points_removed,
                 r.points_added_window, r.points_added_structure, r.points_added_densify);
+          if (opt.consistency_detail)  // what the registration saw, for every update
+            std::printf(
+                "        reg upd %zu (obs %d): err %.1f mm, corr %.1f mm, it %d, inl %.3f -> "
+                "%.3f, fit %.2f -> %.2f cm^2, S1 %zu S2 %zu of %zu/%zu\n",
+                k, obs[order[k]].gt.observation, 1000 * err.translation().norm(),
+                1000 * r.registration.correction_translation, r.registration.iterations,
+                r.registration.initial_inlier_fraction, r.registration.inlier_fraction,
+                1e4 * r.registration.initial_fitness, 1e4 * r.registration.fitness, r.s1_points,
+                r.s2_points, r.metaroom_points_before, r.observation_points);
         };
       const MetaRoom m = build(obs, order, params, scratch, each);
       if (opt.consistency_detail)
@@ -998,13 +1014,21 @@ int main(int argc, char** argv) {
       }
     } else if (a == "--verbose") {
       opt.verbose = true;
+    } else if (a == "--only-orders") {
+      std::string s = value();
+      for (std::size_t p = 0; p <= s.size();) {
+        const std::size_t q = std::min(s.find(',', p), s.size());
+        if (q > p) opt.only_orders.insert(std::atoi(s.substr(p, q - p).c_str()));
+        p = q + 1;
+      }
     } else if (a == "--consistency-detail") {
       opt.consistency_detail = true;
     } else {
       std::fprintf(stderr,
                    "usage: metaroom_accuracy --data DIR [--data DIR ...] [--rooms a,b] "
                    "[--orderings 6] [--cache DIR] [--frame-icp-iterations N] [--set "
-                   "section.key=value] [--verbose] [--trace ID,ID] [--consistency-detail]\n");
+                   "section.key=value] [--verbose] [--trace ID,ID] [--consistency-detail] "
+                   "[--only-orders 1,3]\n");
       return 2;
     }
   }

@@ -58,6 +58,12 @@ struct RegistrationParams {
   double max_translation = 0.5;      ///< larger corrections of the prior are rejected [m]
   double max_rotation = 0.35;        ///< larger corrections of the prior are rejected [rad]
   double min_inlier_fraction = 0.6;  ///< share of source points within max_correspondence [0,1]
+  /// A result whose fitness is above this is re-tried from the guess shifted by retry_offset
+  /// along +-x and +-y of the target frame, and the start whose result fits best is kept: NDT
+  /// stopped 9 cm short of the truth in a local minimum, reported converged, at 17.6 cm^2 where
+  /// good results fit at 3.5-8.8 cm^2 (BENCHMARKS.md issue 4, session 5). 0: off [m^2]
+  double retry_fitness = 0.001;
+  double retry_offset = 0.1;  ///< shift of the guess for each re-try [m]
 };
 
 /// Stage 4: the difference operator S = P (-) Q, eq. (1).

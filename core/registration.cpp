@@ -19,6 +19,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <memory>
 
 namespace metaroom {
@@ -165,32 +166,25 @@ RegistrationResult register_clouds(const PointCloud& source, const PointCloud& t
 
   auto src = to_pcl_xyz(src_ds);
   auto tgt = to_pcl_xyz(tgt_ds);
-  const Eigen::Matrix4f guess = T_target_source_guess.matrix().cast<float>();
-  MethodOutcome m;
-  if (params.method == "ndt") {
-    m = run_ndt(src, tgt, guess, params);
-  } else if (params.method == "gicp") {
-    m = run_gicp(src, tgt, guess, params);
-  } else {
-    m = run_icp_plane(src, tgt, guess, params);
-  }
-  r.iterations = m.iterations;
-  r.method_converged = m.converged;
-  if (!m.T.allFinite()) return fail(params.method + " produced a non-finite transform");
-
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.matrix() = m.T.cast<double>();
-  // Re-orthonormalise: the float round trip leaves the rotation slightly non-orthogonal.
-  const Eigen::Quaterniond q(T.linear());
-  T.linear() = q.normalized().toRotationMatrix();
-  r.T_target_source = T;
-
-  const Eigen::Isometry3d correction = T_target_source_guess.inverse() * T;
-  r.correction_translation = correction.translation().norm();
-  r.correction_rotation = rotation_angle(correction.linear());
+  auto run = [&](const Eigen::Isometry3d& start) {
+    const Eigen::Matrix4f guess = start.matrix().cast<float>();
+    if (params.method == "ndt") return run_ndt(src, tgt, guess, params);
+    if (params.method == "gicp") return run_gicp(src, tgt, guess, params);
+    return run_icp_plane(src, tgt, guess, params);
+  };
+  // A method's transform as a proper isometry (the float round trip leaves the rotation
+  // slightly non-orthogonal: re-orthonormalise).
+  auto isometry = [](const Eigen::Matrix4f& M) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.matrix() = M.cast<double>();
+    const Eigen::Quaterniond q(T.linear());
+    T.linear() = q.normalized().toRotationMatrix();
+    return T;
+  };
 
   // Our own fitness, the same for every method: nearest target point of each transformed source
-  // point; inliers are within max_correspondence. Evaluated at the guess and at the result.
+  // point; inliers are within max_correspondence. `score` counts an outlier at max_correspondence^2
+  // (a truncated mean over all points), so that fewer inliers cannot look like a better fit.
   pcl::KdTreeFLANN<pcl::PointXYZ> tree;
   tree.setInputCloud(tgt);
   const double max_d2 = params.max_correspondence * params.max_correspondence;
@@ -208,11 +202,52 @@ RegistrationResult register_clouds(const PointCloud& source, const PointCloud& t
         ++inliers;
       }
     }
-    *fraction = static_cast<double>(inliers) / static_cast<double>(src_ds.size());
+    const double n = static_cast<double>(src_ds.size());
+    *fraction = static_cast<double>(inliers) / n;
     *fitness = inliers > 0 ? sum / static_cast<double>(inliers) : max_d2;
+    return (sum + static_cast<double>(src_ds.size() - inliers) * max_d2) / n;
   };
   evaluate(T_target_source_guess, &r.initial_fitness, &r.initial_inlier_fraction);
-  evaluate(T, &r.fitness, &r.inlier_fraction);
+
+  MethodOutcome m = run(T_target_source_guess);
+  r.iterations = m.iterations;
+  r.method_converged = m.converged;
+  if (!m.T.allFinite()) return fail(params.method + " produced a non-finite transform");
+  Eigen::Isometry3d T = isometry(m.T);
+  double score = evaluate(T, &r.fitness, &r.inlier_fraction);
+  if (!m.converged) score = std::numeric_limits<double>::infinity();  // any converged re-try wins
+
+  // Re-tries from shifted guesses when the fit is poor: a converged method can still stop in a
+  // local minimum (NDT, 9 cm short along one axis on office-week; BENCHMARKS.md issue 4,
+  // session 5). The localisation error is planar, so the guess is shifted along +-x and +-y of
+  // the target frame; the converged result with the lowest truncated score is kept.
+  if (params.retry_fitness > 0.0 && params.retry_offset > 0.0 && r.fitness > params.retry_fitness) {
+    const double o = params.retry_offset;
+    for (const Eigen::Vector3d& shift : {Eigen::Vector3d(o, 0, 0), Eigen::Vector3d(-o, 0, 0),
+                                         Eigen::Vector3d(0, o, 0), Eigen::Vector3d(0, -o, 0)}) {
+      const MethodOutcome retry = run(Eigen::Translation3d(shift) * T_target_source_guess);
+      ++r.retries;
+      if (!retry.converged || !retry.T.allFinite()) continue;
+      const Eigen::Isometry3d T_retry = isometry(retry.T);
+      double fitness = 0.0, fraction = 0.0;
+      const double s_retry = evaluate(T_retry, &fitness, &fraction);
+      if (s_retry < score) {
+        score = s_retry;
+        m = retry;
+        T = T_retry;
+        r.fitness = fitness;
+        r.inlier_fraction = fraction;
+        r.iterations = retry.iterations;
+        r.method_converged = true;
+        r.retry_used = true;
+      }
+    }
+  }
+  r.T_target_source = T;
+
+  const Eigen::Isometry3d correction = T_target_source_guess.inverse() * T;
+  r.correction_translation = correction.translation().norm();
+  r.correction_rotation = rotation_angle(correction.linear());
 
   if (!m.converged) return fail(m.failure);
   if (r.correction_translation > params.max_translation) {

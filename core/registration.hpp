@@ -31,6 +31,8 @@ struct RegistrationResult {
   double initial_inlier_fraction = 0.0;  ///< `inlier_fraction` at the guess [0,1]
   std::size_t source_points = 0;         ///< after downsampling [count]
   std::size_t target_points = 0;         ///< after downsampling [count]
+  int retries = 0;  ///< runs from shifted guesses (RegistrationParams::retry_fitness) [count]
+  bool retry_used = false;  ///< the result is a re-try's (it fit better than the first run)
 };
 
 /// Finds T_target_source such that T_target_source * source lies on target, starting from the

@@ -313,6 +313,8 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("max_translation", p.max_translation, 0.0, 100.0);
     b.real("max_rotation", p.max_rotation, 0.0, 3.1416);
     b.real("min_inlier_fraction", p.min_inlier_fraction, 0.0, 1.0);
+    b.real("retry_fitness", p.retry_fitness, 0.0, kHuge);
+    b.real("retry_offset", p.retry_offset, 0.0, 10.0);
   });
   b.section("difference", [&] { b.real("distance", core.difference.distance, 1e-4, 1.0); });
   b.section("clustering", [&] {

@@ -124,6 +124,30 @@ TEST_P(RegistrationMethods, DegenerateGeometryGivesAFiniteResultInsteadOfAbortin
   EXPECT_TRUE(std::isfinite(r.fitness));
 }
 
+TEST_P(RegistrationMethods, APoorFitIsRetriedFromShiftedGuessesAndStillFindsTheTruth) {
+  RoomSpec spec;
+  const PointCloud target = sample_room(spec, 1000.0, 0.003, 16);
+  const Eigen::Isometry3d T_target_source = pose(0.12, -0.05, 0.0, 0.03);
+  const PointCloud source =
+      transformed(sample_room(spec, 1000.0, 0.003, 17), T_target_source.inverse());
+  RegistrationParams p;
+  p.method = GetParam();
+  p.retry_fitness = 0.0;  // off: one run from the guess
+  const RegistrationResult once = register_clouds(source, target, Eigen::Isometry3d::Identity(), p);
+  EXPECT_EQ(once.retries, 0);
+  EXPECT_FALSE(once.retry_used);
+  p.retry_fitness = 1e-12;  // every fit is "poor": all four shifted starts run
+  const RegistrationResult r = register_clouds(source, target, Eigen::Isometry3d::Identity(), p);
+  ASSERT_TRUE(r.converged) << r.failure;
+  EXPECT_EQ(r.retries, 4);
+  const Errors e = errors(T_target_source, r.T_target_source);
+  EXPECT_LT(e.translation, 0.02) << p.method;
+  EXPECT_LT(e.rotation, 0.01) << p.method;
+  // The kept result fits at least as well as the single run's (the selection never keeps a
+  // worse start), up to the inlier set changing by a point or two.
+  EXPECT_GE(r.inlier_fraction, once.inlier_fraction - 0.01);
+}
+
 INSTANTIATE_TEST_SUITE_P(AllMethods, RegistrationMethods,
                          ::testing::Values("ndt", "gicp", "icp_plane"));
 
