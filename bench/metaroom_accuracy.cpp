@@ -394,6 +394,12 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.occlusion.structure_distance = x;
   else if (k == "occlusion.structure_hole")
     p.occlusion.structure_hole = x;
+  else if (k == "occlusion.shell_layer_voxel")
+    p.occlusion.shell_layer_voxel = x;
+  else if (k == "occlusion.shell_layer_distance")
+    p.occlusion.shell_layer_distance = x;
+  else if (k == "occlusion.shell_layer_min_observations")
+    p.occlusion.shell_layer_min_observations = n;
   else if (k == "dynamic_clusters.planar_keep_extent")
     p.dynamic_clusters.planar_keep_extent = x;
   else if (k == "dynamic_clusters.planar_min_width")
@@ -654,9 +660,9 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
         bool changed = false;
         for (std::size_t j = k >= 2 ? k - 2 : 0; j <= k; ++j)
           changed = changed || !obs[j].static_changed.empty();
-        const double change =
-            static_cast<double>(r.points_added + r.points_removed) /
-            static_cast<double>(std::max<std::size_t>(1, r.metaroom_points_before));
+        const double change = static_cast<double>(r.points_added + r.points_removed) /
+                              static_cast<double>(std::max<std::size_t>(
+                                  1, r.metaroom_points_before + r.layer_points_before));
         if (k >= 10) {
           (changed ? t.change_changed : t.change_quiet).add(change);
           if (!changed && change >= 0.01) ++t.quiet_over;
@@ -796,7 +802,7 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
   for (const GtObject& g : last.objects)
     if (g.present && is_static(&g)) statics.push_back(&g);
   const GtGeometry geom(statics, 0.02f);
-  const PointCloud mr_true = to_true(mr.cloud, obs[0].C);
+  const PointCloud mr_true = to_true(published_cloud(mr), obs[0].C);  // as stored
   std::size_t near = 0, outside = 0;
   for (std::size_t i = 0; i < mr_true.size(); ++i) {
     near += geom.near(mr_true.xyz[i]);
@@ -887,7 +893,7 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
       t.reg_failed += scratch.reg_failed;
       t.update_seconds += scratch.update_seconds;
       t.updates += scratch.updates;
-      rooms.push_back(to_true(m.cloud, obs[order.front()].C));
+      rooms.push_back(to_true(published_cloud(m), obs[order.front()].C));  // as stored
       firsts.push_back(to_true(obs[order.front()].obs.cloud, obs[order.front()].C));
       if (opt.consistency_detail) {  // how well each bound fits the meta-room's own shell points
         std::printf("      bounds: floor %.3f ceiling %.3f, %zu walls (estimated frame):",

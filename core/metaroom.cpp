@@ -65,7 +65,47 @@ PointCloud shell_points_missing(const PointCloud& obs, const std::vector<std::si
   return missing.ok ? select(on_shell, missing.indices) : PointCloud{};
 }
 
+/// Counts this update's shell samples into the layer's cubes (at most once per cube and
+/// update) and publishes a cube's first sample when the cube reaches `min_observations`.
+/// Returns the number of points published.
+std::size_t add_to_shell_layer(ShellLayer& layer, const PointCloud& samples, double voxel,
+                               int min_observations, std::uint64_t version) {
+  std::size_t published = 0;
+  const std::uint32_t need = static_cast<std::uint32_t>(std::max(1, min_observations));
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const Eigen::Vector3f& p = samples.xyz[i];
+    // 21 bits per axis (+-10 km at 1 cm): a fixed map-frame grid, the same for every order.
+    auto c = [&](float v) {
+      return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v / voxel)) +
+                                        (std::int64_t{1} << 20)) &
+             0x1fffffull;
+    };
+    const std::uint64_t key = (c(p.x()) << 42) | (c(p.y()) << 21) | c(p.z());
+    auto [it, fresh] = layer.cube.try_emplace(key, layer.candidates.size());
+    const std::size_t k = it->second;
+    if (fresh) {
+      layer.candidates.push_from(samples, i);
+      layer.seen.push_back(0);
+      layer.last.push_back(0);
+    }
+    if (layer.last[k] == version) continue;  // this observation counted it already
+    layer.last[k] = version;
+    if (++layer.seen[k] == need) {
+      layer.points.push_from(layer.candidates, k);
+      ++published;
+    }
+  }
+  return published;
+}
+
 }  // namespace
+
+PointCloud published_cloud(const MetaRoom& room) {
+  if (room.shell_layer.points.empty()) return room.cloud;
+  PointCloud out = room.cloud;
+  append(out, room.shell_layer.points);
+  return out;
+}
 
 UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
                              const CoreParams& params,
@@ -110,6 +150,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     room.version = 1;
     room.history.clear();
     room.movers.clear();
+    room.shell_layer = ShellLayer{};
     remember(room, std::move(crop.inside), params.sliding_window.window);
     r.ok = true;
     r.initialised = true;
@@ -120,6 +161,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     return r;
   }
   r.metaroom_points_before = room.cloud.size();
+  r.layer_points_before = room.shell_layer.points.size();
 
   // ---- Crop what was seen through doors and windows (bounds are in the meta-room frame, so
   // crop at the prior; the margin absorbs the registration's small correction).
@@ -344,6 +386,25 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
       r.points_added += r.points_added_densify;
       r.metaroom_points_after = room.cloud.size();
     }
+    r.seconds.apply += since(t0);
+  }
+  // ---- Shell layer: the same samples as densification, but kept apart from the core, so the
+  // registration target and the difference stages stay the core (densifying the core itself made
+  // registration drift: BENCHMARKS.md issue 4, session 4), and counted per fixed 1 cm cube so
+  // that only cubes seen twice or more are published and the noise band saturates.
+  if (op.structure_distance > 0.0 && op.shell_layer_voxel > 0.0) {
+    t0 = Clock::now();
+    std::vector<char> in_cluster(obs.size(), 0);
+    for (const DynamicCluster& c : r.dynamic.clusters)
+      for (std::size_t i : c.indices) in_cluster[i] = 1;
+    std::vector<std::size_t> all(obs.size());
+    std::iota(all.begin(), all.end(), std::size_t{0});
+    const PointCloud samples =
+        shell_points_missing(obs, all, in_cluster, room.bounds, op.structure_distance, room.cloud,
+                             op.shell_layer_distance);
+    r.points_added_layer = add_to_shell_layer(room.shell_layer, samples, op.shell_layer_voxel,
+                                              op.shell_layer_min_observations, room.version);
+    r.points_added += r.points_added_layer;
     r.seconds.apply += since(t0);
   }
   r.ok = true;

@@ -25,9 +25,20 @@
 #include <cstdint>
 #include <deque>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 namespace metaroom {
+
+/// OcclusionParams::shell_layer_voxel: shell samples kept apart from the core, one per cube of a
+/// fixed map-frame grid; a cube's sample is published once enough observations saw the cube.
+struct ShellLayer {
+  PointCloud points;                ///< published: cubes seen by enough observations
+  PointCloud candidates;            ///< one sample per cube seen so far (the first)
+  std::vector<std::uint32_t> seen;  ///< per candidate: observations with a sample in it
+  std::vector<std::uint64_t> last;  ///< per candidate: meta-room version that last counted it
+  std::unordered_map<std::uint64_t, std::size_t> cube;  ///< cube key -> candidate index
+};
 
 struct MetaRoom {
   bool initialised = false;
@@ -40,7 +51,12 @@ struct MetaRoom {
   /// What the occlusion rule removed (things that left their place), newest last: the sliding
   /// window adds no candidate that matches one (docs/metaroom.md "Movers").
   std::vector<Mover> movers;
+  /// Shell samples apart from `cloud` (registration's target stays `cloud`); empty when off.
+  ShellLayer shell_layer;
 };
+
+/// The meta-room as published and stored: the core `cloud` plus the shell layer's points.
+PointCloud published_cloud(const MetaRoom& room);
 
 /// Wall time of each stage [s].
 struct UpdateSeconds {
@@ -78,6 +94,9 @@ struct UpdateResult {
   DynamicClustersResult dynamic;             ///< of observation (-) updated meta-room
   /// Shell samples added after the dynamic clusters (OcclusionParams::structure_densify) [count]
   std::size_t points_added_densify = 0;
+  /// Shell-layer points published by this update (OcclusionParams::shell_layer_voxel) [count]
+  std::size_t points_added_layer = 0;
+  std::size_t layer_points_before = 0;  ///< shell-layer points before this update [count]
   UpdateSeconds seconds;
 };
 

@@ -100,6 +100,14 @@ struct OcclusionParams {
   /// consistency 6.8 -> 2.1 % but registration errors up to 2-4 cm and > 1 % change per update
   /// (BENCHMARKS.md issue 4, session 4). 0: off [m]
   double structure_densify = 0.0;
+  /// Shell layer: the same shell samples (this far from every core point), kept in a layer
+  /// APART from the core: registration and the difference stages see only the core, the stored
+  /// meta-room is core + layer. One sample per shell_layer_voxel cube of a fixed map-frame grid;
+  /// a cube enters only once shell_layer_min_observations observations put a sample in it, so
+  /// the noise band of the far walls saturates instead of growing (docs/metaroom.md). 0: off [m]
+  double shell_layer_voxel = 0.0;
+  double shell_layer_distance = 0.008;  ///< samples closer than this to the core are not needed [m]
+  int shell_layer_min_observations = 2;  ///< observations with a sample in a cube to enter [count]
 };
 
 /// Stage 7: the sliding-window analyser for static clusters left out (paper IV-C).

@@ -286,6 +286,63 @@ TEST(MetaRoom, DensifiesTheShellWithANewSamplingButAddsNothingOfANewPerson) {
   EXPECT_LT(shell_share(plain, p.occlusion.structure_densify + 0.001), 0.5);
 }
 
+TEST(MetaRoom, KeepsANewShellSamplingInALayerApartFromTheCoreOnceSeenTwice) {
+  // As above, a second sampling of the shell half a step off the first's; a person in the open.
+  Observation second = observe({kCabinet, kPerson});
+  for (std::size_t i = 0; i < second.cloud.size(); ++i) {
+    if (second.cloud.label[i] != 0) continue;
+    Eigen::Vector3f& p = second.cloud.xyz[i];
+    const float h = 0.0075f;
+    if (std::abs(p.z()) < 1e-3f || std::abs(p.z() - 2.5f) < 1e-3f)
+      p += Eigen::Vector3f(h, h, 0.f);
+    else if (std::abs(std::abs(p.x()) - 2.5f) < 1e-3f)
+      p += Eigen::Vector3f(0.f, h, h);
+    else
+      p += Eigen::Vector3f(h, 0.f, h);
+  }
+  PointCloud shell;  // the second sampling's shell points (not the person's)
+  for (std::size_t i = 0; i < second.cloud.size(); ++i) {
+    const Eigen::Vector3f& p = second.cloud.xyz[i];
+    const bool on = std::abs(p.z()) < 0.01f || std::abs(p.z() - 2.5f) < 0.01f ||
+                    std::abs(std::abs(p.x()) - 2.5f) < 0.01f ||
+                    std::abs(std::abs(p.y()) - 2.f) < 0.01f;
+    if (on && second.cloud.label[i] != 7) shell.push_from(second.cloud, i);
+  }
+  auto share_within = [&](const PointCloud& cloud, double d) {
+    metaroom::DifferenceParams dp;
+    dp.distance = d;
+    return 1.0 - static_cast<double>(metaroom::difference(shell, cloud, dp).indices.size()) /
+                     static_cast<double>(shell.size());
+  };
+  auto p = params();
+  p.occlusion.shell_layer_voxel = 0.01;
+  MetaRoom room;
+  ASSERT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
+  const std::size_t core_before = room.cloud.size();
+  // Seen once: counted, not published.
+  const auto once = metaroom::update_metaroom(room, second, p);
+  ASSERT_TRUE(once.ok) << once.failure;
+  EXPECT_EQ(once.points_added_layer, 0u);
+  EXPECT_TRUE(room.shell_layer.points.empty());
+  EXPECT_GT(room.shell_layer.candidates.size(), 1000u);
+  // Seen twice: published, and the core (the registration's target) still lacks it.
+  const auto twice = metaroom::update_metaroom(room, second, p);
+  ASSERT_TRUE(twice.ok) << twice.failure;
+  EXPECT_EQ(twice.layer_points_before, 0u);
+  EXPECT_EQ(twice.points_added_layer, room.shell_layer.points.size());
+  EXPECT_GT(twice.points_added_layer, 1000u);
+  EXPECT_GT(share_within(metaroom::published_cloud(room), 0.009), 0.99);
+  EXPECT_LT(share_within(room.cloud, 0.009), 0.5);
+  EXPECT_LT(room.cloud.size(), core_before + 100);
+  EXPECT_EQ(metaroom::published_cloud(room).size(),
+            room.cloud.size() + room.shell_layer.points.size());
+  EXPECT_LT(count_label(room.shell_layer.points, 7), 30u);  // at most its feet on the floor
+  // Saturated: the same sampling again publishes nothing new.
+  const auto again = metaroom::update_metaroom(room, second, p);
+  ASSERT_TRUE(again.ok) << again.failure;
+  EXPECT_EQ(again.points_added_layer, 0u);
+}
+
 TEST(MetaRoom, AFailedRegistrationLeavesTheMetaRoomUntouchedAndSaysWhy) {
   MetaRoom room;
   const auto p = params();
