@@ -346,6 +346,8 @@ struct Options {
   std::set<std::uint32_t> trace;    ///< --trace: object ids followed through every update
   bool consistency_detail = false;  ///< --consistency-detail: decompose each pair's A (-) B
   std::vector<std::string> sets;    ///< --set section.key=value overrides of CoreParams
+  std::set<int>
+      only_orders;  ///< --only-orders: build just these random orders (0-based; empty: all)
 };
 
 /// The CoreParams fields this harness can override (for experiments; the figures recorded in
@@ -374,6 +376,10 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.registration.max_correspondence = x;
   else if (k == "registration.max_iterations")
     p.registration.max_iterations = n;
+  else if (k == "registration.retry_fitness")
+    p.registration.retry_fitness = x;
+  else if (k == "registration.retry_offset")
+    p.registration.retry_offset = x;
   else if (k == "clustering.tolerance")
     p.clustering.tolerance = x;
   else if (k == "clustering.min_points")
@@ -388,6 +394,12 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.occlusion.structure_distance = x;
   else if (k == "occlusion.structure_hole")
     p.occlusion.structure_hole = x;
+  else if (k == "occlusion.shell_layer_voxel")
+    p.occlusion.shell_layer_voxel = x;
+  else if (k == "occlusion.shell_layer_distance")
+    p.occlusion.shell_layer_distance = x;
+  else if (k == "occlusion.shell_layer_min_observations")
+    p.occlusion.shell_layer_min_observations = n;
   else if (k == "dynamic_clusters.planar_keep_extent")
     p.dynamic_clusters.planar_keep_extent = x;
   else if (k == "dynamic_clusters.planar_min_width")
@@ -652,9 +664,9 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
         bool changed = false;
         for (std::size_t j = k >= 2 ? k - 2 : 0; j <= k; ++j)
           changed = changed || !obs[j].static_changed.empty();
-        const double change =
-            static_cast<double>(r.points_added + r.points_removed) /
-            static_cast<double>(std::max<std::size_t>(1, r.metaroom_points_before));
+        const double change = static_cast<double>(r.points_added + r.points_removed) /
+                              static_cast<double>(std::max<std::size_t>(
+                                  1, r.metaroom_points_before + r.layer_points_before));
         if (k >= 10) {
           (changed ? t.change_changed : t.change_quiet).add(change);
           if (!changed && change >= 0.01) ++t.quiet_over;
@@ -794,7 +806,7 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
   for (const GtObject& g : last.objects)
     if (g.present && is_static(&g)) statics.push_back(&g);
   const GtGeometry geom(statics, 0.02f);
-  const PointCloud mr_true = to_true(mr.cloud, obs[0].C);
+  const PointCloud mr_true = to_true(published_cloud(mr), obs[0].C);  // as stored
   std::size_t near = 0, outside = 0;
   for (std::size_t i = 0; i < mr_true.size(); ++i) {
     near += geom.near(mr_true.xyz[i]);
@@ -849,6 +861,7 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
       std::vector<std::size_t> order = chrono;
       for (std::size_t i = order.size() - 1; i > 0; --i)
         std::swap(order[i], order[next() % (i + 1)]);
+      if (!opt.only_orders.empty() && !opt.only_orders.count(s)) continue;  // same orders, fewer
       Totals scratch;
       // With --consistency-detail: each order's registration error against the truth, and the
       // updates off by more than 5 mm (a misregistered update leaves a ghost surface).
@@ -867,6 +880,15 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
                 s, k, obs[order[k]].gt.observation, 1000 * err.translation().norm(),
                 1000 * Eigen::AngleAxisd(err.linear()).angle(), r.points_added, r.points_removed,
                 r.points_added_window, r.points_added_structure, r.points_added_densify);
+          if (opt.consistency_detail)  // what the registration saw, for every update
+            std::printf(
+                "        reg upd %zu (obs %d): err %.1f mm, corr %.1f mm, it %d, inl %.3f -> "
+                "%.3f, fit %.2f -> %.2f cm^2, S1 %zu S2 %zu of %zu/%zu\n",
+                k, obs[order[k]].gt.observation, 1000 * err.translation().norm(),
+                1000 * r.registration.correction_translation, r.registration.iterations,
+                r.registration.initial_inlier_fraction, r.registration.inlier_fraction,
+                1e4 * r.registration.initial_fitness, 1e4 * r.registration.fitness, r.s1_points,
+                r.s2_points, r.metaroom_points_before, r.observation_points);
         };
       const MetaRoom m = build(obs, order, params, scratch, each);
       if (opt.consistency_detail)
@@ -875,7 +897,7 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
       t.reg_failed += scratch.reg_failed;
       t.update_seconds += scratch.update_seconds;
       t.updates += scratch.updates;
-      rooms.push_back(to_true(m.cloud, obs[order.front()].C));
+      rooms.push_back(to_true(published_cloud(m), obs[order.front()].C));  // as stored
       firsts.push_back(to_true(obs[order.front()].obs.cloud, obs[order.front()].C));
       if (opt.consistency_detail) {  // how well each bound fits the meta-room's own shell points
         std::printf("      bounds: floor %.3f ceiling %.3f, %zu walls (estimated frame):",
@@ -1002,13 +1024,21 @@ int main(int argc, char** argv) {
       }
     } else if (a == "--verbose") {
       opt.verbose = true;
+    } else if (a == "--only-orders") {
+      std::string s = value();
+      for (std::size_t p = 0; p <= s.size();) {
+        const std::size_t q = std::min(s.find(',', p), s.size());
+        if (q > p) opt.only_orders.insert(std::atoi(s.substr(p, q - p).c_str()));
+        p = q + 1;
+      }
     } else if (a == "--consistency-detail") {
       opt.consistency_detail = true;
     } else {
       std::fprintf(stderr,
                    "usage: metaroom_accuracy --data DIR [--data DIR ...] [--rooms a,b] "
                    "[--orderings 6] [--cache DIR] [--frame-icp-iterations N] [--set "
-                   "section.key=value] [--verbose] [--trace ID,ID] [--consistency-detail]\n");
+                   "section.key=value] [--verbose] [--trace ID,ID] [--consistency-detail] "
+                   "[--only-orders 1,3]\n");
       return 2;
     }
   }

@@ -313,6 +313,8 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("max_translation", p.max_translation, 0.0, 100.0);
     b.real("max_rotation", p.max_rotation, 0.0, 3.1416);
     b.real("min_inlier_fraction", p.min_inlier_fraction, 0.0, 1.0);
+    b.real("retry_fitness", p.retry_fitness, 0.0, kHuge);
+    b.real("retry_offset", p.retry_offset, 0.0, 10.0);
   });
   b.section("difference", [&] { b.real("distance", core.difference.distance, 1e-4, 1.0); });
   b.section("clustering", [&] {
@@ -330,6 +332,9 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("structure_distance", p.structure_distance, 0.0, 1.0);
     b.real("structure_hole", p.structure_hole, 0.0, 1.0);
     b.real("structure_densify", p.structure_densify, 0.0, 1.0);
+    b.real("shell_layer_voxel", p.shell_layer_voxel, 0.0, 1.0);
+    b.real("shell_layer_distance", p.shell_layer_distance, 0.0, 1.0);
+    b.integer("shell_layer_min_observations", p.shell_layer_min_observations, 1, 1000);
   });
   b.section("sliding_window", [&] {
     auto& p = core.sliding_window;
