@@ -9,7 +9,8 @@
 //                       [--min-constraint C] [--gating 0|1] [--free-space 0|1]
 //                       [--carried-rule lambda|lambda_motion] [--fs-margin M]
 //                       [--fs-quadratic Q] [--fs-window W] [--fs-no-return R] [--predict 0|1]
-//                       [--predict-margin M] [--verbose]
+//                       [--predict-margin M] [--object-weight W]
+//                       [--confirm off|returned|viewable|all] [--verbose]
 //                       [--work DIR]
 //
 // A fifth row, "oracle", registers with every pixel of a person or carried box removed by the
@@ -61,20 +62,22 @@ struct Args {
   double fs_no_return = -1.0;    // < 0: the default (free_space_no_return_range)
   int predict = -1;              // < 0: the default (predict_missed)
   double predict_margin = -1.0;  // < 0: the default (predict_margin)
+  double object_weight = -1.0;   // < 0: the default (object_weight)
+  std::string confirmation;      // empty: the default (map_confirmation)
   bool verbose = false;          // every frame's result on stderr
   fs::path work = fs::temp_directory_path() / "metaroom_corridor_experiment";
 };
 
 [[noreturn]] void usage(const std::string& why) {
-  std::cerr
-      << "corridor_experiment: " << why
-      << "\nusage: corridor_experiment [--seeds N] [--first-seed S] [--resolution WxH] "
-         "[--method icp_planar|icp_plane|icp] [--local-map N] [--max-fitness F] "
-         "[--max-correction M] "
-         "[--fine D] [--min-constraint C] [--gating 0|1] [--free-space 0|1] "
-         "[--carried-rule lambda|lambda_motion] [--fs-margin M] [--fs-quadratic Q] "
-         "[--fs-window W] [--fs-no-return R] [--predict 0|1] [--predict-margin M] [--verbose] "
-         "[--work DIR]\n";
+  std::cerr << "corridor_experiment: " << why
+            << "\nusage: corridor_experiment [--seeds N] [--first-seed S] [--resolution WxH] "
+               "[--method icp_planar|icp_plane|icp] [--local-map N] [--max-fitness F] "
+               "[--max-correction M] "
+               "[--fine D] [--min-constraint C] [--gating 0|1] [--free-space 0|1] "
+               "[--carried-rule lambda|lambda_motion] [--fs-margin M] [--fs-quadratic Q] "
+               "[--fs-window W] [--fs-no-return R] [--predict 0|1] [--predict-margin M] "
+               "[--object-weight W] [--confirm off|returned|viewable|all] [--verbose] "
+               "[--work DIR]\n";
   std::exit(2);
 }
 
@@ -126,6 +129,10 @@ Args parse(int argc, char** argv) {
         a.predict = std::stoi(value);
       } else if (key == "--predict-margin") {
         a.predict_margin = std::stod(value);
+      } else if (key == "--confirm") {
+        a.confirmation = value;
+      } else if (key == "--object-weight") {
+        a.object_weight = std::stod(value);
       } else if (key == "--carried-rule") {
         a.carried_rule = value;
       } else if (key == "--work") {
@@ -153,6 +160,7 @@ struct Stats {
   std::size_t semi_in_map = 0;     // resting semi-dynamic boxes in the map
   std::size_t seen_through = 0;    // map points the free-space evidence dropped
   std::vector<std::size_t> moving_in_map_at = std::vector<std::size_t>(6, 0);      // by frame
+  std::vector<std::size_t> static_dropped_at = std::vector<std::size_t>(6, 0);     // by frame
   std::vector<std::size_t> predicted_objects_at = std::vector<std::size_t>(6, 0);  // by frame
   std::vector<std::size_t> predicted_points_at = std::vector<std::size_t>(6, 0);
   // Moving points left in the map by object, and of those, in frames whose detector missed it.
@@ -264,6 +272,8 @@ int main(int argc, char** argv) {
         if (args.fs_quadratic >= 0.0) p.free_space_margin_quadratic = args.fs_quadratic;
         if (args.fs_window >= 0) p.free_space_window = args.fs_window;
         if (args.fs_no_return >= 0.0) p.free_space_no_return_range = args.fs_no_return;
+        if (args.object_weight >= 0.0) p.object_weight = args.object_weight;
+        if (!args.confirmation.empty()) p.map_confirmation = args.confirmation;
         const SequenceResult r =
             register_sequence(m == 4 ? oracle : input, classes, points_params, semi_params, p);
         if (!r.ok) {
@@ -280,14 +290,15 @@ int main(int argc, char** argv) {
           if (args.verbose && k > 0) {
             const Eigen::Vector3d e = (f.T_map_camera * T_camera_base).translation() -
                                       gt.frames[k].T_map_base.translation();
-            std::fprintf(stderr,
-                         "  seed %llu %-14s frame %zu: error (%+.3f %+.3f %+.3f) %s%s fitness "
-                         "%.5f correction %.3f m %.2f deg, src %zu tgt %zu carried %zu resting "
-                         "%zu\n",
-                         static_cast<unsigned long long>(seed), names[m], k, e.x(), e.y(), e.z(),
-                         f.fallback ? "FALLBACK " : "", f.note.c_str(), f.fitness,
-                         f.correction_translation, f.correction_rotation * 180.0 / M_PI,
-                         f.source_points, f.target_points, f.carried_objects, f.resting_by_motion);
+            std::fprintf(
+                stderr,
+                "  seed %llu %-14s frame %zu: error (%+.3f %+.3f %+.3f) %s%s fitness "
+                "%.5f correction %.3f m %.2f deg, src %zu (objects %zu) tgt %zu carried %zu "
+                "resting %zu\n",
+                static_cast<unsigned long long>(seed), names[m], k, e.x(), e.y(), e.z(),
+                f.fallback ? "FALLBACK " : "", f.note.c_str(), f.fitness, f.correction_translation,
+                f.correction_rotation * 180.0 / M_PI, f.source_points, f.object_points,
+                f.target_points, f.carried_objects, f.resting_by_motion);
           }
           if (f.fallback && f.registered) {
             std::fprintf(stderr, "  seed %llu %s: fallback (%s, fitness %.5f, correction %.3f m)\n",
@@ -310,6 +321,7 @@ int main(int argc, char** argv) {
           std::vector<bool> in_map(frame.cloud_camera.size(), false);
           for (std::size_t i : sel.map_indices) in_map[i] = true;
           for (std::size_t i : r.frames[k].seen_through) in_map[i] = false;
+          for (std::size_t i : r.frames[k].unconfirmed) in_map[i] = false;
           for (std::size_t i : r.frames[k].predicted) in_map[i] = false;
           st.predicted_objects_at[k] += r.frames[k].predicted_objects;
           st.predicted_points_at[k] += r.frames[k].predicted_points;
@@ -334,6 +346,7 @@ int main(int argc, char** argv) {
             } else if (fixed.count(label)) {
               ++st.static_seen;
               st.static_dropped += !in_map[i];
+              st.static_dropped_at[k] += !in_map[i];
             } else if (resting_semi.count(label)) {
               st.semi_in_map += in_map[i];
             }
@@ -412,6 +425,14 @@ int main(int argc, char** argv) {
     std::printf("%-16s", names[m]);
     for (std::size_t k = 0; k < kFrames; ++k) {
       std::printf(" %9zu", stats[static_cast<std::size_t>(m)].moving_in_map_at[k]);
+    }
+    std::printf("\n");
+  }
+  std::printf("\nstatic points wrongly dropped, by frame 0-5\n");
+  for (int m = 0; m < 3; ++m) {
+    std::printf("%-16s", names[m]);
+    for (std::size_t k = 0; k < kFrames; ++k) {
+      std::printf(" %9zu", stats[static_cast<std::size_t>(m)].static_dropped_at[k]);
     }
     std::printf("\n");
   }

@@ -349,6 +349,17 @@ struct SequentialRegistrationParams {
   /// this to the other frame (a sensor's range limit: a ray with nothing within it); 0: no return
   /// is no evidence [m]
   double free_space_no_return_range = 0.0;
+  /// icp_planar, selection semi_dynamic: a pair whose source point lies on a detected static
+  /// object (door) or a resting semi-dynamic object (box) weighs this much against 1 for the rest
+  /// (the semantic knowledge of what is static, seeds/001 III-B; those faces fix the motion along
+  /// a corridor) [1]
+  double object_weight = 1.0;
+  /// Multi-view confirmation of the map (ours): a map point enters the map only if some other
+  /// frame returned at its depth there (confirmed_by_another_frame()), judged by the frames with
+  /// a return around its projection ("returned") or by every frame that could have seen it
+  /// ("viewable"); "all": unjudged points are dropped too; "off"
+  std::string map_confirmation = "viewable";
+  int confirmation_window = 1;  ///< a return this close to the projection confirms [px]
 };
 
 /// Moving sequences (issue 9): a sweep recorded while the robot drove is registered frame to

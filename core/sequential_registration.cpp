@@ -139,10 +139,12 @@ bool seen_by(const std::vector<TargetView>& views, const Eigen::Vector3d& p_map,
 // r = n.(R p + t - q) with the target's normals, rotation about the source centroid (better
 // conditioned than the map origin), same two stages and fitness as run_icp(). Source points no
 // target view could see are not paired (TargetView); `views` empty: no such gating.
+// `weights`: one per source point (empty: all 1), multiplying its pairs' weights.
 IcpOutcome planar_icp(const PointCloud& source_camera,
                       const pcl::PointCloud<pcl::PointNormal>::Ptr& target,
                       const std::vector<TargetView>& views, const Eigen::Isometry3d& guess,
-                      const SequentialRegistrationParams& params) {
+                      const SequentialRegistrationParams& params,
+                      const std::vector<double>& weights) {
   IcpOutcome out;
   out.T_map_camera = guess;
   if (!target || target->size() < 3 || source_camera.size() < 3) return out;
@@ -180,7 +182,8 @@ IcpOutcome planar_icp(const PointCloud& source_camera,
       }
       centroid /= static_cast<double>(moved.size());
       std::size_t pairs = 0;
-      for (const Eigen::Vector3d& p : moved) {
+      for (std::size_t i = 0; i < moved.size(); ++i) {
+        const Eigen::Vector3d& p = moved[i];
         if (!gated(p)) continue;
         int j = -1;
         float d2 = 0.0f;
@@ -196,7 +199,7 @@ IcpOutcome planar_icp(const PointCloud& source_camera,
         // pair's distance): with a hard cut a few pairs at the gate enter and leave on
         // alternate iterations and the estimate oscillates between two poses forever.
         const double u = 1.0 - static_cast<double>(d2) / static_cast<double>(max_d2);
-        const double w = u * u;
+        const double w = u * u * (weights.empty() ? 1.0 : weights[i]);
         A += w * (J * J.transpose());
         b -= w * (J * r);
         ++pairs;
@@ -314,6 +317,67 @@ std::vector<std::vector<std::size_t>> drop_seen_through(
   return kept;
 }
 
+std::vector<std::vector<std::size_t>> confirmed_by_another_frame(
+    const std::vector<Frame>& frames, const std::vector<Eigen::Isometry3d>& T_map_camera,
+    const std::vector<std::vector<std::size_t>>& map_indices,
+    const SequentialRegistrationParams& params) {
+  std::vector<std::vector<std::size_t>> kept;
+  if (T_map_camera.size() != frames.size() || map_indices.size() != frames.size()) return kept;
+  kept.resize(frames.size());
+  const int r = std::max(0, params.confirmation_window);
+  // A frame's depth reach: a point farther than its farthest return it could not have seen.
+  std::vector<float> reach(frames.size(), 0.0f);
+  for (std::size_t j = 0; j < frames.size(); ++j) {
+    for (const Eigen::Vector3f& p : frames[j].cloud_camera.xyz) {
+      if (std::isfinite(p.z())) reach[j] = std::max(reach[j], p.z());
+    }
+  }
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    const Frame& fk = frames[k];
+    std::vector<Eigen::Isometry3d> T_j_k(frames.size());
+    for (std::size_t j = 0; j < frames.size(); ++j) {
+      T_j_k[j] = T_map_camera[j].inverse() * T_map_camera[k];
+    }
+    for (std::size_t i : map_indices[k]) {
+      if (i >= fk.cloud_camera.size()) continue;
+      const Eigen::Vector3d p = fk.cloud_camera.xyz[i].cast<double>();
+      bool viewable = false;
+      bool confirmed = false;
+      for (std::size_t j = 0; j < frames.size() && !confirmed; ++j) {
+        if (j == k) continue;
+        const Frame& fj = frames[j];
+        const Eigen::Vector3d q = T_j_k[j] * p;
+        if (!(q.z() > 0.1) || q.z() > reach[j]) continue;
+        const Intrinsics& in = fj.intrinsics;
+        const int u = static_cast<int>(std::lround(in.fx * q.x() / q.z() + in.cx));
+        const int v = static_cast<int>(std::lround(in.fy * q.y() / q.z() + in.cy));
+        if (u < 0 || v < 0 || u >= fj.width || v >= fj.height) continue;
+        const double margin =
+            params.free_space_margin + params.free_space_margin_quadratic * q.z() * q.z();
+        bool returned = false;
+        for (int dv = -r; dv <= r && !confirmed; ++dv) {
+          for (int du = -r; du <= r && !confirmed; ++du) {
+            const int uu = u + du, vv = v + dv;
+            if (uu < 0 || vv < 0 || uu >= fj.width || vv >= fj.height) continue;
+            const float z =
+                fj.cloud_camera
+                    .xyz[static_cast<std::size_t>(vv) * static_cast<std::size_t>(fj.width) +
+                         static_cast<std::size_t>(uu)]
+                    .z();
+            returned = returned || std::isfinite(z);
+            confirmed = std::isfinite(z) && std::abs(static_cast<double>(z) - q.z()) <= margin;
+          }
+        }
+        // "returned": a frame with no return around the projection (range end, dropout) is no
+        // judge; "viewable": a frame that could see the place is one, return or not.
+        viewable = viewable || returned || params.map_confirmation != "returned";
+      }
+      if (confirmed || (!viewable && params.map_confirmation != "all")) kept[k].push_back(i);
+    }
+  }
+  return kept;
+}
+
 std::vector<Eigen::Isometry3d> odometry_chain(const SequenceInput& input) {
   std::vector<Eigen::Isometry3d> chain;
   if (input.frames.empty()) return chain;
@@ -359,6 +423,11 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
       result.failure = "frame " + std::to_string(k) + ": T_map_camera is not finite";
       return result;
     }
+  }
+  if (params.map_confirmation != "off" && params.map_confirmation != "returned" &&
+      params.map_confirmation != "viewable" && params.map_confirmation != "all") {
+    result.failure = "unknown map_confirmation \"" + params.map_confirmation + "\"";
+    return result;
   }
   if (semi_params.carried_rule != "lambda" && semi_params.carried_rule != "lambda_motion") {
     result.failure = "unknown carried_rule \"" + semi_params.carried_rule + "\"";
@@ -409,9 +478,32 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
     fr.predicted_points = sel.predicted_indices.size();
     fr.predicted = sel.predicted_indices;
 
-    const PointCloud source = voxel_downsample(
-        range_filtered(select(frame.cloud_camera, sel.registration_indices), params.max_range),
+    // Registration points on a detected door or resting box (object_weight, icp_planar and the
+    // semi-dynamic selection only: the baselines know no such thing) are voxelized apart so that
+    // each source point has one weight.
+    const bool weigh_objects = params.method == "icp_planar" &&
+                               result.mode == SelectionMode::semi_dynamic &&
+                               params.object_weight != 1.0;
+    std::vector<std::size_t> plain_indices, object_indices;
+    for (std::size_t i : sel.registration_indices) {
+      const bool object =
+          weigh_objects && i < sel.roles.size() &&
+          (sel.roles[i] == PointRole::static_object || sel.roles[i] == PointRole::semi_dynamic);
+      (object ? object_indices : plain_indices).push_back(i);
+    }
+    PointCloud source = voxel_downsample(
+        range_filtered(select(frame.cloud_camera, plain_indices), params.max_range),
         params.voxel_leaf);
+    std::vector<double> source_weights;
+    if (weigh_objects) {
+      const PointCloud objects = voxel_downsample(
+          range_filtered(select(frame.cloud_camera, object_indices), params.max_range),
+          params.voxel_leaf);
+      source_weights.assign(source.size(), 1.0);
+      source_weights.resize(source.size() + objects.size(), params.object_weight);
+      append(source, objects);
+      fr.object_points = objects.size();
+    }
     fr.source_points = source.size();
 
     if (k == 0) {
@@ -443,7 +535,8 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
                         params);
         } else if (params.method == "icp_planar") {
           const auto target_normals = with_normals(to_pcl_xyz(target), 0, 3.0 * params.voxel_leaf);
-          icp = planar_icp(source, target_normals, views, fr.T_map_camera_prior, params);
+          icp = planar_icp(source, target_normals, views, fr.T_map_camera_prior, params,
+                           source_weights);
           // An implausibly large correction is the coarse stage's 0.3 m pairs drawing the
           // estimate along the corridor (to a carried box or person moving with the robot, the
           // zero-motion pose): retried once from the prior with the fine pairs only before the
@@ -453,7 +546,8 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
               params.max_correction_translation) {
             SequentialRegistrationParams fine = params;
             fine.max_correspondence = params.fine_correspondence;
-            icp = planar_icp(source, target_normals, views, fr.T_map_camera_prior, fine);
+            icp = planar_icp(source, target_normals, views, fr.T_map_camera_prior, fine,
+                             source_weights);
             fr.retried = true;
           }
         } else {
@@ -527,6 +621,17 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
                           kept[k].end(), std::back_inserter(dropped));
       result.frames[k].seen_through_points = dropped.size();
       result.frames[k].seconds += share;
+    }
+    map_indices = std::move(kept);
+  }
+  if (params.map_confirmation != "off") {
+    std::vector<std::vector<std::size_t>> kept =
+        confirmed_by_another_frame(input.frames, estimates, map_indices, params);
+    for (std::size_t k = 0; k < input.frames.size(); ++k) {
+      auto& dropped = result.frames[k].unconfirmed;
+      std::set_difference(map_indices[k].begin(), map_indices[k].end(), kept[k].begin(),
+                          kept[k].end(), std::back_inserter(dropped));
+      result.frames[k].unconfirmed_points = dropped.size();
     }
     map_indices = std::move(kept);
   }

@@ -43,6 +43,7 @@ struct SequenceFrameResult {
   Eigen::Isometry3d T_map_camera = Eigen::Isometry3d::Identity();        ///< the estimate
   std::size_t source_points = 0;        ///< after range filter and voxel grid [count]
   std::size_t target_points = 0;        ///< [count]
+  std::size_t object_points = 0;        ///< of source_points, weighted by object_weight [count]
   std::size_t registration_points = 0;  ///< selected for registration (full resolution) [count]
   std::size_t map_points = 0;           ///< selected for the map (full resolution) [count]
   std::size_t carried_objects = 0;      ///< semi-dynamic objects made dynamic by the lambda rule
@@ -57,6 +58,10 @@ struct SequenceFrameResult {
   /// The selection's map pixels another frame saw past, sorted: left out of `map`; the daemon
   /// blanks them before the sweep's observation is built
   std::vector<std::size_t> seen_through;
+  std::size_t unconfirmed_points = 0;  ///< map points no other frame confirmed, dropped [count]
+  /// The map pixels map_confirmation left out (no other frame saw a return there), sorted; the
+  /// daemon blanks them as it does `seen_through`
+  std::vector<std::size_t> unconfirmed;
   double seconds = 0.0;  ///< selection + registration of this frame [s]
 };
 
@@ -96,6 +101,22 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
 /// not see, being out of its view, occluded or without return, is kept). Sorted; parallel to
 /// `frames`; empty when the sizes differ.
 std::vector<std::vector<std::size_t>> drop_seen_through(
+    const std::vector<Frame>& frames, const std::vector<Eigen::Isometry3d>& T_map_camera,
+    const std::vector<std::vector<std::size_t>>& map_indices,
+    const SequentialRegistrationParams& params);
+
+/// Multi-view confirmation across a sequence (params.map_confirmation, ours): for every frame k,
+/// the pixels of map_indices[k] that some other frame j, at T_map_camera[j], confirms: projected
+/// into frame j's organized image, a pixel within confirmation_window of the projection returned
+/// within free_space_margin + free_space_margin_quadratic * z^2 of the point's depth z there.
+/// Something that stays put is seen again from the next pose; a person walking about 1 m a frame
+/// is not (frame j sees past the place, or the person elsewhere nearer). Which frames judge:
+/// "returned": those with a return around the projection (no return, a range end or dropout,
+/// is no judgement); "viewable": every frame that could have seen the place (inside its image,
+/// not beyond its farthest return), return or not; points no frame judges are kept. "all":
+/// every point without a confirmation is dropped. Sorted; parallel to `frames`; empty when the
+/// sizes differ.
+std::vector<std::vector<std::size_t>> confirmed_by_another_frame(
     const std::vector<Frame>& frames, const std::vector<Eigen::Isometry3d>& T_map_camera,
     const std::vector<std::vector<std::size_t>>& map_indices,
     const SequentialRegistrationParams& params);

@@ -414,6 +414,9 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("free_space_margin_quadratic", p.free_space_margin_quadratic, 0.0, 10.0);
     b.integer("free_space_window", p.free_space_window, 0, 20);
     b.real("free_space_no_return_range", p.free_space_no_return_range, 0.0, 1000.0);
+    b.real("object_weight", p.object_weight, 0.0, kHuge);
+    b.choice("map_confirmation", p.map_confirmation, {"off", "returned", "viewable", "all"});
+    b.integer("confirmation_window", p.confirmation_window, 0, 20);
   });
   b.section("moving_sequence", [&] {
     auto& p = core.moving_sequence;

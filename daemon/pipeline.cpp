@@ -210,6 +210,8 @@ PipelineOutcome Pipeline::process_sweep(storage::Store& store, storage::Id sweep
           auto& xyz = sweep.frames[k].cloud_camera.xyz;
           for (std::size_t i : seq.frames[k].seen_through)
             if (i < xyz.size()) xyz[i].setConstant(std::numeric_limits<float>::quiet_NaN());
+          for (std::size_t i : seq.frames[k].unconfirmed)
+            if (i < xyz.size()) xyz[i].setConstant(std::numeric_limits<float>::quiet_NaN());
         }
     }
     check_cancelled(cancelled);

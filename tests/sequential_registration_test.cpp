@@ -209,27 +209,35 @@ TEST(SequentialRegistration, OdometryWithTheCameraExtrinsicGivesThePrior) {
   EXPECT_GT(position_error(odometry_chain(c.input)[3], c.truth[3]), 1.0);
 }
 
-// KNOWN FAILING (docs/semi_dynamic.md, "Status"): 5 map voxels of the person stay in the
-// semi-dynamic and person-removal maps (sparse grazing side-face pixels not joined to the person).
-// Session 4: the free-space evidence (free_space_filter, on here) cannot remove them: measured,
-// all are 8 pixels of frame 5, the last, and every earlier frame saw that place hidden behind
-// the person walking ahead of it (frames 0-4 leave no person pixel in the selection's map).
-TEST(SequentialRegistration, DISABLED_OnlyTheSemiDynamicMapIsFreeOfPeopleAndCarriedBoxes) {
+// Was disabled (sessions 2-4): 5 map voxels of the person stayed in the semi-dynamic and
+// person-removal maps, all 8 pixels of frame 5 (sparse grazing side-face pixels not joined to the
+// person), which the free-space evidence cannot remove (every earlier frame saw that place
+// hidden behind the person walking ahead). The multi-view confirmation (map_confirmation, on in
+// the semi-dynamic run here) removes them: frame 4 returned from the person there, nearer, not at
+// their depth. The confirmation needs no detections and would take the carried box out of every
+// mode's map, so the baselines' carried-box and person assertions (what the selection alone
+// leaves) run without it; the person-removal map is free of the person with it.
+TEST(SequentialRegistration, OnlyTheSemiDynamicMapIsFreeOfPeopleAndCarriedBoxes) {
   const Corridor c = make_corridor(8);
   auto count = [](const PointCloud& map, std::uint32_t label) {
     return static_cast<std::size_t>(std::count(map.label.begin(), map.label.end(), label));
   };
-  const auto semi = run(c.input, "semi_dynamic");
-  const auto people = run(c.input, "remove_dynamic");
-  const auto all = run(c.input, "all");
-  ASSERT_TRUE(semi.ok && people.ok && all.ok);
+  SequentialRegistrationParams confirmed;
+  confirmed.map_confirmation = "returned";
+  SequentialRegistrationParams plain;
+  plain.map_confirmation = "off";
+  const auto semi = run(c.input, "semi_dynamic", confirmed);
+  const auto people = run(c.input, "remove_dynamic", plain);
+  const auto people_confirmed = run(c.input, "remove_dynamic", confirmed);
+  const auto all = run(c.input, "all", plain);
+  ASSERT_TRUE(semi.ok && people.ok && people_confirmed.ok && all.ok);
   ASSERT_TRUE(semi.map.has_label());
   EXPECT_EQ(count(semi.map, kPerson), 0u);
   EXPECT_EQ(count(semi.map, kCarried), 0u);
   EXPECT_EQ(count(semi.map, kBoxA), 0u);  // semi-dynamic: never in the map
   EXPECT_GT(count(semi.map, kDoor), 0u);
-  EXPECT_EQ(count(people.map, kPerson), 0u);
-  EXPECT_GT(count(people.map, kCarried), 0u);
+  EXPECT_EQ(count(people_confirmed.map, kPerson), 0u);
+  EXPECT_GT(count(people.map, kCarried), 0u);  // the selection alone keeps the carried box
   EXPECT_GT(count(all.map, kPerson), 0u);
   EXPECT_GT(count(all.map, kCarried), 0u);
 }
@@ -383,6 +391,108 @@ TEST(FreeSpaceEvidence, WithoutDetectionsThePersonAndTheCarriedBoxLeaveWhereALat
   }
   EXPECT_GT(dropped, 0u);
   EXPECT_LT(with.map.size(), without.map.size());
+}
+
+// Multi-view confirmation, no detections, at the true poses: the person walks 0.6 m a frame
+// ahead of the robot, so no other frame returns at the depth of any of their points (frames
+// behind see past the place or the person elsewhere, nearer); the box they carry likewise. The
+// static corridor is seen again from the next pose: against the labels, a small share of it is
+// dropped (the near floor of frame 0 and what only one frame saw at its range end).
+TEST(MapConfirmation, APersonWalkingAheadIsNeverConfirmedAndTheCorridorMostlyIs) {
+  const Corridor c = make_corridor(12, 0.04, /*detections=*/false, /*ceiling=*/true);
+  std::vector<std::vector<std::size_t>> all(6);
+  for (std::size_t k = 0; k < 6; ++k) {
+    for (std::size_t i = 0; i < c.input.frames[k].cloud_camera.size(); ++i) {
+      if (c.input.frames[k].cloud_camera.xyz[i].allFinite()) all[k].push_back(i);
+    }
+  }
+  SequentialRegistrationParams p;
+  p.map_confirmation = "viewable";
+  const auto kept = confirmed_by_another_frame(c.input.frames, c.truth, all, p);
+  ASSERT_EQ(kept.size(), 6u);
+  std::size_t moving = 0, moving_kept = 0, fixed = 0, fixed_kept = 0;
+  for (std::size_t k = 0; k < 6; ++k) {
+    const Frame& f = c.input.frames[k];
+    const std::set<std::size_t> kk(kept[k].begin(), kept[k].end());
+    for (std::size_t i : all[k]) {
+      const std::uint32_t label = f.cloud_camera.label[i];
+      if (label == kPerson || label == kCarried) {
+        ++moving;
+        moving_kept += kk.count(i);
+      } else if (label != kBoxA && label != kBoxB) {
+        ++fixed;
+        fixed_kept += kk.count(i);
+      }
+    }
+  }
+  std::printf("moving %zu kept %zu, static %zu kept %zu\n", moving, moving_kept, fixed, fixed_kept);
+  ASSERT_GT(moving, 1000u);
+  // The person's feet meet the floor at their own depth in other frames (within the margin).
+  EXPECT_LT(moving_kept, moving / 50);
+  EXPECT_GT(fixed_kept, fixed * 95 / 100);
+  // "all" also drops what no other frame could have seen: never more kept than "viewable".
+  p.map_confirmation = "all";
+  const auto strict = confirmed_by_another_frame(c.input.frames, c.truth, all, p);
+  for (std::size_t k = 0; k < 6; ++k) EXPECT_LE(strict[k].size(), kept[k].size()) << k;
+  // Sizes that differ: empty.
+  EXPECT_TRUE(confirmed_by_another_frame(c.input.frames, {c.truth[0]}, all, p).empty());
+  // In register_sequence: the map only, the registration untouched; "off" changes nothing.
+  SequentialRegistrationParams on;
+  on.map_confirmation = "viewable";
+  SequentialRegistrationParams off;
+  off.map_confirmation = "off";
+  const auto with = run(c.input, "semi_dynamic", on);
+  const auto without = run(c.input, "semi_dynamic", off);
+  ASSERT_TRUE(with.ok && without.ok);
+  std::size_t dropped = 0;
+  for (std::size_t k = 0; k < 6; ++k) {
+    EXPECT_TRUE(with.frames[k].T_map_camera.isApprox(without.frames[k].T_map_camera, 1e-12)) << k;
+    EXPECT_EQ(with.frames[k].unconfirmed.size(), with.frames[k].unconfirmed_points) << k;
+    EXPECT_TRUE(without.frames[k].unconfirmed.empty()) << k;
+    dropped += with.frames[k].unconfirmed_points;
+  }
+  EXPECT_GT(dropped, 0u);
+  EXPECT_LT(with.map.size(), without.map.size());
+  on.map_confirmation = "sometimes";
+  EXPECT_EQ(run(c.input, "semi_dynamic", on).failure, "unknown map_confirmation \"sometimes\"");
+}
+
+// object_weight: only the semi-dynamic selection knows which registration points are a door or
+// a resting box, so only it weighs them; the baselines' poses are those of weight 1 exactly. In
+// the frames that see the door and box A (1-3) the weighted poses recover the truth and differ
+// from the unweighted ones. Measured, not asserted: frame 5 (no object in view) then ends 0.107 m
+// off against under 0.02 m unweighted (frame 4's slightly different estimate starts frame 5's ICP
+// in another minimum); with the corridor experiment's figures, why the default weight is 1.
+TEST(SequentialRegistration, ObjectWeightActsOnlyOnTheSemiDynamicRegistration) {
+  const Corridor c = make_corridor(3);
+  SequentialRegistrationParams p;
+  p.max_range = 13.0;
+  SequentialRegistrationParams w = p;
+  w.object_weight = 5.0;
+  for (const char* selection : {"all", "remove_dynamic"}) {
+    const auto plain = run(c.input, selection, p);
+    const auto weighted = run(c.input, selection, w);
+    ASSERT_TRUE(plain.ok && weighted.ok);
+    for (std::size_t k = 0; k < 6; ++k) {
+      EXPECT_EQ(weighted.frames[k].object_points, 0u) << selection << " " << k;
+      EXPECT_TRUE(weighted.frames[k].T_map_camera.isApprox(plain.frames[k].T_map_camera, 1e-12))
+          << selection << " " << k;
+    }
+  }
+  const auto semi = run(c.input, "semi_dynamic", w);
+  const auto semi_plain = run(c.input, "semi_dynamic", p);
+  ASSERT_TRUE(semi.ok && semi_plain.ok) << semi.failure;
+  for (std::size_t k = 1; k < 6; ++k) {
+    EXPECT_LE(semi.frames[k].object_points, semi.frames[k].source_points);
+    EXPECT_EQ(semi_plain.frames[k].object_points, 0u) << k;
+    EXPECT_FALSE(semi.frames[k].fallback) << k << ": " << semi.frames[k].note;
+  }
+  for (std::size_t k = 1; k <= 3; ++k) {
+    EXPECT_GT(semi.frames[k].object_points, 0u) << "the door and box A are in view: " << k;
+    EXPECT_FALSE(semi.frames[k].T_map_camera.isApprox(semi_plain.frames[k].T_map_camera, 1e-9))
+        << k;
+    EXPECT_LT(position_error(semi.frames[k].T_map_camera, c.truth[k]), 0.02) << "frame " << k;
+  }
 }
 
 TEST(SequentialRegistration, WithoutDetectionsEveryModeIsThePlainPipeline) {
