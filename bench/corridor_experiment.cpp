@@ -10,7 +10,7 @@
 //                       [--carried-rule lambda|lambda_motion] [--fs-margin M]
 //                       [--fs-quadratic Q] [--fs-window W] [--fs-no-return R] [--predict 0|1]
 //                       [--predict-margin M] [--object-weight W]
-//                       [--confirm off|returned|viewable|all] [--verbose]
+//                       [--confirm off|returned|viewable|all] [--confirm-window W] [--verbose]
 //                       [--work DIR]
 //
 // A fifth row, "oracle", registers with every pixel of a person or carried box removed by the
@@ -64,6 +64,7 @@ struct Args {
   double predict_margin = -1.0;  // < 0: the default (predict_margin)
   double object_weight = -1.0;   // < 0: the default (object_weight)
   std::string confirmation;      // empty: the default (map_confirmation)
+  int confirm_window = -1;       // < 0: the default (confirmation_window)
   bool verbose = false;          // every frame's result on stderr
   fs::path work = fs::temp_directory_path() / "metaroom_corridor_experiment";
 };
@@ -76,7 +77,8 @@ struct Args {
                "[--fine D] [--min-constraint C] [--gating 0|1] [--free-space 0|1] "
                "[--carried-rule lambda|lambda_motion] [--fs-margin M] [--fs-quadratic Q] "
                "[--fs-window W] [--fs-no-return R] [--predict 0|1] [--predict-margin M] "
-               "[--object-weight W] [--confirm off|returned|viewable|all] [--verbose] "
+               "[--object-weight W] [--confirm off|returned|viewable|all] [--confirm-window W] "
+               "[--verbose] "
                "[--work DIR]\n";
   std::exit(2);
 }
@@ -129,6 +131,8 @@ Args parse(int argc, char** argv) {
         a.predict = std::stoi(value);
       } else if (key == "--predict-margin") {
         a.predict_margin = std::stod(value);
+      } else if (key == "--confirm-window") {
+        a.confirm_window = std::stoi(value);
       } else if (key == "--confirm") {
         a.confirmation = value;
       } else if (key == "--object-weight") {
@@ -274,6 +278,7 @@ int main(int argc, char** argv) {
         if (args.fs_no_return >= 0.0) p.free_space_no_return_range = args.fs_no_return;
         if (args.object_weight >= 0.0) p.object_weight = args.object_weight;
         if (!args.confirmation.empty()) p.map_confirmation = args.confirmation;
+        if (args.confirm_window >= 0) p.confirmation_window = args.confirm_window;
         const SequenceResult r =
             register_sequence(m == 4 ? oracle : input, classes, points_params, semi_params, p);
         if (!r.ok) {
