@@ -2,8 +2,10 @@
 # GoogleTest binary and registers its tests with ctest (gtest_discover_tests).
 include(GoogleTest)
 
+# RESOURCE_LOCK: tests of one binary that share a DDS domain must not run at the same time
+# (ctest -j runs each test in its own process; one test's requests would reach another's service).
 function(metaroom_test name)
-  cmake_parse_arguments(T "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "" "TIMEOUT;RESOURCE_LOCK" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
@@ -14,8 +16,12 @@ function(metaroom_test name)
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 300)
   endif()
+  set(lock "")
+  if(T_RESOURCE_LOCK)
+    set(lock RESOURCE_LOCK ${T_RESOURCE_LOCK})
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-    PROPERTIES TIMEOUT ${T_TIMEOUT} LABELS "${T_LABELS}")
+    PROPERTIES TIMEOUT ${T_TIMEOUT} ${lock} LABELS "${T_LABELS}")
 endfunction()
 
 metaroom_test(cloud_test SOURCES cloud_test.cpp LIBS metaroom_core)
@@ -63,7 +69,7 @@ add_dependencies(daemon_integration_test metaroomd)
 # Query API and metaroomctl (issue 8).
 metaroom_test(read_model_test SOURCES read_model_test.cpp LIBS metaroom_query)
 metaroom_test(query_service_test SOURCES query_service_test.cpp
-  LIBS metaroom_query_service metaroom_ctl_lib metaroom_daemon_lib)
+  LIBS metaroom_query_service metaroom_ctl_lib metaroom_daemon_lib RESOURCE_LOCK dds_domain_212)
 metaroom_test(metaroomctl_test SOURCES metaroomctl_test.cpp
   LIBS metaroom_query_service metaroom_ctl_lib metaroom_sweep_dir)
 target_compile_definitions(metaroomctl_test PRIVATE METAROOMCTL_PATH="$<TARGET_FILE:metaroomctl>"

@@ -391,7 +391,7 @@ TEST_F(QueryServiceTest, APriorityOutsideTheSchedFifoRangeIsRefusedAtStart) {
 TEST_F(QueryServiceTest,
        WithARealTimePriorityTheDaemonsDdsThreadsInheritItAndTheCallerKeepsItsOwn) {
   daemon::DaemonConfig config;
-  config.dds.domain_id = 211;
+  config.dds.domain_id = 215;  // 211 is metaroomctl_test's DdsAnswersEqualDbAnswers
   std::string warning = "stale";
   {
     const auto plain = daemon::open_daemon_domain(config, warning);  // priority 0: untouched
