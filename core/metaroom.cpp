@@ -65,6 +65,21 @@ PointCloud shell_points_missing(const PointCloud& obs, const std::vector<std::si
   return missing.ok ? select(on_shell, missing.indices) : PointCloud{};
 }
 
+/// The shell samples of `obs` outside every dynamic cluster that are `far_distance` or more from
+/// the meta-room's core: what densification and the shell layer take from an observation.
+PointCloud shell_samples_outside_clusters(const PointCloud& obs,
+                                          const DynamicClustersResult& dynamic,
+                                          const MetaRoom& room, const OcclusionParams& op,
+                                          double far_distance) {
+  std::vector<char> in_cluster(obs.size(), 0);
+  for (const DynamicCluster& c : dynamic.clusters)
+    for (std::size_t i : c.indices) in_cluster[i] = 1;
+  std::vector<std::size_t> all(obs.size());
+  std::iota(all.begin(), all.end(), std::size_t{0});
+  return shell_points_missing(obs, all, in_cluster, room.bounds, op.structure_distance, room.cloud,
+                              far_distance);
+}
+
 /// Counts this update's shell samples into the layer's cubes (at most once per cube and
 /// update) and publishes a cube's first sample when the cube reaches `min_observations`.
 /// Returns the number of points published.
@@ -372,13 +387,8 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // issue 4, session 4: 88 % of seed 2's A (-) B points had a B point within 2 cm).
   if (op.structure_distance > 0.0 && op.structure_densify > 0.0) {
     t0 = Clock::now();
-    std::vector<char> in_cluster(obs.size(), 0);
-    for (const DynamicCluster& c : r.dynamic.clusters)
-      for (std::size_t i : c.indices) in_cluster[i] = 1;
-    std::vector<std::size_t> all(obs.size());
-    std::iota(all.begin(), all.end(), std::size_t{0});
-    const PointCloud samples = shell_points_missing(
-        obs, all, in_cluster, room.bounds, op.structure_distance, room.cloud, op.structure_densify);
+    const PointCloud samples =
+        shell_samples_outside_clusters(obs, r.dynamic, room, op, op.structure_densify);
     if (!samples.empty()) {
       append(room.cloud, samples);
       r.points_added_densify = samples.size();
@@ -393,14 +403,8 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // that only cubes seen twice or more are published and the noise band saturates.
   if (op.structure_distance > 0.0 && op.shell_layer_voxel > 0.0) {
     t0 = Clock::now();
-    std::vector<char> in_cluster(obs.size(), 0);
-    for (const DynamicCluster& c : r.dynamic.clusters)
-      for (std::size_t i : c.indices) in_cluster[i] = 1;
-    std::vector<std::size_t> all(obs.size());
-    std::iota(all.begin(), all.end(), std::size_t{0});
     const PointCloud samples =
-        shell_points_missing(obs, all, in_cluster, room.bounds, op.structure_distance, room.cloud,
-                             op.shell_layer_distance);
+        shell_samples_outside_clusters(obs, r.dynamic, room, op, op.shell_layer_distance);
     r.points_added_layer = add_to_shell_layer(room.shell_layer, samples, op.shell_layer_voxel,
                                               op.shell_layer_min_observations, room.version);
     r.points_added += r.points_added_layer;

@@ -257,6 +257,15 @@ IcpOutcome planar_icp(const PointCloud& source_camera,
   return out;
 }
 
+/// Frame k's camera in each frame's camera: T_j_k[j] = T_camera_j_camera_k.
+std::vector<Eigen::Isometry3d> cameras_from(std::size_t k,
+                                            const std::vector<Eigen::Isometry3d>& T_map_camera) {
+  std::vector<Eigen::Isometry3d> T_j_k(T_map_camera.size());
+  for (std::size_t j = 0; j < T_map_camera.size(); ++j)
+    T_j_k[j] = T_map_camera[j].inverse() * T_map_camera[k];
+  return T_j_k;
+}
+
 }  // namespace
 
 std::vector<std::vector<std::size_t>> drop_seen_through(
@@ -269,11 +278,7 @@ std::vector<std::vector<std::size_t>> drop_seen_through(
   const int r = std::max(0, params.free_space_window);
   for (std::size_t k = 0; k < frames.size(); ++k) {
     const Frame& fk = frames[k];
-    // Frame k's camera to each other frame's camera.
-    std::vector<Eigen::Isometry3d> T_j_k(frames.size());
-    for (std::size_t j = 0; j < frames.size(); ++j) {
-      T_j_k[j] = T_map_camera[j].inverse() * T_map_camera[k];
-    }
+    const std::vector<Eigen::Isometry3d> T_j_k = cameras_from(k, T_map_camera);
     for (std::size_t i : map_indices[k]) {
       if (i >= fk.cloud_camera.size()) continue;
       const Eigen::Vector3d p = fk.cloud_camera.xyz[i].cast<double>();
@@ -334,10 +339,7 @@ std::vector<std::vector<std::size_t>> confirmed_by_another_frame(
   }
   for (std::size_t k = 0; k < frames.size(); ++k) {
     const Frame& fk = frames[k];
-    std::vector<Eigen::Isometry3d> T_j_k(frames.size());
-    for (std::size_t j = 0; j < frames.size(); ++j) {
-      T_j_k[j] = T_map_camera[j].inverse() * T_map_camera[k];
-    }
+    const std::vector<Eigen::Isometry3d> T_j_k = cameras_from(k, T_map_camera);
     for (std::size_t i : map_indices[k]) {
       if (i >= fk.cloud_camera.size()) continue;
       const Eigen::Vector3d p = fk.cloud_camera.xyz[i].cast<double>();
