@@ -34,6 +34,22 @@ std::size_t count_label(const PointCloud& c, std::uint32_t label) {
   return n;
 }
 
+/// Moves the room's own faces (label 0) half a sample step (7.5 mm) along each surface, so the
+/// cloud samples the shell between another observation's samples, as two sweeps' do.
+void shift_shell_samples(PointCloud& cloud) {
+  const float h = 0.0075f;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    if (cloud.label[i] != 0) continue;
+    Eigen::Vector3f& p = cloud.xyz[i];
+    if (std::abs(p.z()) < 1e-3f || std::abs(p.z() - 2.5f) < 1e-3f)
+      p += Eigen::Vector3f(h, h, 0.f);
+    else if (std::abs(std::abs(p.x()) - 2.5f) < 1e-3f)
+      p += Eigen::Vector3f(0.f, h, h);
+    else
+      p += Eigen::Vector3f(h, 0.f, h);
+  }
+}
+
 metaroom::CoreParams params() {
   metaroom::CoreParams p;
   p.clustering.tolerance = 0.025;  // the test scenes are sampled at 1.5 cm
@@ -242,17 +258,7 @@ TEST(MetaRoom, DensifiesTheShellWithANewSamplingButAddsNothingOfANewPerson) {
   // structure_densify (+1 mm for the registration) of the meta-room; without densification
   // most lie farther.
   Observation second = observe({kCabinet, kPerson});
-  for (std::size_t i = 0; i < second.cloud.size(); ++i) {
-    if (second.cloud.label[i] != 0) continue;  // the room's own faces only
-    Eigen::Vector3f& p = second.cloud.xyz[i];
-    const float h = 0.0075f;
-    if (std::abs(p.z()) < 1e-3f || std::abs(p.z() - 2.5f) < 1e-3f)
-      p += Eigen::Vector3f(h, h, 0.f);
-    else if (std::abs(std::abs(p.x()) - 2.5f) < 1e-3f)
-      p += Eigen::Vector3f(0.f, h, h);
-    else
-      p += Eigen::Vector3f(h, 0.f, h);
-  }
+  shift_shell_samples(second.cloud);
   auto shell_share = [&](const MetaRoom& room, double d) {
     PointCloud shell;
     for (std::size_t i = 0; i < second.cloud.size(); ++i) {
@@ -289,17 +295,7 @@ TEST(MetaRoom, DensifiesTheShellWithANewSamplingButAddsNothingOfANewPerson) {
 TEST(MetaRoom, KeepsANewShellSamplingInALayerApartFromTheCoreOnceSeenTwice) {
   // As above, a second sampling of the shell half a step off the first's; a person in the open.
   Observation second = observe({kCabinet, kPerson});
-  for (std::size_t i = 0; i < second.cloud.size(); ++i) {
-    if (second.cloud.label[i] != 0) continue;
-    Eigen::Vector3f& p = second.cloud.xyz[i];
-    const float h = 0.0075f;
-    if (std::abs(p.z()) < 1e-3f || std::abs(p.z() - 2.5f) < 1e-3f)
-      p += Eigen::Vector3f(h, h, 0.f);
-    else if (std::abs(std::abs(p.x()) - 2.5f) < 1e-3f)
-      p += Eigen::Vector3f(0.f, h, h);
-    else
-      p += Eigen::Vector3f(h, 0.f, h);
-  }
+  shift_shell_samples(second.cloud);
   PointCloud shell;  // the second sampling's shell points (not the person's)
   for (std::size_t i = 0; i < second.cloud.size(); ++i) {
     const Eigen::Vector3f& p = second.cloud.xyz[i];
