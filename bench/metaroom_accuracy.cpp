@@ -355,6 +355,9 @@ struct Options {
   /// Each rule "K" or "K:F": a cube enters once seen by >= K observations and by >= F of the
   /// observations merged so far (F 0 when omitted); entered cubes stay.
   std::vector<std::pair<int, double>> layer_ks;
+  /// --dump-holes: write every shell-hole point added after the 10th observation, in the true
+  /// frame ("observation x y z label" per line), for bench/dropout_trace.
+  fs::path dump_holes;
 };
 
 /// --layer-ks: a layer rule replayed on the layer's counts after every update (the layer never
@@ -404,6 +407,12 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.registration.source_voxel = x;
   else if (k == "registration.target_voxel")
     p.registration.target_voxel = x;
+  else if (k == "observation.outlier_mean_k")  // observations are built anew: use your own --cache
+    p.observation.outlier_mean_k = n;
+  else if (k == "observation.outlier_stddev")
+    p.observation.outlier_stddev = x;
+  else if (k == "observation.max_range")
+    p.observation.max_range = x;
   else if (k == "registration.ndt_resolution")
     p.registration.ndt_resolution = x;
   else if (k == "registration.ndt_step")
@@ -872,6 +881,12 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
           std::vector<std::size_t> idx(ns);
           std::iota(idx.begin(), idx.end(), n - nw - ns);
           const PointCloud holes = to_true(select(room.cloud, idx), obs[0].C);
+          if (!opt.dump_holes.empty()) {
+            std::ofstream f(opt.dump_holes, std::ios::app);
+            for (std::size_t i = 0; i < holes.size(); ++i)
+              f << o.gt.observation << ' ' << holes.xyz[i].x() << ' ' << holes.xyz[i].y() << ' '
+                << holes.xyz[i].z() << ' ' << holes.label[i] << '\n';
+          }
           struct Image {
             SphericalRangeImage near;
             std::vector<std::uint32_t> label;
@@ -1230,12 +1245,14 @@ int main(int argc, char** argv) {
       }
     } else if (a == "--consistency-detail") {
       opt.consistency_detail = true;
+    } else if (a == "--dump-holes") {
+      opt.dump_holes = value();
     } else {
       std::fprintf(stderr,
                    "usage: metaroom_accuracy --data DIR [--data DIR ...] [--rooms a,b] "
                    "[--orderings 6] [--cache DIR] [--frame-icp-iterations N] [--set "
                    "section.key=value] [--verbose] [--trace ID,ID] [--consistency-detail] "
-                   "[--only-orders 1,3]\n");
+                   "[--only-orders 1,3] [--dump-holes FILE]\n");
       return 2;
     }
   }
