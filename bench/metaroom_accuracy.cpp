@@ -245,6 +245,11 @@ struct RoomObs {
   std::set<std::uint32_t> static_changed;  ///< static objects that appeared/moved/vanished here
 };
 
+/// --range-scaled-outliers: observations are built without SOR and cleaned by
+/// remove_range_scaled_outliers() instead (with the observation's mean_k and stddev); use your
+/// own --cache.
+bool g_range_scaled_outliers = false;
+
 std::vector<RoomObs> load_room(const std::string& room, const std::vector<fs::path>& dirs,
                                const fs::path& cache, const CoreParams& params, double& seconds) {
   std::vector<RoomObs> out;
@@ -256,7 +261,16 @@ std::vector<RoomObs> load_room(const std::string& room, const std::vector<fs::pa
     if (cache.empty() || !load_observation(file, o.obs)) {
       const auto t0 = Clock::now();
       const Sweep sweep = read_sweep_dir(d);
-      const ObservationResult r = build_observation(sweep, params.observation);
+      ObservationParams op = params.observation;
+      if (g_range_scaled_outliers) op.outlier_mean_k = 0;  // applied below instead
+      ObservationResult r = build_observation(sweep, op);
+      if (g_range_scaled_outliers && r.ok && params.observation.outlier_mean_k > 0) {
+        const Intrinsics& K = sweep.frames.at(0).intrinsics;
+        r.observation.cloud = remove_range_scaled_outliers(
+            r.observation.cloud, r.observation.cloud.sensor_origin, 1.0 / std::sqrt(K.fx * K.fy),
+            op.voxel_leaf, params.observation.outlier_mean_k, params.observation.outlier_stddev,
+            &r.outliers_removed);
+      }
       seconds += since(t0);
       std::fprintf(stderr, "  built %s: %zu points, %.1f s\n", d.filename().c_str(),
                    r.observation.cloud.size(), since(t0));
@@ -1245,6 +1259,8 @@ int main(int argc, char** argv) {
       }
     } else if (a == "--consistency-detail") {
       opt.consistency_detail = true;
+    } else if (a == "--range-scaled-outliers") {
+      g_range_scaled_outliers = true;
     } else if (a == "--dump-holes") {
       opt.dump_holes = value();
     } else {
@@ -1252,7 +1268,7 @@ int main(int argc, char** argv) {
                    "usage: metaroom_accuracy --data DIR [--data DIR ...] [--rooms a,b] "
                    "[--orderings 6] [--cache DIR] [--frame-icp-iterations N] [--set "
                    "section.key=value] [--verbose] [--trace ID,ID] [--consistency-detail] "
-                   "[--only-orders 1,3] [--dump-holes FILE]\n");
+                   "[--only-orders 1,3] [--dump-holes FILE] [--range-scaled-outliers]\n");
       return 2;
     }
   }

@@ -345,6 +345,9 @@ IcpOutcome frame_icp(const std::vector<Eigen::Vector3f>& src, const IcpTarget& t
   return out;
 }
 
+PointCloud keep_below_threshold(const PointCloud& cloud, const std::vector<float>& distances,
+                                double stddev, std::size_t* removed, double floor = 0.0);
+
 /// Merged voxel grid, then outlier removal: the tail both entry points share.
 void finish(PointCloud merged, const ObservationParams& params, ObservationResult& r) {
   auto t = Clock::now();
@@ -578,7 +581,15 @@ PointCloud remove_statistical_outliers(const PointCloud& cloud, int mean_k, doub
   // pcl::StatisticalOutlierRemoval's rule (Rusu et al. 2008, the paper's [21]) on exact k-nearest
   // distances from a cell grid instead of a kd-tree: the same points are kept, an order of
   // magnitude faster (observation_test compares with PCL).
-  const std::vector<float> distances = mean_neighbour_distances(cloud.xyz, mean_k);
+  return keep_below_threshold(cloud, mean_neighbour_distances(cloud.xyz, mean_k), stddev, removed);
+}
+
+namespace {
+
+/// pcl::StatisticalOutlierRemoval's threshold (mean + stddev sigma over the cloud) on any
+/// per-point statistic, raised to `floor` when below it; keeps the points at or below it.
+PointCloud keep_below_threshold(const PointCloud& cloud, const std::vector<float>& distances,
+                                double stddev, std::size_t* removed, double floor) {
   std::size_t valid = 0;
   double sum = 0.0, sq_sum = 0.0;
   for (std::size_t i = 0; i < distances.size(); ++i) {
@@ -590,7 +601,7 @@ PointCloud remove_statistical_outliers(const PointCloud& cloud, int mean_k, doub
   const double mean = sum / static_cast<double>(valid);
   const double variance =
       (sq_sum - sum * sum / static_cast<double>(valid)) / (static_cast<double>(valid) - 1);
-  const double threshold = mean + stddev * std::sqrt(variance);
+  const double threshold = std::max(floor, mean + stddev * std::sqrt(variance));
   std::vector<std::size_t> idx;
   idx.reserve(cloud.size());
   for (std::size_t i = 0; i < distances.size(); ++i) {
@@ -598,6 +609,40 @@ PointCloud remove_statistical_outliers(const PointCloud& cloud, int mean_k, doub
   }
   if (removed) *removed = cloud.size() - idx.size();
   return select(cloud, idx);
+}
+
+}  // namespace
+
+/// Statistical outlier removal for a range camera. The mean distance to the k nearest neighbours
+/// is measured in units of the spacing of the camera's samples at the point's range r from
+/// `origin`, s = max(leaf, r * pitch) (`pitch`: the angular size of a pixel [rad]; the voxel grid
+/// `leaf` floors it near the sensor), and a point is removed only when it is both unusual
+/// (above pcl::StatisticalOutlierRemoval's mean + stddev sigma of that statistic) and sparser
+/// than any surface the camera samples: a surface seen at incidence theta has about (k+1)
+/// samples within s sqrt((k+1) / (pi cos theta)), mean distance 2/3 of that, and none is seen
+/// past kMaxIncidence (the 85 degrees where the sensor model of docs/sim.md caps its lateral
+/// noise).
+/// Why: plain SOR compares absolute distances over the whole cloud and cuts its sigma tail even
+/// when nothing is an outlier, and the tail is the far and grazing surfaces (samples r * pitch /
+/// cos theta apart): on office-week it dropped 30-40 % of the sensor's returns at 3.5-4.5 m, a
+/// different part in every observation, and later observations that kept them added them to the
+/// meta-room as shell holes; range scaling alone still cut 12 % of the points, now the grazing
+/// floor, ceiling and walls (BENCHMARKS.md issue 4, session 7 (conv)). A point floating in free
+/// space, its neighbours on a surface many spacings away, is still removed.
+PointCloud remove_range_scaled_outliers(const PointCloud& cloud, const Eigen::Vector3f& origin,
+                                        double pitch, double leaf, int mean_k, double stddev,
+                                        std::size_t* removed) {
+  if (removed) *removed = 0;
+  if (mean_k <= 0 || cloud.size() <= static_cast<std::size_t>(mean_k)) return cloud;
+  constexpr double kMaxIncidence = 85.0 * 3.14159265358979323846 / 180.0;  // [rad]
+  const double surface_bound = 2.0 / 3.0 * std::sqrt((mean_k + 1.0) / 3.14159265358979323846) /
+                               std::sqrt(std::cos(kMaxIncidence));  // [spacings]
+  std::vector<float> d = mean_neighbour_distances(cloud.xyz, mean_k);
+  for (std::size_t i = 0; i < d.size(); ++i) {
+    const double spacing = std::max(leaf, pitch * (cloud.xyz[i] - origin).norm());
+    d[i] = static_cast<float>(d[i] / spacing);
+  }
+  return keep_below_threshold(cloud, d, stddev, removed, surface_bound);
 }
 
 ObservationResult build_observation(const Sweep& sweep, const ObservationParams& params) {

@@ -66,4 +66,15 @@ ObservationResult observation_from_cloud(const PointCloud& cloud_map, std::int64
 PointCloud remove_statistical_outliers(const PointCloud& cloud, int mean_k, double stddev,
                                        std::size_t* removed = nullptr);
 
+/// Statistical outlier removal for a range camera whose pixels are `pitch` [rad] wide, seen from
+/// `origin`, after a voxel grid of `leaf` [m]: the mean distance to the mean_k nearest neighbours
+/// is measured in sample spacings at the point's range, and a point is removed only when it is
+/// above SOR's mean + stddev sigma of that AND sparser than any surface the camera samples (up to
+/// 85 deg incidence). Plain SOR cuts its sigma tail even when nothing is an outlier: on
+/// office-week that is 30-40 % of the far walls' returns (BENCHMARKS.md issue 4, session 7
+/// (conv)). Not used by build_observation yet (measured there, not made the default).
+PointCloud remove_range_scaled_outliers(const PointCloud& cloud, const Eigen::Vector3f& origin,
+                                        double pitch, double leaf, int mean_k, double stddev,
+                                        std::size_t* removed = nullptr);
+
 }  // namespace metaroom

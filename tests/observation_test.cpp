@@ -237,6 +237,55 @@ TEST(Observation, StatisticalOutlierRemovalKeepsExactlyWhatPclKeeps) {
   }
 }
 
+// Session 7 (conv), BENCHMARKS.md issue 4: plain SOR cut the far walls' returns out of every
+// office-week observation (a different part each time, later re-added as shell holes).
+TEST(Observation, RangeScaledOutlierRemovalKeepsTheFarWallsThatPlainSorThinsAndDropsSpecks) {
+  RoomSpec spec;
+  spec.furniture.clear();
+  spec.door = false;
+  const Intrinsics K = small_camera();
+  const Sweep sweep = render_sweep(spec, kPosition, 8, {-0.5, 0.0, 0.5}, K, 0.002, 21);
+  ObservationParams p = params();
+  p.outlier_mean_k = 0;  // the voxelized merge, before any outlier removal
+  const ObservationResult r = build_observation(sweep, p);
+  ASSERT_TRUE(r.ok) << r.failure;
+  PointCloud cloud = r.observation.cloud;
+  const Eigen::Vector3f origin = cloud.sensor_origin;
+  // Specks in the air, at least 0.5 m from every surface and within 4 m of the sensor.
+  std::mt19937 rng(22);
+  std::uniform_real_distribution<float> ux(-2.5f, 3.0f), uy(-2.0f, 2.0f), uz(0.3f, 2.5f);
+  std::size_t specks = 0;
+  while (specks < 100) {
+    const Eigen::Vector3f q(ux(rng), uy(rng), uz(rng));
+    if (surface_distance(spec, q.cast<double>()) < 0.5 || (q - origin).norm() > 4.0f) continue;
+    cloud.xyz.push_back(q);
+    cloud.label.push_back(99);
+    if (cloud.has_rgb()) cloud.rgb.push_back(0);
+    ++specks;
+  }
+  ASSERT_TRUE(cloud.consistent());
+  const double pitch = 1.0 / std::sqrt(K.fx * K.fy);
+  std::size_t removed = 0;
+  const PointCloud scaled =
+      remove_range_scaled_outliers(cloud, origin, pitch, p.voxel_leaf, 30, 1.0, &removed);
+  const PointCloud plain = remove_statistical_outliers(cloud, 30, 1.0);
+  EXPECT_EQ(removed, cloud.size() - scaled.size());
+  // Far wall samples (on a true surface, beyond 3 m): the share each rule keeps.
+  auto far_wall = [&](const PointCloud& c) {
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < c.size(); ++i)
+      n += c.label[i] != 99 && (c.xyz[i] - origin).norm() > 3.0f &&
+           surface_distance(spec, c.xyz[i].cast<double>()) < 0.02;
+    return static_cast<double>(n);
+  };
+  const double far_all = far_wall(cloud);
+  ASSERT_GT(far_all, 1000.0);
+  EXPECT_GT(far_wall(scaled) / far_all, 0.999);
+  EXPECT_LT(far_wall(plain) / far_all, 0.9);  // what plain SOR did to office-week's far walls
+  // Every speck is still removed by the range-scaled rule.
+  for (std::uint32_t l : scaled.label) EXPECT_NE(l, 99u);
+}
+
 TEST(Observation, FramesWithNonFiniteDepthPatchesGiveAFiniteObservation) {
   RoomSpec spec;
   Sweep sweep = sweep_of(spec, 13);
