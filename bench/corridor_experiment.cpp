@@ -12,7 +12,7 @@
 //                       [--fs-quadratic Q] [--fs-window W] [--fs-no-return R] [--predict 0|1]
 //                       [--predict-margin M] [--object-weight W]
 //                       [--confirm off|returned|viewable|all] [--confirm-window W] [--verbose]
-//                       [--work DIR]
+//                       [--odo-sigma M] [--odo-sigma-rot R] [--work DIR]
 //
 // A fifth row, "oracle", registers with every pixel of a person or carried box removed by the
 // ground-truth labels (selection "all" on the masked frames): the error no selection rule can
@@ -69,6 +69,8 @@ struct Args {
   double object_weight = -1.0;   // < 0: the default (object_weight)
   std::string confirmation;      // empty: the default (map_confirmation)
   int confirm_window = -1;       // < 0: the default (confirmation_window)
+  double odo_sigma = -1.0;       // < 0: the default (odometry_sigma_translation)
+  double odo_sigma_rot = -1.0;   // < 0: the default (odometry_sigma_rotation)
   bool verbose = false;          // every frame's result on stderr
   bool explain = false;          // why (c)'s moving map points stay, by category, on stdout
   fs::path work = fs::temp_directory_path() / "metaroom_corridor_experiment";
@@ -84,7 +86,7 @@ struct Args {
                "[--carried-rule lambda|lambda_motion] [--fs-margin M] [--fs-quadratic Q] "
                "[--fs-window W] [--fs-no-return R] [--predict 0|1] [--predict-margin M] "
                "[--object-weight W] [--confirm off|returned|viewable|all] [--confirm-window W] "
-               "[--verbose] [--explain] "
+               "[--verbose] [--explain] [--odo-sigma M] [--odo-sigma-rot R] "
                "[--work DIR]\n";
   std::exit(2);
 }
@@ -151,6 +153,10 @@ Args parse(int argc, char** argv) {
         a.confirmation = value;
       } else if (key == "--object-weight") {
         a.object_weight = std::stod(value);
+      } else if (key == "--odo-sigma") {
+        a.odo_sigma = std::stod(value);
+      } else if (key == "--odo-sigma-rot") {
+        a.odo_sigma_rot = std::stod(value);
       } else if (key == "--carried-rule") {
         a.carried_rule = value;
       } else if (key == "--work") {
@@ -394,6 +400,8 @@ int main(int argc, char** argv) {
         if (args.object_weight >= 0.0) p.object_weight = args.object_weight;
         if (!args.confirmation.empty()) p.map_confirmation = args.confirmation;
         if (args.confirm_window >= 0) p.confirmation_window = args.confirm_window;
+        if (args.odo_sigma >= 0.0) p.odometry_sigma_translation = args.odo_sigma;
+        if (args.odo_sigma_rot >= 0.0) p.odometry_sigma_rotation = args.odo_sigma_rot;
         const SequenceResult r =
             register_sequence(m == 4 ? oracle : input, classes, points_params, semi_params, p);
         if (!r.ok) {
@@ -410,15 +418,26 @@ int main(int argc, char** argv) {
           if (args.verbose && k > 0) {
             const Eigen::Vector3d e = (f.T_map_camera * T_camera_base).translation() -
                                       gt.frames[k].T_map_base.translation();
+            // This step's error along x (the corridor) against the previous frame's, of the
+            // estimate and of the odometry prior it started from.
+            const auto& fp = r.frames[k - 1];
+            const Eigen::Vector3d e_prev = (fp.T_map_camera * T_camera_base).translation() -
+                                           gt.frames[k - 1].T_map_base.translation();
+            const Eigen::Vector3d e_prior = (f.T_map_camera_prior * T_camera_base).translation() -
+                                            gt.frames[k].T_map_base.translation();
             std::fprintf(
                 stderr,
                 "  seed %llu %-14s frame %zu: error (%+.3f %+.3f %+.3f) %s%s fitness "
                 "%.5f correction %.3f m %.2f deg, src %zu (objects %zu) tgt %zu carried %zu "
-                "resting %zu\n",
+                "resting %zu info %.1f %.1f %.1f weakest (%+.2f %+.2f %+.2f) kept %d step x "
+                "%+.3f prior step x %+.3f\n",
                 static_cast<unsigned long long>(seed), names[m], k, e.x(), e.y(), e.z(),
                 f.fallback ? "FALLBACK " : "", f.note.c_str(), f.fitness, f.correction_translation,
                 f.correction_rotation * 180.0 / M_PI, f.source_points, f.object_points,
-                f.target_points, f.carried_objects, f.resting_by_motion);
+                f.target_points, f.carried_objects, f.resting_by_motion, f.information[0],
+                f.information[1], f.information[2], f.weakest_direction[0], f.weakest_direction[1],
+                f.weakest_direction[2], f.kept_directions, e.x() - e_prev.x(),
+                e_prior.x() - e_prev.x());
           }
           if (f.fallback && f.registered) {
             std::fprintf(stderr, "  seed %llu %s: fallback (%s, fitness %.5f, correction %.3f m)\n",

@@ -403,6 +403,11 @@ struct SequentialRegistrationParams {
   /// ("viewable"); "all": unjudged points are dropped too; "off"
   std::string map_confirmation = "viewable";
   int confirmation_window = 1;  ///< a return this close to the projection confirms [px]
+  /// icp_planar: the odometry step's standard deviation in x and y; with odometry_sigma_rotation
+  /// > 0 the prior is fused with the pairs by information instead of min_constraint's hard
+  /// projection; 0: off [m]
+  double odometry_sigma_translation = 0.0;
+  double odometry_sigma_rotation = 0.0;  ///< icp_planar: the odometry step's yaw deviation [rad]
 };
 
 /// Moving sequences (issue 9): a sweep recorded while the robot drove is registered frame to

@@ -71,6 +71,9 @@ PointCloud range_filtered(const PointCloud& cloud, double max_range) {
 struct IcpOutcome {
   bool converged = false;
   double fitness = 0.0;
+  Eigen::Vector3d information = Eigen::Vector3d::Zero();  // icp_planar: last J^T J eigenvalues
+  Eigen::Vector3d weakest = Eigen::Vector3d::Zero();      // its eigenvector for the smallest one
+  int kept_directions = 0;  // icp_planar: directions left at the prior in the last iteration
   Eigen::Isometry3d T_map_camera = Eigen::Isometry3d::Identity();
 };
 
@@ -182,6 +185,7 @@ IcpOutcome planar_icp(const PointCloud& source_camera,
       }
       centroid /= static_cast<double>(moved.size());
       std::size_t pairs = 0;
+      double weighted_sq = 0.0, weight_sum = 0.0;
       for (std::size_t i = 0; i < moved.size(); ++i) {
         const Eigen::Vector3d& p = moved[i];
         if (!gated(p)) continue;
@@ -202,19 +206,51 @@ IcpOutcome planar_icp(const PointCloud& source_camera,
         const double w = u * u * (weights.empty() ? 1.0 : weights[i]);
         A += w * (J * J.transpose());
         b -= w * (J * r);
+        weighted_sq += w * r * r;
+        weight_sum += w;
         ++pairs;
       }
       if (pairs < 3) return out;
+      out.information = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(A).eigenvalues();
       // Solve; a direction the pairs hardly constrain (a straight corridor along its axis, with
       // no door or box facing the robot) is left where the odometry prior put it: the update is
       // projected out of eigen-directions of J^T J below min_constraint, about that many pairs
       // whose normal lies along the direction (solution remapping, Zhang, Kaess and Singh,
       // "On degeneracy of optimization-based state estimation problems", ICRA 2016).
+      // With an odometry noise model (odometry_sigma_*), the prior enters as a measurement
+      // instead: minimising sum w r^2 / s^2 + (x - x_prior)^T S^-1 (x - x_prior), with s^2 the
+      // pairs' weighted mean squared residual and S the odometry step's covariance, gives
+      // (A + s^2 S^-1) delta = b - s^2 S^-1 (x - x_prior): each direction is the information-
+      // weighted mean of ICP and odometry (the textbook fusion; the hard projection below is its
+      // limit of no information either way).
+      const bool fuse =
+          params.odometry_sigma_translation > 0.0 && params.odometry_sigma_rotation > 0.0;
+      if (fuse) {
+        const double s2 = weight_sum > 0.0 ? weighted_sq / weight_sum : 0.0;
+        const Eigen::Vector3d prior_information(
+            s2 / (params.odometry_sigma_translation * params.odometry_sigma_translation),
+            s2 / (params.odometry_sigma_translation * params.odometry_sigma_translation),
+            s2 / (params.odometry_sigma_rotation * params.odometry_sigma_rotation));
+        // The current offset from the prior in this step's parameters (yaw about the centroid).
+        const Eigen::Isometry3d D = T * guess.inverse();
+        const double yaw = std::atan2(D.linear()(1, 0), D.linear()(0, 0));
+        const Eigen::Vector3d d = D.translation() - centroid +
+                                  Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * centroid;
+        const Eigen::Vector3d offset(d.x(), d.y(), yaw);
+        A += prior_information.asDiagonal();
+        b -= prior_information.cwiseProduct(offset);
+      }
       Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(A);
       Eigen::Vector3d delta = Eigen::Vector3d::Zero();
+      out.weakest = eig.eigenvectors().col(0);
+      out.kept_directions = 0;
       for (int k = 0; k < 3; ++k) {
         const double lambda = eig.eigenvalues()[k];
-        if (!(lambda > params.min_constraint)) continue;
+        if (!fuse && !(lambda > params.min_constraint)) {
+          ++out.kept_directions;
+          continue;
+        }
+        if (!(lambda > 0.0)) continue;
         const Eigen::Vector3d v = eig.eigenvectors().col(k);
         delta += v * (v.dot(b) / lambda);
       }
@@ -573,6 +609,9 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
         fr.registered = true;
         fr.converged = icp.converged;
         fr.fitness = icp.fitness;
+        fr.information = icp.information;
+        fr.weakest_direction = icp.weakest;
+        fr.kept_directions = icp.kept_directions;
         const Eigen::Isometry3d correction = fr.T_map_camera_prior.inverse() * icp.T_map_camera;
         fr.correction_translation = correction.translation().norm();
         fr.correction_rotation = Eigen::AngleAxisd(correction.rotation()).angle();

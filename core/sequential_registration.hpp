@@ -37,6 +37,12 @@ struct SequenceFrameResult {
   std::string note;         ///< why the prior was kept (empty when ICP was accepted)
   bool retried = false;  ///< icp_planar: an implausible correction was retried with fine pairs only
   double fitness = 0.0;  ///< mean squared residual of correspondences [m^2]
+  /// icp_planar: eigenvalues (ascending) of the last iteration's weighted normal equations in
+  /// (x, y, yaw about the source centroid): about how many pairs face each direction [count]
+  Eigen::Vector3d information = Eigen::Vector3d::Zero();
+  /// icp_planar: the eigen-direction of the smallest of them (x, y, yaw) [1]
+  Eigen::Vector3d weakest_direction = Eigen::Vector3d::Zero();
+  int kept_directions = 0;  ///< icp_planar: of them, left at the prior (below min_constraint)
   double correction_translation = 0.0;  ///< |t| of prior^-1 * ICP result [m]
   double correction_rotation = 0.0;     ///< angle of prior^-1 * ICP result [rad]
   Eigen::Isometry3d T_map_camera_prior = Eigen::Isometry3d::Identity();  ///< from odometry

@@ -428,6 +428,8 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("object_weight", p.object_weight, 0.0, kHuge);
     b.choice("map_confirmation", p.map_confirmation, {"off", "returned", "viewable", "all"});
     b.integer("confirmation_window", p.confirmation_window, 0, 20);
+    b.real("odometry_sigma_translation", p.odometry_sigma_translation, 0.0, 10.0);
+    b.real("odometry_sigma_rotation", p.odometry_sigma_rotation, 0.0, 3.1416);
   });
   b.section("moving_sequence", [&] {
     auto& p = core.moving_sequence;

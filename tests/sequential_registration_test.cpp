@@ -495,6 +495,56 @@ TEST(SequentialRegistration, ObjectWeightActsOnlyOnTheSemiDynamicRegistration) {
   }
 }
 
+// Solution remapping (min_constraint) is recorded per frame: the information of the pairs'
+// normal equations (ascending) and its weakest direction, which on a corridor along x is x.
+// With min_constraint above every eigenvalue every direction is kept, and the estimate is the
+// odometry prior exactly (no fallback: the prior is ICP's answer).
+TEST(SequentialRegistration,
+     TheWeakestDirectionIsRecordedAndAboveEveryEigenvalueAllStayAtThePrior) {
+  const Corridor c = make_corridor(3);
+  SequentialRegistrationParams p;
+  p.max_range = 13.0;
+  const auto r = run(c.input, "semi_dynamic", p);
+  ASSERT_TRUE(r.ok) << r.failure;
+  for (std::size_t k = 1; k < 6; ++k) {
+    const auto& f = r.frames[k];
+    EXPECT_LE(f.information[0], f.information[1]) << k;
+    EXPECT_LE(f.information[1], f.information[2]) << k;
+    EXPECT_NEAR(f.weakest_direction.norm(), 1.0, 1e-9) << k;
+    EXPECT_GT(std::abs(f.weakest_direction.x()), 0.9) << k << ": the corridor runs along x";
+    EXPECT_EQ(f.kept_directions, 0) << k << ": the end wall, door post and boxes face x";
+  }
+  p.min_constraint = 1e12;
+  const auto kept = run(c.input, "semi_dynamic", p);
+  ASSERT_TRUE(kept.ok) << kept.failure;
+  for (std::size_t k = 1; k < 6; ++k) {
+    const auto& f = kept.frames[k];
+    EXPECT_EQ(f.kept_directions, 3) << k;
+    EXPECT_FALSE(f.fallback) << k << ": " << f.note;
+    EXPECT_TRUE(f.T_map_camera.isApprox(f.T_map_camera_prior, 1e-12)) << k;
+  }
+}
+
+// The odometry noise model fused by information (odometry_sigma_*, off by default): nothing is
+// projected out, even with min_constraint above every eigenvalue, and where the pairs constrain
+// every direction (the hand-built corridor with its end wall, door post and boxes) the poses are
+// as good as the first test's.
+TEST(SequentialRegistration, TheOdometryNoiseModelReplacesTheProjectionAndKeepsThePoses) {
+  const Corridor c = make_corridor(3);
+  SequentialRegistrationParams p;
+  p.max_range = 13.0;
+  p.odometry_sigma_translation = 0.08;
+  p.odometry_sigma_rotation = 0.035;
+  p.min_constraint = 1e12;
+  const auto r = run(c.input, "semi_dynamic", p);
+  ASSERT_TRUE(r.ok) << r.failure;
+  for (std::size_t k = 1; k < 6; ++k) {
+    EXPECT_EQ(r.frames[k].kept_directions, 0) << k;
+    EXPECT_FALSE(r.frames[k].fallback) << k << ": " << r.frames[k].note;
+    EXPECT_LT(position_error(r.frames[k].T_map_camera, c.truth[k]), 0.02) << "frame " << k;
+  }
+}
+
 TEST(SequentialRegistration, WithoutDetectionsEveryModeIsThePlainPipeline) {
   const Corridor c = make_corridor(9, 0.04, /*detections=*/false);
   const auto semi = run(c.input, "semi_dynamic");
