@@ -462,6 +462,10 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.sliding_window.mover_from_dynamic = n != 0;
   else if (k == "sliding_window.mover_needs_free_space")
     p.sliding_window.mover_needs_free_space = n != 0;
+  else if (k == "sliding_window.mover_needs_seen_empty")
+    p.sliding_window.mover_needs_seen_empty = n != 0;
+  else if (k == "sliding_window.mover_per_place")
+    p.sliding_window.mover_per_place = n != 0;
   else if (k == "dynamic_clusters.planar_floor_keep")
     p.dynamic_clusters.planar_floor_keep = n != 0;
   else if (k == "sliding_window.min_overlap")
@@ -783,12 +787,15 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
           const GtObject* g = o.gt.find(id);
           if (!g || !visible.count(id) || visible[id] < static_cast<std::size_t>(min_pts)) continue;
           const bool hit = found.count(id) > 0;
-          if (g->kind == "cup") {
+          const bool cup = g->kind == "cup";
+          if (cup) {
             ++t.cups;
             t.cups_found += hit;
           } else if (g->box_size.maxCoeff() >= 0.10) {
             ++t.obj;
             t.obj_found += hit;
+          }
+          if (cup || g->box_size.maxCoeff() >= 0.10) {  // a missed view, cups too: why
             if (!hit && opt.verbose) {
               // Why: its points in dynamic clusters (and whose clusters), in the meta-room.
               std::size_t in_clusters = 0, in_mr = 0;
@@ -953,6 +960,9 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
               r.movers_remembered, r.occlusion.c2_added_unknown, r.occlusion_mover_rejected,
               r.points_added_structure, r.registration.method.c_str(), r.registration.fitness,
               r.registration.iterations);
+          if (w.never_seen_empty > 0)
+            std::printf("      window: %zu mover-like candidates added, place never seen empty\n",
+                        w.never_seen_empty);
         }
       });
   if (cupboard) t.cupboard_delay.push_back(cupboard_in);

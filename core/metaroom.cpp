@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <numeric>
 #include <utility>
 #include <vector>
@@ -337,7 +338,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     if (m.extent > swp.mover_max_extent) continue;  // furniture or structure
     if (planar_fraction(pts, swp.mover_plane_distance) > swp.mover_max_planar_fraction) continue;
     m.version = room.version + 1;
-    remember_mover(movers, m, swp.mover_tolerance, swp.mover_memory);
+    remember_mover(movers, m, swp.mover_tolerance, swp.mover_memory, swp.mover_per_place);
     ++r.movers_remembered;
   }
   // No occlusion addition that looks like a remembered mover either: a chair that moved behind
@@ -394,9 +395,24 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   window.push_back(obs);
   while (window.size() > static_cast<std::size_t>(std::max(1, params.sliding_window.window)))
     window.pop_front();
+  // Movers rule only where the candidate's place was seen empty by an earlier observation
+  // (mover_needs_seen_empty): range images of the history (the observations before this one),
+  // built on the first candidate that needs them.
+  std::vector<SphericalRangeImage> window_earlier;
+  std::function<bool(const PointCloud&)> seen_empty;
+  if (swp.mover_needs_seen_empty)
+    seen_empty = [&](const PointCloud& candidate) {
+      if (window_earlier.empty())
+        for (const PointCloud& earlier : room.history) {  // every observation before this one
+          window_earlier.emplace_back(earlier.sensor_origin, params.occlusion.angular_bin);
+          window_earlier.back().insert(earlier);
+        }
+      return seen_free_before(candidate, window_earlier, params.occlusion.range_margin,
+                              params.occlusion.min_free_fraction);
+    };
   r.sliding_window = analyse_sliding_window(window, updated, params.difference, params.clustering,
                                             params.sliding_window, movers, &room.bounds,
-                                            params.occlusion.structure_distance);
+                                            params.occlusion.structure_distance, seen_empty);
   r.seconds.sliding_window = since(t0);
   if (!r.sliding_window.ok) {
     r.failure = "sliding window: " + r.sliding_window.failure;
@@ -459,7 +475,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
       }
       m.version = room.version;
       m.seen_standing = true;
-      remember_mover(room.movers, m, swp.mover_tolerance, swp.mover_memory);
+      remember_mover(room.movers, m, swp.mover_tolerance, swp.mover_memory, swp.mover_per_place);
       ++r.movers_remembered;
       ++r.movers_from_dynamic;
     }

@@ -156,6 +156,16 @@ struct SlidingWindowParams {
   /// judge, occlusion.range_margin as the margin). A static face the meta-room lacks was seen
   /// there before, so one false cluster of it does not make a mover. false: every such cluster
   bool mover_needs_free_space = true;
+  /// The movers rule (4) refuses a window candidate only where something could have moved: an
+  /// earlier observation of the window saw free space through the candidate (the same test as
+  /// mover_needs_free_space). A candidate whose place was never seen empty has always been
+  /// there (a shelf's lower boards the meta-room lacks), whatever mover it looks like. false:
+  /// every candidate that matches a mover is refused
+  bool mover_needs_seen_empty = false;
+  /// Movers of the same shape at different places are kept apart (remember_mover): the places
+  /// are the evidence that something moved there (mover_needs_seen_empty). false: one entry
+  /// per shape, the newest place
+  bool mover_per_place = false;
 };
 
 /// Stage 8: dynamic clusters of observation (-) meta-room.

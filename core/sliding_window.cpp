@@ -179,7 +179,8 @@ bool matches_any_mover(const PointCloud& cluster, const std::vector<Mover>& move
   });
 }
 
-void remember_mover(std::vector<Mover>& movers, const Mover& m_in, double tolerance, int memory) {
+void remember_mover(std::vector<Mover>& movers, const Mover& m_in, double tolerance, int memory,
+                    bool per_place) {
   if (memory <= 0) return;
   // The replaced entry's extent is kept when larger: a partial view of the same thing must not
   // shrink it below the full view the window will see next (office-week seed 2, bin 1019: its
@@ -187,8 +188,10 @@ void remember_mover(std::vector<Mover>& movers, const Mover& m_in, double tolera
   Mover m = m_in;
   movers.erase(std::remove_if(movers.begin(), movers.end(),
                               [&](const Mover& o) {
-                                const bool same = matches_mover(m_in, o, tolerance) &&
-                                                  matches_mover(o, m_in, tolerance);
+                                const bool same =
+                                    matches_mover(m_in, o, tolerance) &&
+                                    matches_mover(o, m_in, tolerance) &&
+                                    (!per_place || within_footprint(m_in, o, tolerance));
                                 if (same) {
                                   m.extent = std::max(m.extent, o.extent);
                                   m.seen_standing = m.seen_standing || o.seen_standing;
@@ -200,13 +203,11 @@ void remember_mover(std::vector<Mover>& movers, const Mover& m_in, double tolera
   while (movers.size() > static_cast<std::size_t>(memory)) movers.erase(movers.begin());
 }
 
-SlidingWindowResult analyse_sliding_window(const std::deque<PointCloud>& window,
-                                           const PointCloud& metaroom,
-                                           const DifferenceParams& difference_params,
-                                           const ClusteringParams& clustering,
-                                           const SlidingWindowParams& params,
-                                           const std::vector<Mover>& movers,
-                                           const RoomBounds* bounds, double shell_distance) {
+SlidingWindowResult analyse_sliding_window(
+    const std::deque<PointCloud>& window, const PointCloud& metaroom,
+    const DifferenceParams& difference_params, const ClusteringParams& clustering,
+    const SlidingWindowParams& params, const std::vector<Mover>& movers, const RoomBounds* bounds,
+    double shell_distance, const std::function<bool(const PointCloud&)>& seen_empty) {
   const auto t0 = std::chrono::steady_clock::now();
   SlidingWindowResult r;
   if (params.window < 1 || !(params.min_fraction > 0.0 && params.min_fraction <= 1.0) ||
@@ -288,8 +289,19 @@ SlidingWindowResult analyse_sliding_window(const std::deque<PointCloud>& window,
                                    ? off_room_shell(candidates[c].points, *bounds, shell_distance)
                                    : candidates[c].points;
         if (matches_any_mover(pts, movers, params)) {
-          ++r.mover_rejected;
-          continue;
+          // Its place was seen empty: a mover of its shape was remembered there (every mover's
+          // place was seen free: a C1 removal, or mover_needs_free_space), or an earlier
+          // observation of the history saw through it.
+          const Mover d = describe_mover(pts);
+          const bool mover_there = std::any_of(movers.begin(), movers.end(), [&](const Mover& m) {
+            return matches_mover(d, m, params.mover_tolerance) &&
+                   within_footprint(d, m, params.mover_tolerance);
+          });
+          if (!seen_empty || mover_there || seen_empty(candidates[c].points)) {
+            ++r.mover_rejected;
+            continue;
+          }
+          ++r.never_seen_empty;  // always there: nothing moved at its place
         }
       }
       append(r.to_add, candidates[c].points);

@@ -20,7 +20,10 @@
 //      Match (matches_any_mover): the candidate is not planar (or a small plane within the
 //      mover's footprint), its top (z up) is within mover_tolerance of the
 //      mover's and its horizontal extent is at most the mover's + mover_tolerance (a view of it
-//      may be partial); anywhere in the room, because movers move.
+//      may be partial); anywhere in the room, because movers move. With a seen_empty test
+//      (SlidingWindowParams::mover_needs_seen_empty) only where its place was seen empty: a
+//      mover of its shape remembered there, or an earlier observation saw free space through
+//      it; a candidate whose place was never seen empty has always been there and is added.
 //
 // Threading: pure function; safe to call concurrently.
 
@@ -33,6 +36,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -74,8 +78,10 @@ bool matches_any_mover(const PointCloud& cluster, const std::vector<Mover>& move
                        const SlidingWindowParams& params, bool planar_anywhere = false);
 
 /// Remembers `m` in `movers` (newest last, at most `memory` kept): an entry of the same shape
-/// (each matches the other) is replaced, so one thing moving often holds one entry.
-void remember_mover(std::vector<Mover>& movers, const Mover& m, double tolerance, int memory);
+/// (each matches the other) is replaced, so one thing moving often holds one entry. With
+/// `per_place`, only an entry whose footprint holds `m` is replaced: two bins keep two places.
+void remember_mover(std::vector<Mover>& movers, const Mover& m, double tolerance, int memory,
+                    bool per_place = false);
 
 /// `cluster` without its points on the room's shell (within `d` of the floor, the ceiling or a
 /// bounding wall): a mover's shape is the object's, not the object's plus the floor around it
@@ -95,6 +101,7 @@ struct SlidingWindowResult {
   std::size_t overlap_matches = 0;   ///< pairs supported by surface overlap instead [count]
   std::size_t added_clusters = 0;    ///< [count]
   std::size_t mover_rejected = 0;    ///< reached the support but match a remembered mover [count]
+  std::size_t never_seen_empty = 0;  ///< matched a mover but added: place never seen empty [count]
   std::vector<std::size_t> support;  ///< per candidate, observations it recurs in
   std::vector<Mover> added;          ///< the added clusters' shape descriptors (diagnostics)
   double seconds = 0.0;              ///< [s]
@@ -103,11 +110,14 @@ struct SlidingWindowResult {
 /// `window`: the last observations registered into the meta-room frame, oldest first (only the
 /// last params.window are used). `metaroom`: the meta-room after this update's occlusion step.
 /// With `bounds`, candidates are compared with the movers without their points within
-/// `shell_distance` of the room's shell (off_room_shell).
+/// `shell_distance` of the room's shell (off_room_shell). With `seen_empty`, a candidate that
+/// matches a mover is refused only when seen_empty(its points) is true (its place was seen
+/// empty: SlidingWindowParams::mover_needs_seen_empty).
 SlidingWindowResult analyse_sliding_window(
     const std::deque<PointCloud>& window, const PointCloud& metaroom,
     const DifferenceParams& difference, const ClusteringParams& clustering,
     const SlidingWindowParams& params, const std::vector<Mover>& movers = {},
-    const RoomBounds* bounds = nullptr, double shell_distance = 0.0);
+    const RoomBounds* bounds = nullptr, double shell_distance = 0.0,
+    const std::function<bool(const PointCloud&)>& seen_empty = {});
 
 }  // namespace metaroom

@@ -354,6 +354,8 @@ void bind(Binder& b, DaemonConfig& c) {
     b.boolean("mover_from_dynamic", p.mover_from_dynamic);
     b.real("mover_planar_extent", p.mover_planar_extent, 0.0, 100.0);
     b.boolean("mover_needs_free_space", p.mover_needs_free_space);
+    b.boolean("mover_needs_seen_empty", p.mover_needs_seen_empty);
+    b.boolean("mover_per_place", p.mover_per_place);
   });
   b.section("dynamic_clusters", [&] {
     auto& p = core.dynamic_clusters;

@@ -213,6 +213,84 @@ TEST(SlidingWindow, AThingThatMovedBeforeIsNotAddedWhereItStandsStillButANewCupb
   for (auto l : r.to_add.label) EXPECT_EQ(l, 5u);  // only the cupboard
 }
 
+TEST(SlidingWindow, AMoverLikeClusterWhosePlaceWasNeverSeenEmptyIsAddedWithMoverNeedsSeenEmpty) {
+  // The chair shape (9) recurs at place 4 through the whole window; a chair of its shape was
+  // removed at place 0 (a remembered mover). The rule asks whether the candidate's place was
+  // ever seen empty; here the evidence is the window itself: no older observation without
+  // points there. Always there: nothing moved at its place, so it is added, whatever it looks
+  // like (a shelf's lower boards the meta-room lacks).
+  const auto seen_empty_in = [](const std::deque<PointCloud>& w) {
+    return [&w](const PointCloud& candidate) {
+      const Eigen::Vector3f c = metaroom::centroid(candidate);
+      for (std::size_t k = 0; k + 1 < w.size(); ++k) {
+        bool occupied = false;
+        for (const auto& q : w[k].xyz) occupied = occupied || (q - c).head<2>().norm() < 0.1f;
+        if (!occupied) return true;
+      }
+      return false;
+    };
+  };
+  const PointCloud elsewhere = box_surface({-2.f, -1.f, 0.f}, {-1.6f, -0.6f, 0.8f}, 9, 77);
+  const std::vector<metaroom::Mover> movers = {metaroom::describe_mover(elsewhere)};
+  std::deque<PointCloud> always;
+  for (std::uint32_t k = 0; k < 5; ++k) always.push_back(scene(true, 4, 130 + k));
+  const auto a = metaroom::analyse_sliding_window(always, floor_patch(), {}, {}, {}, movers,
+                                                  nullptr, 0.0, seen_empty_in(always));
+  ASSERT_TRUE(a.ok) << a.failure;
+  EXPECT_EQ(a.added_clusters, 2u);  // the cupboard and the chair
+  EXPECT_EQ(a.never_seen_empty, 1u);
+  EXPECT_EQ(a.mover_rejected, 0u);
+  // Without the evidence test (the default) the chair is refused, as before.
+  EXPECT_EQ(
+      metaroom::analyse_sliding_window(always, floor_patch(), {}, {}, {}, movers).mover_rejected,
+      1u);
+
+  // The chair arrived at the third observation: its place was seen empty before, refused.
+  std::deque<PointCloud> arrived;
+  for (std::uint32_t k = 0; k < 5; ++k) arrived.push_back(scene(true, k < 2 ? 0 : 4, 140 + k));
+  const auto b = metaroom::analyse_sliding_window(arrived, floor_patch(), {}, {}, {}, movers,
+                                                  nullptr, 0.0, seen_empty_in(arrived));
+  ASSERT_TRUE(b.ok) << b.failure;
+  EXPECT_EQ(b.mover_rejected, 1u);
+  EXPECT_EQ(b.never_seen_empty, 0u);
+  ASSERT_EQ(b.added_clusters, 1u);
+  for (auto l : b.to_add.label) EXPECT_EQ(l, 5u);  // only the cupboard
+
+  // A mover of its shape remembered at its place is evidence too (every mover's place was seen
+  // free), whatever the history says: refused.
+  const PointCloud there = box_surface({0.8f, -1.f, 0.f}, {1.2f, -0.6f, 0.8f}, 9, 78);
+  const std::vector<metaroom::Mover> here = {metaroom::describe_mover(there)};
+  const auto c = metaroom::analyse_sliding_window(always, floor_patch(), {}, {}, {}, here, nullptr,
+                                                  0.0, seen_empty_in(always));
+  ASSERT_TRUE(c.ok) << c.failure;
+  EXPECT_EQ(c.mover_rejected, 1u);
+  EXPECT_EQ(c.never_seen_empty, 0u);
+}
+
+TEST(SlidingWindow, MoversOfOneShapeAtTwoPlacesKeepTwoEntriesWithPerPlace) {
+  metaroom::Mover a;
+  a.z_max = 0.4f;
+  a.extent = 0.45f;
+  a.centroid = {1.f, 1.f, 0.2f};
+  metaroom::Mover b = a;
+  b.centroid = {-1.f, 1.f, 0.2f};  // 2 m away: another bin
+  metaroom::Mover a_again = a;
+  a_again.centroid = {1.1f, 1.f, 0.2f};  // within a's footprint (0.5 * 0.45 + 0.1 m)
+  std::vector<metaroom::Mover> one;
+  metaroom::remember_mover(one, a, 0.1, 8);
+  metaroom::remember_mover(one, b, 0.1, 8);
+  ASSERT_EQ(one.size(), 1u);  // one entry per shape: the newest place
+  EXPECT_EQ(one[0].centroid.x(), -1.f);
+  std::vector<metaroom::Mover> two;
+  metaroom::remember_mover(two, a, 0.1, 8, true);
+  metaroom::remember_mover(two, b, 0.1, 8, true);
+  ASSERT_EQ(two.size(), 2u);
+  metaroom::remember_mover(two, a_again, 0.1, 8, true);
+  ASSERT_EQ(two.size(), 2u);  // the same place: replaced
+  EXPECT_EQ(two[0].centroid.x(), -1.f);
+  EXPECT_FLOAT_EQ(two[1].centroid.x(), 1.1f);
+}
+
 TEST(SlidingWindow, ABoxSeenFaceOnWhereItStoodIsNotAddedButTheSameFaceElsewhereIs) {
   // A cardboard box (9) seen face-on is one plane, 0.4 x 0.4 m; a shelf face (5) of the same
   // shape stands 2 m away. Both recur through the whole window. The box was seen standing
