@@ -159,13 +159,15 @@ struct SlidingWindowParams {
   /// The movers rule (4) refuses a window candidate only where something could have moved: an
   /// earlier observation of the window saw free space through the candidate (the same test as
   /// mover_needs_free_space). A candidate whose place was never seen empty has always been
-  /// there (a shelf's lower boards the meta-room lacks), whatever mover it looks like. false:
-  /// every candidate that matches a mover is refused
-  bool mover_needs_seen_empty = false;
+  /// there (a shelf's lower boards the meta-room lacks), whatever mover it looks like
+  /// (office-week precision 84.0 / 89.5 / 92.2 -> 90.1 / 89.7 / 92.3 %, BENCHMARKS.md issue 4,
+  /// session 7). false: every candidate that matches a mover is refused
+  bool mover_needs_seen_empty = true;
   /// Movers of the same shape at different places are kept apart (remember_mover): the places
-  /// are the evidence that something moved there (mover_needs_seen_empty). false: one entry
+  /// are the evidence that something moved there (mover_needs_seen_empty; without it two bins
+  /// share one entry and the older bin, still past the history, is absorbed). false: one entry
   /// per shape, the newest place
-  bool mover_per_place = false;
+  bool mover_per_place = true;
 };
 
 /// Stage 8: dynamic clusters of observation (-) meta-room.

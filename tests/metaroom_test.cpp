@@ -126,11 +126,14 @@ TEST(MetaRoom, AChairThatMovedStaysOutOfTheMetaRoomWhereItStandsStillButANewCupb
   };
   MetaRoom room;
   const auto r = run(params(), room);
-  // The chair left A: removed there (but what the cabinet hides of it) and remembered.
+  // The chair left A: removed there (but what the cabinet hides of it) and remembered; seen
+  // arriving at B (free space there before) it is remembered there too: one entry per place
+  // (sliding_window.mover_per_place), both of the chair's shape.
   ASSERT_GT(chair_at_a, 1000u);
   EXPECT_LT(count_label(room.cloud, 8), chair_at_a / 10);
-  ASSERT_EQ(room.movers.size(), 1u);
-  EXPECT_NEAR(room.movers[0].z_max, 0.9f, 0.03f);
+  ASSERT_EQ(room.movers.size(), 2u);
+  for (const auto& m : room.movers) EXPECT_NEAR(m.z_max, 0.9f, 0.03f);
+  EXPECT_GT((room.movers[0].centroid - room.movers[1].centroid).head<2>().norm(), 0.5f);
   // At B it is still a dynamic cluster after six observations; the cupboard has joined.
   EXPECT_LT(count_label(room.cloud, 9), 50u);
   EXPECT_GT(count_label(room.cloud, 10), 2000u);

@@ -240,7 +240,7 @@ TEST(SlidingWindow, AMoverLikeClusterWhosePlaceWasNeverSeenEmptyIsAddedWithMover
   EXPECT_EQ(a.added_clusters, 2u);  // the cupboard and the chair
   EXPECT_EQ(a.never_seen_empty, 1u);
   EXPECT_EQ(a.mover_rejected, 0u);
-  // Without the evidence test (the default) the chair is refused, as before.
+  // Without a seen_empty test (analyse_sliding_window's default) the chair is refused, as before.
   EXPECT_EQ(
       metaroom::analyse_sliding_window(always, floor_patch(), {}, {}, {}, movers).mover_rejected,
       1u);
