@@ -153,6 +153,28 @@ float distance_to_part(const Part& p, const Eigen::Vector3f& x) {
   return 1e9f;
 }
 
+/// Distance from `x` to the SURFACE of a part (inside a solid too, where distance_to_part() is 0):
+/// how far a meta-room sample lies from the true wall, on either side of it.
+float surface_distance_to_part(const Part& p, const Eigen::Vector3f& x) {
+  const Eigen::Vector3f q = p.T_part_map * x;
+  switch (p.shape) {
+    case Shape::Box: {
+      const Eigen::Vector3f d = q.cwiseAbs() - p.half;
+      return d.maxCoeff() > 0.f ? d.cwiseMax(0.f).norm() : -d.maxCoeff();
+    }
+    case Shape::Cylinder: {
+      const float radial = std::hypot(q.x(), q.y()) - p.half.x();
+      const float axial = std::abs(q.z()) - p.half.z();
+      if (radial > 0.f || axial > 0.f)
+        return std::hypot(std::max(0.f, radial), std::max(0.f, axial));
+      return -std::max(radial, axial);
+    }
+    case Shape::Sphere:
+      return std::abs(q.norm() - p.half.x());
+  }
+  return 1e9f;
+}
+
 class GtGeometry {
  public:
   GtGeometry(const std::vector<const GtObject*>& objects, float reach) : reach_(reach) {
@@ -212,6 +234,22 @@ class GtGeometry {
          cells_[(static_cast<std::size_t>(c[2]) * dims_[1] + c[1]) * dims_[0] + c[0]])
       if (distance_to_part(parts_[i], x) <= reach_) return true;
     return false;
+  }
+
+  /// Distance from `x` to the nearest solid's surface (inside or out) among the parts near its
+  /// cell; a large value when none is within `reach`.
+  float surface_distance(const Eigen::Vector3f& x) const {
+    float best = 1e9f;
+    if (parts_.empty()) return best;
+    int c[3];
+    for (int a = 0; a < 3; ++a) {
+      c[a] = static_cast<int>(std::floor((x[a] - origin_[a]) / kCell));
+      if (c[a] < 0 || c[a] >= dims_[a]) return best;
+    }
+    for (std::uint32_t i :
+         cells_[(static_cast<std::size_t>(c[2]) * dims_[1] + c[1]) * dims_[0] + c[0]])
+      best = std::min(best, surface_distance_to_part(parts_[i], x));
+    return best;
   }
 
  private:
@@ -442,6 +480,16 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.occlusion.shell_layer_min_observations = n;
   else if (k == "occlusion.shell_layer_min_fraction")
     p.occlusion.shell_layer_min_fraction = x;
+  else if (k == "occlusion.surface_radius")
+    p.occlusion.surface_radius = x;
+  else if (k == "occlusion.surface_max_curvature")
+    p.occlusion.surface_max_curvature = x;
+  else if (k == "occlusion.surface_min_neighbours")
+    p.occlusion.surface_min_neighbours = n;
+  else if (k == "occlusion.surface_max_shift")
+    p.occlusion.surface_max_shift = x;
+  else if (k == "occlusion.surface_fill")
+    p.occlusion.surface_fill = x;
   else if (k == "dynamic_clusters.planar_keep_extent")
     p.dynamic_clusters.planar_keep_extent = x;
   else if (k == "dynamic_clusters.planar_min_width")
@@ -954,6 +1002,13 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
               r.points_added_structure, r.registration.method.c_str(), r.registration.fitness,
               r.registration.iterations);
         }
+        if (opt.verbose && (r.surface.ok || r.points_added_fill))  // occlusion.surface_radius
+          std::printf(
+              "      surface: added %zu projected (edge %zu sparse %zu far %zu, mean shift %.2f "
+              "mm), "
+              "gaps filled +%zu, %.2f s\n",
+              r.surface.projected, r.surface.edge, r.surface.sparse, r.surface.far,
+              1000 * r.surface.mean_shift, r.points_added_fill, r.seconds.surface);
       });
   if (cupboard) t.cupboard_delay.push_back(cupboard_in);
   for (std::size_t j = 0; j < rules.size(); ++j) {
@@ -1006,6 +1061,16 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
   t.seen_covered.add(covered);
   t.mr_near_static.add(static_cast<double>(near) / n_mr);
   t.mr_outside.add(static_cast<double>(outside) / n_mr);
+  {  // How far the meta-room's samples lie from the true surfaces (OcclusionParams::surface_radius
+     // must bring them closer, not only make two orders agree): over points within 2 cm.
+    Stats d;
+    for (const Eigen::Vector3f& x : mr_true.xyz) {
+      const float e = geom.surface_distance(x);
+      if (e <= 0.02f) d.add(e);
+    }
+    std::printf("    meta-room distance to static GT surface (points within 2 cm): mean %.2f mm\n",
+                1000 * d.mean());
+  }
   std::printf(
       "    final meta-room %zu points: seen static surface covered %.2f %% (of %zu voxels), "
       "near static GT %.2f %%, outside %.3f %%; cupboard in after %d\n",
@@ -1045,10 +1110,11 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
           if (err.translation().norm() > 0.005)
             std::printf(
                 "      order %d update %zu (obs %d): registration off by %.1f mm %.2f mrad, "
-                "+%zu -%zu (window +%zu, shell +%zu, densify +%zu)\n",
+                "+%zu -%zu (window +%zu, shell +%zu, densify +%zu, fill +%zu)\n",
                 s, k, obs[order[k]].gt.observation, 1000 * err.translation().norm(),
                 1000 * Eigen::AngleAxisd(err.linear()).angle(), r.points_added, r.points_removed,
-                r.points_added_window, r.points_added_structure, r.points_added_densify);
+                r.points_added_window, r.points_added_structure, r.points_added_densify,
+                r.points_added_fill);
           if (opt.consistency_detail)  // what the registration saw, for every update
             std::printf(
                 "        reg upd %zu (obs %d): err %.1f mm, corr %.1f mm, it %d, inl %.3f -> "

@@ -29,6 +29,7 @@ add_library(metaroom_core
   dynamic_clusters.cpp
   vfh.cpp
   sliding_window.cpp
+  surface.cpp
   metaroom.cpp
 )
 target_include_directories(metaroom_core PUBLIC ${PROJECT_SOURCE_DIR})

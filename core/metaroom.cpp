@@ -122,6 +122,15 @@ std::size_t add_to_shell_layer(ShellLayer& layer, const PointCloud& samples, dou
   return published;
 }
 
+SurfaceProjectionParams surface_params(const OcclusionParams& op) {
+  SurfaceProjectionParams s;
+  s.radius = op.surface_radius;
+  s.max_curvature = op.surface_max_curvature;
+  s.min_neighbours = op.surface_min_neighbours;
+  s.max_shift = op.surface_max_shift;
+  return s;
+}
+
 /// Evidence that `cluster` moved to where it stands (SlidingWindowParams::mover_needs_free_space):
 /// in one of `earlier`'s range images (each around its own sensor origin), the cluster's bins
 /// show free space (the nearest return beyond the cluster + margin) in at least `fraction` of
@@ -228,6 +237,14 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
       refine_room_bounds(room.bounds, crop.inside, params.room_bounds.refine_distance,
                          static_cast<std::size_t>(std::max(1, params.room_bounds.min_wall_points)));
     room.cloud = crop.inside;
+    if (params.occlusion.surface_radius > 0.0) {  // the meta-room is a denoised surface (IV-A)
+      t0 = Clock::now();
+      std::vector<std::size_t> all(room.cloud.size());
+      std::iota(all.begin(), all.end(), std::size_t{0});
+      r.surface =
+          project_onto_local_planes(crop.inside, room.cloud, all, surface_params(params.occlusion));
+      r.seconds.surface = since(t0);
+    }
     room.initialised = true;
     room.version = 1;
     room.history.clear();
@@ -406,6 +423,17 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   r.points_added_window = r.sliding_window.to_add.size();
   append(updated, r.sliding_window.to_add);
   r.sliding_window.to_add.clear();
+  // Every point added above joins the meta-room's denoised surface: projected onto the plane of
+  // its neighbourhood in the updated meta-room (the old surface and the new points), so the
+  // meta-room does not keep whichever observation's noise band reached it first (Table I).
+  if (op.surface_radius > 0.0 && updated.size() > keep.size()) {
+    t0 = Clock::now();
+    std::vector<std::size_t> added(updated.size() - keep.size());
+    std::iota(added.begin(), added.end(), keep.size());
+    const PointCloud reference = updated;
+    r.surface = project_onto_local_planes(reference, updated, added, surface_params(op));
+    r.seconds.surface = since(t0);
+  }
 
   // ---- Commit: nothing above touched `room`, so a failure anywhere left it as it was.
   room.cloud = std::move(updated);
@@ -482,6 +510,58 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
       r.metaroom_points_after = room.cloud.size();
     }
     r.seconds.apply += since(t0);
+  }
+  // ---- Surface gaps: this observation's shell samples (static by definition, IV-A; not in a
+  // dynamic cluster) moved onto the meta-room's surface first, then added where that surface has
+  // no sample within surface_fill. Across the sheet there is nothing to fill (the noise band is
+  // gone), so only lateral gaps are filled, and they close within a few observations (Table I:
+  // each order's surface then has a sample within surface_fill of every other order's).
+  if (op.structure_distance > 0.0 && op.surface_radius > 0.0 && op.surface_fill > 0.0) {
+    t0 = Clock::now();
+    std::vector<char> in_cluster(obs.size(), 0);
+    for (const DynamicCluster& c : r.dynamic.clusters)
+      for (std::size_t i : c.indices) in_cluster[i] = 1;
+    std::vector<std::size_t> shell;
+    for (std::size_t i = 0; i < obs.size(); ++i)
+      if (!in_cluster[i] && on_room_shell(obs.xyz[i], room.bounds, op.structure_distance))
+        shell.push_back(i);
+    // A sample within surface_fill / 2 of a meta-room point q is no gap: q lies on (or next to)
+    // the local plane, so the sample moves about that far at most and ends within surface_fill
+    // of q. Leaving those out first spares the plane fits of most samples.
+    {
+      const PointCloud raw = select(obs, shell);
+      DifferenceParams half;
+      half.distance = 0.5 * op.surface_fill;
+      const DifferenceResult off = difference(raw, room.cloud, half);
+      if (off.ok) {
+        std::vector<std::size_t> kept;
+        kept.reserve(off.indices.size());
+        for (std::size_t i : off.indices) kept.push_back(shell[i]);
+        shell = std::move(kept);
+      }
+    }
+    PointCloud samples = select(obs, shell);
+    std::vector<std::size_t> all(samples.size());
+    std::iota(all.begin(), all.end(), std::size_t{0});
+    std::vector<char> projected;
+    const SurfaceProjectionResult sp =
+        project_onto_local_planes(room.cloud, samples, all, surface_params(op), &projected);
+    if (sp.ok && sp.projected > 0) {
+      std::vector<std::size_t> moved;  // only samples that found their plane
+      for (std::size_t i = 0; i < samples.size(); ++i)
+        if (projected[i]) moved.push_back(i);
+      const PointCloud on_surface = select(samples, moved);
+      DifferenceParams gap;
+      gap.distance = op.surface_fill;
+      const DifferenceResult missing = difference(on_surface, room.cloud, gap);
+      if (missing.ok && !missing.indices.empty()) {
+        append(room.cloud, select(on_surface, missing.indices));
+        r.points_added_fill = missing.indices.size();
+        r.points_added += r.points_added_fill;
+        r.metaroom_points_after = room.cloud.size();
+      }
+    }
+    r.seconds.surface += since(t0);
   }
   // ---- Shell layer: the same samples as densification, but kept apart from the core, so the
   // registration target and the difference stages stay the core (densifying the core itself made

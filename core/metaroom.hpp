@@ -18,6 +18,7 @@
 #include "core/registration.hpp"
 #include "core/room_bounds.hpp"
 #include "core/sliding_window.hpp"
+#include "core/surface.hpp"
 
 #include <Eigen/Geometry>
 
@@ -69,6 +70,7 @@ bool restore_shell_layer(ShellLayer& layer, PointCloud candidates, std::vector<s
 struct UpdateSeconds {
   double room_bounds = 0, crop = 0, registration = 0, difference = 0, clustering = 0, occlusion = 0,
          apply = 0, sliding_window = 0, dynamic_clusters = 0, total = 0;
+  double surface = 0;  ///< projecting the added points onto their local planes (in total)
 };
 
 struct UpdateResult {
@@ -104,6 +106,10 @@ struct UpdateResult {
   /// Shell-layer points published by this update (OcclusionParams::shell_layer_voxel) [count]
   std::size_t points_added_layer = 0;
   std::size_t layer_points_before = 0;  ///< shell-layer points before this update [count]
+  /// The added points projected onto their local planes (OcclusionParams::surface_radius)
+  SurfaceProjectionResult surface;
+  /// Shell samples added into the surface's gaps (OcclusionParams::surface_fill) [count]
+  std::size_t points_added_fill = 0;
   UpdateSeconds seconds;
 };
 

@@ -117,6 +117,23 @@ struct OcclusionParams {
   /// wall's noise band (hit by few observations) then never enters, so the layer stops growing
   /// instead of gaining the band's tail at every update (BENCHMARKS.md issue 4, session 6). [ratio]
   double shell_layer_min_fraction = 0.0;
+  /// Denoised surface: every point the update adds to the meta-room (the first observation, the
+  /// occlusion, hole and window additions) is projected onto the PCA plane of the updated
+  /// meta-room's points within this radius, when that neighbourhood is planar: a far wall is
+  /// then a sheet at about its true offset, not its 1-2 cm noise band, whatever the order of the
+  /// observations (paper Table I; core/surface.hpp). Measured at 0.04 with surface_fill 0.008
+  /// (BENCHMARKS.md issue 4, session 7 (cons)); off until the lead switches it. 0: off [m]
+  double surface_radius = 0.0;
+  double surface_max_curvature =
+      0.08;                         ///< lambda_min / sum above this: an edge, left alone [ratio]
+  int surface_min_neighbours = 10;  ///< fewer points within the radius: left alone [count]
+  double surface_max_shift = 0.02;  ///< a point farther from its plane is left alone [m]
+  /// Surface gaps: after the dynamic clusters, the observation's shell samples (in no dynamic
+  /// cluster) are projected onto the meta-room's local planes (surface_radius) and those that
+  /// then lie this far or more from every meta-room point are added: the surface is filled to
+  /// this spacing, so two orders' surfaces hold samples within it of each other. Saturates,
+  /// unlike structure_densify: the test is along the sheet, not across the noise band. 0: off [m]
+  double surface_fill = 0.0;
 };
 
 /// Stage 7: the sliding-window analyser for static clusters left out (paper IV-C).

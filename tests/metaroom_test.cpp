@@ -8,6 +8,7 @@
 #include <pcl/io/pcd_io.h>
 
 #include <cmath>
+#include <random>
 
 namespace {
 
@@ -317,6 +318,87 @@ TEST(MetaRoom, DensifiesTheShellWithANewSamplingButAddsNothingOfANewPerson) {
   ASSERT_TRUE(r_off.ok) << r_off.failure;
   EXPECT_EQ(r_off.points_added_densify, 0u);
   EXPECT_LT(shell_share(plain, p.occlusion.structure_densify + 0.001), 0.5);
+}
+
+/// Depth noise on the room's own faces (label 0): a normal offset of sigma `s` [m] on each
+/// sample, deterministic (`seed`), as a far wall's samples scatter along the view ray.
+void add_shell_noise(PointCloud& cloud, float s, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> noise(0.f, s);
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    if (cloud.label[i] != 0) continue;
+    Eigen::Vector3f& p = cloud.xyz[i];
+    const float e = noise(rng);
+    if (std::abs(p.z()) < 1e-3f || std::abs(p.z() - 2.5f) < 1e-3f)
+      p.z() += e;
+    else if (std::abs(std::abs(p.x()) - 2.5f) < 1e-3f)
+      p.x() += e;
+    else
+      p.y() += e;
+  }
+}
+
+/// Mean distance of the meta-room's points on the wall x = 2.5 (within 2 cm, away from its
+/// edges) from that wall.
+double wall_error(const PointCloud& c) {
+  double sum = 0;
+  std::size_t n = 0;
+  for (const Eigen::Vector3f& p : c.xyz)
+    if (std::abs(p.x() - 2.5f) < 0.02f && std::abs(p.y()) < 1.9f && p.z() > 0.1f && p.z() < 2.4f) {
+      sum += std::abs(p.x() - 2.5f);
+      ++n;
+    }
+  return n ? sum / static_cast<double>(n) : 1.0;
+}
+
+TEST(MetaRoom, TheSurfaceIsADenoisedSheetWhoseGapsFillOnceButNotWithANewPerson) {
+  // Shell samples carry 4 mm of depth noise. With the surface on, the first observation's wall
+  // becomes a sheet within ~1 mm of the true wall; a second observation sampled half a step
+  // (7.5 mm) along each surface fills the sheet's gaps (its samples lie 10.6 mm from the
+  // first's) but not with the person standing in the open; a third with that second sampling
+  // and new noise fills far less (the fill saturates, unlike structure_densify).
+  auto p = params();
+  p.occlusion.surface_radius = 0.04;  // off by default (BENCHMARKS.md issue 4, session 7)
+  p.occlusion.surface_max_curvature = 0.08;
+  p.occlusion.surface_fill = 0.008;
+  Observation first = observe({kCabinet});
+  add_shell_noise(first.cloud, 0.004f, 1);
+  Observation second = observe({kCabinet, kPerson});
+  shift_shell_samples(second.cloud);
+  const PointCloud second_true = second.cloud;
+  add_shell_noise(second.cloud, 0.004f, 2);
+  Observation third = observe({kCabinet});
+  shift_shell_samples(third.cloud);
+  add_shell_noise(third.cloud, 0.004f, 3);
+
+  EXPECT_GT(wall_error(first.cloud), 0.003);  // 4 mm sigma: mean |noise| 3.2 mm
+  MetaRoom room;
+  const auto r0 = metaroom::update_metaroom(room, first, p);
+  ASSERT_TRUE(r0.ok) << r0.failure;
+  EXPECT_GT(r0.surface.projected, first.cloud.size() * 8 / 10);
+  EXPECT_LT(wall_error(room.cloud), 0.0015);
+
+  const auto r1 = metaroom::update_metaroom(room, second, p);
+  ASSERT_TRUE(r1.ok) << r1.failure;
+  EXPECT_GT(r1.points_added_fill, 1000u);
+  EXPECT_LT(count_label(room.cloud, 7), 30u);  // at most its feet on the floor
+  EXPECT_LT(wall_error(room.cloud), 0.0015);   // the gaps are filled on the sheet
+  // Most true shell samples of the second observation now have a meta-room point within the
+  // fill spacing (+2 mm for the sheet's own error); before the update none had one (their
+  // lattice lies 10.6 mm from the first's).
+  PointCloud shell;
+  for (std::size_t i = 0; i < second_true.size(); ++i)
+    if (second_true.label[i] == 0) shell.push_from(second_true, i);  // the room's own faces
+  metaroom::DifferenceParams dp;
+  dp.distance = p.occlusion.surface_fill + 0.002;
+  const std::size_t missing = metaroom::difference(shell, room.cloud, dp).indices.size();
+  EXPECT_LT(missing, shell.size() / 3) << "of " << shell.size();
+
+  // The same lattice again, with new noise: the fill shrinks (measured: 256k, then 42k).
+  const auto r2 = metaroom::update_metaroom(room, third, p);
+  ASSERT_TRUE(r2.ok) << r2.failure;
+  EXPECT_LT(r2.points_added_fill, r1.points_added_fill / 4);
+  EXPECT_LT(wall_error(room.cloud), 0.0015);
 }
 
 TEST(MetaRoom, KeepsANewShellSamplingInALayerApartFromTheCoreOnceSeenTwice) {

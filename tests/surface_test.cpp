@@ -1,0 +1,147 @@
+#include "core/surface.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <random>
+#include <vector>
+
+namespace {
+
+using metaroom::PointCloud;
+using metaroom::project_onto_local_planes;
+using metaroom::SurfaceProjectionParams;
+
+/// A 1 m x 1 m wall at x = 4 sampled every 1 cm in y and z, with depth noise of `sigma` along x
+/// (a far wall's band: 5-7 mm at 3-5 m), and every sample copied so it is its own reference.
+PointCloud noisy_wall(double sigma, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> noise(0.f, static_cast<float>(sigma));
+  PointCloud c;
+  for (int iy = 0; iy < 100; ++iy)
+    for (int iz = 0; iz < 100; ++iz)
+      c.xyz.emplace_back(4.f + noise(rng), 0.01f * iy, 1.f + 0.01f * iz);
+  return c;
+}
+
+/// The parameters measured on office-week (BENCHMARKS.md issue 4, session 7 (cons)).
+SurfaceProjectionParams measured() {
+  SurfaceProjectionParams p;
+  p.radius = 0.04;
+  p.max_curvature = 0.08;
+  return p;
+}
+
+std::vector<std::size_t> all(const PointCloud& c) {
+  std::vector<std::size_t> v(c.size());
+  std::iota(v.begin(), v.end(), std::size_t{0});
+  return v;
+}
+
+TEST(Surface, NoisyPlaneSamplesEndWithinTwoMillimetresOfTheTruePlane) {
+  const PointCloud raw = noisy_wall(0.006, 7);
+  PointCloud out = raw;
+  const auto r = project_onto_local_planes(raw, out, all(raw), measured());
+  ASSERT_TRUE(r.ok) << r.failure;
+  double before = 0, after = 0;
+  std::size_t interior = 0, within_2mm = 0;
+  for (std::size_t i = 0; i < raw.size(); ++i) {
+    // Away from the patch's border (a half disc fits a plane too, but with half the points).
+    const Eigen::Vector3f& p = raw.xyz[i];
+    if (p.y() < 0.04f || p.y() > 0.95f || p.z() < 1.04f || p.z() > 1.95f) continue;
+    ++interior;
+    const double e = std::abs(out.xyz[i].x() - 4.f);
+    before += std::abs(p.x() - 4.f);
+    after += e;
+    within_2mm += e < 0.002;
+    // A projection moves along the fitted normal, close to x: the point stays where it was on
+    // the wall (the normal's tilt, ~0.05 rad, times the move).
+    EXPECT_NEAR(out.xyz[i].y(), p.y(), 5e-3);
+    EXPECT_NEAR(out.xyz[i].z(), p.z(), 5e-3);
+  }
+  before /= static_cast<double>(interior);
+  after /= static_cast<double>(interior);
+  EXPECT_GT(before, 0.004);  // sigma 6 mm: mean |noise| 4.8 mm
+  EXPECT_LT(after, 0.0015);  // ~50 neighbours in 4 cm: sigma / sqrt(50) = 0.85 mm
+  EXPECT_GT(within_2mm, interior * 90 / 100);
+  EXPECT_GT(r.projected, raw.size() * 95 / 100);
+  EXPECT_EQ(r.projected + r.edge + r.sparse + r.far, raw.size());
+}
+
+TEST(Surface, ACornerBetweenTwoWallsIsLeftAloneAndItsWallsAreFlattened) {
+  // Two noise-free walls meeting at a right angle along the z axis (x = 0 and y = 0, 1 m wide),
+  // with a 4 mm offset on alternate samples to be removed away from the corner.
+  PointCloud c;
+  for (int i = 0; i < 100; ++i)
+    for (int k = 0; k < 100; ++k) {
+      const float bump = ((i + k) % 2) ? 0.004f : -0.004f;
+      c.xyz.emplace_back(bump, 0.01f * i + 0.005f, 0.01f * k);  // wall x = 0
+      c.xyz.emplace_back(0.01f * i + 0.005f, bump, 0.01f * k);  // wall y = 0
+    }
+  PointCloud out = c;
+  const auto r = project_onto_local_planes(c, out, all(c), measured());
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_GT(r.edge, 0u);
+  std::size_t corner = 0, corner_kept = 0, near = 0, near_rounded = 0, flat = 0,
+              flat_on_plane = 0;
+  // Distance to the true surface: the nearer of the two walls.
+  auto error = [](const Eigen::Vector3f& x) { return std::min(std::abs(x.x()), std::abs(x.y())); };
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    const Eigen::Vector3f& p = c.xyz[i];
+    const float along = std::max(p.x(), p.y());  // distance from the corner along its wall
+    if (p.z() < 0.05f || p.z() > 0.94f) continue;
+    if (along < 0.01f) {  // at the corner: half of each wall in the neighbourhood
+      ++corner;
+      corner_kept += (out.xyz[i] - p).norm() < 1e-6f;
+    }
+    if (along < 0.045f) {  // within the radius of the corner: no point pulled off both walls
+      ++near;
+      near_rounded += error(out.xyz[i]) > error(p) + 0.001f;
+    } else if (along < 0.94f) {  // one wall's plane only
+      ++flat;
+      const float off = p.x() < p.y() ? out.xyz[i].x() : out.xyz[i].y();
+      flat_on_plane += std::abs(off) < 0.001f;
+    }
+  }
+  ASSERT_GT(corner, 0u);
+  EXPECT_EQ(corner_kept, corner);  // the edge is left alone
+  EXPECT_EQ(near_rounded, 0u) << "of " << near;  // and not rounded
+  EXPECT_EQ(flat_on_plane, flat);  // +-4 mm flattened to within 1 mm
+}
+
+TEST(Surface, TheResultDoesNotDependOnTheOrderOfThePointsToProject) {
+  const PointCloud raw = noisy_wall(0.005, 11);
+  std::vector<std::size_t> which = all(raw);
+  which.resize(raw.size() / 2);
+  PointCloud a = raw, b = raw;
+  ASSERT_TRUE(project_onto_local_planes(raw, a, which, measured()).ok);
+  std::mt19937 rng(3);
+  std::shuffle(which.begin(), which.end(), rng);
+  ASSERT_TRUE(project_onto_local_planes(raw, b, which, measured()).ok);
+  for (std::size_t i = 0; i < raw.size(); ++i) EXPECT_EQ(a.xyz[i], b.xyz[i]) << i;
+  // The other half is untouched.
+  for (std::size_t i = raw.size() / 2; i < raw.size(); ++i) EXPECT_EQ(a.xyz[i], raw.xyz[i]);
+}
+
+TEST(Surface, IsolatedPointsAndBadParametersAreReportedNotMoved) {
+  PointCloud c;
+  c.xyz = {{0.f, 0.f, 0.f}, {1.f, 0.f, 0.f}, {0.f, 1.f, 0.f}};
+  PointCloud out = c;
+  auto r = project_onto_local_planes(c, out, all(c), measured());
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.sparse, 3u);
+  EXPECT_EQ(r.projected, 0u);
+  EXPECT_EQ(out.xyz, c.xyz);
+  SurfaceProjectionParams bad;
+  bad.radius = 0.0;
+  r = project_onto_local_planes(c, out, all(c), bad);
+  EXPECT_FALSE(r.ok);
+  EXPECT_FALSE(r.failure.empty());
+  r = project_onto_local_planes(c, out, {5}, measured());
+  EXPECT_FALSE(r.ok);
+  EXPECT_FALSE(r.failure.empty());
+}
+
+}  // namespace
