@@ -15,10 +15,10 @@
 namespace metaroom {
 
 struct SurfaceProjectionParams {
-  double radius = 0.04;          ///< neighbourhood radius of the plane fit [m]
-  double max_curvature = 0.08;   ///< lambda_min / (sum of lambdas) above which it is an edge [0,1/3]
-  int min_neighbours = 10;       ///< fewer neighbours (the point included): left alone [count]
-  double max_shift = 0.02;       ///< a point farther than this from its plane is left alone [m]
+  double radius = 0.04;         ///< neighbourhood radius of the plane fit [m]
+  double max_curvature = 0.08;  ///< lambda_min / (sum of lambdas) above which it is an edge [0,1/3]
+  int min_neighbours = 10;      ///< fewer neighbours (the point included): left alone [count]
+  double max_shift = 0.02;      ///< a point farther than this from its plane is left alone [m]
 };
 
 struct SurfaceProjectionResult {

@@ -84,8 +84,7 @@ TEST(Surface, ACornerBetweenTwoWallsIsLeftAloneAndItsWallsAreFlattened) {
   const auto r = project_onto_local_planes(c, out, all(c), measured());
   ASSERT_TRUE(r.ok) << r.failure;
   EXPECT_GT(r.edge, 0u);
-  std::size_t corner = 0, corner_kept = 0, near = 0, near_rounded = 0, flat = 0,
-              flat_on_plane = 0;
+  std::size_t corner = 0, corner_kept = 0, near = 0, near_rounded = 0, flat = 0, flat_on_plane = 0;
   // Distance to the true surface: the nearer of the two walls.
   auto error = [](const Eigen::Vector3f& x) { return std::min(std::abs(x.x()), std::abs(x.y())); };
   for (std::size_t i = 0; i < c.size(); ++i) {
@@ -106,9 +105,9 @@ TEST(Surface, ACornerBetweenTwoWallsIsLeftAloneAndItsWallsAreFlattened) {
     }
   }
   ASSERT_GT(corner, 0u);
-  EXPECT_EQ(corner_kept, corner);  // the edge is left alone
+  EXPECT_EQ(corner_kept, corner);                // the edge is left alone
   EXPECT_EQ(near_rounded, 0u) << "of " << near;  // and not rounded
-  EXPECT_EQ(flat_on_plane, flat);  // +-4 mm flattened to within 1 mm
+  EXPECT_EQ(flat_on_plane, flat);                // +-4 mm flattened to within 1 mm
 }
 
 TEST(Surface, TheResultDoesNotDependOnTheOrderOfThePointsToProject) {
