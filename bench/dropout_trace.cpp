@@ -46,32 +46,15 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = kPi / 180.0;
 
-// Per-pixel fate, in the order render_frame() decides it.
-enum Fate : std::uint8_t {
-  kReturned = 0,  // a return was produced
-  kNoSurface,     // the ray hit nothing at all
-  kTooDeep,       // the surface lies beyond the depth limit (cast depth or z > max_range)
-  kTooNear,       // z < min_range
-  kGrazing,       // dropped by the incidence rule
-  kDark,          // dropped by the low-reflectance rule
-  kRandom,        // dropped by the 0.3 % isolated holes
-  kRegion,        // inside an elliptic missing region of the frame
-  kFates
-};
+// Per-pixel fate: the simulator's PixelFate (sim/sensor.hpp), with kNoSurface split here into
+// "no surface at all" and "surface beyond the cast depth" (kTooDeep).
+constexpr int kFates = static_cast<int>(PixelFate::kRegion) + 1;
+constexpr int kReturned = static_cast<int>(PixelFate::kReturned);
 const char* fate_name(int f) {
   static const char* n[] = {"returned", "no surface", "depth limit", "too near",
                             "grazing",  "dark",       "random hole", "missing region"};
   return n[f];
 }
-
-struct Ellipse {
-  double cu, cv, a, b, c, s;
-  bool contains(double u, double v) const {
-    const double du = u - cu, dv = v - cv;
-    const double x = c * du + s * dv, y = -s * du + c * dv;
-    return (x * x) / (a * a) + (y * y) / (b * b) <= 1.0;
-  }
-};
 
 struct FrameTrace {
   Eigen::Isometry3d T_map_camera_true;
@@ -80,120 +63,41 @@ struct FrameTrace {
   std::vector<float> range;          // Euclidean range of that surface [m]
   std::vector<float> cos_i;          // |cos| of its incidence
   std::vector<Eigen::Vector3f> xyz;  // the return (camera frame), NaN when none
-  bool in_region = false;
 };
 
-// render_frame() of sim/sensor.cpp with the reason for each missing return; the draws are the
-// same, so the returns are the same (checked against the stored frame by the caller).
+// render_frame() itself (same draws, so the same returns: checked against the stored frame by
+// the caller) plus, per pixel, the surface the ray meets at any depth.
 FrameTrace trace_frame(const RayCaster& caster, const Intrinsics& k,
                        const Eigen::Isometry3d& T_map_camera, const SensorParams& s,
                        std::uint64_t seed) {
-  const int W = k.width, H = k.height;
-  const std::size_t n = static_cast<std::size_t>(W) * static_cast<std::size_t>(H);
-  const float cast_depth = static_cast<float>(s.max_range + 0.1);
+  const RenderedFrame frame = render_frame(caster, k, T_map_camera, s, seed);
+  const std::size_t n = frame.fate.size();
   std::vector<Hit> hits;
-  caster.cast_image(k, T_map_camera, cast_depth, hits, true);
+  caster.cast_image(k, T_map_camera, static_cast<float>(s.max_range + 0.1), hits, true);
+  const Eigen::Matrix3f R = T_map_camera.linear().cast<float>();
+  const Eigen::Vector3f o = T_map_camera.translation().cast<float>();
   FrameTrace t;
   t.T_map_camera_true = T_map_camera;
-  t.fate.assign(n, kNoSurface);
+  t.fate.resize(n);
   t.label.assign(n, 0);
   t.range.assign(n, 0.0f);
   t.cos_i.assign(n, 0.0f);
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  t.xyz.assign(n, Eigen::Vector3f(nan, nan, nan));
-
-  Rng rng(seed);
-  std::vector<Ellipse> holes;
-  if (s.noise && rng.chance(s.missing_region_rate)) {
-    const int count = rng.integer(1, 2);
-    for (int i = 0; i < count; ++i) {
-      const double ang = rng.uniform(0.0, kPi);
-      holes.push_back({rng.uniform(0.0, W), rng.uniform(0.0, H), rng.uniform(0.06, 0.2) * W,
-                       rng.uniform(0.04, 0.12) * W, std::cos(ang), std::sin(ang)});
+  t.xyz = frame.cloud_camera.xyz;
+  for (std::size_t i = 0; i < n; ++i) {
+    t.fate[i] = static_cast<std::uint8_t>(frame.fate[i]);
+    const int u = static_cast<int>(i % static_cast<std::size_t>(k.width));
+    const int v = static_cast<int>(i / static_cast<std::size_t>(k.width));
+    const Eigen::Vector3f dc(static_cast<float>((u - k.cx) / k.fx),
+                             static_cast<float>((v - k.cy) / k.fy), 1.0f);
+    Hit h = hits[i];
+    if (!h.hit()) {
+      h = caster.cast(o, R * dc, 1000.0f);  // beyond the cast depth, or nothing at all?
+      if (h.hit()) t.fate[i] = static_cast<std::uint8_t>(PixelFate::kTooDeep);
     }
-  }
-  t.in_region = !holes.empty();
-  const double cos_start = std::cos(s.grazing_start_deg * kDeg);
-  const double cos_end = std::cos(s.grazing_end_deg * kDeg);
-  const double avg = std::sqrt(static_cast<double>(std::max(1, s.averaged_frames)));
-  const Eigen::Matrix3f R = T_map_camera.linear().cast<float>();
-  const Eigen::Vector3f o = T_map_camera.translation().cast<float>();
-  constexpr double kKinectFocal = 585.0;
-
-  for (int v = 0; v < H; ++v) {
-    for (int u = 0; u < W; ++u) {
-      const std::size_t i = static_cast<std::size_t>(v) * W + u;
-      const Hit& h = hits[i];
-      double n_lat_u = 0, n_lat_v = 0, n_axial = 0, u_drop = 1.0;
-      if (s.noise) {
-        n_lat_u = rng.normal();
-        n_lat_v = rng.normal();
-        n_axial = rng.normal();
-        (void)rng.normal();  // colour
-        u_drop = rng.uniform();
-      }
-      const Eigen::Vector3f dc(static_cast<float>((u - k.cx) / k.fx),
-                               static_cast<float>((v - k.cy) / k.fy), 1.0f);
-      if (!h.hit()) {
-        // Beyond the cast depth, or nothing at all?
-        const Hit far = caster.cast(o, R * dc, 1000.0f);
-        if (far.hit()) {
-          t.fate[i] = kTooDeep;
-          t.label[i] = far.label;
-          t.range[i] = far.t * dc.norm();
-          t.cos_i[i] = far.cos_incidence;
-        }
-        continue;
-      }
-      t.label[i] = h.label;
-      t.range[i] = h.t * dc.norm();
-      t.cos_i[i] = h.cos_incidence;
-      double z = h.t;
-      const double cos_i = std::clamp(static_cast<double>(h.cos_incidence), 0.0, 1.0);
-      double du = 0.0, dv = 0.0;
-      if (s.noise) {
-        double p_graze = 0.0;
-        if (cos_i <= cos_end) {
-          p_graze = 1.0;
-        } else if (cos_i < cos_start) {
-          p_graze = (cos_start - cos_i) / (cos_start - cos_end);
-        }
-        const double lum =
-            (0.299 * ((h.rgb >> 16) & 255) + 0.587 * ((h.rgb >> 8) & 255) + 0.114 * (h.rgb & 255)) /
-            255.0;
-        double p_dark = 0.0;
-        if (lum < s.dark_luminance)
-          p_dark = s.dark_dropout * (s.dark_luminance - lum) / s.dark_luminance;
-        const double p_drop = std::max({s.random_dropout, p_graze, p_dark});
-        if (u_drop < p_drop) {
-          t.fate[i] = u_drop < s.random_dropout ? kRandom : (u_drop < p_graze ? kGrazing : kDark);
-          continue;
-        }
-        bool in_hole = false;
-        for (const Ellipse& e : holes) in_hole = in_hole || e.contains(u, v);
-        if (in_hole) {
-          t.fate[i] = kRegion;
-          continue;
-        }
-        z += axial_sigma(h.t, s.averaged_frames) * n_axial;
-        const double theta = std::min(std::acos(cos_i), 85.0 * kDeg);
-        const double lat_px = (0.8 + 0.035 * theta / (0.5 * kPi - theta)) / avg;
-        du = lat_px * k.fx / kKinectFocal * n_lat_u;
-        dv = lat_px * k.fy / kKinectFocal * n_lat_v;
-      }
-      if (z < s.min_range) {
-        t.fate[i] = kTooNear;
-        continue;
-      }
-      if (z > s.max_range) {
-        t.fate[i] = kTooDeep;
-        continue;
-      }
-      t.fate[i] = kReturned;
-      t.xyz[i] =
-          Eigen::Vector3f(static_cast<float>((u + du - k.cx) / k.fx * z),
-                          static_cast<float>((v + dv - k.cy) / k.fy * z), static_cast<float>(z));
-    }
+    if (!h.hit()) continue;
+    t.label[i] = h.label;
+    t.range[i] = h.t * dc.norm();
+    t.cos_i[i] = h.cos_incidence;
   }
   return t;
 }

@@ -91,6 +91,7 @@ RenderedFrame render_frame(const RayCaster& caster, const Intrinsics& k,
 
   RenderedFrame out;
   out.visible_label.resize(n);
+  out.fate.assign(n, PixelFate::kNoSurface);
   PointCloud& c = out.cloud_camera;
   const float nan = std::numeric_limits<float>::quiet_NaN();
   c.xyz.assign(n, Eigen::Vector3f(nan, nan, nan));
@@ -132,29 +133,42 @@ RenderedFrame render_frame(const RayCaster& caster, const Intrinsics& k,
       double du = 0.0, dv = 0.0;
       if (s.noise) {
         // Dropouts: grazing incidence, dark (low-reflectance) surfaces, random holes, regions.
-        double p_drop = s.random_dropout;
+        double p_graze = 0.0;
         if (cos_i <= cos_end) {
-          p_drop = 1.0;
+          p_graze = 1.0;
         } else if (cos_i < cos_start) {
-          p_drop = std::max(p_drop, (cos_start - cos_i) / (cos_start - cos_end));
+          p_graze = (cos_start - cos_i) / (cos_start - cos_end);
         }
         const double lum =
             (0.299 * ((h.rgb >> 16) & 255) + 0.587 * ((h.rgb >> 8) & 255) + 0.114 * (h.rgb & 255)) /
             255.0;
+        double p_dark = 0.0;
         if (lum < s.dark_luminance) {
-          p_drop = std::max(p_drop, s.dark_dropout * (s.dark_luminance - lum) / s.dark_luminance);
+          p_dark = s.dark_dropout * (s.dark_luminance - lum) / s.dark_luminance;
         }
-        if (u_drop < p_drop) continue;
+        if (u_drop < std::max({s.random_dropout, p_graze, p_dark})) {
+          out.fate[i] = u_drop < s.random_dropout ? PixelFate::kRandom
+                        : u_drop < p_graze        ? PixelFate::kGrazing
+                                                  : PixelFate::kDark;
+          continue;
+        }
         bool in_hole = false;
         for (const Ellipse& e : holes) in_hole = in_hole || e.contains(u, v);
-        if (in_hole) continue;
+        if (in_hole) {
+          out.fate[i] = PixelFate::kRegion;
+          continue;
+        }
         z += axial_sigma(h.t, s.averaged_frames) * n_axial;
         const double theta = std::min(std::acos(cos_i), 85.0 * kDeg);
         const double lat_px = (0.8 + 0.035 * theta / (0.5 * kPi - theta)) / avg;
         du = lat_px * k.fx / kKinectFocal * n_lat_u;
         dv = lat_px * k.fy / kKinectFocal * n_lat_v;
       }
-      if (z < s.min_range || z > s.max_range) continue;
+      if (z < s.min_range || z > s.max_range) {
+        out.fate[i] = z < s.min_range ? PixelFate::kTooNear : PixelFate::kTooDeep;
+        continue;
+      }
+      out.fate[i] = PixelFate::kReturned;
       c.xyz[i] =
           Eigen::Vector3f(static_cast<float>((u + du - k.cx) / k.fx * z),
                           static_cast<float>((v + dv - k.cy) / k.fy * z), static_cast<float>(z));

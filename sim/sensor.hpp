@@ -56,11 +56,25 @@ std::vector<Eigen::Isometry3d> pan_tilt_poses(const SensorParams& s);
 /// the pan-tilt unit at mount_height. Base frame: x forward, y left, z up.
 Eigen::Isometry3d base_to_camera(double pan, double tilt, double mount_height);
 
-/// One rendered frame: the organized cloud in the camera frame (NaN = no return, label 0) and,
-/// for the detector, the object id each pixel sees regardless of depth dropouts.
+/// Why a pixel has a return or not, in the order render_frame() decides it (bench/dropout_trace
+/// tallies these to tell the sensor's losses from the pipeline's).
+enum class PixelFate : std::uint8_t {
+  kReturned = 0,  ///< a return was produced
+  kNoSurface,     ///< the cast (to max_range + 0.1 m) hit nothing
+  kTooDeep,       ///< z > max_range after noise
+  kTooNear,       ///< z < min_range after noise
+  kGrazing,       ///< dropped by the incidence rule
+  kDark,          ///< dropped by the low-reflectance rule
+  kRandom,        ///< dropped by the isolated random holes
+  kRegion,        ///< inside an elliptic missing region of the frame
+};
+
+/// One rendered frame: the organized cloud in the camera frame (NaN = no return, label 0), for
+/// the detector the object id each pixel sees regardless of depth dropouts, and each pixel's fate.
 struct RenderedFrame {
   PointCloud cloud_camera;
   std::vector<std::uint32_t> visible_label;
+  std::vector<PixelFate> fate;
 };
 
 /// Casts and applies the noise model. `T_map_camera` is the true pose; `seed` drives all noise.

@@ -231,8 +231,14 @@ TEST(Sensor, ExactModeHasNoNoiseAndRespectsTheRangeLimits) {
   }
   s.max_range = 1.5;  // the wall is now too far: no returns, but the detector still sees it
   const RenderedFrame g = render_frame(rc, k, base_to_camera(0, 0, 0), s, 1);
-  for (std::size_t i = 0; i < g.cloud_camera.size(); ++i)
+  for (std::size_t i = 0; i < g.cloud_camera.size(); ++i) {
     ASSERT_FALSE(g.cloud_camera.xyz[i].allFinite());
+    ASSERT_EQ(f.fate[i], PixelFate::kReturned);
+    ASSERT_EQ(g.fate[i], PixelFate::kNoSurface);  // the cast stops at max_range + 0.1 m
+  }
+  s.max_range = 1.9;  // within the cast, beyond the limit: each pixel says why it has no return
+  const RenderedFrame h = render_frame(rc, k, base_to_camera(0, 0, 0), s, 1);
+  for (std::size_t i = 0; i < h.cloud_camera.size(); ++i) ASSERT_EQ(h.fate[i], PixelFate::kTooDeep);
 }
 
 TEST(Sensor, GrazingAndDarkSurfacesLoseReturns) {
@@ -248,8 +254,20 @@ TEST(Sensor, GrazingAndDarkSurfacesLoseReturns) {
     T.translation() = Eigen::Vector3d(2.5, 0, 0);
     const RayCaster rc({single(box_part({0, 0, 0}, {0.02, 30, 30}, colour), 5, T)});
     const RenderedFrame f = render_frame(rc, k, base_to_camera(0, 0, 0), s, 3);
-    std::size_t n = 0;
-    for (const auto& p : f.cloud_camera.xyz) n += p.allFinite() ? 1 : 0;
+    std::size_t n = 0, lost = 0, by_rule = 0;
+    const PixelFate rule = colour == 0x050505 ? PixelFate::kDark : PixelFate::kGrazing;
+    for (std::size_t i = 0; i < f.cloud_camera.size(); ++i) {
+      const bool returned = f.cloud_camera.xyz[i].allFinite();
+      EXPECT_EQ(returned, f.fate[i] == PixelFate::kReturned);
+      n += returned ? 1 : 0;
+      const bool in_range = f.fate[i] != PixelFate::kNoSurface &&
+                            f.fate[i] != PixelFate::kTooDeep && f.fate[i] != PixelFate::kTooNear;
+      lost += !returned && in_range ? 1 : 0;
+      by_rule += f.fate[i] == rule ? 1 : 0;
+    }
+    // Every return lost on the wall within the range limits is the rule's (dark on the black
+    // one, grazing on the edge-on one: random holes and regions are off here).
+    EXPECT_EQ(by_rule, lost);
     return static_cast<double>(n) / f.cloud_camera.size();
   };
   EXPECT_GT(finite_share(0x808080, 0.0), 0.99);
