@@ -13,6 +13,17 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 option(METAROOM_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(METAROOM_BUILD_BENCH "Build the benchmarks" ON)
+option(METAROOM_CCACHE "Compile through ccache when it is installed" ON)
+
+# ccache with the source tree as its base directory: paths below it are hashed relative, so
+# several checkouts of the repository (git worktrees) share one another's objects.
+find_program(METAROOM_CCACHE_PROGRAM ccache)
+if(METAROOM_CCACHE AND METAROOM_CCACHE_PROGRAM)
+  foreach(lang C CXX)
+    set(CMAKE_${lang}_COMPILER_LAUNCHER
+        "${CMAKE_COMMAND};-E;env;CCACHE_BASEDIR=${CMAKE_SOURCE_DIR};${METAROOM_CCACHE_PROGRAM}")
+  endforeach()
+endif()
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(MetaroomWarnings)
