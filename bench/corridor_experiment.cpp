@@ -12,7 +12,9 @@
 //                       [--fs-quadratic Q] [--fs-window W] [--fs-no-return R] [--predict 0|1]
 //                       [--predict-margin M] [--object-weight W]
 //                       [--confirm off|returned|viewable|all] [--confirm-window W] [--verbose]
-//                       [--odo-sigma M] [--odo-sigma-rot R] [--work DIR]
+//                       [--odo-sigma M] [--odo-sigma-rot R] [--explain] [--semi-only] [--work DIR]
+//
+// --semi-only runs (c) and the odometry only (the other rows print 0): quicker map iterations.
 //
 // A fifth row, "oracle", registers with every pixel of a person or carried box removed by the
 // ground-truth labels (selection "all" on the masked frames): the error no selection rule can
@@ -73,6 +75,7 @@ struct Args {
   double odo_sigma_rot = -1.0;   // < 0: the default (odometry_sigma_rotation)
   bool verbose = false;          // every frame's result on stderr
   bool explain = false;          // why (c)'s moving map points stay, by category, on stdout
+  bool semi_only = false;        // only (c) (and odometry): quicker map iterations
   fs::path work = fs::temp_directory_path() / "metaroom_corridor_experiment";
 };
 
@@ -86,7 +89,7 @@ struct Args {
                "[--carried-rule lambda|lambda_motion] [--fs-margin M] [--fs-quadratic Q] "
                "[--fs-window W] [--fs-no-return R] [--predict 0|1] [--predict-margin M] "
                "[--object-weight W] [--confirm off|returned|viewable|all] [--confirm-window W] "
-               "[--verbose] [--explain] [--odo-sigma M] [--odo-sigma-rot R] "
+               "[--verbose] [--explain] [--semi-only] [--odo-sigma M] [--odo-sigma-rot R] "
                "[--work DIR]\n";
   std::exit(2);
 }
@@ -101,6 +104,10 @@ Args parse(int argc, char** argv) {
     }
     if (key == "--explain") {
       a.explain = true;
+      continue;
+    }
+    if (key == "--semi-only") {
+      a.semi_only = true;
       continue;
     }
     if (i + 1 >= argc) usage("missing value for " + key);
@@ -222,7 +229,8 @@ double max_of(const std::vector<double>& v) {
 void explain_left(const std::vector<Frame>& frames, const std::vector<Eigen::Isometry3d>& est,
                   const GroundTruth& gt, std::size_t k, const FrameSelection& sel,
                   const std::vector<bool>& in_map, const std::set<std::uint32_t>& moving,
-                  const SequentialRegistrationParams& p, std::map<std::string, std::size_t>* why) {
+                  const SequentialRegistrationParams& p, std::size_t predicted_objects,
+                  std::map<std::string, std::size_t>* why) {
   const Frame& f = frames[k];
   const auto& ids = gt.frames[k].detection_ids;
   std::vector<float> reach(frames.size(), 0.0f);
@@ -237,7 +245,15 @@ void explain_left(const std::vector<Frame>& frames, const std::vector<Eigen::Iso
     const std::uint32_t label = f.cloud_camera.label[i];
     const int u0 = static_cast<int>(i % static_cast<std::size_t>(f.width));
     const int v0 = static_cast<int>(i / static_cast<std::size_t>(f.width));
-    std::string in_box = "undetected";
+    // Which frames' detectors found the object, and whether this frame predicted any.
+    std::string detected_in;
+    for (std::size_t j = 0; j < gt.frames.size(); ++j) {
+      const auto& idj = gt.frames[j].detection_ids;
+      if (std::find(idj.begin(), idj.end(), label) != idj.end()) detected_in += std::to_string(j);
+    }
+    std::string in_box = "undetected (detected in frames " +
+                         (detected_in.empty() ? std::string("none") : detected_in) + "; " +
+                         std::to_string(predicted_objects) + " predicted here)";
     for (std::size_t d = 0; d < ids.size() && d < f.detections.size(); ++d) {
       if (ids[d] != label) continue;
       const Detection& b = f.detections[d];
@@ -258,7 +274,8 @@ void explain_left(const std::vector<Frame>& frames, const std::vector<Eigen::Iso
     const std::string role = i < sel.roles.size() ? roles[static_cast<int>(sel.roles[i])] : "?";
     const Eigen::Vector3d pm = gt.frames[k].T_map_camera * f.cloud_camera.xyz[i].cast<double>();
     const double z = pm.z();
-    const char* height = z < 0.1   ? "z<0.1"
+    const char* height = z < 0.03  ? "z<0.03"
+                         : z < 0.1 ? "z 0.03-0.1"
                          : z < 0.5 ? "z 0.1-0.5"
                          : z < 1.0 ? "z 0.5-1.0"
                          : z < 1.5 ? "z 1.0-1.5"
@@ -379,6 +396,10 @@ int main(int argc, char** argv) {
     for (int m = 0; m < 5; ++m) {
       Stats& st = stats[static_cast<std::size_t>(m)];
       std::vector<Eigen::Isometry3d> poses;
+      if (args.semi_only && m != 2 && m != 3) {
+        for (std::size_t k = 0; k < kFrames; ++k) st.error[k].push_back(0.0);
+        continue;
+      }
       if (m == 3) {
         poses = odometry_chain(input);
       } else {
@@ -493,7 +514,8 @@ int main(int argc, char** argv) {
           if (args.explain && m == 2) {
             std::vector<Eigen::Isometry3d> est;
             for (const auto& f : r.frames) est.push_back(f.T_map_camera);
-            explain_left(input.frames, est, gt, k, sel, in_map, moving, p, &why);
+            explain_left(input.frames, est, gt, k, sel, in_map, moving, p,
+                         r.frames[k].predicted_objects, &why);
           }
         }
       }

@@ -372,6 +372,11 @@ struct SemiDynamicParams {
   double predict_max_step = 1.5;  ///< one object's centroids in adjacent frames: closer [m]
   double predict_match_distance =
       0.6;  ///< a found object this close to a prediction: not missed [m]
+  /// A predicted object's place is occupied when an adjacent frame meets its points at their
+  /// depth; returns of that frame this high above its floor plane at most are no answer (the
+  /// floor behind a person's feet along a grazing ray is within carried_min_motion of them).
+  /// 0: the floor answers too (before session 8) [m]
+  double occupied_floor_band = 0.05;
 };
 
 /// The semi-dynamic selection over a whole sweep before its observation is built

@@ -367,8 +367,6 @@ bool predict_missed_detections(const std::vector<Frame>& frames,
                              (predicted_at[q] - c).norm() <= params.predict_match_distance);
         }
         if (found_here) continue;
-        predicted_at.push_back(c);
-        predicted_class.push_back(t.class_name);
         const Eigen::Vector3d shift = c - t.centroid;
         const Eigen::Vector3d lo = t.lo + shift - Eigen::Vector3d::Constant(params.predict_margin);
         const Eigen::Vector3d hi = t.hi + shift + Eigen::Vector3d::Constant(params.predict_margin);
@@ -414,6 +412,8 @@ bool predict_missed_detections(const std::vector<Frame>& frames,
           const Frame& fa = frames[a];
           const FrameSelection& sa = (*selections)[a];
           const Eigen::Isometry3d T_a_k = T_map_camera[a].inverse() * T_map_camera[k];
+          const bool a_floor = sa.floor.valid && params.occupied_floor_band > 0.0;
+          const Eigen::Vector4f a_plane = sa.floor.coefficients_camera;
           std::size_t still = 0, gone = 0;
           for (std::size_t i : found.indices) {
             const Eigen::Vector3d q = T_a_k * fk.cloud_camera.xyz[i].cast<double>();
@@ -427,6 +427,13 @@ bool predict_missed_detections(const std::vector<Frame>& frames,
             if (m < sa.roles.size() && sa.roles[m] >= PointRole::carried) continue;
             const double z = fa.cloud_camera.xyz[m].z();
             if (!std::isfinite(z)) continue;
+            // The floor answers for the floor only: along frame a's grazing ray past a person's
+            // feet or lower legs the floor lies within carried_min_motion behind them, and would
+            // call the place occupied (corridor seeds 4 and 11, corridor-rich seed 7, session 8:
+            // a missed person's prediction refused so, their feet left in the map).
+            if (a_floor && a_plane.head<3>().dot(fa.cloud_camera.xyz[m]) + a_plane[3] <=
+                               static_cast<float>(params.occupied_floor_band))
+              continue;
             if (std::abs(z - q.z()) <= params.carried_min_motion) {
               ++still;
             } else if (z > q.z()) {
@@ -437,6 +444,11 @@ bool predict_missed_detections(const std::vector<Frame>& frames,
           occupied = still + gone >= kMinAnswers && still > gone;
         }
         if (occupied) continue;
+        // Only a prediction taken counts against the next neighbour's: one refused from k-1 must
+        // not stop k+1's (corridor seed 12 frame 4, session 8: refused from frame 3, never tried
+        // from frame 5).
+        predicted_at.push_back(c);
+        predicted_class.push_back(t.class_name);
         for (std::size_t i : found.indices) claimed[i] = 1;
         FrameObject object;
         object.detection = fk.detections.size();

@@ -527,6 +527,50 @@ TEST(PredictedDetections, AStaticObjectIsNeverTakenByAPrediction) {
   }
 }
 
+// A person standing at x = 3 m with the box, detected in frame 0, missed in frame 1, gone by
+// frame 2 (no velocity: held at frame 0's place). Projected into frame 0, the predicted person's
+// points meet frame 0's person (its pixels are no answer) and, at their feet, the floor, within
+// carried_min_motion of the feet's depth: "still there", and nothing else answers. The floor
+// answers for the floor only (occupied_floor_band): with it the person is taken; without it
+// their place is "occupied" and the whole person stays in frame 1's map (the box, which frame 0
+// sees nothing but itself behind, is taken in both).
+TEST(PredictedDetections, TheFloorAtAPersonsFeetDoesNotMakeTheirPlaceOccupied) {
+  Sequence3 t;
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Isometry3d T = camera_looking_along_x({0.5 * k, 0.0, 0.8});
+    Frame f =
+        render(k < 2 ? corridor(3.0) : corridor(3.0, false, false), T, small_intrinsics(), 13.0);
+    if (k == 0) {
+      f.detections.push_back(detection_of(f, kPerson, "person"));
+      f.detections.push_back(detection_of(f, kCarried, "box"));
+    }
+    t.selections.push_back(select_frame_points(f, SemanticClasses::defaults(),
+                                               DetectionPointsParams{}, SemiDynamicParams{},
+                                               SelectionMode::semi_dynamic));
+    t.frames.push_back(std::move(f));
+    t.T_map_camera.push_back(T);
+  }
+  const std::size_t person = pixels_of(t.frames[1], kPerson).size();
+  ASSERT_GT(person, 100u);
+  for (double band : {0.05, 0.0}) {
+    Sequence3 s = t;
+    SemiDynamicParams p;
+    p.occupied_floor_band = band;
+    ASSERT_TRUE(predict_missed_detections(s.frames, s.T_map_camera, DetectionPointsParams{}, p,
+                                          &s.selections));
+    const auto map = by_label(s.frames[1], s.selections[1].map_indices);
+    const std::size_t left = map.count(kPerson) ? map.at(kPerson) : 0u;
+    EXPECT_EQ(map.count(kCarried), 0u) << "band " << band;
+    if (band > 0.0) {
+      EXPECT_EQ(s.selections[1].predicted_objects, 2u);
+      EXPECT_LE(left, person / 50);
+    } else {
+      EXPECT_EQ(s.selections[1].predicted_objects, 1u) << "the floor called the place occupied";
+      EXPECT_EQ(left, person);
+    }
+  }
+}
+
 TEST(PredictedDetections, NoDetectionsOrThePredictionOffChangeNothing) {
   Sequence3 t = person_walking(-1, /*any_detections=*/false);
   const std::vector<FrameSelection> before = t.selections;
