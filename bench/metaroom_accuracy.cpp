@@ -513,6 +513,10 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.occlusion.surface_max_shift = x;
   else if (k == "occlusion.surface_fill")
     p.occlusion.surface_fill = x;
+  else if (k == "occlusion.surface_fill_min_observations")
+    p.occlusion.surface_fill_min_observations = n;
+  else if (k == "occlusion.surface_fill_min_fraction")
+    p.occlusion.surface_fill_min_fraction = x;
   else if (k == "dynamic_clusters.planar_keep_extent")
     p.dynamic_clusters.planar_keep_extent = x;
   else if (k == "dynamic_clusters.planar_min_width")
@@ -1041,13 +1045,29 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
             std::printf("      window: %zu mover-like candidates added, place never seen empty\n",
                         w.never_seen_empty);
         }
-        if (opt.verbose && (r.surface.ok || r.points_added_fill))  // occlusion.surface_radius
+        if (opt.verbose && (r.surface.ok || r.points_added_fill)) {  // occlusion.surface_radius
           std::printf(
               "      surface: added %zu projected (edge %zu sparse %zu far %zu, mean shift %.2f "
               "mm), "
-              "gaps filled +%zu, %.2f s\n",
+              "gaps filled +%zu (held %zu), %.2f s",
               r.surface.projected, r.surface.edge, r.surface.sparse, r.surface.far,
-              1000 * r.surface.mean_shift, r.points_added_fill, r.seconds.surface);
+              1000 * r.surface.mean_shift, r.points_added_fill, r.fill_gaps_held,
+              r.seconds.surface);
+          // Where the fill went, by GT label (the fill is the core's last points).
+          std::map<std::uint32_t, std::size_t> by;
+          const std::size_t n = room.cloud.size();
+          for (std::size_t i = n - std::min(n, r.points_added_fill);
+               i < n && room.cloud.has_label(); ++i)
+            ++by[room.cloud.label[i]];
+          std::vector<std::pair<std::size_t, std::uint32_t>> top;
+          for (const auto& [l, c] : by) top.emplace_back(c, l);
+          std::sort(top.rbegin(), top.rend());
+          for (std::size_t q = 0; q < top.size() && q < 4; ++q) {
+            const GtObject* g = o.gt.find(top[q].second);
+            std::printf(" | %s %u %zu", g ? g->kind.c_str() : "?", top[q].second, top[q].first);
+          }
+          std::printf("\n");
+        }
       });
   if (cupboard) t.cupboard_delay.push_back(cupboard_in);
   for (std::size_t j = 0; j < rules.size(); ++j) {

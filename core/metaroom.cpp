@@ -123,6 +123,15 @@ std::size_t add_to_shell_layer(ShellLayer& layer, const PointCloud& samples, dou
   return published;
 }
 
+/// Counts `key` once for meta-room version `version`.
+void count_once(std::unordered_map<std::uint64_t, FillEvidence::Count>& counts, std::uint64_t key,
+                std::uint64_t version) {
+  FillEvidence::Count& c = counts[key];
+  if (c.last == version) return;
+  c.last = version;
+  ++c.observations;
+}
+
 SurfaceProjectionParams surface_params(const OcclusionParams& op) {
   SurfaceProjectionParams s;
   s.radius = op.surface_radius;
@@ -192,6 +201,32 @@ bool restore_shell_layer(ShellLayer& layer, PointCloud candidates, std::vector<s
   return true;
 }
 
+std::vector<char> admit_fill_samples(FillEvidence& evidence, const PointCloud& seen,
+                                     const PointCloud& gaps, double cube, double cell,
+                                     int min_observations, double min_fraction,
+                                     std::uint64_t version) {
+  std::vector<char> admit(gaps.size(), 0);
+  if (!(cube > 0.0) || !(cell > 0.0)) return admit;
+  // A gap sample's own cell counts as seen too: it lies on the surface, a sample of this view.
+  for (const Eigen::Vector3f& p : seen.xyz)
+    if (p.allFinite()) count_once(evidence.seen, cube_key(p, cell), version);
+  std::vector<std::uint64_t> cubes(gaps.size());
+  for (std::size_t i = 0; i < gaps.size(); ++i) {
+    if (!gaps.xyz[i].allFinite()) continue;
+    count_once(evidence.seen, cube_key(gaps.xyz[i], cell), version);
+    cubes[i] = cube_key(gaps.xyz[i], cube);
+    count_once(evidence.gap, cubes[i], version);
+  }
+  const std::uint32_t need = static_cast<std::uint32_t>(std::max(1, min_observations));
+  for (std::size_t i = 0; i < gaps.size(); ++i) {
+    if (!gaps.xyz[i].allFinite()) continue;
+    const std::uint32_t hits = evidence.gap.at(cubes[i]).observations;
+    const std::uint32_t saw = evidence.seen.at(cube_key(gaps.xyz[i], cell)).observations;
+    admit[i] = hits >= need && static_cast<double>(hits) >= min_fraction * static_cast<double>(saw);
+  }
+  return admit;
+}
+
 PointCloud published_cloud(const MetaRoom& room) {
   if (room.shell_layer.points.empty()) return room.cloud;
   PointCloud out = room.cloud;
@@ -251,6 +286,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     room.history.clear();
     room.movers.clear();
     room.shell_layer = ShellLayer{};
+    room.fill_evidence = FillEvidence{};
     remember(room, std::move(crop.inside), params.sliding_window.window);
     r.ok = true;
     r.initialised = true;
@@ -541,6 +577,11 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     for (std::size_t i = 0; i < obs.size(); ++i)
       if (!in_cluster[i] && on_room_shell(obs.xyz[i], room.bounds, op.structure_distance))
         shell.push_back(i);
+    // Fill evidence (surface_fill_min_observations / _min_fraction): the spots this view saw are
+    // all its shell samples near the surface, before the pre-filter below.
+    const bool need_evidence =
+        op.surface_fill_min_observations > 1 || op.surface_fill_min_fraction > 0.0;
+    const PointCloud seen = need_evidence ? select(obs, shell) : PointCloud{};
     // A sample within surface_fill / 2 of a meta-room point q is no gap: q lies on (or next to)
     // the local plane, so the sample moves about that far at most and ends within surface_fill
     // of q. Leaving those out first spares the plane fits of most samples.
@@ -562,6 +603,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     std::vector<char> projected;
     const SurfaceProjectionResult sp =
         project_onto_local_planes(room.cloud, samples, all, surface_params(op), &projected);
+    PointCloud gaps;  // moved onto the surface, no meta-room point within surface_fill
     if (sp.ok && sp.projected > 0) {
       std::vector<std::size_t> moved;  // only samples that found their plane
       for (std::size_t i = 0; i < samples.size(); ++i)
@@ -570,12 +612,27 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
       DifferenceParams gap;
       gap.distance = op.surface_fill;
       const DifferenceResult missing = difference(on_surface, room.cloud, gap);
-      if (missing.ok && !missing.indices.empty()) {
-        append(room.cloud, select(on_surface, missing.indices));
-        r.points_added_fill = missing.indices.size();
-        r.points_added += r.points_added_fill;
-        r.metaroom_points_after = room.cloud.size();
-      }
+      if (missing.ok) gaps = select(on_surface, missing.indices);
+    }
+    if (need_evidence) {
+      // A gap enters once enough of the views that saw its spot sampled it there (see
+      // admit_fill_samples): the sparse far surfaces, which each view samples only here and
+      // there, then stop trickling in at every update (issue 4, convergence). Counted also when
+      // this view leaves no gap: it saw the spots all the same.
+      const std::vector<char> admit = admit_fill_samples(
+          room.fill_evidence, seen, gaps, op.surface_fill, op.surface_radius,
+          op.surface_fill_min_observations, op.surface_fill_min_fraction, room.version);
+      std::vector<std::size_t> in;
+      for (std::size_t i = 0; i < gaps.size(); ++i)
+        if (admit[i]) in.push_back(i);
+      r.fill_gaps_held = gaps.size() - in.size();
+      gaps = select(gaps, in);
+    }
+    if (!gaps.empty()) {
+      append(room.cloud, gaps);
+      r.points_added_fill = gaps.size();
+      r.points_added += r.points_added_fill;
+      r.metaroom_points_after = room.cloud.size();
     }
     r.seconds.surface += since(t0);
   }

@@ -42,6 +42,19 @@ struct ShellLayer {
   std::unordered_map<std::uint64_t, std::size_t> cube;  ///< cube key -> candidate index
 };
 
+/// OcclusionParams::surface_fill_min_observations / surface_fill_min_fraction: what the
+/// observations so far said about each spot of the surface, on fixed map-frame grids (the same
+/// for every order of the observations). Not stored by the daemon: after a restart the counts
+/// start again, which only delays the gaps' fill.
+struct FillEvidence {
+  struct Count {
+    std::uint32_t observations = 0;  ///< observations counted here
+    std::uint64_t last = 0;          ///< meta-room version that last counted it
+  };
+  std::unordered_map<std::uint64_t, Count> gap;   ///< cube (side surface_fill) -> gap samples
+  std::unordered_map<std::uint64_t, Count> seen;  ///< cell (side surface_radius) -> shell samples
+};
+
 struct MetaRoom {
   bool initialised = false;
   PointCloud cloud;           ///< the static structure, meta-room (= map) frame
@@ -55,6 +68,7 @@ struct MetaRoom {
   std::vector<Mover> movers;
   /// Shell samples apart from `cloud` (registration's target stays `cloud`); empty when off.
   ShellLayer shell_layer;
+  FillEvidence fill_evidence;  ///< empty unless the fill needs evidence
 };
 
 /// The meta-room as published and stored: the core `cloud` plus the shell layer's points.
@@ -65,6 +79,18 @@ PointCloud published_cloud(const MetaRoom& room);
 /// Returns false (and leaves `layer` empty) when the three do not match or voxel is not > 0.
 bool restore_shell_layer(ShellLayer& layer, PointCloud candidates, std::vector<std::uint32_t> seen,
                          const std::vector<std::uint8_t>& entered, double voxel);
+
+/// The fill's evidence rule (OcclusionParams::surface_fill_min_observations, _min_fraction) for
+/// one update, meta-room version `version`: counts this observation's shell samples `seen` (any
+/// position near the surface) into the cells of side `cell` and its gap samples `gaps` (already
+/// on the surface, each with no meta-room point within the fill spacing) into the cubes of side
+/// `cube`, each cell and cube at most once per version, and returns one flag per gap sample: 1
+/// when its cube now holds gap samples of at least `min_observations` observations and of at
+/// least `min_fraction` of the observations that put a shell sample into its cell.
+std::vector<char> admit_fill_samples(FillEvidence& evidence, const PointCloud& seen,
+                                     const PointCloud& gaps, double cube, double cell,
+                                     int min_observations, double min_fraction,
+                                     std::uint64_t version);
 
 /// Wall time of each stage [s].
 struct UpdateSeconds {
@@ -110,6 +136,8 @@ struct UpdateResult {
   SurfaceProjectionResult surface;
   /// Shell samples added into the surface's gaps (OcclusionParams::surface_fill) [count]
   std::size_t points_added_fill = 0;
+  /// Gap samples not (yet) added: their cube lacks evidence (surface_fill_min_*) [count]
+  std::size_t fill_gaps_held = 0;
   UpdateSeconds seconds;
 };
 

@@ -134,6 +134,16 @@ struct OcclusionParams {
   /// this spacing, so two orders' surfaces hold samples within it of each other. Saturates,
   /// unlike structure_densify: the test is along the sheet, not across the noise band. 0: off [m]
   double surface_fill = 0.0;
+  /// Fill evidence: a gap sample is added only once its cube (side surface_fill, a fixed
+  /// map-frame grid, the same for every order) got a gap sample from at least this many
+  /// observations ... 1: at once (as before) [count]
+  int surface_fill_min_observations = 1;
+  /// ... and from at least this share of the observations that saw the spot (those with a shell
+  /// sample in its cell of side surface_radius): a gap that only some views sample (the sparse
+  /// far floor and walls) stops filling once the share settles below it, so the fill saturates
+  /// instead of adding a few thousand samples at every update (docs/metaroom.md "Surface gaps";
+  /// BENCHMARKS.md issue 4, session 8 (cons)). 0: off [ratio]
+  double surface_fill_min_fraction = 0.0;
 };
 
 /// Stage 7: the sliding-window analyser for static clusters left out (paper IV-C).

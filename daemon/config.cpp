@@ -342,6 +342,8 @@ void bind(Binder& b, DaemonConfig& c) {
     b.integer("surface_min_neighbours", p.surface_min_neighbours, 1, 100000);
     b.real("surface_max_shift", p.surface_max_shift, 0.0, 1.0);
     b.real("surface_fill", p.surface_fill, 0.0, 1.0);
+    b.integer("surface_fill_min_observations", p.surface_fill_min_observations, 1, 1000);
+    b.real("surface_fill_min_fraction", p.surface_fill_min_fraction, 0.0, 1.0);
   });
   b.section("sliding_window", [&] {
     auto& p = core.sliding_window;

@@ -404,6 +404,74 @@ TEST(MetaRoom, TheSurfaceIsADenoisedSheetWhoseGapsFillOnceButNotWithANewPerson) 
   EXPECT_LT(wall_error(room.cloud), 0.0015);
 }
 
+TEST(MetaRoom, FillEvidenceAdmitsAGapOnceEnoughOfTheViewsThatSawItsSpotSampledIt) {
+  // Cubes of 8 mm, cells of 4 cm, a gap needs 2 observations and half of those that saw its
+  // cell. g and g2 share one cube (counted once per update); `spot` lies in their cell only.
+  PointCloud g, g2, spot, none;
+  g.xyz = {Eigen::Vector3f(0.101f, 0.101f, 0.101f)};
+  g2.xyz = {Eigen::Vector3f(0.101f, 0.101f, 0.101f), Eigen::Vector3f(0.102f, 0.102f, 0.102f)};
+  spot.xyz = {Eigen::Vector3f(0.09f, 0.11f, 0.09f)};
+  auto admit = [](metaroom::FillEvidence& e, const PointCloud& seen, const PointCloud& gaps,
+                  std::uint64_t v) {
+    return metaroom::admit_fill_samples(e, seen, gaps, 0.008, 0.04, 2, 0.5, v);
+  };
+  metaroom::FillEvidence e;
+  EXPECT_EQ(admit(e, spot, g2, 2), std::vector<char>({0, 0}));  // 1 observation of 2 needed
+  EXPECT_EQ(e.gap.size(), 1u);
+  EXPECT_EQ(e.gap.begin()->second.observations, 1u);      // one cube, counted once
+  EXPECT_EQ(admit(e, spot, g, 2), std::vector<char>{0});  // the same update again
+  EXPECT_EQ(e.gap.begin()->second.observations, 1u);
+  EXPECT_EQ(admit(e, spot, g, 3), std::vector<char>{1});  // 2 observations, 2 of 2 views
+  // The share's boundary: 2 of 4 views enters, 2 of 5 does not (seen-only updates in between).
+  metaroom::FillEvidence at;
+  admit(at, spot, g, 2);
+  admit(at, spot, none, 3);
+  admit(at, spot, none, 4);
+  EXPECT_EQ(admit(at, spot, g, 5), std::vector<char>{1});  // 2 >= 0.5 * 4
+  metaroom::FillEvidence below;
+  admit(below, spot, g, 2);
+  admit(below, spot, none, 3);
+  admit(below, spot, none, 4);
+  admit(below, spot, none, 5);
+  EXPECT_EQ(admit(below, spot, g, 6), std::vector<char>{0});  // 2 < 0.5 * 5
+  // A gap whose cell no view reported (only the gap itself) counts its own view as seen.
+  metaroom::FillEvidence alone;
+  EXPECT_EQ(admit(alone, none, g, 2), std::vector<char>{0});
+  EXPECT_EQ(admit(alone, none, g, 3), std::vector<char>{1});  // 2 of 2
+}
+
+TEST(MetaRoom, TheFillWaitsForASecondViewOfAGapAndThenSaturates) {
+  // The scene of the test above: with two observations needed, the second sampling's gaps are
+  // held (one view), filled when it is seen again, and a fourth view adds almost nothing.
+  auto p = params();
+  p.occlusion.surface_radius = 0.04;
+  p.occlusion.surface_max_curvature = 0.08;
+  p.occlusion.surface_fill = 0.008;
+  p.occlusion.surface_fill_min_observations = 2;
+  p.occlusion.surface_fill_min_fraction = 0.5;
+  Observation first = observe({kCabinet});
+  add_shell_noise(first.cloud, 0.004f, 1);
+  Observation second = observe({kCabinet});
+  shift_shell_samples(second.cloud);
+  Observation third = second, fourth = second;
+  add_shell_noise(second.cloud, 0.004f, 2);
+  add_shell_noise(third.cloud, 0.004f, 3);
+  add_shell_noise(fourth.cloud, 0.004f, 4);
+  MetaRoom room;
+  ASSERT_TRUE(metaroom::update_metaroom(room, first, p).ok);
+  const auto r1 = metaroom::update_metaroom(room, second, p);
+  ASSERT_TRUE(r1.ok) << r1.failure;
+  EXPECT_EQ(r1.points_added_fill, 0u);
+  EXPECT_GT(r1.fill_gaps_held, 1000u);
+  const auto r2 = metaroom::update_metaroom(room, third, p);
+  ASSERT_TRUE(r2.ok) << r2.failure;
+  EXPECT_GT(r2.points_added_fill, r1.fill_gaps_held / 2);  // the same spots, seen again
+  EXPECT_LT(wall_error(room.cloud), 0.0015);
+  const auto r3 = metaroom::update_metaroom(room, fourth, p);
+  ASSERT_TRUE(r3.ok) << r3.failure;
+  EXPECT_LT(r3.points_added_fill, r2.points_added_fill / 4);
+}
+
 TEST(MetaRoom, KeepsANewShellSamplingInALayerApartFromTheCoreOnceSeenTwice) {
   // As above, a second sampling of the shell half a step off the first's; a person in the open.
   Observation second = observe({kCabinet, kPerson});
