@@ -141,9 +141,8 @@ struct OcclusionParams {
   /// ... and from at least this share of the observations that saw the spot (those with a shell
   /// sample in its cell of side surface_radius): a gap that only some views sample (the sparse
   /// far floor and walls) stops filling once the share settles below it, so the fill saturates
-  /// instead of adding a few thousand samples at every update (docs/metaroom.md "Fill evidence";
-  /// measured at 2 / 0.5: BENCHMARKS.md issue 4, session 8 (cons); off with the fill). 0: off
-  /// [ratio]
+  /// instead of adding a few thousand samples at every update (docs/metaroom.md "Surface gaps";
+  /// BENCHMARKS.md issue 4, session 8 (cons)). 0: off [ratio]
   double surface_fill_min_fraction = 0.0;
 };
 
