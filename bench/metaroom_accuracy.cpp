@@ -283,9 +283,8 @@ struct RoomObs {
   std::set<std::uint32_t> static_changed;  ///< static objects that appeared/moved/vanished here
 };
 
-/// --range-scaled-outliers: observations are built without SOR and cleaned by
-/// remove_range_scaled_outliers() instead (with the observation's mean_k and stddev); use your
-/// own --cache.
+/// --range-scaled-outliers: the same as --set observation.outlier_range_scaled=1
+/// (remove_range_scaled_outliers() instead of SOR in build_observation); use your own --cache.
 bool g_range_scaled_outliers = false;
 
 std::vector<RoomObs> load_room(const std::string& room, const std::vector<fs::path>& dirs,
@@ -300,15 +299,8 @@ std::vector<RoomObs> load_room(const std::string& room, const std::vector<fs::pa
       const auto t0 = Clock::now();
       const Sweep sweep = read_sweep_dir(d);
       ObservationParams op = params.observation;
-      if (g_range_scaled_outliers) op.outlier_mean_k = 0;  // applied below instead
+      if (g_range_scaled_outliers) op.outlier_range_scaled = true;
       ObservationResult r = build_observation(sweep, op);
-      if (g_range_scaled_outliers && r.ok && params.observation.outlier_mean_k > 0) {
-        const Intrinsics& K = sweep.frames.at(0).intrinsics;
-        r.observation.cloud = remove_range_scaled_outliers(
-            r.observation.cloud, r.observation.cloud.sensor_origin, 1.0 / std::sqrt(K.fx * K.fy),
-            op.voxel_leaf, params.observation.outlier_mean_k, params.observation.outlier_stddev,
-            &r.outliers_removed);
-      }
       seconds += since(t0);
       std::fprintf(stderr, "  built %s: %zu points, %.1f s\n", d.filename().c_str(),
                    r.observation.cloud.size(), since(t0));
@@ -461,6 +453,8 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.registration.target_voxel = x;
   else if (k == "observation.outlier_mean_k")  // observations are built anew: use your own --cache
     p.observation.outlier_mean_k = n;
+  else if (k == "observation.outlier_range_scaled")  // built anew: use your own --cache
+    p.observation.outlier_range_scaled = n != 0;
   else if (k == "observation.outlier_stddev")
     p.observation.outlier_stddev = x;
   else if (k == "observation.max_range")
@@ -535,6 +529,8 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.sliding_window.mover_needs_free_space = n != 0;
   else if (k == "sliding_window.mover_needs_seen_empty")
     p.sliding_window.mover_needs_seen_empty = n != 0;
+  else if (k == "sliding_window.mover_needs_seen_elsewhere")
+    p.sliding_window.mover_needs_seen_elsewhere = n != 0;
   else if (k == "sliding_window.mover_per_place")
     p.sliding_window.mover_per_place = n != 0;
   else if (k == "dynamic_clusters.planar_floor_keep")
@@ -772,9 +768,9 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
                         a.points, a.centroid.x(), a.centroid.y(), a.z_max, a.extent);
           if (r.sliding_window.added_clusters)
             for (const Mover& m : room.movers)
-              std::printf("      mover v%llu: %zu pts at (%.2f %.2f), top %.2f, extent %.2f\n",
+              std::printf("      mover v%llu: %zu pts at (%.2f %.2f), top %.2f, extent %.2f%s\n",
                           static_cast<unsigned long long>(m.version), m.points, m.centroid.x(),
-                          m.centroid.y(), m.z_max, m.extent);
+                          m.centroid.y(), m.z_max, m.extent, m.moved ? "" : " (arrival only)");
         }
         if (r.initialised) return;
         const RoomObs& o = obs[k];
@@ -940,6 +936,13 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
             100 * change, changed ? " (room changed)" : "", r.dynamic.clusters.size(),
             cup_share >= 0 ? "" : "\n");
         if (cup_share >= 0) std::printf(" | cupboard in meta-room %.1f %%\n", 100 * cup_share);
+        if (opt.verbose)
+          std::printf(
+              "      movers: +%zu (from dynamic %zu, of them arrivals only %zu); window rejected "
+              "%zu as movers, %zu never seen empty; occlusion additions rejected %zu\n",
+              r.movers_remembered, r.movers_from_dynamic, r.sightings_arrived,
+              r.sliding_window.mover_rejected, r.sliding_window.never_seen_empty,
+              r.occlusion_mover_rejected);
         // --verbose: what the shell-hole rule added (the slice before the window's additions),
         // by GT label, with its extent in the true frame, and what each earlier observation saw
         // along the ray from its sensor to each added point (0.5 deg bins, 5 cm margin): the

@@ -168,6 +168,26 @@ bool seen_free_before(const PointCloud& cluster, const std::vector<SphericalRang
   return false;
 }
 
+/// The entries the movers rules read: those with evidence that they moved (Mover::moved). A
+/// sighting of something that only arrived (SlidingWindowParams::mover_needs_seen_elsewhere) is
+/// kept in MetaRoom::movers as evidence for a later sighting elsewhere, nothing more.
+std::vector<Mover> moved_movers(const std::vector<Mover>& movers) {
+  std::vector<Mover> out;
+  out.reserve(movers.size());
+  for (const Mover& m : movers)
+    if (m.moved) out.push_back(m);
+  return out;
+}
+
+/// Seen at another place before (SlidingWindowParams::mover_needs_seen_elsewhere): `m` matches
+/// the shape of a remembered entry whose footprint does not hold it (it stood or left there),
+/// or of a mover that already moved to this place.
+bool seen_elsewhere_before(const Mover& m, const std::vector<Mover>& movers, double tolerance) {
+  return std::any_of(movers.begin(), movers.end(), [&](const Mover& o) {
+    return matches_mover(m, o, tolerance) && (o.moved || !within_footprint(m, o, tolerance));
+  });
+}
+
 }  // namespace
 
 bool restore_shell_layer(ShellLayer& layer, PointCloud candidates, std::vector<std::uint32_t> seen,
@@ -346,6 +366,8 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   t0 = Clock::now();
   std::vector<Mover> movers = room.movers;
   const SlidingWindowParams& swp = params.sliding_window;
+  // What the rules below read: every entry, or (mover_needs_seen_elsewhere) those that moved.
+  std::vector<Mover> active;
   for (std::size_t k = 0; k < c1.clusters.size() && swp.mover_memory > 0; ++k) {
     if (!r.occlusion.remove[k]) continue;
     if (c1.clusters[k].size() < static_cast<std::size_t>(std::max(1, swp.min_points))) continue;
@@ -358,15 +380,16 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     remember_mover(movers, m, swp.mover_tolerance, swp.mover_memory, swp.mover_per_place);
     ++r.movers_remembered;
   }
+  active = moved_movers(movers);
   // No occlusion addition that looks like a remembered mover either: a chair that moved behind
   // where a person stood is "behind" removed content, yet it has moved before (issue 4).
-  for (std::size_t k = 0; k < c2.clusters.size() && !movers.empty(); ++k) {
+  for (std::size_t k = 0; k < c2.clusters.size() && !active.empty(); ++k) {
     if (!r.occlusion.add[k]) continue;
     const PointCloud pts = off_room_shell(select(s2, c2.clusters[k]), room.bounds,
                                           params.occlusion.structure_distance);
     // A small plane matches a mover of its shape anywhere here (planar_anywhere): it would
     // join the meta-room now, not after recurring (seed 2 obs 20: chair 1017 seen back-on).
-    if (matches_any_mover(pts, movers, swp, true)) {
+    if (matches_any_mover(pts, active, swp, true)) {
       r.occlusion.add[k] = 0;
       --r.occlusion.c2_added;
       ++r.occlusion_mover_rejected;
@@ -428,7 +451,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
                               params.occlusion.min_free_fraction);
     };
   r.sliding_window = analyse_sliding_window(window, updated, params.difference, params.clustering,
-                                            params.sliding_window, movers, &room.bounds,
+                                            params.sliding_window, active, &room.bounds,
                                             params.occlusion.structure_distance, seen_empty);
   r.seconds.sliding_window = since(t0);
   if (!r.sliding_window.ok) {
@@ -467,8 +490,9 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
 
   // ---- Dynamic clusters: observation (-) updated meta-room.
   t0 = Clock::now();
+  active = moved_movers(room.movers);
   r.dynamic = extract_dynamic_clusters(obs, room.cloud, params.difference, params.dynamic_clusters,
-                                       &room.bounds, &room.movers, swp.mover_tolerance);
+                                       &room.bounds, &active, swp.mover_tolerance);
   // Movers seen where they arrived (SlidingWindowParams::mover_from_dynamic): an object-sized,
   // non-planar dynamic cluster is something that is not part of the room; if it stands still
   // there, the window must not take it for new furniture (issue 4 counts it as dynamic once it
@@ -503,9 +527,15 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
       }
       m.version = room.version;
       m.seen_standing = true;
+      // An arrival is no move: the free space before it holds for a new cupboard too (seed 1,
+      // range-scaled outlier removal: the whole cupboard became a mover at its own place and
+      // the window refused it at every update). A move is a sighting of its shape elsewhere.
+      m.moved = !swp.mover_needs_seen_elsewhere ||
+                seen_elsewhere_before(m, room.movers, swp.mover_tolerance);
       remember_mover(room.movers, m, swp.mover_tolerance, swp.mover_memory, swp.mover_per_place);
       ++r.movers_remembered;
       ++r.movers_from_dynamic;
+      r.sightings_arrived += !m.moved;
     }
   }
   r.seconds.dynamic_clusters = since(t0);

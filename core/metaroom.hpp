@@ -98,6 +98,9 @@ struct UpdateResult {
   std::size_t points_added_window = 0;  ///< [count]
   std::size_t movers_remembered = 0;    ///< removed clusters remembered as movers [count]
   std::size_t movers_from_dynamic = 0;  ///< of those, dynamic clusters (mover_from_dynamic) [count]
+  /// Of those, sightings of an arrival, no mover (mover_needs_seen_elsewhere: nothing of its
+  /// shape was seen elsewhere before) [count]
+  std::size_t sightings_arrived = 0;
   std::size_t occlusion_mover_rejected = 0;  ///< C2 additions undone: they match a mover [count]
   std::size_t points_added_structure = 0;    ///< holes in the room's shell filled [count]
   DynamicClustersResult dynamic;             ///< of observation (-) updated meta-room

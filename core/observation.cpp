@@ -348,18 +348,21 @@ IcpOutcome frame_icp(const std::vector<Eigen::Vector3f>& src, const IcpTarget& t
 PointCloud keep_below_threshold(const PointCloud& cloud, const std::vector<float>& distances,
                                 double stddev, std::size_t* removed, double floor = 0.0);
 
-/// Merged voxel grid, then outlier removal: the tail both entry points share.
-void finish(PointCloud merged, const ObservationParams& params, ObservationResult& r) {
+PointCloud remove_outliers_for(const PointCloud& cloud, const ObservationParams& params,
+                               const Eigen::Vector3f& origin, double pitch, std::size_t* removed);
+
+/// Merged voxel grid, then outlier removal: the tail both entry points share. `pitch` [rad]: the
+/// camera's pixel (0: no camera model, plain SOR), `origin`: the sensor origin.
+void finish(PointCloud merged, const ObservationParams& params, ObservationResult& r,
+            const Eigen::Vector3f& origin, double pitch) {
   auto t = Clock::now();
   PointCloud voxelized = voxel_downsample(merged, params.voxel_leaf);
   merged.clear();
   r.merged_points = voxelized.size();
   r.seconds_merge = seconds_since(t);
   t = Clock::now();
-  if (params.outlier_mean_k > 0) {
-    voxelized = remove_statistical_outliers(voxelized, params.outlier_mean_k, params.outlier_stddev,
-                                            &r.outliers_removed);
-  }
+  if (params.outlier_mean_k > 0)
+    voxelized = remove_outliers_for(voxelized, params, origin, pitch, &r.outliers_removed);
   r.seconds_outliers = seconds_since(t);
   r.observation.cloud = std::move(voxelized);
   if (r.observation.cloud.empty()) {
@@ -645,6 +648,20 @@ PointCloud remove_range_scaled_outliers(const PointCloud& cloud, const Eigen::Ve
   return keep_below_threshold(cloud, d, stddev, removed, surface_bound);
 }
 
+namespace {
+
+/// Stage 1's outlier removal (paper V, [21]): range-scaled for a camera (outlier_range_scaled
+/// and a pixel pitch known), else pcl::StatisticalOutlierRemoval's rule.
+PointCloud remove_outliers_for(const PointCloud& cloud, const ObservationParams& params,
+                               const Eigen::Vector3f& origin, double pitch, std::size_t* removed) {
+  if (params.outlier_range_scaled && pitch > 0.0)
+    return remove_range_scaled_outliers(cloud, origin, pitch, params.voxel_leaf,
+                                        params.outlier_mean_k, params.outlier_stddev, removed);
+  return remove_statistical_outliers(cloud, params.outlier_mean_k, params.outlier_stddev, removed);
+}
+
+}  // namespace
+
 ObservationResult build_observation(const Sweep& sweep, const ObservationParams& params) {
   const auto t0 = Clock::now();
   ObservationResult r;
@@ -662,6 +679,7 @@ ObservationResult build_observation(const Sweep& sweep, const ObservationParams&
   PointCloud merged_icp;  // at icp_voxel: the ICP target
   Eigen::Vector3d origin_sum = Eigen::Vector3d::Zero();
   std::size_t used = 0;
+  double pitch = 0.0;  // [rad] the first usable frame's pixel, for the range-scaled removal
   for (std::size_t f = 0; f < sweep.frames.size(); ++f) {
     const Frame& frame = sweep.frames[f];
     FrameRefinement fr;
@@ -751,6 +769,8 @@ ObservationResult build_observation(const Sweep& sweep, const ObservationParams&
       r.seconds_icp += seconds_since(t);
     }
     origin_sum += fr.T_map_camera.translation();
+    if (used == 0 && frame.intrinsics.fx > 0.0 && frame.intrinsics.fy > 0.0)
+      pitch = 1.0 / std::sqrt(frame.intrinsics.fx * frame.intrinsics.fy);
     ++used;
     append(merged_icp, voxel_downsample(map, params.icp_voxel));
     append(merged, map);
@@ -763,8 +783,9 @@ ObservationResult build_observation(const Sweep& sweep, const ObservationParams&
     return r;
   }
   merged_icp.clear();
-  finish(std::move(merged), params, r);
-  r.observation.cloud.sensor_origin = (origin_sum / static_cast<double>(used)).cast<float>();
+  const Eigen::Vector3f origin = (origin_sum / static_cast<double>(used)).cast<float>();
+  finish(std::move(merged), params, r, origin, pitch);
+  r.observation.cloud.sensor_origin = origin;
   r.seconds_total = seconds_since(t0);
   return r;
 }
@@ -796,7 +817,7 @@ ObservationResult observation_from_cloud(const PointCloud& cloud_map, std::int64
     r.seconds_total = seconds_since(t0);
     return r;
   }
-  finish(std::move(kept), params, r);
+  finish(std::move(kept), params, r, cloud_map.sensor_origin, 0.0);  // no camera model: SOR
   r.observation.cloud.sensor_origin = cloud_map.sensor_origin;
   r.seconds_total = seconds_since(t0);
   return r;

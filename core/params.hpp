@@ -24,6 +24,14 @@ struct ObservationParams {
   double icp_min_overlap = 0.3;     ///< share of frame points within icp_max_correspondence [0,1]
   int outlier_mean_k = 30;          ///< statistical outlier removal neighbours [count]
   double outlier_stddev = 1.0;      ///< statistical outlier removal threshold [sigma]
+  /// build_observation's outlier removal measured in the camera's sample spacings at each
+  /// point's range (remove_range_scaled_outliers: pitch 1 / sqrt(fx fy) of the first frame),
+  /// removing a point only when it is also sparser than a surface at 85 deg incidence. Plain SOR
+  /// (false) cuts its sigma tail although nothing is an outlier: 30-40 % of the far walls'
+  /// returns at 3.5-4.5 m, a different part in every observation (seed 3's quiet updates over
+  /// 1 %; BENCHMARKS.md issue 4, session 7/8 (conv)). observation_from_cloud has no camera
+  /// model and keeps plain SOR. false: plain SOR
+  bool outlier_range_scaled = false;
 };
 
 /// Stage 2: floor, ceiling and walls; a convex room polygon that crops outside points (paper IV-A).
@@ -185,6 +193,14 @@ struct SlidingWindowParams {
   /// share one entry and the older bin, still past the history, is absorbed). false: one entry
   /// per shape, the newest place
   bool mover_per_place = true;
+  /// A dynamic cluster is a mover (mover_from_dynamic) only when something of its shape was seen
+  /// at another place before: a remembered entry (a C1 removal or an earlier dynamic cluster)
+  /// that it matches (matches_mover) and whose footprint does not hold it, or a mover of its
+  /// shape already there. Otherwise it is kept as a sighting (Mover::moved false), evidence for a
+  /// later sighting elsewhere but ignored by the movers rules: an arrival shows free space before
+  /// it whether it is a chair or a new cupboard, and issue 4 counts a semi-dynamic object as
+  /// dynamic once it has moved (seen at another pose before). false: every such cluster
+  bool mover_needs_seen_elsewhere = false;
 };
 
 /// Stage 8: dynamic clusters of observation (-) meta-room.

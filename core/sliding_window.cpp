@@ -195,6 +195,7 @@ void remember_mover(std::vector<Mover>& movers, const Mover& m_in, double tolera
                                 if (same) {
                                   m.extent = std::max(m.extent, o.extent);
                                   m.seen_standing = m.seen_standing || o.seen_standing;
+                                  m.moved = m.moved || o.moved;  // it moved to this place
                                 }
                                 return same;
                               }),

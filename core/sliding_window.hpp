@@ -53,6 +53,10 @@ struct Mover {
   /// Remembered from a dynamic cluster standing there (mover_from_dynamic), not from a C1
   /// removal: it was seen as an object at that place.
   bool seen_standing = false;
+  /// Evidence that it moved: a C1 removal (it left), or a dynamic cluster that matched a mover
+  /// seen at another place before (SlidingWindowParams::mover_needs_seen_elsewhere). false: a
+  /// sighting of something that arrived, which the movers rules ignore.
+  bool moved = true;
 };
 
 /// The shape descriptor of a cluster (z is up). An empty cloud gives a zero mover.

@@ -286,6 +286,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("icp_min_overlap", p.icp_min_overlap, 0.0, 1.0);
     b.integer("outlier_mean_k", p.outlier_mean_k, 0, 1000);
     b.real("outlier_stddev", p.outlier_stddev, 0.0, 100.0);
+    b.boolean("outlier_range_scaled", p.outlier_range_scaled);
   });
   b.section("room_bounds", [&] {
     auto& p = core.room_bounds;
@@ -361,6 +362,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.boolean("mover_needs_free_space", p.mover_needs_free_space);
     b.boolean("mover_needs_seen_empty", p.mover_needs_seen_empty);
     b.boolean("mover_per_place", p.mover_per_place);
+    b.boolean("mover_needs_seen_elsewhere", p.mover_needs_seen_elsewhere);
   });
   b.section("dynamic_clusters", [&] {
     auto& p = core.dynamic_clusters;

@@ -24,7 +24,8 @@ std::string room_bounds_to_json(const RoomBounds& b, const std::vector<Mover>& m
                   {"extent", m.extent},
                   {"points", m.points},
                   {"version", m.version},
-                  {"seen_standing", m.seen_standing}});
+                  {"seen_standing", m.seen_standing},
+                  {"moved", m.moved}});
   const nlohmann::json j = {{"floor_z", b.floor_z},
                             {"ceiling_z", b.ceiling_z},
                             {"walls", walls},
@@ -60,6 +61,8 @@ std::optional<std::vector<Mover>> movers_from_json(const std::string& text, std:
       m.version = e.at("version").get<std::uint64_t>();
       if (e.contains("seen_standing"))  // absent before session 5
         m.seen_standing = e.at("seen_standing").get<bool>();
+      if (e.contains("moved"))  // absent before session 8: every entry was a mover
+        m.moved = e.at("moved").get<bool>();
       if (!m.centroid.allFinite() || !std::isfinite(m.z_max) || !std::isfinite(m.extent) ||
           m.extent < 0.f)
         return fail("a value is not finite (or a negative extent)");

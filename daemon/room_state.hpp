@@ -26,7 +26,7 @@ namespace metaroom::daemon {
 
 /// RoomBounds as JSON (floor_z, ceiling_z, walls [[nx,ny,nz,d]...], polygon [[x,y]...],
 /// from_walls, centre [x,y], fallback_range), with the meta-room's movers (movers_format 1,
-/// movers [{centroid [x,y,z], z_max, extent, points, version, seen_standing}...]).
+/// movers [{centroid [x,y,z], z_max, extent, points, version, seen_standing, moved}...]).
 std::string room_bounds_to_json(const RoomBounds& bounds, const std::vector<Mover>& movers = {});
 
 /// The movers of room_bounds_to_json()'s form; none when the key is absent (older records);

@@ -183,6 +183,58 @@ TEST(MetaRoom, WithMoversFromDynamicClustersAChairThatArrivedIsNotAbsorbedButThe
   EXPECT_GT(count_label(plain.cloud, 10), 2000u);
 }
 
+TEST(MetaRoom, WhenAMoveNeedsASightingElsewhereANarrowCupboardThatArrivedJoinsAndAMovedChairNot) {
+  // A cupboard (10) under 1 m across (0.7 x 0.4 m, one side in view) arrives and stays; a chair
+  // the meta-room never held stands at A for two observations, then at B (9) for six. Both
+  // arrive where earlier observations saw free space, so mover_from_dynamic alone remembers both
+  // and the window refuses both. With mover_needs_seen_elsewhere only the chair at B is a
+  // mover (its shape was seen at A first); the cupboard is a sighting of an arrival and joins.
+  const Box chair_b{{0.4f, -1.6f, 0.f}, {0.8f, -1.2f, 0.9f}, 9};
+  const Box cupboard{{0.6f, 1.5f, 0.f}, {1.3f, 1.9f, 1.9f}, 10};
+  struct Run {
+    std::size_t arrivals = 0, chair_in_clusters = 0;
+  };
+  auto run = [&](const metaroom::CoreParams& p, MetaRoom& room, bool chair_at_a_first) {
+    Run out;
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
+    for (int k = 0; k < 8; ++k) {
+      const bool at_a = chair_at_a_first && k < 2;
+      const auto r = metaroom::update_metaroom(
+          room, observe({kCabinet, at_a ? kChair : chair_b, cupboard}), p);
+      EXPECT_TRUE(r.ok) << r.failure;
+      out.arrivals += r.sightings_arrived;
+      out.chair_in_clusters = 0;
+      for (const auto& c : r.dynamic.clusters) out.chair_in_clusters += count_label(c.points, 9);
+    }
+    return out;
+  };
+  auto on = params();
+  on.sliding_window.mover_needs_seen_elsewhere = true;
+  MetaRoom room;
+  const Run r = run(on, room, true);
+  EXPECT_GE(r.arrivals, 2u);  // the cupboard and the chair at A
+  EXPECT_GT(count_label(room.cloud, 10), 2000u);
+  EXPECT_LT(count_label(room.cloud, 9), 50u);
+  EXPECT_GT(r.chair_in_clusters, 500u);
+  bool chair_moved_to_b = false;
+  for (const auto& m : room.movers)
+    chair_moved_to_b =
+        chair_moved_to_b || (m.moved && std::abs(m.z_max - 0.9f) < 0.05f &&
+                             (m.centroid.head<2>() - Eigen::Vector2f(0.6f, -1.4f)).norm() < 0.3f);
+  EXPECT_TRUE(chair_moved_to_b);
+  // The boundary: the same chair arriving at B without being seen elsewhere is an arrival too,
+  // and the window absorbs it like the cupboard (paper IV-C).
+  MetaRoom direct;
+  run(on, direct, false);
+  EXPECT_GT(count_label(direct.cloud, 10), 2000u);
+  EXPECT_GT(count_label(direct.cloud, 9), 500u);
+  // Off (the default): both arrivals are movers and the window refuses the cupboard too.
+  MetaRoom plain;
+  EXPECT_EQ(run(params(), plain, true).arrivals, 0u);
+  EXPECT_LT(count_label(plain.cloud, 10), 50u);
+  EXPECT_LT(count_label(plain.cloud, 9), 50u);
+}
+
 TEST(MetaRoom, AStaticBoxTheMetaRoomLacksIsADynamicClusterButNoMoverWithoutFreeSpaceSeenThere) {
   // The box (8) stood there at the first observation too, but the meta-room lost it (its points
   // are taken out by hand): the next observation finds it as a dynamic cluster. No earlier

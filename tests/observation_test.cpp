@@ -286,6 +286,40 @@ TEST(Observation, RangeScaledOutlierRemovalKeepsTheFarWallsThatPlainSorThinsAndD
   for (std::uint32_t l : scaled.label) EXPECT_NE(l, 99u);
 }
 
+TEST(Observation, BuildObservationWithRangeScaledOutliersIsTheRangeScaledRuleOnTheMergedCloud) {
+  // outlier_range_scaled: build_observation applies remove_range_scaled_outliers to the merged
+  // voxel grid, around the mean camera position, at the first frame's pixel pitch; plain SOR
+  // otherwise. observation_from_cloud has no camera and keeps plain SOR.
+  RoomSpec spec;
+  const Intrinsics K = small_camera();
+  const Sweep sweep = render_sweep(spec, kPosition, 8, {-0.5, 0.0, 0.5}, K, 0.002, 23);
+  ObservationParams p = params();
+  p.outlier_mean_k = 0;
+  const ObservationResult merged = build_observation(sweep, p);
+  ASSERT_TRUE(merged.ok) << merged.failure;
+  p.outlier_mean_k = 30;
+  p.outlier_range_scaled = true;
+  const ObservationResult scaled = build_observation(sweep, p);
+  ASSERT_TRUE(scaled.ok) << scaled.failure;
+  const PointCloud expect =
+      remove_range_scaled_outliers(merged.observation.cloud, merged.observation.cloud.sensor_origin,
+                                   1.0 / std::sqrt(K.fx * K.fy), p.voxel_leaf, 30, 1.0);
+  ASSERT_EQ(scaled.observation.cloud.size(), expect.size());
+  EXPECT_EQ(scaled.observation.cloud.xyz, expect.xyz);
+  EXPECT_EQ(scaled.outliers_removed, merged.observation.cloud.size() - expect.size());
+  p.outlier_range_scaled = false;
+  const ObservationResult plain = build_observation(sweep, p);
+  ASSERT_TRUE(plain.ok);
+  EXPECT_EQ(plain.observation.cloud.xyz,
+            remove_statistical_outliers(merged.observation.cloud, 30, 1.0).xyz);
+  EXPECT_GT(plain.outliers_removed, scaled.outliers_removed);  // plain SOR cuts its tail
+  const ObservationResult from_cloud_sor = observation_from_cloud(merged.observation.cloud, 0, p);
+  p.outlier_range_scaled = true;
+  const ObservationResult from_cloud = observation_from_cloud(merged.observation.cloud, 0, p);
+  ASSERT_TRUE(from_cloud.ok && from_cloud_sor.ok);
+  EXPECT_EQ(from_cloud.observation.cloud.xyz, from_cloud_sor.observation.cloud.xyz);
+}
+
 TEST(Observation, FramesWithNonFiniteDepthPatchesGiveAFiniteObservation) {
   RoomSpec spec;
   Sweep sweep = sweep_of(spec, 13);

@@ -136,11 +136,21 @@ TEST(RoomState, TheRoomRecordKeepsTheMoversAndARecordWithoutThemHasNone) {
   m.extent = 0.66f;
   m.points = 2345;
   m.version = 7;
-  const std::string text = metaroom::daemon::room_bounds_to_json(b, {m, m});
+  metaroom::Mover arrival = m;  // a sighting of an arrival (mover_needs_seen_elsewhere)
+  arrival.moved = false;
+  const std::string text = metaroom::daemon::room_bounds_to_json(b, {arrival, m});
   std::string error;
   const auto movers = metaroom::daemon::movers_from_json(text, &error);
   ASSERT_TRUE(movers) << error;
   ASSERT_EQ(movers->size(), 2u);
+  EXPECT_FALSE((*movers)[0].moved);
+  EXPECT_TRUE((*movers)[1].moved);
+  // An entry written before session 8 has no "moved": it was a mover.
+  nlohmann::json older = nlohmann::json::parse(text);
+  older["movers"][0].erase("moved");
+  const auto before8 = metaroom::daemon::movers_from_json(older.dump(), &error);
+  ASSERT_TRUE(before8) << error;
+  EXPECT_TRUE((*before8)[0].moved);
   EXPECT_EQ((*movers)[1].centroid, m.centroid);
   EXPECT_EQ((*movers)[1].z_max, m.z_max);
   EXPECT_EQ((*movers)[1].extent, m.extent);
