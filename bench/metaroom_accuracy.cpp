@@ -539,6 +539,8 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.sliding_window.mover_per_place = n != 0;
   else if (k == "dynamic_clusters.planar_floor_keep")
     p.dynamic_clusters.planar_floor_keep = n != 0;
+  else if (k == "dynamic_clusters.need_change_evidence")
+    p.dynamic_clusters.need_change_evidence = n != 0;
   else if (k == "sliding_window.min_overlap")
     p.sliding_window.min_overlap = x;
   else if (k == "sliding_window.mover_planar_extent")
@@ -834,6 +836,13 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
           if (g && (g->cls == ObjectClass::Dynamic || g->cls == ObjectClass::SemiDynamic)) {
             ++t.clusters_dynamic;
             found.insert(best);
+            if (opt.verbose)
+              std::printf(
+                  "    obs %d: object cluster %zu pts, %s %u (%s); range %.2f m; before: free %.2f "
+                  "present %.2f mover %d\n",
+                  o.gt.observation, c.points.size(), g->kind.c_str(), best,
+                  o.dynamic_ids.count(best) ? "dynamic" : "unmoved", c.range, c.free_before,
+                  c.present_before, static_cast<int>(c.mover_here));
             if (!o.dynamic_ids.count(best)) ++t.semi_unmoved_clusters;
           } else if (g && is_static(g) &&
                      (o.static_changed.count(best) ||
@@ -843,10 +852,12 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
           } else if (opt.verbose) {
             std::printf(
                 "    obs %d: false cluster %zu pts, majority %u (%s) %zu pts; at (%.2f %.2f "
-                "%.2f), range %.2f m, planar %.2f, box %.2f x %.2f x %.2f\n",
+                "%.2f), range %.2f m, planar %.2f, box %.2f x %.2f x %.2f; before: free %.2f "
+                "present %.2f mover %d\n",
                 o.gt.observation, c.points.size(), best, g ? g->kind.c_str() : "none", bn,
                 c.centroid.x(), c.centroid.y(), c.centroid.z(), c.range, c.planar_fraction,
-                c.box.sides[0], c.box.sides[1], c.box.sides[2]);
+                c.box.sides[0], c.box.sides[1], c.box.sides[2], c.free_before, c.present_before,
+                static_cast<int>(c.mover_here));
           }
         }
         std::size_t static_pts = 0, dyn_pts = 0;
@@ -889,9 +900,10 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
                         "the meta-room " + std::to_string(100 * near_mr).substr(0, 4) + " %";
               std::printf(
                   "    obs %d: missed %s %u (%zu pts; %zu in clusters%s; meta-room holds %zu "
-                  "of its label; rejected: small %zu far %zu planar %zu)\n",
+                  "of its label; rejected: small %zu far %zu planar %zu unchanged %zu)\n",
                   o.gt.observation, g->kind.c_str(), id, visible[id], in_clusters, owners.c_str(),
-                  in_mr, r.dynamic.too_small, r.dynamic.too_far, r.dynamic.planar);
+                  in_mr, r.dynamic.too_small, r.dynamic.too_far, r.dynamic.planar,
+                  r.dynamic.unchanged);
             }
           }
         }

@@ -34,6 +34,14 @@ struct DynamicCluster {
   std::size_t point_count = 0;   ///< [count]
   double range = 0.0;            ///< centroid distance from the sensor origin [m]
   double planar_fraction = 0.0;  ///< share of RANSAC plane inliers [0,1]
+  /// Change evidence from the room's earlier observations (update_metaroom fills these; -1: no
+  /// earlier observation judged it). free_before: the best share of free bins among the bins an
+  /// earlier view could judge (free + present), the seen_free_before test; present_before: the
+  /// best share of bins an earlier view saw the cluster's surface in, among the bins it could see
+  /// (free + present + occluded; bins with no return are no evidence).
+  double free_before = -1.0;     ///< [0,1]
+  double present_before = -1.0;  ///< [0,1]
+  bool mover_here = false;  ///< matches a remembered mover whose footprint holds it (shape, place)
 };
 
 struct DynamicClustersResult {
@@ -47,6 +55,9 @@ struct DynamicClustersResult {
   std::size_t too_far = 0;               ///< centroid beyond max_range [count]
   std::size_t planar = 0;                ///< planar slivers rejected [count]
   std::size_t planar_kept = 0;           ///< planar but small and off the bounds: kept [count]
+  /// Dropped by DynamicClusterParams::need_change_evidence: seen there before, never seen free,
+  /// no mover of its shape there (update_metaroom) [count]
+  std::size_t unchanged = 0;
   double seconds_difference = 0.0, seconds_clustering = 0.0, seconds_filter = 0.0;  ///< [s]
 };
 

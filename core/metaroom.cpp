@@ -132,6 +132,42 @@ SurfaceProjectionParams surface_params(const OcclusionParams& op) {
   return s;
 }
 
+/// What one earlier view (a range image around its own sensor origin) saw of `cluster`'s bins:
+/// free (its nearest return lies beyond the cluster + margin: it saw through it), present (the
+/// nearest return is at the cluster, within the margin), occluded (something nearer), empty (no
+/// return at all: beyond the sensor's depth or a dropout, no evidence).
+struct ViewTally {
+  std::size_t free = 0, present = 0, occluded = 0, empty = 0;
+};
+
+ViewTally view_tally(const PointCloud& cluster, const SphericalRangeImage& image, double margin) {
+  const auto m = static_cast<float>(margin);
+  std::vector<std::pair<std::uint32_t, float>> br;
+  br.reserve(cluster.size());
+  for (const auto& p : cluster.xyz) {
+    std::uint32_t b = 0;
+    float range = 0.f;
+    if (image.bin_of(p, b, range)) br.emplace_back(b, range);
+  }
+  std::sort(br.begin(), br.end());
+  ViewTally t;
+  for (std::size_t i = 0; i < br.size();) {
+    std::size_t j = i;
+    while (j < br.size() && br[j].first == br[i].first) ++j;
+    const float rmin = image.nearest(br[i].first);
+    if (std::isinf(rmin))
+      ++t.empty;
+    else if (rmin > br[j - 1].second + m)
+      ++t.free;
+    else if (rmin >= br[i].second - m)
+      ++t.present;
+    else
+      ++t.occluded;
+    i = j;
+  }
+  return t;
+}
+
 /// Evidence that `cluster` moved to where it stands (SlidingWindowParams::mover_needs_free_space):
 /// in one of `earlier`'s range images (each around its own sensor origin), the cluster's bins
 /// show free space (the nearest return beyond the cluster + margin) in at least `fraction` of
@@ -139,30 +175,10 @@ SurfaceProjectionParams surface_params(const OcclusionParams& op) {
 /// the occlusion rule's C1 test (Algorithm 1) asked of an earlier view.
 bool seen_free_before(const PointCloud& cluster, const std::vector<SphericalRangeImage>& earlier,
                       double margin, double fraction) {
-  const auto m = static_cast<float>(margin);
   for (const SphericalRangeImage& image : earlier) {
-    std::vector<std::pair<std::uint32_t, float>> br;
-    br.reserve(cluster.size());
-    for (const auto& p : cluster.xyz) {
-      std::uint32_t b = 0;
-      float range = 0.f;
-      if (image.bin_of(p, b, range)) br.emplace_back(b, range);
-    }
-    std::sort(br.begin(), br.end());
-    std::size_t free = 0, present = 0;
-    for (std::size_t i = 0; i < br.size();) {
-      std::size_t j = i;
-      while (j < br.size() && br[j].first == br[i].first) ++j;
-      const float rmin = image.nearest(br[i].first);
-      if (!std::isinf(rmin)) {
-        if (rmin > br[j - 1].second + m)
-          ++free;
-        else if (rmin >= br[i].second - m)
-          ++present;
-      }
-      i = j;
-    }
-    if (free > 0 && static_cast<double>(free) >= fraction * static_cast<double>(free + present))
+    const ViewTally t = view_tally(cluster, image, margin);
+    if (t.free > 0 &&
+        static_cast<double>(t.free) >= fraction * static_cast<double>(t.free + t.present))
       return true;
   }
   return false;
@@ -469,16 +485,61 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   t0 = Clock::now();
   r.dynamic = extract_dynamic_clusters(obs, room.cloud, params.difference, params.dynamic_clusters,
                                        &room.bounds, &room.movers, swp.mover_tolerance);
+  // The earlier observations of the window (room.history ends with this one), each as seen
+  // from its own sensor origin; built on the first cluster that needs them.
+  std::vector<SphericalRangeImage> earlier;
+  bool earlier_built = false;
+  const auto earlier_views = [&]() -> const std::vector<SphericalRangeImage>& {
+    if (!earlier_built) {
+      for (std::size_t j = 0; j + 1 < room.history.size(); ++j) {
+        earlier.emplace_back(room.history[j].sensor_origin, params.occlusion.angular_bin);
+        earlier.back().insert(room.history[j]);
+      }
+      earlier_built = true;
+    }
+    return earlier;
+  };
+  // What the earlier views saw where each cluster stands, and whether a mover of its shape stood
+  // there. With need_change_evidence, a cluster that was seen there before, never seen through
+  // and is no returning mover is a surface the meta-room never absorbed (seen from some
+  // viewpoints only), not something that moved (issue 4's dynamic).
+  if (r.dynamic.ok && room.history.size() > 1) {
+    const double fraction = params.occlusion.min_free_fraction;
+    std::vector<DynamicCluster> kept;
+    kept.reserve(r.dynamic.clusters.size());
+    for (DynamicCluster& c : r.dynamic.clusters) {
+      for (const SphericalRangeImage& image : earlier_views()) {
+        const ViewTally t = view_tally(c.points, image, params.occlusion.range_margin);
+        if (t.free + t.present > 0)
+          c.free_before = std::max(
+              c.free_before, static_cast<double>(t.free) / static_cast<double>(t.free + t.present));
+        if (t.free + t.present + t.occluded > 0)
+          c.present_before =
+              std::max(c.present_before, static_cast<double>(t.present) /
+                                             static_cast<double>(t.free + t.present + t.occluded));
+      }
+      const Mover m = describe_mover(
+          off_room_shell(c.points, room.bounds, params.occlusion.structure_distance));
+      c.mover_here = std::any_of(room.movers.begin(), room.movers.end(), [&](const Mover& o) {
+        return matches_mover(m, o, swp.mover_tolerance) &&
+               within_footprint(m, o, swp.mover_tolerance);
+      });
+      const bool seen_free = c.free_before > 0.0 && c.free_before >= fraction;
+      if (params.dynamic_clusters.need_change_evidence && !seen_free && !c.mover_here &&
+          c.present_before >= fraction) {
+        ++r.dynamic.unchanged;
+        continue;
+      }
+      kept.push_back(std::move(c));
+    }
+    r.dynamic.clusters = std::move(kept);
+  }
   // Movers seen where they arrived (SlidingWindowParams::mover_from_dynamic): an object-sized,
   // non-planar dynamic cluster is something that is not part of the room; if it stands still
   // there, the window must not take it for new furniture (issue 4 counts it as dynamic once it
   // has moved, and the meta-room never held it where it stood before, so no C1 removal
   // remembered it).
   if (swp.mover_from_dynamic && swp.mover_memory > 0 && r.dynamic.ok) {
-    // The earlier observations of the window (room.history ends with this one), each as seen
-    // from its own sensor origin; built on the first cluster that needs them.
-    std::vector<SphericalRangeImage> earlier;
-    bool earlier_built = false;
     for (const DynamicCluster& c : r.dynamic.clusters) {
       if (c.point_count < static_cast<std::size_t>(std::max(1, swp.min_points))) continue;
       const PointCloud pts =
@@ -490,14 +551,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
         // One dynamic-cluster report is no evidence that something moved: a static face the
         // meta-room lacks is one too (office-week seed 2, shelf 1013: remembered at obs 2, then
         // refused by the window and a false cluster at most later updates).
-        if (!earlier_built) {
-          for (std::size_t j = 0; j + 1 < room.history.size(); ++j) {
-            earlier.emplace_back(room.history[j].sensor_origin, params.occlusion.angular_bin);
-            earlier.back().insert(room.history[j]);
-          }
-          earlier_built = true;
-        }
-        if (!seen_free_before(c.points, earlier, params.occlusion.range_margin,
+        if (!seen_free_before(c.points, earlier_views(), params.occlusion.range_margin,
                               params.occlusion.min_free_fraction))
           continue;
       }

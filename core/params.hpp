@@ -217,6 +217,15 @@ struct DynamicClusterParams {
   /// behind is its back and rear legs in one plane, standing on the floor. false: floor
   /// contact makes it a sliver (unless planar_mover_keep keeps it)
   bool planar_floor_keep = true;
+  /// A difference is a change only with evidence that something changed there (paper IV: the
+  /// meta-room lacks what no view has confirmed yet, so obs (-) meta-room also holds static
+  /// surfaces it never absorbed). A cluster is dropped when an earlier observation of the window
+  /// saw its surface there (present in at least occlusion.min_free_fraction of the bins that view
+  /// could see: free, present or occluded), none saw free space through it (the
+  /// mover_needs_free_space test) and no remembered mover of its shape stood there (its
+  /// footprint: a chair that came back, or stands still where it arrived). A place no earlier
+  /// view saw keeps its cluster (no evidence either way). false: every cluster is kept
+  bool need_change_evidence = false;
 };
 
 /// Objects 1: re-identification of dynamic clusters into tracks (meta-rooms paper, end of VI;

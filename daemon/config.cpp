@@ -377,6 +377,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("planar_max_normal_z", p.planar_max_normal_z, 0.0, 1.0);
     b.boolean("planar_mover_keep", p.planar_mover_keep);
     b.boolean("planar_floor_keep", p.planar_floor_keep);
+    b.boolean("need_change_evidence", p.need_change_evidence);
   });
   // Semi-dynamic paper (seeds/001): classes, object points, the lambda rule, sequential ICP.
   b.section("semantic_classes", [&] {

@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <random>
+#include <tuple>
 
 namespace {
 
@@ -208,6 +209,53 @@ TEST(MetaRoom, AStaticBoxTheMetaRoomLacksIsADynamicClusterButNoMoverWithoutFreeS
   auto off = params();
   off.sliding_window.mover_needs_free_space = false;
   EXPECT_EQ(run(off), 1u);
+}
+
+TEST(MetaRoom, WithChangeEvidenceAStaticBoxTheMetaRoomLacksIsNoDynamicClusterButAnArrivalIs) {
+  // need_change_evidence: the box (8) the meta-room lost was seen there by the earlier
+  // observation and never seen through, so it is a surface the meta-room lacks, not a change.
+  // The chair (9) that arrives with it stood where the earlier view saw the floor and the wall
+  // behind (free space): it stays a dynamic cluster. And the lost box stays one too where the
+  // earlier view had no return at all (no evidence either way: a place no view saw).
+  const Box chair_b{{0.4f, -1.6f, 0.f}, {0.8f, -1.2f, 0.9f}, 9};
+  auto run = [&](const metaroom::CoreParams& p, bool blind_earlier_view) {
+    MetaRoom room;
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet, kChair}), p).ok);
+    std::vector<std::size_t> keep;
+    for (std::size_t i = 0; i < room.cloud.size(); ++i)
+      if (room.cloud.label[i] != 8) keep.push_back(i);
+    room.cloud = metaroom::select(room.cloud, keep);
+    if (blind_earlier_view) {  // the earlier sweep saw nothing left of x = -0.9 m
+      PointCloud& h = room.history.front();
+      std::vector<std::size_t> seen;
+      for (std::size_t i = 0; i < h.size(); ++i)
+        if (h.xyz[i].x() > -0.9f) seen.push_back(i);
+      h = metaroom::select(h, seen);
+    }
+    const auto r = metaroom::update_metaroom(room, observe({kCabinet, kChair, chair_b}), p);
+    EXPECT_TRUE(r.ok) << r.failure;
+    std::size_t box = 0, chair = 0;
+    for (const auto& c : r.dynamic.clusters) {
+      box += count_label(c.points, 8);
+      chair += count_label(c.points, 9);
+    }
+    return std::make_tuple(box, chair, r.dynamic.unchanged);
+  };
+  auto on = params();
+  on.dynamic_clusters.need_change_evidence = true;
+  const auto [box, chair, unchanged] = run(on, false);
+  EXPECT_EQ(box, 0u);
+  EXPECT_GT(chair, 1000u);
+  EXPECT_EQ(unchanged, 1u);
+  const auto [box_blind, chair_blind, unchanged_blind] = run(on, true);
+  EXPECT_GT(box_blind, 1000u);
+  EXPECT_GT(chair_blind, 1000u);
+  EXPECT_EQ(unchanged_blind, 0u);
+  // Off (the default): the lost box is a dynamic cluster, as before.
+  const auto [box_off, chair_off, unchanged_off] = run(params(), false);
+  EXPECT_GT(box_off, 1000u);
+  EXPECT_GT(chair_off, 1000u);
+  EXPECT_EQ(unchanged_off, 0u);
 }
 
 TEST(MetaRoom, ABinMovedBehindItsOldPlaceIsNotAddedWithTheFloorItUncovered) {
