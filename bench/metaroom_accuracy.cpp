@@ -838,11 +838,12 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
             found.insert(best);
             if (opt.verbose)
               std::printf(
-                  "    obs %d: object cluster %zu pts, %s %u (%s); range %.2f m; before: free %.2f "
-                  "present %.2f mover %d\n",
+                  "    obs %d: object cluster %zu pts, %s %u (%s); range %.2f m, planar %.2f, box "
+                  "%.2f x %.2f x %.2f; before: free %.2f present %.2f mover %d\n",
                   o.gt.observation, c.points.size(), g->kind.c_str(), best,
-                  o.dynamic_ids.count(best) ? "dynamic" : "unmoved", c.range, c.free_before,
-                  c.present_before, static_cast<int>(c.mover_here));
+                  o.dynamic_ids.count(best) ? "dynamic" : "unmoved", c.range, c.planar_fraction,
+                  c.box.sides[0], c.box.sides[1], c.box.sides[2], c.free_before, c.present_before,
+                  static_cast<int>(c.mover_here));
             if (!o.dynamic_ids.count(best)) ++t.semi_unmoved_clusters;
           } else if (g && is_static(g) &&
                      (o.static_changed.count(best) ||
