@@ -41,7 +41,7 @@ struct DynamicCluster {
   /// (free + present + occluded; bins with no return are no evidence).
   double free_before = -1.0;     ///< [0,1]
   double present_before = -1.0;  ///< [0,1]
-  bool mover_here = false;  ///< matches a remembered mover whose footprint holds it (shape, place)
+  bool mover_here = false;  ///< a remembered mover or arrival whose footprint holds it (any shape)
 };
 
 struct DynamicClustersResult {

@@ -266,6 +266,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     room.version = 1;
     room.history.clear();
     room.movers.clear();
+    room.arrivals.clear();
     room.shell_layer = ShellLayer{};
     remember(room, std::move(crop.inside), params.sliding_window.window);
     r.ok = true;
@@ -520,11 +521,18 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
       }
       const Mover m = describe_mover(
           off_room_shell(c.points, room.bounds, params.occlusion.structure_distance));
-      c.mover_here = std::any_of(room.movers.begin(), room.movers.end(), [&](const Mover& o) {
-        return matches_mover(m, o, swp.mover_tolerance) &&
-               within_footprint(m, o, swp.mover_tolerance);
-      });
+      // A place where something moved before, whatever its shape now: a partial view of a chair
+      // has another top and extent than the mover remembered where it stood.
+      const auto here = [&](const Mover& o) { return within_footprint(m, o, swp.mover_tolerance); };
+      c.mover_here = std::any_of(room.movers.begin(), room.movers.end(), here) ||
+                     std::any_of(room.arrivals.begin(), room.arrivals.end(), here);
       const bool seen_free = c.free_before > 0.0 && c.free_before >= fraction;
+      if (seen_free && params.dynamic_clusters.need_change_evidence) {  // it arrived here
+        Mover a = m;
+        a.version = room.version;
+        a.seen_standing = true;
+        remember_mover(room.arrivals, a, swp.mover_tolerance, swp.mover_memory, true);
+      }
       if (params.dynamic_clusters.need_change_evidence && !seen_free && !c.mover_here &&
           c.present_before >= fraction) {
         ++r.dynamic.unchanged;

@@ -53,6 +53,12 @@ struct MetaRoom {
   /// What the occlusion rule removed (things that left their place), newest last: the sliding
   /// window adds no candidate that matches one (docs/metaroom.md "Movers").
   std::vector<Mover> movers;
+  /// Where dynamic clusters were seen arriving (an earlier view of the window saw free space
+  /// there), any size or shape, one per shape and place, newest last (at most
+  /// SlidingWindowParams::mover_memory): change evidence for
+  /// DynamicClusterParams::need_change_evidence only (a cup that arrived, then stands still).
+  /// Filled only with that flag on; not persisted (a restarted daemon keeps fewer clusters).
+  std::vector<Mover> arrivals;
   /// Shell samples apart from `cloud` (registration's target stays `cloud`); empty when off.
   ShellLayer shell_layer;
 };

@@ -222,8 +222,8 @@ struct DynamicClusterParams {
   /// surfaces it never absorbed). A cluster is dropped when an earlier observation of the window
   /// saw its surface there (present in at least occlusion.min_free_fraction of the bins that view
   /// could see: free, present or occluded), none saw free space through it (the
-  /// mover_needs_free_space test) and no remembered mover of its shape stood there (its
-  /// footprint: a chair that came back, or stands still where it arrived). A place no earlier
+  /// mover_needs_free_space test) and no mover or arrival (MetaRoom::arrivals) stood there
+  /// (its footprint, any shape: a chair back, a cup where it arrived). A place no earlier
   /// view saw keeps its cluster (no evidence either way). false: every cluster is kept
   bool need_change_evidence = false;
 };

@@ -258,6 +258,39 @@ TEST(MetaRoom, WithChangeEvidenceAStaticBoxTheMetaRoomLacksIsNoDynamicClusterBut
   EXPECT_EQ(unchanged_off, 0u);
 }
 
+TEST(MetaRoom, WithChangeEvidenceAChairStandingWhereItArrivedStaysDynamicByItsArrival) {
+  // need_change_evidence, a window of 2: the chair (9) arrives at the second observation (the
+  // first saw free space there) and stands still at the third, whose only earlier view saw it
+  // present. Its arrival keeps it a dynamic cluster; with the arrival forgotten nothing
+  // says it changed, and it is dropped like a surface the meta-room lacks.
+  const Box chair_b{{0.4f, -1.6f, 0.f}, {0.8f, -1.2f, 0.9f}, 9};
+  auto run = [&](bool forget) {
+    auto p = params();
+    p.dynamic_clusters.need_change_evidence = true;
+    p.sliding_window.window = 2;
+    p.sliding_window.min_points = 100000;  // no window candidate, no mover: the arrival alone
+    MetaRoom room;
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet, chair_b}), p).ok);
+    EXPECT_GE(room.arrivals.size(), 1u);
+    if (forget) {
+      room.arrivals.clear();
+      room.movers.clear();
+    }
+    const auto r = metaroom::update_metaroom(room, observe({kCabinet, chair_b}), p);
+    EXPECT_TRUE(r.ok) << r.failure;
+    std::size_t chair = 0;
+    for (const auto& c : r.dynamic.clusters) chair += count_label(c.points, 9);
+    return std::make_pair(chair, r.dynamic.unchanged);
+  };
+  const auto [kept, unchanged_kept] = run(false);
+  EXPECT_GT(kept, 1000u);
+  EXPECT_EQ(unchanged_kept, 0u);
+  const auto [forgotten, unchanged_forgotten] = run(true);
+  EXPECT_LT(forgotten, 50u);
+  EXPECT_GE(unchanged_forgotten, 1u);
+}
+
 TEST(MetaRoom, ABinMovedBehindItsOldPlaceIsNotAddedWithTheFloorItUncovered) {
   // The bin (11) stood at A when the meta-room was initialised and moved 0.2 m away from the
   // sensor and 0.2 m aside to B (12): B lies behind where A stood, so the occlusion rule would
