@@ -58,6 +58,19 @@ metaroom::CoreParams params() {
   return p;
 }
 
+/// A meta-room initialised on `boxes` that then lost every point of `label` (taken out by hand):
+/// the next observation finds that object as a difference though nothing moved.
+MetaRoom room_that_lost(const std::vector<Box>& boxes, std::uint32_t label,
+                        const metaroom::CoreParams& p) {
+  MetaRoom room;
+  EXPECT_TRUE(metaroom::update_metaroom(room, observe(boxes), p).ok);
+  std::vector<std::size_t> keep;
+  for (std::size_t i = 0; i < room.cloud.size(); ++i)
+    if (room.cloud.label[i] != label) keep.push_back(i);
+  room.cloud = metaroom::select(room.cloud, keep);
+  return room;
+}
+
 TEST(MetaRoom, InitialisesFromTheFirstObservationWithRoomBounds) {
   MetaRoom room;
   const Observation o = observe({kCabinet, kPerson});
@@ -242,12 +255,7 @@ TEST(MetaRoom, AStaticBoxTheMetaRoomLacksIsADynamicClusterButNoMoverWithoutFreeS
   // observation saw free space there, so nothing moved: it is not remembered as a mover
   // (mover_needs_free_space). Without the rule one such report makes it a mover.
   auto run = [&](const metaroom::CoreParams& p) {
-    MetaRoom room;
-    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet, kChair}), p).ok);
-    std::vector<std::size_t> keep;
-    for (std::size_t i = 0; i < room.cloud.size(); ++i)
-      if (room.cloud.label[i] != 8) keep.push_back(i);
-    room.cloud = metaroom::select(room.cloud, keep);
+    MetaRoom room = room_that_lost({kCabinet, kChair}, 8, p);
     const auto r = metaroom::update_metaroom(room, observe({kCabinet, kChair}), p);
     EXPECT_TRUE(r.ok) << r.failure;
     std::size_t chair_in_clusters = 0;
@@ -271,12 +279,7 @@ TEST(MetaRoom, WithChangeEvidenceAStaticBoxTheMetaRoomLacksIsNoDynamicClusterBut
   // earlier view had no return at all (no evidence either way: a place no view saw).
   const Box chair_b{{0.4f, -1.6f, 0.f}, {0.8f, -1.2f, 0.9f}, 9};
   auto run = [&](const metaroom::CoreParams& p, bool blind_earlier_view) {
-    MetaRoom room;
-    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet, kChair}), p).ok);
-    std::vector<std::size_t> keep;
-    for (std::size_t i = 0; i < room.cloud.size(); ++i)
-      if (room.cloud.label[i] != 8) keep.push_back(i);
-    room.cloud = metaroom::select(room.cloud, keep);
+    MetaRoom room = room_that_lost({kCabinet, kChair}, 8, p);
     if (blind_earlier_view) {  // the earlier sweep saw nothing left of x = -0.9 m
       PointCloud& h = room.history.front();
       std::vector<std::size_t> seen;
