@@ -12,7 +12,8 @@
 //                       [--fs-quadratic Q] [--fs-window W] [--fs-no-return R] [--predict 0|1]
 //                       [--predict-margin M] [--object-weight W]
 //                       [--confirm off|returned|viewable|all] [--confirm-window W] [--verbose]
-//                       [--odo-sigma M] [--odo-sigma-rot R] [--explain] [--semi-only] [--work DIR]
+//                       [--odo-sigma M] [--odo-sigma-rot R] [--skip-edges N] [--explain]
+//                       [--semi-only] [--work DIR]
 //
 // --semi-only runs (c) and the odometry only (the other rows print 0): quicker map iterations.
 //
@@ -73,6 +74,7 @@ struct Args {
   int confirm_window = -1;       // < 0: the default (confirmation_window)
   double odo_sigma = -1.0;       // < 0: the default (odometry_sigma_translation)
   double odo_sigma_rot = -1.0;   // < 0: the default (odometry_sigma_rotation)
+  int skip_edges = -1;           // < 0: the default (skip_edges)
   bool verbose = false;          // every frame's result on stderr
   bool explain = false;          // why (c)'s moving map points stay, by category, on stdout
   bool semi_only = false;        // only (c) (and odometry): quicker map iterations
@@ -90,7 +92,7 @@ struct Args {
                "[--fs-window W] [--fs-no-return R] [--predict 0|1] [--predict-margin M] "
                "[--object-weight W] [--confirm off|returned|viewable|all] [--confirm-window W] "
                "[--verbose] [--explain] [--semi-only] [--odo-sigma M] [--odo-sigma-rot R] "
-               "[--work DIR]\n";
+               "[--skip-edges N] [--work DIR]\n";
   std::exit(2);
 }
 
@@ -162,6 +164,8 @@ Args parse(int argc, char** argv) {
         a.object_weight = std::stod(value);
       } else if (key == "--odo-sigma") {
         a.odo_sigma = std::stod(value);
+      } else if (key == "--skip-edges") {
+        a.skip_edges = std::stoi(value);
       } else if (key == "--odo-sigma-rot") {
         a.odo_sigma_rot = std::stod(value);
       } else if (key == "--carried-rule") {
@@ -423,6 +427,7 @@ int main(int argc, char** argv) {
         if (args.confirm_window >= 0) p.confirmation_window = args.confirm_window;
         if (args.odo_sigma >= 0.0) p.odometry_sigma_translation = args.odo_sigma;
         if (args.odo_sigma_rot >= 0.0) p.odometry_sigma_rotation = args.odo_sigma_rot;
+        if (args.skip_edges >= 0) p.skip_edges = args.skip_edges;
         const SequenceResult r =
             register_sequence(m == 4 ? oracle : input, classes, points_params, semi_params, p);
         if (!r.ok) {
@@ -459,6 +464,27 @@ int main(int argc, char** argv) {
                 f.information[1], f.information[2], f.weakest_direction[0], f.weakest_direction[1],
                 f.weakest_direction[2], f.kept_directions, e.x() - e_prev.x(),
                 e_prior.x() - e_prev.x());
+            // Skip edges: what each holds along this frame's weakest direction, and what the
+            // pose graph moved the frame by (its x error before: the frame-to-frame estimate's).
+            for (const auto& se : f.skip_edges) {
+              std::fprintf(stderr,
+                           "    seed %llu %-14s frame %zu skip from %zu: %s%s fitness %.5f "
+                           "correction %.3f m info %.1f %.1f %.1f along weakest %.2f\n",
+                           static_cast<unsigned long long>(seed), names[m], k, se.from,
+                           se.fallback ? "FALLBACK " : "", se.note.c_str(), se.fitness,
+                           se.correction_translation, se.information[0], se.information[1],
+                           se.information[2], se.information_along_weakest);
+            }
+            if (!f.skip_edges.empty()) {
+              const Eigen::Vector3d e_seq =
+                  (f.T_map_camera_sequential * T_camera_base).translation() -
+                  gt.frames[k].T_map_base.translation();
+              std::fprintf(stderr,
+                           "    seed %llu %-14s frame %zu graph moved %.4f m, x error %+.4f -> "
+                           "%+.4f\n",
+                           static_cast<unsigned long long>(seed), names[m], k,
+                           f.graph_correction_translation, e_seq.x(), e.x());
+            }
           }
           if (f.fallback && f.registered) {
             std::fprintf(stderr, "  seed %llu %s: fallback (%s, fitness %.5f, correction %.3f m)\n",
@@ -533,9 +559,10 @@ int main(int argc, char** argv) {
   }
 
   std::printf(
-      "corridor experiment (%s): %d seeds from %llu, %dx%d, method %s, local map %d frame(s)\n",
+      "corridor experiment (%s): %d seeds from %llu, %dx%d, method %s, local map %d frame(s), "
+      "skip edges %d\n",
       args.scenario.c_str(), args.seeds, static_cast<unsigned long long>(args.first_seed),
-      args.width, args.height, args.method.c_str(), args.local_map);
+      args.width, args.height, args.method.c_str(), args.local_map, std::max(args.skip_edges, 0));
   std::printf("\nrobot pose error [m], mean over seeds (std; max)\n");
   std::printf("%-16s", "method");
   for (std::size_t k = 0; k < kFrames; ++k) std::printf("  frame %zu             ", k);
@@ -544,7 +571,7 @@ int main(int argc, char** argv) {
     const Stats& st = stats[static_cast<std::size_t>(m)];
     std::printf("%-16s", names[m]);
     for (std::size_t k = 0; k < kFrames; ++k) {
-      std::printf("  %.3f (%.3f; %.3f)", mean(st.error[k]), stddev(st.error[k]),
+      std::printf("  %.4f (%.3f; %.3f)", mean(st.error[k]), stddev(st.error[k]),
                   max_of(st.error[k]));
     }
     std::printf("\n");

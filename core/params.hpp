@@ -477,6 +477,11 @@ struct SequentialRegistrationParams {
   /// projection; 0: off [m]
   double odometry_sigma_translation = 0.0;
   double odometry_sigma_rotation = 0.0;  ///< icp_planar: the odometry step's yaw deviation [rad]
+  /// icp_planar, > 0: after the frame-to-frame pass frame k is also registered on its own to
+  /// frames k-2 .. k-1-skip_edges (skip edges, each with the fallback rule), and every frame's
+  /// pose is solved again from all edges together (a planar pose graph, each edge weighted by
+  /// its pairs' normal equations); 0: off (the frame-to-frame estimates stand) [count]
+  int skip_edges = 0;
 };
 
 /// Moving sequences (issue 9): a sweep recorded while the robot drove is registered frame to

@@ -74,6 +74,11 @@ struct IcpOutcome {
   Eigen::Vector3d information = Eigen::Vector3d::Zero();  // icp_planar: last J^T J eigenvalues
   Eigen::Vector3d weakest = Eigen::Vector3d::Zero();      // its eigenvector for the smallest one
   int kept_directions = 0;  // icp_planar: directions left at the prior in the last iteration
+  // icp_planar: the last iteration's pairs' normal equations J^T W J in (x, y, yaw about
+  // `centroid`, the moved source's centroid in the map), for the pose graph
+  Eigen::Matrix3d normal_matrix = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  bool too_few_pairs = false;  // icp_planar: an iteration had fewer than 3 pairs (no overlap)
   Eigen::Isometry3d T_map_camera = Eigen::Isometry3d::Identity();
 };
 
@@ -210,8 +215,13 @@ IcpOutcome planar_icp(const PointCloud& source_camera,
         weight_sum += w;
         ++pairs;
       }
-      if (pairs < 3) return out;
+      if (pairs < 3) {
+        out.too_few_pairs = true;
+        return out;
+      }
       out.information = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(A).eigenvalues();
+      out.normal_matrix = A;
+      out.centroid = centroid;
       // Solve; a direction the pairs hardly constrain (a straight corridor along its axis, with
       // no door or box facing the robot) is left where the odometry prior put it: the update is
       // projected out of eigen-directions of J^T J below min_constraint, about that many pairs
@@ -424,6 +434,259 @@ std::vector<std::vector<std::size_t>> confirmed_by_another_frame(
   return kept;
 }
 
+namespace {
+
+// Why an ICP result is refused for the pose it started from (the paper's fallback rule, III-A:
+// "if the correction amount by localization using ICP is extremely large, the point cloud
+// registration is judged as a failure"); empty when accepted. The correction is recorded.
+std::string refusal(const IcpOutcome& icp, const Eigen::Isometry3d& start,
+                    const SequentialRegistrationParams& params, double* translation,
+                    double* rotation) {
+  const Eigen::Isometry3d correction = start.inverse() * icp.T_map_camera;
+  *translation = correction.translation().norm();
+  *rotation = Eigen::AngleAxisd(correction.rotation()).angle();
+  if (!icp.converged) return "ICP did not converge";
+  if (!std::isfinite(icp.fitness) || icp.fitness > params.max_fitness)
+    return "fitness above max_fitness";
+  if (*translation > params.max_correction_translation)
+    return "correction above max_correction_translation";
+  if (*rotation > params.max_correction_rotation) return "correction above max_correction_rotation";
+  return {};
+}
+
+// icp_planar with its retry: an implausibly large correction is the coarse stage's 0.3 m pairs
+// drawing the estimate along the corridor (to a carried box or person moving with the robot, the
+// zero-motion pose): retried once from the start with the fine pairs only before the fallback
+// (corridor, 20 seeds: the one remaining slide of 100 frames then converges 2 cm from the truth,
+// bench/BENCHMARKS.md).
+IcpOutcome planar_registration(const PointCloud& source, const std::vector<double>& weights,
+                               const PointCloud& target, const std::vector<TargetView>& views,
+                               const Eigen::Isometry3d& start,
+                               const SequentialRegistrationParams& params, bool* retried) {
+  const auto target_normals = with_normals(to_pcl_xyz(target), 0, 3.0 * params.voxel_leaf);
+  IcpOutcome icp = planar_icp(source, target_normals, views, start, params, weights);
+  *retried = false;
+  if ((start.inverse() * icp.T_map_camera).translation().norm() >
+      params.max_correction_translation) {
+    SequentialRegistrationParams fine = params;
+    fine.max_correspondence = params.fine_correspondence;
+    icp = planar_icp(source, target_normals, views, start, fine, weights);
+    *retried = true;
+  }
+  return icp;
+}
+
+// The pose graph (params.skip_edges). Every frame's pose is corrected on the left by a planar
+// motion delta = (x, y, yaw) about the vertical axis through r (frame 0's camera, for
+// conditioning): p -> R(yaw) (p - r) + r + t. An edge from frame i to frame j measured that
+// delta_j - delta_i = m (first order: corrections of centimetres and milliradians), with the
+// information of its pairs' normal equations.
+Eigen::Isometry3d planar_motion(const Eigen::Vector3d& delta, const Eigen::Vector2d& r) {
+  const Eigen::Vector3d r3(r.x(), r.y(), 0.0);
+  Eigen::Isometry3d E = Eigen::Isometry3d::Identity();
+  E.linear() = Eigen::AngleAxisd(delta.z(), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  E.translation() = r3 - E.linear() * r3 + Eigen::Vector3d(delta.x(), delta.y(), 0.0);
+  return E;
+}
+
+// The planar part of the map-frame motion D in planar_motion()'s parameters about r.
+Eigen::Vector3d planar_parameters(const Eigen::Isometry3d& D, const Eigen::Vector2d& r) {
+  const double yaw = std::atan2(D.linear()(1, 0), D.linear()(0, 0));
+  const Eigen::Rotation2Dd R(yaw);
+  const Eigen::Vector2d t = D.translation().head<2>() - (r - (R * r));
+  return {t.x(), t.y(), yaw};
+}
+
+// Information in (x, y, yaw about c) as information in (x, y, yaw about r): a motion about c is
+// the one about r with t_r = t_c + yaw (c - r) x z (first order), xi_r = M xi_c, and
+// xi_c^T Omega_c xi_c = xi_r^T M^-T Omega_c M^-1 xi_r.
+Eigen::Matrix3d information_about(const Eigen::Matrix3d& omega_c, const Eigen::Vector2d& c,
+                                  const Eigen::Vector2d& r) {
+  const Eigen::Vector2d d = c - r;
+  Eigen::Matrix3d M_inv = Eigen::Matrix3d::Identity();
+  M_inv(0, 2) = -d.y();
+  M_inv(1, 2) = d.x();
+  return M_inv.transpose() * omega_c * M_inv;
+}
+
+// A's eigen-directions with less than `floor` either raised to it (raise) or left out.
+Eigen::Matrix3d floored(const Eigen::Matrix3d& A, double floor, bool raise) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(A);
+  Eigen::Vector3d lambda = eig.eigenvalues();
+  for (int k = 0; k < 3; ++k) {
+    if (!(lambda[k] > floor)) lambda[k] = raise ? floor : 0.0;
+  }
+  return eig.eigenvectors() * lambda.asDiagonal() * eig.eigenvectors().transpose();
+}
+
+struct GraphEdge {
+  std::size_t from = 0;
+  std::size_t to = 0;
+  Eigen::Vector3d measurement = Eigen::Vector3d::Zero();  // delta_to - delta_from [m, m, rad]
+  Eigen::Matrix3d information = Eigen::Matrix3d::Zero();  // about r [count]
+};
+
+// Least squares over delta_1 .. delta_{n-1} (frame 0 anchors the sequence: delta_0 = 0) of
+// sum_edges (delta_to - delta_from - m)^T Omega (delta_to - delta_from - m): the normal
+// equations of a linear problem, 3 (n - 1) unknowns, solved densely. Empty when singular.
+std::vector<Eigen::Vector3d> solve_pose_graph(std::size_t n, const std::vector<GraphEdge>& edges) {
+  if (n < 2) return {};
+  const Eigen::Index dim = static_cast<Eigen::Index>(3 * (n - 1));
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(dim, dim);
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(dim);
+  auto at = [](std::size_t k) { return static_cast<Eigen::Index>(3 * (k - 1)); };
+  for (const GraphEdge& e : edges) {
+    const Eigen::Vector3d w = e.information * e.measurement;
+    if (e.to > 0) {
+      H.block<3, 3>(at(e.to), at(e.to)) += e.information;
+      g.segment<3>(at(e.to)) += w;
+    }
+    if (e.from > 0) {
+      H.block<3, 3>(at(e.from), at(e.from)) += e.information;
+      g.segment<3>(at(e.from)) -= w;
+    }
+    if (e.to > 0 && e.from > 0) {
+      H.block<3, 3>(at(e.to), at(e.from)) -= e.information;
+      H.block<3, 3>(at(e.from), at(e.to)) -= e.information;
+    }
+  }
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(H);
+  if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return {};
+  const Eigen::VectorXd x = ldlt.solve(g);
+  if (!x.allFinite()) return {};
+  std::vector<Eigen::Vector3d> delta(n, Eigen::Vector3d::Zero());
+  for (std::size_t k = 1; k < n; ++k) delta[k] = x.segment<3>(at(k));
+  return delta;
+}
+
+// Registration points of one frame in the map frame at its estimate, with what the frame could
+// see (TargetView): a frame's part of the target.
+struct LocalMapFrame {
+  PointCloud points_map;
+  TargetView view;
+};
+
+// Skip edges and the pose graph (params.skip_edges, ours: the paper registers frame to frame
+// only). Frame k's source is registered on its own to each frame j = k-2 .. k-1-skip_edges, from
+// frame k's estimate to frame j's, with the same fallback rule (a refused edge is recorded and
+// left out). Then every pose is solved again from all edges together:
+//  - frame to frame (measurement 0: their estimates), with the pairs' normal equations; their
+//    directions below min_constraint, which the remapping kept at the odometry prior, count as
+//    min_constraint pairs (what the remapping takes the odometry to be worth); a refused
+//    frame-to-frame edge is the odometry alone: min_constraint in every direction;
+//  - each accepted skip edge with its pairs' normal equations less their directions below
+//    min_constraint (there the edge kept its start, which is no measurement).
+// A direction no edge constrains so keeps the frame-to-frame estimate; one a skip edge does
+// (structure frame k and frame j both see, and the frames between them did not) moves. The skip
+// edges are registered again from the solved poses until no pose moves by a millimetre (at most
+// kGraphRounds): an edge started centimetres off stops short of its minimum (its step halves
+// at every turn), and its pull then holds the frame there.
+void refine_with_skip_edges(const std::vector<PointCloud>& sources,
+                            const std::vector<std::vector<double>>& weights,
+                            const std::vector<LocalMapFrame>& history,
+                            const std::vector<std::optional<IcpOutcome>>& adjacent,
+                            const SequentialRegistrationParams& params, SequenceResult* result) {
+  const std::size_t n = result->frames.size();
+  if (n < 3 || sources.size() != n || history.size() != n || adjacent.size() != n) return;
+  const Eigen::Vector2d r = result->frames[0].T_map_camera.translation().head<2>();
+  // The odometry's worth; kept positive so that the chain alone always determines every pose.
+  const double odometry_worth = std::max(params.min_constraint, 1e-3);
+  std::vector<GraphEdge> chain;
+  for (std::size_t k = 1; k < n; ++k) {
+    GraphEdge e;
+    e.from = k - 1;
+    e.to = k;
+    if (adjacent[k]) {
+      e.information = information_about(floored(adjacent[k]->normal_matrix, odometry_worth, true),
+                                        adjacent[k]->centroid.head<2>(), r);
+    } else {
+      e.information = information_about(odometry_worth * Eigen::Matrix3d::Identity(),
+                                        result->frames[k].T_map_camera.translation().head<2>(), r);
+    }
+    chain.push_back(e);
+  }
+  constexpr std::size_t kMinPoints = 20;
+  constexpr int kGraphRounds = 5;
+  const std::size_t last_step = static_cast<std::size_t>(params.skip_edges) + 1;
+  // delta of every frame against its frame-to-frame estimate; the poses at the current deltas.
+  std::vector<Eigen::Vector3d> delta(n, Eigen::Vector3d::Zero());
+  std::vector<Eigen::Isometry3d> pose(n);
+  for (std::size_t k = 0; k < n; ++k) pose[k] = result->frames[k].T_map_camera_sequential;
+  for (int round = 0; round < kGraphRounds; ++round) {
+    std::vector<GraphEdge> edges = chain;
+    for (std::size_t k = 2; k < n; ++k) {
+      const auto edge_start = Clock::now();
+      SequenceFrameResult& fr = result->frames[k];
+      fr.skip_edges.clear();
+      for (std::size_t step = 2; step <= last_step && step <= k; ++step) {
+        const std::size_t j = k - step;
+        SkipEdgeResult se;
+        se.from = j;
+        if (sources[k].size() < kMinPoints || history[j].points_map.size() < kMinPoints) {
+          se.fallback = true;
+          se.note = "too few points to register (source " + std::to_string(sources[k].size()) +
+                    ", target " + std::to_string(history[j].points_map.size()) + ")";
+          fr.skip_edges.push_back(se);
+          continue;
+        }
+        std::vector<TargetView> views;
+        if (params.overlap_gating) {
+          views.push_back(history[j].view);
+          views.back().T_camera_map = pose[j].inverse();
+        }
+        const IcpOutcome icp =
+            planar_registration(sources[k], weights[k], transformed(sources[j], pose[j]), views,
+                                pose[k], params, &se.retried);
+        se.registered = true;
+        se.converged = icp.converged;
+        se.fitness = icp.fitness;
+        se.information = icp.information;
+        se.information_along_weakest =
+            fr.weakest_direction.dot(icp.normal_matrix * fr.weakest_direction);
+        se.note =
+            refusal(icp, pose[k], params, &se.correction_translation, &se.correction_rotation);
+        // Frames three or more steps apart often share no view at all (a 4.5 m depth range,
+        // 1 m steps): said so rather than "did not converge".
+        if (icp.too_few_pairs) se.note = "fewer than 3 pairs (the views hardly overlap)";
+        se.fallback = !se.note.empty();
+        if (!se.fallback) {
+          // Frame k where this edge puts it, given frame j at delta_j (first order).
+          GraphEdge e;
+          e.from = j;
+          e.to = k;
+          e.measurement =
+              planar_parameters(icp.T_map_camera * fr.T_map_camera_sequential.inverse(), r) -
+              delta[j];
+          e.information = information_about(
+              floored(icp.normal_matrix, params.min_constraint, false), icp.centroid.head<2>(), r);
+          edges.push_back(e);
+        }
+        fr.skip_edges.push_back(se);
+      }
+      fr.seconds += seconds_since(edge_start);
+    }
+    const std::vector<Eigen::Vector3d> solved = solve_pose_graph(n, edges);
+    if (solved.empty()) break;  // singular: the last solution (at first the estimates) stands
+    double moved = 0.0;
+    for (std::size_t k = 1; k < n; ++k) {
+      const Eigen::Isometry3d next =
+          planar_motion(solved[k], r) * result->frames[k].T_map_camera_sequential;
+      moved = std::max(moved, (next.translation() - pose[k].translation()).norm());
+      pose[k] = next;
+      delta[k] = solved[k];
+    }
+    if (moved < 1e-3) break;
+  }
+  for (std::size_t k = 1; k < n; ++k) {
+    SequenceFrameResult& fr = result->frames[k];
+    fr.T_map_camera = pose[k];
+    fr.graph_correction_translation =
+        (fr.T_map_camera.translation() - fr.T_map_camera_sequential.translation()).norm();
+  }
+}
+
+}  // namespace
+
 std::vector<Eigen::Isometry3d> odometry_chain(const SequenceInput& input) {
   std::vector<Eigen::Isometry3d> chain;
   if (input.frames.empty()) return chain;
@@ -505,11 +768,14 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
 
   // Registration points of the previous frames, in the map frame, for the target, with what each
   // frame could see (TargetView).
-  struct LocalMapFrame {
-    PointCloud points_map;
-    TargetView view;
-  };
   std::deque<LocalMapFrame> recent;
+  // The pose graph's inputs (skip_edges): every frame's source, its weights and its local-map
+  // entry; the accepted frame-to-frame ICP of each frame (its normal equations).
+  const bool graph = params.skip_edges > 0 && params.method == "icp_planar";
+  std::vector<PointCloud> sources;
+  std::vector<std::vector<double>> weights;
+  std::vector<LocalMapFrame> history;
+  std::vector<std::optional<IcpOutcome>> adjacent(input.frames.size());
   for (std::size_t k = 0; k < input.frames.size(); ++k) {
     const auto frame_start = Clock::now();
     const Frame& frame = input.frames[k];
@@ -580,22 +846,8 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
           icp = run_icp(solver, to_pcl_xyz(source), to_pcl_xyz(target), fr.T_map_camera_prior,
                         params);
         } else if (params.method == "icp_planar") {
-          const auto target_normals = with_normals(to_pcl_xyz(target), 0, 3.0 * params.voxel_leaf);
-          icp = planar_icp(source, target_normals, views, fr.T_map_camera_prior, params,
-                           source_weights);
-          // An implausibly large correction is the coarse stage's 0.3 m pairs drawing the
-          // estimate along the corridor (to a carried box or person moving with the robot, the
-          // zero-motion pose): retried once from the prior with the fine pairs only before the
-          // fallback (corridor, 20 seeds: the one remaining slide of 100 frames then converges
-          // 2 cm from the truth, bench/BENCHMARKS.md).
-          if ((fr.T_map_camera_prior.inverse() * icp.T_map_camera).translation().norm() >
-              params.max_correction_translation) {
-            SequentialRegistrationParams fine = params;
-            fine.max_correspondence = params.fine_correspondence;
-            icp = planar_icp(source, target_normals, views, fr.T_map_camera_prior, fine,
-                             source_weights);
-            fr.retried = true;
-          }
+          icp = planar_registration(source, source_weights, target, views, fr.T_map_camera_prior,
+                                    params, &fr.retried);
         } else {
           pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal> solver;
           // A corridor leaves the motion along it free: a degenerate step must not become NaN
@@ -612,19 +864,11 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
         fr.information = icp.information;
         fr.weakest_direction = icp.weakest;
         fr.kept_directions = icp.kept_directions;
-        const Eigen::Isometry3d correction = fr.T_map_camera_prior.inverse() * icp.T_map_camera;
-        fr.correction_translation = correction.translation().norm();
-        fr.correction_rotation = Eigen::AngleAxisd(correction.rotation()).angle();
-        if (!icp.converged) {
-          fr.note = "ICP did not converge";
-        } else if (!std::isfinite(icp.fitness) || icp.fitness > params.max_fitness) {
-          fr.note = "fitness above max_fitness";
-        } else if (fr.correction_translation > params.max_correction_translation) {
-          fr.note = "correction above max_correction_translation";
-        } else if (fr.correction_rotation > params.max_correction_rotation) {
-          fr.note = "correction above max_correction_rotation";
-        } else {
+        fr.note = refusal(icp, fr.T_map_camera_prior, params, &fr.correction_translation,
+                          &fr.correction_rotation);
+        if (fr.note.empty()) {
           fr.T_map_camera = icp.T_map_camera;
+          adjacent[k] = icp;
         }
         fr.fallback = !fr.note.empty();
       }
@@ -646,11 +890,18 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
         lm.view.z_max = std::max(lm.view.z_max, static_cast<double>(p.z()));
       }
     }
+    if (graph) {
+      history.push_back(lm);
+      sources.push_back(source);
+      weights.push_back(source_weights);
+    }
     recent.push_back(std::move(lm));
     while (recent.size() > static_cast<std::size_t>(params.local_map_frames)) recent.pop_front();
+    fr.T_map_camera_sequential = fr.T_map_camera;
     fr.seconds = seconds_since(frame_start) + selection_seconds[k];
     result.frames.push_back(std::move(fr));
   }
+  if (graph) refine_with_skip_edges(sources, weights, history, adjacent, params, &result);
 
   // The map: every frame's map points at its estimate, less what other frames saw through.
   std::vector<std::vector<std::size_t>> map_indices;

@@ -7,7 +7,9 @@
 // wheel odometry is used": corrections beyond max_correction_translation / _rotation, ICP that
 // did not converge, and fitness beyond max_fitness all fall back to the prior. Which points are
 // registered and which enter the map is select_frame_points()'s selection mode (Table I's rows).
-// Frame 0 anchors the sequence at its own T_map_camera.
+// Frame 0 anchors the sequence at its own T_map_camera. With params.skip_edges > 0 each frame is
+// also registered to earlier, non-adjacent frames, and all poses are then solved together from
+// every accepted edge (a small planar pose graph, solve_pose_graph() in the .cpp).
 // Methods (params.method): "icp" (PCL point-to-point, as the paper), "icp_plane" (PCL
 // point-to-plane, 6 DOF) and "icp_planar", the default (our point-to-plane in x, y and yaw only,
 // for a robot on a flat floor: pairs only points some target frame could see, `overlap_gating`;
@@ -28,6 +30,26 @@
 #include <vector>
 
 namespace metaroom {
+
+/// A skip edge (params.skip_edges): frame k registered on its own to an earlier frame `from`
+/// (k-2 or earlier), from frame k's frame-to-frame estimate, with the same fallback rule.
+struct SkipEdgeResult {
+  std::size_t from = 0;     ///< the earlier frame (the target)
+  bool registered = false;  ///< ICP ran (false when source or target were too small)
+  bool converged = false;
+  bool fallback = false;  ///< left out of the pose graph (ICP failed or was implausible)
+  std::string note;       ///< why it was left out (empty when used)
+  bool retried = false;   ///< an implausible correction was retried with fine pairs only
+  double fitness = 0.0;   ///< mean squared residual of the fine stage's pairs [m^2]
+  /// Eigenvalues (ascending) of the last iteration's normal equations in (x, y, yaw about the
+  /// source centroid), as SequenceFrameResult::information [count]
+  Eigen::Vector3d information = Eigen::Vector3d::Zero();
+  /// The same normal equations along the frame's own (frame-to-frame) weakest direction: what
+  /// this edge adds where the adjacent pair was weakest [count]
+  double information_along_weakest = 0.0;
+  double correction_translation = 0.0;  ///< |t| of the frame-to-frame estimate^-1 * result [m]
+  double correction_rotation = 0.0;     ///< its angle [rad]
+};
 
 /// What is recorded for every frame of a sequence.
 struct SequenceFrameResult {
@@ -68,7 +90,13 @@ struct SequenceFrameResult {
   /// The map pixels map_confirmation left out (no other frame saw a return there), sorted; the
   /// daemon blanks them as it does `seen_through`
   std::vector<std::size_t> unconfirmed;
-  double seconds = 0.0;  ///< selection + registration of this frame [s]
+  /// params.skip_edges > 0: this frame's edges to frames k-2, k-3, ... (in that order)
+  std::vector<SkipEdgeResult> skip_edges;
+  /// params.skip_edges > 0: the frame-to-frame estimate, before the pose graph moved it to
+  /// T_map_camera (equal when the graph is off or had nothing to add)
+  Eigen::Isometry3d T_map_camera_sequential = Eigen::Isometry3d::Identity();
+  double graph_correction_translation = 0.0;  ///< |t| the pose graph moved the camera by [m]
+  double seconds = 0.0;                       ///< selection + registration of this frame [s]
 };
 
 struct SequenceResult {

@@ -443,6 +443,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.integer("confirmation_window", p.confirmation_window, 0, 20);
     b.real("odometry_sigma_translation", p.odometry_sigma_translation, 0.0, 10.0);
     b.real("odometry_sigma_rotation", p.odometry_sigma_rotation, 0.0, 3.1416);
+    b.integer("skip_edges", p.skip_edges, 0, 1000);
   });
   b.section("moving_sequence", [&] {
     auto& p = core.moving_sequence;

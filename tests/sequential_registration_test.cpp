@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <map>
 #include <random>
 #include <set>
@@ -543,6 +544,93 @@ TEST(SequentialRegistration, TheOdometryNoiseModelReplacesTheProjectionAndKeepsT
     EXPECT_FALSE(r.frames[k].fallback) << k << ": " << r.frames[k].note;
     EXPECT_LT(position_error(r.frames[k].T_map_camera, c.truth[k]), 0.02) << "frame " << k;
   }
+}
+
+// Skip edges (skip_edges, off by default) on the hand-built corridor whose frame 2 lost every
+// return but the floor's within 3 m (a sensor's dropout): the pairs
+// (1, 2) and (2, 3) then hold nothing along the corridor, and frame to frame frames 3-5 keep the
+// odometry's error of steps 2 and 3 along x. Frames 1 and 3 both see the boxes, the door post and
+// the end wall: the skip edge (1, 3) holds what frame 2 lacks, and the pose graph brings frame 3
+// back to the truth. Every edge is recorded; without skip edges nothing is.
+TEST(SequentialRegistration,
+     ASkipEdgeCarriesTheMotionAlongTheCorridorPastAFrameThatSawOnlyTheFloor) {
+  Corridor c = make_corridor(7, 0.06);
+  Frame& blind = c.input.frames[2];
+  for (std::size_t i = 0; i < blind.cloud_camera.size(); ++i) {
+    const std::uint32_t label = blind.cloud_camera.label[i];
+    if (label != kFloor || !(blind.cloud_camera.xyz[i].z() < 3.0f))
+      blind.cloud_camera.xyz[i].setConstant(std::numeric_limits<float>::quiet_NaN());
+  }
+  blind.detections.clear();
+  SequentialRegistrationParams p;
+  p.max_range = 13.0;
+  const auto frame_to_frame = run(c.input, "semi_dynamic", p);
+  ASSERT_TRUE(frame_to_frame.ok) << frame_to_frame.failure;
+  for (std::size_t k = 0; k < 6; ++k) {
+    EXPECT_TRUE(frame_to_frame.frames[k].skip_edges.empty()) << k;
+    EXPECT_TRUE(frame_to_frame.frames[k].T_map_camera.isApprox(
+        frame_to_frame.frames[k].T_map_camera_sequential, 1e-12))
+        << k;
+  }
+  ASSERT_GT(position_error(frame_to_frame.frames[3].T_map_camera, c.truth[3]), 0.04)
+      << "the test needs odometry that drifts along x in steps 2-3";
+  p.skip_edges = 2;
+  const auto r = run(c.input, "semi_dynamic", p);
+  ASSERT_TRUE(r.ok) << r.failure;
+  for (std::size_t k = 0; k < 6; ++k) {
+    // Frames 0-1 have no skip edge; frame k >= 2 one to k-2, and from frame 3 on one to k-3.
+    const std::size_t expected = k < 2 ? 0u : (k == 2 ? 1u : 2u);
+    ASSERT_EQ(r.frames[k].skip_edges.size(), expected) << k;
+    for (std::size_t e = 0; e < expected; ++e) {
+      EXPECT_EQ(r.frames[k].skip_edges[e].from, k - 2 - e) << k;
+      EXPECT_TRUE(r.frames[k].skip_edges[e].registered) << k;
+    }
+    EXPECT_TRUE(
+        r.frames[k].T_map_camera_sequential.isApprox(frame_to_frame.frames[k].T_map_camera, 1e-12))
+        << k << ": the frame-to-frame pass is unchanged";
+  }
+  const SkipEdgeResult& past = r.frames[3].skip_edges[0];  // (1, 3)
+  EXPECT_FALSE(past.fallback) << past.note;
+  EXPECT_GT(past.information_along_weakest, 10.0 * p.min_constraint);
+  EXPECT_LT(position_error(r.frames[3].T_map_camera, c.truth[3]), 0.02);
+  EXPECT_GT(r.frames[3].graph_correction_translation, 0.1);
+  EXPECT_LT(position_error(r.frames[1].T_map_camera, c.truth[1]), 0.02);
+  // Frames 4-5 follow only in part (0.15 -> 0.12 m): their skip edges to frame 1 and 3,
+  // registered from 12-15 cm off, stop short of their minimum and hold them (not fixed: the
+  // corridor experiment's corrections are millimetres).
+  for (std::size_t k = 4; k < 6; ++k) {
+    EXPECT_LT(position_error(r.frames[k].T_map_camera, c.truth[k]),
+              position_error(frame_to_frame.frames[k].T_map_camera, c.truth[k]) - 0.01)
+        << "frame " << k;
+  }
+}
+
+// The fallback rule holds per skip edge: with max_fitness below every residual each frame falls
+// back to odometry and each skip edge is refused with its reason, so the pose graph has nothing
+// but the odometry and every frame stays exactly on the odometry chain.
+TEST(SequentialRegistration, ASkipEdgeTheFallbackRuleRefusesIsRecordedAndLeftOut) {
+  const Corridor c = make_corridor(5, 0.06);
+  SequentialRegistrationParams p;
+  p.max_range = 13.0;
+  p.max_fitness = 1e-12;
+  p.skip_edges = 2;
+  const auto r = run(c.input, "semi_dynamic", p);
+  ASSERT_TRUE(r.ok) << r.failure;
+  const auto odometry = odometry_chain(c.input);
+  EXPECT_EQ(r.fallbacks, 5u);
+  std::size_t edges = 0;
+  for (std::size_t k = 0; k < 6; ++k) {
+    for (const SkipEdgeResult& e : r.frames[k].skip_edges) {
+      EXPECT_TRUE(e.registered) << k;
+      EXPECT_TRUE(e.fallback) << k;
+      EXPECT_FALSE(e.note.empty()) << k;
+      EXPECT_GT(e.correction_translation, 0.0) << k << ": the edge measured something";
+      ++edges;
+    }
+    EXPECT_TRUE(r.frames[k].T_map_camera.isApprox(odometry[k], 1e-9)) << k;
+    EXPECT_LT(r.frames[k].graph_correction_translation, 1e-9) << k;
+  }
+  EXPECT_EQ(edges, 7u);
 }
 
 TEST(SequentialRegistration, WithoutDetectionsEveryModeIsThePlainPipeline) {
