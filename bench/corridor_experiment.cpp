@@ -10,7 +10,8 @@
 //                       [--min-constraint C] [--gating 0|1] [--free-space 0|1]
 //                       [--carried-rule lambda|lambda_motion] [--fs-margin M]
 //                       [--fs-quadratic Q] [--fs-window W] [--fs-no-return R] [--predict 0|1]
-//                       [--predict-margin M] [--object-weight W]
+//                       [--predict-margin M] [--predict-carrier 0|1] [--predict-whole 0|1]
+//                       [--object-weight W]
 //                       [--confirm off|returned|viewable|all] [--confirm-window W] [--verbose]
 //                       [--odo-sigma M] [--odo-sigma-rot R] [--explain] [--semi-only] [--work DIR]
 //
@@ -68,6 +69,8 @@ struct Args {
   double fs_no_return = -1.0;    // < 0: the default (free_space_no_return_range)
   int predict = -1;              // < 0: the default (predict_missed)
   double predict_margin = -1.0;  // < 0: the default (predict_margin)
+  int predict_carrier = -1;      // < 0: the default (predict_from_carrier)
+  int predict_whole = -1;        // < 0: the default (predict_whole_clusters)
   double object_weight = -1.0;   // < 0: the default (object_weight)
   std::string confirmation;      // empty: the default (map_confirmation)
   int confirm_window = -1;       // < 0: the default (confirmation_window)
@@ -88,6 +91,7 @@ struct Args {
                "[--coarse D] [--fine D] [--min-constraint C] [--gating 0|1] [--free-space 0|1] "
                "[--carried-rule lambda|lambda_motion] [--fs-margin M] [--fs-quadratic Q] "
                "[--fs-window W] [--fs-no-return R] [--predict 0|1] [--predict-margin M] "
+               "[--predict-carrier 0|1] [--predict-whole 0|1] "
                "[--object-weight W] [--confirm off|returned|viewable|all] [--confirm-window W] "
                "[--verbose] [--explain] [--semi-only] [--odo-sigma M] [--odo-sigma-rot R] "
                "[--work DIR]\n";
@@ -154,6 +158,10 @@ Args parse(int argc, char** argv) {
         a.predict = std::stoi(value);
       } else if (key == "--predict-margin") {
         a.predict_margin = std::stod(value);
+      } else if (key == "--predict-carrier") {
+        a.predict_carrier = std::stoi(value);
+      } else if (key == "--predict-whole") {
+        a.predict_whole = std::stoi(value);
       } else if (key == "--confirm-window") {
         a.confirm_window = std::stoi(value);
       } else if (key == "--confirm") {
@@ -345,6 +353,8 @@ int main(int argc, char** argv) {
   if (!args.carried_rule.empty()) semi_params.carried_rule = args.carried_rule;
   if (args.predict >= 0) semi_params.predict_missed = args.predict != 0;
   if (args.predict_margin >= 0.0) semi_params.predict_margin = args.predict_margin;
+  if (args.predict_carrier >= 0) semi_params.predict_from_carrier = args.predict_carrier != 0;
+  if (args.predict_whole >= 0) semi_params.predict_whole_clusters = args.predict_whole != 0;
 
   for (int run = 0; run < args.seeds; ++run) {
     const std::uint64_t seed = args.first_seed + static_cast<std::uint64_t>(run);

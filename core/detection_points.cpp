@@ -157,6 +157,46 @@ float median_of(std::vector<float>& v) {
   return *mid;
 }
 
+// Voxel-downsamples (params.voxel_leaf) and Euclidean-clusters (params.cluster_tolerance) the
+// pixels `points` of `xyz` (paper II-D); every pixel takes the cluster of its nearest voxel
+// (-1: none, its voxel's cluster was below min_cluster_points).
+void cluster_pixels(const std::vector<Eigen::Vector3f>& xyz, const std::vector<std::size_t>& points,
+                    const DetectionPointsParams& params, PointCloud* down,
+                    std::vector<pcl::PointIndices>* clusters, std::vector<int>* point_cluster) {
+  point_cluster->assign(points.size(), -1);
+  clusters->clear();
+  if (points.empty()) return;
+  PointCloud cloud;
+  cloud.xyz.reserve(points.size());
+  for (std::size_t i : points) cloud.xyz.push_back(xyz[i]);
+  *down = voxel_downsample(cloud, params.voxel_leaf);
+  auto down_pcl = to_pcl_xyz(*down);
+  auto tree = std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>();
+  tree->setInputCloud(down_pcl);
+  pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
+  ec.setClusterTolerance(params.cluster_tolerance);
+  ec.setMinClusterSize(std::max(1, params.min_cluster_points));
+  ec.setMaxClusterSize(std::numeric_limits<int>::max());
+  ec.setSearchMethod(tree);
+  ec.setInputCloud(down_pcl);
+  ec.extract(*clusters);
+  std::vector<int> cluster_of(down->size(), -1);
+  for (std::size_t c = 0; c < clusters->size(); ++c) {
+    for (int idx : (*clusters)[c].indices)
+      cluster_of[static_cast<std::size_t>(idx)] = static_cast<int>(c);
+  }
+  pcl::KdTreeFLANN<pcl::PointXYZ> nearest;
+  nearest.setInputCloud(down_pcl);
+  std::vector<int> k_index(1);
+  std::vector<float> k_dist(1);
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    const auto& p = xyz[points[k]];
+    if (nearest.nearestKSearch(pcl::PointXYZ(p.x(), p.y(), p.z()), 1, k_index, k_dist) == 1) {
+      (*point_cluster)[k] = cluster_of[static_cast<std::size_t>(k_index[0])];
+    }
+  }
+}
+
 }  // namespace
 
 std::vector<DetectionPointsResult> resolve_detections(const Frame& frame,
@@ -261,39 +301,9 @@ std::vector<DetectionPointsResult> resolve_detections(const Frame& frame,
 
   // 3: downsample and cluster once (paper II-D); each point takes its nearest voxel's cluster.
   std::vector<pcl::PointIndices> clusters;
-  std::vector<int> point_cluster(points.size(), -1);
+  std::vector<int> point_cluster;
   PointCloud down;
-  if (!points.empty()) {
-    PointCloud cloud;
-    cloud.xyz.reserve(points.size());
-    for (std::size_t i : points) cloud.xyz.push_back(xyz[i]);
-    down = voxel_downsample(cloud, params.voxel_leaf);
-    auto down_pcl = to_pcl_xyz(down);
-    auto tree = std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>();
-    tree->setInputCloud(down_pcl);
-    pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
-    ec.setClusterTolerance(params.cluster_tolerance);
-    ec.setMinClusterSize(std::max(1, params.min_cluster_points));
-    ec.setMaxClusterSize(std::numeric_limits<int>::max());
-    ec.setSearchMethod(tree);
-    ec.setInputCloud(down_pcl);
-    ec.extract(clusters);
-    std::vector<int> cluster_of(down.size(), -1);
-    for (std::size_t c = 0; c < clusters.size(); ++c) {
-      for (int idx : clusters[c].indices)
-        cluster_of[static_cast<std::size_t>(idx)] = static_cast<int>(c);
-    }
-    pcl::KdTreeFLANN<pcl::PointXYZ> nearest;
-    nearest.setInputCloud(down_pcl);
-    std::vector<int> k_index(1);
-    std::vector<float> k_dist(1);
-    for (std::size_t k = 0; k < points.size(); ++k) {
-      const auto& p = xyz[points[k]];
-      if (nearest.nearestKSearch(pcl::PointXYZ(p.x(), p.y(), p.z()), 1, k_index, k_dist) == 1) {
-        point_cluster[k] = cluster_of[static_cast<std::size_t>(k_index[0])];
-      }
-    }
-  }
+  cluster_pixels(xyz, points, params, &down, &clusters, &point_cluster);
   const std::size_t nc = clusters.size();
 
   // Cluster statistics: pixel count and extent over the region, overlap with every box.
@@ -450,6 +460,9 @@ std::vector<DetectionPointsResult> resolve_detections(const Frame& frame,
     constexpr int kTouch = 3;                 // [px]
     std::vector<std::uint8_t> keep(nc, 0);
     keep[best] = 1;
+    if (requests[d].every_cluster) {
+      for (std::size_t c : mine) keep[c] = 1;
+    }
     // Grown to a fixed point: a part may join through another part (the side face above a
     // carried box through the head and shoulders).
     for (bool grew = true; grew;) {
@@ -560,10 +573,49 @@ std::vector<DetectionPointsResult> resolve_detections(const Frame& frame,
 
 DetectionPointsResult detection_points(const Frame& frame, const Detection& detection,
                                        const DetectionPointsParams& params, const FloorPlane* floor,
-                                       const std::vector<std::uint8_t>* excluded) {
+                                       const std::vector<std::uint8_t>* excluded,
+                                       bool every_cluster) {
   DetectionRequest request;
   request.detection = &detection;
+  request.every_cluster = every_cluster;
   return resolve_detections(frame, {request}, params, floor, excluded).front();
+}
+
+std::vector<std::vector<std::size_t>> box_clusters(const Frame& frame, const Detection& detection,
+                                                   const DetectionPointsParams& params,
+                                                   const FloorPlane* floor,
+                                                   const std::vector<std::uint8_t>* excluded) {
+  std::vector<std::vector<std::size_t>> out;
+  if (!frame_is_organized(frame)) return out;
+  if (excluded && excluded->size() != frame.cloud_camera.size()) return out;
+  const int x0 = std::max(detection.x_min, 0), y0 = std::max(detection.y_min, 0);
+  const int x1 = std::min(detection.x_max, frame.width - 1);
+  const int y1 = std::min(detection.y_max, frame.height - 1);
+  if (x0 > x1 || y0 > y1) return out;
+  const std::size_t width = static_cast<std::size_t>(frame.width);
+  const auto& xyz = frame.cloud_camera.xyz;
+  const bool use_floor = floor && floor->valid && params.floor_margin > 0.0;
+  const Eigen::Vector4f plane = use_floor ? floor->coefficients_camera : Eigen::Vector4f::Zero();
+  std::vector<std::size_t> points;
+  for (int y = y0; y <= y1; ++y) {
+    for (int x = x0; x <= x1; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * width + static_cast<std::size_t>(x);
+      if (!finite_point(xyz[i]) || (excluded && (*excluded)[i])) continue;
+      if (use_floor &&
+          plane.head<3>().dot(xyz[i]) + plane[3] <= static_cast<float>(params.floor_margin))
+        continue;
+      points.push_back(i);
+    }
+  }
+  std::vector<pcl::PointIndices> clusters;
+  std::vector<int> point_cluster;
+  PointCloud down;
+  cluster_pixels(xyz, points, params, &down, &clusters, &point_cluster);
+  out.resize(clusters.size());
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    if (point_cluster[k] >= 0) out[static_cast<std::size_t>(point_cluster[k])].push_back(points[k]);
+  }
+  return out;
 }
 
 }  // namespace metaroom

@@ -72,6 +72,9 @@ struct DetectionPointsResult {
 struct DetectionRequest {
   const Detection* detection = nullptr;  ///< must outlive the call
   bool dynamic = false;                  ///< wins ties for a cluster (people first)
+  /// The object is every cluster the detection got, not the nearest and its parts (step 5): for
+  /// a predicted region whose candidates are already the object's place (semi_dynamic.hpp)
+  bool every_cluster = false;
 };
 
 /// The object points of every request in `frame`, resolved jointly (see the file comment); one
@@ -84,10 +87,20 @@ std::vector<DetectionPointsResult> resolve_detections(
     const DetectionPointsParams& params, const FloorPlane* floor = nullptr,
     const std::vector<std::uint8_t>* excluded = nullptr);
 
-/// One detection alone: resolve_detections() with a single request.
+/// One detection alone: resolve_detections() with a single request (`every_cluster` as
+/// DetectionRequest's).
 DetectionPointsResult detection_points(const Frame& frame, const Detection& detection,
                                        const DetectionPointsParams& params,
                                        const FloorPlane* floor = nullptr,
-                                       const std::vector<std::uint8_t>* excluded = nullptr);
+                                       const std::vector<std::uint8_t>* excluded = nullptr,
+                                       bool every_cluster = false);
+
+/// The Euclidean clusters (as step 3: voxel_leaf, cluster_tolerance, min_cluster_points) of the
+/// finite pixels of `detection`'s box (clipped to the image; no context margin, no score check)
+/// that are neither `excluded` nor within floor_margin above `floor`: each cluster's row-major
+/// pixel indices, sorted. Empty for a bad frame, mask or box.
+std::vector<std::vector<std::size_t>> box_clusters(
+    const Frame& frame, const Detection& detection, const DetectionPointsParams& params,
+    const FloorPlane* floor = nullptr, const std::vector<std::uint8_t>* excluded = nullptr);
 
 }  // namespace metaroom

@@ -407,6 +407,18 @@ struct SemiDynamicParams {
   double predict_max_step = 1.5;  ///< one object's centroids in adjacent frames: closer [m]
   double predict_match_distance =
       0.6;  ///< a found object this close to a prediction: not missed [m]
+  /// A missed carried object whose carrier (the nearest dynamic object within lambda in the
+  /// adjacent frame) is found in frame k is predicted at the carrier's centroid there plus its
+  /// offset from the carrier in the adjacent frame: both measured in one frame each, so the
+  /// odometry prior's step error does not enter (false: constant velocity only, before session 9)
+  bool predict_from_carrier = true;
+  /// A prediction's candidates are clustered over its region's whole image window first; a
+  /// cluster lying mostly inside the region and nowhere more than predict_margin beyond it is
+  /// the object's, whole (its near face just outside the region too), the others (a wall or
+  /// the corridor's end reaching into it: larger than the object can be) are background; the
+  /// object is every such cluster. (false: the region cuts the candidates and the nearest
+  /// cluster with its parts is the object, before session 9)
+  bool predict_whole_clusters = true;
   /// A predicted object's place is occupied when an adjacent frame meets its points at their
   /// depth; returns of that frame this high above its floor plane at most are no answer (the
   /// floor behind a person's feet along a grazing ray is within carried_min_motion of them).

@@ -280,6 +280,17 @@ bool predict_missed_detections(const std::vector<Frame>& frames,
   }
   if (!params.predict_missed) return true;
   const std::size_t n_frames = frames.size();
+  // Every frame's floor plane, also where select_frame_points() estimated none (a frame without
+  // detections): a prediction's candidates set the floor band aside and take it under the
+  // object as its bottom, and an adjacent frame's floor answers for the floor only. Without it
+  // a missed person's feet were one cluster with the floor and stayed in the map
+  // (corridor-rich seed 8 frame 1, session 9: the frame had no detection at all).
+  for (std::size_t k = 0; k < n_frames; ++k) {
+    FrameSelection& sel = (*selections)[k];
+    if (sel.ok && sel.mode == SelectionMode::semi_dynamic && !sel.floor.valid &&
+        sel.floor.note.empty())
+      sel.floor = estimate_floor_plane(frames[k]);
+  }
   // Every frame's found objects in the map frame, before any prediction.
   struct Seen {
     std::string class_name;
@@ -288,6 +299,10 @@ bool predict_missed_detections(const std::vector<Frame>& frames,
     Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
     Eigen::Vector3d lo = Eigen::Vector3d::Zero();  // axis-aligned box of its points
     Eigen::Vector3d hi = Eigen::Vector3d::Zero();
+    // A carried object's carrier: the nearest dynamic object of its frame within lambda (the
+    // lambda rule's distance; camera- and map-frame distances are equal), index into its
+    // frame's list; -1: none.
+    int carrier = -1;
   };
   std::vector<std::vector<Seen>> seen(n_frames);
   for (std::size_t k = 0; k < n_frames; ++k) {
@@ -306,6 +321,19 @@ bool predict_missed_detections(const std::vector<Frame>& frames,
         s.hi = s.hi.cwiseMax(p);
       }
       seen[k].push_back(s);
+    }
+    for (Seen& s : seen[k]) {
+      if (!s.moving || s.category != SemanticCategory::semi_dynamic) continue;
+      double best = params.lambda;
+      for (std::size_t q = 0; q < seen[k].size(); ++q) {
+        const Seen& d = seen[k][q];
+        if (d.category != SemanticCategory::dynamic) continue;
+        const double dist = (d.centroid - s.centroid).norm();
+        if (dist <= best) {
+          best = dist;
+          s.carrier = static_cast<int>(q);
+        }
+      }
     }
   }
   // The nearest moving object of `cls` in frame j within `reach` of c (null if none).
@@ -335,6 +363,49 @@ bool predict_missed_detections(const std::vector<Frame>& frames,
     std::vector<Eigen::Vector3d> predicted_at;  // this frame's predictions so far
     std::vector<std::string> predicted_class;
     const Eigen::Isometry3d T_k_map = T_map_camera[k].inverse();
+    // Something static stands at a place of frame k when an adjacent frame meets its points at
+    // their depth (returns of that frame's people and carried boxes are no answer: a person
+    // standing still).
+    auto place_occupied = [&](const std::vector<std::size_t>& indices) {
+      bool occupied = false;
+      for (std::size_t a : {k - 1, k + 1}) {
+        if (occupied || a >= n_frames) continue;
+        const Frame& fa = frames[a];
+        const FrameSelection& sa = (*selections)[a];
+        const Eigen::Isometry3d T_a_k = T_map_camera[a].inverse() * T_map_camera[k];
+        const bool a_floor = sa.floor.valid && params.occupied_floor_band > 0.0;
+        const Eigen::Vector4f a_plane = sa.floor.coefficients_camera;
+        std::size_t still = 0, gone = 0;
+        for (std::size_t i : indices) {
+          const Eigen::Vector3d q = T_a_k * fk.cloud_camera.xyz[i].cast<double>();
+          if (!(q.z() > 0.1)) continue;
+          const long u = std::lround(fa.intrinsics.fx * q.x() / q.z() + fa.intrinsics.cx);
+          const long v = std::lround(fa.intrinsics.fy * q.y() / q.z() + fa.intrinsics.cy);
+          if (u < 0 || v < 0 || u >= fa.width || v >= fa.height) continue;
+          const std::size_t m = static_cast<std::size_t>(v) * static_cast<std::size_t>(fa.width) +
+                                static_cast<std::size_t>(u);
+          if (m >= fa.cloud_camera.size()) continue;
+          if (m < sa.roles.size() && sa.roles[m] >= PointRole::carried) continue;
+          const double z = fa.cloud_camera.xyz[m].z();
+          if (!std::isfinite(z)) continue;
+          // The floor answers for the floor only: along frame a's grazing ray past a person's
+          // feet or lower legs the floor lies within carried_min_motion behind them, and would
+          // call the place occupied (corridor seeds 4 and 11, corridor-rich seed 7, session 8:
+          // a missed person's prediction refused so, their feet left in the map).
+          if (a_floor && a_plane.head<3>().dot(fa.cloud_camera.xyz[m]) + a_plane[3] <=
+                             static_cast<float>(params.occupied_floor_band))
+            continue;
+          if (std::abs(z - q.z()) <= params.carried_min_motion) {
+            ++still;
+          } else if (z > q.z()) {
+            ++gone;
+          }
+        }
+        constexpr std::size_t kMinAnswers = 10;
+        occupied = still + gone >= kMinAnswers && still > gone;
+      }
+      return occupied;
+    };
     for (std::size_t j : {k - 1, k + 1}) {  // k - 1 wraps for k = 0: out of range, skipped
       if (j >= n_frames) continue;
       for (const Seen& t : seen[j]) {
@@ -355,6 +426,20 @@ bool predict_missed_detections(const std::vector<Frame>& frames,
           // constant velocity (corridor seed 6: the person missed in frames 0 and 2; held at
           // frame 1's place, 1 m off, the prediction found nothing).
           c = t.centroid + 0.5 * (t.centroid - b2->centroid);
+        }
+        // A carried object moves with its carrier: where the carrier is found in frame k, the
+        // object is there at its offset from the carrier in frame j. Both centroids are measured
+        // in one frame each, so the odometry prior's step error between j and k, which the
+        // constant velocity carries, does not enter (corridor seed 12 frame 0, session 9: the
+        // box extrapolated from frames 1 and 3 lay 0.3 m beyond its place, the region missed its
+        // near face and took a piece of wall instead).
+        if (params.predict_from_carrier && t.carrier >= 0) {
+          const Seen& carrier_j = seen[j][static_cast<std::size_t>(t.carrier)];
+          if (const Seen* carrier_k =
+                  linked(k, carrier_j.class_name, carrier_j.centroid + (c - t.centroid),
+                         params.predict_max_step)) {
+            c = carrier_k->centroid + (t.centroid - carrier_j.centroid);
+          }
         }
         bool found_here = false;
         for (const Seen& s : seen[k]) {
@@ -402,48 +487,37 @@ bool predict_missed_detections(const std::vector<Frame>& frames,
         }
         DetectionPointsParams pp = points_params;
         pp.min_score = 0.0;
-        DetectionPointsResult found = detection_points(fk, det, pp, &sel.floor, &excluded);
+        // Clustered over the whole window first, a wall reaching into the region is one cluster
+        // reaching far beyond it, larger than the object can be, and no candidate, nor is a
+        // cluster mostly outside the region, while the object's cluster is whole, also where it
+        // juts out of the region (corridor seed 12 frame 0, session 8: a cut piece of wall
+        // inside the region was taken as a part of the object). Every candidate cluster is the
+        // object (the region says where it is), so each is checked for a static object first.
+        if (params.predict_whole_clusters) {
+          const Eigen::Vector3d slack = Eigen::Vector3d::Constant(params.predict_margin);
+          for (const std::vector<std::size_t>& cluster :
+               box_clusters(fk, det, pp, &sel.floor, &claimed)) {
+            bool within = true;
+            std::size_t inside = 0;
+            for (std::size_t i : cluster) {
+              const Eigen::Vector3d p = T_map_camera[k] * fk.cloud_camera.xyz[i].cast<double>();
+              within = within && (p.array() >= (lo - slack).array()).all() &&
+                       (p.array() <= (hi + slack).array()).all();
+              inside += excluded[i] ? 0 : 1;  // not claimed (box_clusters): inside the region
+            }
+            // A static object in the region (an undetected resting box beside the person) is
+            // left out, not allowed to call the whole prediction's place occupied.
+            const bool candidate =
+                within && 2 * inside > cluster.size() && !place_occupied(cluster);
+            for (std::size_t i : cluster) excluded[i] = candidate ? 0 : 1;
+          }
+        }
+        DetectionPointsResult found =
+            detection_points(fk, det, pp, &sel.floor, &excluded, params.predict_whole_clusters);
         if (!found.found) continue;
         // Something static stands there when an adjacent frame meets it at its depth (returns of
         // that frame's people and carried boxes are no answer: a person standing still).
-        bool occupied = false;
-        for (std::size_t a : {k - 1, k + 1}) {
-          if (occupied || a >= n_frames) continue;
-          const Frame& fa = frames[a];
-          const FrameSelection& sa = (*selections)[a];
-          const Eigen::Isometry3d T_a_k = T_map_camera[a].inverse() * T_map_camera[k];
-          const bool a_floor = sa.floor.valid && params.occupied_floor_band > 0.0;
-          const Eigen::Vector4f a_plane = sa.floor.coefficients_camera;
-          std::size_t still = 0, gone = 0;
-          for (std::size_t i : found.indices) {
-            const Eigen::Vector3d q = T_a_k * fk.cloud_camera.xyz[i].cast<double>();
-            if (!(q.z() > 0.1)) continue;
-            const long u = std::lround(fa.intrinsics.fx * q.x() / q.z() + fa.intrinsics.cx);
-            const long v = std::lround(fa.intrinsics.fy * q.y() / q.z() + fa.intrinsics.cy);
-            if (u < 0 || v < 0 || u >= fa.width || v >= fa.height) continue;
-            const std::size_t m = static_cast<std::size_t>(v) * static_cast<std::size_t>(fa.width) +
-                                  static_cast<std::size_t>(u);
-            if (m >= fa.cloud_camera.size()) continue;
-            if (m < sa.roles.size() && sa.roles[m] >= PointRole::carried) continue;
-            const double z = fa.cloud_camera.xyz[m].z();
-            if (!std::isfinite(z)) continue;
-            // The floor answers for the floor only: along frame a's grazing ray past a person's
-            // feet or lower legs the floor lies within carried_min_motion behind them, and would
-            // call the place occupied (corridor seeds 4 and 11, corridor-rich seed 7, session 8:
-            // a missed person's prediction refused so, their feet left in the map).
-            if (a_floor && a_plane.head<3>().dot(fa.cloud_camera.xyz[m]) + a_plane[3] <=
-                               static_cast<float>(params.occupied_floor_band))
-              continue;
-            if (std::abs(z - q.z()) <= params.carried_min_motion) {
-              ++still;
-            } else if (z > q.z()) {
-              ++gone;
-            }
-          }
-          constexpr std::size_t kMinAnswers = 10;
-          occupied = still + gone >= kMinAnswers && still > gone;
-        }
-        if (occupied) continue;
+        if (place_occupied(found.indices)) continue;
         // Only a prediction taken counts against the next neighbour's: one refused from k-1 must
         // not stop k+1's (corridor seed 12 frame 4, session 8: refused from frame 3, never tried
         // from frame 5).

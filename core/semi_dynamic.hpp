@@ -127,12 +127,17 @@ bool apply_motion_evidence(const std::vector<Frame>& frames,
 /// centroid in frame k is PREDICTED in frame k, in the map frame under `T_map_camera`: midway
 /// between its centroids in k-1 and k+1 (constant velocity), else extrapolated from k-1 and k-2
 /// (or k+1 and k+2), else from k-1 and k-3 (or k+1 and k+3: missed twice in three frames), else
-/// held where the one neighbour saw it. Centroids of one class in
+/// held where the one neighbour saw it; a carried object whose carrier is found in frame k is
+/// predicted at the carrier plus its offset from them in the neighbour frame instead
+/// (params.predict_from_carrier). Centroids of one class in
 /// adjacent frames closer than params.predict_max_step link. The predicted region is the
 /// neighbour's object box (axis-aligned in the map frame) moved to the prediction and grown by
 /// params.predict_margin; it is projected into frame k's image as a detection, and
-/// detection_points() finds the object's cluster among the pixels inside the region that no
-/// object of frame k claimed. The cluster is taken as the object (out of registration and map)
+/// detection_points() finds the object among the pixels that no object of frame k claimed: with
+/// params.predict_whole_clusters every cluster of the window lying mostly inside the region and
+/// nowhere more than predict_margin beyond it, whole; else the object's cluster among the pixels
+/// inside the region. Frames without a floor plane get one (estimate_floor_plane()). The object
+/// is taken (out of registration and map)
 /// unless an adjacent frame's depth image says the place is occupied there too (most of its
 /// points, at least 10 answering, meet a return within carried_min_motion of their depth that
 /// is not a person's or carried box's: something static stands there). Predictions use found

@@ -407,6 +407,8 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("predict_margin", core.semi_dynamic.predict_margin, 0.0, 10.0);
     b.real("predict_max_step", core.semi_dynamic.predict_max_step, 0.0, 100.0);
     b.real("predict_match_distance", core.semi_dynamic.predict_match_distance, 0.0, 100.0);
+    b.boolean("predict_from_carrier", core.semi_dynamic.predict_from_carrier);
+    b.boolean("predict_whole_clusters", core.semi_dynamic.predict_whole_clusters);
     b.real("occupied_floor_band", core.semi_dynamic.occupied_floor_band, 0.0, 1.0);
   });
   b.section("sweep_semantics", [&] {

@@ -531,9 +531,11 @@ TEST(PredictedDetections, AStaticObjectIsNeverTakenByAPrediction) {
 // frame 2 (no velocity: held at frame 0's place). Projected into frame 0, the predicted person's
 // points meet frame 0's person (its pixels are no answer) and, at their feet, the floor, within
 // carried_min_motion of the feet's depth: "still there", and nothing else answers. The floor
-// answers for the floor only (occupied_floor_band): with it the person is taken; without it
-// their place is "occupied" and the whole person stays in frame 1's map (the box, which frame 0
-// sees nothing but itself behind, is taken in both).
+// answers for the floor only (occupied_floor_band): with it the person is taken. Without it
+// their place was "occupied" and the whole person stayed in frame 1's map (session 8); since
+// session 9 frame 1 (no detection) has its floor plane too, its candidates no longer hold the
+// floor, the few floor answers at the feet no longer outvote the rest, and the person is taken
+// with 0 as well (the box, which frame 0 sees nothing but itself behind, is taken in both).
 TEST(PredictedDetections, TheFloorAtAPersonsFeetDoesNotMakeTheirPlaceOccupied) {
   Sequence3 t;
   for (int k = 0; k < 3; ++k) {
@@ -561,13 +563,111 @@ TEST(PredictedDetections, TheFloorAtAPersonsFeetDoesNotMakeTheirPlaceOccupied) {
     const auto map = by_label(s.frames[1], s.selections[1].map_indices);
     const std::size_t left = map.count(kPerson) ? map.at(kPerson) : 0u;
     EXPECT_EQ(map.count(kCarried), 0u) << "band " << band;
-    if (band > 0.0) {
-      EXPECT_EQ(s.selections[1].predicted_objects, 2u);
-      EXPECT_LE(left, person / 50);
-    } else {
-      EXPECT_EQ(s.selections[1].predicted_objects, 1u) << "the floor called the place occupied";
-      EXPECT_EQ(left, person);
+    EXPECT_EQ(s.selections[1].predicted_objects, 2u) << "band " << band;
+    EXPECT_LE(left, person / 50) << "band " << band;
+  }
+}
+
+// Frame 1's detector found nothing at all (the person, the box and the door missed), so
+// select_frame_points() estimated no floor plane there. The prediction estimates it: without
+// the floor set aside the person's feet are one cluster with the floor (corridor-rich seed 8
+// frame 1, session 9: 126 px of feet stayed in the map).
+TEST(PredictedDetections, AMissedPersonIsTakenWithoutTheFloorInAFrameWithNoDetections) {
+  Sequence3 t = person_walking(1);
+  t.frames[1].detections.clear();
+  t.selections[1] =
+      select_frame_points(t.frames[1], SemanticClasses::defaults(), DetectionPointsParams{},
+                          SemiDynamicParams{}, SelectionMode::semi_dynamic);
+  ASSERT_FALSE(t.selections[1].floor.valid) << "no detections: no floor estimated";
+  const Frame& f = t.frames[1];
+  const std::size_t person = pixels_of(f, kPerson).size();
+  ASSERT_GT(person, 100u);
+  ASSERT_TRUE(predict_missed_detections(t.frames, t.T_map_camera, DetectionPointsParams{},
+                                        SemiDynamicParams{}, &t.selections));
+  const FrameSelection& s = t.selections[1];
+  EXPECT_TRUE(s.floor.valid);
+  EXPECT_GE(s.predicted_objects, 1u);
+  const auto map = by_label(f, s.map_indices);
+  EXPECT_LE(map.count(kPerson) ? map.at(kPerson) : 0u, person / 50);
+  const auto taken = by_label(f, s.predicted_indices);
+  EXPECT_LE(taken.count(kFloor) ? taken.at(kFloor) : 0u, 20u) << "the floor is not the person's";
+}
+
+// The person walks on with the box; frame 2's detector misses the box but finds the person, and
+// the odometry prior the prediction runs under puts frames 1 and 2 `slip` too far along x (a
+// wheel slip in step 0-1). Constant velocity from frames 0 and 1 then puts the box `slip` beyond
+// its place as frame 2 sees it (corridor seed 12 frame 0, session 9).
+// The box is held beside the person (as the simulator's corridor), 0.1 m apart: not one cluster
+// with them, so frame 2's person detection does not take it.
+Sequence3 box_missed_under_a_slip(double slip) {
+  Sequence3 t;
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Isometry3d T = camera_looking_along_x({0.5 * k, 0.0, 0.8});
+    const double x = 5.5 + 0.6 * k;
+    std::vector<SceneBox> scene = corridor(x);
+    for (SceneBox& b : scene) {
+      if (b.id == kCarried) b = {{x - 0.1, 0.05, 0.8}, {x + 0.3, 0.45, 1.2}, kCarried};
     }
+    Frame f = render(scene, T, small_intrinsics(), 13.0);
+    f.detections.push_back(detection_of(f, kPerson, "person"));
+    if (k != 2) f.detections.push_back(detection_of(f, kCarried, "box"));
+    f.detections.push_back(detection_of(f, kDoor, "door"));
+    t.selections.push_back(select_frame_points(f, SemanticClasses::defaults(),
+                                               DetectionPointsParams{}, SemiDynamicParams{},
+                                               SelectionMode::semi_dynamic));
+    t.frames.push_back(std::move(f));
+    Eigen::Isometry3d prior = T;
+    if (k > 0) prior.translation().x() += slip;
+    t.T_map_camera.push_back(prior);
+  }
+  return t;
+}
+
+// The carried box left in frame 2's map after the prediction.
+std::size_t carried_left(Sequence3 t, const SemiDynamicParams& p) {
+  EXPECT_TRUE(predict_missed_detections(t.frames, t.T_map_camera, DetectionPointsParams{}, p,
+                                        &t.selections));
+  const auto taken = by_label(t.frames[2], t.selections[2].predicted_indices);
+  for (std::uint32_t label : {kBoxA, kBoxB, kDoor, kWallLeft, kWallRight, kEnd}) {
+    EXPECT_EQ(taken.count(label), 0u) << "label " << label;
+  }
+  const auto map = by_label(t.frames[2], t.selections[2].map_indices);
+  return map.count(kCarried) ? map.at(kCarried) : 0u;
+}
+
+// 0.8 m off, the region (the box grown by 0.3 m) holds none of the box. From its carrier, found
+// in frame 2, at its offset from them in frame 1 (predict_from_carrier), it is where frame 2 sees
+// it.
+TEST(PredictedDetections, AMissedCarriedBoxIsPredictedFromItsCarrierNotThroughTheOdometryError) {
+  const Sequence3 t = box_missed_under_a_slip(0.8);
+  const std::size_t carried = pixels_of(t.frames[2], kCarried).size();
+  ASSERT_GT(carried, 20u);
+  SemiDynamicParams p;
+  EXPECT_LE(carried_left(t, p), carried / 50);
+  p.predict_from_carrier = false;
+  EXPECT_GT(carried_left(t, p), carried / 2) << "constant velocity through the odometry error";
+}
+
+// Grown by 0.6 m, frame 1's predicted regions reach box B, undetected, resting next to the
+// person's path, and the wall beside them. Clustered over the whole window
+// (predict_whole_clusters), the wall reaches far beyond the region: background; box B lies
+// inside it, but frames 0 and 2 see it in place: left out, and the person is still taken.
+TEST(PredictedDetections, AStaticObjectInAWidePredictedRegionIsLeftOutAndThePersonTaken) {
+  for (bool whole : {true, false}) {
+    Sequence3 t = person_walking(1);
+    SemiDynamicParams p;
+    p.predict_margin = 0.6;
+    p.predict_whole_clusters = whole;
+    ASSERT_TRUE(predict_missed_detections(t.frames, t.T_map_camera, DetectionPointsParams{}, p,
+                                          &t.selections));
+    const Frame& f = t.frames[1];
+    const auto taken = by_label(f, t.selections[1].predicted_indices);
+    for (std::uint32_t label : {kBoxA, kBoxB, kDoor, kWallLeft, kWallRight, kEnd}) {
+      EXPECT_EQ(taken.count(label), 0u) << "label " << label << ", whole " << whole;
+    }
+    const auto map = by_label(f, t.selections[1].map_indices);
+    EXPECT_LE(map.count(kPerson) ? map.at(kPerson) : 0u, pixels_of(f, kPerson).size() / 50)
+        << "whole " << whole;
   }
 }
 
