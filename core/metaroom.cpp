@@ -673,9 +673,13 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     std::vector<char> in_cluster(obs.size(), 0);
     for (const DynamicCluster& c : r.dynamic.clusters)
       for (std::size_t i : c.indices) in_cluster[i] = 1;
+    // The candidates: the shell's samples, or (surface_fill_beyond_shell) every static-looking
+    // sample, furniture faces too; either way only those that land on a planar neighbourhood of
+    // the meta-room below are added, so nothing the meta-room lacks enters here.
     std::vector<std::size_t> shell;
     for (std::size_t i = 0; i < obs.size(); ++i)
-      if (!in_cluster[i] && on_room_shell(obs.xyz[i], room.bounds, op.structure_distance))
+      if (!in_cluster[i] && (op.surface_fill_beyond_shell ||
+                             on_room_shell(obs.xyz[i], room.bounds, op.structure_distance)))
         shell.push_back(i);
     // Fill evidence (surface_fill_min_observations / _min_fraction): the spots this view saw are
     // all its shell samples near the surface, before the pre-filter below.

@@ -152,6 +152,12 @@ struct OcclusionParams {
   /// instead of adding a few thousand samples at every update (docs/metaroom.md "Surface gaps";
   /// BENCHMARKS.md issue 4, session 8 (cons)). 0: off [ratio]
   double surface_fill_min_fraction = 0.0;
+  /// Fill beyond the shell: the fill takes every sample of the observation outside the dynamic
+  /// clusters, not the shell's alone, so the faces of furniture (cupboards, shelves, desks) are
+  /// filled like the walls. A sample is still added only where it lies on a planar neighbourhood
+  /// of the meta-room (surface_radius, surface_max_shift): it densifies what the meta-room holds
+  /// and adds no new object (BENCHMARKS.md issue 4, session 9 (cons)). false: the shell only
+  bool surface_fill_beyond_shell = false;
 };
 
 /// Stage 7: the sliding-window analyser for static clusters left out (paper IV-C).

@@ -345,6 +345,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("surface_fill", p.surface_fill, 0.0, 1.0);
     b.integer("surface_fill_min_observations", p.surface_fill_min_observations, 1, 1000);
     b.real("surface_fill_min_fraction", p.surface_fill_min_fraction, 0.0, 1.0);
+    b.boolean("surface_fill_beyond_shell", p.surface_fill_beyond_shell);
   });
   b.section("sliding_window", [&] {
     auto& p = core.sliding_window;
