@@ -608,6 +608,60 @@ TEST(MetaRoom, TheFillWaitsForASecondViewOfAGapAndThenSaturates) {
   EXPECT_LT(r3.points_added_fill, r2.points_added_fill / 4);
 }
 
+TEST(MetaRoom, TheFillBeyondTheShellFillsAFurnitureFaceButAddsNoNewObject) {
+  // The second observation samples the shell half a step (7.5 mm) off the first's and the
+  // cabinet's faces 6.5 mm off along both axes (9.2 mm from the first's samples: within the 1 cm
+  // of the difference, so no dynamic cluster, and a gap at 8 mm), and a person stands in the
+  // open. The shell fill alone leaves the cabinet's faces as the first observation sampled them;
+  // beyond the shell the second sampling fills them too, and the person still does not enter.
+  auto p = params();
+  p.occlusion.surface_radius = 0.04;  // off by default (BENCHMARKS.md issue 4, session 7)
+  p.occlusion.surface_max_curvature = 0.08;
+  p.occlusion.surface_fill = 0.008;
+  const Observation first = observe({kCabinet});
+  Observation second = observe({kCabinet, kPerson});
+  shift_shell_samples(second.cloud);
+  const float h = 0.0065f;
+  for (std::size_t i = 0; i < second.cloud.size(); ++i) {  // the cabinet's faces
+    if (second.cloud.label[i] != 3) continue;
+    Eigen::Vector3f& q = second.cloud.xyz[i];
+    if (std::abs(q.x() - kCabinet.lo.x()) < 1e-3f)
+      q += Eigen::Vector3f(0.f, h, h);
+    else if (std::abs(q.y() - kCabinet.hi.y()) < 1e-3f)
+      q += Eigen::Vector3f(h, 0.f, h);
+    else
+      q += Eigen::Vector3f(h, h, 0.f);
+  }
+  PointCloud faces;  // the second sampling of the cabinet, away from its edges
+  for (std::size_t i = 0; i < second.cloud.size(); ++i) {
+    const Eigen::Vector3f& q = second.cloud.xyz[i];
+    if (second.cloud.label[i] == 3 && q.z() > 0.1f && q.z() < 1.1f && q.y() < -0.95f &&
+        q.y() > -1.45f && q.x() < 2.05f)
+      faces.push_from(second.cloud, i);
+  }
+  ASSERT_GT(faces.size(), 300u);
+  auto within = [&](const MetaRoom& room, double d) {
+    metaroom::DifferenceParams dp;
+    dp.distance = d;
+    return 1.0 - static_cast<double>(metaroom::difference(faces, room.cloud, dp).indices.size()) /
+                     static_cast<double>(faces.size());
+  };
+  MetaRoom shell_only;
+  ASSERT_TRUE(metaroom::update_metaroom(shell_only, first, p).ok);
+  const auto r_shell = metaroom::update_metaroom(shell_only, second, p);
+  ASSERT_TRUE(r_shell.ok) << r_shell.failure;
+  EXPECT_LT(within(shell_only, 0.005), 0.05);
+
+  p.occlusion.surface_fill_beyond_shell = true;
+  MetaRoom room;
+  ASSERT_TRUE(metaroom::update_metaroom(room, first, p).ok);
+  const auto r = metaroom::update_metaroom(room, second, p);
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_GT(r.points_added_fill, r_shell.points_added_fill + faces.size() / 2);
+  EXPECT_GT(within(room, 0.005), 0.9);
+  EXPECT_LT(count_label(room.cloud, 7), 30u);  // at most its feet on the floor
+}
+
 TEST(MetaRoom, KeepsANewShellSamplingInALayerApartFromTheCoreOnceSeenTwice) {
   // As above, a second sampling of the shell half a step off the first's; a person in the open.
   Observation second = observe({kCabinet, kPerson});
