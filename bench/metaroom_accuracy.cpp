@@ -513,6 +513,8 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.occlusion.surface_fill_min_fraction = x;
   else if (k == "occlusion.surface_fill_beyond_shell")
     p.occlusion.surface_fill_beyond_shell = n != 0;
+  else if (k == "occlusion.surface_fill_bridge")
+    p.occlusion.surface_fill_bridge = x;
   else if (k == "dynamic_clusters.planar_keep_extent")
     p.dynamic_clusters.planar_keep_extent = x;
   else if (k == "dynamic_clusters.planar_min_width")

@@ -141,6 +141,36 @@ SurfaceProjectionParams surface_params(const OcclusionParams& op) {
   return s;
 }
 
+/// Fill bridges (OcclusionParams::surface_fill_bridge): points between two of this view's
+/// samples on the surface (`on_surface`), moved onto the meta-room's local planes and kept where
+/// that moved them by at most surface_fill / 2 (the segment lay on the plane, not across an edge)
+/// and where no sample of the view lies within surface_fill / 2 (it is there already).
+PointCloud bridged_fill(const PointCloud& on_surface, const MetaRoom& room,
+                        const OcclusionParams& op) {
+  PointCloud bridged = bridge_samples(on_surface, op.surface_fill_bridge, op.surface_fill, 8);
+  if (bridged.empty()) return bridged;
+  DifferenceParams half;
+  half.distance = 0.5 * op.surface_fill;
+  const DifferenceResult fresh = difference(bridged, on_surface, half);
+  if (!fresh.ok) return PointCloud{};
+  bridged = select(bridged, fresh.indices);
+  const PointCloud before = bridged;
+  std::vector<std::size_t> all(bridged.size());
+  std::iota(all.begin(), all.end(), std::size_t{0});
+  std::vector<char> projected;
+  const SurfaceProjectionResult sp =
+      project_onto_local_planes(room.cloud, bridged, all, surface_params(op), &projected);
+  if (!sp.ok) return PointCloud{};
+  std::vector<std::size_t> keep;
+  const float limit = static_cast<float>(0.5 * op.surface_fill);
+  for (std::size_t i = 0; i < bridged.size(); ++i)
+    if (projected[i] && (bridged.xyz[i] - before.xyz[i]).norm() <= limit &&
+        (op.surface_fill_beyond_shell ||
+         on_room_shell(bridged.xyz[i], room.bounds, op.structure_distance)))
+      keep.push_back(i);
+  return select(bridged, keep);
+}
+
 /// What one earlier view (a range image around its own sensor origin) saw of `cluster`'s bins:
 /// free (its nearest return lies beyond the cluster + margin: it saw through it), present (the
 /// nearest return is at the cluster, within the margin), occluded (something nearer), empty (no
@@ -712,7 +742,8 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
       std::vector<std::size_t> moved;  // only samples that found their plane
       for (std::size_t i = 0; i < samples.size(); ++i)
         if (projected[i]) moved.push_back(i);
-      const PointCloud on_surface = select(samples, moved);
+      PointCloud on_surface = select(samples, moved);
+      if (op.surface_fill_bridge > 0.0) append(on_surface, bridged_fill(on_surface, room, op));
       DifferenceParams gap;
       gap.distance = op.surface_fill;
       const DifferenceResult missing = difference(on_surface, room.cloud, gap);

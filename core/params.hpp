@@ -158,6 +158,14 @@ struct OcclusionParams {
   /// of the meta-room (surface_radius, surface_max_shift): it densifies what the meta-room holds
   /// and adds no new object (BENCHMARKS.md issue 4, session 9 (cons)). false: the shell only
   bool surface_fill_beyond_shell = false;
+  /// Fill bridges: the fill also takes points every surface_fill along the segments between two
+  /// of the view's own candidate samples at most this far apart (each with its 8 nearest such
+  /// neighbours, core/surface.hpp bridge_samples), kept where they land on the meta-room's
+  /// local plane (within surface_fill / 2 of it). A view then fills a sparse spot (the far
+  /// floor at a grazing angle, 4-5 cm between rows) at once, not a few samples per view, so the
+  /// fill saturates sooner and every order's sheet is dense where any view saw it (Table I;
+  /// BENCHMARKS.md issue 4, session 9 (cons)). 0: off [m]
+  double surface_fill_bridge = 0.0;
 };
 
 /// Stage 7: the sliding-window analyser for static clusters left out (paper IV-C).

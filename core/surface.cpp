@@ -138,4 +138,57 @@ SurfaceProjectionResult project_onto_local_planes(const PointCloud& reference, P
   return r;
 }
 
+PointCloud bridge_samples(const PointCloud& cloud, double length, double step, int max_pairs) {
+  PointCloud out;
+  if (!(length > 0.0) || !(step > 0.0) || max_pairs < 1 || cloud.empty()) return out;
+  const double cell = length;
+  auto idx = [](float v, double c) { return static_cast<std::int64_t>(std::floor(v / c)); };
+  std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> grid;
+  grid.reserve(cloud.size() / 4 + 1);
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const Eigen::Vector3f& p = cloud.xyz[i];
+    if (!p.allFinite()) continue;
+    grid[cell_key(idx(p.x(), cell), idx(p.y(), cell), idx(p.z(), cell))].push_back(
+        static_cast<std::uint32_t>(i));
+  }
+  const float lo2 = static_cast<float>(2.25 * step * step),
+              hi2 = static_cast<float>(length * length);
+  std::unordered_map<std::uint64_t, char> taken;  // cubes of side `step` already holding a point
+  std::vector<std::pair<float, std::uint32_t>> near;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const Eigen::Vector3f& p = cloud.xyz[i];
+    if (!p.allFinite()) continue;
+    near.clear();
+    const std::int64_t cx = idx(p.x(), cell), cy = idx(p.y(), cell), cz = idx(p.z(), cell);
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          const auto it = grid.find(cell_key(cx + dx, cy + dy, cz + dz));
+          if (it == grid.end()) continue;
+          for (std::uint32_t j : it->second) {
+            if (j <= i) continue;  // each pair once
+            const float d2 = (cloud.xyz[j] - p).squaredNorm();
+            if (d2 >= lo2 && d2 <= hi2) near.emplace_back(d2, j);
+          }
+        }
+    const std::size_t k = std::min(near.size(), static_cast<std::size_t>(max_pairs));
+    std::partial_sort(near.begin(), near.begin() + static_cast<std::ptrdiff_t>(k), near.end());
+    for (std::size_t n = 0; n < k; ++n) {
+      const Eigen::Vector3f q = cloud.xyz[near[n].second];
+      const float d = std::sqrt(near[n].first);
+      const int steps = static_cast<int>(std::floor(d / step));
+      for (int s = 1; s <= steps; ++s) {
+        const Eigen::Vector3f x =
+            p + (q - p) * (static_cast<float>(s) * static_cast<float>(step) / d);
+        if ((q - x).norm() < 0.5f * static_cast<float>(step)) break;  // next to the far end
+        const std::uint64_t key = cell_key(idx(x.x(), step), idx(x.y(), step), idx(x.z(), step));
+        if (!taken.emplace(key, 1).second) continue;
+        out.push_from(cloud, i);
+        out.xyz.back() = x;
+      }
+    }
+  }
+  return out;
+}
+
 }  // namespace metaroom

@@ -41,4 +41,14 @@ SurfaceProjectionResult project_onto_local_planes(const PointCloud& reference, P
                                                   const SurfaceProjectionParams& params,
                                                   std::vector<char>* projected = nullptr);
 
+/// Points every `step` along the segment between each sample of `cloud` (one view's samples on
+/// the surface) and each of its `max_pairs` nearest other samples between 1.5 `step` and `length`
+/// away, endpoints excluded, one per cube of side `step` (a fixed grid; the first generated,
+/// samples in index order). Two samples of one view on one plane a few cm apart (the far floor
+/// at a grazing angle: 4-5 cm between rows at 4 m) saw the surface between them, so the points
+/// between are surface too; this is what lets one view fill a sparse spot at once instead of
+/// a few samples per view (BENCHMARKS.md issue 4, session 9 (cons)). Channels are the first
+/// endpoint's.
+PointCloud bridge_samples(const PointCloud& cloud, double length, double step, int max_pairs);
+
 }  // namespace metaroom

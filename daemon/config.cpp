@@ -346,6 +346,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.integer("surface_fill_min_observations", p.surface_fill_min_observations, 1, 1000);
     b.real("surface_fill_min_fraction", p.surface_fill_min_fraction, 0.0, 1.0);
     b.boolean("surface_fill_beyond_shell", p.surface_fill_beyond_shell);
+    b.real("surface_fill_bridge", p.surface_fill_bridge, 0.0, 1.0);
   });
   b.section("sliding_window", [&] {
     auto& p = core.sliding_window;

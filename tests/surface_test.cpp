@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numeric>
 #include <random>
@@ -141,6 +142,51 @@ TEST(Surface, IsolatedPointsAndBadParametersAreReportedNotMoved) {
   r = project_onto_local_planes(c, out, {5}, measured());
   EXPECT_FALSE(r.ok);
   EXPECT_FALSE(r.failure.empty());
+}
+
+TEST(Surface, BridgesFillTheRowsOfASparseFloorAtTheFillSpacingAndNoFartherThanTheLength) {
+  // A far floor as one view samples it at a grazing angle: rows 4.5 cm apart (along the range),
+  // 1.25 cm between samples in a row; and one lone sample 10 cm beyond the last row. Bridged at
+  // 8 mm with 5 cm: every point of the floor between the rows has a sample or a bridge point
+  // within 8 mm (brute force on a 2 mm grid), none lies off the floor, none beyond the rows,
+  // and no two bridge points share an 8 mm cube.
+  PointCloud floor;
+  for (int row = 0; row < 5; ++row)
+    for (int k = 0; k < 40; ++k) floor.xyz.emplace_back(0.0125f * k, 0.045f * row, 0.f);
+  floor.xyz.emplace_back(0.25f, 0.28f, 0.f);  // 10 cm past the last row: no partner
+  floor.label.assign(floor.size(), 1);
+  const PointCloud b = metaroom::bridge_samples(floor, 0.05, 0.008, 8);
+  ASSERT_FALSE(b.empty());
+  EXPECT_EQ(b.label.size(), b.size());
+  PointCloud all = floor;
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    EXPECT_NEAR(b.xyz[i].z(), 0.f, 1e-6f);
+    EXPECT_LE(b.xyz[i].y(), 0.18f + 1e-4f);  // between the rows, not toward the lone sample
+    all.push_from(b, i);
+  }
+  std::size_t far = 0, checked = 0;
+  for (float x = 0.01f; x < 0.48f; x += 0.002f)
+    for (float y = 0.f; y <= 0.18f; y += 0.002f) {
+      const Eigen::Vector3f q(x, y, 0.f);
+      float best = 1.f;
+      for (const Eigen::Vector3f& p : all.xyz) best = std::min(best, (p - q).norm());
+      far += best > 0.008f;
+      ++checked;
+    }
+  EXPECT_EQ(far, 0u) << "of " << checked;
+  std::vector<std::array<long, 3>> cubes;
+  for (const Eigen::Vector3f& p : b.xyz)
+    cubes.push_back({std::lround(std::floor(p.x() / 0.008f)),
+                     std::lround(std::floor(p.y() / 0.008f)),
+                     std::lround(std::floor(p.z() / 0.008f))});
+  std::sort(cubes.begin(), cubes.end());
+  EXPECT_EQ(std::adjacent_find(cubes.begin(), cubes.end()), cubes.end());
+  // Without a partner within the length, nothing is bridged; bad parameters give nothing.
+  PointCloud two;
+  two.xyz = {Eigen::Vector3f(0.f, 0.f, 0.f), Eigen::Vector3f(0.f, 0.064f, 0.f)};
+  EXPECT_TRUE(metaroom::bridge_samples(two, 0.05, 0.008, 8).empty());
+  EXPECT_EQ(metaroom::bridge_samples(two, 0.07, 0.008, 8).size(), 7u);  // 8 ... 56 mm
+  EXPECT_TRUE(metaroom::bridge_samples(two, 0.07, 0.0, 8).empty());
 }
 
 }  // namespace
