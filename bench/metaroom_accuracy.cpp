@@ -541,6 +541,10 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.dynamic_clusters.planar_floor_keep = n != 0;
   else if (k == "dynamic_clusters.need_change_evidence")
     p.dynamic_clusters.need_change_evidence = n != 0;
+  else if (k == "dynamic_clusters.change_from_removal")
+    p.dynamic_clusters.change_from_removal = n != 0;
+  else if (k == "dynamic_clusters.full_density_range")
+    p.dynamic_clusters.full_density_range = x;
   else if (k == "sliding_window.min_overlap")
     p.sliding_window.min_overlap = x;
   else if (k == "sliding_window.mover_planar_extent")

@@ -213,15 +213,31 @@ bool seen_elsewhere_before(const Mover& m, const std::vector<Mover>& movers, dou
   });
 }
 
+/// What the occlusion rule removed from the meta-room this update (Algorithm 1, the C1 clusters
+/// to remove of at least `min_points`), each as a place and shape without the room's shell:
+/// change evidence for DynamicClusterParams::change_from_removal.
+std::vector<Mover> removed_content(const PointCloud& s1, const ClusteringResult& c1,
+                                   const std::vector<char>& remove, const RoomBounds& bounds,
+                                   double shell_distance, int min_points) {
+  std::vector<Mover> out;
+  for (std::size_t k = 0; k < c1.clusters.size() && k < remove.size(); ++k)
+    if (remove[k] && c1.clusters[k].size() >= static_cast<std::size_t>(std::max(1, min_points)))
+      out.push_back(
+          describe_mover(off_room_shell(select(s1, c1.clusters[k]), bounds, shell_distance)));
+  return out;
+}
+
 /// Change evidence for every dynamic cluster from the window's earlier views (`earlier`, each
 /// from its own sensor origin): DynamicCluster::free_before, present_before and mover_here. With
 /// DynamicClusterParams::need_change_evidence, a cluster that an earlier view saw there, that no
 /// earlier view saw through, and that stands where nothing moved or arrived is dropped: a surface
 /// the meta-room never absorbed (seen from some viewpoints only), not a change (issue 4's
-/// dynamic); a cluster seen free before arrived, and is remembered in MetaRoom::arrivals.
+/// dynamic); a cluster seen free before arrived, and is remembered in MetaRoom::arrivals. With
+/// DynamicClusterParams::change_from_removal, content the occlusion rule removed this update
+/// (`removed`) is a change where it stood: the earlier view's "present" there was that content.
 void weigh_change_evidence(DynamicClustersResult& dynamic, MetaRoom& room,
                            const std::vector<SphericalRangeImage>& earlier,
-                           const CoreParams& params) {
+                           const std::vector<Mover>& removed, const CoreParams& params) {
   const SlidingWindowParams& swp = params.sliding_window;
   const double fraction = params.occlusion.min_free_fraction;
   std::vector<DynamicCluster> kept;
@@ -243,7 +259,9 @@ void weigh_change_evidence(DynamicClustersResult& dynamic, MetaRoom& room,
     // has another top and extent than the mover remembered where it stood.
     const auto here = [&](const Mover& o) { return within_footprint(m, o, swp.mover_tolerance); };
     c.mover_here = std::any_of(room.movers.begin(), room.movers.end(), here) ||
-                   std::any_of(room.arrivals.begin(), room.arrivals.end(), here);
+                   std::any_of(room.arrivals.begin(), room.arrivals.end(), here) ||
+                   (params.dynamic_clusters.change_from_removal &&
+                    std::any_of(removed.begin(), removed.end(), here));
     const bool seen_free = c.free_before > 0.0 && c.free_before >= fraction;
     const bool rule = params.dynamic_clusters.need_change_evidence;
     if (rule && seen_free) {  // it arrived here
@@ -608,8 +626,15 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     }
     return earlier;
   };
-  if (r.dynamic.ok && room.history.size() > 1 && !r.dynamic.clusters.empty())
-    weigh_change_evidence(r.dynamic, room, earlier_views(), params);
+  if (r.dynamic.ok && room.history.size() > 1 && !r.dynamic.clusters.empty()) {
+    const std::vector<Mover> removals =
+        params.dynamic_clusters.change_from_removal
+            ? removed_content(s1, c1, r.occlusion.remove, room.bounds,
+                              params.occlusion.structure_distance,
+                              params.dynamic_clusters.min_points)
+            : std::vector<Mover>{};
+    weigh_change_evidence(r.dynamic, room, earlier_views(), removals, params);
+  }
   // Movers seen where they arrived (SlidingWindowParams::mover_from_dynamic): an object-sized,
   // non-planar dynamic cluster is something that is not part of the room; if it stands still
   // there, the window must not take it for new furniture (issue 4 counts it as dynamic once it

@@ -252,6 +252,17 @@ struct DynamicClusterParams {
   /// (its footprint, any shape: a chair back, a cup where it arrived). A place no earlier
   /// view saw keeps its cluster (no evidence either way). false: every cluster is kept
   bool need_change_evidence = false;
+  /// With need_change_evidence: a cluster within the footprint of meta-room content the
+  /// occlusion rule removed this update (a C1 cluster of at least min_points, Algorithm 1) is a
+  /// change: an earlier view's "present" there was that content, and it has gone (a jacket that
+  /// moved a little since the only earlier view). false: removals are no change evidence
+  bool change_from_removal = false;
+  /// min_points holds up to this range; beyond it the gate falls with the square of the range,
+  /// min_points * (full_density_range / r)^2: once the sensor's samples on a surface are sparser
+  /// than the 1 cm voxel grid (range = voxel x focal length in pixels: 2.9 m for 320 px over
+  /// 58 deg, 5.8 m at 640 px) an object gives returns in proportion to its solid angle (an 8 cm
+  /// cup at 3.6 m keeps 50-59 points at 320 px). 0: min_points at every range [m]
+  double full_density_range = 0.0;
 };
 
 /// Objects 1: re-identification of dynamic clusters into tracks (meta-rooms paper, end of VI;

@@ -190,11 +190,58 @@ TEST(DynamicClusters, KeepsAChairSeenFromBehindOnTheFloorButNotAWidePanelOrOneOn
   EXPECT_EQ(plain.planar, 3u);
 }
 
+TEST(DynamicClusters, BeyondTheFullDensityRangeTheSizeGateFallsWithTheSquareOfTheRange) {
+  // Blobs of 36 points (3 x 3 x 4 at 2.5 cm: one cluster, not planar) in mid-air at 1.5 m and
+  // 3.6 m, and one of 18 points at 3.6 m; the meta-room is a patch of floor far from them.
+  // min_points 50: at full_density_range 2.9 m the gate at 3.6 m is ceil(50 (2.9 / 3.6)^2) = 33,
+  // so the far 36-point blob is kept, the 18-point one and the near blob (gate 50) are not.
+  const Eigen::Vector3f origin(0.f, 0.f, 1.f);
+  auto blob = [](PointCloud& c, const Eigen::Vector3f& at, int layers, std::uint32_t label) {
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        for (int k = 0; k < layers; ++k) {
+          c.xyz.push_back(at + 0.025f * Eigen::Vector3f(static_cast<float>(i),
+                                                        static_cast<float>(j),
+                                                        static_cast<float>(k)));
+          c.label.push_back(label);
+        }
+  };
+  PointCloud obs;
+  obs.sensor_origin = origin;
+  blob(obs, origin + Eigen::Vector3f(1.5f, 0.f, 0.f), 4, 1);
+  blob(obs, origin + Eigen::Vector3f(0.f, 3.6f, 0.f), 4, 2);
+  blob(obs, origin + Eigen::Vector3f(0.f, -3.6f, 0.f), 2, 3);
+  PointCloud metaroom_cloud;
+  for (int i = 0; i < 20; ++i) metaroom_cloud.xyz.emplace_back(-3.f + 0.01f * i, 0.f, 0.f);
+  auto kept_labels = [&](double full_density_range) {
+    metaroom::DynamicClusterParams p;
+    p.full_density_range = full_density_range;
+    const auto r = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p);
+    EXPECT_TRUE(r.ok) << r.failure;
+    std::vector<std::uint32_t> out;
+    for (const auto& c : r.clusters) out.push_back(c.points.label.front());
+    return std::make_pair(out, r.too_small);
+  };
+  const auto [scaled, scaled_small] = kept_labels(2.9);
+  EXPECT_EQ(scaled, std::vector<std::uint32_t>{2u});
+  EXPECT_EQ(scaled_small, 2u);
+  const auto [plain, plain_small] = kept_labels(0.0);  // off: min_points at every range
+  EXPECT_TRUE(plain.empty());
+  EXPECT_EQ(plain_small, 3u);
+  // The far blob's centroid is 3.63 m away: it is kept up to a full-density range of
+  // 3.63 sqrt(36 / 50) = 3.08 m (gate 35 at 3.0 m, 37 at 3.1 m).
+  EXPECT_EQ(kept_labels(3.0).first, std::vector<std::uint32_t>{2u});
+  EXPECT_TRUE(kept_labels(3.1).first.empty());
+}
+
 TEST(DynamicClusters, RejectsBadParameters) {
   PointCloud a;
   a.xyz = {{1, 0, 0}};
   metaroom::DynamicClusterParams p;
   p.max_planar_fraction = 0;
+  EXPECT_FALSE(metaroom::extract_dynamic_clusters(a, a, {}, p).ok);
+  p = {};
+  p.full_density_range = -1;
   EXPECT_FALSE(metaroom::extract_dynamic_clusters(a, a, {}, p).ok);
   p = {};
   p.tolerance = -1;

@@ -346,6 +346,39 @@ TEST(MetaRoom, WithChangeEvidenceAChairStandingWhereItArrivedStaysDynamicByItsAr
   EXPECT_GE(unchanged_forgotten, 1u);
 }
 
+TEST(MetaRoom, WithChangeEvidenceFromRemovalsABinThatMovedALittleStaysDynamic) {
+  // need_change_evidence: the bin (11) of the first observation is replaced by a narrower, lower
+  // one (12) 2 cm nearer the sensor, in front of its middle. The new bin is the dynamic cluster;
+  // the only earlier view saw the old bin's face 2 cm behind its face (present, within the range
+  // margin) and no free space there, so by the earlier views alone nothing changed and the
+  // cluster is dropped. But the occlusion rule removes the old bin (the new view sees past it
+  // on both sides and above): with change_from_removal that removal is the change, and the new
+  // bin stays a dynamic cluster (office-week seed 1, obs 1: a jacket and a laptop).
+  const Box bin_a{{1.0f, -0.3f, 0.f}, {1.3f, 0.3f, 0.6f}, 11};
+  const Box bin_b{{0.98f, -0.1f, 0.f}, {1.28f, 0.1f, 0.5f}, 12};
+  auto run = [&](bool from_removal) {
+    auto p = params();
+    p.dynamic_clusters.need_change_evidence = true;
+    p.dynamic_clusters.change_from_removal = from_removal;
+    p.sliding_window.min_points = 100000;  // no window candidate, no mover: the removal alone
+    MetaRoom room;
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet, bin_a}), p).ok);
+    const auto r = metaroom::update_metaroom(room, observe({kCabinet, bin_b}), p);
+    EXPECT_TRUE(r.ok) << r.failure;
+    EXPECT_GE(r.occlusion.c1_removed, 1u);
+    EXPECT_TRUE(room.movers.empty());
+    std::size_t bin = 0;
+    for (const auto& c : r.dynamic.clusters) bin += count_label(c.points, 12);
+    return std::make_pair(bin, r.dynamic.unchanged);
+  };
+  const auto [kept, unchanged_kept] = run(true);
+  EXPECT_GT(kept, 200u);
+  EXPECT_EQ(unchanged_kept, 0u);
+  const auto [dropped, unchanged_dropped] = run(false);
+  EXPECT_LT(dropped, 50u);
+  EXPECT_GE(unchanged_dropped, 1u);
+}
+
 TEST(MetaRoom, ABinMovedBehindItsOldPlaceIsNotAddedWithTheFloorItUncovered) {
   // The bin (11) stood at A when the meta-room was initialised and moved 0.2 m away from the
   // sensor and 0.2 m aside to B (12): B lies behind where A stood, so the occlusion rule would
