@@ -545,6 +545,8 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.dynamic_clusters.change_from_removal = n != 0;
   else if (k == "dynamic_clusters.full_density_range")
     p.dynamic_clusters.full_density_range = x;
+  else if (k == "dynamic_clusters.present_margin")
+    p.dynamic_clusters.present_margin = x;
   else if (k == "sliding_window.min_overlap")
     p.sliding_window.min_overlap = x;
   else if (k == "sliding_window.mover_planar_extent")

@@ -147,10 +147,15 @@ SurfaceProjectionParams surface_params(const OcclusionParams& op) {
 /// return at all: beyond the sensor's depth or a dropout, no evidence).
 struct ViewTally {
   std::size_t free = 0, present = 0, occluded = 0, empty = 0;
+  /// Of the present bins, those whose return lies more than `present_margin` beyond the
+  /// cluster (but within the margin): a surface behind it, not the cluster's own.
+  std::size_t behind = 0;
 };
 
-ViewTally view_tally(const PointCloud& cluster, const SphericalRangeImage& image, double margin) {
+ViewTally view_tally(const PointCloud& cluster, const SphericalRangeImage& image, double margin,
+                     double present_margin = -1.0) {
   const auto m = static_cast<float>(margin);
+  const auto pm = static_cast<float>(present_margin);
   std::vector<std::pair<std::uint32_t, float>> br;
   br.reserve(cluster.size());
   for (const auto& p : cluster.xyz) {
@@ -168,9 +173,10 @@ ViewTally view_tally(const PointCloud& cluster, const SphericalRangeImage& image
       ++t.empty;
     else if (rmin > br[j - 1].second + m)
       ++t.free;
-    else if (rmin >= br[i].second - m)
+    else if (rmin >= br[i].second - m) {
       ++t.present;
-    else
+      if (pm >= 0.f && rmin > br[j - 1].second + pm) ++t.behind;
+    } else
       ++t.occluded;
     i = j;
   }
@@ -244,13 +250,16 @@ void weigh_change_evidence(DynamicClustersResult& dynamic, MetaRoom& room,
   kept.reserve(dynamic.clusters.size());
   for (DynamicCluster& c : dynamic.clusters) {
     for (const SphericalRangeImage& image : earlier) {
-      const ViewTally t = view_tally(c.points, image, params.occlusion.range_margin);
+      // present_margin: a return a few cm behind the cluster is what it now covers (a jacket
+      // laid on a chair), not its surface seen before.
+      const ViewTally t = view_tally(c.points, image, params.occlusion.range_margin,
+                                     params.dynamic_clusters.present_margin);
       if (t.free + t.present > 0)
         c.free_before = std::max(
             c.free_before, static_cast<double>(t.free) / static_cast<double>(t.free + t.present));
       if (t.free + t.present + t.occluded > 0)
         c.present_before =
-            std::max(c.present_before, static_cast<double>(t.present) /
+            std::max(c.present_before, static_cast<double>(t.present - t.behind) /
                                            static_cast<double>(t.free + t.present + t.occluded));
     }
     const Mover m =

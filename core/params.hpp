@@ -263,6 +263,11 @@ struct DynamicClusterParams {
   /// 58 deg, 5.8 m at 640 px) an object gives returns in proportion to its solid angle (an 8 cm
   /// cup at 3.6 m keeps 50-59 points at 320 px). 0: min_points at every range [m]
   double full_density_range = 0.0;
+  /// need_change_evidence's "present": an earlier view's return at most this far beyond the
+  /// cluster (along its ray) is the cluster's surface seen before; one farther (but within
+  /// occlusion.range_margin) is a surface the cluster now covers (a jacket laid on a chair
+  /// seat), no evidence that it stood there. < 0: occlusion.range_margin (every such return) [m]
+  double present_margin = -1.0;
 };
 
 /// Objects 1: re-identification of dynamic clusters into tracks (meta-rooms paper, end of VI;

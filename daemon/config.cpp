@@ -384,6 +384,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.boolean("need_change_evidence", p.need_change_evidence);
     b.boolean("change_from_removal", p.change_from_removal);
     b.real("full_density_range", p.full_density_range, 0.0, 1000.0);
+    b.real("present_margin", p.present_margin, -1.0, 10.0);
   });
   // Semi-dynamic paper (seeds/001): classes, object points, the lambda rule, sequential ICP.
   b.section("semantic_classes", [&] {

@@ -379,6 +379,33 @@ TEST(MetaRoom, WithChangeEvidenceFromRemovalsABinThatMovedALittleStaysDynamic) {
   EXPECT_GE(unchanged_dropped, 1u);
 }
 
+TEST(MetaRoom, WithChangeEvidenceAJacketLaidOnACabinetFaceIsNoSurfaceSeenThereBefore) {
+  // need_change_evidence: a jacket (13), a 3 cm slab, hangs on the cabinet's face towards the
+  // sensor. The earlier view's returns there are the cabinet's face, 3.9 cm beyond the jacket
+  // along the rays: within the 5 cm range margin, so they count as "present" and the jacket is
+  // dropped as a surface the meta-room lacks. With present_margin 2 cm a return that far behind
+  // is what the jacket now covers, and the jacket stays a dynamic cluster.
+  const Box jacket{{1.57f, -1.4f, 0.3f}, {1.6f, -1.0f, 0.9f}, 13};
+  auto run = [&](double present_margin) {
+    auto p = params();
+    p.dynamic_clusters.need_change_evidence = true;
+    p.dynamic_clusters.present_margin = present_margin;
+    MetaRoom room;
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
+    const auto r = metaroom::update_metaroom(room, observe({kCabinet, jacket}), p);
+    EXPECT_TRUE(r.ok) << r.failure;
+    std::size_t n = 0;
+    for (const auto& c : r.dynamic.clusters) n += count_label(c.points, 13);
+    return std::make_pair(n, r.dynamic.unchanged);
+  };
+  const auto [kept, unchanged_kept] = run(0.02);
+  EXPECT_GT(kept, 300u);
+  EXPECT_EQ(unchanged_kept, 0u);
+  const auto [dropped, unchanged_dropped] = run(-1.0);  // the default: the range margin
+  EXPECT_LT(dropped, 50u);
+  EXPECT_GE(unchanged_dropped, 1u);
+}
+
 TEST(MetaRoom, ABinMovedBehindItsOldPlaceIsNotAddedWithTheFloorItUncovered) {
   // The bin (11) stood at A when the meta-room was initialised and moved 0.2 m away from the
   // sensor and 0.2 m aside to B (12): B lies behind where A stood, so the occlusion rule would
