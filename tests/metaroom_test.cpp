@@ -242,9 +242,12 @@ TEST(MetaRoom, WhenAMoveNeedsASightingElsewhereANarrowCupboardThatArrivedJoinsAn
   run(on, direct, false);
   EXPECT_GT(count_label(direct.cloud, 10), 2000u);
   EXPECT_GT(count_label(direct.cloud, 9), 500u);
-  // Off (the default): both arrivals are movers and the window refuses the cupboard too.
+  // Off (the default before session 9): both arrivals are movers and the window refuses the
+  // cupboard too.
+  auto off = params();
+  off.sliding_window.mover_needs_seen_elsewhere = false;
   MetaRoom plain;
-  EXPECT_EQ(run(params(), plain, true).arrivals, 0u);
+  EXPECT_EQ(run(off, plain, true).arrivals, 0u);
   EXPECT_LT(count_label(plain.cloud, 10), 50u);
   EXPECT_LT(count_label(plain.cloud, 9), 50u);
 }
@@ -306,8 +309,10 @@ TEST(MetaRoom, WithChangeEvidenceAStaticBoxTheMetaRoomLacksIsNoDynamicClusterBut
   EXPECT_GT(box_blind, 1000u);
   EXPECT_GT(chair_blind, 1000u);
   EXPECT_EQ(unchanged_blind, 0u);
-  // Off (the default): the lost box is a dynamic cluster, as before.
-  const auto [box_off, chair_off, unchanged_off] = run(params(), false);
+  // Off (the default before session 9): the lost box is a dynamic cluster, as before.
+  auto off = params();
+  off.dynamic_clusters.need_change_evidence = false;
+  const auto [box_off, chair_off, unchanged_off] = run(off, false);
   EXPECT_GT(box_off, 1000u);
   EXPECT_GT(chair_off, 1000u);
   EXPECT_EQ(unchanged_off, 0u);
@@ -401,7 +406,7 @@ TEST(MetaRoom, WithChangeEvidenceAJacketLaidOnACabinetFaceIsNoSurfaceSeenThereBe
   const auto [kept, unchanged_kept] = run(0.02);
   EXPECT_GT(kept, 300u);
   EXPECT_EQ(unchanged_kept, 0u);
-  const auto [dropped, unchanged_dropped] = run(-1.0);  // the default: the range margin
+  const auto [dropped, unchanged_dropped] = run(-1.0);  // < 0: the range margin
   EXPECT_LT(dropped, 50u);
   EXPECT_GE(unchanged_dropped, 1u);
 }
