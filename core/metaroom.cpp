@@ -177,10 +177,15 @@ PointCloud bridged_fill(const PointCloud& on_surface, const MetaRoom& room,
 /// return at all: beyond the sensor's depth or a dropout, no evidence).
 struct ViewTally {
   std::size_t free = 0, present = 0, occluded = 0, empty = 0;
+  /// Of the present bins, those whose return lies more than `present_margin` beyond the
+  /// cluster (but within the margin): a surface behind it, not the cluster's own.
+  std::size_t behind = 0;
 };
 
-ViewTally view_tally(const PointCloud& cluster, const SphericalRangeImage& image, double margin) {
+ViewTally view_tally(const PointCloud& cluster, const SphericalRangeImage& image, double margin,
+                     double present_margin = -1.0) {
   const auto m = static_cast<float>(margin);
+  const auto pm = static_cast<float>(present_margin);
   std::vector<std::pair<std::uint32_t, float>> br;
   br.reserve(cluster.size());
   for (const auto& p : cluster.xyz) {
@@ -198,9 +203,10 @@ ViewTally view_tally(const PointCloud& cluster, const SphericalRangeImage& image
       ++t.empty;
     else if (rmin > br[j - 1].second + m)
       ++t.free;
-    else if (rmin >= br[i].second - m)
+    else if (rmin >= br[i].second - m) {
       ++t.present;
-    else
+      if (pm >= 0.f && rmin > br[j - 1].second + pm) ++t.behind;
+    } else
       ++t.occluded;
     i = j;
   }
@@ -243,28 +249,47 @@ bool seen_elsewhere_before(const Mover& m, const std::vector<Mover>& movers, dou
   });
 }
 
+/// What the occlusion rule removed from the meta-room this update (Algorithm 1, the C1 clusters
+/// to remove of at least `min_points`), each as a place and shape without the room's shell:
+/// change evidence for DynamicClusterParams::change_from_removal.
+std::vector<Mover> removed_content(const PointCloud& s1, const ClusteringResult& c1,
+                                   const std::vector<char>& remove, const RoomBounds& bounds,
+                                   double shell_distance, int min_points) {
+  std::vector<Mover> out;
+  for (std::size_t k = 0; k < c1.clusters.size() && k < remove.size(); ++k)
+    if (remove[k] && c1.clusters[k].size() >= static_cast<std::size_t>(std::max(1, min_points)))
+      out.push_back(
+          describe_mover(off_room_shell(select(s1, c1.clusters[k]), bounds, shell_distance)));
+  return out;
+}
+
 /// Change evidence for every dynamic cluster from the window's earlier views (`earlier`, each
 /// from its own sensor origin): DynamicCluster::free_before, present_before and mover_here. With
 /// DynamicClusterParams::need_change_evidence, a cluster that an earlier view saw there, that no
 /// earlier view saw through, and that stands where nothing moved or arrived is dropped: a surface
 /// the meta-room never absorbed (seen from some viewpoints only), not a change (issue 4's
-/// dynamic); a cluster seen free before arrived, and is remembered in MetaRoom::arrivals.
+/// dynamic); a cluster seen free before arrived, and is remembered in MetaRoom::arrivals. With
+/// DynamicClusterParams::change_from_removal, content the occlusion rule removed this update
+/// (`removed`) is a change where it stood: the earlier view's "present" there was that content.
 void weigh_change_evidence(DynamicClustersResult& dynamic, MetaRoom& room,
                            const std::vector<SphericalRangeImage>& earlier,
-                           const CoreParams& params) {
+                           const std::vector<Mover>& removed, const CoreParams& params) {
   const SlidingWindowParams& swp = params.sliding_window;
   const double fraction = params.occlusion.min_free_fraction;
   std::vector<DynamicCluster> kept;
   kept.reserve(dynamic.clusters.size());
   for (DynamicCluster& c : dynamic.clusters) {
     for (const SphericalRangeImage& image : earlier) {
-      const ViewTally t = view_tally(c.points, image, params.occlusion.range_margin);
+      // present_margin: a return a few cm behind the cluster is what it now covers (a jacket
+      // laid on a chair), not its surface seen before.
+      const ViewTally t = view_tally(c.points, image, params.occlusion.range_margin,
+                                     params.dynamic_clusters.present_margin);
       if (t.free + t.present > 0)
         c.free_before = std::max(
             c.free_before, static_cast<double>(t.free) / static_cast<double>(t.free + t.present));
       if (t.free + t.present + t.occluded > 0)
         c.present_before =
-            std::max(c.present_before, static_cast<double>(t.present) /
+            std::max(c.present_before, static_cast<double>(t.present - t.behind) /
                                            static_cast<double>(t.free + t.present + t.occluded));
     }
     const Mover m =
@@ -273,7 +298,9 @@ void weigh_change_evidence(DynamicClustersResult& dynamic, MetaRoom& room,
     // has another top and extent than the mover remembered where it stood.
     const auto here = [&](const Mover& o) { return within_footprint(m, o, swp.mover_tolerance); };
     c.mover_here = std::any_of(room.movers.begin(), room.movers.end(), here) ||
-                   std::any_of(room.arrivals.begin(), room.arrivals.end(), here);
+                   std::any_of(room.arrivals.begin(), room.arrivals.end(), here) ||
+                   (params.dynamic_clusters.change_from_removal &&
+                    std::any_of(removed.begin(), removed.end(), here));
     const bool seen_free = c.free_before > 0.0 && c.free_before >= fraction;
     const bool rule = params.dynamic_clusters.need_change_evidence;
     if (rule && seen_free) {  // it arrived here
@@ -638,8 +665,15 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     }
     return earlier;
   };
-  if (r.dynamic.ok && room.history.size() > 1 && !r.dynamic.clusters.empty())
-    weigh_change_evidence(r.dynamic, room, earlier_views(), params);
+  if (r.dynamic.ok && room.history.size() > 1 && !r.dynamic.clusters.empty()) {
+    const std::vector<Mover> removals =
+        params.dynamic_clusters.change_from_removal
+            ? removed_content(s1, c1, r.occlusion.remove, room.bounds,
+                              params.occlusion.structure_distance,
+                              params.dynamic_clusters.min_points)
+            : std::vector<Mover>{};
+    weigh_change_evidence(r.dynamic, room, earlier_views(), removals, params);
+  }
   // Movers seen where they arrived (SlidingWindowParams::mover_from_dynamic): an object-sized,
   // non-planar dynamic cluster is something that is not part of the room; if it stands still
   // there, the window must not take it for new furniture (issue 4 counts it as dynamic once it

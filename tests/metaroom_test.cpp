@@ -182,14 +182,17 @@ TEST(MetaRoom, WithMoversFromDynamicClustersAChairThatArrivedIsNotAbsorbedButThe
     }
     return from_dynamic;
   };
+  // Without mover_needs_seen_elsewhere (off by default, in session 9's candidate set): an
+  // arrival is a mover here (with it, this chair arriving directly is absorbed: below).
   auto on = params();
   on.sliding_window.mover_from_dynamic = true;
+  on.sliding_window.mover_needs_seen_elsewhere = false;
   MetaRoom room;
   EXPECT_GE(run(on, room), 1u);
   EXPECT_LT(count_label(room.cloud, 9), 50u);
   EXPECT_GT(count_label(room.cloud, 10), 2000u);
   // Off: nothing ever removed the chair, so no mover matches it and the window absorbs it.
-  auto off = params();
+  auto off = on;
   off.sliding_window.mover_from_dynamic = false;
   MetaRoom plain;
   EXPECT_EQ(run(off, plain), 0u);
@@ -243,8 +246,10 @@ TEST(MetaRoom, WhenAMoveNeedsASightingElsewhereANarrowCupboardThatArrivedJoinsAn
   EXPECT_GT(count_label(direct.cloud, 10), 2000u);
   EXPECT_GT(count_label(direct.cloud, 9), 500u);
   // Off (the default): both arrivals are movers and the window refuses the cupboard too.
+  auto off = params();
+  off.sliding_window.mover_needs_seen_elsewhere = false;
   MetaRoom plain;
-  EXPECT_EQ(run(params(), plain, true).arrivals, 0u);
+  EXPECT_EQ(run(off, plain, true).arrivals, 0u);
   EXPECT_LT(count_label(plain.cloud, 10), 50u);
   EXPECT_LT(count_label(plain.cloud, 9), 50u);
 }
@@ -263,10 +268,13 @@ TEST(MetaRoom, AStaticBoxTheMetaRoomLacksIsADynamicClusterButNoMoverWithoutFreeS
     EXPECT_GT(chair_in_clusters, 1000u);
     return r.movers_from_dynamic;
   };
+  // Without need_change_evidence (off by default, in session 9's candidate set), which drops
+  // this cluster altogether (a surface seen there before: WithChangeEvidence... below).
   auto on = params();
+  on.dynamic_clusters.need_change_evidence = false;
   ASSERT_TRUE(on.sliding_window.mover_needs_free_space);
   EXPECT_EQ(run(on), 0u);
-  auto off = params();
+  auto off = on;
   off.sliding_window.mover_needs_free_space = false;
   EXPECT_EQ(run(off), 1u);
 }
@@ -307,7 +315,9 @@ TEST(MetaRoom, WithChangeEvidenceAStaticBoxTheMetaRoomLacksIsNoDynamicClusterBut
   EXPECT_GT(chair_blind, 1000u);
   EXPECT_EQ(unchanged_blind, 0u);
   // Off (the default): the lost box is a dynamic cluster, as before.
-  const auto [box_off, chair_off, unchanged_off] = run(params(), false);
+  auto off = params();
+  off.dynamic_clusters.need_change_evidence = false;
+  const auto [box_off, chair_off, unchanged_off] = run(off, false);
   EXPECT_GT(box_off, 1000u);
   EXPECT_GT(chair_off, 1000u);
   EXPECT_EQ(unchanged_off, 0u);
@@ -344,6 +354,67 @@ TEST(MetaRoom, WithChangeEvidenceAChairStandingWhereItArrivedStaysDynamicByItsAr
   const auto [forgotten, unchanged_forgotten] = run(true);
   EXPECT_LT(forgotten, 50u);
   EXPECT_GE(unchanged_forgotten, 1u);
+}
+
+TEST(MetaRoom, WithChangeEvidenceFromRemovalsABinThatMovedALittleStaysDynamic) {
+  // need_change_evidence: the bin (11) of the first observation is replaced by a narrower, lower
+  // one (12) 2 cm nearer the sensor, in front of its middle. The new bin is the dynamic cluster;
+  // the only earlier view saw the old bin's face 2 cm behind its face (present, within the range
+  // margin) and no free space there, so by the earlier views alone nothing changed and the
+  // cluster is dropped. But the occlusion rule removes the old bin (the new view sees past it
+  // on both sides and above): with change_from_removal that removal is the change, and the new
+  // bin stays a dynamic cluster (office-week seed 1, obs 1: a jacket and a laptop).
+  const Box bin_a{{1.0f, -0.3f, 0.f}, {1.3f, 0.3f, 0.6f}, 11};
+  const Box bin_b{{0.98f, -0.1f, 0.f}, {1.28f, 0.1f, 0.5f}, 12};
+  auto run = [&](bool from_removal) {
+    auto p = params();
+    p.dynamic_clusters.need_change_evidence = true;
+    p.dynamic_clusters.change_from_removal = from_removal;
+    p.dynamic_clusters.present_margin = -1.0;  // the range margin: the old face is "present"
+    p.sliding_window.min_points = 100000;      // no window candidate, no mover: the removal alone
+    MetaRoom room;
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet, bin_a}), p).ok);
+    const auto r = metaroom::update_metaroom(room, observe({kCabinet, bin_b}), p);
+    EXPECT_TRUE(r.ok) << r.failure;
+    EXPECT_GE(r.occlusion.c1_removed, 1u);
+    EXPECT_TRUE(room.movers.empty());
+    std::size_t bin = 0;
+    for (const auto& c : r.dynamic.clusters) bin += count_label(c.points, 12);
+    return std::make_pair(bin, r.dynamic.unchanged);
+  };
+  const auto [kept, unchanged_kept] = run(true);
+  EXPECT_GT(kept, 200u);
+  EXPECT_EQ(unchanged_kept, 0u);
+  const auto [dropped, unchanged_dropped] = run(false);
+  EXPECT_LT(dropped, 50u);
+  EXPECT_GE(unchanged_dropped, 1u);
+}
+
+TEST(MetaRoom, WithChangeEvidenceAJacketLaidOnACabinetFaceIsNoSurfaceSeenThereBefore) {
+  // need_change_evidence: a jacket (13), a 3 cm slab, hangs on the cabinet's face towards the
+  // sensor. The earlier view's returns there are the cabinet's face, 3.9 cm beyond the jacket
+  // along the rays: within the 5 cm range margin, so they count as "present" and the jacket is
+  // dropped as a surface the meta-room lacks. With present_margin 2 cm a return that far behind
+  // is what the jacket now covers, and the jacket stays a dynamic cluster.
+  const Box jacket{{1.57f, -1.4f, 0.3f}, {1.6f, -1.0f, 0.9f}, 13};
+  auto run = [&](double present_margin) {
+    auto p = params();
+    p.dynamic_clusters.need_change_evidence = true;
+    p.dynamic_clusters.present_margin = present_margin;
+    MetaRoom room;
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
+    const auto r = metaroom::update_metaroom(room, observe({kCabinet, jacket}), p);
+    EXPECT_TRUE(r.ok) << r.failure;
+    std::size_t n = 0;
+    for (const auto& c : r.dynamic.clusters) n += count_label(c.points, 13);
+    return std::make_pair(n, r.dynamic.unchanged);
+  };
+  const auto [kept, unchanged_kept] = run(0.02);
+  EXPECT_GT(kept, 300u);
+  EXPECT_EQ(unchanged_kept, 0u);
+  const auto [dropped, unchanged_dropped] = run(-1.0);  // < 0: the range margin
+  EXPECT_LT(dropped, 50u);
+  EXPECT_GE(unchanged_dropped, 1u);
 }
 
 TEST(MetaRoom, ABinMovedBehindItsOldPlaceIsNotAddedWithTheFloorItUncovered) {
