@@ -1,6 +1,6 @@
 #pragma once
 // Stage 8: dynamic clusters = observation (-) updated meta-room, clustered (3 cm, as the
-// reference), with tiny and huge clusters, far clusters (centroid over max_range, 4 m, from the
+// reference), with tiny and huge clusters, far clusters (centroid over max_range, 4.5 m, from the
 // sensor) and planar ones (more than 90 % RANSAC plane inliers at 2 cm) rejected when they are wall
 // or floor slivers: larger than planar_keep_extent, or (when the room bounds are given) within
 // planar_bound_distance of the floor, the ceiling or a bounding wall. A small planar cluster

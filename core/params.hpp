@@ -30,9 +30,9 @@ struct ObservationParams {
   /// (false) cuts its sigma tail although nothing is an outlier: 30-40 % of the far walls'
   /// returns at 3.5-4.5 m, a different part in every observation (seed 3's quiet updates over
   /// 1 %; BENCHMARKS.md issue 4, session 7/8 (conv)). observation_from_cloud has no camera
-  /// model and keeps plain SOR. Part of session 9's candidate default set with the dynamic-cluster
+  /// model and keeps plain SOR. Default since session 9, with the session-8/9 dynamic-cluster
   /// rules (BENCHMARKS.md issue 4, "Session 9 (dyn)"). false: plain SOR
-  bool outlier_range_scaled = false;
+  bool outlier_range_scaled = true;
 };
 
 /// Stage 2: floor, ceiling and walls; a convex room polygon that crops outside points (paper IV-A).
@@ -225,7 +225,7 @@ struct SlidingWindowParams {
   /// later sighting elsewhere but ignored by the movers rules: an arrival shows free space before
   /// it whether it is a chair or a new cupboard, and issue 4 counts a semi-dynamic object as
   /// dynamic once it has moved (seen at another pose before). false: every such cluster
-  bool mover_needs_seen_elsewhere = false;
+  bool mover_needs_seen_elsewhere = true;
 };
 
 /// Stage 8: dynamic clusters of observation (-) meta-room.
@@ -233,9 +233,9 @@ struct DynamicClusterParams {
   double tolerance = 0.03;  ///< Euclidean clustering tolerance [m]
   int min_points = 50;  ///< below this a cluster is noise [count] (reference: 500; cups need less)
   int max_points = 100000;  ///< above this it is not an object [count]
-  /// clusters whose centroid is farther from the sensor are dropped (4.5: the sensor's depth
-  /// range, session 9's candidate set) [m]
-  double max_range = 4.0;
+  /// clusters whose centroid is farther from the sensor are dropped: the sensor's 4.5 m depth
+  /// range (before session 9: 4 m, which left far corners unjudged) [m]
+  double max_range = 4.5;
   double max_planar_fraction = 0.9;  ///< clusters more planar than this are wall slivers [0,1]
   double plane_distance = 0.02;      ///< RANSAC distance for the planarity test [m]
   /// The difference threshold grows to range_coefficient * r^2 at range r from the sensor (never
@@ -268,23 +268,23 @@ struct DynamicClusterParams {
   /// mover_needs_free_space test) and no mover or arrival (MetaRoom::arrivals) stood there
   /// (its footprint, any shape: a chair back, a cup where it arrived). A place no earlier
   /// view saw keeps its cluster (no evidence either way). false: every cluster is kept
-  bool need_change_evidence = false;
+  bool need_change_evidence = true;
   /// With need_change_evidence: a cluster within the footprint of meta-room content the
   /// occlusion rule removed this update (a C1 cluster of at least min_points, Algorithm 1) is a
-  /// change: an earlier view's "present" there was that content, and it has gone (a monitor
-  /// replaced since the only earlier view). false: removals are no change evidence
-  bool change_from_removal = false;
+  /// change: an earlier view's "present" there was that content, and it has gone (a jacket that
+  /// moved a little since the only earlier view). false: removals are no change evidence
+  bool change_from_removal = true;
   /// min_points holds up to this range; beyond it the gate falls with the square of the range,
   /// min_points * (full_density_range / r)^2: once the sensor's samples on a surface are sparser
   /// than the 1 cm voxel grid (range = voxel x focal length in pixels: 2.9 m for 320 px over
   /// 58 deg, 5.8 m at 640 px) an object gives returns in proportion to its solid angle (an 8 cm
   /// cup at 3.6 m keeps 50-59 points at 320 px). 0: min_points at every range [m]
-  double full_density_range = 0.0;
+  double full_density_range = 2.9;
   /// need_change_evidence's "present": an earlier view's return at most this far beyond the
   /// cluster (along its ray) is the cluster's surface seen before; one farther (but within
   /// occlusion.range_margin) is a surface the cluster now covers (a jacket laid on a chair
   /// seat), no evidence that it stood there. < 0: occlusion.range_margin (every such return) [m]
-  double present_margin = -1.0;
+  double present_margin = 0.02;
 };
 
 /// Objects 1: re-identification of dynamic clusters into tracks (meta-rooms paper, end of VI;

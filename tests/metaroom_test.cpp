@@ -182,17 +182,14 @@ TEST(MetaRoom, WithMoversFromDynamicClustersAChairThatArrivedIsNotAbsorbedButThe
     }
     return from_dynamic;
   };
-  // Without mover_needs_seen_elsewhere (off by default, in session 9's candidate set): an
-  // arrival is a mover here (with it, this chair arriving directly is absorbed: below).
   auto on = params();
   on.sliding_window.mover_from_dynamic = true;
-  on.sliding_window.mover_needs_seen_elsewhere = false;
   MetaRoom room;
   EXPECT_GE(run(on, room), 1u);
   EXPECT_LT(count_label(room.cloud, 9), 50u);
   EXPECT_GT(count_label(room.cloud, 10), 2000u);
   // Off: nothing ever removed the chair, so no mover matches it and the window absorbs it.
-  auto off = on;
+  auto off = params();
   off.sliding_window.mover_from_dynamic = false;
   MetaRoom plain;
   EXPECT_EQ(run(off, plain), 0u);
@@ -245,7 +242,8 @@ TEST(MetaRoom, WhenAMoveNeedsASightingElsewhereANarrowCupboardThatArrivedJoinsAn
   run(on, direct, false);
   EXPECT_GT(count_label(direct.cloud, 10), 2000u);
   EXPECT_GT(count_label(direct.cloud, 9), 500u);
-  // Off (the default): both arrivals are movers and the window refuses the cupboard too.
+  // Off (the default before session 9): both arrivals are movers and the window refuses the
+  // cupboard too.
   auto off = params();
   off.sliding_window.mover_needs_seen_elsewhere = false;
   MetaRoom plain;
@@ -268,13 +266,10 @@ TEST(MetaRoom, AStaticBoxTheMetaRoomLacksIsADynamicClusterButNoMoverWithoutFreeS
     EXPECT_GT(chair_in_clusters, 1000u);
     return r.movers_from_dynamic;
   };
-  // Without need_change_evidence (off by default, in session 9's candidate set), which drops
-  // this cluster altogether (a surface seen there before: WithChangeEvidence... below).
   auto on = params();
-  on.dynamic_clusters.need_change_evidence = false;
   ASSERT_TRUE(on.sliding_window.mover_needs_free_space);
   EXPECT_EQ(run(on), 0u);
-  auto off = on;
+  auto off = params();
   off.sliding_window.mover_needs_free_space = false;
   EXPECT_EQ(run(off), 1u);
 }
@@ -314,7 +309,7 @@ TEST(MetaRoom, WithChangeEvidenceAStaticBoxTheMetaRoomLacksIsNoDynamicClusterBut
   EXPECT_GT(box_blind, 1000u);
   EXPECT_GT(chair_blind, 1000u);
   EXPECT_EQ(unchanged_blind, 0u);
-  // Off (the default): the lost box is a dynamic cluster, as before.
+  // Off (the default before session 9): the lost box is a dynamic cluster, as before.
   auto off = params();
   off.dynamic_clusters.need_change_evidence = false;
   const auto [box_off, chair_off, unchanged_off] = run(off, false);
@@ -370,8 +365,7 @@ TEST(MetaRoom, WithChangeEvidenceFromRemovalsABinThatMovedALittleStaysDynamic) {
     auto p = params();
     p.dynamic_clusters.need_change_evidence = true;
     p.dynamic_clusters.change_from_removal = from_removal;
-    p.dynamic_clusters.present_margin = -1.0;  // the range margin: the old face is "present"
-    p.sliding_window.min_points = 100000;      // no window candidate, no mover: the removal alone
+    p.sliding_window.min_points = 100000;  // no window candidate, no mover: the removal alone
     MetaRoom room;
     EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet, bin_a}), p).ok);
     const auto r = metaroom::update_metaroom(room, observe({kCabinet, bin_b}), p);
