@@ -182,14 +182,17 @@ TEST(MetaRoom, WithMoversFromDynamicClustersAChairThatArrivedIsNotAbsorbedButThe
     }
     return from_dynamic;
   };
+  // Without mover_needs_seen_elsewhere (on by default since session 9): an
+  // arrival is a mover here (with it, this chair arriving directly is absorbed: below).
   auto on = params();
   on.sliding_window.mover_from_dynamic = true;
+  on.sliding_window.mover_needs_seen_elsewhere = false;
   MetaRoom room;
   EXPECT_GE(run(on, room), 1u);
   EXPECT_LT(count_label(room.cloud, 9), 50u);
   EXPECT_GT(count_label(room.cloud, 10), 2000u);
   // Off: nothing ever removed the chair, so no mover matches it and the window absorbs it.
-  auto off = params();
+  auto off = on;
   off.sliding_window.mover_from_dynamic = false;
   MetaRoom plain;
   EXPECT_EQ(run(off, plain), 0u);
@@ -266,10 +269,13 @@ TEST(MetaRoom, AStaticBoxTheMetaRoomLacksIsADynamicClusterButNoMoverWithoutFreeS
     EXPECT_GT(chair_in_clusters, 1000u);
     return r.movers_from_dynamic;
   };
+  // Without need_change_evidence (on by default since session 9), which drops
+  // this cluster altogether (a surface seen there before: WithChangeEvidence... below).
   auto on = params();
+  on.dynamic_clusters.need_change_evidence = false;
   ASSERT_TRUE(on.sliding_window.mover_needs_free_space);
   EXPECT_EQ(run(on), 0u);
-  auto off = params();
+  auto off = on;
   off.sliding_window.mover_needs_free_space = false;
   EXPECT_EQ(run(off), 1u);
 }
@@ -365,7 +371,8 @@ TEST(MetaRoom, WithChangeEvidenceFromRemovalsABinThatMovedALittleStaysDynamic) {
     auto p = params();
     p.dynamic_clusters.need_change_evidence = true;
     p.dynamic_clusters.change_from_removal = from_removal;
-    p.sliding_window.min_points = 100000;  // no window candidate, no mover: the removal alone
+    p.dynamic_clusters.present_margin = -1.0;  // the range margin: the old face is "present"
+    p.sliding_window.min_points = 100000;      // no window candidate, no mover: the removal alone
     MetaRoom room;
     EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet, bin_a}), p).ok);
     const auto r = metaroom::update_metaroom(room, observe({kCabinet, bin_b}), p);
