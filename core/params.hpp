@@ -30,9 +30,11 @@ struct ObservationParams {
   /// (false) cuts its sigma tail although nothing is an outlier: 30-40 % of the far walls'
   /// returns at 3.5-4.5 m, a different part in every observation (seed 3's quiet updates over
   /// 1 %; BENCHMARKS.md issue 4, session 7/8 (conv)). observation_from_cloud has no camera
-  /// model and keeps plain SOR. Default since session 9, with the session-8/9 dynamic-cluster
-  /// rules (BENCHMARKS.md issue 4, "Session 9 (dyn)"). false: plain SOR
-  bool outlier_range_scaled = true;
+  /// model and keeps plain SOR. Off: with the session-9 dynamic-cluster defaults it meets more
+  /// chronological targets, but in some random orders the meta-room then keeps the far walls'
+  /// noisy returns 2-3 cm off the surface (seed 1: 14.91 % consistency against 4.22 %;
+  /// BENCHMARKS.md issue 4, "Session 9 (lead)"). false: plain SOR
+  bool outlier_range_scaled = false;
 };
 
 /// Stage 2: floor, ceiling and walls; a convex room polygon that crops outside points (paper IV-A).
