@@ -148,21 +148,6 @@ nlohmann::json sequence_report(const SequenceResult& r) {
                       {"carried_objects", f.carried_objects},
                       {"resting_by_motion", f.resting_by_motion},
                       {"seen_through_points", f.seen_through_points}});
-    // skip_edges > 0 only (the report is unchanged without them)
-    if (!f.skip_edges.empty()) {
-      nlohmann::json skips = nlohmann::json::array();
-      for (const SkipEdgeResult& e : f.skip_edges)
-        skips.push_back({{"from", e.from},
-                         {"registered", e.registered},
-                         {"converged", e.converged},
-                         {"fallback", e.fallback},
-                         {"note", e.note},
-                         {"fitness", e.fitness},
-                         {"correction_translation", e.correction_translation},
-                         {"correction_rotation", e.correction_rotation}});
-      frames.back()["skip_edges"] = skips;
-      frames.back()["graph_correction_translation"] = f.graph_correction_translation;
-    }
   }
   return {{"ok", r.ok},
           {"failure", r.failure},
@@ -377,13 +362,9 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
       //    by itself, since its points stayed in the map; a dynamic cluster made mostly of its
       //    points (at least half in its 3 cm voxels) takes its class as kind, the one sharing
       //    most if several (a laptop on a desk is "laptop", the wall behind the desk nothing).
-      //    The cluster must also make up a good part of the detection's object
-      //    (kKindMinCoverage of its voxels): the paper's box cluster of a desk holds the laptop
-      //    standing on it, and a laptop that no detection found is no desk.
       std::vector<ObjectBox> detected_boxes;
       std::vector<std::pair<std::unordered_set<std::int64_t>, std::string>> unknown_voxels;
-      constexpr double kKindVoxel = 0.03;       // [m]
-      constexpr double kKindMinCoverage = 0.3;  // share of the detection's voxels [0,1]
+      constexpr double kKindVoxel = 0.03;  // [m]
       auto voxel_key = [](const Eigen::Vector3f& p) {
         const auto q = [](float v) {
           return static_cast<std::int64_t>(std::floor(v / kKindVoxel)) & 0x1fffff;
@@ -412,21 +393,13 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
         double best_share = 0.5;
         for (const auto& [cells, k] : unknown_voxels) {
           std::size_t in = 0, n = 0;
-          std::unordered_set<std::int64_t> covered;  // the detection's voxels the cluster holds
           for (const auto& p : c.points.xyz) {
             if (!p.allFinite()) continue;
             ++n;
-            const std::int64_t key = voxel_key(p);
-            if (cells.count(key)) {
-              ++in;
-              covered.insert(key);
-            }
+            in += cells.count(voxel_key(p));
           }
           const double share = n ? static_cast<double>(in) / static_cast<double>(n) : 0.0;
-          const double coverage = cells.empty() ? 0.0
-                                                : static_cast<double>(covered.size()) /
-                                                      static_cast<double>(cells.size());
-          if (share >= best_share && coverage >= kKindMinCoverage) {
+          if (share >= best_share) {
             best_share = share;
             kind = k;
           }
