@@ -148,6 +148,21 @@ nlohmann::json sequence_report(const SequenceResult& r) {
                       {"carried_objects", f.carried_objects},
                       {"resting_by_motion", f.resting_by_motion},
                       {"seen_through_points", f.seen_through_points}});
+    // skip_edges > 0 only (the report is unchanged without them)
+    if (!f.skip_edges.empty()) {
+      nlohmann::json skips = nlohmann::json::array();
+      for (const SkipEdgeResult& e : f.skip_edges)
+        skips.push_back({{"from", e.from},
+                         {"registered", e.registered},
+                         {"converged", e.converged},
+                         {"fallback", e.fallback},
+                         {"note", e.note},
+                         {"fitness", e.fitness},
+                         {"correction_translation", e.correction_translation},
+                         {"correction_rotation", e.correction_rotation}});
+      frames.back()["skip_edges"] = skips;
+      frames.back()["graph_correction_translation"] = f.graph_correction_translation;
+    }
   }
   return {{"ok", r.ok},
           {"failure", r.failure},
