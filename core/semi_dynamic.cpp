@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 namespace metaroom {
 
@@ -47,6 +48,19 @@ std::vector<bool> lambda_rule(const std::vector<Eigen::Vector3f>& semi_dynamic_c
 }
 
 namespace {
+
+/// The index in f.cloud_camera of the pixel that q (a point in f's camera frame) projects to,
+/// rounded; nullopt when q is not in front of the camera (z <= 0.1 m) or outside the image.
+std::optional<std::size_t> pixel_index(const Frame& f, const Eigen::Vector3d& q) {
+  if (!(q.z() > 0.1)) return std::nullopt;
+  const long u = std::lround(f.intrinsics.fx * q.x() / q.z() + f.intrinsics.cx);
+  const long v = std::lround(f.intrinsics.fy * q.y() / q.z() + f.intrinsics.cy);
+  if (u < 0 || v < 0 || u >= f.width || v >= f.height) return std::nullopt;
+  const std::size_t n =
+      static_cast<std::size_t>(v) * static_cast<std::size_t>(f.width) + static_cast<std::size_t>(u);
+  if (n >= f.cloud_camera.size()) return std::nullopt;
+  return n;
+}
 
 // Pixel roles from the objects' categories and treated_dynamic, then the counts and the two index
 // lists of the selection's mode (recomputed whole: apply_motion_evidence() changes objects).
@@ -229,13 +243,9 @@ bool apply_motion_evidence(const std::vector<Frame>& frames,
         std::size_t still = 0, gone = 0;
         for (std::size_t i : o.points.indices) {
           const Eigen::Vector3d q = T_j_k * frames[k].cloud_camera.xyz[i].cast<double>();
-          if (!(q.z() > 0.1)) continue;
-          const long u = std::lround(fj.intrinsics.fx * q.x() / q.z() + fj.intrinsics.cx);
-          const long v = std::lround(fj.intrinsics.fy * q.y() / q.z() + fj.intrinsics.cy);
-          if (u < 0 || v < 0 || u >= fj.width || v >= fj.height) continue;
-          const std::size_t n = static_cast<std::size_t>(v) * static_cast<std::size_t>(fj.width) +
-                                static_cast<std::size_t>(u);
-          if (n >= fj.cloud_camera.size()) continue;
+          const std::optional<std::size_t> pixel = pixel_index(fj, q);
+          if (!pixel) continue;
+          const std::size_t n = *pixel;
           const double z = fj.cloud_camera.xyz[n].z();
           if (!std::isfinite(z)) continue;  // no return: no answer
           if (std::abs(z - q.z()) <= params.carried_min_motion) {
@@ -378,13 +388,9 @@ bool predict_missed_detections(const std::vector<Frame>& frames,
         std::size_t still = 0, gone = 0;
         for (std::size_t i : indices) {
           const Eigen::Vector3d q = T_a_k * fk.cloud_camera.xyz[i].cast<double>();
-          if (!(q.z() > 0.1)) continue;
-          const long u = std::lround(fa.intrinsics.fx * q.x() / q.z() + fa.intrinsics.cx);
-          const long v = std::lround(fa.intrinsics.fy * q.y() / q.z() + fa.intrinsics.cy);
-          if (u < 0 || v < 0 || u >= fa.width || v >= fa.height) continue;
-          const std::size_t m = static_cast<std::size_t>(v) * static_cast<std::size_t>(fa.width) +
-                                static_cast<std::size_t>(u);
-          if (m >= fa.cloud_camera.size()) continue;
+          const std::optional<std::size_t> pixel = pixel_index(fa, q);
+          if (!pixel) continue;
+          const std::size_t m = *pixel;
           if (m < sa.roles.size() && sa.roles[m] >= PointRole::carried) continue;
           const double z = fa.cloud_camera.xyz[m].z();
           if (!std::isfinite(z)) continue;
