@@ -378,7 +378,11 @@ struct Totals {
   // registration
   Stats reg_err_t, reg_err_r;
   std::size_t reg_failed = 0, updates = 0;
-  double update_seconds = 0;
+  double update_seconds = 0, registration_seconds = 0;
+  // the random orders' registrations against the truth (the summary above is the chronological
+  // run's): a misregistered update leaves a ghost surface that the window can absorb
+  Stats order_reg_err;
+  std::size_t order_reg_off = 0;  // updates off by more than 5 mm
 };
 
 struct Options {
@@ -594,6 +598,7 @@ MetaRoom build(const std::vector<RoomObs>& obs, const std::vector<std::size_t>& 
     const auto t0 = Clock::now();
     const UpdateResult r = update_metaroom(mr, o.obs, params);
     t.update_seconds += since(t0);
+    t.registration_seconds += r.seconds.registration;
     ++t.updates;
     if (!r.ok) {
       ++t.reg_failed;
@@ -1179,43 +1184,47 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
         std::swap(order[i], order[next() % (i + 1)]);
       if (!opt.only_orders.empty() && !opt.only_orders.count(s)) continue;  // same orders, fewer
       Totals scratch;
-      // With --consistency-detail: each order's registration error against the truth, and the
-      // updates off by more than 5 mm (a misregistered update leaves a ghost surface).
+      // Each order's registration error against the truth, in the summary; with
+      // --consistency-detail also per order, and the updates off by more than 5 mm (a
+      // misregistered update leaves a ghost surface).
       Stats order_err;
       std::vector<LayerRule> order_rules;
       for (const auto& [K, F] : opt.layer_ks) order_rules.push_back(LayerRule{K, F, {}, 0});
       std::function<void(std::size_t, const UpdateResult&, const MetaRoom&)> each;
-      if (opt.consistency_detail || !order_rules.empty())
-        each = [&](std::size_t k, const UpdateResult& r, const MetaRoom& room) {
-          for (LayerRule& rule : order_rules) rule.update(room.shell_layer, room.version);
-          if (r.initialised || !opt.consistency_detail) return;
-          const Eigen::Isometry3d ideal = obs[order.front()].C.inverse() * obs[order[k]].C;
-          const Eigen::Isometry3d err = ideal.inverse() * r.registration.T_target_source;
-          order_err.add(err.translation().norm());
-          if (err.translation().norm() > 0.005)
-            std::printf(
-                "      order %d update %zu (obs %d): registration off by %.1f mm %.2f mrad, "
-                "+%zu -%zu (window +%zu, shell +%zu, densify +%zu, fill +%zu)\n",
-                s, k, obs[order[k]].gt.observation, 1000 * err.translation().norm(),
-                1000 * Eigen::AngleAxisd(err.linear()).angle(), r.points_added, r.points_removed,
-                r.points_added_window, r.points_added_structure, r.points_added_densify,
-                r.points_added_fill);
-          if (opt.consistency_detail)  // what the registration saw, for every update
-            std::printf(
-                "        reg upd %zu (obs %d): err %.1f mm, corr %.1f mm, it %d, inl %.3f -> "
-                "%.3f, fit %.2f -> %.2f cm^2, S1 %zu S2 %zu of %zu/%zu\n",
-                k, obs[order[k]].gt.observation, 1000 * err.translation().norm(),
-                1000 * r.registration.correction_translation, r.registration.iterations,
-                r.registration.initial_inlier_fraction, r.registration.inlier_fraction,
-                1e4 * r.registration.initial_fitness, 1e4 * r.registration.fitness, r.s1_points,
-                r.s2_points, r.metaroom_points_before, r.observation_points);
-        };
+      each = [&](std::size_t k, const UpdateResult& r, const MetaRoom& room) {
+        for (LayerRule& rule : order_rules) rule.update(room.shell_layer, room.version);
+        if (r.initialised) return;
+        const Eigen::Isometry3d ideal = obs[order.front()].C.inverse() * obs[order[k]].C;
+        const Eigen::Isometry3d err = ideal.inverse() * r.registration.T_target_source;
+        order_err.add(err.translation().norm());
+        t.order_reg_err.add(err.translation().norm());
+        t.order_reg_off += err.translation().norm() > 0.005;
+        if (!opt.consistency_detail) return;
+        if (err.translation().norm() > 0.005)
+          std::printf(
+              "      order %d update %zu (obs %d): registration off by %.1f mm %.2f mrad, "
+              "+%zu -%zu (window +%zu, shell +%zu, densify +%zu, fill +%zu)\n",
+              s, k, obs[order[k]].gt.observation, 1000 * err.translation().norm(),
+              1000 * Eigen::AngleAxisd(err.linear()).angle(), r.points_added, r.points_removed,
+              r.points_added_window, r.points_added_structure, r.points_added_densify,
+              r.points_added_fill);
+        if (opt.consistency_detail)  // what the registration saw, for every update
+          std::printf(
+              "        reg upd %zu (obs %d): err %.1f mm, corr %.1f mm, it %d, inl %.3f -> "
+              "%.3f, fit %.2f -> %.2f cm^2, S1 %zu S2 %zu of %zu/%zu\n",
+              k, obs[order[k]].gt.observation, 1000 * err.translation().norm(),
+              1000 * r.registration.correction_translation, r.registration.iterations,
+              r.registration.initial_inlier_fraction, r.registration.inlier_fraction,
+              1e4 * r.registration.initial_fitness, 1e4 * r.registration.fitness, r.s1_points,
+              r.s2_points, r.metaroom_points_before, r.observation_points);
+      };
       const MetaRoom m = build(obs, order, params, scratch, each);
       if (opt.consistency_detail)
         std::printf("      order %d registration error mean %.1f max %.1f mm\n", s,
                     1000 * order_err.mean(), 1000 * order_err.max);
       t.reg_failed += scratch.reg_failed;
       t.update_seconds += scratch.update_seconds;
+      t.registration_seconds += scratch.registration_seconds;
       t.updates += scratch.updates;
       rooms.push_back(to_true(published_cloud(m), obs[order.front()].C));  // as stored
       for (std::size_t j = 0; j < order_rules.size(); ++j)
@@ -1469,8 +1478,17 @@ int main(int argc, char** argv) {
       "%zu updates\n",
       1000 * t.reg_err_t.mean(), 1000 * t.reg_err_t.max, 1000 * t.reg_err_r.mean(),
       1000 * t.reg_err_r.max, t.reg_failed, t.updates);
-  std::printf("seconds: observations built %.0f, updates %.0f (%.2f per update), total %.0f\n",
-              obs_seconds, t.update_seconds,
-              t.updates ? t.update_seconds / static_cast<double>(t.updates) : 0.0, since(t0));
+  if (t.order_reg_err.n)
+    std::printf(
+        "random orders' registration error: mean %.1f mm max %.1f mm; %zu of %zu updates off by "
+        "more than 5 mm\n",
+        1000 * t.order_reg_err.mean(), 1000 * t.order_reg_err.max, t.order_reg_off,
+        t.order_reg_err.n);
+  std::printf(
+      "seconds: observations built %.0f, updates %.0f (%.2f per update; registration %.2f), total "
+      "%.0f\n",
+      obs_seconds, t.update_seconds,
+      t.updates ? t.update_seconds / static_cast<double>(t.updates) : 0.0,
+      t.updates ? t.registration_seconds / static_cast<double>(t.updates) : 0.0, since(t0));
   return 0;
 }
