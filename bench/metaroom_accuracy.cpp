@@ -1203,10 +1203,13 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
         if (err.translation().norm() > 0.005)
           std::printf(
               "      order %d update %zu (obs %d): registration off by %.1f mm %.2f mrad, "
-              "+%zu -%zu (window +%zu, shell +%zu, densify +%zu, fill +%zu)\n",
+              "+%zu -%zu (window +%zu in %zu clusters of %zu candidates, support by centroid "
+              "%zu - VFH rejected %zu, by overlap %zu; shell +%zu, densify +%zu, fill +%zu)\n",
               s, k, obs[order[k]].gt.observation, 1000 * err.translation().norm(),
               1000 * Eigen::AngleAxisd(err.linear()).angle(), r.points_added, r.points_removed,
-              r.points_added_window, r.points_added_structure, r.points_added_densify,
+              r.points_added_window, r.sliding_window.added_clusters, r.sliding_window.candidates,
+              r.sliding_window.centroid_matches, r.sliding_window.vfh_rejected,
+              r.sliding_window.overlap_matches, r.points_added_structure, r.points_added_densify,
               r.points_added_fill);
         if (opt.consistency_detail)  // what the registration saw, for every update
           std::printf(
