@@ -14,7 +14,7 @@ endfunction()
 metaroom_bench(difference_bench SOURCES difference_bench.cpp LIBS metaroom_core)
 metaroom_bench(clustering_bench SOURCES clustering_bench.cpp LIBS metaroom_core)
 # Issue 4 "Accuracy": the whole update on office-week against ground truth (run by hand).
-metaroom_bench(metaroom_accuracy SOURCES metaroom_accuracy.cpp LIBS metaroom_core metaroom_sweep_dir)
+metaroom_bench(metaroom_accuracy SOURCES metaroom_accuracy.cpp LIBS metaroom_core metaroom_sweep_dir nlohmann_json::nlohmann_json)
 # Session 7 (conv): why earlier observations had no return where a shell hole was added.
 metaroom_bench(dropout_trace SOURCES dropout_trace.cpp LIBS metaroom_sim)
 # storage (issue 5): codec vs PCL binary_compressed PCD, and the 2,000-observation scale run.
@@ -28,7 +28,7 @@ metaroom_bench(corridor_experiment SOURCES corridor_experiment.cpp LIBS metaroom
 # Engineer "speed" (issue 4): whole update vs a reference-style PCL pipeline, memory, scaling.
 metaroom_bench(pipeline_bench SOURCES pipeline_bench.cpp LIBS metaroom_core metaroom_sim)
 # Objects (issue 7): re-identification, classes, pick-up, change reports, anomalies on sim data.
-metaroom_bench(objects_accuracy SOURCES objects_accuracy.cpp LIBS metaroom_core metaroom_sweep_dir)
+metaroom_bench(objects_accuracy SOURCES objects_accuracy.cpp LIBS metaroom_core metaroom_sweep_dir nlohmann_json::nlohmann_json)
 # metaroomd (issue 6): stored-ack latency, 3-robot throughput, peak memory (real process).
 metaroom_bench(ingest_bench SOURCES ingest_bench.cpp LIBS metaroom_dds metaroom_storage)
 # Query API (issue 8): trajectory / object query latency over DDS loopback on a 100,000-object store.

@@ -48,6 +48,8 @@
 #include "core/voxel_grid.hpp"
 #include "sim/sweep_dir.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -98,6 +100,18 @@ bool save_observation(const fs::path& file, const Observation& o) {
     out.write(reinterpret_cast<const char*>(o.cloud.label.data()),
               static_cast<std::streamsize>(n * sizeof(std::uint32_t)));
   return static_cast<bool>(out);
+}
+
+/// The pixel pitch build_observation gives the sweep in `dir` (1 / sqrt(fx fy) of its first
+/// frame), read from sweep.json alone: the cache does not hold it (the cache files stay in the
+/// format other binaries share). 0 when sweep.json has no intrinsics.
+double sweep_pixel_pitch(const fs::path& dir) {
+  std::ifstream in(dir / "sweep.json");
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  if (j.is_discarded() || !j.contains("frames") || j["frames"].empty()) return 0.0;
+  const auto& k = j["frames"][0].value("intrinsics", nlohmann::json::object());
+  const double fx = k.value("fx", 0.0), fy = k.value("fy", 0.0);
+  return fx > 0.0 && fy > 0.0 ? 1.0 / std::sqrt(fx * fy) : 0.0;
 }
 
 bool load_observation(const fs::path& file, Observation& o) {
@@ -310,6 +324,8 @@ std::vector<RoomObs> load_room(const std::string& room, const std::vector<fs::pa
       }
       o.obs = r.observation;
       if (!cache.empty()) save_observation(file, o.obs);
+    } else {
+      o.obs.pixel_pitch = sweep_pixel_pitch(d);
     }
     o.C = o.gt.T_map_base * o.gt.T_map_base_estimate.inverse();
     out.push_back(std::move(o));
@@ -547,8 +563,8 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.dynamic_clusters.need_change_evidence = n != 0;
   else if (k == "dynamic_clusters.change_from_removal")
     p.dynamic_clusters.change_from_removal = n != 0;
-  else if (k == "dynamic_clusters.full_density_range")
-    p.dynamic_clusters.full_density_range = x;
+  else if (k == "dynamic_clusters.range_scaled_min_points")
+    p.dynamic_clusters.range_scaled_min_points = n != 0;
   else if (k == "dynamic_clusters.present_margin")
     p.dynamic_clusters.present_margin = x;
   else if (k == "sliding_window.min_overlap")

@@ -40,22 +40,29 @@ bool small_and_inside(const DynamicCluster& c, const DynamicClusterParams& p,
   return true;
 }
 
-/// The size gate of one component: min_points, or beyond full_density_range the returns an
-/// object of that size gives there (falling with the square of the range once the sensor's
-/// samples are sparser than the voxel grid).
+/// The size gate of one component: min_points, or beyond full_range (the camera's full-density
+/// range) the returns an object of that size gives there (falling with the square of the range
+/// once the sensor's samples are sparser than the voxel grid).
 std::size_t min_points_at(const PointCloud& d, const std::vector<std::size_t>& c,
-                          const Eigen::Vector3f& origin, const DynamicClusterParams& p) {
+                          const Eigen::Vector3f& origin, const DynamicClusterParams& p,
+                          double full_range) {
   const auto full = static_cast<std::size_t>(std::max(0, p.min_points));
-  if (!(p.full_density_range > 0.0) || c.size() >= full || c.empty()) return full;
+  if (!p.range_scaled_min_points || !(full_range > 0.0) || c.size() >= full || c.empty())
+    return full;
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (std::size_t i : c) sum += d.xyz[i].cast<double>();
   const double range = (sum / static_cast<double>(c.size()) - origin.cast<double>()).norm();
-  if (range <= p.full_density_range) return full;
-  const double k = p.full_density_range / range;
+  if (range <= full_range) return full;
+  const double k = full_range / range;
   return static_cast<std::size_t>(std::ceil(static_cast<double>(full) * k * k));
 }
 
 }  // namespace
+
+double full_density_range(double pixel_pitch, double voxel_leaf) {
+  if (!(pixel_pitch > 0.0) || !(voxel_leaf > 0.0) || !std::isfinite(pixel_pitch)) return 0.0;
+  return voxel_leaf / pixel_pitch;
+}
 
 double planar_fraction(const PointCloud& cloud, double distance) {
   if (cloud.size() < 3) return 1.0;  // degenerate: a point or a pair is "planar"
@@ -73,16 +80,19 @@ double planar_fraction(const PointCloud& cloud, double distance) {
   return static_cast<double>(inliers.indices.size()) / static_cast<double>(cloud.size());
 }
 
-DynamicClustersResult extract_dynamic_clusters(
-    const PointCloud& observation, const PointCloud& metaroom,
-    const DifferenceParams& difference_params, const DynamicClusterParams& params,
-    const RoomBounds* bounds, const std::vector<Mover>* movers, double mover_tolerance) {
+DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
+                                               const PointCloud& metaroom,
+                                               const DifferenceParams& difference_params,
+                                               const DynamicClusterParams& params,
+                                               const RoomBounds* bounds,
+                                               const std::vector<Mover>* movers,
+                                               double mover_tolerance, double full_density_range) {
   DynamicClustersResult r;
   if (!(params.max_range > 0.0) || !(params.plane_distance > 0.0) ||
       !(params.max_planar_fraction > 0.0 && params.max_planar_fraction <= 1.0) ||
       !(params.range_coefficient >= 0.0) || !std::isfinite(params.range_coefficient) ||
       !(params.planar_keep_extent >= 0.0) || !(params.planar_bound_distance >= 0.0) ||
-      !(params.full_density_range >= 0.0) || !std::isfinite(params.full_density_range)) {
+      !(full_density_range >= 0.0) || !std::isfinite(full_density_range)) {
     r.failure =
         "dynamic clusters need max_range > 0, plane_distance > 0, max_planar_fraction in (0, 1], "
         "range_coefficient >= 0, planar_keep_extent >= 0, planar_bound_distance >= 0, "
@@ -118,7 +128,7 @@ DynamicClustersResult extract_dynamic_clusters(
   t0 = std::chrono::steady_clock::now();
   const Eigen::Vector3f origin = observation.sensor_origin;
   for (const auto& c : cl.clusters) {
-    if (c.size() < min_points_at(d, c, origin, params)) {
+    if (c.size() < min_points_at(d, c, origin, params, full_density_range)) {
       ++r.too_small;
       continue;
     }

@@ -62,11 +62,19 @@ struct DynamicClustersResult {
 };
 
 /// Dynamic clusters of `observation` against `metaroom` (same frame); distances are measured
-/// from observation.sensor_origin.
+/// from observation.sensor_origin. `full_density_range` [m]: beyond it the size gate falls as
+/// min_points (full_density_range / r)^2 (with params.range_scaled_min_points; 0: min_points
+/// at every range; full_density_range() gives it for an observation's camera).
 DynamicClustersResult extract_dynamic_clusters(
     const PointCloud& observation, const PointCloud& metaroom, const DifferenceParams& difference,
     const DynamicClusterParams& params, const RoomBounds* bounds = nullptr,
-    const std::vector<Mover>* movers = nullptr, double mover_tolerance = 0.1);
+    const std::vector<Mover>* movers = nullptr, double mover_tolerance = 0.1,
+    double full_density_range = 0.0);
+
+/// The range up to which a camera of `pixel_pitch` [rad] samples a surface at least as densely
+/// as a voxel grid of `voxel_leaf` [m]: voxel_leaf / pixel_pitch (2.9 m for 1 cm at 320 px over
+/// 58 deg, 5.8 m at 640 px) [m]; 0 when the pitch is unknown (<= 0) or the leaf is not > 0.
+double full_density_range(double pixel_pitch, double voxel_leaf);
 
 /// Share of `cloud`'s points within `distance` of its best RANSAC plane (deterministic seed).
 double planar_fraction(const PointCloud& cloud, double distance);

@@ -649,8 +649,11 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // ---- Dynamic clusters: observation (-) updated meta-room.
   t0 = Clock::now();
   active = moved_movers(room.movers);
-  r.dynamic = extract_dynamic_clusters(obs, room.cloud, params.difference, params.dynamic_clusters,
-                                       &room.bounds, &active, swp.mover_tolerance);
+  // The size gate follows the observation's camera (its samples vs the voxel grid).
+  r.dynamic = extract_dynamic_clusters(
+      obs, room.cloud, params.difference, params.dynamic_clusters, &room.bounds, &active,
+      swp.mover_tolerance,
+      full_density_range(observation.pixel_pitch, params.observation.voxel_leaf));
   // The earlier observations of the window (room.history ends with this one), each as seen
   // from its own sensor origin; built on the first cluster that needs them.
   std::vector<SphericalRangeImage> earlier;

@@ -786,6 +786,7 @@ ObservationResult build_observation(const Sweep& sweep, const ObservationParams&
   const Eigen::Vector3f origin = (origin_sum / static_cast<double>(used)).cast<float>();
   finish(std::move(merged), params, r, origin, pitch);
   r.observation.cloud.sensor_origin = origin;
+  r.observation.pixel_pitch = pitch;
   r.seconds_total = seconds_since(t0);
   return r;
 }

@@ -20,6 +20,10 @@ namespace metaroom {
 struct Observation {
   PointCloud cloud;  ///< map frame, voxelized, outliers removed; cloud.sensor_origin = sweep origin
   std::int64_t stamp_ns = 0;  ///< [ns since the Unix epoch, UTC]
+  /// The angular size of one camera pixel, 1 / sqrt(fx fy) of the first usable frame: where the
+  /// camera's samples become sparser than the voxel grid (DynamicClusterParams::
+  /// range_scaled_min_points). 0: unknown (a cloud registered elsewhere) [rad]
+  double pixel_pitch = 0.0;
 };
 
 /// How one frame's pose was refined.

@@ -276,12 +276,14 @@ struct DynamicClusterParams {
   /// change: an earlier view's "present" there was that content, and it has gone (a jacket that
   /// moved a little since the only earlier view). false: removals are no change evidence
   bool change_from_removal = true;
-  /// min_points holds up to this range; beyond it the gate falls with the square of the range,
-  /// min_points * (full_density_range / r)^2: once the sensor's samples on a surface are sparser
-  /// than the 1 cm voxel grid (range = voxel x focal length in pixels: 2.9 m for 320 px over
-  /// 58 deg, 5.8 m at 640 px) an object gives returns in proportion to its solid angle (an 8 cm
-  /// cup at 3.6 m keeps 50-59 points at 320 px). 0: min_points at every range [m]
-  double full_density_range = 2.9;
+  /// min_points holds up to the full-density range of the observation's camera, voxel leaf /
+  /// pixel pitch (1 cm x 289 px = 2.9 m for 320 px over 58 deg, 5.8 m at 640 px): nearer, the
+  /// voxel grid caps an object's samples; beyond it the camera's samples on a surface are sparser
+  /// than the grid and an object gives returns in proportion to its solid angle, so the gate
+  /// falls as min_points * (full density range / r)^2 (an 8 cm cup at 3.6 m keeps 50-59 points
+  /// at 320 px). Needs Observation::pixel_pitch (observations built from sweeps; a registered
+  /// cloud has none: min_points everywhere). false: min_points at every range
+  bool range_scaled_min_points = true;
   /// need_change_evidence's "present": an earlier view's return at most this far beyond the
   /// cluster (along its ray) is the cluster's surface seen before; one farther (but within
   /// occlusion.range_margin) is a surface the cluster now covers (a jacket laid on a chair

@@ -385,7 +385,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.boolean("planar_floor_keep", p.planar_floor_keep);
     b.boolean("need_change_evidence", p.need_change_evidence);
     b.boolean("change_from_removal", p.change_from_removal);
-    b.real("full_density_range", p.full_density_range, 0.0, 1000.0);
+    b.boolean("range_scaled_min_points", p.range_scaled_min_points);
     b.real("present_margin", p.present_margin, -1.0, 10.0);
   });
   // Semi-dynamic paper (seeds/001): classes, object points, the lambda rule, sequential ICP.

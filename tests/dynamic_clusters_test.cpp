@@ -193,8 +193,9 @@ TEST(DynamicClusters, KeepsAChairSeenFromBehindOnTheFloorButNotAWidePanelOrOneOn
 TEST(DynamicClusters, BeyondTheFullDensityRangeTheSizeGateFallsWithTheSquareOfTheRange) {
   // Blobs of 36 points (3 x 3 x 4 at 2.5 cm: one cluster, not planar) in mid-air at 1.5 m and
   // 3.6 m, and one of 18 points at 3.6 m; the meta-room is a patch of floor far from them.
-  // min_points 50: at full_density_range 2.9 m the gate at 3.6 m is ceil(50 (2.9 / 3.6)^2) = 33,
-  // so the far 36-point blob is kept, the 18-point one and the near blob (gate 50) are not.
+  // min_points 50: at a full-density range of 2.9 m (320 px) the gate at 3.6 m is
+  // ceil(50 (2.9 / 3.6)^2) = 33, so the far 36-point blob is kept, the 18-point one and the near
+  // blob (gate 50) are not.
   const Eigen::Vector3f origin(0.f, 0.f, 1.f);
   auto blob = [](PointCloud& c, const Eigen::Vector3f& at, int layers, std::uint32_t label) {
     for (int i = 0; i < 3; ++i)
@@ -213,10 +214,11 @@ TEST(DynamicClusters, BeyondTheFullDensityRangeTheSizeGateFallsWithTheSquareOfTh
   blob(obs, origin + Eigen::Vector3f(0.f, -3.6f, 0.f), 2, 3);
   PointCloud metaroom_cloud;
   for (int i = 0; i < 20; ++i) metaroom_cloud.xyz.emplace_back(-3.f + 0.01f * i, 0.f, 0.f);
-  auto kept_labels = [&](double full_density_range) {
+  auto kept_labels = [&](double full_density_range, bool on = true) {
     metaroom::DynamicClusterParams p;
-    p.full_density_range = full_density_range;
-    const auto r = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p);
+    p.range_scaled_min_points = on;
+    const auto r = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, nullptr, nullptr,
+                                                      0.1, full_density_range);
     EXPECT_TRUE(r.ok) << r.failure;
     std::vector<std::uint32_t> out;
     for (const auto& c : r.clusters) out.push_back(c.points.label.front());
@@ -225,13 +227,26 @@ TEST(DynamicClusters, BeyondTheFullDensityRangeTheSizeGateFallsWithTheSquareOfTh
   const auto [scaled, scaled_small] = kept_labels(2.9);
   EXPECT_EQ(scaled, std::vector<std::uint32_t>{2u});
   EXPECT_EQ(scaled_small, 2u);
-  const auto [plain, plain_small] = kept_labels(0.0);  // off: min_points at every range
+  const auto [plain, plain_small] = kept_labels(0.0);  // unknown camera: min_points everywhere
   EXPECT_TRUE(plain.empty());
   EXPECT_EQ(plain_small, 3u);
+  EXPECT_TRUE(kept_labels(2.9, false).first.empty());  // the rule off: likewise
   // The far blob's centroid is 3.63 m away: it is kept up to a full-density range of
   // 3.63 sqrt(36 / 50) = 3.08 m (gate 35 at 3.0 m, 37 at 3.1 m).
   EXPECT_EQ(kept_labels(3.0).first, std::vector<std::uint32_t>{2u});
   EXPECT_TRUE(kept_labels(3.1).first.empty());
+}
+
+TEST(DynamicClusters, TheFullDensityRangeIsTheVoxelLeafOverTheCamerasPixelPitch) {
+  // The simulator's Kinect model, 58 x 45 deg: fx 288.6 / fy 289.7 at 320 x 240, twice that at
+  // 640 x 480. Its samples are 1 cm apart (the voxel leaf) at 2.89 m and 5.78 m.
+  const double pitch320 = 1.0 / std::sqrt(288.6476 * 289.7056);
+  const double pitch640 = 1.0 / std::sqrt(577.2953 * 579.4113);
+  EXPECT_NEAR(metaroom::full_density_range(pitch320, 0.01), 2.892, 0.001);
+  EXPECT_NEAR(metaroom::full_density_range(pitch640, 0.01), 5.783, 0.001);
+  EXPECT_NEAR(metaroom::full_density_range(pitch640, 0.02), 11.566, 0.002);
+  EXPECT_EQ(metaroom::full_density_range(0.0, 0.01), 0.0);  // a cloud without a camera
+  EXPECT_EQ(metaroom::full_density_range(pitch320, 0.0), 0.0);
 }
 
 TEST(DynamicClusters, RejectsBadParameters) {
@@ -241,8 +256,7 @@ TEST(DynamicClusters, RejectsBadParameters) {
   p.max_planar_fraction = 0;
   EXPECT_FALSE(metaroom::extract_dynamic_clusters(a, a, {}, p).ok);
   p = {};
-  p.full_density_range = -1;
-  EXPECT_FALSE(metaroom::extract_dynamic_clusters(a, a, {}, p).ok);
+  EXPECT_FALSE(metaroom::extract_dynamic_clusters(a, a, {}, p, nullptr, nullptr, 0.1, -1.0).ok);
   p = {};
   p.tolerance = -1;
   const auto r = metaroom::extract_dynamic_clusters(a, PointCloud{}, {}, p);

@@ -324,6 +324,35 @@ TEST(MetaRoom, WithChangeEvidenceAStaticBoxTheMetaRoomLacksIsNoDynamicClusterBut
   EXPECT_EQ(unchanged_off, 0u);
 }
 
+TEST(MetaRoom, TheSizeGateOfAFarSmallObjectFollowsTheObservationsCamera) {
+  // A 4.5 cm cube (10) put on the floor 2.3 m from the sensor gives fewer than min_points (50)
+  // difference points. Its observation's camera decides whether that is noise: with a pixel
+  // pitch whose samples are 1 cm apart at 1.5 m (voxel leaf / pitch) the gate at 2.3 m is
+  // ceil(50 (1.5 / 2.3)^2) = 22 and the cube is a dynamic cluster; with a camera twice as fine
+  // (3 m), or no camera (a registered cloud: pitch 0), or the rule off, the gate is 50.
+  const Box cube{{1.6f, 1.2f, 0.f}, {1.645f, 1.245f, 0.045f}, 10};
+  auto run = [&](double pitch, bool on) {
+    auto p = params();
+    p.dynamic_clusters.range_scaled_min_points = on;
+    MetaRoom room;
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
+    Observation o = observe({kCabinet, cube});
+    o.pixel_pitch = pitch;
+    const auto r = metaroom::update_metaroom(room, o, p);
+    EXPECT_TRUE(r.ok) << r.failure;
+    std::size_t n = 0;
+    for (const auto& c : r.dynamic.clusters) n += count_label(c.points, 10);
+    return n;
+  };
+  const double leaf = params().observation.voxel_leaf;
+  const std::size_t coarse = run(leaf / 1.5, true);
+  EXPECT_GE(coarse, 22u);
+  EXPECT_LT(coarse, 50u);
+  EXPECT_EQ(run(leaf / 3.0, true), 0u);
+  EXPECT_EQ(run(0.0, true), 0u);
+  EXPECT_EQ(run(leaf / 1.5, false), 0u);
+}
+
 TEST(MetaRoom, WithChangeEvidenceAChairStandingWhereItArrivedStaysDynamicByItsArrival) {
   // need_change_evidence, a window of 2: the chair (9) arrives at the second observation (the
   // first saw free space there) and stands still at the third, whose only earlier view saw it

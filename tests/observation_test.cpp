@@ -64,6 +64,8 @@ TEST(Observation, MergesASweepOntoTheTrueSurfacesKeepingLabels) {
   EXPECT_GT(c.size(), 20000u);
   EXPECT_EQ(r.merged_points, c.size() + r.outliers_removed);
   EXPECT_LT((c.sensor_origin.cast<double>() - kPosition).norm(), 1e-3);
+  // The camera's pixel, for the dynamic clusters' range-scaled size gate.
+  EXPECT_NEAR(r.observation.pixel_pitch, 4.0 / 525.0, 1e-12);
   // Exact poses: every point on a true surface within depth noise and voxel averaging.
   std::size_t far = 0;
   for (const auto& p : c.xyz) far += surface_distance(spec, p.cast<double>()) > 0.02;
@@ -169,6 +171,7 @@ TEST(Observation, AcceptsOnePreRegisteredCloudAndRemovesOutliers) {
   ASSERT_TRUE(r.ok) << r.failure;
   EXPECT_EQ(r.observation.stamp_ns, 42);
   EXPECT_EQ(r.observation.cloud.sensor_origin, cloud.sensor_origin);
+  EXPECT_EQ(r.observation.pixel_pitch, 0.0);  // no camera: the size gate is min_points
   std::size_t specks = 0;
   for (auto l : r.observation.cloud.label) specks += l == 99;
   EXPECT_LT(specks, 30u);  // at least 90 % of the specks removed
