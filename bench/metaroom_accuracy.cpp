@@ -565,6 +565,8 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.dynamic_clusters.change_from_removal = n != 0;
   else if (k == "dynamic_clusters.range_scaled_min_points")
     p.dynamic_clusters.range_scaled_min_points = n != 0;
+  else if (k == "dynamic_clusters.planar_top_needs_free")
+    p.dynamic_clusters.planar_top_needs_free = n != 0;
   else if (k == "dynamic_clusters.present_margin")
     p.dynamic_clusters.present_margin = x;
   else if (k == "sliding_window.min_overlap")
@@ -927,10 +929,10 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
                         "the meta-room " + std::to_string(100 * near_mr).substr(0, 4) + " %";
               std::printf(
                   "    obs %d: missed %s %u (%zu pts; %zu in clusters%s; meta-room holds %zu "
-                  "of its label; rejected: small %zu far %zu planar %zu unchanged %zu)\n",
+                  "of its label; rejected: small %zu far %zu planar %zu unchanged %zu top %zu)\n",
                   o.gt.observation, g->kind.c_str(), id, visible[id], in_clusters, owners.c_str(),
                   in_mr, r.dynamic.too_small, r.dynamic.too_far, r.dynamic.planar,
-                  r.dynamic.unchanged);
+                  r.dynamic.unchanged, r.dynamic.planar_top_unconfirmed);
             }
           }
         }

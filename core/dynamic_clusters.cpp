@@ -21,12 +21,15 @@ double since(std::chrono::steady_clock::time_point t0) {
 /// A planar cluster that is no wall or floor sliver: small, and (bounds given) no point near the
 /// floor, the ceiling or a bounding wall plane.
 bool small_and_inside(const DynamicCluster& c, const DynamicClusterParams& p,
-                      const RoomBounds* bounds, bool floor_allowed = false) {
+                      const RoomBounds* bounds, bool floor_allowed = false,
+                      bool horizontal_allowed = false) {
   if (!(p.planar_keep_extent > 0.0)) return false;
   if (static_cast<double>(c.box.sides.maxCoeff()) > p.planar_keep_extent) return false;
   // A strip is the edge of a board or a desk re-seen; a horizontal patch a table or shelf top.
   if (static_cast<double>(c.box.sides[1]) < p.planar_min_width) return false;
-  if (std::abs(static_cast<double>(c.box.axes.col(2).z())) > p.planar_max_normal_z) return false;
+  if (!horizontal_allowed &&
+      std::abs(static_cast<double>(c.box.axes.col(2).z())) > p.planar_max_normal_z)
+    return false;
   if (!bounds) return false;  // without the bounds a poster on a wall looks like a screen
   const double d = p.planar_bound_distance;
   for (const auto& q : c.points.xyz) {
@@ -163,8 +166,13 @@ DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
         });
       };
       if (!small_and_inside(dc, params, bounds, params.planar_floor_keep) && !mover_like()) {
-        ++r.planar;
-        continue;
+        // A horizontal patch off the floor may be a chair's seat seen from above: kept for the
+        // change evidence to confirm (planar_top_needs_free), not a sliver yet.
+        if (!params.planar_top_needs_free || !small_and_inside(dc, params, bounds, false, true)) {
+          ++r.planar;
+          continue;
+        }
+        dc.needs_free_before = true;
       }
       ++r.planar_kept;
     }

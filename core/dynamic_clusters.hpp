@@ -42,6 +42,9 @@ struct DynamicCluster {
   double free_before = -1.0;     ///< [0,1]
   double present_before = -1.0;  ///< [0,1]
   bool mover_here = false;  ///< a remembered mover or arrival whose footprint holds it (any shape)
+  /// A horizontal planar patch kept only if an earlier view saw free space there
+  /// (DynamicClusterParams::planar_top_needs_free; update_metaroom decides)
+  bool needs_free_before = false;
 };
 
 struct DynamicClustersResult {
@@ -58,6 +61,9 @@ struct DynamicClustersResult {
   /// Dropped by DynamicClusterParams::need_change_evidence: seen there before, never seen free,
   /// no mover of its shape there (update_metaroom) [count]
   std::size_t unchanged = 0;
+  /// Horizontal planar patches dropped by planar_top_needs_free: no earlier view saw free space
+  /// there (update_metaroom) [count]
+  std::size_t planar_top_unconfirmed = 0;
   double seconds_difference = 0.0, seconds_clustering = 0.0, seconds_filter = 0.0;  ///< [s]
 };
 

@@ -318,6 +318,26 @@ void weigh_change_evidence(DynamicClustersResult& dynamic, MetaRoom& room,
   dynamic.clusters = std::move(kept);
 }
 
+/// DynamicClusterParams::planar_top_needs_free: a horizontal planar patch (a chair's seat seen
+/// from above, or a table top the meta-room lacks) stays a dynamic cluster only when an earlier
+/// view of the window saw free space there (the C1 test asked of an earlier view, as
+/// mover_needs_free_space): something arrived there. Without an earlier view it is dropped.
+void confirm_planar_tops(DynamicClustersResult& dynamic,
+                         const std::function<const std::vector<SphericalRangeImage>&()>& earlier,
+                         const CoreParams& params) {
+  std::vector<DynamicCluster> kept;
+  kept.reserve(dynamic.clusters.size());
+  for (DynamicCluster& c : dynamic.clusters) {
+    if (c.needs_free_before && !seen_free_before(c.points, earlier(), params.occlusion.range_margin,
+                                                 params.occlusion.min_free_fraction)) {
+      ++dynamic.planar_top_unconfirmed;
+      continue;
+    }
+    kept.push_back(std::move(c));
+  }
+  dynamic.clusters = std::move(kept);
+}
+
 }  // namespace
 
 bool restore_shell_layer(ShellLayer& layer, PointCloud candidates, std::vector<std::uint32_t> seen,
@@ -677,6 +697,8 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
             : std::vector<Mover>{};
     weigh_change_evidence(r.dynamic, room, earlier_views(), removals, params);
   }
+  if (r.dynamic.ok && params.dynamic_clusters.planar_top_needs_free)
+    confirm_planar_tops(r.dynamic, earlier_views, params);
   // Movers seen where they arrived (SlidingWindowParams::mover_from_dynamic): an object-sized,
   // non-planar dynamic cluster is something that is not part of the room; if it stands still
   // there, the window must not take it for new furniture (issue 4 counts it as dynamic once it

@@ -284,6 +284,13 @@ struct DynamicClusterParams {
   /// at 320 px). Needs Observation::pixel_pitch (observations built from sweeps; a registered
   /// cloud has none: min_points everywhere). false: min_points at every range
   bool range_scaled_min_points = true;
+  /// A horizontal planar patch inside the room (small_and_inside but for planar_max_normal_z: a
+  /// chair's seat seen from above, 0.6 x 0.6 m with 90-95 % of its points on the seat plane) is
+  /// kept when an earlier observation of the window saw free space where it now is (the
+  /// mover_needs_free_space test): something arrived there. A table or shelf top the meta-room
+  /// lacks was seen there before and never through, so it stays rejected. false: every
+  /// horizontal planar cluster is a sliver
+  bool planar_top_needs_free = false;
   /// need_change_evidence's "present": an earlier view's return at most this far beyond the
   /// cluster (along its ray) is the cluster's surface seen before; one farther (but within
   /// occlusion.range_margin) is a surface the cluster now covers (a jacket laid on a chair

@@ -386,6 +386,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.boolean("need_change_evidence", p.need_change_evidence);
     b.boolean("change_from_removal", p.change_from_removal);
     b.boolean("range_scaled_min_points", p.range_scaled_min_points);
+    b.boolean("planar_top_needs_free", p.planar_top_needs_free);
     b.real("present_margin", p.present_margin, -1.0, 10.0);
   });
   // Semi-dynamic paper (seeds/001): classes, object points, the lambda rule, sequential ICP.

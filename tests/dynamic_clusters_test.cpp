@@ -190,6 +190,34 @@ TEST(DynamicClusters, KeepsAChairSeenFromBehindOnTheFloorButNotAWidePanelOrOneOn
   EXPECT_EQ(plain.planar, 3u);
 }
 
+TEST(DynamicClusters, AHorizontalPatchOffTheFloorIsKeptForTheChangeEvidenceOnlyWithPlanarTops) {
+  // A 3 cm slab 0.55 x 0.5 m at seat height (a chair's seat seen from above) is planar and
+  // horizontal: a sliver by default; with planar_top_needs_free it is kept, marked for
+  // update_metaroom's free-space test. The same slab on the floor stays a sliver.
+  const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
+  const Eigen::Vector3f origin(-1.f, 0.f, 1.2f);
+  const PointCloud metaroom_cloud = metaroom::test::observe(room, {}, origin, 0.01f);
+  const Box seat{{0.3f, 0.5f, 0.45f}, {0.85f, 1.0f, 0.48f}, 11};
+  const Box on_floor{{0.3f, -1.5f, 0.f}, {0.85f, -1.0f, 0.03f}, 12};
+  const PointCloud obs = metaroom::test::observe(room, {seat, on_floor}, origin, 0.01f);
+  metaroom::RoomBounds bounds;
+  bounds.floor_z = 0.0;
+  bounds.ceiling_z = 2.5;
+  bounds.from_walls = true;
+  bounds.walls = {{1, 0, 0, 2}, {-1, 0, 0, 2}, {0, 1, 0, 6}, {0, -1, 0, 6}};  // n.p + d = 0
+  metaroom::DynamicClusterParams p;
+  const auto off = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(off.ok) << off.failure;
+  EXPECT_TRUE(off.clusters.empty());
+  p.planar_top_needs_free = true;
+  const auto on = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(on.ok) << on.failure;
+  ASSERT_EQ(on.clusters.size(), 1u);
+  EXPECT_TRUE(on.clusters[0].needs_free_before);
+  EXPECT_GT(on.clusters[0].planar_fraction, 0.9);
+  for (auto l : on.clusters[0].points.label) EXPECT_EQ(l, 11u);
+}
+
 TEST(DynamicClusters, BeyondTheFullDensityRangeTheSizeGateFallsWithTheSquareOfTheRange) {
   // Blobs of 36 points (3 x 3 x 4 at 2.5 cm: one cluster, not planar) in mid-air at 1.5 m and
   // 3.6 m, and one of 18 points at 3.6 m; the meta-room is a patch of floor far from them.

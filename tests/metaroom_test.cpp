@@ -325,18 +325,27 @@ TEST(MetaRoom, WithChangeEvidenceAStaticBoxTheMetaRoomLacksIsNoDynamicClusterBut
 }
 
 TEST(MetaRoom, TheSizeGateOfAFarSmallObjectFollowsTheObservationsCamera) {
-  // A 4.5 cm cube (10) put on the floor 2.3 m from the sensor gives fewer than min_points (50)
-  // difference points. Its observation's camera decides whether that is noise: with a pixel
-  // pitch whose samples are 1 cm apart at 1.5 m (voxel leaf / pitch) the gate at 2.3 m is
-  // ceil(50 (1.5 / 2.3)^2) = 22 and the cube is a dynamic cluster; with a camera twice as fine
-  // (3 m), or no camera (a registered cloud: pitch 0), or the rule off, the gate is 50.
-  const Box cube{{1.6f, 1.2f, 0.f}, {1.645f, 1.245f, 0.045f}, 10};
+  // A small object (10) of 36 points (3 x 3 x 4 at 2.5 cm: one cluster, not planar) appears in
+  // mid-air 2.1 m from the sensor: fewer than min_points (50). Its observation's camera decides
+  // whether that is noise: with a pixel pitch whose samples are 1 cm apart (the voxel leaf) at
+  // 1.5 m the gate at 2.1 m is ceil(50 (1.5 / 2.1)^2) = 26 and the object is a dynamic cluster;
+  // with a camera twice as fine (3 m), or no camera (a registered cloud: pitch 0), or the rule
+  // off, the gate is 50.
   auto run = [&](double pitch, bool on) {
     auto p = params();
     p.dynamic_clusters.range_scaled_min_points = on;
     MetaRoom room;
     EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
-    Observation o = observe({kCabinet, cube});
+    Observation o = observe({kCabinet});
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        for (int k = 0; k < 4; ++k) {
+          o.cloud.xyz.push_back(Eigen::Vector3f(1.6f, 1.2f, 0.6f) +
+                                0.025f * Eigen::Vector3f(static_cast<float>(i),
+                                                         static_cast<float>(j),
+                                                         static_cast<float>(k)));
+          o.cloud.label.push_back(10);
+        }
     o.pixel_pitch = pitch;
     const auto r = metaroom::update_metaroom(room, o, p);
     EXPECT_TRUE(r.ok) << r.failure;
@@ -345,12 +354,41 @@ TEST(MetaRoom, TheSizeGateOfAFarSmallObjectFollowsTheObservationsCamera) {
     return n;
   };
   const double leaf = params().observation.voxel_leaf;
-  const std::size_t coarse = run(leaf / 1.5, true);
-  EXPECT_GE(coarse, 22u);
-  EXPECT_LT(coarse, 50u);
+  EXPECT_EQ(run(leaf / 1.5, true), 36u);
   EXPECT_EQ(run(leaf / 3.0, true), 0u);
   EXPECT_EQ(run(0.0, true), 0u);
   EXPECT_EQ(run(leaf / 1.5, false), 0u);
+}
+
+TEST(MetaRoom, AHorizontalPatchIsADynamicClusterOnlyWhereAnEarlierViewSawFreeSpace) {
+  // planar_top_needs_free: a 3 cm slab 0.55 x 0.5 m at seat height (11, a chair's seat seen from
+  // above: planar and horizontal, the planar test's "table top") arrives where the earlier view
+  // saw the floor: it is a dynamic cluster. The same slab that the meta-room lost (taken out by
+  // hand) was seen there by the earlier view and never through: a table top the meta-room
+  // lacks, no dynamic cluster. Off (the default): horizontal planar clusters are slivers.
+  const Box seat{{-0.3f, 1.0f, 0.45f}, {0.25f, 1.5f, 0.48f}, 11};
+  auto run = [&](bool on, bool lost) {
+    auto p = params();
+    p.dynamic_clusters.planar_top_needs_free = on;
+    MetaRoom room;
+    if (lost) {
+      room = room_that_lost({kCabinet, seat}, 11, p);
+    } else {
+      EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
+    }
+    const auto r = metaroom::update_metaroom(room, observe({kCabinet, seat}), p);
+    EXPECT_TRUE(r.ok) << r.failure;
+    std::size_t n = 0;
+    for (const auto& c : r.dynamic.clusters) n += count_label(c.points, 11);
+    return std::make_pair(n, r.dynamic.planar_top_unconfirmed);
+  };
+  const auto [arrived, arrived_dropped] = run(true, false);
+  EXPECT_GT(arrived, 500u);
+  EXPECT_EQ(arrived_dropped, 0u);
+  const auto [lost, lost_dropped] = run(true, true);
+  EXPECT_EQ(lost, 0u);
+  EXPECT_EQ(lost_dropped, 1u);
+  EXPECT_EQ(run(false, false).first, 0u);
 }
 
 TEST(MetaRoom, WithChangeEvidenceAChairStandingWhereItArrivedStaysDynamicByItsArrival) {
