@@ -366,10 +366,12 @@ TEST(MetaRoom, AHorizontalPatchIsADynamicClusterOnlyWhereAnEarlierViewSawFreeSpa
   // saw the floor: it is a dynamic cluster. The same slab that the meta-room lost (taken out by
   // hand) was seen there by the earlier view and never through: a table top the meta-room
   // lacks, no dynamic cluster. Off (the default): horizontal planar clusters are slivers.
+  // need_change_evidence is off here: it would drop the lost slab first (seen there before).
   const Box seat{{-0.3f, 1.0f, 0.45f}, {0.25f, 1.5f, 0.48f}, 11};
   auto run = [&](bool on, bool lost) {
     auto p = params();
     p.dynamic_clusters.planar_top_needs_free = on;
+    p.dynamic_clusters.need_change_evidence = false;
     MetaRoom room;
     if (lost) {
       room = room_that_lost({kCabinet, seat}, 11, p);
