@@ -42,6 +42,9 @@ struct DynamicCluster {
   double free_before = -1.0;     ///< [0,1]
   double present_before = -1.0;  ///< [0,1]
   bool mover_here = false;  ///< a remembered mover or arrival whose footprint holds it (any shape)
+  /// A horizontal planar patch kept only if an earlier view saw free space there
+  /// (DynamicClusterParams::planar_top_needs_free; update_metaroom decides)
+  bool needs_free_before = false;
 };
 
 struct DynamicClustersResult {
@@ -58,15 +61,26 @@ struct DynamicClustersResult {
   /// Dropped by DynamicClusterParams::need_change_evidence: seen there before, never seen free,
   /// no mover of its shape there (update_metaroom) [count]
   std::size_t unchanged = 0;
+  /// Horizontal planar patches dropped by planar_top_needs_free: no earlier view saw free space
+  /// there (update_metaroom) [count]
+  std::size_t planar_top_unconfirmed = 0;
   double seconds_difference = 0.0, seconds_clustering = 0.0, seconds_filter = 0.0;  ///< [s]
 };
 
 /// Dynamic clusters of `observation` against `metaroom` (same frame); distances are measured
-/// from observation.sensor_origin.
+/// from observation.sensor_origin. `full_density_range` [m]: beyond it the size gate falls as
+/// min_points (full_density_range / r)^2 (with params.range_scaled_min_points; 0: min_points
+/// at every range; full_density_range() gives it for an observation's camera).
 DynamicClustersResult extract_dynamic_clusters(
     const PointCloud& observation, const PointCloud& metaroom, const DifferenceParams& difference,
     const DynamicClusterParams& params, const RoomBounds* bounds = nullptr,
-    const std::vector<Mover>* movers = nullptr, double mover_tolerance = 0.1);
+    const std::vector<Mover>* movers = nullptr, double mover_tolerance = 0.1,
+    double full_density_range = 0.0);
+
+/// The range up to which a camera of `pixel_pitch` [rad] samples a surface at least as densely
+/// as a voxel grid of `voxel_leaf` [m]: voxel_leaf / pixel_pitch (2.9 m for 1 cm at 320 px over
+/// 58 deg, 5.8 m at 640 px) [m]; 0 when the pitch is unknown (<= 0) or the leaf is not > 0.
+double full_density_range(double pixel_pitch, double voxel_leaf);
 
 /// Share of `cloud`'s points within `distance` of its best RANSAC plane (deterministic seed).
 double planar_fraction(const PointCloud& cloud, double distance);

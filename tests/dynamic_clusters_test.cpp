@@ -190,11 +190,40 @@ TEST(DynamicClusters, KeepsAChairSeenFromBehindOnTheFloorButNotAWidePanelOrOneOn
   EXPECT_EQ(plain.planar, 3u);
 }
 
+TEST(DynamicClusters, AHorizontalPatchOffTheFloorIsKeptForTheChangeEvidenceOnlyWithPlanarTops) {
+  // A 3 cm slab 0.55 x 0.5 m at seat height (a chair's seat seen from above) is planar and
+  // horizontal: a sliver by default; with planar_top_needs_free it is kept, marked for
+  // update_metaroom's free-space test. The same slab on the floor stays a sliver.
+  const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
+  const Eigen::Vector3f origin(-1.f, 0.f, 1.2f);
+  const PointCloud metaroom_cloud = metaroom::test::observe(room, {}, origin, 0.01f);
+  const Box seat{{0.3f, 0.5f, 0.45f}, {0.85f, 1.0f, 0.48f}, 11};
+  const Box on_floor{{0.3f, -1.5f, 0.f}, {0.85f, -1.0f, 0.03f}, 12};
+  const PointCloud obs = metaroom::test::observe(room, {seat, on_floor}, origin, 0.01f);
+  metaroom::RoomBounds bounds;
+  bounds.floor_z = 0.0;
+  bounds.ceiling_z = 2.5;
+  bounds.from_walls = true;
+  bounds.walls = {{1, 0, 0, 2}, {-1, 0, 0, 2}, {0, 1, 0, 6}, {0, -1, 0, 6}};  // n.p + d = 0
+  metaroom::DynamicClusterParams p;
+  const auto off = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(off.ok) << off.failure;
+  EXPECT_TRUE(off.clusters.empty());
+  p.planar_top_needs_free = true;
+  const auto on = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(on.ok) << on.failure;
+  ASSERT_EQ(on.clusters.size(), 1u);
+  EXPECT_TRUE(on.clusters[0].needs_free_before);
+  EXPECT_GT(on.clusters[0].planar_fraction, 0.9);
+  for (auto l : on.clusters[0].points.label) EXPECT_EQ(l, 11u);
+}
+
 TEST(DynamicClusters, BeyondTheFullDensityRangeTheSizeGateFallsWithTheSquareOfTheRange) {
   // Blobs of 36 points (3 x 3 x 4 at 2.5 cm: one cluster, not planar) in mid-air at 1.5 m and
   // 3.6 m, and one of 18 points at 3.6 m; the meta-room is a patch of floor far from them.
-  // min_points 50: at full_density_range 2.9 m the gate at 3.6 m is ceil(50 (2.9 / 3.6)^2) = 33,
-  // so the far 36-point blob is kept, the 18-point one and the near blob (gate 50) are not.
+  // min_points 50: at a full-density range of 2.9 m (320 px) the gate at 3.6 m is
+  // ceil(50 (2.9 / 3.6)^2) = 33, so the far 36-point blob is kept, the 18-point one and the near
+  // blob (gate 50) are not.
   const Eigen::Vector3f origin(0.f, 0.f, 1.f);
   auto blob = [](PointCloud& c, const Eigen::Vector3f& at, int layers, std::uint32_t label) {
     for (int i = 0; i < 3; ++i)
@@ -213,10 +242,11 @@ TEST(DynamicClusters, BeyondTheFullDensityRangeTheSizeGateFallsWithTheSquareOfTh
   blob(obs, origin + Eigen::Vector3f(0.f, -3.6f, 0.f), 2, 3);
   PointCloud metaroom_cloud;
   for (int i = 0; i < 20; ++i) metaroom_cloud.xyz.emplace_back(-3.f + 0.01f * i, 0.f, 0.f);
-  auto kept_labels = [&](double full_density_range) {
+  auto kept_labels = [&](double full_density_range, bool on = true) {
     metaroom::DynamicClusterParams p;
-    p.full_density_range = full_density_range;
-    const auto r = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p);
+    p.range_scaled_min_points = on;
+    const auto r = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, nullptr, nullptr,
+                                                      0.1, full_density_range);
     EXPECT_TRUE(r.ok) << r.failure;
     std::vector<std::uint32_t> out;
     for (const auto& c : r.clusters) out.push_back(c.points.label.front());
@@ -225,13 +255,26 @@ TEST(DynamicClusters, BeyondTheFullDensityRangeTheSizeGateFallsWithTheSquareOfTh
   const auto [scaled, scaled_small] = kept_labels(2.9);
   EXPECT_EQ(scaled, std::vector<std::uint32_t>{2u});
   EXPECT_EQ(scaled_small, 2u);
-  const auto [plain, plain_small] = kept_labels(0.0);  // off: min_points at every range
+  const auto [plain, plain_small] = kept_labels(0.0);  // unknown camera: min_points everywhere
   EXPECT_TRUE(plain.empty());
   EXPECT_EQ(plain_small, 3u);
+  EXPECT_TRUE(kept_labels(2.9, false).first.empty());  // the rule off: likewise
   // The far blob's centroid is 3.63 m away: it is kept up to a full-density range of
   // 3.63 sqrt(36 / 50) = 3.08 m (gate 35 at 3.0 m, 37 at 3.1 m).
   EXPECT_EQ(kept_labels(3.0).first, std::vector<std::uint32_t>{2u});
   EXPECT_TRUE(kept_labels(3.1).first.empty());
+}
+
+TEST(DynamicClusters, TheFullDensityRangeIsTheVoxelLeafOverTheCamerasPixelPitch) {
+  // The simulator's Kinect model, 58 x 45 deg: fx 288.6 / fy 289.7 at 320 x 240, twice that at
+  // 640 x 480. Its samples are 1 cm apart (the voxel leaf) at 2.89 m and 5.78 m.
+  const double pitch320 = 1.0 / std::sqrt(288.6476 * 289.7056);
+  const double pitch640 = 1.0 / std::sqrt(577.2953 * 579.4113);
+  EXPECT_NEAR(metaroom::full_density_range(pitch320, 0.01), 2.892, 0.001);
+  EXPECT_NEAR(metaroom::full_density_range(pitch640, 0.01), 5.783, 0.001);
+  EXPECT_NEAR(metaroom::full_density_range(pitch640, 0.02), 11.566, 0.002);
+  EXPECT_EQ(metaroom::full_density_range(0.0, 0.01), 0.0);  // a cloud without a camera
+  EXPECT_EQ(metaroom::full_density_range(pitch320, 0.0), 0.0);
 }
 
 TEST(DynamicClusters, RejectsBadParameters) {
@@ -241,8 +284,7 @@ TEST(DynamicClusters, RejectsBadParameters) {
   p.max_planar_fraction = 0;
   EXPECT_FALSE(metaroom::extract_dynamic_clusters(a, a, {}, p).ok);
   p = {};
-  p.full_density_range = -1;
-  EXPECT_FALSE(metaroom::extract_dynamic_clusters(a, a, {}, p).ok);
+  EXPECT_FALSE(metaroom::extract_dynamic_clusters(a, a, {}, p, nullptr, nullptr, 0.1, -1.0).ok);
   p = {};
   p.tolerance = -1;
   const auto r = metaroom::extract_dynamic_clusters(a, PointCloud{}, {}, p);
