@@ -56,31 +56,36 @@ struct Args {
   int height = 480;
   std::string method = metaroom::SequentialRegistrationParams{}.method;  // the pipeline's default
   int local_map = 1;
-  double max_fitness = -1.0;     // < 0: the default of SequentialRegistrationParams
-  double max_correction = -1.0;  // < 0: the default (max_correction_translation)
-  double fine = -1.0;            // < 0: the default (fine_correspondence)
-  double coarse = -1.0;          // < 0: the default (max_correspondence)
-  double min_constraint = -1.0;  // < 0: the default (min_constraint)
-  int gating = -1;               // < 0: the default (overlap_gating); 0 off, 1 on
-  int free_space = -1;           // < 0: the default (free_space_filter); 0 off, 1 on
-  std::string carried_rule;      // empty: the default (SemiDynamicParams::carried_rule)
-  double fs_margin = -1.0;       // < 0: the default (free_space_margin)
-  double fs_quadratic = -1.0;    // < 0: the default (free_space_margin_quadratic)
-  int fs_window = -1;            // < 0: the default (free_space_window)
-  double fs_no_return = -1.0;    // < 0: the default (free_space_no_return_range)
-  int predict = -1;              // < 0: the default (predict_missed)
-  double predict_margin = -1.0;  // < 0: the default (predict_margin)
-  int predict_carrier = -1;      // < 0: the default (predict_from_carrier)
-  int predict_whole = -1;        // < 0: the default (predict_whole_clusters)
-  double object_weight = -1.0;   // < 0: the default (object_weight)
-  std::string confirmation;      // empty: the default (map_confirmation)
-  int confirm_window = -1;       // < 0: the default (confirmation_window)
-  double odo_sigma = -1.0;       // < 0: the default (odometry_sigma_translation)
-  double odo_sigma_rot = -1.0;   // < 0: the default (odometry_sigma_rotation)
-  int skip_edges = -1;           // < 0: the default (skip_edges)
-  bool verbose = false;          // every frame's result on stderr
-  bool explain = false;          // why (c)'s moving map points stay, by category, on stdout
-  bool semi_only = false;        // only (c) (and odometry): quicker map iterations
+  double max_fitness = -1.0;       // < 0: the default of SequentialRegistrationParams
+  double max_correction = -1.0;    // < 0: the default (max_correction_translation)
+  double fine = -1.0;              // < 0: the default (fine_correspondence)
+  double coarse = -1.0;            // < 0: the default (max_correspondence)
+  double min_constraint = -1.0;    // < 0: the default (min_constraint)
+  int gating = -1;                 // < 0: the default (overlap_gating); 0 off, 1 on
+  int free_space = -1;             // < 0: the default (free_space_filter); 0 off, 1 on
+  std::string carried_rule;        // empty: the default (SemiDynamicParams::carried_rule)
+  double fs_margin = -1.0;         // < 0: the default (free_space_margin)
+  double fs_quadratic = -1.0;      // < 0: the default (free_space_margin_quadratic)
+  int fs_window = -1;              // < 0: the default (free_space_window)
+  double fs_no_return = -1.0;      // < 0: the default (free_space_no_return_range)
+  int predict = -1;                // < 0: the default (predict_missed)
+  double predict_margin = -1.0;    // < 0: the default (predict_margin)
+  int predict_carrier = -1;        // < 0: the default (predict_from_carrier)
+  int predict_whole = -1;          // < 0: the default (predict_whole_clusters)
+  double object_weight = -1.0;     // < 0: the default (object_weight)
+  std::string confirmation;        // empty: the default (map_confirmation)
+  int confirm_window = -1;         // < 0: the default (confirmation_window)
+  double odo_sigma = -1.0;         // < 0: the default (odometry_sigma_translation)
+  double odo_sigma_rot = -1.0;     // < 0: the default (odometry_sigma_rotation)
+  int skip_edges = -1;             // < 0: the default (skip_edges)
+  double mm_sigma = -1.0;          // < 0: the default (motion_model_sigma_translation)
+  double mm_sigma_rot = -1.0;      // < 0: the default (motion_model_sigma_rotation)
+  double mm_odo_sigma = -1.0;      // < 0: the default (motion_model_odometry_sigma_translation)
+  double mm_odo_sigma_rot = -1.0;  // < 0: the default (motion_model_odometry_sigma_rotation)
+  double step_sigma = -1.0;        // < 0: the simulator's default (corridor_step_sigma)
+  bool verbose = false;            // every frame's result on stderr
+  bool explain = false;            // why (c)'s moving map points stay, by category, on stdout
+  bool semi_only = false;          // only (c) (and odometry): quicker map iterations
   fs::path work = fs::temp_directory_path() / "metaroom_corridor_experiment";
 };
 
@@ -96,7 +101,8 @@ struct Args {
                "[--predict-carrier 0|1] [--predict-whole 0|1] "
                "[--object-weight W] [--confirm off|returned|viewable|all] [--confirm-window W] "
                "[--verbose] [--explain] [--semi-only] [--odo-sigma M] [--odo-sigma-rot R] "
-               "[--skip-edges N] [--work DIR]\n";
+               "[--skip-edges N] [--motion-sigma M] [--motion-sigma-rot R] [--motion-odo-sigma M] "
+               "[--motion-odo-sigma-rot R] [--step-sigma M] [--work DIR]\n";
   std::exit(2);
 }
 
@@ -172,6 +178,16 @@ Args parse(int argc, char** argv) {
         a.object_weight = std::stod(value);
       } else if (key == "--odo-sigma") {
         a.odo_sigma = std::stod(value);
+      } else if (key == "--motion-sigma") {
+        a.mm_sigma = std::stod(value);
+      } else if (key == "--motion-sigma-rot") {
+        a.mm_sigma_rot = std::stod(value);
+      } else if (key == "--motion-odo-sigma") {
+        a.mm_odo_sigma = std::stod(value);
+      } else if (key == "--motion-odo-sigma-rot") {
+        a.mm_odo_sigma_rot = std::stod(value);
+      } else if (key == "--step-sigma") {
+        a.step_sigma = std::stod(value);
       } else if (key == "--skip-edges") {
         a.skip_edges = std::stoi(value);
       } else if (key == "--odo-sigma-rot") {
@@ -368,6 +384,7 @@ int main(int argc, char** argv) {
     opt.out = args.work / ("seed_" + std::to_string(seed));
     opt.sensor.width = args.width;
     opt.sensor.height = args.height;
+    if (args.step_sigma >= 0.0) opt.corridor_step_sigma = args.step_sigma;
     fs::remove_all(opt.out);
     sim::generate(opt);
     const std::vector<fs::path> dirs = list_sweep_dirs(opt.out);
@@ -438,6 +455,11 @@ int main(int argc, char** argv) {
         if (args.odo_sigma >= 0.0) p.odometry_sigma_translation = args.odo_sigma;
         if (args.odo_sigma_rot >= 0.0) p.odometry_sigma_rotation = args.odo_sigma_rot;
         if (args.skip_edges >= 0) p.skip_edges = args.skip_edges;
+        if (args.mm_sigma >= 0.0) p.motion_model_sigma_translation = args.mm_sigma;
+        if (args.mm_sigma_rot >= 0.0) p.motion_model_sigma_rotation = args.mm_sigma_rot;
+        if (args.mm_odo_sigma >= 0.0) p.motion_model_odometry_sigma_translation = args.mm_odo_sigma;
+        if (args.mm_odo_sigma_rot >= 0.0)
+          p.motion_model_odometry_sigma_rotation = args.mm_odo_sigma_rot;
         const SequenceResult r =
             register_sequence(m == 4 ? oracle : input, classes, points_params, semi_params, p);
         if (!r.ok) {
@@ -573,6 +595,18 @@ int main(int argc, char** argv) {
       "skip edges %d\n",
       args.scenario.c_str(), args.seeds, static_cast<unsigned long long>(args.first_seed),
       args.width, args.height, args.method.c_str(), args.local_map, std::max(args.skip_edges, 0));
+  {
+    const SequentialRegistrationParams d;
+    std::printf(
+        "motion model: sigma %.3f m, %.4f rad; odometry sigma %.3f m, %.4f rad; simulated step "
+        "sigma %.3f m\n",
+        args.mm_sigma >= 0.0 ? args.mm_sigma : d.motion_model_sigma_translation,
+        args.mm_sigma_rot >= 0.0 ? args.mm_sigma_rot : d.motion_model_sigma_rotation,
+        args.mm_odo_sigma >= 0.0 ? args.mm_odo_sigma : d.motion_model_odometry_sigma_translation,
+        args.mm_odo_sigma_rot >= 0.0 ? args.mm_odo_sigma_rot
+                                     : d.motion_model_odometry_sigma_rotation,
+        args.step_sigma >= 0.0 ? args.step_sigma : sim::GenerateOptions{}.corridor_step_sigma);
+  }
   std::printf("\nrobot pose error [m], mean over seeds (std; max)\n");
   std::printf("%-16s", "method");
   for (std::size_t k = 0; k < kFrames; ++k) std::printf("  frame %zu             ", k);

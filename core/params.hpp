@@ -529,6 +529,21 @@ struct SequentialRegistrationParams {
   /// pose is solved again from all edges together (a planar pose graph, each edge weighted by
   /// its pairs' normal equations); 0: off (the frame-to-frame estimates stand) [count]
   int skip_edges = 0;
+  /// Constant-velocity motion model (ours, as KISS-ICP predicts each scan from the last
+  /// registered motion): > 0, frame k's prior step is the information-weighted mean of the
+  /// odometry step and the previous registered step (scaled by the frames' time intervals),
+  /// this being the predicted step's standard deviation in translation: how much a robot's
+  /// speed varies between frames, plus the previous step's own error; 0: off (the odometry step
+  /// alone). ICP then starts there, and the directions its pairs do not observe (min_constraint)
+  /// keep it [m]
+  double motion_model_sigma_translation = 0.0;
+  /// The predicted step's yaw deviation; 0: the yaw step is the odometry's alone [rad]
+  double motion_model_sigma_rotation = 0.0;
+  /// The odometry step's standard deviation the motion model is weighed against (the
+  /// simulator's wheel odometry: 0.08 m along the step, 2 degrees; a robot's from calibration)
+  /// [m]
+  double motion_model_odometry_sigma_translation = 0.08;
+  double motion_model_odometry_sigma_rotation = 0.035;  ///< the same for the yaw step [rad]
 };
 
 /// Moving sequences (issue 9): a sweep recorded while the robot drove is registered frame to

@@ -19,6 +19,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <deque>
 #include <iterator>
 #include <limits>
@@ -48,6 +49,47 @@ Eigen::Isometry3d odometry_delta(const SequenceInput& input, std::size_t a, std:
     return T_bc.inverse() * fa.odometry->T_odom_base.inverse() * fb.odometry->T_odom_base * T_bc;
   }
   return fa.T_map_camera.inverse() * fb.T_map_camera;
+}
+
+// The constant-velocity motion model (params.motion_model_*, ours): the step from frame k-1 to
+// k predicted as the registered step from k-2 to k-1 (KISS-ICP's prediction, Vizzo et al.,
+// RA-L 2023), scaled by the ratio of the frames' time intervals, and fused with the odometry
+// step by information, translation and rotation each an isotropic Gaussian. ICP starts from it;
+// in the directions its pairs observe it converges to what they say, and in those they leave
+// free (a corridor's axis, kept by the solution remapping) the step stays this mean, whose
+// error is smaller than either's when the two err independently (bench/BENCHMARKS.md, "Session
+// 10 (motion)"). Camera-frame steps; the camera is rigid on the base, so an isotropic weight is
+// the same in either frame up to the lever arm of the yaw step.
+Eigen::Isometry3d motion_model_step(const Eigen::Isometry3d& odometry_step,
+                                    const Eigen::Isometry3d& previous_step, double time_ratio,
+                                    const SequentialRegistrationParams& params) {
+  auto weight = [](double sigma_model, double sigma_odometry) {
+    if (!(sigma_model > 0.0)) return 0.0;  // no prediction of this component
+    const double m2 = sigma_model * sigma_model, o2 = sigma_odometry * sigma_odometry;
+    return o2 / (o2 + m2);
+  };
+  const double wt =
+      weight(params.motion_model_sigma_translation, params.motion_model_odometry_sigma_translation);
+  const double wr =
+      weight(params.motion_model_sigma_rotation, params.motion_model_odometry_sigma_rotation);
+  const Eigen::AngleAxisd previous_rotation(previous_step.linear());
+  const Eigen::Quaterniond predicted_rotation(
+      Eigen::AngleAxisd(previous_rotation.angle() * time_ratio, previous_rotation.axis()));
+  const Eigen::Vector3d predicted_translation = previous_step.translation() * time_ratio;
+  Eigen::Isometry3d fused = Eigen::Isometry3d::Identity();
+  fused.linear() =
+      Eigen::Quaterniond(odometry_step.linear()).slerp(wr, predicted_rotation).toRotationMatrix();
+  fused.translation() = (1.0 - wt) * odometry_step.translation() + wt * predicted_translation;
+  return fused;
+}
+
+// (t_k - t_{k-1}) / (t_{k-1} - t_{k-2}): the previous step's share of this one at a constant
+// velocity; 1 when the stamps do not say (missing, equal or out of order).
+double interval_ratio(const SequenceInput& input, std::size_t k) {
+  const std::int64_t a = input.frames[k - 2].stamp_ns, b = input.frames[k - 1].stamp_ns,
+                     c = input.frames[k].stamp_ns;
+  if (!(b > a) || !(c > b)) return 1.0;
+  return static_cast<double>(c - b) / static_cast<double>(b - a);
 }
 
 bool odometry_usable(const SequenceInput& input) {
@@ -743,6 +785,8 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
     return result;
   }
   const bool use_odometry = odometry_usable(input);
+  const bool motion_model =
+      params.motion_model_sigma_translation > 0.0 || params.motion_model_sigma_rotation > 0.0;
 
   // Every frame's selection first: the motion evidence compares adjacent frames' objects, in
   // the map frame under the odometry prior (only adjacent frames' relative odometry matters).
@@ -823,8 +867,16 @@ SequenceResult register_sequence(const SequenceInput& input, const SemanticClass
       fr.T_map_camera = frame.T_map_camera;
       fr.note = "first frame anchors the sequence";
     } else {
-      fr.T_map_camera_prior =
-          result.frames[k - 1].T_map_camera * odometry_delta(input, k - 1, k, use_odometry);
+      Eigen::Isometry3d step = odometry_delta(input, k - 1, k, use_odometry);
+      if (k >= 2 && motion_model) {
+        const Eigen::Isometry3d previous =
+            result.frames[k - 2].T_map_camera.inverse() * result.frames[k - 1].T_map_camera;
+        const Eigen::Isometry3d fused =
+            motion_model_step(step, previous, interval_ratio(input, k), params);
+        fr.motion_model_shift = (fused.translation() - step.translation()).norm();
+        step = fused;
+      }
+      fr.T_map_camera_prior = result.frames[k - 1].T_map_camera * step;
       fr.T_map_camera = fr.T_map_camera_prior;
       PointCloud target;
       std::vector<TargetView> views;

@@ -67,8 +67,12 @@ struct SequenceFrameResult {
   int kept_directions = 0;  ///< icp_planar: of them, left at the prior (below min_constraint)
   double correction_translation = 0.0;  ///< |t| of prior^-1 * ICP result [m]
   double correction_rotation = 0.0;     ///< angle of prior^-1 * ICP result [rad]
-  Eigen::Isometry3d T_map_camera_prior = Eigen::Isometry3d::Identity();  ///< from odometry
-  Eigen::Isometry3d T_map_camera = Eigen::Isometry3d::Identity();        ///< the estimate
+  /// ICP's start and the fallback: from odometry (with the motion model, fused with the
+  /// previous registered step)
+  Eigen::Isometry3d T_map_camera_prior = Eigen::Isometry3d::Identity();
+  /// params.motion_model_*: how far the motion model moved the prior from the odometry's [m]
+  double motion_model_shift = 0.0;
+  Eigen::Isometry3d T_map_camera = Eigen::Isometry3d::Identity();  ///< the estimate
   std::size_t source_points = 0;        ///< after range filter and voxel grid [count]
   std::size_t target_points = 0;        ///< [count]
   std::size_t object_points = 0;        ///< of source_points, weighted by object_weight [count]

@@ -451,6 +451,12 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("odometry_sigma_translation", p.odometry_sigma_translation, 0.0, 10.0);
     b.real("odometry_sigma_rotation", p.odometry_sigma_rotation, 0.0, 3.1416);
     b.integer("skip_edges", p.skip_edges, 0, 1000);
+    b.real("motion_model_sigma_translation", p.motion_model_sigma_translation, 0.0, 10.0);
+    b.real("motion_model_sigma_rotation", p.motion_model_sigma_rotation, 0.0, 3.1416);
+    b.real("motion_model_odometry_sigma_translation", p.motion_model_odometry_sigma_translation,
+           0.0, 10.0);
+    b.real("motion_model_odometry_sigma_rotation", p.motion_model_odometry_sigma_rotation, 0.0,
+           3.1416);
   });
   b.section("moving_sequence", [&] {
     auto& p = core.moving_sequence;

@@ -30,6 +30,9 @@ void add_generate_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--observations", args->opt.observations,
                   "office-week: observations per room (default 21); corridor: runs (default 1)");
   cmd->add_option("--pairs", args->opt.pairs, "before-after: scene pairs (default 12)");
+  cmd->add_option("--step-sigma", args->opt.corridor_step_sigma,
+                  "corridor(-rich): deviation of the robot's 1.0 m step per frame [m]")
+      ->capture_default_str();
   cmd->add_option("--pan-steps", args->opt.sensor.pan_steps, "pan positions per sweep")
       ->capture_default_str();
   cmd->add_option("--tilts", args->opt.sensor.tilts_deg, "tilt positions [deg]")

@@ -1135,9 +1135,10 @@ GenerateResult generate_corridor(const GenerateOptions& opt, bool rich) {
     const int n_frames = 6;
     for (int f = 0; f < n_frames; ++f) {
       if (f > 0) {
-        // True step: 1.0 m forward with small heading wobble; odometry: the same step with
+        // True step: 1.0 m forward (its deviation: the speed's variation between frames,
+        // opt.corridor_step_sigma) with small heading wobble; odometry: the same step with
         // wheel slip (scale), lateral creep and heading error.
-        const Eigen::Isometry3d step = pose_xy_yaw(1.0 + mrng.normal(0.0, 0.01),
+        const Eigen::Isometry3d step = pose_xy_yaw(1.0 + mrng.normal(0.0, opt.corridor_step_sigma),
                                                    mrng.normal(0.0, 0.01), mrng.normal(0.0, 0.015));
         T_map_base = T_map_base * step;
         const Eigen::Isometry3d odo_step =
@@ -1323,6 +1324,8 @@ GenerateResult generate(const GenerateOptions& options) {
   if (options.rooms < 0 || options.observations < 0 || options.pairs < 0) {
     throw GenerateError("rooms, observations and pairs must not be negative");
   }
+  if (!(options.corridor_step_sigma >= 0.0 && options.corridor_step_sigma <= 0.5))
+    throw GenerateError("corridor_step_sigma must be in [0, 0.5] m");
   if (options.out.empty()) throw GenerateError("no output directory given");
   std::error_code ec;
   fs::create_directories(options.out, ec);

@@ -39,7 +39,11 @@ struct GenerateOptions {
   int rooms = 0;         ///< office-week rooms (0: 3)
   int observations = 0;  ///< office-week observations per room (0: 21); corridor(-rich) runs (0: 1)
   int pairs = 0;         ///< before-after scene pairs (0: 12)
-  bool detections = true;                            ///< write 2D detections into sweep.json
+  bool detections = true;  ///< write 2D detections into sweep.json
+  /// corridor(-rich): the robot's true step per frame (1.0 m, frames 2 s apart) deviates by
+  /// N(0, this), independently per step: its speed's variation about the commanded 0.5 m/s
+  /// (0.01: nearly constant, the scenario as generated since session 2) [m]
+  double corridor_step_sigma = 0.01;
   std::function<void(const std::string&)> progress;  ///< called after each sweep, may be empty
 };
 

@@ -671,6 +671,107 @@ TEST(PredictedDetections, AStaticObjectInAWidePredictedRegionIsLeftOutAndThePers
   }
 }
 
+// The scene of the test above, with frame 2 (the person gone) placed at x = 1.0 m and its depth
+// ending at `range` (the simulator's sensor ends at 4.5 m): the rays through the missed
+// person's places pass above the floor to the far corridor and return nothing, except those past
+// their feet, which meet the floor within carried_min_motion behind them: "still there", and
+// nothing says "gone". With the floor answering for the floor only (occupied_floor_band) those
+// are no answer and the person is taken; with 0 the place is "occupied" and the person stays in
+// frame 1's map (session 8's failure on the corridors, which session 9's frame-1 floor plane
+// alone does not fix here).
+TEST(PredictedDetections, TheFloorPastAPersonsFeetDoesNotOutvoteWhereTheOtherFramesRangeEnds) {
+  for (double range : {2.2, 2.4}) {
+    Sequence3 t;
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Isometry3d T = camera_looking_along_x({k == 2 ? 1.0 : 0.5 * k, 0.0, 0.8});
+      Frame f = render(k < 2 ? corridor(3.0) : corridor(3.0, false, false), T, small_intrinsics(),
+                       k == 2 ? range : 13.0);
+      if (k == 0) {
+        f.detections.push_back(detection_of(f, kPerson, "person"));
+        f.detections.push_back(detection_of(f, kCarried, "box"));
+      }
+      t.selections.push_back(select_frame_points(f, SemanticClasses::defaults(),
+                                                 DetectionPointsParams{}, SemiDynamicParams{},
+                                                 SelectionMode::semi_dynamic));
+      t.frames.push_back(std::move(f));
+      t.T_map_camera.push_back(T);
+    }
+    const std::size_t person = pixels_of(t.frames[1], kPerson).size();
+    ASSERT_GT(person, 100u);
+    for (double band : {0.05, 0.0}) {
+      Sequence3 s = t;
+      SemiDynamicParams p;
+      p.occupied_floor_band = band;
+      ASSERT_TRUE(predict_missed_detections(s.frames, s.T_map_camera, DetectionPointsParams{}, p,
+                                            &s.selections));
+      const auto map = by_label(s.frames[1], s.selections[1].map_indices);
+      const std::size_t left = map.count(kPerson) ? map.at(kPerson) : 0u;
+      if (band > 0.0) {
+        EXPECT_LE(left, person / 50) << "range " << range;
+      } else {
+        EXPECT_GT(left, person / 2) << "range " << range << ": refused without the band";
+      }
+      const auto taken = by_label(s.frames[1], s.selections[1].predicted_indices);
+      for (std::uint32_t label : {kBoxA, kBoxB, kDoor, kWallLeft, kWallRight, kEnd}) {
+        EXPECT_EQ(taken.count(label), 0u) << "label " << label << ", range " << range;
+      }
+    }
+  }
+}
+
+// A carried box held close beside the left wall (7 cm from it), detected in frames 0-1 and
+// missed in frame 2, where its carrier is found: predicted from the carrier (exactly, or under a
+// 0.3 m slip of the prior), its region (the box grown by predict_margin) reaches into the wall.
+// Clustered over the whole window (predict_whole_clusters) the wall is one cluster reaching far
+// beyond the region (background) and the box's cluster lies within it: taken whole. With the
+// candidates cut to the region first (the rule off), nothing is taken and the box stays in frame
+// 2's map.
+TEST(PredictedDetections, AMissedBoxHeldBesideAWallIsTakenAsItsWholeCluster) {
+  for (double slip : {0.0, 0.3}) {
+    for (bool whole : {true, false}) {
+      Sequence3 t;
+      for (int k = 0; k < 3; ++k) {
+        const Eigen::Isometry3d T = camera_looking_along_x({0.5 * k, 0.0, 0.8});
+        const double x = 5.5 + 0.6 * k;
+        std::vector<SceneBox> scene = corridor(x);
+        for (SceneBox& b : scene) {
+          if (b.id == kCarried) b = {{x - 0.1, 0.6, 0.8}, {x + 0.3, 0.93, 1.2}, kCarried};
+          if (b.id == kPerson) b = {{x, 0.05, 0.0}, {x + 0.3, 0.45, 1.75}, kPerson};
+        }
+        Frame f = render(scene, T, small_intrinsics(), 13.0);
+        f.detections.push_back(detection_of(f, kPerson, "person"));
+        if (k != 2) f.detections.push_back(detection_of(f, kCarried, "box"));
+        f.detections.push_back(detection_of(f, kDoor, "door"));
+        t.selections.push_back(select_frame_points(f, SemanticClasses::defaults(),
+                                                   DetectionPointsParams{}, SemiDynamicParams{},
+                                                   SelectionMode::semi_dynamic));
+        t.frames.push_back(std::move(f));
+        Eigen::Isometry3d prior = T;
+        if (k > 0) prior.translation().x() += slip;
+        t.T_map_camera.push_back(prior);
+      }
+      ASSERT_EQ(t.selections[1].carried_objects, 1u) << "carried in frame 1";
+      const std::size_t carried = pixels_of(t.frames[2], kCarried).size();
+      ASSERT_GT(carried, 50u);
+      SemiDynamicParams p;
+      p.predict_whole_clusters = whole;
+      ASSERT_TRUE(predict_missed_detections(t.frames, t.T_map_camera, DetectionPointsParams{}, p,
+                                            &t.selections));
+      const auto taken = by_label(t.frames[2], t.selections[2].predicted_indices);
+      for (std::uint32_t label : {kBoxA, kBoxB, kDoor, kWallLeft, kWallRight, kEnd}) {
+        EXPECT_EQ(taken.count(label), 0u) << "label " << label << ", slip " << slip;
+      }
+      const auto map = by_label(t.frames[2], t.selections[2].map_indices);
+      const std::size_t left = map.count(kCarried) ? map.at(kCarried) : 0u;
+      if (whole) {
+        EXPECT_LE(left, carried / 50) << "slip " << slip;
+      } else {
+        EXPECT_GT(left, carried / 2) << "slip " << slip << ": cut to the region, the box stays";
+      }
+    }
+  }
+}
+
 TEST(PredictedDetections, NoDetectionsOrThePredictionOffChangeNothing) {
   Sequence3 t = person_walking(-1, /*any_detections=*/false);
   const std::vector<FrameSelection> before = t.selections;

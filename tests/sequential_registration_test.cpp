@@ -631,6 +631,103 @@ TEST(SequentialRegistration, ASkipEdgeTheFallbackRuleRefusesIsRecordedAndLeftOut
   EXPECT_EQ(edges, 7u);
 }
 
+// The constant-velocity motion model (motion_model_*, off by default) against a brute-force
+// chain: with min_constraint above every eigenvalue the pairs decide nothing, so every frame is
+// its prior exactly, and each prior must be the previous estimate times the information-weighted
+// mean of the odometry step and the previous estimated step, scaled by the frames' intervals
+// (stamps 1 s apart, then a 2 s gap: the predicted step doubles, and halves after it). Off, the
+// chain is the odometry's exactly.
+TEST(SequentialRegistration, TheMotionModelPriorIsTheWeightedMeanOfOdometryAndTheLastStep) {
+  Corridor c = make_corridor(5, 0.06);
+  const std::int64_t kSecond = 1000000000;
+  const std::int64_t stamps[] = {0, 1, 2, 4, 5, 6};
+  for (std::size_t k = 0; k < 6; ++k) c.input.frames[k].stamp_ns = stamps[k] * kSecond;
+  SequentialRegistrationParams p;
+  p.max_range = 13.0;
+  p.min_constraint = 1e12;
+  const auto off = run(c.input, "semi_dynamic", p);
+  ASSERT_TRUE(off.ok) << off.failure;
+  const auto odometry = odometry_chain(c.input);
+  for (std::size_t k = 0; k < 6; ++k) {
+    EXPECT_TRUE(off.frames[k].T_map_camera.isApprox(odometry[k], 1e-9)) << k;
+    EXPECT_EQ(off.frames[k].motion_model_shift, 0.0) << k;
+  }
+  p.motion_model_sigma_translation = 0.05;
+  p.motion_model_sigma_rotation = 0.02;
+  p.motion_model_odometry_sigma_translation = 0.08;
+  p.motion_model_odometry_sigma_rotation = 0.035;
+  const auto on = run(c.input, "semi_dynamic", p);
+  ASSERT_TRUE(on.ok) << on.failure;
+  const double wt = 0.08 * 0.08 / (0.08 * 0.08 + 0.05 * 0.05);
+  const double wr = 0.035 * 0.035 / (0.035 * 0.035 + 0.02 * 0.02);
+  std::vector<Eigen::Isometry3d> expected = {c.input.frames[0].T_map_camera};
+  for (std::size_t k = 1; k < 6; ++k) {
+    const Eigen::Isometry3d odo = odometry[k - 1].inverse() * odometry[k];
+    Eigen::Isometry3d step = odo;
+    if (k >= 2) {
+      const Eigen::Isometry3d last = expected[k - 2].inverse() * expected[k - 1];
+      const double ratio = static_cast<double>(stamps[k] - stamps[k - 1]) /
+                           static_cast<double>(stamps[k - 1] - stamps[k - 2]);
+      const Eigen::AngleAxisd a(last.linear());
+      step.translation() = (1.0 - wt) * odo.translation() + wt * ratio * last.translation();
+      step.linear() =
+          Eigen::Quaterniond(odo.linear())
+              .slerp(wr, Eigen::Quaterniond(Eigen::AngleAxisd(ratio * a.angle(), a.axis())))
+              .toRotationMatrix();
+      EXPECT_NEAR(on.frames[k].motion_model_shift, (step.translation() - odo.translation()).norm(),
+                  1e-9)
+          << k;
+    } else {
+      EXPECT_EQ(on.frames[k].motion_model_shift, 0.0) << "frame 1 has no previous step";
+    }
+    expected.push_back(expected.back() * step);
+    EXPECT_FALSE(on.frames[k].fallback) << k << ": " << on.frames[k].note;
+    EXPECT_TRUE(on.frames[k].T_map_camera.isApprox(expected[k], 1e-9)) << k;
+    EXPECT_TRUE(on.frames[k].T_map_camera_prior.isApprox(expected[k], 1e-9)) << k;
+  }
+  // The 2 s gap doubled the predicted step: frame 3 lies farther ahead than with the odometry.
+  EXPECT_GT(on.frames[3].motion_model_shift, 0.3);
+}
+
+// What the motion model is for: frame 2 lost every return (a sensor's dropout), so frames 2
+// and 3 (whose target is frame 2) cannot be registered and fall back to their prior; the true
+// steps are 1.0 m exactly. From the odometry alone frames 2-3 keep its error (and frames 4-5,
+// registered frame to frame, carry it on); with the motion model (its deviation 0.01 m: a
+// constant speed) the registered step 0 -> 1 carries through the two frames. A first version
+// kept frame 2's floor within 3 m: ICP then moved frame 2 by 0.11 m on the floor's noisy normals
+// (1.3 pairs' worth of x-y information, above min_constraint), and the model, extrapolating that
+// step, made frames 3-5 worse than the odometry (up to 0.74 m): it copies the last step's error.
+TEST(SequentialRegistration, TheMotionModelCarriesTheLastRegisteredStepThroughADropout) {
+  Corridor c = make_corridor(7, 0.06);
+  Frame& blind = c.input.frames[2];
+  for (Eigen::Vector3f& p : blind.cloud_camera.xyz)
+    p.setConstant(std::numeric_limits<float>::quiet_NaN());
+  blind.detections.clear();
+  SequentialRegistrationParams p;
+  p.max_range = 13.0;
+  const auto plain = run(c.input, "semi_dynamic", p);
+  ASSERT_TRUE(plain.ok) << plain.failure;
+  ASSERT_GT(position_error(plain.frames[2].T_map_camera, c.truth[2]), 0.05)
+      << "the test needs odometry that drifts in steps 2-3";
+  ASSERT_GT(position_error(plain.frames[3].T_map_camera, c.truth[3]), 0.05);
+  p.motion_model_sigma_translation = 0.01;
+  const auto r = run(c.input, "semi_dynamic", p);
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_EQ(r.frames[1].motion_model_shift, 0.0) << "frame 1 has no previous step";
+  EXPECT_LT(position_error(r.frames[1].T_map_camera, c.truth[1]), 0.01);
+  for (std::size_t k = 2; k < 4; ++k) {
+    EXPECT_TRUE(r.frames[k].fallback) << k << ": nothing to register";
+    EXPECT_TRUE(r.frames[k].T_map_camera.isApprox(r.frames[k].T_map_camera_prior, 1e-12)) << k;
+    EXPECT_GT(r.frames[k].motion_model_shift, 0.03) << k;
+    EXPECT_LT(position_error(r.frames[k].T_map_camera, c.truth[k]), 0.02) << "frame " << k;
+  }
+  for (std::size_t k = 2; k < 6; ++k) {
+    EXPECT_LT(position_error(r.frames[k].T_map_camera, c.truth[k]),
+              position_error(plain.frames[k].T_map_camera, c.truth[k]) - 0.03)
+        << "frame " << k;
+  }
+}
+
 TEST(SequentialRegistration, WithoutDetectionsEveryModeIsThePlainPipeline) {
   const Corridor c = make_corridor(9, 0.04, /*detections=*/false);
   const auto semi = run(c.input, "semi_dynamic");

@@ -551,6 +551,59 @@ TEST(Generate, CorridorHasSixFramesOneMetreApartWithOdometryAndDetections) {
   EXPECT_LT((pc - cc).norm(), 1.0);
 }
 
+// corridor_step_sigma: the robot's true step per frame deviates by N(0, sigma) (its speed's
+// variation between frames). The default 0.01 is the scenario as before (same poses, same
+// odometry); 0.2 spreads the five steps, and the odometry still errs about the true step.
+TEST(Generate, TheCorridorStepVariesByTheGivenSigmaAndTheDefaultIsUnchanged) {
+  auto steps_of = [](double sigma, const std::string& name, std::vector<double>* odo_minus_true) {
+    GenerateOptions opt;
+    opt.scenario = "corridor";
+    opt.seed = 4;
+    opt.out = fresh_dir(name);
+    opt.sensor.width = 80;
+    opt.sensor.height = 60;
+    if (sigma >= 0.0) opt.corridor_step_sigma = sigma;
+    generate(opt);
+    const auto dirs = list_sweep_dirs(opt.out);
+    EXPECT_EQ(dirs.size(), 1u);
+    const Sweep s = read_sweep_dir(dirs[0]);
+    const GroundTruth gt = read_ground_truth(dirs[0]);
+    std::vector<double> steps;
+    for (std::size_t f = 1; f < gt.frames.size(); ++f) {
+      const double step =
+          (gt.frames[f].T_map_base.translation() - gt.frames[f - 1].T_map_base.translation())
+              .norm();
+      steps.push_back(step);
+      const double odo = (s.frames[f].odometry->T_odom_base.translation() -
+                          s.frames[f - 1].odometry->T_odom_base.translation())
+                             .norm();
+      if (odo_minus_true) odo_minus_true->push_back(odo - step);
+    }
+    return steps;
+  };
+  std::vector<double> d_default, d_explicit, d_wide;
+  const std::vector<double> plain = steps_of(-1.0, "step_default", &d_default);
+  const std::vector<double> same = steps_of(0.01, "step_explicit", &d_explicit);
+  const std::vector<double> wide = steps_of(0.2, "step_wide", &d_wide);
+  ASSERT_EQ(plain.size(), 5u);
+  ASSERT_EQ(wide.size(), 5u);
+  EXPECT_EQ(plain, same);
+  EXPECT_EQ(d_default, d_explicit);
+  double spread = 0.0, odo_spread = 0.0;
+  for (std::size_t i = 0; i < 5; ++i) {
+    EXPECT_NEAR(plain[i], 1.0, 0.05) << i;
+    spread = std::max(spread, std::abs(wide[i] - 1.0));
+    odo_spread = std::max(odo_spread, std::abs(d_wide[i]));
+  }
+  EXPECT_GT(spread, 0.1) << "the steps vary";
+  EXPECT_LT(odo_spread, 0.4) << "the odometry follows the true step, with its own error";
+  GenerateOptions bad;
+  bad.scenario = "corridor";
+  bad.out = fresh_dir("step_bad");
+  bad.corridor_step_sigma = -0.1;
+  EXPECT_THROW(generate(bad), GenerateError);
+}
+
 TEST(Generate, TheCorridorIsThePapersLowFeatureOneAndCorridorRichTheFormerScene) {
   // `corridor` follows the paper's section III-A: plain walls, a couple of doors, two resting
   // boxes and one carried; `corridor-rich` keeps the corridor of sessions 1-5 (doors every
