@@ -45,6 +45,7 @@
 #include "core/difference.hpp"
 #include "core/metaroom.hpp"
 #include "core/observation.hpp"
+#include "core/surface.hpp"
 #include "core/voxel_grid.hpp"
 #include "sim/sweep_dir.hpp"
 
@@ -286,6 +287,29 @@ struct RoomObs {
 /// --range-scaled-outliers: the same as --set observation.outlier_range_scaled=1
 /// (remove_range_scaled_outliers() instead of SOR in build_observation); use your own --cache.
 bool g_range_scaled_outliers = false;
+/// --publish-surface R: the meta-room as compared (consistency) and measured (completeness) is
+/// published_cloud() with every point moved onto the PCA plane of its neighbourhood within R in
+/// that cloud (project_onto_local_planes, OcclusionParams' curvature / neighbours / shift), while
+/// the update, its registration target and the per-update measures keep the raw core. A question
+/// for Table I: do the orders agree once the noise band is left out of what is published only?
+double g_publish_surface = 0.0;
+
+/// The meta-room as stored (core + shell layer), denoised with --publish-surface.
+PointCloud published_as_measured(const MetaRoom& m, const OcclusionParams& op) {
+  PointCloud c = published_cloud(m);
+  if (g_publish_surface > 0.0) {
+    SurfaceProjectionParams sp;
+    sp.radius = g_publish_surface;
+    sp.max_curvature = op.surface_max_curvature;
+    sp.min_neighbours = op.surface_min_neighbours;
+    sp.max_shift = op.surface_max_shift;
+    std::vector<std::size_t> all(c.size());
+    std::iota(all.begin(), all.end(), std::size_t{0});
+    const PointCloud reference = c;  // planes fitted to the cloud as it was: order-free
+    project_onto_local_planes(reference, c, all, sp);
+  }
+  return c;
+}
 
 std::vector<RoomObs> load_room(const std::string& room, const std::vector<fs::path>& dirs,
                                const fs::path& cache, const CoreParams& params, double& seconds) {
@@ -1111,7 +1135,8 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
   for (const GtObject& g : last.objects)
     if (g.present && is_static(&g)) statics.push_back(&g);
   const GtGeometry geom(statics, 0.02f);
-  const PointCloud mr_true = to_true(published_cloud(mr), obs[0].C);  // as stored
+  const PointCloud mr_true =
+      to_true(published_as_measured(mr, params.occlusion), obs[0].C);  // as stored
   std::size_t near = 0, outside = 0;
   for (std::size_t i = 0; i < mr_true.size(); ++i) {
     near += geom.near(mr_true.xyz[i]);
@@ -1217,7 +1242,8 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
       t.reg_failed += scratch.reg_failed;
       t.update_seconds += scratch.update_seconds;
       t.updates += scratch.updates;
-      rooms.push_back(to_true(published_cloud(m), obs[order.front()].C));  // as stored
+      rooms.push_back(
+          to_true(published_as_measured(m, params.occlusion), obs[order.front()].C));  // as stored
       for (std::size_t j = 0; j < order_rules.size(); ++j)
         rooms_k[j].push_back(to_true(order_rules[j].published(m), obs[order.front()].C));
       firsts.push_back(to_true(obs[order.front()].obs.cloud, obs[order.front()].C));
@@ -1381,6 +1407,8 @@ int main(int argc, char** argv) {
       }
     } else if (a == "--consistency-detail") {
       opt.consistency_detail = true;
+    } else if (a == "--publish-surface") {
+      g_publish_surface = std::atof(value().c_str());
     } else if (a == "--range-scaled-outliers") {
       g_range_scaled_outliers = true;
     } else if (a == "--dump-holes") {
@@ -1390,7 +1418,8 @@ int main(int argc, char** argv) {
                    "usage: metaroom_accuracy --data DIR [--data DIR ...] [--rooms a,b] "
                    "[--orderings 6] [--cache DIR] [--frame-icp-iterations N] [--set "
                    "section.key=value] [--verbose] [--trace ID,ID] [--consistency-detail] "
-                   "[--only-orders 1,3] [--dump-holes FILE] [--range-scaled-outliers]\n");
+                   "[--only-orders 1,3] [--dump-holes FILE] [--range-scaled-outliers] "
+                   "[--publish-surface R]\n");
       return 2;
     }
   }
