@@ -24,6 +24,16 @@ namespace {
 using metaroom::PointCloud;
 using metaroom::test::Box;
 
+/// The bounds of the tests' 4 x 12 x 2.5 m room {-2..2, -6..6, 0..2.5}, found from its walls.
+metaroom::RoomBounds room_bounds_4x12() {
+  metaroom::RoomBounds bounds;
+  bounds.floor_z = 0.0;
+  bounds.ceiling_z = 2.5;
+  bounds.from_walls = true;
+  bounds.walls = {{1, 0, 0, 2}, {-1, 0, 0, 2}, {0, 1, 0, 6}, {0, -1, 0, 6}};  // n.p + d = 0
+  return bounds;
+}
+
 TEST(OrientedBox, RecoversTheSidesOfARotatedCuboid) {
   std::mt19937 rng(3);
   std::uniform_real_distribution<float> u(0.f, 1.f);
@@ -92,11 +102,7 @@ TEST(DynamicClusters, KeepsAScreenInsideTheRoomButRejectsAPosterOnTheWall) {
   const Box poster{{1.94f, -1.f, 1.f}, {1.96f, -0.2f, 1.6f}, 13};
   const Box screen{{0.98f, 0.6f, 0.75f}, {1.f, 1.1f, 1.1f}, 15};
   const PointCloud obs = metaroom::test::observe(room, {poster, screen}, origin, 0.01f);
-  metaroom::RoomBounds bounds;
-  bounds.floor_z = 0.0;
-  bounds.ceiling_z = 2.5;
-  bounds.from_walls = true;
-  bounds.walls = {{1, 0, 0, 2}, {-1, 0, 0, 2}, {0, 1, 0, 6}, {0, -1, 0, 6}};  // n.p + d = 0
+  const metaroom::RoomBounds bounds = room_bounds_4x12();
   const auto r = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, {}, &bounds);
   ASSERT_TRUE(r.ok) << r.failure;
   ASSERT_EQ(r.clusters.size(), 1u);
@@ -120,11 +126,7 @@ TEST(DynamicClusters, KeepsABoxSeenFaceOnOnTheFloorWhereAMoverStoodButNotAPanelE
   const Box box_face{{0.98f, 0.6f, 0.f}, {1.f, 1.f, 0.4f}, 15};
   const Box panel{{0.98f, -1.f, 0.f}, {1.f, -0.6f, 0.4f}, 16};
   const PointCloud obs = metaroom::test::observe(room, {box_face, panel}, origin, 0.01f);
-  metaroom::RoomBounds bounds;
-  bounds.floor_z = 0.0;
-  bounds.ceiling_z = 2.5;
-  bounds.from_walls = true;
-  bounds.walls = {{1, 0, 0, 2}, {-1, 0, 0, 2}, {0, 1, 0, 6}, {0, -1, 0, 6}};  // n.p + d = 0
+  const metaroom::RoomBounds bounds = room_bounds_4x12();
   metaroom::Mover box;
   box.centroid = {1.2f, 0.8f, 0.2f};
   box.z_max = 0.4f;
@@ -166,11 +168,7 @@ TEST(DynamicClusters, KeepsAChairSeenFromBehindOnTheFloorButNotAWidePanelOrOneOn
   boxes.push_back(wide);
   boxes.push_back(on_wall);
   const PointCloud obs = metaroom::test::observe(room, boxes, origin, 0.01f);
-  metaroom::RoomBounds bounds;
-  bounds.floor_z = 0.0;
-  bounds.ceiling_z = 2.5;
-  bounds.from_walls = true;
-  bounds.walls = {{1, 0, 0, 2}, {-1, 0, 0, 2}, {0, 1, 0, 6}, {0, -1, 0, 6}};  // n.p + d = 0
+  const metaroom::RoomBounds bounds = room_bounds_4x12();
   const metaroom::DynamicClusterParams p;  // planar_floor_keep on, planar_keep_extent 1.05 m
   ASSERT_TRUE(p.planar_floor_keep);
   const auto r = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
@@ -200,11 +198,7 @@ TEST(DynamicClusters, AHorizontalPatchOffTheFloorIsKeptForTheChangeEvidenceOnlyW
   const Box seat{{0.3f, 0.5f, 0.45f}, {0.85f, 1.0f, 0.48f}, 11};
   const Box on_floor{{0.3f, -1.5f, 0.f}, {0.85f, -1.0f, 0.03f}, 12};
   const PointCloud obs = metaroom::test::observe(room, {seat, on_floor}, origin, 0.01f);
-  metaroom::RoomBounds bounds;
-  bounds.floor_z = 0.0;
-  bounds.ceiling_z = 2.5;
-  bounds.from_walls = true;
-  bounds.walls = {{1, 0, 0, 2}, {-1, 0, 0, 2}, {0, 1, 0, 6}, {0, -1, 0, 6}};  // n.p + d = 0
+  const metaroom::RoomBounds bounds = room_bounds_4x12();
   metaroom::DynamicClusterParams p;
   const auto off = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
   ASSERT_TRUE(off.ok) << off.failure;

@@ -527,21 +527,14 @@ TEST(PredictedDetections, AStaticObjectIsNeverTakenByAPrediction) {
   }
 }
 
-// A person standing at x = 3 m with the box, detected in frame 0, missed in frame 1, gone by
-// frame 2 (no velocity: held at frame 0's place). Projected into frame 0, the predicted person's
-// points meet frame 0's person (its pixels are no answer) and, at their feet, the floor, within
-// carried_min_motion of the feet's depth: "still there", and nothing else answers. The floor
-// answers for the floor only (occupied_floor_band): with it the person is taken. Without it
-// their place was "occupied" and the whole person stayed in frame 1's map (session 8); since
-// session 9 frame 1 (no detection) has its floor plane too, its candidates no longer hold the
-// floor, the few floor answers at the feet no longer outvote the rest, and the person is taken
-// with 0 as well (the box, which frame 0 sees nothing but itself behind, is taken in both).
-TEST(PredictedDetections, TheFloorAtAPersonsFeetDoesNotMakeTheirPlaceOccupied) {
+/// The person standing at x = 3 m with the box (both detected in frame 0 only), seen from
+/// x = 0, 0.5 and 1.0 m; frame 2 no longer holds them and renders to `last_range` [m].
+Sequence3 person_standing_then_gone(double last_range) {
   Sequence3 t;
   for (int k = 0; k < 3; ++k) {
     const Eigen::Isometry3d T = camera_looking_along_x({0.5 * k, 0.0, 0.8});
-    Frame f =
-        render(k < 2 ? corridor(3.0) : corridor(3.0, false, false), T, small_intrinsics(), 13.0);
+    Frame f = render(k < 2 ? corridor(3.0) : corridor(3.0, false, false), T, small_intrinsics(),
+                     k == 2 ? last_range : 13.0);
     if (k == 0) {
       f.detections.push_back(detection_of(f, kPerson, "person"));
       f.detections.push_back(detection_of(f, kCarried, "box"));
@@ -552,6 +545,20 @@ TEST(PredictedDetections, TheFloorAtAPersonsFeetDoesNotMakeTheirPlaceOccupied) {
     t.frames.push_back(std::move(f));
     t.T_map_camera.push_back(T);
   }
+  return t;
+}
+
+// A person standing at x = 3 m with the box, detected in frame 0, missed in frame 1, gone by
+// frame 2 (no velocity: held at frame 0's place). Projected into frame 0, the predicted person's
+// points meet frame 0's person (its pixels are no answer) and, at their feet, the floor, within
+// carried_min_motion of the feet's depth: "still there", and nothing else answers. The floor
+// answers for the floor only (occupied_floor_band): with it the person is taken. Without it
+// their place was "occupied" and the whole person stayed in frame 1's map (session 8); since
+// session 9 frame 1 (no detection) has its floor plane too, its candidates no longer hold the
+// floor, the few floor answers at the feet no longer outvote the rest, and the person is taken
+// with 0 as well (the box, which frame 0 sees nothing but itself behind, is taken in both).
+TEST(PredictedDetections, TheFloorAtAPersonsFeetDoesNotMakeTheirPlaceOccupied) {
+  const Sequence3 t = person_standing_then_gone(13.0);
   const std::size_t person = pixels_of(t.frames[1], kPerson).size();
   ASSERT_GT(person, 100u);
   for (double band : {0.05, 0.0}) {
@@ -681,21 +688,7 @@ TEST(PredictedDetections, AStaticObjectInAWidePredictedRegionIsLeftOutAndThePers
 // alone does not fix here).
 TEST(PredictedDetections, TheFloorPastAPersonsFeetDoesNotOutvoteWhereTheOtherFramesRangeEnds) {
   for (double range : {2.2, 2.4}) {
-    Sequence3 t;
-    for (int k = 0; k < 3; ++k) {
-      const Eigen::Isometry3d T = camera_looking_along_x({k == 2 ? 1.0 : 0.5 * k, 0.0, 0.8});
-      Frame f = render(k < 2 ? corridor(3.0) : corridor(3.0, false, false), T, small_intrinsics(),
-                       k == 2 ? range : 13.0);
-      if (k == 0) {
-        f.detections.push_back(detection_of(f, kPerson, "person"));
-        f.detections.push_back(detection_of(f, kCarried, "box"));
-      }
-      t.selections.push_back(select_frame_points(f, SemanticClasses::defaults(),
-                                                 DetectionPointsParams{}, SemiDynamicParams{},
-                                                 SelectionMode::semi_dynamic));
-      t.frames.push_back(std::move(f));
-      t.T_map_camera.push_back(T);
-    }
+    const Sequence3 t = person_standing_then_gone(range);
     const std::size_t person = pixels_of(t.frames[1], kPerson).size();
     ASSERT_GT(person, 100u);
     for (double band : {0.05, 0.0}) {
