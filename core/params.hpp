@@ -120,14 +120,15 @@ struct OcclusionParams {
   /// APART from the core: registration and the difference stages see only the core, the stored
   /// meta-room is core + layer. One sample per shell_layer_voxel cube of a fixed map-frame grid;
   /// a cube enters only once shell_layer_min_observations observations put a sample in it, so
-  /// the noise band of the far walls saturates instead of growing (docs/metaroom.md). 0: off [m]
-  double shell_layer_voxel = 0.0;
+  /// the noise band of the far walls saturates instead of growing (docs/metaroom.md). On since
+  /// session 10 (paper Table I: 6 orders at 640x480, BENCHMARKS.md "Session 10 (lead)"). 0: off [m]
+  double shell_layer_voxel = 0.01;
   double shell_layer_distance = 0.008;  ///< samples closer than this to the core are not needed [m]
   int shell_layer_min_observations = 2;  ///< observations with a sample in a cube to enter [count]
   /// ... and at least this share of the observations merged so far: a cube at the edge of a far
   /// wall's noise band (hit by few observations) then never enters, so the layer stops growing
   /// instead of gaining the band's tail at every update (BENCHMARKS.md issue 4, session 6). [ratio]
-  double shell_layer_min_fraction = 0.0;
+  double shell_layer_min_fraction = 0.4;
   /// Denoised surface: every point the update adds to the meta-room (the first observation, the
   /// occlusion, hole and window additions) is projected onto the PCA plane of the updated
   /// meta-room's points within this radius, when that neighbourhood is planar: a far wall is

@@ -269,7 +269,9 @@ TEST(Pipeline, TheShellLayerIsStoredApartFromTheCoreAndEveryUpdateResumesItsCoun
   EXPECT_GT(metaroom::difference(layer.points, state.room.cloud, half_mm).indices.size(),
             layer.points.size() - 10);
   // With the layer off the same store reads as before: the version is the core.
-  const auto off = metaroom::daemon::load_room_state(store, room, 0, metaroom::CoreParams{});
+  metaroom::CoreParams no_layer;
+  no_layer.occlusion.shell_layer_voxel = 0.0;
+  const auto off = metaroom::daemon::load_room_state(store, room, 0, no_layer);
   EXPECT_TRUE(off.room.shell_layer.candidates.empty());
   EXPECT_EQ(off.room.cloud.size(), version.size());
 }
