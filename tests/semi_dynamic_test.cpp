@@ -606,14 +606,20 @@ TEST(PredictedDetections, AMissedPersonIsTakenWithoutTheFloorInAFrameWithNoDetec
 // its place as frame 2 sees it (corridor seed 12 frame 0, session 9).
 // The box is held beside the person (as the simulator's corridor), 0.1 m apart: not one cluster
 // with them, so frame 2's person detection does not take it.
-Sequence3 box_missed_under_a_slip(double slip) {
+// beside_wall: the box is held close beside the left wall (7 cm from it) and the person
+// walks nearer the corridor's middle, as in AMissedBoxHeldBesideAWallIsTakenAsItsWholeCluster.
+Sequence3 box_missed_under_a_slip(double slip, bool beside_wall = false) {
   Sequence3 t;
   for (int k = 0; k < 3; ++k) {
     const Eigen::Isometry3d T = camera_looking_along_x({0.5 * k, 0.0, 0.8});
     const double x = 5.5 + 0.6 * k;
     std::vector<SceneBox> scene = corridor(x);
     for (SceneBox& b : scene) {
-      if (b.id == kCarried) b = {{x - 0.1, 0.05, 0.8}, {x + 0.3, 0.45, 1.2}, kCarried};
+      if (b.id == kCarried && beside_wall)
+        b = {{x - 0.1, 0.6, 0.8}, {x + 0.3, 0.93, 1.2}, kCarried};
+      if (b.id == kCarried && !beside_wall)
+        b = {{x - 0.1, 0.05, 0.8}, {x + 0.3, 0.45, 1.2}, kCarried};
+      if (b.id == kPerson && beside_wall) b = {{x, 0.05, 0.0}, {x + 0.3, 0.45, 1.75}, kPerson};
     }
     Frame f = render(scene, T, small_intrinsics(), 13.0);
     f.detections.push_back(detection_of(f, kPerson, "person"));
@@ -722,27 +728,7 @@ TEST(PredictedDetections, TheFloorPastAPersonsFeetDoesNotOutvoteWhereTheOtherFra
 TEST(PredictedDetections, AMissedBoxHeldBesideAWallIsTakenAsItsWholeCluster) {
   for (double slip : {0.0, 0.3}) {
     for (bool whole : {true, false}) {
-      Sequence3 t;
-      for (int k = 0; k < 3; ++k) {
-        const Eigen::Isometry3d T = camera_looking_along_x({0.5 * k, 0.0, 0.8});
-        const double x = 5.5 + 0.6 * k;
-        std::vector<SceneBox> scene = corridor(x);
-        for (SceneBox& b : scene) {
-          if (b.id == kCarried) b = {{x - 0.1, 0.6, 0.8}, {x + 0.3, 0.93, 1.2}, kCarried};
-          if (b.id == kPerson) b = {{x, 0.05, 0.0}, {x + 0.3, 0.45, 1.75}, kPerson};
-        }
-        Frame f = render(scene, T, small_intrinsics(), 13.0);
-        f.detections.push_back(detection_of(f, kPerson, "person"));
-        if (k != 2) f.detections.push_back(detection_of(f, kCarried, "box"));
-        f.detections.push_back(detection_of(f, kDoor, "door"));
-        t.selections.push_back(select_frame_points(f, SemanticClasses::defaults(),
-                                                   DetectionPointsParams{}, SemiDynamicParams{},
-                                                   SelectionMode::semi_dynamic));
-        t.frames.push_back(std::move(f));
-        Eigen::Isometry3d prior = T;
-        if (k > 0) prior.translation().x() += slip;
-        t.T_map_camera.push_back(prior);
-      }
+      Sequence3 t = box_missed_under_a_slip(slip, true);
       ASSERT_EQ(t.selections[1].carried_objects, 1u) << "carried in frame 1";
       const std::size_t carried = pixels_of(t.frames[2], kCarried).size();
       ASSERT_GT(carried, 50u);
