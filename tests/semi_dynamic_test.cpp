@@ -548,6 +548,15 @@ Sequence3 person_standing_then_gone(double last_range) {
   return t;
 }
 
+/// The sequence after the predictions of missed detections with occupied_floor_band = band [m].
+Sequence3 predicted_with_floor_band(Sequence3 s, double band) {
+  SemiDynamicParams p;
+  p.occupied_floor_band = band;
+  EXPECT_TRUE(predict_missed_detections(s.frames, s.T_map_camera, DetectionPointsParams{}, p,
+                                        &s.selections));
+  return s;
+}
+
 // A person standing at x = 3 m with the box, detected in frame 0, missed in frame 1, gone by
 // frame 2 (no velocity: held at frame 0's place). Projected into frame 0, the predicted person's
 // points meet frame 0's person (its pixels are no answer) and, at their feet, the floor, within
@@ -562,11 +571,7 @@ TEST(PredictedDetections, TheFloorAtAPersonsFeetDoesNotMakeTheirPlaceOccupied) {
   const std::size_t person = pixels_of(t.frames[1], kPerson).size();
   ASSERT_GT(person, 100u);
   for (double band : {0.05, 0.0}) {
-    Sequence3 s = t;
-    SemiDynamicParams p;
-    p.occupied_floor_band = band;
-    ASSERT_TRUE(predict_missed_detections(s.frames, s.T_map_camera, DetectionPointsParams{}, p,
-                                          &s.selections));
+    const Sequence3 s = predicted_with_floor_band(t, band);
     const auto map = by_label(s.frames[1], s.selections[1].map_indices);
     const std::size_t left = map.count(kPerson) ? map.at(kPerson) : 0u;
     EXPECT_EQ(map.count(kCarried), 0u) << "band " << band;
@@ -698,11 +703,7 @@ TEST(PredictedDetections, TheFloorPastAPersonsFeetDoesNotOutvoteWhereTheOtherFra
     const std::size_t person = pixels_of(t.frames[1], kPerson).size();
     ASSERT_GT(person, 100u);
     for (double band : {0.05, 0.0}) {
-      Sequence3 s = t;
-      SemiDynamicParams p;
-      p.occupied_floor_band = band;
-      ASSERT_TRUE(predict_missed_detections(s.frames, s.T_map_camera, DetectionPointsParams{}, p,
-                                            &s.selections));
+      const Sequence3 s = predicted_with_floor_band(t, band);
       const auto map = by_label(s.frames[1], s.selections[1].map_indices);
       const std::size_t left = map.count(kPerson) ? map.at(kPerson) : 0u;
       if (band > 0.0) {
