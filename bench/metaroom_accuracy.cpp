@@ -599,6 +599,8 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.dynamic_clusters.present_margin = x;
   else if (k == "sliding_window.min_overlap")
     p.sliding_window.min_overlap = x;
+  else if (k == "sliding_window.min_candidate_overlap")
+    p.sliding_window.min_candidate_overlap = x;
   else if (k == "sliding_window.mover_planar_extent")
     p.sliding_window.mover_planar_extent = x;
   else if (k == "dynamic_clusters.planar_mover_keep")
@@ -1247,22 +1249,27 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
           std::printf(
               "      order %d update %zu (obs %d): registration off by %.1f mm %.2f mrad, "
               "+%zu -%zu (window +%zu in %zu clusters of %zu candidates, support by centroid "
-              "%zu - VFH rejected %zu, by overlap %zu; shell +%zu, densify +%zu, fill +%zu)\n",
+              "%zu - VFH rejected %zu, by overlap %zu, overlap guarded %zu; shell +%zu, densify "
+              "+%zu, "
+              "fill +%zu)\n",
               s, k, obs[order[k]].gt.observation, 1000 * err.translation().norm(),
               1000 * Eigen::AngleAxisd(err.linear()).angle(), r.points_added, r.points_removed,
               r.points_added_window, r.sliding_window.added_clusters, r.sliding_window.candidates,
               r.sliding_window.centroid_matches, r.sliding_window.vfh_rejected,
-              r.sliding_window.overlap_matches, r.points_added_structure, r.points_added_densify,
-              r.points_added_fill);
+              r.sliding_window.overlap_matches, r.sliding_window.overlap_guarded,
+              r.points_added_structure, r.points_added_densify, r.points_added_fill);
         if (opt.consistency_detail)  // what the registration saw, for every update
           std::printf(
               "        reg upd %zu (obs %d): err %.1f mm, corr %.1f mm, it %d, inl %.3f -> "
-              "%.3f, fit %.2f -> %.2f cm^2, S1 %zu S2 %zu of %zu/%zu\n",
+              "%.3f, fit %.2f -> %.2f cm^2, S1 %zu S2 %zu of %zu/%zu; +%zu -%zu, window +%zu "
+              "(overlap %zu, guarded %zu)\n",
               k, obs[order[k]].gt.observation, 1000 * err.translation().norm(),
               1000 * r.registration.correction_translation, r.registration.iterations,
               r.registration.initial_inlier_fraction, r.registration.inlier_fraction,
               1e4 * r.registration.initial_fitness, 1e4 * r.registration.fitness, r.s1_points,
-              r.s2_points, r.metaroom_points_before, r.observation_points);
+              r.s2_points, r.metaroom_points_before, r.observation_points, r.points_added,
+              r.points_removed, r.points_added_window, r.sliding_window.overlap_matches,
+              r.sliding_window.overlap_guarded);
       };
       const MetaRoom m = build(obs, order, params, scratch, each);
       if (opt.consistency_detail)

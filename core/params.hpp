@@ -195,6 +195,13 @@ struct SlidingWindowParams {
   /// with session 5's mover rules for planes it meets the new-cupboard target, BENCHMARKS.md
   /// "Session 5 (dyn)") [0,1]
   double min_overlap = 0.5;
+  /// The overlap support (min_overlap) must also hold on the candidate's side: at least this
+  /// share of the candidate's own points lie within centroid_distance of the older cluster.
+  /// Measured on the smaller side alone, a small older patch supports a candidate of any size:
+  /// an observation registered a few cm off differs from the meta-room along whole walls, and
+  /// any earlier cluster lying on such a wall supported all of it (0.3-0.6 M ghost points at
+  /// once, BENCHMARKS.md issue 4, "Session 10 (thick)"). 0: off, the smaller side only [0,1]
+  double min_candidate_overlap = 0.0;
   /// Dynamic clusters (>= min_points, at most mover_max_extent across, not planar) are
   /// remembered as movers too: a chair that arrived is not absorbed where it then stands still.
   bool mover_from_dynamic = true;

@@ -96,6 +96,22 @@ bool overlaps(const WindowCluster& a, const WindowCluster& b, double d, double s
   return within >= share * static_cast<double>(small.points.size());
 }
 
+/// The older cluster `o` lies on at least `share` of the candidate's own points (within `d`;
+/// SlidingWindowParams::min_candidate_overlap). overlaps() measures the smaller side, so a
+/// small patch on a wall supports a candidate covering the whole wall: the difference of an
+/// observation registered a few cm off (issue 4). Support then covers only as much of the
+/// candidate as was seen before, as the paper's recurrence (IV-C) means it.
+bool covers_candidate(const WindowCluster& candidate, const WindowCluster& o, double d,
+                      double share) {
+  if (!(share > 0.0)) return true;
+  DifferenceParams dp;
+  dp.distance = d;
+  const DifferenceResult r = difference(candidate.points, o.points, dp);
+  if (!r.ok) return false;
+  const double within = static_cast<double>(candidate.points.size() - r.indices.size());
+  return within >= share * static_cast<double>(candidate.points.size());
+}
+
 /// The q-quantile of `v` (0 <= q <= 1), v non-empty; reorders v.
 float quantile(std::vector<float>& v, double q) {
   const auto k = static_cast<std::size_t>(std::lround(q * static_cast<double>(v.size() - 1)));
@@ -213,10 +229,11 @@ SlidingWindowResult analyse_sliding_window(
   SlidingWindowResult r;
   if (params.window < 1 || !(params.min_fraction > 0.0 && params.min_fraction <= 1.0) ||
       !(params.centroid_distance > 0.0) || !(params.max_vfh_distance >= 0.0) ||
-      !(params.min_overlap >= 0.0 && params.min_overlap <= 1.0)) {
+      !(params.min_overlap >= 0.0 && params.min_overlap <= 1.0) ||
+      !(params.min_candidate_overlap >= 0.0 && params.min_candidate_overlap <= 1.0)) {
     r.failure =
         "sliding window needs window >= 1, min_fraction in (0, 1], centroid_distance > 0, "
-        "max_vfh_distance >= 0, min_overlap in [0, 1]";
+        "max_vfh_distance >= 0, min_overlap and min_candidate_overlap in [0, 1]";
     return r;
   }
   if (!(params.mover_tolerance >= 0.0) || !(params.mover_plane_distance > 0.0) ||
@@ -273,12 +290,17 @@ SlidingWindowResult analyse_sliding_window(
       }
       // Or the same surface from another viewpoint (SlidingWindowParams::min_overlap).
       if (!same && params.min_overlap > 0.0) {
-        for (const WindowCluster& o : per_obs[k])
-          if (overlaps(candidates[c], o, params.centroid_distance, params.min_overlap)) {
-            same = true;
-            ++r.overlap_matches;
-            break;
+        for (const WindowCluster& o : per_obs[k]) {
+          if (!overlaps(candidates[c], o, params.centroid_distance, params.min_overlap)) continue;
+          if (!covers_candidate(candidates[c], o, params.centroid_distance,
+                                params.min_candidate_overlap)) {
+            ++r.overlap_guarded;
+            continue;
           }
+          same = true;
+          ++r.overlap_matches;
+          break;
+        }
       }
       if (same) ++r.support[c];
     }

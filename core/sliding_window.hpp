@@ -8,7 +8,9 @@
 //      centroids) AND its VFH (core/vfh.hpp) is within max_vfh_distance;
 //      or (min_overlap > 0) when at least min_overlap of the smaller cluster's points lie within
 //      centroid_distance of the other's: the same surface seen from another viewpoint (the
-//      centroid and the VFH of a large cluster move with what is visible);
+//      centroid and the VFH of a large cluster move with what is visible); with
+//      min_candidate_overlap > 0 that overlap must also cover at least that share of the
+//      candidate's own points (a small older patch does not support a whole slipped wall);
 //   3. a candidate seen in at least ceil(min_fraction * window) observations (itself included)
 //      is added to the meta-room (its points from the newest observation).
 // The count is against the configured window N, not the history held so far: early on, when
@@ -103,6 +105,9 @@ struct SlidingWindowResult {
   std::size_t centroid_matches = 0;  ///< (candidate, older obs) pairs with a near centroid
   std::size_t vfh_rejected = 0;      ///< of those, rejected because VFH differed [count]
   std::size_t overlap_matches = 0;   ///< pairs supported by surface overlap instead [count]
+  /// (candidate, older cluster) pairs whose overlap held on the smaller side but covered less
+  /// than min_candidate_overlap of the candidate [count]
+  std::size_t overlap_guarded = 0;
   std::size_t added_clusters = 0;    ///< [count]
   std::size_t mover_rejected = 0;    ///< reached the support but match a remembered mover [count]
   std::size_t never_seen_empty = 0;  ///< matched a mover but added: place never seen empty [count]

@@ -361,6 +361,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("mover_max_planar_fraction", p.mover_max_planar_fraction, 0.0, 1.0);
     b.real("mover_plane_distance", p.mover_plane_distance, 1e-4, 1.0);
     b.real("min_overlap", p.min_overlap, 0.0, 1.0);
+    b.real("min_candidate_overlap", p.min_candidate_overlap, 0.0, 1.0);
     b.boolean("mover_from_dynamic", p.mover_from_dynamic);
     b.real("mover_planar_extent", p.mover_planar_extent, 0.0, 100.0);
     b.boolean("mover_needs_free_space", p.mover_needs_free_space);

@@ -163,6 +163,63 @@ TEST(SlidingWindow, ANewCupboardSeenFromThreeViewpointsIsAddedBecauseItsSurfaces
   for (auto l : r.to_add.label) EXPECT_EQ(l, 5u);
 }
 
+/// A wall x in [x0, x1), z in [0, 2.5) m at y = `y` (the plane), sampled every 1.5 cm; label 1.
+PointCloud wall(float x0, float x1, float y) {
+  PointCloud c;
+  const float step = 0.015f;
+  for (int i = 0; x0 + step * static_cast<float>(i) < x1; ++i)
+    for (int j = 0; step * static_cast<float>(j) < 2.5f; ++j)
+      c.xyz.emplace_back(x0 + step * static_cast<float>(i), y, step * static_cast<float>(j));
+  c.label.assign(c.size(), 1);
+  c.sensor_origin = {2.f, 0.f, 1.2f};
+  return c;
+}
+
+TEST(SlidingWindow, AWallSlippedByAMisregistrationIsNotSupportedByASmallPatchOnIt) {
+  // The meta-room holds the wall x in [0, 4] m. Every observation also sees its last 30 cm
+  // (x in [4, 4.3]), which the meta-room lacks: a small difference cluster on the wall. The
+  // newest observation is registered 3 cm off along the wall's normal, so its whole wall
+  // differs from the meta-room: one 4.3 m candidate. Each older patch lies within 5 cm of it,
+  // all of the patch (the smaller side), but covers 7 % of the candidate.
+  const PointCloud metaroom = wall(0.f, 4.f, 3.f);
+  std::deque<PointCloud> window;
+  for (int k = 0; k < 4; ++k) window.push_back(wall(0.f, 4.3f, 3.f));
+  window.push_back(wall(0.f, 4.3f, 3.03f));    // slipped
+  metaroom::SlidingWindowParams smaller_side;  // the default: min_candidate_overlap 0
+  const auto r = metaroom::analyse_sliding_window(window, metaroom, {}, {}, smaller_side);
+  ASSERT_TRUE(r.ok) << r.failure;
+  ASSERT_EQ(r.candidates, 1u);
+  EXPECT_EQ(r.centroid_matches, 0u);  // the patch's centroid is 2 m from the candidate's
+  EXPECT_EQ(r.overlap_matches, 4u);
+  EXPECT_EQ(r.to_add.size(), window.back().size());  // the whole slipped wall, a ghost
+  metaroom::SlidingWindowParams guard;
+  guard.min_candidate_overlap = 0.5;
+  const auto g = metaroom::analyse_sliding_window(window, metaroom, {}, {}, guard);
+  ASSERT_TRUE(g.ok) << g.failure;
+  EXPECT_EQ(g.overlap_matches, 0u);
+  EXPECT_EQ(g.overlap_guarded, 4u);
+  EXPECT_TRUE(g.to_add.empty());
+}
+
+TEST(SlidingWindow, TheCandidateSideOverlapStillAddsANewCupboardFromThreeViewpoints) {
+  // The cupboard of the test above, newest view front + left, older views front + right and
+  // front alone: the front (2.4 of 3.6 m^2 in the newest view) lies on both older views.
+  const Eigen::Vector3f lo(1.f, 1.f, 0.f), hi(2.2f, 1.6f, 2.f);
+  std::deque<PointCloud> window;
+  window.push_back(scene(false, 0, 1));
+  window.push_back(scene(false, 1, 2));
+  for (int side : {1, 0, -1})
+    window.push_back(view_of(box_surface(lo, hi, 5, 60 + side, 200000), lo, hi, side));
+  metaroom::SlidingWindowParams guard;
+  guard.min_candidate_overlap = 0.5;
+  const auto r = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, guard);
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_EQ(r.overlap_matches, 2u);
+  EXPECT_EQ(r.overlap_guarded, 0u);
+  ASSERT_EQ(r.added_clusters, 1u);
+  EXPECT_EQ(r.to_add.size(), window.back().size());
+}
+
 TEST(SlidingWindow, ClustersSideBySideDoNotOverlap) {
   // Two chairs' worth of boxes 0.3 m apart in successive observations: nearby, not the same.
   std::deque<PointCloud> window;
@@ -392,6 +449,11 @@ TEST(SlidingWindow, RejectsBadParameters) {
   const auto o = metaroom::analyse_sliding_window({}, floor_patch(), {}, {}, p);
   EXPECT_FALSE(o.ok);
   EXPECT_NE(o.failure.find("min_overlap"), std::string::npos);
+  p = {};
+  p.min_candidate_overlap = -0.1;
+  const auto g = metaroom::analyse_sliding_window({}, floor_patch(), {}, {}, p);
+  EXPECT_FALSE(g.ok);
+  EXPECT_NE(g.failure.find("min_candidate_overlap"), std::string::npos);
 }
 
 }  // namespace
