@@ -597,6 +597,10 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.dynamic_clusters.planar_top_needs_free = n != 0;
   else if (k == "dynamic_clusters.present_margin")
     p.dynamic_clusters.present_margin = x;
+  else if (k == "dynamic_clusters.colour_split_distance")
+    p.dynamic_clusters.colour_split_distance = x;
+  else if (k == "dynamic_clusters.gate_near_distance")
+    p.dynamic_clusters.gate_near_distance = x;
   else if (k == "sliding_window.min_overlap")
     p.sliding_window.min_overlap = x;
   else if (k == "sliding_window.mover_planar_extent")

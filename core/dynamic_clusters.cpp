@@ -5,6 +5,7 @@
 #include "core/pcl_adapters.hpp"
 
 #include <pcl/ModelCoefficients.h>
+#include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/sample_consensus/method_types.h>
 #include <pcl/sample_consensus/model_types.h>
 #include <pcl/segmentation/sac_segmentation.h>
@@ -12,6 +13,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <deque>
+#include <unordered_map>
 
 namespace metaroom {
 namespace {
@@ -60,7 +64,187 @@ std::size_t min_points_at(const PointCloud& d, const std::vector<std::size_t>& c
   return static_cast<std::size_t>(std::ceil(static_cast<double>(full) * k * k));
 }
 
+/// Chromaticity (r, g) / (r + g + b) of a packed 0x00RRGGBB colour: what Lambertian shading,
+/// which scales all three channels alike, leaves unchanged (black: the grey point).
+Eigen::Vector2f chromaticity(std::uint32_t rgb) {
+  const float r = static_cast<float>((rgb >> 16) & 255u), g = static_cast<float>((rgb >> 8) & 255u),
+              b = static_cast<float>(rgb & 255u);
+  const float sum = r + g + b;
+  if (!(sum > 0.f)) return Eigen::Vector2f::Constant(1.f / 3.f);
+  return Eigen::Vector2f(r / sum, g / sum);
+}
+
+/// A cluster's parts of one colour each: region growing over neighbours within `tolerance`, a
+/// point joining while its chromaticity lies within `distance` of the region's running mean
+/// (the mean, not the last point: a voxel that averaged two objects' colours at their seam is
+/// no bridge). Parts of at least `min_part` points; the rest join the part of their nearest
+/// part point. One part or none: empty.
+std::vector<std::vector<std::size_t>> colour_parts(const PointCloud& c, double tolerance,
+                                                   double distance, std::size_t min_part) {
+  const std::size_t n = c.size();
+  if (!c.has_rgb() || n < 2 * min_part) return {};
+  std::vector<Eigen::Vector2f> chroma(n);
+  for (std::size_t i = 0; i < n; ++i) chroma[i] = chromaticity(c.rgb[i]);
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  tree.setInputCloud(to_pcl_xyz(c));
+  std::vector<int> region(n, -1);
+  std::vector<std::size_t> sizes;
+  std::vector<int> nn;
+  std::vector<float> d2;
+  const auto radius = static_cast<float>(tolerance);
+  const auto limit = static_cast<float>(distance);
+  for (std::size_t seed = 0; seed < n; ++seed) {
+    if (region[seed] >= 0) continue;
+    const int id = static_cast<int>(sizes.size());
+    Eigen::Vector2f sum = chroma[seed];
+    std::size_t count = 1;
+    region[seed] = id;
+    std::deque<std::size_t> queue{seed};
+    while (!queue.empty()) {
+      const std::size_t i = queue.front();
+      queue.pop_front();
+      const pcl::PointXYZ q(c.xyz[i].x(), c.xyz[i].y(), c.xyz[i].z());
+      tree.radiusSearch(q, radius, nn, d2);
+      for (int j : nn) {
+        const auto u = static_cast<std::size_t>(j);
+        if (region[u] >= 0) continue;
+        if ((chroma[u] - sum / static_cast<float>(count)).norm() > limit) continue;
+        region[u] = id;
+        sum += chroma[u];
+        ++count;
+        queue.push_back(u);
+      }
+    }
+    sizes.push_back(count);
+  }
+  std::vector<int> part_of(sizes.size(), -1);
+  int parts = 0;
+  for (std::size_t k = 0; k < sizes.size(); ++k)
+    if (sizes[k] >= min_part) part_of[k] = parts++;
+  if (parts < 2) return {};
+  std::vector<std::vector<std::size_t>> out(static_cast<std::size_t>(parts));
+  PointCloud in_parts;
+  std::vector<int> in_parts_part;
+  std::vector<std::size_t> rest;
+  for (std::size_t i = 0; i < n; ++i) {
+    const int p = part_of[static_cast<std::size_t>(region[i])];
+    if (p < 0) {
+      rest.push_back(i);
+      continue;
+    }
+    out[static_cast<std::size_t>(p)].push_back(i);
+    in_parts.xyz.push_back(c.xyz[i]);
+    in_parts_part.push_back(p);
+  }
+  if (!rest.empty()) {
+    pcl::KdTreeFLANN<pcl::PointXYZ> parts_tree;
+    parts_tree.setInputCloud(to_pcl_xyz(in_parts));
+    for (std::size_t i : rest) {
+      const pcl::PointXYZ q(c.xyz[i].x(), c.xyz[i].y(), c.xyz[i].z());
+      parts_tree.nearestKSearch(q, 1, nn, d2);
+      out[static_cast<std::size_t>(in_parts_part[static_cast<std::size_t>(nn[0])])].push_back(i);
+    }
+    for (auto& o : out) std::sort(o.begin(), o.end());
+  }
+  return out;
+}
+
+/// DynamicClusterParams::gate_near_distance: for each component of `d` (the observation's
+/// points at `in_diff`) marked `small`, the observation's points outside the difference within
+/// `tolerance` of it that lie farther than `near` from the meta-room (each point counted for the
+/// first such component found) [count per component].
+std::vector<std::size_t> near_surface_support(
+    const PointCloud& observation, const std::vector<std::size_t>& in_diff, const PointCloud& d,
+    const std::vector<std::vector<std::size_t>>& comps, const std::vector<char>& small,
+    const PointCloud& metaroom, double tolerance, double near) {
+  std::vector<std::size_t> support(comps.size(), 0);
+  const auto cell = [&](const Eigen::Vector3f& p, int dx, int dy, int dz) {
+    const auto k = [&](float v, int o) {
+      return static_cast<std::uint64_t>(
+                 static_cast<std::int64_t>(std::floor(static_cast<double>(v) / tolerance)) + o +
+                 (1 << 20)) &
+             0x1FFFFFu;
+    };
+    return (k(p.x(), dx) << 42) | (k(p.y(), dy) << 21) | k(p.z(), dz);
+  };
+  // The small components' points in cells of side `tolerance`: a point's neighbours within it
+  // are in its 27 cells.
+  std::unordered_map<std::uint64_t, std::vector<std::pair<std::size_t, std::size_t>>> grid;
+  for (std::size_t k = 0; k < comps.size(); ++k)
+    if (small[k])
+      for (std::size_t i : comps[k]) grid[cell(d.xyz[i], 0, 0, 0)].emplace_back(i, k);
+  if (grid.empty()) return support;
+  std::vector<char> is_diff(observation.size(), 0);
+  for (std::size_t i : in_diff) is_diff[i] = 1;
+  const auto t2 = static_cast<float>(tolerance * tolerance);
+  std::vector<std::size_t> candidates, owner;
+  for (std::size_t i = 0; i < observation.size(); ++i) {
+    if (is_diff[i] || !observation.xyz[i].allFinite()) continue;
+    const Eigen::Vector3f& p = observation.xyz[i];
+    bool found = false;
+    for (int dx = -1; dx <= 1 && !found; ++dx)
+      for (int dy = -1; dy <= 1 && !found; ++dy)
+        for (int dz = -1; dz <= 1 && !found; ++dz) {
+          const auto it = grid.find(cell(p, dx, dy, dz));
+          if (it == grid.end()) continue;
+          for (const auto& [j, k] : it->second)
+            if ((d.xyz[j] - p).squaredNorm() < t2) {
+              candidates.push_back(i);
+              owner.push_back(k);
+              found = true;
+              break;
+            }
+        }
+  }
+  if (candidates.empty()) return support;
+  DifferenceParams plain;
+  plain.distance = near;
+  const DifferenceResult off = difference(select(observation, candidates), metaroom, plain);
+  if (!off.ok) return support;
+  for (std::size_t c : off.indices) ++support[owner[c]];
+  return support;
+}
+
 }  // namespace
+
+void split_by_colour(DynamicClustersResult& result, const DynamicClusterParams& params,
+                     const Eigen::Vector3f& origin) {
+  if (!(params.colour_split_distance > 0.0) || !result.ok) return;
+  const auto min_part = static_cast<std::size_t>(std::max(1, params.min_points));
+  std::vector<DynamicCluster> out;
+  out.reserve(result.clusters.size());
+  for (DynamicCluster& c : result.clusters) {
+    const auto parts =
+        colour_parts(c.points, params.tolerance, params.colour_split_distance, min_part);
+    if (parts.empty()) {
+      out.push_back(std::move(c));
+      continue;
+    }
+    ++result.colour_split;
+    result.colour_parts += parts.size();
+    for (const auto& part : parts) {
+      DynamicCluster dc;
+      dc.points = select(c.points, part);
+      dc.indices.reserve(part.size());
+      for (std::size_t i : part) dc.indices.push_back(c.indices[i]);
+      dc.point_count = part.size();
+      dc.centroid = centroid(dc.points);
+      dc.range = static_cast<double>((dc.centroid - origin).norm());
+      dc.planar_fraction = planar_fraction(dc.points, params.plane_distance);
+      dc.box = oriented_box(dc.points);
+      dc.free_before = c.free_before;
+      dc.present_before = c.present_before;
+      dc.mover_here = c.mover_here;
+      dc.needs_free_before = c.needs_free_before;
+      out.push_back(std::move(dc));
+    }
+  }
+  // Largest first, as extract_dynamic_clusters gives them (stable: ties keep their order).
+  std::stable_sort(out.begin(), out.end(), [](const DynamicCluster& a, const DynamicCluster& b) {
+    return a.point_count > b.point_count;
+  });
+  result.clusters = std::move(out);
+}
 
 double full_density_range(double pixel_pitch, double voxel_leaf) {
   if (!(pixel_pitch > 0.0) || !(voxel_leaf > 0.0) || !std::isfinite(pixel_pitch)) return 0.0;
@@ -130,11 +314,26 @@ DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
 
   t0 = std::chrono::steady_clock::now();
   const Eigen::Vector3f origin = observation.sensor_origin;
-  for (const auto& c : cl.clusters) {
-    if (c.size() < min_points_at(d, c, origin, params, full_density_range)) {
+  std::vector<std::size_t> gates(cl.clusters.size());
+  std::vector<char> small(cl.clusters.size(), 0);
+  for (std::size_t k = 0; k < cl.clusters.size(); ++k) {
+    gates[k] = min_points_at(d, cl.clusters[k], origin, params, full_density_range);
+    small[k] = cl.clusters[k].size() < gates[k];
+  }
+  // A small object's part near the surface it stands on is in the observation, not in the
+  // difference (the range-scaled threshold): the gate counts it (gate_near_distance).
+  const std::vector<std::size_t> near =
+      params.gate_near_distance > 0.0
+          ? near_surface_support(observation, diff.indices, d, cl.clusters, small, metaroom,
+                                 params.tolerance, params.gate_near_distance)
+          : std::vector<std::size_t>(cl.clusters.size(), 0);
+  for (std::size_t k = 0; k < cl.clusters.size(); ++k) {
+    const auto& c = cl.clusters[k];
+    if (c.size() + near[k] < gates[k]) {
       ++r.too_small;
       continue;
     }
+    r.near_gated += small[k];
     if (c.size() > static_cast<std::size_t>(params.max_points)) {
       ++r.too_large;
       continue;

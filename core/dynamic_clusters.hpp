@@ -54,16 +54,21 @@ struct DynamicClustersResult {
   std::size_t difference_points = 0;     ///< |observation (-) meta-room| [count]
   std::size_t components = 0;            ///< components before any rejection [count]
   std::size_t too_small = 0;             ///< [count]
-  std::size_t too_large = 0;             ///< [count]
-  std::size_t too_far = 0;               ///< centroid beyond max_range [count]
-  std::size_t planar = 0;                ///< planar slivers rejected [count]
-  std::size_t planar_kept = 0;           ///< planar but small and off the bounds: kept [count]
+  /// Under the size gate on the difference alone, kept with their near-surface part
+  /// (DynamicClusterParams::gate_near_distance) [count]
+  std::size_t near_gated = 0;
+  std::size_t too_large = 0;    ///< [count]
+  std::size_t too_far = 0;      ///< centroid beyond max_range [count]
+  std::size_t planar = 0;       ///< planar slivers rejected [count]
+  std::size_t planar_kept = 0;  ///< planar but small and off the bounds: kept [count]
   /// Dropped by DynamicClusterParams::need_change_evidence: seen there before, never seen free,
   /// no mover of its shape there (update_metaroom) [count]
   std::size_t unchanged = 0;
   /// Horizontal planar patches dropped by planar_top_needs_free: no earlier view saw free space
   /// there (update_metaroom) [count]
   std::size_t planar_top_unconfirmed = 0;
+  /// Clusters split where two colours meet (split_by_colour), and the parts they gave [count]
+  std::size_t colour_split = 0, colour_parts = 0;
   double seconds_difference = 0.0, seconds_clustering = 0.0, seconds_filter = 0.0;  ///< [s]
 };
 
@@ -76,6 +81,14 @@ DynamicClustersResult extract_dynamic_clusters(
     const DynamicClusterParams& params, const RoomBounds* bounds = nullptr,
     const std::vector<Mover>* movers = nullptr, double mover_tolerance = 0.1,
     double full_density_range = 0.0);
+
+/// DynamicClusterParams::colour_split_distance: each cluster of `result` that holds two parts of
+/// distinct chromaticity (each at least min_points) is replaced by its parts, each with its own
+/// centroid, box, range (from `origin`), planar fraction and the parent's change evidence; no
+/// point is dropped (the union of the clusters is unchanged). Without colours, or with the
+/// distance 0, nothing changes.
+void split_by_colour(DynamicClustersResult& result, const DynamicClusterParams& params,
+                     const Eigen::Vector3f& origin);
 
 /// The range up to which a camera of `pixel_pitch` [rad] samples a surface at least as densely
 /// as a voxel grid of `voxel_leaf` [m]: voxel_leaf / pixel_pitch (2.9 m for 1 cm at 320 px over

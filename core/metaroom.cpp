@@ -844,6 +844,9 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     r.points_added += r.points_added_layer;
     r.seconds.apply += since(t0);
   }
+  // ---- Report: one dynamic cluster where two objects touch is two where their colours meet
+  // (colour_split_distance). After every use of the clusters above, so the meta-room is the same.
+  split_by_colour(r.dynamic, params.dynamic_clusters, obs.sensor_origin);
   r.ok = true;
   r.version = room.version;
   r.seconds.total = since(t_start);

@@ -297,6 +297,23 @@ struct DynamicClusterParams {
   /// occlusion.range_margin) is a surface the cluster now covers (a jacket laid on a chair
   /// seat), no evidence that it stood there. < 0: occlusion.range_margin (every such return) [m]
   double present_margin = 0.02;
+  /// One cluster where two objects touch (a jacket on a chair, a person sitting, a laptop on a
+  /// desk) is split where the colour changes: region growing over the cluster's neighbours
+  /// (tolerance) that joins a point only while its chromaticity (r, g) / (r + g + b) lies within
+  /// this distance of the region's mean. Chromaticity, not RGB: Lambertian shading scales a
+  /// surface's intensity with the incidence angle, not its hue. Regions of at least min_points
+  /// are the parts; the other points join the nearest part; fewer than two parts: the cluster
+  /// stays whole. A report step after the meta-room's update (the meta-room is unchanged).
+  /// 0: no split [chromaticity, 0-1.41]
+  double colour_split_distance = 0.0;
+  /// The size gate of a component under it also counts the observation's points within
+  /// tolerance of the component (not in the difference) that lie farther than this from the
+  /// meta-room: the object's part the range-scaled difference threshold hid near the surface it
+  /// stands on (an 8 cm cup on a desk at 3.5 m: its lowest 2.5 cm, 26-39 % of its points, are
+  /// within 0.002 r^2 of the desk). The component itself is unchanged. difference.distance
+  /// (0.01, the threshold the range scaling raised) is the natural value. 0: the difference's
+  /// points only [m]
+  double gate_near_distance = 0.0;
 };
 
 /// Objects 1: re-identification of dynamic clusters into tracks (meta-rooms paper, end of VI;

@@ -17,7 +17,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <random>
+#include <set>
 
 namespace {
 
@@ -210,6 +212,109 @@ TEST(DynamicClusters, AHorizontalPatchOffTheFloorIsKeptForTheChangeEvidenceOnlyW
   EXPECT_TRUE(on.clusters[0].needs_free_before);
   EXPECT_GT(on.clusters[0].planar_fraction, 0.9);
   for (auto l : on.clusters[0].points.label) EXPECT_EQ(l, 11u);
+}
+
+TEST(DynamicClusters, AJacketLyingOnAChairSeatIsSplitOffWhereTheColourChangesNotTheShading) {
+  // A red jacket (12) lying on a brown seat (11): one 3 cm component, so one cluster, which the
+  // harness counts for the seat only. Each point's intensity is shaded by a random factor
+  // 0.55-1.0 (the simulator's Lambertian range), which moves RGB by up to 90 levels within one
+  // object but leaves the chromaticity; at 0.05 the cluster splits into the seat and the jacket,
+  // each of one label, with every point kept. Off (0) it stays whole; a single-colour box next
+  // to them is never split.
+  const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
+  const Eigen::Vector3f origin(-1.f, 0.f, 1.2f);
+  const PointCloud metaroom_cloud = metaroom::test::observe(room, {}, origin, 0.01f);
+  const Box seat{{0.3f, 0.5f, 0.40f}, {0.8f, 1.0f, 0.45f}, 11};
+  const Box jacket{{0.4f, 0.6f, 0.45f}, {0.7f, 0.9f, 0.55f}, 12};
+  const Box box{{0.3f, -1.5f, 0.6f}, {0.6f, -1.2f, 0.9f}, 13};
+  PointCloud obs = metaroom::test::observe(room, {seat, jacket, box}, origin, 0.01f);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> shade(0.55f, 1.f);
+  const auto pack = [](float r, float g, float b) {
+    return (static_cast<std::uint32_t>(r) << 16) | (static_cast<std::uint32_t>(g) << 8) |
+           static_cast<std::uint32_t>(b);
+  };
+  obs.rgb.resize(obs.size());
+  for (std::size_t i = 0; i < obs.size(); ++i) {
+    const float k = shade(rng);
+    const std::uint32_t l = obs.label[i];
+    obs.rgb[i] = l == 11   ? pack(170 * k, 130 * k, 90 * k)
+                 : l == 12 ? pack(150 * k, 30 * k, 30 * k)
+                 : l == 13 ? pack(60 * k, 140 * k, 70 * k)
+                           : pack(230 * k, 230 * k, 225 * k);
+  }
+  const metaroom::RoomBounds bounds = room_bounds_4x12();
+  metaroom::DynamicClusterParams p;
+  auto r = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(r.ok) << r.failure;
+  ASSERT_EQ(r.clusters.size(), 2u);  // seat + jacket, and the box
+  const std::size_t before = r.clusters[0].point_count + r.clusters[1].point_count;
+  auto whole = r;
+  metaroom::split_by_colour(whole, p, origin);  // off by default
+  EXPECT_EQ(whole.clusters.size(), 2u);
+  EXPECT_EQ(whole.colour_split, 0u);
+  p.colour_split_distance = 0.05;
+  metaroom::split_by_colour(r, p, origin);
+  ASSERT_EQ(r.clusters.size(), 3u);
+  EXPECT_EQ(r.colour_split, 1u);
+  EXPECT_EQ(r.colour_parts, 2u);
+  std::set<std::uint32_t> seen;
+  std::size_t after = 0;
+  for (const auto& c : r.clusters) {
+    after += c.point_count;
+    EXPECT_EQ(c.point_count, c.points.size());
+    EXPECT_EQ(c.indices.size(), c.points.size());
+    std::map<std::uint32_t, std::size_t> votes;
+    for (auto l : c.points.label) ++votes[l];
+    ASSERT_EQ(votes.size(), 1u);  // every part is one object
+    seen.insert(votes.begin()->first);
+    for (std::size_t i = 0; i < c.indices.size(); ++i)
+      EXPECT_EQ(obs.label[c.indices[i]], c.points.label[i]);
+  }
+  EXPECT_EQ(seen, (std::set<std::uint32_t>{11, 12, 13}));
+  EXPECT_EQ(after, before);  // no point dropped
+}
+
+TEST(DynamicClusters, ACupsPartHiddenNearTheDeskByTheRangeScaledThresholdCountsForTheSizeGate) {
+  // A 6 x 6 x 8 cm cup on a desk 3.2 m from the sensor: the range-scaled threshold (0.002 r^2,
+  // 2.1 cm there) hides its lowest rows, which lie within that of the desk top, so the
+  // difference holds only part of it. With the gate set just above that part, the cup is too
+  // small; with gate_near_distance 1 cm the rows between 1 and 2.1 cm above the desk count and
+  // it is kept, its cluster unchanged (the difference's points only). The desk around it does
+  // not count: with the gate above all the cup's visible points it stays too small.
+  const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
+  const Eigen::Vector3f origin(0.f, -3.5f, 1.2f);
+  const Box desk{{-0.4f, -0.4f, 0.f}, {0.4f, 0.4f, 0.72f}, 20};
+  const Box cup{{-0.03f, -0.3f, 0.72f}, {0.03f, -0.24f, 0.80f}, 21};
+  const PointCloud metaroom_cloud = metaroom::test::observe(room, {desk}, origin, 0.01f);
+  const PointCloud obs = metaroom::test::observe(room, {desk, cup}, origin, 0.01f);
+  const metaroom::RoomBounds bounds = room_bounds_4x12();
+  metaroom::DynamicClusterParams p;
+  p.min_points = 1;
+  const auto all = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(all.ok) << all.failure;
+  ASSERT_EQ(all.clusters.size(), 1u);
+  for (auto l : all.clusters[0].points.label) ASSERT_EQ(l, 21u);
+  const std::size_t cup_in_diff = all.clusters[0].point_count;
+  const auto cup_visible =
+      static_cast<std::size_t>(std::count(obs.label.begin(), obs.label.end(), 21u));
+  ASSERT_GT(cup_in_diff, 0u);
+  ASSERT_LT(cup_in_diff + 3, cup_visible);  // its lowest rows are hidden
+  p.min_points = static_cast<int>(cup_in_diff) + 3;
+  const auto off = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(off.ok) << off.failure;
+  EXPECT_TRUE(off.clusters.empty());
+  p.gate_near_distance = 0.01;
+  const auto on = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(on.ok) << on.failure;
+  ASSERT_EQ(on.clusters.size(), 1u);
+  EXPECT_EQ(on.near_gated, 1u);
+  EXPECT_EQ(on.clusters[0].point_count, cup_in_diff);
+  for (auto l : on.clusters[0].points.label) EXPECT_EQ(l, 21u);
+  p.min_points = static_cast<int>(cup_visible) + 1;
+  const auto above = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(above.ok) << above.failure;
+  EXPECT_TRUE(above.clusters.empty());
 }
 
 TEST(DynamicClusters, BeyondTheFullDensityRangeTheSizeGateFallsWithTheSquareOfTheRange) {
