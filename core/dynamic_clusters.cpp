@@ -64,6 +64,21 @@ std::size_t min_points_at(const PointCloud& d, const std::vector<std::size_t>& c
   return static_cast<std::size_t>(std::ceil(static_cast<double>(full) * k * k));
 }
 
+/// Share of `cloud`'s points within `distance` of the floor, the ceiling or a bounding wall.
+double share_on_shell(const PointCloud& cloud, const RoomBounds& bounds, double distance) {
+  if (cloud.empty()) return 0.0;
+  std::size_t on = 0;
+  for (const auto& q : cloud.xyz) {
+    const Eigen::Vector3d x = q.cast<double>();
+    bool near = x.z() < bounds.floor_z + distance || x.z() > bounds.ceiling_z - distance;
+    if (bounds.from_walls)
+      for (const Eigen::Vector4d& w : bounds.walls)
+        near = near || std::abs(w.head<3>().dot(x) + w.w()) < distance;
+    on += near;
+  }
+  return static_cast<double>(on) / static_cast<double>(cloud.size());
+}
+
 /// Chromaticity (r, g) / (r + g + b) of a packed 0x00RRGGBB colour: what Lambertian shading,
 /// which scales all three channels alike, leaves unchanged (black: the grey point).
 Eigen::Vector2f chromaticity(std::uint32_t rgb) {
@@ -208,9 +223,25 @@ std::vector<std::size_t> near_surface_support(
 }  // namespace
 
 void split_by_colour(DynamicClustersResult& result, const DynamicClusterParams& params,
-                     const Eigen::Vector3f& origin) {
+                     const Eigen::Vector3f& origin, const RoomBounds* bounds) {
   if (!(params.colour_split_distance > 0.0) || !result.ok) return;
   const auto min_part = static_cast<std::size_t>(std::max(1, params.min_points));
+  const auto make = [&](const DynamicCluster& c, const std::vector<std::size_t>& part) {
+    DynamicCluster dc;
+    dc.points = select(c.points, part);
+    dc.indices.reserve(part.size());
+    for (std::size_t i : part) dc.indices.push_back(c.indices[i]);
+    dc.point_count = part.size();
+    dc.centroid = centroid(dc.points);
+    dc.range = static_cast<double>((dc.centroid - origin).norm());
+    dc.planar_fraction = planar_fraction(dc.points, params.plane_distance);
+    dc.box = oriented_box(dc.points);
+    dc.free_before = c.free_before;
+    dc.present_before = c.present_before;
+    dc.mover_here = c.mover_here;
+    dc.needs_free_before = c.needs_free_before;
+    return dc;
+  };
   std::vector<DynamicCluster> out;
   out.reserve(result.clusters.size());
   for (DynamicCluster& c : result.clusters) {
@@ -220,24 +251,69 @@ void split_by_colour(DynamicClustersResult& result, const DynamicClusterParams& 
       out.push_back(std::move(c));
       continue;
     }
-    ++result.colour_split;
-    result.colour_parts += parts.size();
+    // Each part judged as a component would be. A planar part lying in the room's shell (a floor
+    // patch under a box) is static by definition (IV-A): dropped. A planar part inside the room
+    // that a component test would call a sliver is no object alone: it joins the part it
+    // touches when smaller than it (a box's tape), and is what that part lies on when larger
+    // (a desk top under a laptop): a part of its own, as the whole was kept.
+    std::vector<std::vector<std::size_t>> kept, flat;
+    std::size_t shell = 0;
     for (const auto& part : parts) {
-      DynamicCluster dc;
-      dc.points = select(c.points, part);
-      dc.indices.reserve(part.size());
-      for (std::size_t i : part) dc.indices.push_back(c.indices[i]);
-      dc.point_count = part.size();
-      dc.centroid = centroid(dc.points);
-      dc.range = static_cast<double>((dc.centroid - origin).norm());
-      dc.planar_fraction = planar_fraction(dc.points, params.plane_distance);
-      dc.box = oriented_box(dc.points);
-      dc.free_before = c.free_before;
-      dc.present_before = c.present_before;
-      dc.mover_here = c.mover_here;
-      dc.needs_free_before = c.needs_free_before;
-      out.push_back(std::move(dc));
+      const DynamicCluster dc = make(c, part);
+      if (!(dc.planar_fraction > params.max_planar_fraction) ||
+          small_and_inside(dc, params, bounds, params.planar_floor_keep)) {
+        kept.push_back(part);
+      } else if (bounds && share_on_shell(dc.points, *bounds, params.planar_bound_distance) >=
+                               params.max_planar_fraction) {
+        ++shell;
+      } else {
+        flat.push_back(part);
+      }
     }
+    if (kept.empty()) {
+      out.push_back(std::move(c));  // no part is an object alone
+      continue;
+    }
+    if (!flat.empty()) {
+      PointCloud kept_points;
+      std::vector<std::size_t> kept_part;
+      for (std::size_t k = 0; k < kept.size(); ++k)
+        for (std::size_t i : kept[k]) {
+          kept_points.xyz.push_back(c.points.xyz[i]);
+          kept_part.push_back(k);
+        }
+      pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+      tree.setInputCloud(to_pcl_xyz(kept_points));
+      std::vector<int> nn;
+      std::vector<float> d2;
+      const std::size_t n_kept = kept.size();
+      for (const auto& part : flat) {
+        // The part it touches: the one most of its points are nearest to.
+        std::vector<std::size_t> votes(n_kept, 0);
+        for (std::size_t i : part) {
+          const pcl::PointXYZ q(c.points.xyz[i].x(), c.points.xyz[i].y(), c.points.xyz[i].z());
+          tree.nearestKSearch(q, 1, nn, d2);
+          ++votes[kept_part[static_cast<std::size_t>(nn[0])]];
+        }
+        const auto to =
+            static_cast<std::size_t>(std::max_element(votes.begin(), votes.end()) - votes.begin());
+        // Smaller than that part: a face or a strip of it (a box's tape). Larger: what it lies
+        // on (a desk top under a laptop), a cluster of its own as the whole was.
+        if (part.size() < kept[to].size())
+          kept[to].insert(kept[to].end(), part.begin(), part.end());
+        else
+          kept.push_back(part);
+      }
+      for (auto& k : kept) std::sort(k.begin(), k.end());
+    }
+    if (kept.size() == 1 && shell == 0) {
+      out.push_back(std::move(c));  // one object (and its faces) after all
+      continue;
+    }
+    ++result.colour_split;
+    result.colour_parts += kept.size();
+    result.colour_parts_planar += shell;
+    for (const auto& part : kept) out.push_back(make(c, part));
   }
   // Largest first, as extract_dynamic_clusters gives them (stable: ties keep their order).
   std::stable_sort(out.begin(), out.end(), [](const DynamicCluster& a, const DynamicCluster& b) {

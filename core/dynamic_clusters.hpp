@@ -69,6 +69,7 @@ struct DynamicClustersResult {
   std::size_t planar_top_unconfirmed = 0;
   /// Clusters split where two colours meet (split_by_colour), and the parts they gave [count]
   std::size_t colour_split = 0, colour_parts = 0;
+  std::size_t colour_parts_planar = 0;  ///< parts in the room's shell, dropped [count]
   double seconds_difference = 0.0, seconds_clustering = 0.0, seconds_filter = 0.0;  ///< [s]
 };
 
@@ -84,11 +85,16 @@ DynamicClustersResult extract_dynamic_clusters(
 
 /// DynamicClusterParams::colour_split_distance: each cluster of `result` that holds two parts of
 /// distinct chromaticity (each at least min_points) is replaced by its parts, each with its own
-/// centroid, box, range (from `origin`), planar fraction and the parent's change evidence; no
-/// point is dropped (the union of the clusters is unchanged). Without colours, or with the
-/// distance 0, nothing changes.
+/// centroid, box, range (from `origin`), planar fraction and the parent's change evidence. A part
+/// that alone is a planar sliver (more planar than max_planar_fraction and not a small patch
+/// inside `bounds`, as extract_dynamic_clusters judges a component) is dropped when it lies in
+/// the room's shell (max_planar_fraction of its points within planar_bound_distance of the
+/// floor, ceiling or a wall); otherwise it joins the part most of its points are nearest to when
+/// smaller than that part, and stays a part of its own when larger; with one part left and
+/// nothing dropped the cluster stays whole. Without colours, or with the distance 0, nothing
+/// changes.
 void split_by_colour(DynamicClustersResult& result, const DynamicClusterParams& params,
-                     const Eigen::Vector3f& origin);
+                     const Eigen::Vector3f& origin, const RoomBounds* bounds = nullptr);
 
 /// The range up to which a camera of `pixel_pitch` [rad] samples a surface at least as densely
 /// as a voxel grid of `voxel_leaf` [m]: voxel_leaf / pixel_pitch (2.9 m for 1 cm at 320 px over

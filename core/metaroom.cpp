@@ -846,7 +846,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   }
   // ---- Report: one dynamic cluster where two objects touch is two where their colours meet
   // (colour_split_distance). After every use of the clusters above, so the meta-room is the same.
-  split_by_colour(r.dynamic, params.dynamic_clusters, obs.sensor_origin);
+  split_by_colour(r.dynamic, params.dynamic_clusters, obs.sensor_origin, &room.bounds);
   r.ok = true;
   r.version = room.version;
   r.seconds.total = since(t_start);

@@ -224,7 +224,7 @@ TEST(DynamicClusters, AJacketLyingOnAChairSeatIsSplitOffWhereTheColourChangesNot
   const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
   const Eigen::Vector3f origin(-1.f, 0.f, 1.2f);
   const PointCloud metaroom_cloud = metaroom::test::observe(room, {}, origin, 0.01f);
-  const Box seat{{0.3f, 0.5f, 0.40f}, {0.8f, 1.0f, 0.45f}, 11};
+  const Box seat{{0.3f, 0.5f, 0.33f}, {0.8f, 1.0f, 0.45f}, 11};
   const Box jacket{{0.4f, 0.6f, 0.45f}, {0.7f, 0.9f, 0.55f}, 12};
   const Box box{{0.3f, -1.5f, 0.6f}, {0.6f, -1.2f, 0.9f}, 13};
   PointCloud obs = metaroom::test::observe(room, {seat, jacket, box}, origin, 0.01f);
@@ -273,6 +273,45 @@ TEST(DynamicClusters, AJacketLyingOnAChairSeatIsSplitOffWhereTheColourChangesNot
   }
   EXPECT_EQ(seen, (std::set<std::uint32_t>{11, 12, 13}));
   EXPECT_EQ(after, before);  // no point dropped
+}
+
+TEST(DynamicClusters, AFloorPatchSplitOffABoxByItsColourIsASliverAndDropped) {
+  // A green box with a strip of tape across its top, on a patch of floor the meta-room lacks:
+  // one component (not planar: the box's faces), kept. Split by colour, the grey floor patch
+  // alone is a horizontal plane in the room's shell, static by definition: dropped. The tape
+  // alone is a flat strip inside the room, no object: it stays with the box.
+  const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
+  const Eigen::Vector3f origin(-1.f, 0.f, 1.2f);
+  PointCloud full = metaroom::test::observe(room, {}, origin, 0.01f);
+  PointCloud metaroom_cloud;  // the floor around the box was never seen
+  for (std::size_t i = 0; i < full.size(); ++i) {
+    const Eigen::Vector3f& q = full.xyz[i];
+    if (!(q.z() < 0.005f && q.x() > 0.2f && q.x() < 0.8f && q.y() > 0.2f && q.y() < 0.8f))
+      metaroom_cloud.push_from(full, i);
+  }
+  const Box box{{0.35f, 0.35f, 0.f}, {0.65f, 0.65f, 0.3f}, 13};
+  PointCloud obs = metaroom::test::observe(room, {box}, origin, 0.01f);
+  obs.rgb.resize(obs.size());
+  for (std::size_t i = 0; i < obs.size(); ++i)
+    obs.rgb[i] = obs.label[i] != 13 ? 0xB4B4AFu  // grey floor
+                 : obs.xyz[i].z() > 0.295f && std::abs(obs.xyz[i].y() - 0.5f) < 0.03f
+                     ? 0xC8B48Cu   // tape
+                     : 0x3C8C46u;  // green box
+  const metaroom::RoomBounds bounds = room_bounds_4x12();
+  metaroom::DynamicClusterParams p;
+  auto r = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(r.ok) << r.failure;
+  ASSERT_EQ(r.clusters.size(), 1u);
+  const auto box_points =
+      std::count(r.clusters[0].points.label.begin(), r.clusters[0].points.label.end(), 13u);
+  ASSERT_LT(box_points, static_cast<std::ptrdiff_t>(r.clusters[0].points.size()));  // and floor
+  p.colour_split_distance = 0.05;
+  metaroom::split_by_colour(r, p, origin, &bounds);
+  EXPECT_EQ(r.colour_split, 1u);
+  EXPECT_EQ(r.colour_parts_planar, 1u);
+  ASSERT_EQ(r.clusters.size(), 1u);
+  EXPECT_EQ(static_cast<std::ptrdiff_t>(r.clusters[0].point_count), box_points);  // tape too
+  for (auto l : r.clusters[0].points.label) EXPECT_EQ(l, 13u);
 }
 
 TEST(DynamicClusters, ACupsPartHiddenNearTheDeskByTheRangeScaledThresholdCountsForTheSizeGate) {
