@@ -220,7 +220,8 @@ TEST(DynamicClusters, AJacketLyingOnAChairSeatIsSplitOffWhereTheColourChangesNot
   // 0.55-1.0 (the simulator's Lambertian range), which moves RGB by up to 90 levels within one
   // object but leaves the chromaticity; at 0.05 the cluster splits into the seat and the jacket,
   // each of one label, with every point kept. Off (0) it stays whole; a single-colour box next
-  // to them is never split.
+  // to them is never split. (The split is a separate step: extract_dynamic_clusters never
+  // splits.)
   const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
   const Eigen::Vector3f origin(-1.f, 0.f, 1.2f);
   const PointCloud metaroom_cloud = metaroom::test::observe(room, {}, origin, 0.01f);
@@ -250,7 +251,8 @@ TEST(DynamicClusters, AJacketLyingOnAChairSeatIsSplitOffWhereTheColourChangesNot
   ASSERT_EQ(r.clusters.size(), 2u);  // seat + jacket, and the box
   const std::size_t before = r.clusters[0].point_count + r.clusters[1].point_count;
   auto whole = r;
-  metaroom::split_by_colour(whole, p, origin);  // off by default
+  p.colour_split_distance = 0.0;  // off
+  metaroom::split_by_colour(whole, p, origin);
   EXPECT_EQ(whole.clusters.size(), 2u);
   EXPECT_EQ(whole.colour_split, 0u);
   p.colour_split_distance = 0.05;
