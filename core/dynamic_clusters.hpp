@@ -54,8 +54,8 @@ struct DynamicClustersResult {
   std::size_t difference_points = 0;     ///< |observation (-) meta-room| [count]
   std::size_t components = 0;            ///< components before any rejection [count]
   std::size_t too_small = 0;             ///< [count]
-  /// Under the size gate on the difference alone, kept with their near-surface part
-  /// (DynamicClusterParams::gate_near_distance) [count]
+  /// Under the size gate on the difference alone, through it with their near-surface part
+  /// (DynamicClusterParams::gate_near_distance; before the other tests) [count]
   std::size_t near_gated = 0;
   std::size_t too_large = 0;    ///< [count]
   std::size_t too_far = 0;      ///< centroid beyond max_range [count]
