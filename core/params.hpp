@@ -311,9 +311,11 @@ struct DynamicClusterParams {
   /// surface's intensity with the incidence angle, not its hue. Regions of at least min_points
   /// are the parts; the other points join the nearest part; fewer than two parts: the cluster
   /// stays whole. A report step after the meta-room's update (the meta-room is unchanged).
-  /// 0.05 was set once and not tuned (the only value measured: BENCHMARKS.md issue 4, "Session
-  /// 11 (recall)"). 0: no split [chromaticity, 0-1.41]
-  double colour_split_distance = 0.05;
+  /// 0.05 raises office-week recall at 640 (BENCHMARKS.md issue 4, "Session 11 (recall)"), but
+  /// off by default: on the real Kinect frame of five people (data/real/five_people.pcd) it
+  /// splits the five into 43 parts (heads, shirts, trousers), which a real person's clothes
+  /// always give; the simulator paints each object one colour. 0: no split [chromaticity, 0-1.41]
+  double colour_split_distance = 0.0;
   /// The size gate of a component under it also counts the observation's points within
   /// tolerance of the component (not in the difference) that lie farther than this from the
   /// meta-room: the object's part the range-scaled difference threshold hid near the surface it

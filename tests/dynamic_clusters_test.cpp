@@ -432,11 +432,17 @@ TEST(DynamicClusters, RejectsBadParameters) {
   EXPECT_NE(r.failure.find("tolerance"), std::string::npos);
 }
 
-// Real data: one Kinect frame of five people standing in a hall (camera frame, y down).
-// Floor: RANSAC plane whose normal is within 15 degrees of the camera's y axis (the largest such
-// plane); its inliers (3 cm) play the meta-room, so observation (-) meta-room is the scene
-// without the floor, exactly what the stage sees in the product.
-TEST(DynamicClusters, FindsFivePeopleStandingOnTheFloorInARealKinectFrame) {
+// Real data: one Kinect frame of five people standing in a hall (camera frame, y down), each
+// point with its own colour when `with_rgb`. Floor: RANSAC plane whose normal is within 15
+// degrees of the camera's y axis (the largest such plane); its inliers (3 cm) play the
+// meta-room, so observation (-) meta-room is the scene without the floor, exactly what the stage
+// sees in the product. `up`: the floor plane, normal pointing up.
+struct FivePeopleFrame {
+  PointCloud cloud, floor;
+  Eigen::Vector4f up = Eigen::Vector4f::Zero();
+};
+
+void load_five_people(bool with_rgb, FivePeopleFrame& f) {
   pcl::PointCloud<pcl::PointXYZRGBA> raw;
   ASSERT_EQ(pcl::io::loadPCDFile(std::string(METAROOM_REAL_DATA_DIR) + "/five_people.pcd", raw), 0);
   ASSERT_EQ(raw.width, 640u);
@@ -455,14 +461,18 @@ TEST(DynamicClusters, FindsFivePeopleStandingOnTheFloorInARealKinectFrame) {
         const float z = raw.at(u + du, v + dv).z;
         if (!std::isfinite(z) || std::abs(z - p.z) > jump) edge = true;
       }
-      if (!edge) cloud.xyz.emplace_back(p.x, p.y, p.z);
+      if (edge) continue;
+      cloud.xyz.emplace_back(p.x, p.y, p.z);
+      if (with_rgb)
+        cloud.rgb.push_back((std::uint32_t{p.r} << 16) | (std::uint32_t{p.g} << 8) | p.b);
     }
   cloud.sensor_origin = Eigen::Vector3f::Zero();
   ASSERT_GT(cloud.size(), 100000u);
   // As the product prepares every observation: 1 cm voxel grid, statistical outlier removal.
-  cloud = metaroom::remove_statistical_outliers(metaroom::voxel_downsample(cloud, 0.01), 30, 1.0);
+  f.cloud = metaroom::remove_statistical_outliers(metaroom::voxel_downsample(cloud, 0.01), 30, 1.0);
+  ASSERT_EQ(f.cloud.has_rgb(), with_rgb);
 
-  auto pc = metaroom::to_pcl_xyz(cloud);
+  auto pc = metaroom::to_pcl_xyz(f.cloud);
   pcl::SACSegmentation<pcl::PointXYZ> seg;
   seg.setModelType(pcl::SACMODEL_PERPENDICULAR_PLANE);
   seg.setMethodType(pcl::SAC_RANSAC);
@@ -477,29 +487,30 @@ TEST(DynamicClusters, FindsFivePeopleStandingOnTheFloorInARealKinectFrame) {
   ASSERT_GT(floor.indices.size(), 5000u);
   Eigen::Vector4f n(plane.values[0], plane.values[1], plane.values[2], plane.values[3]);
   if (n[1] > 0) n = -n;  // normal pointing up (-y in the camera frame)
-  n /= n.head<3>().norm();
+  f.up = n / n.head<3>().norm();
   std::vector<std::size_t> floor_idx(floor.indices.begin(), floor.indices.end());
-  const PointCloud floor_cloud = metaroom::select(cloud, floor_idx);
+  f.floor = metaroom::select(f.cloud, floor_idx);
+}
 
+// The hall is larger than a room: people stand up to ~6 m away.
+metaroom::DynamicClusterParams five_people_params() {
   metaroom::DynamicClusterParams params;
   params.max_range = 8.0;
-  if (getenv("TOL"))
-    params.tolerance =
-        atof(getenv("TOL"));  // the hall is larger than a room; people stand up to ~6 m away
-  const auto r =
-      metaroom::extract_dynamic_clusters(cloud, floor_cloud, metaroom::DifferenceParams{}, params);
-  ASSERT_TRUE(r.ok) << r.failure;
+  return params;
+}
+
+// Clusters standing on the floor with a person's height: the head 1.4-2.1 m above it and the
+// lowest point near it (the nearest person's feet are below the camera's field of view: 0.3 m
+// allows for that).
+int person_sized_clusters(const metaroom::DynamicClustersResult& r, const Eigen::Vector4f& up) {
   int people = 0;
   for (const auto& c : r.clusters) {
-    // Height above the floor of the cluster's lowest and highest points.
     float lo = 1e9f, hi = -1e9f;
     for (const auto& p : c.points.xyz) {
-      const float h = n.head<3>().dot(p) + n[3];
+      const float h = up.head<3>().dot(p) + up[3];
       lo = std::min(lo, h);
       hi = std::max(hi, h);
     }
-    // Standing on the floor: the head 1.4-2.1 m above it and the lowest point near it (the
-    // nearest person's feet are below the camera's field of view: 0.3 m allows for that).
     const bool person_sized = hi > 1.4f && hi < 2.1f && c.box.sides[1] < 1.0f;
     const bool on_floor = lo < 0.3f;
     std::printf(
@@ -508,7 +519,33 @@ TEST(DynamicClusters, FindsFivePeopleStandingOnTheFloorInARealKinectFrame) {
         c.box.sides[1], c.box.sides[2], person_sized && on_floor ? "  <- person" : "");
     if (person_sized && on_floor) ++people;
   }
-  EXPECT_EQ(people, 5);
+  return people;
+}
+
+TEST(DynamicClusters, FindsFivePeopleStandingOnTheFloorInARealKinectFrame) {
+  FivePeopleFrame f;
+  ASSERT_NO_FATAL_FAILURE(load_five_people(false, f));
+  const auto r = metaroom::extract_dynamic_clusters(f.cloud, f.floor, metaroom::DifferenceParams{},
+                                                    five_people_params());
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_EQ(r.clusters.size(), 5u);
+  EXPECT_EQ(person_sized_clusters(r, f.up), 5);
+}
+
+// The colour split (colour_split_distance) is off by default because real clothes have colours:
+// at 0.05 this frame's five people come apart into 43 clusters (heads, shirts, trousers). With
+// the points' own colours and the update's report step, the defaults keep each person whole.
+TEST(DynamicClusters, TheDefaultsKeepFiveRealPeopleWholeWithTheirColours) {
+  FivePeopleFrame f;
+  ASSERT_NO_FATAL_FAILURE(load_five_people(true, f));
+  const auto params = five_people_params();
+  auto r =
+      metaroom::extract_dynamic_clusters(f.cloud, f.floor, metaroom::DifferenceParams{}, params);
+  ASSERT_TRUE(r.ok) << r.failure;
+  metaroom::split_by_colour(r, params, f.cloud.sensor_origin);
+  EXPECT_EQ(r.colour_split, 0u);
+  EXPECT_EQ(r.clusters.size(), 5u);
+  EXPECT_EQ(person_sized_clusters(r, f.up), 5);
 }
 
 // A wall-and-floor corner 4 m away sampled twice with the sensor's axial noise (sigma = 0.0019
