@@ -583,6 +583,8 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.sliding_window.mover_needs_seen_empty = n != 0;
   else if (k == "sliding_window.mover_needs_seen_elsewhere")
     p.sliding_window.mover_needs_seen_elsewhere = n != 0;
+  else if (k == "sliding_window.refuse_came_and_went")
+    p.sliding_window.refuse_came_and_went = n != 0;
   else if (k == "sliding_window.mover_per_place")
     p.sliding_window.mover_per_place = n != 0;
   else if (k == "dynamic_clusters.planar_floor_keep")
@@ -1117,6 +1119,37 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
           if (w.never_seen_empty > 0)
             std::printf("      window: %zu mover-like candidates added, place never seen empty\n",
                         w.never_seen_empty);
+          // Each window addition and each came-and-went refusal by GT label: how many of its
+          // points belong to this observation's dynamic objects (issue 4's dynamic accuracy).
+          const auto by_label = [&](const char* what, const Mover& m, const PointCloud& c,
+                                    std::size_t from, const std::string& pattern) {
+            std::map<std::uint32_t, std::size_t> count;
+            std::size_t dyn = 0;
+            for (std::size_t i = from; i < from + m.points && i < c.size(); ++i) {
+              ++count[c.label[i]];
+              dyn += o.dynamic_ids.count(c.label[i]);
+            }
+            std::uint32_t top = 0;
+            std::size_t top_n = 0;
+            for (const auto& [l, cnt] : count)
+              if (cnt > top_n) top = l, top_n = cnt;
+            std::printf(
+                "      window %s: %zu pts at (%.2f %.2f), top %.2f, extent %.2f | dynamic %zu | "
+                "label %u: %zu | %s\n",
+                what, m.points, m.centroid.x(), m.centroid.y(), m.z_max, m.extent, dyn, top, top_n,
+                pattern.c_str());
+          };
+          std::size_t from = room.cloud.size() - r.points_added_fill - r.points_added_window;
+          for (std::size_t i = 0; i < w.added.size(); ++i) {
+            by_label("added", w.added[i], room.cloud, from,
+                     i < w.added_pattern.size() ? w.added_pattern[i] : std::string());
+            from += w.added[i].points;
+          }
+          from = 0;
+          for (std::size_t i = 0; i < w.went.size(); ++i) {
+            by_label("went", w.went[i], w.went_points, from, w.went_pattern[i]);
+            from += w.went[i].points;
+          }
         }
         if (opt.verbose && (r.surface.ok || r.points_added_fill)) {  // occlusion.surface_radius
           std::printf(

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <functional>
+#include <memory>
 #include <numeric>
 #include <utility>
 #include <vector>
@@ -218,15 +219,35 @@ ViewTally view_tally(const PointCloud& cluster, const SphericalRangeImage& image
 /// show free space (the nearest return beyond the cluster + margin) in at least `fraction` of
 /// the bins that image can judge (free or present; occluded and empty bins are no evidence),
 /// the occlusion rule's C1 test (Algorithm 1) asked of an earlier view.
+bool seen_free_in(const PointCloud& cluster, const SphericalRangeImage& image, double margin,
+                  double fraction) {
+  const ViewTally t = view_tally(cluster, image, margin);
+  return t.free > 0 &&
+         static_cast<double>(t.free) >= fraction * static_cast<double>(t.free + t.present);
+}
+
 bool seen_free_before(const PointCloud& cluster, const std::vector<SphericalRangeImage>& earlier,
                       double margin, double fraction) {
-  for (const SphericalRangeImage& image : earlier) {
-    const ViewTally t = view_tally(cluster, image, margin);
-    if (t.free > 0 &&
-        static_cast<double>(t.free) >= fraction * static_cast<double>(t.free + t.present))
-      return true;
-  }
-  return false;
+  return std::any_of(earlier.begin(), earlier.end(), [&](const SphericalRangeImage& image) {
+    return seen_free_in(cluster, image, margin, fraction);
+  });
+}
+
+/// The sliding window's came-and-went test (SlidingWindowParams::refuse_came_and_went):
+/// seen_through(points, j) asks window[j], as seen from its own sensor origin (its range image
+/// built on first use), whether it saw free space through the points: seen_free_before's test
+/// of one observation. `window` must outlive the returned function.
+std::function<bool(const PointCloud&, std::size_t)> window_seen_through(
+    const std::deque<PointCloud>& window, const OcclusionParams& op) {
+  auto images = std::make_shared<std::vector<std::unique_ptr<SphericalRangeImage>>>(window.size());
+  return [images, &window, op](const PointCloud& points, std::size_t j) {
+    std::unique_ptr<SphericalRangeImage>& image = (*images)[j];
+    if (!image) {
+      image = std::make_unique<SphericalRangeImage>(window[j].sensor_origin, op.angular_bin);
+      image->insert(window[j]);
+    }
+    return seen_free_in(points, *image, op.range_margin, op.min_free_fraction);
+  };
 }
 
 /// The entries the movers rules read: those with evidence that they moved (Mover::moved). A
@@ -628,9 +649,13 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
       return seen_free_before(candidate, window_earlier, params.occlusion.range_margin,
                               params.occlusion.min_free_fraction);
     };
-  r.sliding_window = analyse_sliding_window(window, updated, params.difference, params.clustering,
-                                            params.sliding_window, active, &room.bounds,
-                                            params.occlusion.structure_distance, seen_empty);
+  // A candidate that a later window observation saw through came and went
+  // (refuse_came_and_went).
+  std::function<bool(const PointCloud&, std::size_t)> seen_through;
+  if (swp.refuse_came_and_went) seen_through = window_seen_through(window, params.occlusion);
+  r.sliding_window = analyse_sliding_window(
+      window, updated, params.difference, params.clustering, params.sliding_window, active,
+      &room.bounds, params.occlusion.structure_distance, seen_empty, seen_through);
   r.seconds.sliding_window = since(t0);
   if (!r.sliding_window.ok) {
     r.failure = "sliding window: " + r.sliding_window.failure;

@@ -229,6 +229,13 @@ struct SlidingWindowParams {
   /// it whether it is a chair or a new cupboard, and issue 4 counts a semi-dynamic object as
   /// dynamic once it has moved (seen at another pose before). false: every such cluster
   bool mover_needs_seen_elsewhere = true;
+  /// A candidate that came and went is not static (issue 4): it is refused when some window
+  /// observation after its first supporting one does not support it and saw free space through
+  /// its points (the seen_empty test per ray: occlusion.min_free_fraction of the bins that view
+  /// could judge, occlusion.range_margin). A new cupboard, once arrived, is in every later view
+  /// of its place; a chair or person that sat still in 3 of 5 observations was seen through in
+  /// the others. Views before its first sighting are its arrival, as without the rule. false: off
+  bool refuse_came_and_went = false;
 };
 
 /// Stage 8: dynamic clusters of observation (-) meta-room.

@@ -204,11 +204,22 @@ void remember_mover(std::vector<Mover>& movers, const Mover& m_in, double tolera
   while (movers.size() > static_cast<std::size_t>(memory)) movers.erase(movers.begin());
 }
 
+bool came_and_went(const PointCloud& points, const std::vector<bool>& supported, std::size_t first,
+                   const std::function<bool(const PointCloud&, std::size_t)>& seen_through) {
+  if (!seen_through) return false;
+  const auto seen = std::find(supported.begin(), supported.end(), true);
+  if (seen == supported.end()) return false;
+  for (auto k = static_cast<std::size_t>(seen - supported.begin()) + 1; k < supported.size(); ++k)
+    if (!supported[k] && seen_through(points, first + k)) return true;
+  return false;
+}
+
 SlidingWindowResult analyse_sliding_window(
     const std::deque<PointCloud>& window, const PointCloud& metaroom,
     const DifferenceParams& difference_params, const ClusteringParams& clustering,
     const SlidingWindowParams& params, const std::vector<Mover>& movers, const RoomBounds* bounds,
-    double shell_distance, const std::function<bool(const PointCloud&)>& seen_empty) {
+    double shell_distance, const std::function<bool(const PointCloud&)>& seen_empty,
+    const std::function<bool(const PointCloud&, std::size_t)>& seen_through) {
   const auto t0 = std::chrono::steady_clock::now();
   SlidingWindowResult r;
   if (params.window < 1 || !(params.min_fraction > 0.0 && params.min_fraction <= 1.0) ||
@@ -248,6 +259,9 @@ SlidingWindowResult analyse_sliding_window(
   std::vector<WindowCluster>& candidates = per_obs.back();
   r.candidates = candidates.size();
   r.support.assign(candidates.size(), 1);
+  // Which window observations support each candidate (rule 5 reads their order).
+  std::vector<std::vector<bool>> supported(candidates.size(), std::vector<bool>(n, false));
+  for (auto& s : supported) s.back() = true;
 
   const float radius2 = static_cast<float>(params.centroid_distance * params.centroid_distance);
   for (std::size_t k = 0; k + 1 < n; ++k) {
@@ -280,7 +294,10 @@ SlidingWindowResult analyse_sliding_window(
             break;
           }
       }
-      if (same) ++r.support[c];
+      if (same) {
+        ++r.support[c];
+        supported[c][k] = true;
+      }
     }
   }
   for (std::size_t c = 0; c < candidates.size(); ++c) {
@@ -305,6 +322,21 @@ SlidingWindowResult analyse_sliding_window(
           ++r.never_seen_empty;  // always there: nothing moved at its place
         }
       }
+      std::string pattern;
+      if (params.refuse_came_and_went && seen_through)  // diagnostics: what each view saw
+        for (std::size_t k = 0; k < n; ++k)
+          pattern += supported[c][k]                                             ? 'S'
+                     : seen_through(candidates[c].points, window.size() - n + k) ? 'o'
+                                                                                 : '.';
+      if (params.refuse_came_and_went &&
+          came_and_went(candidates[c].points, supported[c], window.size() - n, seen_through)) {
+        ++r.came_and_went;
+        r.went.push_back(describe_mover(candidates[c].points));
+        append(r.went_points, candidates[c].points);
+        r.went_pattern.push_back(pattern);
+        continue;
+      }
+      if (!pattern.empty()) r.added_pattern.push_back(pattern);
       append(r.to_add, candidates[c].points);
       r.added.push_back(describe_mover(candidates[c].points));
       ++r.added_clusters;

@@ -24,6 +24,11 @@
 //      (SlidingWindowParams::mover_needs_seen_empty) only where its place was seen empty: a
 //      mover of its shape remembered there, or an earlier observation saw free space through
 //      it; a candidate whose place was never seen empty has always been there and is added.
+//   5. Came and went (SlidingWindowParams::refuse_came_and_went, with a seen_through test): a
+//      candidate is refused when a window observation after its first supporting one does not
+//      support it and saw free space through its points. IV-C's support counts sightings, not
+//      their order: a chair that stood still in 3 of 5 observations reaches it as a new
+//      cupboard does, but the cupboard, once arrived, is in every later view of its place.
 //
 // Threading: pure function; safe to call concurrently.
 
@@ -106,6 +111,13 @@ struct SlidingWindowResult {
   std::size_t added_clusters = 0;    ///< [count]
   std::size_t mover_rejected = 0;    ///< reached the support but match a remembered mover [count]
   std::size_t never_seen_empty = 0;  ///< matched a mover but added: place never seen empty [count]
+  std::size_t came_and_went = 0;     ///< reached the support but were seen through later [count]
+  std::vector<Mover> went;           ///< those clusters' shape descriptors (diagnostics)
+  PointCloud went_points;            ///< ... and their points, in that order (diagnostics)
+  /// With refuse_came_and_went, per added and per refused cluster (`added` then `went` order):
+  /// one character per window observation, oldest first: S supports it, o saw through it,
+  /// . neither (occluded, out of view, or its place seen present) (diagnostics)
+  std::vector<std::string> added_pattern, went_pattern;
   std::vector<std::size_t> support;  ///< per candidate, observations it recurs in
   std::vector<Mover> added;          ///< the added clusters' shape descriptors (diagnostics)
   double seconds = 0.0;              ///< [s]
@@ -116,12 +128,22 @@ struct SlidingWindowResult {
 /// With `bounds`, candidates are compared with the movers without their points within
 /// `shell_distance` of the room's shell (off_room_shell). With `seen_empty`, a candidate that
 /// matches a mover is refused only when seen_empty(its points) is true (its place was seen
-/// empty: SlidingWindowParams::mover_needs_seen_empty).
+/// empty: SlidingWindowParams::mover_needs_seen_empty). With `seen_through` and
+/// params.refuse_came_and_went, rule 5: seen_through(points, j) is true when window[j] saw free
+/// space through the points.
 SlidingWindowResult analyse_sliding_window(
     const std::deque<PointCloud>& window, const PointCloud& metaroom,
     const DifferenceParams& difference, const ClusteringParams& clustering,
     const SlidingWindowParams& params, const std::vector<Mover>& movers = {},
     const RoomBounds* bounds = nullptr, double shell_distance = 0.0,
-    const std::function<bool(const PointCloud&)>& seen_empty = {});
+    const std::function<bool(const PointCloud&)>& seen_empty = {},
+    const std::function<bool(const PointCloud&, std::size_t)>& seen_through = {});
+
+/// Rule 5 for one candidate: `supported[k]` tells whether window observation `first + k` (the
+/// last one is the candidate's own) supports it. True when an observation after the first
+/// supporting one does not support it and seen_through(points, first + k) is true: it came and
+/// went. Observations before its first sighting are its arrival and are not asked.
+bool came_and_went(const PointCloud& points, const std::vector<bool>& supported, std::size_t first,
+                   const std::function<bool(const PointCloud&, std::size_t)>& seen_through);
 
 }  // namespace metaroom

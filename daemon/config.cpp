@@ -367,6 +367,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.boolean("mover_needs_seen_empty", p.mover_needs_seen_empty);
     b.boolean("mover_per_place", p.mover_per_place);
     b.boolean("mover_needs_seen_elsewhere", p.mover_needs_seen_elsewhere);
+    b.boolean("refuse_came_and_went", p.refuse_came_and_went);
   });
   b.section("dynamic_clusters", [&] {
     auto& p = core.dynamic_clusters;

@@ -76,12 +76,15 @@ method = "gicp"
 max_iterations = 50
 [difference]
 distance = 1      # an integer is accepted where a real is expected
+[sliding_window]
+refuse_came_and_went = true
 )");
   EXPECT_EQ(c.store.path, "/tmp/x.db");
   EXPECT_EQ(c.core.registration.method, "gicp");
   EXPECT_EQ(c.core.registration.max_iterations, 50);
   EXPECT_DOUBLE_EQ(c.core.difference.distance, 1.0);
   EXPECT_DOUBLE_EQ(c.core.observation.voxel_leaf, 0.01);
+  EXPECT_TRUE(c.core.sliding_window.refuse_came_and_went);
 }
 
 TEST(Config, AnUnknownKeyIsNamedWithItsLine) {

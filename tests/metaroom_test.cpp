@@ -255,6 +255,40 @@ TEST(MetaRoom, WhenAMoveNeedsASightingElsewhereANarrowCupboardThatArrivedJoinsAn
   EXPECT_LT(count_label(plain.cloud, 9), 50u);
 }
 
+TEST(MetaRoom, WithRefuseCameAndWentAThingSeenInThreeOfFiveViewsIsNotAbsorbedButACupboardIs) {
+  // A person sitting (11, 1.3 m across: wider than mover_max_extent, never a mover) is there in
+  // observations 1, 3 and 5 and gone in 2 and 4; a cupboard (10) arrives at 1 and stays. At
+  // observation 5 IV-C counts the person in 3 of the 5 window views and adds it; with the rule
+  // the views 2 and 4, which saw the wall through its place, refuse it.
+  const Box person{{0.2f, 0.9f, 0.f}, {1.5f, 1.5f, 1.2f}, 11};
+  const Box cupboard{{-1.5f, 1.5f, 0.f}, {-0.5f, 1.95f, 1.9f}, 10};
+  auto run = [&](const metaroom::CoreParams& p, MetaRoom& room) {
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
+    std::size_t went = 0;
+    for (int k = 1; k <= 5; ++k) {
+      const auto r =
+          metaroom::update_metaroom(room,
+                                    observe(k % 2 ? std::vector<Box>{kCabinet, person, cupboard}
+                                                  : std::vector<Box>{kCabinet, cupboard}),
+                                    p);
+      EXPECT_TRUE(r.ok) << r.failure;
+      went += r.sliding_window.came_and_went;
+    }
+    return went;
+  };
+  MetaRoom plain;
+  EXPECT_EQ(run(params(), plain), 0u);  // the default: off
+  EXPECT_GT(count_label(plain.cloud, 11), 500u);
+  EXPECT_GT(count_label(plain.cloud, 10), 2000u);
+
+  auto on = params();
+  on.sliding_window.refuse_came_and_went = true;
+  MetaRoom room;
+  EXPECT_GE(run(on, room), 1u);
+  EXPECT_LT(count_label(room.cloud, 11), 50u);
+  EXPECT_GT(count_label(room.cloud, 10), 2000u);
+}
+
 TEST(MetaRoom, AStaticBoxTheMetaRoomLacksIsADynamicClusterButNoMoverWithoutFreeSpaceSeenThere) {
   // The box (8) stood there at the first observation too, but the meta-room lost it (its points
   // are taken out by hand): the next observation finds it as a dynamic cluster. No earlier

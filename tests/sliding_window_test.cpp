@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -265,6 +266,54 @@ TEST(SlidingWindow, AMoverLikeClusterWhosePlaceWasNeverSeenEmptyIsAddedWithMover
   ASSERT_TRUE(c.ok) << c.failure;
   EXPECT_EQ(c.mover_rejected, 1u);
   EXPECT_EQ(c.never_seen_empty, 0u);
+}
+
+TEST(SlidingWindow, AThingThatCameAndWentIsNotAddedButAnArrivalThatStaysIs) {
+  // The chair (9) stands at place 4 in observations 0, 2 and 4 and at place 0 in 1 and 3: IV-C
+  // counts 3 of 5 and adds it. The cupboard (5) arrives at observation 2 and stays. Seen
+  // through (the stand-in for a range image's free-space test): the observation has no point
+  // within 0.1 m of the candidate's centroid (horizontally), so its place was empty then.
+  std::deque<PointCloud> window;
+  for (std::uint32_t k = 0; k < 5; ++k) window.push_back(scene(k >= 2, k % 2 ? 0 : 4, 200 + k));
+  std::vector<std::size_t> asked;
+  const auto seen_through = [&](const PointCloud& candidate, std::size_t j) {
+    asked.push_back(j);
+    const Eigen::Vector3f c = metaroom::centroid(candidate);
+    for (const auto& q : window[j].xyz)
+      if ((q - c).head<2>().norm() < 0.1f) return false;
+    return true;
+  };
+  metaroom::SlidingWindowParams off;
+  const auto plain = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, off, {},
+                                                      nullptr, 0.0, {}, seen_through);
+  ASSERT_TRUE(plain.ok) << plain.failure;
+  EXPECT_EQ(plain.added_clusters, 2u);  // without the rule: the chair and the cupboard
+  EXPECT_EQ(plain.came_and_went, 0u);
+  EXPECT_TRUE(asked.empty());
+
+  metaroom::SlidingWindowParams on;
+  on.refuse_came_and_went = true;
+  const auto r = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, on, {}, nullptr,
+                                                  0.0, {}, seen_through);
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_EQ(r.came_and_went, 1u);
+  ASSERT_EQ(r.went.size(), 1u);
+  for (auto l : r.went_points.label) EXPECT_EQ(l, 9u);  // the chair
+  ASSERT_EQ(r.added_clusters, 1u);
+  for (auto l : r.to_add.label) EXPECT_EQ(l, 5u);  // only the cupboard
+  // The cupboard's place was empty at observations 0 and 1, its arrival: never asked.
+  for (std::size_t j : asked) EXPECT_GE(j, 1u);
+  EXPECT_EQ(std::count(asked.begin(), asked.end(), 0u), 0);
+
+  // The same chair that arrived at observation 2 and stayed is an arrival, as the cupboard.
+  std::deque<PointCloud> stayed;
+  for (std::uint32_t k = 0; k < 5; ++k) stayed.push_back(scene(k >= 2, k < 2 ? 0 : 4, 210 + k));
+  window = stayed;  // seen_through reads `window`
+  const auto s = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, on, {}, nullptr,
+                                                  0.0, {}, seen_through);
+  ASSERT_TRUE(s.ok) << s.failure;
+  EXPECT_EQ(s.came_and_went, 0u);
+  EXPECT_EQ(s.added_clusters, 2u);
 }
 
 TEST(SlidingWindow, MoversOfOneShapeAtTwoPlacesKeepTwoEntriesWithPerPlace) {
