@@ -301,9 +301,20 @@ TEST(SlidingWindow, AThingThatCameAndWentIsNotAddedButAnArrivalThatStaysIs) {
   for (auto l : r.went_points.label) EXPECT_EQ(l, 9u);  // the chair
   ASSERT_EQ(r.added_clusters, 1u);
   for (auto l : r.to_add.label) EXPECT_EQ(l, 5u);  // only the cupboard
-  // The cupboard's place was empty at observations 0 and 1, its arrival: never asked.
-  for (std::size_t j : asked) EXPECT_GE(j, 1u);
-  EXPECT_EQ(std::count(asked.begin(), asked.end(), 0u), 0);
+  // What each view saw (oldest first): the cupboard's place was seen through at observations 0
+  // and 1, before its first sighting (its arrival, no evidence against it); the chair's after.
+  ASSERT_EQ(r.went_pattern.size(), 1u);
+  EXPECT_EQ(r.went_pattern[0], "SoSoS");
+  ASSERT_EQ(r.added_pattern.size(), 1u);
+  EXPECT_EQ(r.added_pattern[0], "ooSSS");
+  EXPECT_FALSE(asked.empty());
+
+  // The rule itself asks only the views after the first sighting: with every view seen through,
+  // an arrival (first seen at 2) is kept and a gap after the first sighting refuses.
+  const auto always = [](const PointCloud&, std::size_t) { return true; };
+  EXPECT_FALSE(metaroom::came_and_went(window[4], {false, false, true, true, true}, 0, always));
+  EXPECT_TRUE(metaroom::came_and_went(window[4], {false, true, false, true, true}, 0, always));
+  EXPECT_FALSE(metaroom::came_and_went(window[4], {false, true, false, true, true}, 0, {}));
 
   // The same chair that arrived at observation 2 and stayed is an arrival, as the cupboard.
   std::deque<PointCloud> stayed;
