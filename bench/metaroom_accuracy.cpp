@@ -301,28 +301,15 @@ struct RoomObs {
 /// --range-scaled-outliers: the same as --set observation.outlier_range_scaled=1
 /// (remove_range_scaled_outliers() instead of SOR in build_observation); use your own --cache.
 bool g_range_scaled_outliers = false;
-/// --publish-surface R: the meta-room as compared (consistency) and measured (completeness) is
-/// published_cloud() with every point moved onto the PCA plane of its neighbourhood within R in
-/// that cloud (project_onto_local_planes, OcclusionParams' curvature / neighbours / shift), while
-/// the update, its registration target and the per-update measures keep the raw core. A question
-/// for Table I: do the orders agree once the noise band is left out of what is published only?
+/// --publish-surface R: the same as --set publish.surface_radius=R (the meta-room as published
+/// by the daemon, core/metaroom.hpp published_cloud(): what consistency and completeness
+/// measure; the update, its registration target and the per-update measures keep the raw core).
 double g_publish_surface = 0.0;
 
-/// The meta-room as stored (core + shell layer), denoised with --publish-surface.
-PointCloud published_as_measured(const MetaRoom& m, const OcclusionParams& op) {
-  PointCloud c = published_cloud(m);
-  if (g_publish_surface > 0.0) {
-    SurfaceProjectionParams sp;
-    sp.radius = g_publish_surface;
-    sp.max_curvature = op.surface_max_curvature;
-    sp.min_neighbours = op.surface_min_neighbours;
-    sp.max_shift = op.surface_max_shift;
-    std::vector<std::size_t> all(c.size());
-    std::iota(all.begin(), all.end(), std::size_t{0});
-    const PointCloud reference = c;  // planes fitted to the cloud as it was: order-free
-    project_onto_local_planes(reference, c, all, sp);
-  }
-  return c;
+/// The meta-room as the daemon stores and publishes it (core + shell layer, denoised with
+/// PublishParams), the same core function the daemon calls.
+PointCloud published_as_measured(const MetaRoom& m, const PublishParams& publish) {
+  return published_cloud(m, publish);
 }
 
 std::vector<RoomObs> load_room(const std::string& room, const std::vector<fs::path>& dirs,
@@ -551,6 +538,14 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.occlusion.surface_max_shift = x;
   else if (k == "occlusion.surface_fill")
     p.occlusion.surface_fill = x;
+  else if (k == "publish.surface_radius")
+    p.publish.surface_radius = x;
+  else if (k == "publish.surface_max_curvature")
+    p.publish.surface_max_curvature = x;
+  else if (k == "publish.surface_min_neighbours")
+    p.publish.surface_min_neighbours = n;
+  else if (k == "publish.surface_max_shift")
+    p.publish.surface_max_shift = x;
   else if (k == "occlusion.surface_fill_min_observations")
     p.occlusion.surface_fill_min_observations = n;
   else if (k == "occlusion.surface_fill_min_fraction")
@@ -1158,8 +1153,13 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
   for (const GtObject& g : last.objects)
     if (g.present && is_static(&g)) statics.push_back(&g);
   const GtGeometry geom(statics, 0.02f);
-  const PointCloud mr_true =
-      to_true(published_as_measured(mr, params.occlusion), obs[0].C);  // as stored
+  const auto t_publish = Clock::now();
+  SurfaceProjectionResult projected;
+  const PointCloud published = published_cloud(mr, params.publish, &projected);
+  std::printf("  published: %zu points (%zu projected, mean shift %.2f mm), %.2f s\n",
+              published.size(), projected.projected, 1000 * projected.mean_shift,
+              std::chrono::duration<double>(Clock::now() - t_publish).count());
+  const PointCloud mr_true = to_true(published, obs[0].C);  // as stored
   std::size_t near = 0, outside = 0;
   for (std::size_t i = 0; i < mr_true.size(); ++i) {
     near += geom.near(mr_true.xyz[i]);
@@ -1273,7 +1273,7 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
       t.registration_seconds += scratch.registration_seconds;
       t.updates += scratch.updates;
       rooms.push_back(
-          to_true(published_as_measured(m, params.occlusion), obs[order.front()].C));  // as stored
+          to_true(published_as_measured(m, params.publish), obs[order.front()].C));  // as stored
       for (std::size_t j = 0; j < order_rules.size(); ++j)
         rooms_k[j].push_back(to_true(order_rules[j].published(m), obs[order.front()].C));
       firsts.push_back(to_true(obs[order.front()].obs.cloud, obs[order.front()].C));
@@ -1458,6 +1458,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   CoreParams params;
+  if (g_publish_surface > 0.0) params.publish.surface_radius = g_publish_surface;
   if (opt.frame_icp_iterations >= 0)
     params.observation.icp_max_iterations = opt.frame_icp_iterations;
   for (const std::string& kv : opt.sets) {

@@ -388,10 +388,24 @@ std::vector<char> admit_fill_samples(FillEvidence& evidence, const PointCloud& s
   return admit;
 }
 
-PointCloud published_cloud(const MetaRoom& room) {
-  if (room.shell_layer.points.empty()) return room.cloud;
+PointCloud published_cloud(const MetaRoom& room, const PublishParams& publish,
+                           SurfaceProjectionResult* result) {
   PointCloud out = room.cloud;
-  append(out, room.shell_layer.points);
+  if (!room.shell_layer.points.empty()) append(out, room.shell_layer.points);
+  if (result) *result = SurfaceProjectionResult{true, {}, 0, 0, 0, 0, 0.0};
+  if (!(publish.surface_radius > 0.0) || out.empty()) return out;
+  // The published meta-room is an estimate of the room, not the first observation's samples:
+  // a wall's depth-noise band, which orders keep differently (paper Table I), becomes a sheet.
+  SurfaceProjectionParams sp;
+  sp.radius = publish.surface_radius;
+  sp.max_curvature = publish.surface_max_curvature;
+  sp.min_neighbours = publish.surface_min_neighbours;
+  sp.max_shift = publish.surface_max_shift;
+  std::vector<std::size_t> all(out.size());
+  std::iota(all.begin(), all.end(), std::size_t{0});
+  const PointCloud reference = out;  // planes of the cloud as it is, not as it is being moved
+  const SurfaceProjectionResult r = project_onto_local_planes(reference, out, all, sp);
+  if (result) *result = r;
   return out;
 }
 

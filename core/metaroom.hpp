@@ -77,8 +77,13 @@ struct MetaRoom {
   FillEvidence fill_evidence;  ///< empty unless the fill needs evidence
 };
 
-/// The meta-room as published and stored: the core `cloud` plus the shell layer's points.
-PointCloud published_cloud(const MetaRoom& room);
+/// The meta-room as published and stored: the core `cloud` plus the shell layer's points; with
+/// `publish.surface_radius` > 0, every one of them moved onto the PCA plane of its neighbourhood
+/// in that cloud (project_onto_local_planes, planes fitted to the cloud as it is: the same for
+/// any order of the points). The update and its registration never see it: they keep the core.
+/// `result`, when given, gets the projection's counts (ok with nothing moved when off).
+PointCloud published_cloud(const MetaRoom& room, const PublishParams& publish = {},
+                           SurfaceProjectionResult* result = nullptr);
 
 /// Rebuilds a shell layer from what the daemon's store keeps of it: each cube's sample, its
 /// observation count and whether it is published (`voxel` = OcclusionParams::shell_layer_voxel).

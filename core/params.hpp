@@ -570,6 +570,23 @@ struct UpdateGuardParams {
   double max_removed_fraction = 0.3;  ///< an update removing more of the meta-room is refused [0,1]
 };
 
+/// The meta-room as published (stored version, queries, exports, DDS): the core plus the shell
+/// layer, every point projected onto the PCA plane of its neighbourhood in that cloud, so a far
+/// wall's 1-2 cm depth-noise band (mostly the first observation's samples, which two orders keep
+/// differently: paper Table I) is published as a sheet. The update and its registration keep
+/// the raw core (NDT against a sheet slips: BENCHMARKS.md issue 4, session 10 (cons)); the store
+/// keeps that core apart from the published version (docs/storage.md, metaroom_cores).
+struct PublishParams {
+  /// Neighbourhood radius of the plane fit; planes are fitted to the published cloud as it is,
+  /// so the result does not depend on the order of the observations. 0: off (the published
+  /// meta-room is core + layer, as before) [m]
+  double surface_radius = 0.0;
+  double surface_max_curvature =
+      0.08;                         ///< lambda_min / sum above this: an edge, left alone [ratio]
+  int surface_min_neighbours = 10;  ///< fewer points within the radius: left alone [count]
+  double surface_max_shift = 0.02;  ///< a point farther from its plane is left alone [m]
+};
+
 /// Every core stage's parameters together, as the pipeline takes them.
 struct CoreParams {
   ObservationParams observation;
@@ -587,6 +604,7 @@ struct CoreParams {
   SequentialRegistrationParams sequential_registration;
   MovingSequenceParams moving_sequence;
   UpdateGuardParams update_guard;
+  PublishParams publish;
   ReidParams reid;
   ObjectClassParams object_class;
   PickupParams pickup;

@@ -62,6 +62,7 @@ PointCloud read_map_cloud(const fs::path& file) {
 }
 
 void log_outcome(const std::string& what, const PipelineOutcome& o, BatchResult& r) {
+  if (!o.state_note.empty()) spdlog::warn("{}: room state: {}", what, o.state_note);
   if (o.processed) {
     ++r.processed;
     spdlog::info("{}: observation {}, meta-room version {} (+{} -{} points; {:.2f} s)", what,

@@ -467,6 +467,13 @@ void bind(Binder& b, DaemonConfig& c) {
   b.section("update_guard", [&] {
     b.real("max_removed_fraction", core.update_guard.max_removed_fraction, 0.0, 1.0);
   });
+  b.section("publish", [&] {
+    auto& p = core.publish;
+    b.real("surface_radius", p.surface_radius, 0.0, 1.0);
+    b.real("surface_max_curvature", p.surface_max_curvature, 0.0, 1.0);
+    b.integer("surface_min_neighbours", p.surface_min_neighbours, 1, 100000);
+    b.real("surface_max_shift", p.surface_max_shift, 0.0, 1.0);
+  });
   b.finish();
 }
 

@@ -298,6 +298,7 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
 
   UpdateResult u;
   double seconds_room_state = 0.0;
+  double seconds_publish = 0.0;
   std::vector<Anomaly> anomalies;
   ReidResult reid;
   // Anomaly (a) is judged against the meta-room before this update, with the tracks (step 5).
@@ -315,6 +316,7 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
     const auto t_state = Clock::now();
     if (!first_of_run) state = load_room_state(store, room_id, generation_, params_);
     seconds_room_state = since(t_state);
+    out.state_note = state.note;
     MetaRoom& mr = state.room;
     metaroom_before = mr.cloud;  // anomaly (a) compares against it
     merged = previous && !first_of_run ? previous->version : 0;
@@ -362,7 +364,12 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
         store.set_room_bounds(room_id, room_bounds_to_json(mr.bounds, mr.movers), wall_ns());
       if (first_of_run) started_rooms_.insert(room_id);
       storage::MetaroomUpdate update;
-      update.cloud = published_cloud(mr);  // core + shell layer (docs/metaroom.md)
+      // Published: core + shell layer, denoised with publish.surface_radius (docs/metaroom.md);
+      // the raw core is then stored apart, the next update's (and a restart's) starting point.
+      const auto t_publish = Clock::now();
+      update.cloud = published_cloud(mr, params_.publish);
+      if (params_.publish.surface_radius > 0.0) update.core = mr.cloud;
+      seconds_publish = since(t_publish);
       if (params_.occlusion.shell_layer_voxel > 0.0)
         update.layer = shell_layer_record(mr.shell_layer, params_.occlusion.shell_layer_voxel);
       update.converged = merged + 1 >= params_.anomaly.min_metaroom_observations;
@@ -517,7 +524,8 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
                             {"sliding_window", u.seconds.sliding_window},
                             {"dynamic_clusters", u.seconds.dynamic_clusters},
                             {"reidentification", reid.seconds},
-                            {"room_state", seconds_room_state}};
+                            {"room_state", seconds_room_state},
+                            {"publish", seconds_publish}};
   out.seconds_update = since(t_update);
   timings["update"] = out.seconds_update;
   if (!sequence.is_null()) {

@@ -53,6 +53,7 @@ struct PipelineOutcome {
   std::size_t new_tracks = 0;
   bool registered = false;  ///< registered to the meta-room (or initialised it)
   std::string update_note;  ///< why the meta-room was left untouched (observation still kept)
+  std::string state_note;   ///< what of the room's stored state was not restored (LoadedRoom)
   std::vector<storage::Id> event_ids;  ///< outbox rows written in the same transaction
   std::vector<storage::Id> track_ids;  ///< tracks the commit wrote (the query read model's
                                        ///< refresh re-reads them)

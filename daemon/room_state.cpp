@@ -126,9 +126,28 @@ LoadedRoom load_room_state(storage::Store& store, storage::Id room_id, int gener
   const std::optional<storage::MetaroomVersionInfo> latest = store.latest_version(room_id);
   if (!latest) return out;
   MetaRoom& room = out.room;
-  room.cloud = store.read_version(room_id, latest->version);
   room.version = static_cast<std::uint64_t>(latest->version);
   room.initialised = true;
+  auto note = [&](const std::string& why) { out.note += (out.note.empty() ? "" : "; ") + why; };
+  // The raw core: the version holds what is published, which with PublishParams on is a
+  // denoised sheet that must never become the registration's target; the core the update made
+  // is then stored apart (schema 5). A row of another version means the store lost one.
+  const std::string where = "room " + std::to_string(room_id) + ": ";
+  std::optional<storage::MetaroomCoreRecord> core = store.read_core(room_id);
+  if (core && core->version != latest->version)
+    throw storage::StoreError(where + "the meta-room core stored apart belongs to version " +
+                              std::to_string(core->version) + ", the latest version is " +
+                              std::to_string(latest->version) +
+                              " (damaged store: the core of the latest version is missing)");
+  const bool core_apart = core && core->apart;
+  if (core_apart) {
+    room.cloud = std::move(core->cloud);
+  } else {
+    room.cloud = store.read_version(room_id, latest->version);
+    if (!core && params.publish.surface_radius > 0.0)
+      note("no meta-room core stored apart (written before schema 5): version " +
+           std::to_string(latest->version) + " is taken as the core");
+  }
   // The shell layer: its counts from its own row; its published points are in the version,
   // which the core must not hold (registration's target is the core alone).
   const double voxel = params.occlusion.shell_layer_voxel;
@@ -137,23 +156,25 @@ LoadedRoom load_room_state(storage::Store& store, storage::Id room_id, int gener
     if (layer && layer->version == latest->version && layer->voxel == voxel &&
         restore_shell_layer(room.shell_layer, std::move(layer->candidates), std::move(layer->seen),
                             layer->entered, voxel)) {
-      const double q = store.options().quantum;
-      const storage::PointSet published = storage::to_point_set(room.shell_layer.points, q);
-      storage::PointSet version = store.read_version_set(room_id, latest->version);
-      std::vector<storage::SetPoint> core;
-      core.reserve(version.points.size());
-      std::size_t j = 0;  // both sorted by key: one merge
-      for (const storage::SetPoint& p : version.points) {
-        while (j < published.points.size() && published.points[j].key < p.key) ++j;
-        if (j < published.points.size() && published.points[j].key == p.key) continue;
-        core.push_back(p);
+      if (!core_apart) {  // the version is core + layer: take the layer's points out
+        const double q = store.options().quantum;
+        const storage::PointSet published = storage::to_point_set(room.shell_layer.points, q);
+        storage::PointSet version = store.read_version_set(room_id, latest->version);
+        std::vector<storage::SetPoint> kept;
+        kept.reserve(version.points.size());
+        std::size_t j = 0;  // both sorted by key: one merge
+        for (const storage::SetPoint& p : version.points) {
+          while (j < published.points.size() && published.points[j].key < p.key) ++j;
+          if (j < published.points.size() && published.points[j].key == p.key) continue;
+          kept.push_back(p);
+        }
+        version.points = std::move(kept);
+        room.cloud = storage::to_cloud(version, q);
       }
-      version.points = std::move(core);
-      room.cloud = storage::to_cloud(version, q);
     } else if (layer) {
-      out.note = "shell layer of version " + std::to_string(layer->version) + " at voxel " +
-                 std::to_string(layer->voxel) + " not used (latest version " +
-                 std::to_string(latest->version) + "): the layer starts empty";
+      note("shell layer of version " + std::to_string(layer->version) + " at voxel " +
+           std::to_string(layer->voxel) + " not used (latest version " +
+           std::to_string(latest->version) + "): the layer starts empty");
     }
   }
 
@@ -167,7 +188,7 @@ LoadedRoom load_room_state(storage::Store& store, storage::Id room_id, int gener
     if (auto movers = movers_from_json(rec->bounds, &why)) {
       room.movers = std::move(*movers);
     } else if (bounds) {  // bounds readable, movers not: start without (noted)
-      out.note = why;
+      note(why);
     }
   }
   if (bounds) {
@@ -177,7 +198,7 @@ LoadedRoom load_room_state(storage::Store& store, storage::Id room_id, int gener
     // already cropped to them, so they come out (nearly) the same.
     room.bounds = compute_room_bounds(room.cloud, params.room_bounds).bounds;
     out.bounds_recomputed = true;
-    out.note = error;
+    note(error);
   }
 
   // The sliding window: the last `window` registered observations of this generation.

@@ -289,6 +289,8 @@ void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy
           if (std::find(out.event_ids.begin(), out.event_ids.end(), ev.id) != out.event_ids.end())
             mine.push_back(std::move(ev));
         s.events.publish(store, mine);
+        if (!out.state_note.empty())
+          spdlog::warn("worker {}: room {}: {}", index, item->room, out.state_note);
         if (out.processed) {
           spdlog::info(
               "worker {}: sweep {}/{} room {} -> observation {}, meta-room version {} "

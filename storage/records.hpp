@@ -128,12 +128,24 @@ struct ShellLayerRecord {
   std::vector<std::uint8_t> entered;  ///< per candidate: 1 when published (in the version)
 };
 
+/// The meta-room's raw core as the update keeps it, stored apart from the version when the
+/// version holds a published (denoised) meta-room instead (PublishParams; table metaroom_cores,
+/// one row per room, replaced with every version).
+struct MetaroomCoreRecord {
+  int version = 0;     ///< the meta-room version this core belongs to (set by the store)
+  bool apart = false;  ///< false: the version itself is the core (nothing stored apart)
+  PointCloud cloud;    ///< the core at the store's quantum (key order) when apart, map frame
+};
+
 /// A new meta-room version: the full cloud after the update. The store computes the delta
 /// (added / removed points at the quantum) against the room's previous version.
 struct MetaroomUpdate {
-  PointCloud cloud;  ///< the meta-room after this update, map frame
+  PointCloud cloud;  ///< the meta-room after this update as published, map frame
   bool converged = false;
   std::optional<ShellLayerRecord> layer = std::nullopt;  ///< replaces the room's stored layer
+  /// The raw core when `cloud` is not core + layer (a denoised published meta-room); nullopt:
+  /// the version is the core. Replaces the room's stored core row either way.
+  std::optional<PointCloud> core = std::nullopt;
 };
 
 enum class ObjectClass : int { unknown = 0, static_ = 1, semi_dynamic = 2, dynamic = 3 };

@@ -235,6 +235,20 @@ CREATE TABLE metaroom_layers (
 );
 )sql";
 
+// Version 5: the meta-room's raw core apart from the published version (PublishParams, docs/
+// storage.md): the version holds what is published (denoised with publish.surface_radius > 0),
+// and an update after a restart must continue from the core the update made, not from the
+// published sheet (NDT against a sheet slips). One row per room, replaced with every version;
+// `cloud` NULL says the version itself is the core (publishing off when it was written).
+constexpr const char* kMigrationV5 = R"sql(
+CREATE TABLE metaroom_cores (
+  room_id INTEGER PRIMARY KEY REFERENCES rooms(id),
+  version INTEGER NOT NULL,      -- the meta-room version this core belongs to
+  point_count INTEGER NOT NULL,  -- count (0 when cloud is NULL)
+  cloud BLOB                     -- cloud codec at the store's quantum; NULL: the version is the core
+);
+)sql";
+
 struct Migration {
   int version;
   const char* description;
@@ -245,6 +259,7 @@ constexpr Migration kMigrations[] = {
     {2, "retention_runs, objects_kind_time", kMigrationV2},
     {3, "objects_room, objects_room_class, objects_track_page (query pages)", kMigrationV3},
     {4, "metaroom_layers (shell layer state)", kMigrationV4},
+    {5, "metaroom_cores (raw core apart from the published version)", kMigrationV5},
 };
 
 bool has_table(Database& db, const char* name) {

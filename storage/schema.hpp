@@ -17,7 +17,7 @@ class StoreError : public std::runtime_error {
 };
 
 /// The schema version this build writes.
-constexpr int kSchemaVersion = 4;
+constexpr int kSchemaVersion = 5;
 /// PRAGMA application_id of a metaroom store ("MRST").
 constexpr int kApplicationId = 0x4d525354;
 

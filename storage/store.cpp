@@ -594,7 +594,8 @@ ObservationCommitResult Store::commit_observation(const ObservationCommit& c) {
   std::vector<std::uint8_t> obs_blob;
   std::vector<std::vector<std::uint8_t>> object_blobs;
   CachedVersion next;
-  std::vector<std::uint8_t> snap_blob, added_blob, removed_blob, layer_blob;
+  std::vector<std::uint8_t> snap_blob, added_blob, removed_blob, layer_blob, core_blob;
+  std::int64_t core_points = 0;
   bool is_snapshot = false;
   SetDelta delta;
   try {
@@ -631,6 +632,11 @@ ObservationCommitResult Store::commit_observation(const ObservationCommit& c) {
                         impl_->options.snapshot_fraction * static_cast<double>(next.set.size());
       if (c.metaroom->layer)
         layer_blob = encode_layer(*c.metaroom->layer, impl_->options.zstd_level);
+      if (c.metaroom->core) {
+        const PointSet core = to_point_set(*c.metaroom->core, impl_->options.quantum);
+        core_points = static_cast<std::int64_t>(core.size());
+        core_blob = impl_->encode(core);
+      }
       if (is_snapshot) {
         snap_blob = impl_->encode(next.set);
         next.last_snapshot_version = next.version;
@@ -728,6 +734,18 @@ ObservationCommitResult Store::commit_observation(const ObservationCommit& c) {
       ly.bind(4, static_cast<std::int64_t>(c.metaroom->layer->candidates.size()));
       ly.bind_blob(5, layer_blob);
       ly.run();
+    }
+    {  // the raw core (or NULL: the version is the core), with the version it belongs to
+      auto& co = db.cached(
+          "INSERT OR REPLACE INTO metaroom_cores(room_id, version, point_count, cloud) "
+          "VALUES (?,?,?,?)");
+      co.bind(1, room_id).bind(2, next.version).bind(3, core_points);
+      if (c.metaroom->core) {
+        co.bind_blob(4, core_blob);
+      } else {
+        co.bind_null(4);
+      }
+      co.run();
     }
     r.version_id = next.id;
     r.version = next.version;
@@ -1273,6 +1291,36 @@ PointSet Store::read_version_set(Id room_id, int version) {
 
 PointCloud Store::read_version(Id room_id, int version) {
   return to_cloud(impl_->read_set(room_id, version), impl_->options.quantum);
+}
+
+std::optional<MetaroomCoreRecord> Store::read_core(Id room_id) {
+  auto& st =
+      impl_->db.cached("SELECT version, point_count, cloud FROM metaroom_cores WHERE room_id=?");
+  st.bind(1, room_id);
+  if (!st.step()) {
+    st.reset();
+    return std::nullopt;
+  }
+  MetaroomCoreRecord c;
+  c.version = st.column_int(0);
+  const std::int64_t n = st.column_int64(1);
+  c.apart = !st.is_null(2);
+  const std::string what = "meta-room core of room " + std::to_string(room_id) + " (version " +
+                           std::to_string(c.version) + ")";
+  try {
+    // In key order at the quantum, as read_version() gives a version: the same core whether
+    // it comes from this row or (publishing off) from the version.
+    const double q = impl_->options.quantum;
+    if (c.apart) c.cloud = to_cloud(to_point_set(cloud_column(st, 2, what), q), q);
+  } catch (...) {
+    st.reset();
+    throw;
+  }
+  st.reset();
+  if (c.apart && static_cast<std::int64_t>(c.cloud.size()) != n)
+    throw StoreError(what + ": holds " + std::to_string(c.cloud.size()) + " points, its row says " +
+                     std::to_string(n) + " (damaged)");
+  return c;
 }
 
 std::optional<ShellLayerRecord> Store::read_layer(Id room_id) {

@@ -107,6 +107,10 @@ class Store {
   PointSet read_version_set(Id room_id, int version);
   /// The room's shell layer as last written with a version (none when never written).
   std::optional<ShellLayerRecord> read_layer(Id room_id);
+  /// The room's raw core as last written with a version: none when no version was written since
+  /// schema 5 (an older database: the version is the core). Throws StoreError when the row is
+  /// damaged (its blob does not decode or holds another count than the row says).
+  std::optional<MetaroomCoreRecord> read_core(Id room_id);
 
   std::vector<ObjectRecord> objects(const ObjectQuery& query);
   std::optional<ObjectRecord> object(Id id, bool with_points = true);

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <pcl/io/pcd_io.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <tuple>
@@ -848,6 +849,66 @@ TEST(MetaRoom, KeepsANewShellSamplingInALayerApartFromTheCoreOnceSeenTwice) {
   const auto again = metaroom::update_metaroom(room, second, p);
   ASSERT_TRUE(again.ok) << again.failure;
   EXPECT_EQ(again.points_added_layer, 0u);
+}
+
+/// A 1 m x 1 m wall at x = 3 sampled every `step` in y and z (offset by `shift`), with depth
+/// noise of `sigma` along x: a far wall's band as one observation samples it.
+PointCloud noisy_wall(double sigma, float step, float shift, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> noise(0.f, static_cast<float>(sigma));
+  PointCloud c;
+  for (float y = shift; y < 1.f; y += step)
+    for (float z = 1.f + shift; z < 2.f; z += step) c.xyz.emplace_back(3.f + noise(rng), y, z);
+  return c;
+}
+
+TEST(MetaRoom, ThePublishedMetaRoomIsTheCoreAndLayerOnTheirLocalPlanesAndTheCoreIsLeftRaw) {
+  MetaRoom room;
+  room.initialised = true;
+  room.cloud = noisy_wall(0.006, 0.01f, 0.f, 1);                  // the core's band
+  room.shell_layer.points = noisy_wall(0.006, 0.01f, 0.005f, 2);  // the layer's, between
+  const PointCloud core = room.cloud;
+  auto within_of_plane = [](const PointCloud& c, float d) {
+    std::size_t n = 0;
+    for (const auto& p : c.xyz) n += std::abs(p.x() - 3.f) <= d;
+    return static_cast<double>(n) / static_cast<double>(c.size());
+  };
+  // Off (the default): exactly core + layer, as before.
+  const PointCloud off = metaroom::published_cloud(room);
+  ASSERT_EQ(off.size(), room.cloud.size() + room.shell_layer.points.size());
+  EXPECT_LT(within_of_plane(off, 0.002f), 0.35);  // the noise band: about 26 % within 2 mm
+  // On: the same points, moved onto the wall's plane (the ground truth x = 3).
+  metaroom::PublishParams publish;
+  publish.surface_radius = 0.04;
+  metaroom::SurfaceProjectionResult r;
+  const PointCloud on = metaroom::published_cloud(room, publish, &r);
+  ASSERT_TRUE(r.ok) << r.failure;
+  ASSERT_EQ(on.size(), off.size());
+  EXPECT_GT(r.projected, on.size() * 9 / 10);
+  EXPECT_GT(within_of_plane(on, 0.002f), 0.95);
+  // The core the update works on is untouched.
+  EXPECT_EQ(room.cloud.xyz, core.xyz);
+  // Order-free: the planes are fitted to the published cloud as it is, so the core's points in
+  // another order (another order of the observations merging the same samples) publish the same
+  // points.
+  MetaRoom reversed = room;
+  std::reverse(reversed.cloud.xyz.begin(), reversed.cloud.xyz.end());
+  std::swap(reversed.cloud, reversed.shell_layer.points);  // even core and layer swapped
+  PointCloud other = metaroom::published_cloud(reversed, publish);
+  auto sorted = [](std::vector<Eigen::Vector3f> v) {
+    // By the sample's grid place (5 mm apart; a projection moves it along the wall far less).
+    auto key = [](const Eigen::Vector3f& p) {
+      return std::make_pair(std::lround(p.y() * 1000.f), std::lround(p.z() * 1000.f));
+    };
+    std::sort(v.begin(), v.end(),
+              [&](const Eigen::Vector3f& a, const Eigen::Vector3f& b) { return key(a) < key(b); });
+    return v;
+  };
+  const auto a = sorted(on.xyz), b = sorted(other.xyz);
+  ASSERT_EQ(a.size(), b.size());
+  float worst = 0.f;
+  for (std::size_t i = 0; i < a.size(); ++i) worst = std::max(worst, (a[i] - b[i]).norm());
+  EXPECT_LT(worst, 1e-5f);  // float sums in another order only
 }
 
 TEST(MetaRoom, AShellLayerCubeNeedsTheShareOfObservationsAndARestoredLayerContinuesTheSame) {

@@ -22,6 +22,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <set>
 
 #include <unistd.h>
@@ -274,6 +275,96 @@ TEST(Pipeline, TheShellLayerIsStoredApartFromTheCoreAndEveryUpdateResumesItsCoun
   const auto off = metaroom::daemon::load_room_state(store, room, 0, no_layer);
   EXPECT_TRUE(off.room.shell_layer.candidates.empty());
   EXPECT_EQ(off.room.cloud.size(), version.size());
+}
+
+TEST(Pipeline, ADenoisedPublishedMetaRoomLeavesEveryUpdateAsItWasAndARestartContinuesTheSame) {
+  // Publishing off vs on: with it on the version holds the published (denoised) meta-room and
+  // the raw core is stored apart, so every update starts from exactly the core it would have
+  // started from with publishing off (the registration never sees the sheet). A restart (a new
+  // pipeline on a reopened store) in the middle of the sequence changes nothing.
+  // The shell layer off: with it on and the core not apart, the core is the version minus the
+  // layer's points at the store's quantum, which also drops a core point sharing a 1 mm cube
+  // with a layer point; the core stored apart keeps it, so the two would differ by those.
+  metaroom::CoreParams off;
+  off.occlusion.shell_layer_voxel = 0.0;
+  metaroom::CoreParams on = off;
+  on.publish.surface_radius = 0.04;
+  const fs::path db_off = fresh_db("publish_off"), db_on = fresh_db("publish_on"),
+                 db_restart = fresh_db("publish_restart");
+  Store a = Store::open(db_off.string());
+  Store b = Store::open(db_on.string());
+  std::optional<Store> c(Store::open(db_restart.string()));
+  Pipeline pipe_a(off), pipe_b(on);
+  std::optional<Pipeline> pipe_c(std::in_place, on);
+  for (int k = 0; k < kObservations; ++k) {
+    if (k == 2) {  // the restart: the process and its store connection go away
+      pipe_c.reset();
+      c.reset();
+      c.emplace(Store::open(db_restart.string()));
+      pipe_c.emplace(on);
+    }
+    const PipelineOutcome oa = store_and_process(a, pipe_a, sweep_dirs()[k]);
+    const PipelineOutcome ob = store_and_process(b, pipe_b, sweep_dirs()[k]);
+    const PipelineOutcome oc = store_and_process(*c, *pipe_c, sweep_dirs()[k]);
+    ASSERT_TRUE(oa.registered && ob.registered && oc.registered) << k;
+    EXPECT_TRUE(ob.state_note.empty()) << ob.state_note;
+    const Id room = a.rooms().at(0).id;
+    const auto sa = metaroom::daemon::load_room_state(a, room, 0, off);
+    const auto sb = metaroom::daemon::load_room_state(b, room, 0, on);
+    const auto sc = metaroom::daemon::load_room_state(*c, room, 0, on);
+    // The core and the layer each update continues from: the same with and without publishing.
+    EXPECT_EQ(sb.room.cloud.xyz, sa.room.cloud.xyz) << k;
+    EXPECT_EQ(ob.objects, oa.objects) << k;
+    // ... and with a restart in the middle: the same versions and cores.
+    EXPECT_EQ(sc.room.cloud.xyz, sb.room.cloud.xyz) << k;
+    EXPECT_EQ(c->read_version(room, oc.metaroom_version).xyz,
+              b.read_version(room, ob.metaroom_version).xyz)
+        << k;
+    // What is published is the denoised meta-room, not the core.
+    const auto core_row = b.read_core(room);
+    ASSERT_TRUE(core_row && core_row->apart) << k;
+    EXPECT_EQ(core_row->version, ob.metaroom_version);
+    const metaroom::PointCloud published_off = a.read_version(room, oa.metaroom_version);
+    const metaroom::PointCloud published_on = b.read_version(room, ob.metaroom_version);
+    metaroom::DifferenceParams half_mm;
+    half_mm.distance = 0.0005;
+    EXPECT_GT(metaroom::difference(published_on, published_off, half_mm).indices.size(),
+              published_on.size() / 10)
+        << k;
+  }
+}
+
+TEST(Pipeline, AStoreWithoutTheCoreApartTakesTheVersionAsTheCoreAndSaysSoAndAStaleOneIsAnError) {
+  metaroom::CoreParams on;
+  on.publish.surface_radius = 0.04;
+  Store store = Store::open(fresh_db("publish_old").string());
+  Pipeline pipeline(on);
+  for (int k = 0; k < 2; ++k)
+    ASSERT_TRUE(store_and_process(store, pipeline, sweep_dirs()[k]).registered) << k;
+  const Id room = store.rooms().at(0).id;
+  const int latest = store.latest_version(room)->version;
+  // A core row of an older version: the latest version's core is missing, a clear error.
+  store.database().exec("UPDATE metaroom_cores SET version = version - 1");
+  try {
+    metaroom::daemon::load_room_state(store, room, 0, on);
+    FAIL() << "a stale core accepted";
+  } catch (const metaroom::storage::StoreError& e) {
+    EXPECT_NE(std::string(e.what()).find("latest version is " + std::to_string(latest)),
+              std::string::npos)
+        << e.what();
+  }
+  // No row (a database written before schema 5): the version is the core, and it says so.
+  store.database().exec("DELETE FROM metaroom_cores");
+  const auto state = metaroom::daemon::load_room_state(store, room, 0, on);
+  EXPECT_NE(state.note.find("taken as the core"), std::string::npos) << state.note;
+  EXPECT_TRUE(state.room.initialised);
+  EXPECT_GT(state.room.cloud.size(), 1000u);
+  // ... and an update goes on from it (and stores a core apart again).
+  const PipelineOutcome next = store_and_process(store, pipeline, sweep_dirs()[2]);
+  EXPECT_TRUE(next.registered) << next.failure << next.update_note;
+  EXPECT_NE(next.state_note.find("taken as the core"), std::string::npos) << next.state_note;
+  ASSERT_TRUE(store.read_core(room));
+  EXPECT_TRUE(store.read_core(room)->apart);
 }
 
 TEST(Pipeline, AnObservationOutsideTheRoomLeavesTheMetaRoomAsItWasAndIsStillKept) {

@@ -460,6 +460,94 @@ TEST_F(TempDb, TheShellLayerRoundTripsWithItsVersionAndTheLatestReplacesIt) {
   EXPECT_EQ(s.read_layer(room)->candidates.size(), 7000u);
 }
 
+TEST_F(TempDb, TheRawCoreIsStoredApartFromThePublishedVersionAndReadBackAtTheQuantum) {
+  Store s = Store::open(path());
+  const Id room = s.ensure_room("wp1", "office", kT0);
+  EXPECT_FALSE(s.read_core(room));  // never written
+  // Version 1 without a core apart (publishing off): the row says the version is the core.
+  s.commit_observation(simple_commit(room, kT0, random_cloud(3000, 1)));
+  auto first = s.read_core(room);
+  ASSERT_TRUE(first);
+  EXPECT_EQ(first->version, 1);
+  EXPECT_FALSE(first->apart);
+  EXPECT_TRUE(first->cloud.empty());
+  // Version 2 publishes one cloud and keeps another as its core.
+  const PointCloud published = random_cloud(4000, 2), core = random_cloud(3500, 3);
+  ObservationCommit second = simple_commit(room, kT0 + 1, published);
+  second.metaroom->core = core;
+  s.commit_observation(second);
+  const auto back = s.read_core(room);
+  ASSERT_TRUE(back);
+  EXPECT_EQ(back->version, 2);
+  EXPECT_TRUE(back->apart);
+  // The core as the version path would give it: the same set at the quantum, key order.
+  const PointSet want = to_point_set(core, s.options().quantum);
+  const PointCloud want_cloud = to_cloud(want, s.options().quantum);
+  EXPECT_EQ(back->cloud.xyz, want_cloud.xyz);
+  EXPECT_EQ(back->cloud.rgb, want_cloud.rgb);
+  EXPECT_EQ(back->cloud.label, want_cloud.label);
+  // The version is what was published, not the core.
+  EXPECT_EQ(s.read_version(room, 2).xyz,
+            to_cloud(to_point_set(published, s.options().quantum), s.options().quantum).xyz);
+  // A commit without a core apart replaces the row: the version is the core again.
+  s.commit_observation(simple_commit(room, kT0 + 2, random_cloud(3000, 4)));
+  EXPECT_FALSE(s.read_core(room)->apart);
+  EXPECT_EQ(s.read_core(room)->version, 3);
+}
+
+TEST_F(TempDb, ADamagedCoreRowIsAClearError) {
+  Store s = Store::open(path());
+  const Id room = s.ensure_room("wp1", "office", kT0);
+  ObservationCommit c = simple_commit(room, kT0, random_cloud(3000, 1));
+  c.metaroom->core = random_cloud(2000, 2);
+  s.commit_observation(c);
+  ASSERT_TRUE(s.read_core(room));
+  s.database().exec("UPDATE metaroom_cores SET point_count = point_count + 1");
+  try {
+    s.read_core(room);
+    FAIL() << "a core of another count accepted";
+  } catch (const StoreError& e) {
+    EXPECT_NE(std::string(e.what()).find("meta-room core of room"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("damaged"), std::string::npos) << e.what();
+  }
+  s.database().exec("UPDATE metaroom_cores SET cloud = x'00112233445566778899'");
+  try {
+    s.read_core(room);
+    FAIL() << "a blob that is no cloud accepted";
+  } catch (const StoreError& e) {
+    EXPECT_NE(std::string(e.what()).find("meta-room core of room"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(TempDb, AVersionFourDatabaseIsMigratedWithItsVersionsAndHasNoCoreUntilTheNextCommit) {
+  Id room = 0;
+  {
+    Store s = Store::open(path());
+    room = s.ensure_room("wp1", "office", kT0);
+    for (int i = 0; i < 3; ++i)
+      s.commit_observation(
+          simple_commit(room, kT0 + i, random_cloud(2000, static_cast<std::uint32_t>(i))));
+  }
+  {  // what schema 4 had: no metaroom_cores, its versions and layers as they were
+    Database db(path());
+    db.exec("DROP TABLE metaroom_cores");
+    db.exec("DELETE FROM schema_version WHERE version = 5");
+    EXPECT_EQ(schema_version(db), 4);
+  }
+  Store s = Store::open(path());
+  EXPECT_EQ(s.schema_version(), kSchemaVersion);
+  EXPECT_EQ(s.latest_version(room)->version, 3);
+  EXPECT_EQ(s.read_version(room, 3).size(),
+            to_point_set(random_cloud(2000, 2), s.options().quantum).size());
+  EXPECT_FALSE(s.read_core(room));  // the caller takes the version as the core
+  ObservationCommit next = simple_commit(room, kT0 + 3, random_cloud(2000, 3));
+  next.metaroom->core = random_cloud(1000, 4);
+  s.commit_observation(next);
+  ASSERT_TRUE(s.read_core(room));
+  EXPECT_EQ(s.read_core(room)->version, 4);
+  EXPECT_TRUE(s.read_core(room)->apart);
+}
+
 TEST_F(TempDb, AFailingCommitWritesNothing) {
   Store s = Store::open(path());
   const Id room = s.ensure_room("wp1", "", kT0);
