@@ -82,7 +82,7 @@ struct MetaRoom {
 /// in that cloud (project_onto_local_planes, planes fitted to the cloud as it is: the same for
 /// any order of the points). The update and its registration never see it: they keep the core.
 /// `result`, when given, gets the projection's counts (ok with nothing moved when off).
-PointCloud published_cloud(const MetaRoom& room, const PublishParams& publish = {},
+PointCloud published_cloud(const MetaRoom& room, const PublishParams& publish,
                            SurfaceProjectionResult* result = nullptr);
 
 /// Rebuilds a shell layer from what the daemon's store keeps of it: each cube's sample, its

@@ -578,9 +578,10 @@ struct UpdateGuardParams {
 /// keeps that core apart from the published version (docs/storage.md, metaroom_cores).
 struct PublishParams {
   /// Neighbourhood radius of the plane fit; planes are fitted to the published cloud as it is,
-  /// so the result does not depend on the order of the observations. 0: off (the published
-  /// meta-room is core + layer, as before) [m]
-  double surface_radius = 0.0;
+  /// so the result does not depend on the order of the observations. On since session 11:
+  /// consistency better on every seed at 640x480 and 320x240, every other figure kept
+  /// (BENCHMARKS.md issue 4, "Session 11 (pub)"). 0: off (core + layer as they are) [m]
+  double surface_radius = 0.04;
   double surface_max_curvature =
       0.08;                         ///< lambda_min / sum above this: an edge, left alone [ratio]
   int surface_min_neighbours = 10;  ///< fewer points within the radius: left alone [count]

@@ -84,22 +84,21 @@ distance = 1      # an integer is accepted where a real is expected
   EXPECT_DOUBLE_EQ(c.core.observation.voxel_leaf, 0.01);
 }
 
-TEST(Config, ThePublishSectionReachesTheCoreAndIsOffByDefault) {
-  EXPECT_EQ(DaemonConfig{}.core.publish.surface_radius, 0.0);
+TEST(Config, ThePublishSectionReachesTheCore) {
   const DaemonConfig c = parse_config(R"(
 [publish]
-surface_radius = 0.04
+surface_radius = 0.05
 surface_max_curvature = 0.05
 surface_min_neighbours = 12
 surface_max_shift = 0.015
 )");
-  EXPECT_DOUBLE_EQ(c.core.publish.surface_radius, 0.04);
+  EXPECT_DOUBLE_EQ(c.core.publish.surface_radius, 0.05);
   EXPECT_DOUBLE_EQ(c.core.publish.surface_max_curvature, 0.05);
   EXPECT_EQ(c.core.publish.surface_min_neighbours, 12);
   EXPECT_DOUBLE_EQ(c.core.publish.surface_max_shift, 0.015);
   bool logged = false;  // the start-up log lists it
   for (const auto& [key, value] : describe(c))
-    logged = logged || (key == "publish.surface_radius" && value == "0.04");
+    logged = logged || (key == "publish.surface_radius" && value == "0.05");
   EXPECT_TRUE(logged);
   EXPECT_EQ(error_of("[publish]\nsurface_radius = 2.0\n").key(), "publish.surface_radius");
 }

@@ -24,6 +24,8 @@ const Eigen::Vector3f kOrigin(0.f, 0.f, 1.2f);
 const Box kCabinet{{1.6f, -1.5f, 0.f}, {2.1f, -0.9f, 1.2f}, 3};
 const Box kPerson{{1.0f, 0.6f, 0.f}, {1.3f, 1.0f, 1.75f}, 7};
 const Box kChair{{-1.4f, -0.8f, 0.f}, {-1.0f, -0.4f, 0.9f}, 8};
+/// The published meta-room not denoised: core + shell layer as they are.
+const metaroom::PublishParams kUndenoised{0.0};
 
 Observation observe(const std::vector<Box>& boxes) {
   Observation o;
@@ -839,10 +841,10 @@ TEST(MetaRoom, KeepsANewShellSamplingInALayerApartFromTheCoreOnceSeenTwice) {
   EXPECT_EQ(twice.layer_points_before, 0u);
   EXPECT_EQ(twice.points_added_layer, room.shell_layer.points.size());
   EXPECT_GT(twice.points_added_layer, 1000u);
-  EXPECT_GT(share_within(metaroom::published_cloud(room), 0.009), 0.99);
+  EXPECT_GT(share_within(metaroom::published_cloud(room, kUndenoised), 0.009), 0.99);
   EXPECT_LT(share_within(room.cloud, 0.009), 0.5);
   EXPECT_LT(room.cloud.size(), core_before + 100);
-  EXPECT_EQ(metaroom::published_cloud(room).size(),
+  EXPECT_EQ(metaroom::published_cloud(room, kUndenoised).size(),
             room.cloud.size() + room.shell_layer.points.size());
   EXPECT_LT(count_label(room.shell_layer.points, 7), 30u);  // at most its feet on the floor
   // Saturated: the same sampling again publishes nothing new.
@@ -873,8 +875,8 @@ TEST(MetaRoom, ThePublishedMetaRoomIsTheCoreAndLayerOnTheirLocalPlanesAndTheCore
     for (const auto& p : c.xyz) n += std::abs(p.x() - 3.f) <= d;
     return static_cast<double>(n) / static_cast<double>(c.size());
   };
-  // Off (the default): exactly core + layer, as before.
-  const PointCloud off = metaroom::published_cloud(room);
+  // Off: exactly core + layer, as before.
+  const PointCloud off = metaroom::published_cloud(room, kUndenoised);
   ASSERT_EQ(off.size(), room.cloud.size() + room.shell_layer.points.size());
   EXPECT_LT(within_of_plane(off, 0.002f), 0.35);  // the noise band: about 26 % within 2 mm
   // On: the same points, moved onto the wall's plane (the ground truth x = 3).
@@ -955,7 +957,8 @@ TEST(MetaRoom, AShellLayerCubeNeedsTheShareOfObservationsAndARestoredLayerContin
   EXPECT_GT(a.points_added_layer, 1000u);  // seen twice now
   EXPECT_EQ(b.points_added_layer, a.points_added_layer);
   EXPECT_EQ(restored.shell_layer.seen, live.shell_layer.seen);
-  EXPECT_EQ(metaroom::published_cloud(restored).size(), metaroom::published_cloud(live).size());
+  EXPECT_EQ(metaroom::published_cloud(restored, kUndenoised).size(),
+            metaroom::published_cloud(live, kUndenoised).size());
   // Parts that do not match are refused.
   EXPECT_FALSE(metaroom::restore_shell_layer(restored.shell_layer, live.shell_layer.candidates,
                                              {1, 2}, entered, 0.01));

@@ -244,6 +244,7 @@ TEST(Pipeline, TheShellLayerIsStoredApartFromTheCoreAndEveryUpdateResumesItsCoun
   p.occlusion.shell_layer_voxel = 0.01;
   p.occlusion.shell_layer_min_observations = 2;
   p.occlusion.shell_layer_min_fraction = 0.0;
+  p.publish.surface_radius = 0.0;  // the version is core + layer as they are
   Store store = Store::open(fresh_db("layer").string());
   for (int k = 0; k < 4; ++k) {
     Pipeline restarted(p);
@@ -272,6 +273,7 @@ TEST(Pipeline, TheShellLayerIsStoredApartFromTheCoreAndEveryUpdateResumesItsCoun
   // With the layer off the same store reads as before: the version is the core.
   metaroom::CoreParams no_layer;
   no_layer.occlusion.shell_layer_voxel = 0.0;
+  no_layer.publish.surface_radius = 0.0;
   const auto off = metaroom::daemon::load_room_state(store, room, 0, no_layer);
   EXPECT_TRUE(off.room.shell_layer.candidates.empty());
   EXPECT_EQ(off.room.cloud.size(), version.size());
@@ -287,6 +289,7 @@ TEST(Pipeline, ADenoisedPublishedMetaRoomLeavesEveryUpdateAsItWasAndARestartCont
   // with a layer point; the core stored apart keeps it, so the two would differ by those.
   metaroom::CoreParams off;
   off.occlusion.shell_layer_voxel = 0.0;
+  off.publish.surface_radius = 0.0;
   metaroom::CoreParams on = off;
   on.publish.surface_radius = 0.04;
   const fs::path db_off = fresh_db("publish_off"), db_on = fresh_db("publish_on"),
@@ -396,6 +399,9 @@ TEST(Pipeline, AnUpdateRemovingMoreThanTheGuardAllowsIsRefusedAndTheMetaRoomKept
   // A wrong registration makes every point differ: the update would remove the meta-room. Here the
   // guard is set so low that an ordinary update's removals trip it.
   metaroom::CoreParams params;
+  // The outcome's removals are the stored version's delta; with a denoised publication that
+  // also holds the points the projection moved, not only the update's removals from the core.
+  params.publish.surface_radius = 0.0;
   Store probe = Store::open(fresh_db("guard_probe").string());
   Pipeline unguarded(params);
   PipelineOutcome normal;
