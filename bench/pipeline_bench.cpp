@@ -409,7 +409,7 @@ int run_child(const std::string& mode, const fs::path& dir, std::size_t size, in
     } else {
       obs.cloud = load_cloud(dir / ("obs_b_" + tag + ".bin"));
     }
-    double cpu = 1e30, wall = 1e30;
+    double cpu = 1e30, wall = 1e30, publish_cpu = 1e30;
     UpdateResult u;
     for (int rep = 0; rep < repeats; ++rep) {
       MetaRoom room;
@@ -428,18 +428,28 @@ int run_child(const std::string& mode, const fs::path& dir, std::size_t size, in
         std::printf("FAILED update: %s\n", u.failure.c_str());
         return 1;
       }
+      // What the daemon stores and publishes after the update (PublishParams: the denoised
+      // meta-room); the reference pipeline publishes its merged cloud as it is.
+      const double p0 = cpu_now();
+      const PointCloud published = published_cloud(room, params.publish);
+      publish_cpu = std::min(publish_cpu, cpu_now() - p0);
+      if (published.size() < room.cloud.size()) {
+        std::printf("FAILED publish: %zu of %zu points\n", published.size(), room.cloud.size());
+        return 1;
+      }
     }
     const auto& s = u.seconds;
     std::printf(
         "RESULT mode=%s size=%s obs_points=%zu mr_points=%zu update_cpu=%.3f update_wall=%.3f "
-        "obs_cpu=%.3f obs_wall=%.3f peak_mb=%.0f | s1 %zu s2 %zu c1 %zu c2 %zu removed %zu added "
+        "obs_cpu=%.3f obs_wall=%.3f publish_cpu=%.3f peak_mb=%.0f | s1 %zu s2 %zu c1 %zu c2 %zu "
+        "removed %zu added "
         "%zu (window %zu) dynamic %zu | wall: crop %.2f reg %.2f diff %.2f clust %.2f occl %.2f "
         "apply %.2f window %.2f dyn %.2f | %s\n",
         mode.c_str(), tag.c_str(), u.observation_points, u.metaroom_points_before, cpu, wall,
-        obs_cpu, obs_wall, peak_mb(), u.s1_points, u.s2_points, u.c1_clusters, u.c2_clusters,
-        u.points_removed, u.points_added, u.points_added_window, u.dynamic.clusters.size(), s.crop,
-        s.registration, s.difference, s.clustering, s.occlusion, s.apply, s.sliding_window,
-        s.dynamic_clusters, breakdown.c_str());
+        obs_cpu, obs_wall, publish_cpu, peak_mb(), u.s1_points, u.s2_points, u.c1_clusters,
+        u.c2_clusters, u.points_removed, u.points_added, u.points_added_window,
+        u.dynamic.clusters.size(), s.crop, s.registration, s.difference, s.clustering, s.occlusion,
+        s.apply, s.sliding_window, s.dynamic_clusters, breakdown.c_str());
     return 0;
   }
   if (mode == "reference") {
@@ -717,9 +727,11 @@ int main(int argc, char** argv) {
   }
   char self[4096] = {0};
   if (readlink("/proc/self/exe", self, sizeof self - 1) <= 0) return 1;
-  std::printf("%-10s %10s %10s | %11s %9s | %11s %9s | %8s | %9s %9s\n", "points", "mr_points",
-              "ours_cpu", "ours+obs", "obs_cpu", "ref_cpu", "ratio", "ratio+o", "ours_MB",
-              "ref_MB");
+  // publish: the daemon's published_cloud() after the update (PublishParams), and the ratio
+  // with it counted on our side.
+  std::printf("%-10s %10s %10s | %11s %9s | %11s %9s | %8s | %9s %9s | %11s %9s\n", "points",
+              "mr_points", "ours_cpu", "ours+obs", "obs_cpu", "ref_cpu", "ratio", "ratio+o",
+              "ours_MB", "ref_MB", "publish_cpu", "ratio+p");
   bool all_ok = true;
   for (std::size_t n : cfg) {
     std::map<std::string, std::map<std::string, std::string>> res;
@@ -743,11 +755,14 @@ int main(int argc, char** argv) {
     const double ours = num("ours", "update_cpu"), ref = num("reference", "update_cpu");
     const double obs_cpu = n == full ? num("ours+obs", "obs_cpu") : -1.0;
     const double ours_obs = n == full ? num("ours+obs", "update_cpu") + obs_cpu : -1.0;
-    std::printf("%-10zu %10.0f %10.3f | %11.3f %9.3f | %11.3f %8.1fx | %7.1fx | %9.0f %9.0f\n", n,
-                num("ours", "mr_points"), ours, ours_obs, obs_cpu, ref, ref / ours,
-                n == full ? (ref + obs_cpu) / ours_obs : -1.0,
-                std::max(num("ours", "peak_mb"), num("ours+obs", "peak_mb")),
-                num("reference", "peak_mb"));
+    const double publish = num("ours", "publish_cpu");
+    std::printf(
+        "%-10zu %10.0f %10.3f | %11.3f %9.3f | %11.3f %8.1fx | %7.1fx | %9.0f %9.0f | %11.3f "
+        "%8.1fx\n",
+        n, num("ours", "mr_points"), ours, ours_obs, obs_cpu, ref, ref / ours,
+        n == full ? (ref + obs_cpu) / ours_obs : -1.0,
+        std::max(num("ours", "peak_mb"), num("ours+obs", "peak_mb")), num("reference", "peak_mb"),
+        publish, ref / (ours + publish));
   }
   fs::remove_all(dir);
   return all_ok ? 0 : 1;
