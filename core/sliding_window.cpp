@@ -79,21 +79,27 @@ bool clusters_of(const PointCloud& obs, const PointCloud& metaroom, const Differ
   return true;
 }
 
+/// True when at least `share` of `of`'s points lie within `d` of `near`'s (exact, the
+/// difference operator); false when the difference fails.
+bool share_within(const PointCloud& of, const PointCloud& near, double d, double share) {
+  DifferenceParams dp;
+  dp.distance = d;
+  const DifferenceResult r = difference(of, near, dp);
+  if (!r.ok) return false;
+  const double within = static_cast<double>(of.size() - r.indices.size());
+  return within >= share * static_cast<double>(of.size());
+}
+
 /// The same surface re-seen: at least `share` of the smaller cluster's points lie within `d` of
-/// the other's (exact, the difference operator). Viewpoint-independent, unlike the centroid and
-/// the VFH of what happens to be visible.
+/// the other's. Viewpoint-independent, unlike the centroid and the VFH of what happens to be
+/// visible.
 bool overlaps(const WindowCluster& a, const WindowCluster& b, double d, double share) {
   const auto df = static_cast<float>(d);
   if (((a.lo.array() - df) > b.hi.array()).any() || ((b.lo.array() - df) > a.hi.array()).any())
     return false;
   const WindowCluster& small = a.points.size() <= b.points.size() ? a : b;
   const WindowCluster& big = &small == &a ? b : a;
-  DifferenceParams dp;
-  dp.distance = d;
-  const DifferenceResult r = difference(small.points, big.points, dp);
-  if (!r.ok) return false;
-  const double within = static_cast<double>(small.points.size() - r.indices.size());
-  return within >= share * static_cast<double>(small.points.size());
+  return share_within(small.points, big.points, d, share);
 }
 
 /// The older cluster `o` lies on at least `share` of the candidate's own points (within `d`;
@@ -103,13 +109,7 @@ bool overlaps(const WindowCluster& a, const WindowCluster& b, double d, double s
 /// candidate as was seen before, as the paper's recurrence (IV-C) means it.
 bool covers_candidate(const WindowCluster& candidate, const WindowCluster& o, double d,
                       double share) {
-  if (!(share > 0.0)) return true;
-  DifferenceParams dp;
-  dp.distance = d;
-  const DifferenceResult r = difference(candidate.points, o.points, dp);
-  if (!r.ok) return false;
-  const double within = static_cast<double>(candidate.points.size() - r.indices.size());
-  return within >= share * static_cast<double>(candidate.points.size());
+  return !(share > 0.0) || share_within(candidate.points, o.points, d, share);
 }
 
 /// The q-quantile of `v` (0 <= q <= 1), v non-empty; reorders v.
