@@ -424,8 +424,9 @@ PointCloud published_cloud(const MetaRoom& room, const PublishParams& publish,
   sp.max_shift = publish.surface_max_shift;
   std::vector<std::size_t> all(out.size());
   std::iota(all.begin(), all.end(), std::size_t{0});
-  const PointCloud reference = out;  // planes of the cloud as it is, not as it is being moved
-  const SurfaceProjectionResult r = project_onto_local_planes(reference, out, all, sp);
+  // In place: the planes are those of the cloud as it is (project_onto_local_planes moves the
+  // points only after fitting every plane).
+  const SurfaceProjectionResult r = project_onto_local_planes(out, out, all, sp);
   if (result) *result = r;
   return out;
 }
@@ -686,8 +687,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     t0 = Clock::now();
     std::vector<std::size_t> added(updated.size() - keep.size());
     std::iota(added.begin(), added.end(), keep.size());
-    const PointCloud reference = updated;
-    r.surface = project_onto_local_planes(reference, updated, added, surface_params(op));
+    r.surface = project_onto_local_planes(updated, updated, added, surface_params(op));
     r.seconds.surface = since(t0);
   }
 

@@ -129,6 +129,7 @@ SurfaceProjectionResult project_onto_local_planes(const PointCloud& reference, P
       shift_sum += std::abs(offset);
     }
   }
+  // Only now, after every plane is fitted: `reference` may be `cloud` itself.
   for (const auto& [i, x] : moved) {
     cloud.xyz[i] = x;
     if (projected) (*projected)[i] = 1;

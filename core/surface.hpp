@@ -34,7 +34,8 @@ struct SurfaceProjectionResult {
 /// Moves `cloud.xyz[i]` for every i in `which` onto the PCA plane of the points of `reference`
 /// within `radius` of it (the plane through their centroid, normal = least eigenvector). All
 /// planes are fitted to `reference` as given, so the result does not depend on the order of
-/// `which`. `reference` and `cloud` may be copies of one cloud, not the same object. When
+/// `which`. `reference` may be `cloud` itself (every move is applied after every plane is
+/// fitted), so a cloud can be denoised in place without a copy. When
 /// `projected` is given it gets one flag per cloud point: 1 where the point was moved.
 SurfaceProjectionResult project_onto_local_planes(const PointCloud& reference, PointCloud& cloud,
                                                   const std::vector<std::size_t>& which,

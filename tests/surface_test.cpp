@@ -41,6 +41,21 @@ std::vector<std::size_t> all(const PointCloud& c) {
   return v;
 }
 
+// The published meta-room and the update denoise a cloud in place: the planes must still be
+// those of the cloud as given, the same result as projecting a copy against the original.
+TEST(Surface, ProjectingACloudInPlaceGivesTheSameResultAsProjectingACopy) {
+  const PointCloud raw = noisy_wall(0.006, 11);
+  PointCloud copy = raw;
+  const auto a = project_onto_local_planes(raw, copy, all(raw), measured());
+  PointCloud in_place = raw;
+  const auto b = project_onto_local_planes(in_place, in_place, all(raw), measured());
+  ASSERT_TRUE(a.ok && b.ok);
+  EXPECT_GT(a.projected, raw.size() / 2);
+  EXPECT_EQ(a.projected, b.projected);
+  ASSERT_EQ(copy.size(), in_place.size());
+  for (std::size_t i = 0; i < copy.size(); ++i) ASSERT_EQ(copy.xyz[i], in_place.xyz[i]) << i;
+}
+
 TEST(Surface, NoisyPlaneSamplesEndWithinTwoMillimetresOfTheTruePlane) {
   const PointCloud raw = noisy_wall(0.006, 7);
   PointCloud out = raw;
