@@ -580,6 +580,10 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.sliding_window.mover_needs_seen_elsewhere = n != 0;
   else if (k == "sliding_window.refuse_came_and_went")
     p.sliding_window.refuse_came_and_went = n != 0;
+  else if (k == "sliding_window.mover_from_small_planes")
+    p.sliding_window.mover_from_small_planes = n != 0;
+  else if (k == "sliding_window.mover_part_here")
+    p.sliding_window.mover_part_here = n != 0;
   else if (k == "sliding_window.mover_per_place")
     p.sliding_window.mover_per_place = n != 0;
   else if (k == "dynamic_clusters.planar_floor_keep")
@@ -1020,6 +1024,9 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
               r.movers_remembered, r.movers_from_dynamic, r.sightings_arrived,
               r.sliding_window.mover_rejected, r.sliding_window.never_seen_empty,
               r.occlusion_mover_rejected);
+        if (opt.verbose && r.sliding_window.mover_part_rejected)  // sliding_window.mover_part_here
+          std::printf("      window rejected %zu as parts of a mover standing there\n",
+                      r.sliding_window.mover_part_rejected);
         // --verbose: what the shell-hole rule added (the slice before the window's additions),
         // by GT label, with its extent in the true frame, and what each earlier observation saw
         // along the ray from its sensor to each added point (0.5 deg bins, 5 cm margin): the

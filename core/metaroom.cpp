@@ -3,6 +3,7 @@
 #include "core/clustering.hpp"
 #include "core/difference.hpp"
 #include "core/dynamic_clusters.hpp"
+#include "core/oriented_box.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -268,6 +269,28 @@ bool seen_elsewhere_before(const Mover& m, const std::vector<Mover>& movers, dou
   return std::any_of(movers.begin(), movers.end(), [&](const Mover& o) {
     return matches_mover(m, o, tolerance) && (o.moved || !within_footprint(m, o, tolerance));
   });
+}
+
+/// A planar dynamic cluster that may be a mover (SlidingWindowParams::mover_from_small_planes):
+/// a plane no longer than mover_planar_extent. A chair seen from behind is its back and rear
+/// legs in one plane, and rule 4 matches such a plane only at the footprint of a mover seen
+/// standing there, so it must be remembered where it stands.
+bool small_plane_mover(const PointCloud& pts, const SlidingWindowParams& swp) {
+  return swp.mover_from_small_planes && swp.mover_planar_extent > 0.0 &&
+         static_cast<double>(oriented_box(pts).sides.maxCoeff()) <= swp.mover_planar_extent;
+}
+
+/// Rule 4b's movers (SlidingWindowParams::mover_part_here): those that moved and were seen
+/// standing (a dynamic cluster) in one of the window's earlier observations: the updates that
+/// made versions `version` (the meta-room's before this update) back to version - window + 2.
+/// What stood there then is what the window now sees again.
+std::vector<Mover> standing_in_window(const std::vector<Mover>& movers, std::uint64_t version,
+                                      int window) {
+  const auto w = static_cast<std::uint64_t>(std::max(1, window));
+  std::vector<Mover> out;
+  for (const Mover& m : movers)
+    if (m.moved && m.seen_standing && m.version + w > version + 1) out.push_back(m);
+  return out;
 }
 
 /// What the occlusion rule removed from the meta-room this update (Algorithm 1, the C1 clusters
@@ -668,9 +691,13 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // (refuse_came_and_went).
   std::function<bool(const PointCloud&, std::size_t)> seen_through;
   if (swp.refuse_came_and_went) seen_through = window_seen_through(window, params.occlusion);
+  // Rule 4b (mover_part_here): the movers seen standing within the window.
+  const std::vector<Mover> standing = swp.mover_part_here
+                                          ? standing_in_window(movers, room.version, swp.window)
+                                          : std::vector<Mover>{};
   r.sliding_window = analyse_sliding_window(
       window, updated, params.difference, params.clustering, params.sliding_window, active,
-      &room.bounds, params.occlusion.structure_distance, seen_empty, seen_through);
+      &room.bounds, params.occlusion.structure_distance, seen_empty, seen_through, standing);
   r.seconds.sliding_window = since(t0);
   if (!r.sliding_window.ok) {
     r.failure = "sliding window: " + r.sliding_window.failure;
@@ -750,7 +777,9 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
           off_room_shell(c.points, room.bounds, params.occlusion.structure_distance);
       Mover m = describe_mover(pts);
       if (m.extent > swp.mover_max_extent) continue;
-      if (planar_fraction(pts, swp.mover_plane_distance) > swp.mover_max_planar_fraction) continue;
+      const bool plane =
+          planar_fraction(pts, swp.mover_plane_distance) > swp.mover_max_planar_fraction;
+      if (plane && !small_plane_mover(pts, swp)) continue;
       if (swp.mover_needs_free_space) {
         // One dynamic-cluster report is no evidence that something moved: a static face the
         // meta-room lacks is one too (office-week seed 2, shelf 1013: remembered at obs 2, then
@@ -766,6 +795,10 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
       // the window refused it at every update). A move is a sighting of its shape elsewhere.
       m.moved = !swp.mover_needs_seen_elsewhere ||
                 seen_elsewhere_before(m, room.movers, swp.mover_tolerance);
+      // A plane that only arrived is kept as no sighting (mover_from_small_planes): the chair's
+      // other views are the sightings elsewhere, and the memory's newest mover_memory entries
+      // must still hold the things standing still since they moved.
+      if (plane && !m.moved) continue;
       remember_mover(room.movers, m, swp.mover_tolerance, swp.mover_memory, swp.mover_per_place);
       ++r.movers_remembered;
       ++r.movers_from_dynamic;

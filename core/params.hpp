@@ -243,6 +243,27 @@ struct SlidingWindowParams {
   /// of its place; a chair or person that sat still in 3 of 5 observations was seen through in
   /// the others. Views before its first sighting are its arrival, as without the rule. false: off
   bool refuse_came_and_went = false;
+  /// Small planes are movers too (mover_from_dynamic): a dynamic cluster more planar than
+  /// mover_max_planar_fraction is remembered when its longest oriented-box side is at most
+  /// mover_planar_extent, the planes rule 4 matches at a seen-standing mover's footprint. A chair
+  /// seen from behind is one plane (back and rear legs, 0.94 m tall): office-week seed 2 chair
+  /// 1017 at obs 11-12 and seed 1 chair 1016 at obs 12 were planar dynamic clusters only, so
+  /// nothing was remembered where they stood and the window absorbed them (BENCHMARKS.md issue 4,
+  /// "Session 12 (dyn)"). mover_needs_free_space holds as for the others, and a plane is kept
+  /// only once it moved (mover_needs_seen_elsewhere: the chair's other views are the sightings
+  /// elsewhere; a plane that only arrived would take a place in the mover_memory that a thing
+  /// standing still since it moved needs). Needs mover_planar_extent > 0. false: planar
+  /// clusters are never movers
+  bool mover_from_small_planes = false;
+  /// Rule 4b: a window candidate that fits in a mover seen standing at its place is a part of
+  /// that mover and is not added: its top (without the room's shell) at most mover_tolerance above
+  /// the mover's, at most mover_tolerance wider, within the mover's footprint, and the mover moved
+  /// (Mover::moved) and was seen standing there (a dynamic cluster) within the last `window`
+  /// updates. Rule 4 compares tops, so a partial view (a chair's seat and legs, top 0.50 m, where
+  /// the whole chair, top 0.94 m, was a dynamic cluster the updates before) matched nothing
+  /// (office-week seed 1, chair 1016 at obs 20). Planar candidates (a desk's rail above a chair
+  /// tucked under it) and candidates wholly on the shell are not asked. false: off
+  bool mover_part_here = false;
 };
 
 /// Stage 8: dynamic clusters of observation (-) meta-room.

@@ -119,19 +119,44 @@ float quantile(std::vector<float>& v, double q) {
   return v[k];
 }
 
+/// Within `d` of the room's floor, ceiling or a bounding wall (off_room_shell's test).
+bool on_room_shell(const Eigen::Vector3f& p, const RoomBounds& b, double d) {
+  const Eigen::Vector3d x = p.cast<double>();
+  bool shell = std::abs(x.z() - b.floor_z) < d || std::abs(x.z() - b.ceiling_z) < d;
+  if (b.from_walls)
+    for (const Eigen::Vector4d& w : b.walls)
+      shell = shell || std::abs(w.head<3>().dot(x) + w.w()) < d;
+  return shell;
+}
+
+/// Rule 4b for one candidate (SlidingWindowParams::mover_part_here): its points off the room's
+/// shell are not planar and fit in a mover seen standing at its place. A candidate wholly on the
+/// shell (a floor patch a chair uncovered) is the room's, never a part of a mover.
+bool part_of_standing_mover(const PointCloud& points, const std::vector<Mover>& standing,
+                            const SlidingWindowParams& params, const RoomBounds* bounds,
+                            double shell_distance) {
+  PointCloud off = points;
+  if (bounds && shell_distance > 0.0) {
+    std::vector<std::size_t> keep;
+    for (std::size_t i = 0; i < points.size(); ++i)
+      if (!on_room_shell(points.xyz[i], *bounds, shell_distance)) keep.push_back(i);
+    if (keep.empty()) return false;
+    off = select(points, keep);
+  }
+  // A plane is a surface here too (a desk's rail above a chair tucked under it); rule 4 keeps
+  // its own test for small planes where a mover stood.
+  if (planar_fraction(off, params.mover_plane_distance) > params.mover_max_planar_fraction)
+    return false;
+  return part_of_mover_here(describe_mover(off), standing, params.mover_tolerance);
+}
+
 }  // namespace
 
 PointCloud off_room_shell(const PointCloud& cluster, const RoomBounds& b, double d) {
   if (!(d > 0.0)) return cluster;
   std::vector<std::size_t> keep;
-  for (std::size_t i = 0; i < cluster.size(); ++i) {
-    const Eigen::Vector3d x = cluster.xyz[i].cast<double>();
-    bool shell = std::abs(x.z() - b.floor_z) < d || std::abs(x.z() - b.ceiling_z) < d;
-    if (b.from_walls)
-      for (const Eigen::Vector4d& w : b.walls)
-        shell = shell || std::abs(w.head<3>().dot(x) + w.w()) < d;
-    if (!shell) keep.push_back(i);
-  }
+  for (std::size_t i = 0; i < cluster.size(); ++i)
+    if (!on_room_shell(cluster.xyz[i], b, d)) keep.push_back(i);
   return keep.empty() ? cluster : select(cluster, keep);
 }
 
@@ -195,6 +220,15 @@ bool matches_any_mover(const PointCloud& cluster, const std::vector<Mover>& move
   });
 }
 
+bool part_of_mover_here(const Mover& candidate, const std::vector<Mover>& standing,
+                        double tolerance) {
+  const auto tol = static_cast<float>(tolerance);
+  return std::any_of(standing.begin(), standing.end(), [&](const Mover& m) {
+    return candidate.z_max <= m.z_max + tol && candidate.extent <= m.extent + tol &&
+           within_footprint(candidate, m, tolerance);
+  });
+}
+
 void remember_mover(std::vector<Mover>& movers, const Mover& m_in, double tolerance, int memory,
                     bool per_place) {
   if (memory <= 0) return;
@@ -235,7 +269,8 @@ SlidingWindowResult analyse_sliding_window(
     const DifferenceParams& difference_params, const ClusteringParams& clustering,
     const SlidingWindowParams& params, const std::vector<Mover>& movers, const RoomBounds* bounds,
     double shell_distance, const std::function<bool(const PointCloud&)>& seen_empty,
-    const std::function<bool(const PointCloud&, std::size_t)>& seen_through) {
+    const std::function<bool(const PointCloud&, std::size_t)>& seen_through,
+    const std::vector<Mover>& standing) {
   const auto t0 = std::chrono::steady_clock::now();
   SlidingWindowResult r;
   if (params.window < 1 || !(params.min_fraction > 0.0 && params.min_fraction <= 1.0) ||
@@ -343,6 +378,11 @@ SlidingWindowResult analyse_sliding_window(
           }
           ++r.never_seen_empty;  // always there: nothing moved at its place
         }
+      }
+      if (params.mover_part_here && !standing.empty() &&
+          part_of_standing_mover(candidates[c].points, standing, params, bounds, shell_distance)) {
+        ++r.mover_part_rejected;
+        continue;
       }
       std::string pattern;
       if (params.refuse_came_and_went && seen_through)  // diagnostics: what each view saw

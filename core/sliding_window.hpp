@@ -26,6 +26,9 @@
 //      (SlidingWindowParams::mover_needs_seen_empty) only where its place was seen empty: a
 //      mover of its shape remembered there, or an earlier observation saw free space through
 //      it; a candidate whose place was never seen empty has always been there and is added.
+//   4b. Part of a mover here (SlidingWindowParams::mover_part_here, with `standing`): a candidate
+//      that fits in a mover seen standing at its place within the window (top not above it, not
+//      wider, within its footprint) is a partial view of it and is NOT added.
 //   5. Came and went (SlidingWindowParams::refuse_came_and_went, with a seen_through test): a
 //      candidate is refused when a window observation after its first supporting one does not
 //      support it and saw free space through its points. IV-C's support counts sightings, not
@@ -88,6 +91,13 @@ bool within_footprint(const Mover& candidate, const Mover& mover, double toleran
 bool matches_any_mover(const PointCloud& cluster, const std::vector<Mover>& movers,
                        const SlidingWindowParams& params, bool planar_anywhere = false);
 
+/// Rule 4b (SlidingWindowParams::mover_part_here): true when `candidate` fits in one of
+/// `standing`: its top at most `tolerance` above that mover's, its extent at most `tolerance`
+/// more, and that mover's footprint holds it (within_footprint). A partial view of a thing has a
+/// lower top than the whole of it, so rule 4's match on the top misses it.
+bool part_of_mover_here(const Mover& candidate, const std::vector<Mover>& standing,
+                        double tolerance);
+
 /// Remembers `m` in `movers` (newest last, at most `memory` kept): an entry of the same shape
 /// (each matches the other) is replaced, so one thing moving often holds one entry. With
 /// `per_place`, only an entry whose footprint holds `m` is replaced: two bins keep two places.
@@ -117,8 +127,9 @@ struct SlidingWindowResult {
   std::size_t mover_rejected = 0;    ///< reached the support but match a remembered mover [count]
   std::size_t never_seen_empty = 0;  ///< matched a mover but added: place never seen empty [count]
   std::size_t came_and_went = 0;     ///< reached the support but were seen through later [count]
-  std::vector<Mover> went;           ///< those clusters' shape descriptors (diagnostics)
-  PointCloud went_points;            ///< ... and their points, in that order (diagnostics)
+  std::size_t mover_part_rejected = 0;  ///< reached the support but fit in a mover here (4b)
+  std::vector<Mover> went;              ///< those clusters' shape descriptors (diagnostics)
+  PointCloud went_points;               ///< ... and their points, in that order (diagnostics)
   /// With refuse_came_and_went, per added and per refused cluster (`added` then `went` order):
   /// one character per window observation, oldest first: S supports it, o saw through it,
   /// . neither (occluded, out of view, or its place seen present) (diagnostics)
@@ -135,14 +146,16 @@ struct SlidingWindowResult {
 /// matches a mover is refused only when seen_empty(its points) is true (its place was seen
 /// empty: SlidingWindowParams::mover_needs_seen_empty). With `seen_through` and
 /// params.refuse_came_and_went, rule 5: seen_through(points, j) is true when window[j] saw free
-/// space through the points.
+/// space through the points. With params.mover_part_here, rule 4b against `standing` (the
+/// movers seen standing within the window; the caller picks them).
 SlidingWindowResult analyse_sliding_window(
     const std::deque<PointCloud>& window, const PointCloud& metaroom,
     const DifferenceParams& difference, const ClusteringParams& clustering,
     const SlidingWindowParams& params, const std::vector<Mover>& movers = {},
     const RoomBounds* bounds = nullptr, double shell_distance = 0.0,
     const std::function<bool(const PointCloud&)>& seen_empty = {},
-    const std::function<bool(const PointCloud&, std::size_t)>& seen_through = {});
+    const std::function<bool(const PointCloud&, std::size_t)>& seen_through = {},
+    const std::vector<Mover>& standing = {});
 
 /// Rule 5 for one candidate: `supported[k]` tells whether window observation `first + k` (the
 /// last one is the candidate's own) supports it. True when an observation after the first

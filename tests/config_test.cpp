@@ -78,6 +78,8 @@ max_iterations = 50
 distance = 1      # an integer is accepted where a real is expected
 [sliding_window]
 refuse_came_and_went = true
+mover_from_small_planes = true
+mover_part_here = true
 )");
   EXPECT_EQ(c.store.path, "/tmp/x.db");
   EXPECT_EQ(c.core.registration.method, "gicp");
@@ -85,6 +87,8 @@ refuse_came_and_went = true
   EXPECT_DOUBLE_EQ(c.core.difference.distance, 1.0);
   EXPECT_DOUBLE_EQ(c.core.observation.voxel_leaf, 0.01);
   EXPECT_TRUE(c.core.sliding_window.refuse_came_and_went);
+  EXPECT_TRUE(c.core.sliding_window.mover_from_small_planes);
+  EXPECT_TRUE(c.core.sliding_window.mover_part_here);
 }
 
 TEST(Config, ThePublishSectionReachesTheCore) {

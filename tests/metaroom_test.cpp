@@ -258,6 +258,79 @@ TEST(MetaRoom, WhenAMoveNeedsASightingElsewhereANarrowCupboardThatArrivedJoinsAn
   EXPECT_LT(count_label(plain.cloud, 9), 50u);
 }
 
+TEST(MetaRoom, WithMoversFromSmallPlanesAChairSeenFromBehindWhereItMovedIsNotAbsorbed) {
+  // A chair (8) the meta-room never held stands at A for two observations, then stands at B seen
+  // from behind: one plane (9, its back, 0.4 x 0.9 m), for six. A cupboard (10) arrives with it.
+  // The plane at B matches the chair's shape (top 0.9 m, narrower), but rule 4 matches a plane
+  // only where a mover was seen standing; planar dynamic clusters were never remembered, so the
+  // window absorbed it. With mover_from_small_planes it is a mover at B (seen at A first) and
+  // stays out; the cupboard (1.9 m tall, matching nothing seen elsewhere) joins either way.
+  const Box back_b{{0.4f, -1.42f, 0.f}, {0.8f, -1.4f, 0.9f}, 9};
+  const Box cupboard{{-0.5f, 1.5f, 0.f}, {0.5f, 1.95f, 1.9f}, 10};
+  auto run = [&](const metaroom::CoreParams& p, MetaRoom& room) {
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
+    std::size_t back_in_clusters = 0;
+    for (int k = 0; k < 8; ++k) {
+      const auto r = metaroom::update_metaroom(
+          room, observe({kCabinet, k < 2 ? kChair : back_b, cupboard}), p);
+      EXPECT_TRUE(r.ok) << r.failure;
+      back_in_clusters = 0;
+      for (const auto& c : r.dynamic.clusters) back_in_clusters += count_label(c.points, 9);
+    }
+    return back_in_clusters;
+  };
+  auto on = params();
+  on.sliding_window.mover_from_small_planes = true;
+  MetaRoom room;
+  EXPECT_GT(run(on, room), 300u);  // still a dynamic cluster at the last observation
+  EXPECT_LT(count_label(room.cloud, 9), 50u);
+  EXPECT_GT(count_label(room.cloud, 10), 2000u);
+  bool plane_moved_to_b = false;
+  for (const auto& m : room.movers)
+    plane_moved_to_b =
+        plane_moved_to_b || (m.moved && m.seen_standing && std::abs(m.centroid.y() + 1.4f) < 0.1f);
+  EXPECT_TRUE(plane_moved_to_b);
+  // Off (the default): no mover where the plane stands, and the window absorbs it.
+  MetaRoom plain;
+  run(params(), plain);
+  EXPECT_GT(count_label(plain.cloud, 9), 300u);
+  EXPECT_GT(count_label(plain.cloud, 10), 2000u);
+}
+
+TEST(MetaRoom, WithMoverPartHereAPartialViewWhereAMovedChairStoodIsNotAbsorbed) {
+  // A chair (8) stands at A for two observations, then at B (9) for two, then only its lower
+  // part is seen at B (11, the seat and legs: top 0.45 m) for four. The chair at B is a mover
+  // (seen at A first) and rule 4 keeps it out; its lower part has another top, so rule 4 does
+  // not match it and the window absorbs it. With mover_part_here it fits in the chair seen
+  // standing there within the window and stays out; the cupboard (10) joins either way.
+  const Box chair_b{{0.4f, -1.6f, 0.f}, {0.8f, -1.2f, 0.9f}, 9};
+  const Box lower_b{{0.4f, -1.6f, 0.f}, {0.8f, -1.2f, 0.45f}, 11};
+  const Box cupboard{{-0.5f, 1.5f, 0.f}, {0.5f, 1.95f, 1.9f}, 10};
+  auto run = [&](const metaroom::CoreParams& p, MetaRoom& room) {
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
+    std::size_t parts_rejected = 0;
+    for (int k = 0; k < 8; ++k) {
+      const Box& chair = k < 2 ? kChair : k < 4 ? chair_b : lower_b;
+      const auto r = metaroom::update_metaroom(room, observe({kCabinet, chair, cupboard}), p);
+      EXPECT_TRUE(r.ok) << r.failure;
+      parts_rejected += r.sliding_window.mover_part_rejected;
+    }
+    return parts_rejected;
+  };
+  auto on = params();
+  on.sliding_window.mover_part_here = true;
+  MetaRoom room;
+  EXPECT_GE(run(on, room), 1u);
+  EXPECT_LT(count_label(room.cloud, 11), 50u);
+  EXPECT_LT(count_label(room.cloud, 9), 50u);
+  EXPECT_GT(count_label(room.cloud, 10), 2000u);
+  // Off (the default): the lower part is absorbed.
+  MetaRoom plain;
+  EXPECT_EQ(run(params(), plain), 0u);
+  EXPECT_GT(count_label(plain.cloud, 11), 300u);
+  EXPECT_GT(count_label(plain.cloud, 10), 2000u);
+}
+
 TEST(MetaRoom, WithRefuseCameAndWentAThingSeenInThreeOfFiveViewsIsNotAbsorbedButACupboardIs) {
   // A person sitting (11, 1.3 m across: wider than mover_max_extent, never a mover) is there in
   // observations 1, 3 and 5 and gone in 2 and 4; a cupboard (10) arrives at 1 and stays. At

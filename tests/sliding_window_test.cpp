@@ -517,3 +517,28 @@ TEST(SlidingWindow, RejectsBadParameters) {
 }
 
 }  // namespace
+
+TEST(SlidingWindow, APartOfAMoverFitsInItOnlyWithinItsFootprintAndNotTallerOrWider) {
+  // Rule 4b (mover_part_here): a chair seen standing at (0, 0), top 0.94 m, 0.7 m across; a
+  // view of its seat and legs (top 0.5 m, 0.5 m across) is a part of it there and nowhere else.
+  metaroom::Mover chair;
+  chair.centroid = Eigen::Vector3f(0.f, 0.f, 0.45f);
+  chair.z_max = 0.94f;
+  chair.extent = 0.7f;
+  metaroom::Mover seat;
+  seat.centroid = Eigen::Vector3f(0.1f, 0.1f, 0.3f);
+  seat.z_max = 0.5f;
+  seat.extent = 0.5f;
+  EXPECT_TRUE(metaroom::part_of_mover_here(seat, {chair}, 0.1));
+  EXPECT_FALSE(metaroom::matches_mover(seat, chair, 0.1));  // rule 4 compares the tops
+  metaroom::Mover away = seat;
+  away.centroid.x() = 0.6f;  // beyond half the chair's extent + tolerance (0.45 m)
+  EXPECT_FALSE(metaroom::part_of_mover_here(away, {chair}, 0.1));
+  metaroom::Mover taller = seat;
+  taller.z_max = 1.1f;
+  EXPECT_FALSE(metaroom::part_of_mover_here(taller, {chair}, 0.1));
+  metaroom::Mover wider = seat;
+  wider.extent = 0.9f;
+  EXPECT_FALSE(metaroom::part_of_mover_here(wider, {chair}, 0.1));
+  EXPECT_FALSE(metaroom::part_of_mover_here(seat, {}, 0.1));
+}
