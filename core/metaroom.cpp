@@ -272,12 +272,14 @@ bool seen_elsewhere_before(const Mover& m, const std::vector<Mover>& movers, dou
 }
 
 /// A planar dynamic cluster that may be a mover (SlidingWindowParams::mover_from_small_planes):
-/// a plane no longer than mover_planar_extent. A chair seen from behind is its back and rear
-/// legs in one plane, and rule 4 matches such a plane only at the footprint of a mover seen
-/// standing there, so it must be remembered where it stands.
-bool small_plane_mover(const PointCloud& pts, const SlidingWindowParams& swp) {
+/// a plane no longer than mover_planar_extent, standing on the floor. A chair seen from behind is
+/// its back and rear legs in one plane, and rule 4 matches such a plane only at the footprint of a
+/// mover seen standing there, so it must be remembered where it stands.
+bool small_plane_mover(const PointCloud& pts, const RoomBounds& bounds,
+                       const SlidingWindowParams& swp) {
   return swp.mover_from_small_planes && swp.mover_planar_extent > 0.0 &&
-         static_cast<double>(oriented_box(pts).sides.maxCoeff()) <= swp.mover_planar_extent;
+         static_cast<double>(oriented_box(pts).sides.maxCoeff()) <= swp.mover_planar_extent &&
+         stands_on_floor(pts, bounds, swp.mover_tolerance);
 }
 
 /// Rule 4b's movers (SlidingWindowParams::mover_part_here): those that moved and were seen
@@ -779,14 +781,18 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
       if (m.extent > swp.mover_max_extent) continue;
       const bool plane =
           planar_fraction(pts, swp.mover_plane_distance) > swp.mover_max_planar_fraction;
-      if (plane && !small_plane_mover(pts, swp)) continue;
+      if (plane && !small_plane_mover(pts, room.bounds, swp)) continue;
       if (swp.mover_needs_free_space) {
         // One dynamic-cluster report is no evidence that something moved: a static face the
         // meta-room lacks is one too (office-week seed 2, shelf 1013: remembered at obs 2, then
         // refused by the window and a false cluster at most later updates).
         if (!seen_free_before(c.points, earlier_views(), params.occlusion.range_margin,
-                              params.occlusion.min_free_fraction))
+                              params.occlusion.min_free_fraction)) {
+          // Still standing where it moved: its entry stays in the memory (mover_refresh_standing).
+          if (swp.mover_refresh_standing)
+            refresh_standing_mover(room.movers, m, swp.mover_tolerance, room.version);
           continue;
+        }
       }
       m.version = room.version;
       m.seen_standing = true;

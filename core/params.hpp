@@ -252,8 +252,10 @@ struct SlidingWindowParams {
   /// "Session 12 (dyn)"). mover_needs_free_space holds as for the others, and a plane is kept
   /// only once it moved (mover_needs_seen_elsewhere: the chair's other views are the sightings
   /// elsewhere; a plane that only arrived would take a place in the mover_memory that a thing
-  /// standing still since it moved needs). Needs mover_planar_extent > 0. false: planar
-  /// clusters are never movers
+  /// standing still since it moved needs), and only standing on the floor (its lowest point
+  /// within mover_tolerance of it, as a chair's rear legs are): a plane off the floor is a
+  /// furniture face or rail (a desk's rail at 0.3 m matched a box's shape and stayed out of the
+  /// meta-room). Needs mover_planar_extent > 0. false: planar clusters are never movers
   bool mover_from_small_planes = false;
   /// Rule 4b: a window candidate that fits in a mover seen standing at its place is a part of
   /// that mover and is not added: its top (without the room's shell) at most mover_tolerance above
@@ -261,9 +263,18 @@ struct SlidingWindowParams {
   /// (Mover::moved) and was seen standing there (a dynamic cluster) within the last `window`
   /// updates. Rule 4 compares tops, so a partial view (a chair's seat and legs, top 0.50 m, where
   /// the whole chair, top 0.94 m, was a dynamic cluster the updates before) matched nothing
-  /// (office-week seed 1, chair 1016 at obs 20). Planar candidates (a desk's rail above a chair
-  /// tucked under it) and candidates wholly on the shell are not asked. false: off
+  /// (office-week seed 1, chair 1016 at obs 20). A planar candidate is asked only standing on
+  /// the floor (as mover_from_small_planes: a desk's rail above a chair tucked under it is not a
+  /// part of the chair); candidates wholly on the shell are not asked. false: off
   bool mover_part_here = false;
+  /// A mover stays in the memory while it stands where it moved: a dynamic cluster of its shape
+  /// within its footprint (matches_mover, within_footprint) makes that entry the newest again
+  /// (its version this update), though no earlier window view saw free space there any more
+  /// (mover_needs_free_space holds only for new entries). The memory keeps the newest
+  /// mover_memory entries, so a bin that moved at obs 6 and stood still was dropped once enough
+  /// newer entries came (office-week seed 1, bin 1018, absorbed at obs 20 when the rules above
+  /// added entries). false: entries age from when they were remembered
+  bool mover_refresh_standing = false;
 };
 
 /// Stage 8: dynamic clusters of observation (-) meta-room.

@@ -130,8 +130,9 @@ bool on_room_shell(const Eigen::Vector3f& p, const RoomBounds& b, double d) {
 }
 
 /// Rule 4b for one candidate (SlidingWindowParams::mover_part_here): its points off the room's
-/// shell are not planar and fit in a mover seen standing at its place. A candidate wholly on the
-/// shell (a floor patch a chair uncovered) is the room's, never a part of a mover.
+/// shell are not planar (or stand on the floor) and fit in a mover seen standing at its place. A
+/// candidate wholly on the shell (a floor patch a chair uncovered) is the room's, never a part of a
+/// mover.
 bool part_of_standing_mover(const PointCloud& points, const std::vector<Mover>& standing,
                             const SlidingWindowParams& params, const RoomBounds* bounds,
                             double shell_distance) {
@@ -143,9 +144,10 @@ bool part_of_standing_mover(const PointCloud& points, const std::vector<Mover>& 
     if (keep.empty()) return false;
     off = select(points, keep);
   }
-  // A plane is a surface here too (a desk's rail above a chair tucked under it); rule 4 keeps
-  // its own test for small planes where a mover stood.
-  if (planar_fraction(off, params.mover_plane_distance) > params.mover_max_planar_fraction)
+  // A plane off the floor is a surface (a desk's rail above a chair tucked under it); one
+  // standing on the floor may be a chair's seat and legs.
+  if (planar_fraction(off, params.mover_plane_distance) > params.mover_max_planar_fraction &&
+      !(bounds && stands_on_floor(off, *bounds, params.mover_tolerance)))
     return false;
   return part_of_mover_here(describe_mover(off), standing, params.mover_tolerance);
 }
@@ -227,6 +229,28 @@ bool part_of_mover_here(const Mover& candidate, const std::vector<Mover>& standi
     return candidate.z_max <= m.z_max + tol && candidate.extent <= m.extent + tol &&
            within_footprint(candidate, m, tolerance);
   });
+}
+
+bool stands_on_floor(const PointCloud& cluster, const RoomBounds& bounds, double tolerance) {
+  if (cluster.empty()) return false;
+  std::vector<float> z;
+  z.reserve(cluster.size());
+  for (const auto& p : cluster.xyz) z.push_back(p.z());
+  return static_cast<double>(quantile(z, 0.01)) <= bounds.floor_z + tolerance;
+}
+
+bool refresh_standing_mover(std::vector<Mover>& movers, const Mover& m, double tolerance,
+                            std::uint64_t version) {
+  for (auto it = movers.rbegin(); it != movers.rend(); ++it) {
+    if (!it->moved || !matches_mover(m, *it, tolerance) || !within_footprint(m, *it, tolerance))
+      continue;
+    Mover o = *it;
+    o.version = version;
+    movers.erase(std::next(it).base());
+    movers.push_back(o);
+    return true;
+  }
+  return false;
 }
 
 void remember_mover(std::vector<Mover>& movers, const Mover& m_in, double tolerance, int memory,

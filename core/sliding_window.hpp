@@ -98,6 +98,16 @@ bool matches_any_mover(const PointCloud& cluster, const std::vector<Mover>& move
 bool part_of_mover_here(const Mover& candidate, const std::vector<Mover>& standing,
                         double tolerance);
 
+/// True when the cluster stands on the room's floor: its lowest points (1st percentile of z)
+/// within `tolerance` of bounds.floor_z, as a chair's legs or a box are (not a desk's rail).
+bool stands_on_floor(const PointCloud& cluster, const RoomBounds& bounds, double tolerance);
+
+/// SlidingWindowParams::mover_refresh_standing: the newest entry of `movers` that moved, whose
+/// shape `m` matches (matches_mover) and whose footprint holds it becomes the newest entry
+/// again, with `version`; its shape and place are kept. False when there is none.
+bool refresh_standing_mover(std::vector<Mover>& movers, const Mover& m, double tolerance,
+                            std::uint64_t version);
+
 /// Remembers `m` in `movers` (newest last, at most `memory` kept): an entry of the same shape
 /// (each matches the other) is replaced, so one thing moving often holds one entry. With
 /// `per_place`, only an entry whose footprint holds `m` is replaced: two bins keep two places.

@@ -80,6 +80,7 @@ distance = 1      # an integer is accepted where a real is expected
 refuse_came_and_went = true
 mover_from_small_planes = true
 mover_part_here = true
+mover_refresh_standing = true
 )");
   EXPECT_EQ(c.store.path, "/tmp/x.db");
   EXPECT_EQ(c.core.registration.method, "gicp");
@@ -89,6 +90,7 @@ mover_part_here = true
   EXPECT_TRUE(c.core.sliding_window.refuse_came_and_went);
   EXPECT_TRUE(c.core.sliding_window.mover_from_small_planes);
   EXPECT_TRUE(c.core.sliding_window.mover_part_here);
+  EXPECT_TRUE(c.core.sliding_window.mover_refresh_standing);
 }
 
 TEST(Config, ThePublishSectionReachesTheCore) {

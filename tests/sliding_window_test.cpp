@@ -542,3 +542,43 @@ TEST(SlidingWindow, APartOfAMoverFitsInItOnlyWithinItsFootprintAndNotTallerOrWid
   EXPECT_FALSE(metaroom::part_of_mover_here(wider, {chair}, 0.1));
   EXPECT_FALSE(metaroom::part_of_mover_here(seat, {}, 0.1));
 }
+
+TEST(SlidingWindow, AMoverStandingWhereItMovedIsRefreshedAndOutlivesNewerEntriesInTheMemory) {
+  // mover_refresh_standing: a bin (top 0.35 m, 0.4 m across) moved to (2, -0.75) at version 6;
+  // three newer movers came since. Seen standing there again (a dynamic cluster of its shape,
+  // narrower: a partial view), its entry becomes the newest, so the next new entry drops the
+  // oldest other one, not the bin. Without the refresh the bin is the one dropped.
+  auto mover = [](float x, float y, float top, float extent, std::uint64_t v) {
+    metaroom::Mover m;
+    m.centroid = Eigen::Vector3f(x, y, 0.5f * top);
+    m.z_max = top;
+    m.extent = extent;
+    m.version = v;
+    return m;
+  };
+  const metaroom::Mover bin = mover(2.f, -0.75f, 0.35f, 0.4f, 6);
+  const std::vector<metaroom::Mover> memory{bin, mover(-1.f, 1.f, 0.94f, 0.7f, 7),
+                                            mover(1.f, 2.f, 1.5f, 0.5f, 8),
+                                            mover(-2.f, -2.f, 0.6f, 0.3f, 9)};
+  const metaroom::Mover seen = mover(2.05f, -0.7f, 0.33f, 0.3f, 0);
+  const metaroom::Mover newest = mover(0.f, -2.f, 0.8f, 0.5f, 11);
+  auto has_bin = [&](const std::vector<metaroom::Mover>& ms) {
+    return std::any_of(ms.begin(), ms.end(), [&](const metaroom::Mover& m) {
+      return (m.centroid - bin.centroid).norm() < 1e-6f;
+    });
+  };
+  std::vector<metaroom::Mover> refreshed = memory;
+  ASSERT_TRUE(metaroom::refresh_standing_mover(refreshed, seen, 0.1, 10));
+  ASSERT_EQ(refreshed.size(), memory.size());
+  EXPECT_EQ(refreshed.back().version, 10u);
+  EXPECT_FLOAT_EQ(refreshed.back().extent, 0.4f);  // the entry's shape is kept
+  metaroom::remember_mover(refreshed, newest, 0.1, 4, true);
+  EXPECT_TRUE(has_bin(refreshed));
+  std::vector<metaroom::Mover> plain = memory;
+  metaroom::remember_mover(plain, newest, 0.1, 4, true);
+  EXPECT_FALSE(has_bin(plain));
+  // Elsewhere, or of another shape, nothing is refreshed.
+  std::vector<metaroom::Mover> other = memory;
+  EXPECT_FALSE(metaroom::refresh_standing_mover(other, mover(0.5f, -0.75f, 0.33f, 0.3f, 0), 0.1, 10));
+  EXPECT_FALSE(metaroom::refresh_standing_mover(other, mover(2.f, -0.75f, 0.9f, 0.3f, 0), 0.1, 10));
+}
