@@ -579,6 +579,30 @@ TEST(SlidingWindow, AMoverStandingWhereItMovedIsRefreshedAndOutlivesNewerEntries
   EXPECT_FALSE(has_bin(plain));
   // Elsewhere, or of another shape, nothing is refreshed.
   std::vector<metaroom::Mover> other = memory;
-  EXPECT_FALSE(metaroom::refresh_standing_mover(other, mover(0.5f, -0.75f, 0.33f, 0.3f, 0), 0.1, 10));
+  EXPECT_FALSE(
+      metaroom::refresh_standing_mover(other, mover(0.5f, -0.75f, 0.33f, 0.3f, 0), 0.1, 10));
   EXPECT_FALSE(metaroom::refresh_standing_mover(other, mover(2.f, -0.75f, 0.9f, 0.3f, 0), 0.1, 10));
+}
+
+TEST(SlidingWindow, AChairsBackStandsOnTheFloorAndADesksRailDoesNot) {
+  // The planes mover_from_small_planes remembers and rule 4b asks: a chair's back with its rear
+  // legs reaches the floor (its lowest 1 % within mover_tolerance of it); a desk's rail at 0.3 m
+  // does not.
+  metaroom::RoomBounds bounds;
+  bounds.floor_z = 0.0;
+  PointCloud back;
+  PointCloud rail;
+  for (int i = 0; i <= 40; ++i)
+    for (int k = 0; k <= 90; ++k) {
+      back.xyz.push_back(Eigen::Vector3f(0.01f * static_cast<float>(i), 0.f,
+                                         0.03f + 0.01f * static_cast<float>(k)));
+      if (k < 5)
+        rail.xyz.push_back(Eigen::Vector3f(0.015f * static_cast<float>(i), 0.f,
+                                           0.30f + 0.01f * static_cast<float>(k)));
+    }
+  EXPECT_TRUE(metaroom::stands_on_floor(back, bounds, 0.1));
+  EXPECT_FALSE(metaroom::stands_on_floor(rail, bounds, 0.1));
+  bounds.floor_z = 0.25;  // the same rail over a floor 5 cm below it stands on it
+  EXPECT_TRUE(metaroom::stands_on_floor(rail, bounds, 0.1));
+  EXPECT_FALSE(metaroom::stands_on_floor(PointCloud{}, bounds, 0.1));
 }
