@@ -28,7 +28,8 @@
 //      it; a candidate whose place was never seen empty has always been there and is added.
 //   4b. Part of a mover here (SlidingWindowParams::mover_part_here, with `standing`): a candidate
 //      that fits in a mover seen standing at its place within the window (top not above it, not
-//      wider, within its footprint) is a partial view of it and is NOT added.
+//      wider, within its footprint; a plane only standing on the floor) is a partial view of it
+//      and is NOT added.
 //   5. Came and went (SlidingWindowParams::refuse_came_and_went, with a seen_through test): a
 //      candidate is refused when a window observation after its first supporting one does not
 //      support it and saw free space through its points. IV-C's support counts sightings, not
