@@ -421,7 +421,10 @@ struct Options {
   bool verbose = false;
   std::set<std::uint32_t> trace;    ///< --trace: object ids followed through every update
   bool consistency_detail = false;  ///< --consistency-detail: decompose each pair's A (-) B
-  std::vector<std::string> sets;    ///< --set section.key=value overrides of CoreParams
+  /// --check-incremental: the chronological run publishes every version both ways
+  /// (published_cloud vs published_cloud_incremental) and compares them bit for bit.
+  bool check_incremental = false;
+  std::vector<std::string> sets;  ///< --set section.key=value overrides of CoreParams
   std::set<int>
       only_orders;  ///< --only-orders: build just these random orders (0-based; empty: all)
   /// --layer-ks: with the shell layer on, also score the layer as if it published a cube once
@@ -763,8 +766,65 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
   const int min_pts = params.dynamic_clusters.min_points;
 
   std::printf("  %s: %zu observations\n", name.c_str(), obs.size());
+  // --check-incremental: every version published in full and incrementally, compared bit for
+  // bit, with the 1 mm keys each version changes (what the store's delta holds) and the time.
+  Publication last_publication;
+  std::set<std::uint64_t> last_keys, last_raw_keys;
+  Stats inc_full_s, inc_s;
+  std::size_t inc_versions = 0, inc_identical = 0, inc_paths = 0;
+  auto mm_keys = [](const PointCloud& c) {
+    std::set<std::uint64_t> keys;
+    for (const Eigen::Vector3f& p : c.xyz) {
+      auto q = [](float v) {
+        return static_cast<std::uint64_t>(std::llround(v / 0.001) + (1 << 20)) & 0x1fffffull;
+      };
+      keys.insert((q(p.x()) << 42) | (q(p.y()) << 21) | q(p.z()));
+    }
+    return keys;
+  };
+  auto changed_keys = [](const std::set<std::uint64_t>& a, const std::set<std::uint64_t>& b) {
+    std::size_t n = 0;  // symmetric difference
+    for (std::uint64_t k : a) n += !b.count(k);
+    for (std::uint64_t k : b) n += !a.count(k);
+    return n;
+  };
+  auto check_incremental = [&](const MetaRoom& room) {
+    auto t0 = Clock::now();
+    const PointCloud full = published_cloud(room, params.publish);
+    const double full_s = since(t0);
+    t0 = Clock::now();
+    SurfaceProjectionResult ir;
+    const PointCloud inc = published_cloud_incremental(room, params.publish, last_publication, &ir);
+    const double inc_s_now = since(t0);
+    double max_d = 0.0;
+    bool same = full.size() == inc.size();
+    for (std::size_t i = 0; same && i < full.size(); ++i) {
+      max_d = std::max(max_d, static_cast<double>((full.xyz[i] - inc.xyz[i]).norm()));
+      same = same && std::memcmp(full.xyz[i].data(), inc.xyz[i].data(), 12) == 0;
+    }
+    PointCloud raw = room.cloud;
+    append(raw, room.shell_layer.points);
+    std::set<std::uint64_t> keys = mm_keys(full), raw_keys = mm_keys(raw);
+    std::printf(
+        "    publish v%llu: %zu points, full %.2f s, incremental %.2f s (%s: %zu fitted, %zu "
+        "changed%s%s), %s (max %.3g m); 1 mm keys changed: published %zu, raw %zu\n",
+        static_cast<unsigned long long>(room.version), full.size(), full_s, inc_s_now,
+        ir.incremental ? "incremental" : "full", ir.reprojected, ir.changed,
+        ir.note.empty() ? "" : "; ", ir.note.c_str(), same ? "identical" : "DIFFERENT", max_d,
+        changed_keys(keys, last_keys), changed_keys(raw_keys, last_raw_keys));
+    ++inc_versions;
+    inc_identical += same;
+    inc_paths += ir.incremental;
+    if (ir.incremental) {
+      inc_full_s.add(full_s);
+      inc_s.add(inc_s_now);
+    }
+    last_keys = std::move(keys);
+    last_raw_keys = std::move(raw_keys);
+  };
   const MetaRoom mr = build(
       obs, chrono, params, t, [&](std::size_t k, const UpdateResult& r, const MetaRoom& room) {
+        if (opt.check_incremental) check_incremental(room);
         // --trace: where each traced object's points went in this update. The updated cloud is
         // [kept][occlusion adds][shell adds][window adds] (update_metaroom's append order), so
         // the stages' additions are slices from the end.
@@ -1192,12 +1252,29 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
   for (const GtObject& g : last.objects)
     if (g.present && is_static(&g)) statics.push_back(&g);
   const GtGeometry geom(statics, 0.02f);
+  if (opt.check_incremental)
+    std::printf(
+        "  incremental publishing: %zu of %zu versions identical to the full projection bit for "
+        "bit, %zu incremental; publish mean %.2f s full vs %.2f s incremental (max %.2f vs %.2f)\n",
+        inc_identical, inc_versions, inc_paths, inc_full_s.mean(), inc_s.mean(), inc_full_s.max,
+        inc_s.max);
   const auto t_publish = Clock::now();
   SurfaceProjectionResult projected;
   const PointCloud published = published_cloud(mr, params.publish, &projected);
   std::printf("  published: %zu points (%zu projected, mean shift %.2f mm), %.2f s\n",
               published.size(), projected.projected, 1000 * projected.mean_shift,
               std::chrono::duration<double>(Clock::now() - t_publish).count());
+  {  // its checksum (FNV-1a of the positions' bits, in order): two builds publish the same cloud
+    std::uint64_t h = 1469598103934665603ull;
+    for (const Eigen::Vector3f& p : published.xyz)
+      for (int a = 0; a < 3; ++a) {
+        std::uint32_t bits = 0;
+        std::memcpy(&bits, &p[a], sizeof bits);
+        for (int b = 0; b < 4; ++b) h = (h ^ ((bits >> (8 * b)) & 0xffu)) * 1099511628211ull;
+      }
+    std::printf("  published checksum: %zu points, fnv1a %016llx\n", published.size(),
+                static_cast<unsigned long long>(h));
+  }
   const PointCloud mr_true = to_true(published, obs[0].C);  // as stored
   std::size_t near = 0, outside = 0;
   for (std::size_t i = 0; i < mr_true.size(); ++i) {
@@ -1481,6 +1558,8 @@ int main(int argc, char** argv) {
       }
     } else if (a == "--consistency-detail") {
       opt.consistency_detail = true;
+    } else if (a == "--check-incremental") {
+      opt.check_incremental = true;
     } else if (a == "--publish-surface") {
       g_publish_surface = std::atof(value().c_str());
     } else if (a == "--range-scaled-outliers") {
@@ -1493,7 +1572,7 @@ int main(int argc, char** argv) {
                    "[--orderings 6] [--cache DIR] [--frame-icp-iterations N] [--set "
                    "section.key=value] [--verbose] [--trace ID,ID] [--consistency-detail] "
                    "[--only-orders 1,3] [--dump-holes FILE] [--range-scaled-outliers] "
-                   "[--publish-surface R]\n");
+                   "[--publish-surface R] [--check-incremental]\n");
       return 2;
     }
   }

@@ -409,7 +409,8 @@ int run_child(const std::string& mode, const fs::path& dir, std::size_t size, in
     } else {
       obs.cloud = load_cloud(dir / ("obs_b_" + tag + ".bin"));
     }
-    double cpu = 1e30, wall = 1e30, publish_cpu = 1e30;
+    double cpu = 1e30, wall = 1e30, publish_cpu = 1e30, publish_inc_cpu = 1e30;
+    SurfaceProjectionResult inc;
     UpdateResult u;
     for (int rep = 0; rep < repeats; ++rep) {
       MetaRoom room;
@@ -420,6 +421,9 @@ int run_child(const std::string& mode, const fs::path& dir, std::size_t size, in
         std::printf("FAILED init: %s\n", init.failure.c_str());
         return 1;
       }
+      // The version before the update, published (the daemon keeps it for the next one).
+      Publication before;
+      published_cloud_incremental(room, params.publish, before);
       const double c0 = cpu_now(), w0 = wall_now();
       u = update_metaroom(room, obs, params);
       cpu = std::min(cpu, cpu_now() - c0);
@@ -437,19 +441,31 @@ int run_child(const std::string& mode, const fs::path& dir, std::size_t size, in
         std::printf("FAILED publish: %zu of %zu points\n", published.size(), room.cloud.size());
         return 1;
       }
+      // The same, incrementally from the version before (PublishParams::incremental): the
+      // same cloud, only the points near a change fitted again.
+      const double i0 = cpu_now();
+      const PointCloud incremental =
+          published_cloud_incremental(room, params.publish, before, &inc);
+      publish_inc_cpu = std::min(publish_inc_cpu, cpu_now() - i0);
+      if (incremental.xyz != published.xyz) {
+        std::printf("FAILED publish: the incremental cloud differs from the full one\n");
+        return 1;
+      }
     }
     const auto& s = u.seconds;
     std::printf(
         "RESULT mode=%s size=%s obs_points=%zu mr_points=%zu update_cpu=%.3f update_wall=%.3f "
-        "obs_cpu=%.3f obs_wall=%.3f publish_cpu=%.3f peak_mb=%.0f | s1 %zu s2 %zu c1 %zu c2 %zu "
+        "obs_cpu=%.3f obs_wall=%.3f publish_cpu=%.3f publish_inc_cpu=%.3f publish_changed=%zu "
+        "publish_refit=%zu publish_incremental=%d peak_mb=%.0f | s1 %zu s2 %zu c1 %zu c2 %zu "
         "removed %zu added "
         "%zu (window %zu) dynamic %zu | wall: crop %.2f reg %.2f diff %.2f clust %.2f occl %.2f "
         "apply %.2f window %.2f dyn %.2f | %s\n",
         mode.c_str(), tag.c_str(), u.observation_points, u.metaroom_points_before, cpu, wall,
-        obs_cpu, obs_wall, publish_cpu, peak_mb(), u.s1_points, u.s2_points, u.c1_clusters,
-        u.c2_clusters, u.points_removed, u.points_added, u.points_added_window,
-        u.dynamic.clusters.size(), s.crop, s.registration, s.difference, s.clustering, s.occlusion,
-        s.apply, s.sliding_window, s.dynamic_clusters, breakdown.c_str());
+        obs_cpu, obs_wall, publish_cpu, publish_inc_cpu, inc.changed, inc.reprojected,
+        inc.incremental ? 1 : 0, peak_mb(), u.s1_points, u.s2_points, u.c1_clusters, u.c2_clusters,
+        u.points_removed, u.points_added, u.points_added_window, u.dynamic.clusters.size(), s.crop,
+        s.registration, s.difference, s.clustering, s.occlusion, s.apply, s.sliding_window,
+        s.dynamic_clusters, breakdown.c_str());
     return 0;
   }
   if (mode == "reference") {
@@ -729,9 +745,12 @@ int main(int argc, char** argv) {
   if (readlink("/proc/self/exe", self, sizeof self - 1) <= 0) return 1;
   // publish: the daemon's published_cloud() after the update (PublishParams), and the ratio
   // with it counted on our side.
-  std::printf("%-10s %10s %10s | %11s %9s | %11s %9s | %8s | %9s %9s | %11s %9s\n", "points",
-              "mr_points", "ours_cpu", "ours+obs", "obs_cpu", "ref_cpu", "ratio", "ratio+o",
-              "ours_MB", "ref_MB", "publish_cpu", "ratio+p");
+  // publish_inc: the same cloud published incrementally from the version before the update
+  // (published_cloud_incremental), refit: the share of its points fitted again.
+  std::printf("%-10s %10s %10s | %11s %9s | %11s %9s | %8s | %9s %9s | %11s %9s | %11s %6s %9s\n",
+              "points", "mr_points", "ours_cpu", "ours+obs", "obs_cpu", "ref_cpu", "ratio",
+              "ratio+o", "ours_MB", "ref_MB", "publish_cpu", "ratio+p", "publish_inc", "refit",
+              "ratio+i");
   bool all_ok = true;
   for (std::size_t n : cfg) {
     std::map<std::string, std::map<std::string, std::string>> res;
@@ -755,14 +774,17 @@ int main(int argc, char** argv) {
     const double ours = num("ours", "update_cpu"), ref = num("reference", "update_cpu");
     const double obs_cpu = n == full ? num("ours+obs", "obs_cpu") : -1.0;
     const double ours_obs = n == full ? num("ours+obs", "update_cpu") + obs_cpu : -1.0;
-    const double publish = num("ours", "publish_cpu");
+    const double publish = num("ours", "publish_cpu"), publish_inc = num("ours", "publish_inc_cpu");
+    const double published_points = num("ours", "mr_points");  // before the update: about
     std::printf(
         "%-10zu %10.0f %10.3f | %11.3f %9.3f | %11.3f %8.1fx | %7.1fx | %9.0f %9.0f | %11.3f "
-        "%8.1fx\n",
+        "%8.1fx | %11.3f %5.1f%% %8.1fx\n",
         n, num("ours", "mr_points"), ours, ours_obs, obs_cpu, ref, ref / ours,
         n == full ? (ref + obs_cpu) / ours_obs : -1.0,
         std::max(num("ours", "peak_mb"), num("ours+obs", "peak_mb")), num("reference", "peak_mb"),
-        publish, ref / (ours + publish));
+        publish, ref / (ours + publish), publish_inc,
+        100.0 * num("ours", "publish_refit") / std::max(1.0, published_points),
+        ref / (ours + publish_inc));
   }
   fs::remove_all(dir);
   return all_ok ? 0 : 1;

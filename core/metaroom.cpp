@@ -413,7 +413,10 @@ PointCloud published_cloud(const MetaRoom& room, const PublishParams& publish,
                            SurfaceProjectionResult* result) {
   PointCloud out = room.cloud;
   if (!room.shell_layer.points.empty()) append(out, room.shell_layer.points);
-  if (result) *result = SurfaceProjectionResult{true, {}, 0, 0, 0, 0, 0.0};
+  if (result) {
+    *result = SurfaceProjectionResult{};
+    result->ok = true;
+  }
   if (!(publish.surface_radius > 0.0) || out.empty()) return out;
   // The published meta-room is an estimate of the room, not the first observation's samples:
   // a wall's depth-noise band, which orders keep differently (paper Table I), becomes a sheet.
@@ -427,6 +430,41 @@ PointCloud published_cloud(const MetaRoom& room, const PublishParams& publish,
   // In place: the planes are those of the cloud as it is (project_onto_local_planes moves the
   // points only after fitting every plane).
   const SurfaceProjectionResult r = project_onto_local_planes(out, out, all, sp);
+  if (result) *result = r;
+  return out;
+}
+
+PointCloud published_cloud_incremental(const MetaRoom& room, const PublishParams& publish,
+                                       Publication& last, SurfaceProjectionResult* result) {
+  if (!(publish.surface_radius > 0.0) || !publish.incremental) {
+    last = Publication{};
+    PointCloud out = published_cloud(room, publish, result);
+    if (result && publish.surface_radius > 0.0) result->note = "incremental publishing off";
+    return out;
+  }
+  PointCloud out = room.cloud;
+  if (!room.shell_layer.points.empty()) append(out, room.shell_layer.points);
+  SurfaceProjectionParams sp;
+  sp.radius = publish.surface_radius;
+  sp.max_curvature = publish.surface_max_curvature;
+  sp.min_neighbours = publish.surface_min_neighbours;
+  sp.max_shift = publish.surface_max_shift;
+  // The previous publication is of use only with the same projection (another room's `last`
+  // is just one whose points all changed: the full path, by the fraction changed).
+  const PublishParams& was = last.publish;
+  const bool same = was.surface_radius == publish.surface_radius &&
+                    was.surface_max_curvature == publish.surface_max_curvature &&
+                    was.surface_min_neighbours == publish.surface_min_neighbours &&
+                    was.surface_max_shift == publish.surface_max_shift;
+  static const std::vector<Eigen::Vector3f> kNone;
+  std::vector<Eigen::Vector3f> raw = out.xyz;
+  SurfaceProjectionResult r = project_onto_local_planes_incremental(
+      same ? last.raw : kNone, same ? last.published : kNone, out, sp);
+  if (!same && !last.raw.empty()) r.note = "the previous publication had other params";
+  last.version = room.version;
+  last.publish = publish;
+  last.raw = std::move(raw);
+  last.published = out.xyz;
   if (result) *result = r;
   return out;
 }

@@ -85,6 +85,25 @@ struct MetaRoom {
 PointCloud published_cloud(const MetaRoom& room, const PublishParams& publish,
                            SurfaceProjectionResult* result = nullptr);
 
+/// One publication as published_cloud_incremental() keeps it for the next: what was projected
+/// (core + shell layer positions) and where each point was published. Positions only.
+struct Publication {
+  std::uint64_t version = 0;               ///< the meta-room version published (0: none yet)
+  PublishParams publish;                   ///< published with these
+  std::vector<Eigen::Vector3f> raw;        ///< core + shell layer, as projected
+  std::vector<Eigen::Vector3f> published;  ///< per raw point: where it was published
+};
+
+/// published_cloud(room, publish, result), the same cloud bit for bit, computed from `last` (the
+/// previous publication of this room, or an empty one) with PublishParams::incremental: only the
+/// points within surface_radius of a core or layer point added or removed since are fitted again
+/// (project_onto_local_planes_incremental). `last` is then replaced by this publication (cleared
+/// when surface_radius is 0). The full path runs (result->incremental false, result->note why)
+/// for the first publication, another room's or params' `last`, or too many changes.
+PointCloud published_cloud_incremental(const MetaRoom& room, const PublishParams& publish,
+                                       Publication& last,
+                                       SurfaceProjectionResult* result = nullptr);
+
 /// Rebuilds a shell layer from what the daemon's store keeps of it: each cube's sample, its
 /// observation count and whether it is published (`voxel` = OcclusionParams::shell_layer_voxel).
 /// Returns false (and leaves `layer` empty) when the three do not match or voxel is not > 0.

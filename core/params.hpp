@@ -620,6 +620,11 @@ struct PublishParams {
       0.08;                         ///< lambda_min / sum above this: an edge, left alone [ratio]
   int surface_min_neighbours = 10;  ///< fewer points within the radius: left alone [count]
   double surface_max_shift = 0.02;  ///< a point farther from its plane is left alone [m]
+  /// Publish incrementally: a point with no core or layer point added or removed within
+  /// surface_radius keeps its previously published position, only the others are fitted again
+  /// (published_cloud_incremental: the same cloud bit for bit, BENCHMARKS.md issue 4, "Session
+  /// 12 (incpub)"). The first publication, and one after a restart, fit every point. [bool]
+  bool incremental = true;
 };
 
 /// Every core stage's parameters together, as the pipeline takes them.

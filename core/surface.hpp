@@ -29,6 +29,13 @@ struct SurfaceProjectionResult {
   std::size_t sparse = 0;     ///< left alone: fewer than min_neighbours [count]
   std::size_t far = 0;        ///< left alone: farther than max_shift from the plane [count]
   double mean_shift = 0.0;    ///< mean |move| of the projected points [m]
+  /// project_onto_local_planes_incremental() only: the previous projection was reused where
+  /// nothing within the radius changed (false: every point was fitted, `note` says why).
+  bool incremental = false;
+  std::size_t changed = 0;      ///< points added or removed since the previous cloud [count]
+  std::size_t reprojected = 0;  ///< points fitted again (a change within the radius) [count]
+  std::size_t reused = 0;       ///< points given their previous projected position [count]
+  std::string note;             ///< why the full path ran (empty: incremental)
 };
 
 /// Moves `cloud.xyz[i]` for every i in `which` onto the PCA plane of the points of `reference`
@@ -41,6 +48,23 @@ SurfaceProjectionResult project_onto_local_planes(const PointCloud& reference, P
                                                   const std::vector<std::size_t>& which,
                                                   const SurfaceProjectionParams& params,
                                                   std::vector<char>* projected = nullptr);
+
+/// project_onto_local_planes(cloud, cloud, every point, params) of `cloud`, computed from a
+/// previous cloud `previous` (positions) and its projection `previous_projected` (the same call
+/// with the same params): a point's projection depends only on itself and the points within
+/// `radius` of it (their positions, not their order: the planes' moments are summed in a fixed
+/// order of position), so a point whose position was in `previous` and within `radius` of which
+/// no point was added or removed (positions matched as a multiset, bit for bit) takes its
+/// previous projected position; only the others are fitted again, to the points around them.
+/// The result equals the full projection bit for bit. Falls back to the full projection (and
+/// says why in `note`) when there is no previous projection or more than
+/// `max_changed_fraction` of the points changed. `projected`, `edge`, `sparse`, `far` and
+/// `mean_shift` then count the fitted points, and `projected` also the reused points whose
+/// previous projection moved them.
+SurfaceProjectionResult project_onto_local_planes_incremental(
+    const std::vector<Eigen::Vector3f>& previous,
+    const std::vector<Eigen::Vector3f>& previous_projected, PointCloud& cloud,
+    const SurfaceProjectionParams& params, double max_changed_fraction = 0.5);
 
 /// Points every `step` along the segment between each sample of `cloud` (one view's samples on
 /// the surface) and each of its `max_pairs` nearest other samples between 1.5 `step` and `length`

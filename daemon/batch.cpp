@@ -65,9 +65,9 @@ void log_outcome(const std::string& what, const PipelineOutcome& o, BatchResult&
   if (!o.state_note.empty()) spdlog::warn("{}: room state: {}", what, o.state_note);
   if (o.processed) {
     ++r.processed;
-    spdlog::info("{}: observation {}, meta-room version {} (+{} -{} points; {:.2f} s)", what,
+    spdlog::info("{}: observation {}, meta-room version {} (+{} -{} points; {:.2f} s){}{}", what,
                  o.observation_id, o.metaroom_version, o.points_added, o.points_removed,
-                 o.seconds_total);
+                 o.seconds_total, o.publish_path.empty() ? "" : "; published ", o.publish_path);
   } else {
     ++r.failed;
     spdlog::warn("{}: not processed: {}", what, o.failure);

@@ -477,6 +477,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("surface_max_curvature", p.surface_max_curvature, 0.0, 1.0);
     b.integer("surface_min_neighbours", p.surface_min_neighbours, 1, 100000);
     b.real("surface_max_shift", p.surface_max_shift, 0.0, 1.0);
+    b.boolean("incremental", p.incremental);
   });
   b.finish();
 }

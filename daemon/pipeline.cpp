@@ -366,9 +366,36 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
       storage::MetaroomUpdate update;
       // Published: core + shell layer, denoised with publish.surface_radius (docs/metaroom.md);
       // the raw core is then stored apart, the next update's (and a restart's) starting point.
+      // Incrementally (PublishParams::incremental): from this room's last publication here.
       const auto t_publish = Clock::now();
-      update.cloud = published_cloud(mr, params_.publish);
-      if (params_.publish.surface_radius > 0.0) update.core = mr.cloud;
+      publication_order_.erase(
+          std::remove(publication_order_.begin(), publication_order_.end(), room_id),
+          publication_order_.end());
+      publication_order_.push_back(room_id);
+      while (publication_order_.size() > kPublicationsKept) {
+        publications_.erase(publication_order_.front());
+        publication_order_.erase(publication_order_.begin());
+      }
+      if (params_.publish.surface_radius > 0.0) {
+        // The core as the store keeps it (its quantum, key order), published and stored: each
+        // version is then the projection of exactly the core the next update (or a restart)
+        // loads, so the next publication changes only around that update's own changes, not
+        // also around this update's additions moved onto the quantum by the reload.
+        const double q = store.options().quantum;
+        mr.cloud = storage::to_cloud(storage::to_point_set(mr.cloud, q), q);
+      }
+      SurfaceProjectionResult published;
+      update.cloud =
+          published_cloud_incremental(mr, params_.publish, publications_[room_id], &published);
+      if (params_.publish.surface_radius > 0.0) {
+        update.core = mr.cloud;
+        out.publish_path = published.incremental
+                               ? "incremental (" + std::to_string(published.reprojected) + " of " +
+                                     std::to_string(update.cloud.size()) +
+                                     " points fitted again, " + std::to_string(published.changed) +
+                                     " changed)"
+                               : "full (" + published.note + ")";
+      }
       seconds_publish = since(t_publish);
       if (params_.occlusion.shell_layer_voxel > 0.0)
         update.layer = shell_layer_record(mr.shell_layer, params_.occlusion.shell_layer_voxel);
@@ -526,6 +553,7 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
                             {"reidentification", reid.seconds},
                             {"room_state", seconds_room_state},
                             {"publish", seconds_publish}};
+  if (!out.publish_path.empty()) timings["publish_path"] = out.publish_path;
   out.seconds_update = since(t_update);
   timings["update"] = out.seconds_update;
   if (!sequence.is_null()) {

@@ -18,6 +18,7 @@
 // workers must never process the same room at once (RoomQueue guarantees that), since each reads
 // the room's latest version and writes the next one.
 
+#include "core/metaroom.hpp"
 #include "core/observation.hpp"
 #include "core/params.hpp"
 #include "core/semantic_classes.hpp"
@@ -29,6 +30,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <memory>
 #include <set>
 #include <string>
@@ -54,6 +56,10 @@ struct PipelineOutcome {
   bool registered = false;  ///< registered to the meta-room (or initialised it)
   std::string update_note;  ///< why the meta-room was left untouched (observation still kept)
   std::string state_note;   ///< what of the room's stored state was not restored (LoadedRoom)
+  /// How the version was published (PublishParams::incremental): "incremental (R of N points
+  /// fitted again, C changed)", or "full" and why (first publication of this worker, a restart,
+  /// too many changes); empty when no version was published.
+  std::string publish_path;
   std::vector<storage::Id> event_ids;  ///< outbox rows written in the same transaction
   std::vector<storage::Id> track_ids;  ///< tracks the commit wrote (the query read model's
                                        ///< refresh re-reads them)
@@ -103,6 +109,14 @@ class Pipeline {
   int generation_;
   bool fresh_start_;
   std::set<storage::Id> started_rooms_;  // fresh_start: rooms already begun in this run
+  /// The last publication of the rooms this pipeline published most recently (at most
+  /// kPublicationsKept, ~24 bytes a point each), which the next one of the room starts from
+  /// (published_cloud_incremental). Memory only: after a restart the first one is full, and a
+  /// stale entry (another worker published the room since) only changes more points, so the
+  /// published cloud is the same either way.
+  static constexpr std::size_t kPublicationsKept = 4;
+  std::map<storage::Id, Publication> publications_;
+  std::vector<storage::Id> publication_order_;  // least recently published first
 };
 
 /// Thrown when processing was abandoned because `cancelled` turned true.

@@ -294,10 +294,11 @@ void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy
         if (out.processed) {
           spdlog::info(
               "worker {}: sweep {}/{} room {} -> observation {}, meta-room version {} "
-              "(+{} -{} points, {} objects; {:.2f} s, queued {:.2f} s)",
+              "(+{} -{} points, {} objects; {:.2f} s, queued {:.2f} s){}{}",
               index, item->robot, item->sweep_uid, item->room, out.observation_id,
               out.metaroom_version, out.points_added, out.points_removed, out.objects,
-              out.seconds_total, waited);
+              out.seconds_total, waited, out.publish_path.empty() ? "" : "; published ",
+              out.publish_path);
           send_ack(s, {item->robot, item->sweep_uid, METAROOM_ACK_PROCESSED, "", out.observation_id,
                        out.metaroom_version, 0});
           s.last_processed_ns.store(dds::now_ns());

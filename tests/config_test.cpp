@@ -94,11 +94,14 @@ surface_radius = 0.05
 surface_max_curvature = 0.05
 surface_min_neighbours = 12
 surface_max_shift = 0.015
+incremental = false
 )");
   EXPECT_DOUBLE_EQ(c.core.publish.surface_radius, 0.05);
   EXPECT_DOUBLE_EQ(c.core.publish.surface_max_curvature, 0.05);
   EXPECT_EQ(c.core.publish.surface_min_neighbours, 12);
   EXPECT_DOUBLE_EQ(c.core.publish.surface_max_shift, 0.015);
+  EXPECT_FALSE(c.core.publish.incremental);
+  EXPECT_TRUE(metaroom::PublishParams{}.incremental);
   bool logged = false;  // the start-up log lists it
   for (const auto& [key, value] : describe(c))
     logged = logged || (key == "publish.surface_radius" && value == "0.05");

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <tuple>
 
@@ -944,7 +945,60 @@ TEST(MetaRoom, ThePublishedMetaRoomIsTheCoreAndLayerOnTheirLocalPlanesAndTheCore
   ASSERT_EQ(a.size(), b.size());
   float worst = 0.f;
   for (std::size_t i = 0; i < a.size(); ++i) worst = std::max(worst, (a[i] - b[i]).norm());
-  EXPECT_LT(worst, 1e-5f);  // float sums in another order only
+  EXPECT_EQ(worst, 0.f);  // the planes' sums in an order fixed by position: bit for bit
+}
+
+// Every version published from the previous publication equals the full published cloud bit
+// for bit: after adds and removals in the core and the layer, with the core reordered between
+// updates (the daemon's store gives it back in key order), and with another room's publication.
+TEST(MetaRoom, EveryVersionPublishedIncrementallyIsTheFullPublishedCloudBitForBit) {
+  auto p = params();
+  p.occlusion.shell_layer_voxel = 0.01;
+  metaroom::PublishParams publish;
+  publish.surface_radius = 0.04;
+  Observation shifted = observe({kCabinet});
+  shift_shell_samples(shifted.cloud);
+  const std::vector<Observation> seq = {
+      observe({kCabinet}),        observe({kCabinet, kPerson}), shifted, observe({kChair}), shifted,
+      observe({kCabinet, kChair})};
+  MetaRoom room;
+  metaroom::Publication last;
+  int incremental = 0;
+  for (std::size_t k = 0; k < seq.size(); ++k) {
+    ASSERT_TRUE(metaroom::update_metaroom(room, seq[k], p).ok) << k;
+    if (k == 3) std::reverse(room.cloud.xyz.begin(), room.cloud.xyz.end());  // xyz only: a test
+    const PointCloud full = metaroom::published_cloud(room, publish);
+    metaroom::SurfaceProjectionResult r;
+    const PointCloud inc = metaroom::published_cloud_incremental(room, publish, last, &r);
+    ASSERT_TRUE(r.ok) << r.failure;
+    ASSERT_EQ(inc.size(), full.size()) << k;
+    for (std::size_t i = 0; i < full.size(); ++i)
+      ASSERT_EQ(std::memcmp(inc.xyz[i].data(), full.xyz[i].data(), 12), 0) << k << " " << i;
+    EXPECT_EQ(inc.rgb, full.rgb);
+    EXPECT_EQ(last.version, room.version);
+    if (k == 0) {
+      EXPECT_EQ(r.note, "no previous projection");
+    }
+    incremental += r.incremental;
+    if (r.incremental) {
+      EXPECT_GT(r.reused, 0u) << k;
+    }
+  }
+  EXPECT_GE(incremental, 3);
+  EXPECT_GT(room.shell_layer.points.size(), 100u);
+  // Other params: the full path, said so.
+  metaroom::PublishParams wider = publish;
+  wider.surface_radius = 0.05;
+  metaroom::SurfaceProjectionResult r;
+  metaroom::published_cloud_incremental(room, wider, last, &r);
+  EXPECT_FALSE(r.incremental);
+  EXPECT_EQ(r.note, "the previous publication had other params");
+  // Off: the full path, nothing kept.
+  metaroom::PublishParams off = publish;
+  off.incremental = false;
+  metaroom::published_cloud_incremental(room, off, last, &r);
+  EXPECT_FALSE(r.incremental);
+  EXPECT_TRUE(last.raw.empty());
 }
 
 TEST(MetaRoom, AShellLayerCubeNeedsTheShareOfObservationsAndARestoredLayerContinuesTheSame) {

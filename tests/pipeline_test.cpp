@@ -292,12 +292,17 @@ TEST(Pipeline, ADenoisedPublishedMetaRoomLeavesEveryUpdateAsItWasAndARestartCont
   off.publish.surface_radius = 0.0;
   metaroom::CoreParams on = off;
   on.publish.surface_radius = 0.04;
+  // Publishing incrementally (the default) or in full: the same versions, bit for bit at the
+  // store's quantum; after the restart the first publication is full.
+  metaroom::CoreParams on_full = on;
+  on_full.publish.incremental = false;
   const fs::path db_off = fresh_db("publish_off"), db_on = fresh_db("publish_on"),
-                 db_restart = fresh_db("publish_restart");
+                 db_restart = fresh_db("publish_restart"), db_full = fresh_db("publish_full");
   Store a = Store::open(db_off.string());
   Store b = Store::open(db_on.string());
+  Store d = Store::open(db_full.string());
   std::optional<Store> c(Store::open(db_restart.string()));
-  Pipeline pipe_a(off), pipe_b(on);
+  Pipeline pipe_a(off), pipe_b(on), pipe_d(on_full);
   std::optional<Pipeline> pipe_c(std::in_place, on);
   for (int k = 0; k < kObservations; ++k) {
     if (k == 2) {  // the restart: the process and its store connection go away
@@ -309,7 +314,14 @@ TEST(Pipeline, ADenoisedPublishedMetaRoomLeavesEveryUpdateAsItWasAndARestartCont
     const PipelineOutcome oa = store_and_process(a, pipe_a, sweep_dirs()[k]);
     const PipelineOutcome ob = store_and_process(b, pipe_b, sweep_dirs()[k]);
     const PipelineOutcome oc = store_and_process(*c, *pipe_c, sweep_dirs()[k]);
-    ASSERT_TRUE(oa.registered && ob.registered && oc.registered) << k;
+    const PipelineOutcome od = store_and_process(d, pipe_d, sweep_dirs()[k]);
+    ASSERT_TRUE(oa.registered && ob.registered && oc.registered && od.registered) << k;
+    EXPECT_TRUE(oa.publish_path.empty()) << oa.publish_path;
+    EXPECT_EQ(ob.publish_path.rfind(k == 0 ? "full" : "incremental", 0), 0u)
+        << k << ob.publish_path;
+    EXPECT_EQ(oc.publish_path.rfind(k == 0 || k == 2 ? "full" : "incremental", 0), 0u)
+        << k << oc.publish_path;
+    EXPECT_EQ(od.publish_path, "full (incremental publishing off)") << k;
     EXPECT_TRUE(ob.state_note.empty()) << ob.state_note;
     const Id room = a.rooms().at(0).id;
     const auto sa = metaroom::daemon::load_room_state(a, room, 0, off);
@@ -323,6 +335,10 @@ TEST(Pipeline, ADenoisedPublishedMetaRoomLeavesEveryUpdateAsItWasAndARestartCont
     EXPECT_EQ(c->read_version(room, oc.metaroom_version).xyz,
               b.read_version(room, ob.metaroom_version).xyz)
         << k;
+    // ... and published in full every time: the same versions.
+    const auto vd = d.read_version(room, od.metaroom_version);
+    EXPECT_EQ(vd.xyz, b.read_version(room, ob.metaroom_version).xyz) << k;
+    EXPECT_EQ(vd.rgb, b.read_version(room, ob.metaroom_version).rgb) << k;
     // What is published is the denoised meta-room, not the core.
     const auto core_row = b.read_core(room);
     ASSERT_TRUE(core_row && core_row->apart) << k;

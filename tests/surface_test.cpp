@@ -5,8 +5,10 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <numeric>
 #include <random>
+#include <string>
 #include <vector>
 
 namespace {
@@ -205,3 +207,140 @@ TEST(Surface, BridgesFillTheRowsOfASparseFloorAtTheFillSpacingAndNoFartherThanTh
 }
 
 }  // namespace
+
+namespace {
+
+using metaroom::project_onto_local_planes_incremental;
+
+/// The full in-place projection of `c` (what project_onto_local_planes_incremental must equal).
+PointCloud projected_in_full(PointCloud c) {
+  EXPECT_TRUE(project_onto_local_planes(c, c, all(c), measured()).ok);
+  return c;
+}
+
+/// Two walls meeting in a corner (x = 4 and y = 1) plus a few loose points: planes, an edge
+/// and sparse spots.
+PointCloud corner(unsigned seed) {
+  PointCloud c = noisy_wall(0.005, seed);
+  std::mt19937 rng(seed + 100);
+  std::normal_distribution<float> noise(0.f, 0.005f);
+  for (int ix = 0; ix < 60; ++ix)
+    for (int iz = 0; iz < 100; ++iz)
+      c.xyz.emplace_back(3.4f + 0.01f * ix, 1.f + noise(rng), 1.f + 0.01f * iz);
+  for (int k = 0; k < 20; ++k) c.xyz.emplace_back(3.f + 0.05f * k, 0.3f, 2.5f);
+  return c;
+}
+
+void expect_bitwise_equal(const PointCloud& a, const PointCloud& b) {
+  ASSERT_EQ(a.size(), b.size());
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    differ += std::memcmp(a.xyz[i].data(), b.xyz[i].data(), sizeof(float) * 3) != 0;
+  EXPECT_EQ(differ, 0u);
+}
+
+}  // namespace
+
+// The incremental path rests on this: a point's projection is a function of its position and
+// the positions within the radius, summed in an order fixed by position, so any order of the
+// reference (the daemon's core comes back from the store in key order) or any subset of it that
+// holds the point's block gives the same floats.
+TEST(Surface, TheProjectionIsTheSameBitForBitForAnyOrderOrBlockHoldingSubsetOfTheReference) {
+  const PointCloud raw = corner(5);
+  const PointCloud expected = projected_in_full(raw);
+  PointCloud shuffled = raw;
+  std::vector<std::size_t> perm = all(raw);
+  std::mt19937 rng(9);
+  std::shuffle(perm.begin(), perm.end(), rng);
+  for (std::size_t i = 0; i < raw.size(); ++i) shuffled.xyz[i] = raw.xyz[perm[i]];
+  const PointCloud got = projected_in_full(shuffled);
+  for (std::size_t i = 0; i < raw.size(); ++i) ASSERT_EQ(got.xyz[i], expected.xyz[perm[i]]) << i;
+  // A subset: the points within 12 cm (more than a 3-cell block of 4 cm) of one query.
+  const std::size_t q = 5050;
+  PointCloud near;
+  for (const auto& p : raw.xyz)
+    if ((p - raw.xyz[q]).cwiseAbs().maxCoeff() < 0.12f) near.xyz.push_back(p);
+  PointCloud one = raw;
+  ASSERT_TRUE(project_onto_local_planes(near, one, {q}, measured()).ok);
+  EXPECT_EQ(one.xyz[q], expected.xyz[q]);
+}
+
+// Adds, removes, both, at random, and the cloud reordered (as a store reload reorders the core):
+// the incremental projection equals the full one bit for bit, and fits only a part again.
+TEST(Surface, AnIncrementalProjectionEqualsTheFullOneBitForBitAfterRandomAddsAndRemoves) {
+  const PointCloud before = corner(3);
+  const PointCloud before_projected = projected_in_full(before);
+  for (int variant = 0; variant < 3; ++variant) {  // 0 adds, 1 removes, 2 both
+    std::mt19937 rng(40 + variant);
+    std::uniform_real_distribution<float> u(0.f, 1.f);
+    PointCloud after;
+    for (const auto& p : before.xyz)
+      if (variant == 0 || u(rng) > 0.01f) after.xyz.push_back(p);  // 1 % removed
+    if (variant != 1) {
+      std::normal_distribution<float> noise(0.f, 0.005f);
+      for (int k = 0; k < 150; ++k)  // 1 % added on the wall, some at the corner
+        after.xyz.emplace_back(4.f + noise(rng), u(rng), 1.f + u(rng));
+    }
+    std::shuffle(after.xyz.begin(), after.xyz.end(), rng);
+    const PointCloud expected = projected_in_full(after);
+    PointCloud got = after;
+    const auto r =
+        project_onto_local_planes_incremental(before.xyz, before_projected.xyz, got, measured());
+    ASSERT_TRUE(r.ok) << r.failure;
+    EXPECT_TRUE(r.incremental) << r.note;
+    EXPECT_GT(r.changed, 50u);
+    EXPECT_GT(r.reused, after.size() / 10) << variant;
+    EXPECT_LT(r.reprojected, after.size()) << variant;
+    EXPECT_EQ(r.reused + r.reprojected, after.size());
+    expect_bitwise_equal(got, expected);
+  }
+}
+
+// Points added at the radius, just inside and just outside it (float against double
+// distances): every point whose fit includes one is fitted again.
+TEST(Surface, AnIncrementalProjectionEqualsTheFullOneWithPointsAddedAtTheRadius) {
+  const PointCloud before = noisy_wall(0.005, 21);
+  const PointCloud before_projected = projected_in_full(before);
+  PointCloud after = before;
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<std::size_t> pick(0, before.size() - 1);
+  std::uniform_real_distribution<double> angle(0.0, 2.0 * M_PI);
+  for (int k = 0; k < 60; ++k) {
+    const Eigen::Vector3d p = before.xyz[pick(rng)].cast<double>();
+    const double a = angle(rng);
+    const double d = 0.04 * (1.0 + (k % 3 - 1) * 1e-7);  // inside, at, outside
+    after.xyz.push_back((p + d * Eigen::Vector3d(0.0, std::cos(a), std::sin(a))).cast<float>());
+  }
+  const PointCloud expected = projected_in_full(after);
+  PointCloud got = after;
+  const auto r =
+      project_onto_local_planes_incremental(before.xyz, before_projected.xyz, got, measured());
+  ASSERT_TRUE(r.incremental) << r.note;
+  EXPECT_EQ(r.changed, 60u);
+  expect_bitwise_equal(got, expected);
+}
+
+TEST(Surface, AnIncrementalProjectionWithoutAPreviousOneOrWithMostPointsChangedFitsThemAll) {
+  const PointCloud raw = noisy_wall(0.005, 2);
+  const PointCloud expected = projected_in_full(raw);
+  PointCloud got = raw;
+  auto r = project_onto_local_planes_incremental({}, {}, got, measured());
+  EXPECT_FALSE(r.incremental);
+  EXPECT_EQ(r.note, "no previous projection");
+  expect_bitwise_equal(got, expected);
+  // A previous cloud with nothing in common: all changed, the full path.
+  PointCloud other = noisy_wall(0.005, 3);
+  const PointCloud other_projected = projected_in_full(other);
+  got = raw;
+  r = project_onto_local_planes_incremental(other.xyz, other_projected.xyz, got, measured());
+  EXPECT_FALSE(r.incremental);
+  EXPECT_NE(r.note.find("changed"), std::string::npos) << r.note;
+  expect_bitwise_equal(got, expected);
+  // Nothing changed: every point reused.
+  got = raw;
+  r = project_onto_local_planes_incremental(raw.xyz, expected.xyz, got, measured());
+  EXPECT_TRUE(r.incremental);
+  EXPECT_EQ(r.reused, raw.size());
+  EXPECT_EQ(r.reprojected, 0u);
+  expect_bitwise_equal(got, expected);
+}
