@@ -58,6 +58,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <fstream>
 #include <functional>
 #include <map>
@@ -789,13 +790,15 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
     return n;
   };
   auto check_incremental = [&](const MetaRoom& room) {
-    auto t0 = Clock::now();
+    // CPU seconds of this process (single-threaded here): a shared machine's load aside.
+    auto cpu = [] { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; };
+    double t0 = cpu();
     const PointCloud full = published_cloud(room, params.publish);
-    const double full_s = since(t0);
-    t0 = Clock::now();
+    const double full_s = cpu() - t0;
+    t0 = cpu();
     SurfaceProjectionResult ir;
     const PointCloud inc = published_cloud_incremental(room, params.publish, last_publication, &ir);
-    const double inc_s_now = since(t0);
+    const double inc_s_now = cpu() - t0;
     double max_d = 0.0;
     bool same = full.size() == inc.size();
     for (std::size_t i = 0; same && i < full.size(); ++i) {
@@ -806,7 +809,7 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
     append(raw, room.shell_layer.points);
     std::set<std::uint64_t> keys = mm_keys(full), raw_keys = mm_keys(raw);
     std::printf(
-        "    publish v%llu: %zu points, full %.2f s, incremental %.2f s (%s: %zu fitted, %zu "
+        "    publish v%llu: %zu points, full %.2f s, incremental %.2f s CPU (%s: %zu fitted, %zu "
         "changed%s%s), %s (max %.3g m); 1 mm keys changed: published %zu, raw %zu\n",
         static_cast<unsigned long long>(room.version), full.size(), full_s, inc_s_now,
         ir.incremental ? "incremental" : "full", ir.reprojected, ir.changed,
@@ -1255,7 +1258,8 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
   if (opt.check_incremental)
     std::printf(
         "  incremental publishing: %zu of %zu versions identical to the full projection bit for "
-        "bit, %zu incremental; publish mean %.2f s full vs %.2f s incremental (max %.2f vs %.2f)\n",
+        "bit, %zu incremental; publish mean %.2f s full vs %.2f s incremental CPU (max %.2f vs "
+        "%.2f)\n",
         inc_identical, inc_versions, inc_paths, inc_full_s.mean(), inc_s.mean(), inc_full_s.max,
         inc_s.max);
   const auto t_publish = Clock::now();
