@@ -183,13 +183,35 @@ double load_floor_z(storage::Store& store, storage::Id room_id) {
 
 }  // namespace
 
+Publication PublicationCache::take(storage::Id room) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = rooms_.find(room);
+  if (it == rooms_.end()) return {};
+  Publication p = std::move(it->second);
+  rooms_.erase(it);
+  return p;
+}
+
+void PublicationCache::put(storage::Id room, Publication p) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  rooms_[room] = std::move(p);
+  order_.erase(std::remove(order_.begin(), order_.end(), room), order_.end());
+  order_.push_back(room);
+  while (order_.size() > kKept) {
+    rooms_.erase(order_.front());
+    order_.erase(order_.begin());
+  }
+}
+
 Pipeline::Pipeline(CoreParams params, int generation, bool fresh_start,
-                   std::shared_ptr<TrackCache> tracks)
+                   std::shared_ptr<TrackCache> tracks,
+                   std::shared_ptr<PublicationCache> publications)
     : params_(std::move(params)),
       classes_(SemanticClasses::from_params(params_.semantic_classes).classes),
       tracks_(tracks ? std::move(tracks) : std::make_shared<TrackCache>()),
       generation_(generation),
-      fresh_start_(fresh_start) {
+      fresh_start_(fresh_start),
+      publications_(publications ? std::move(publications) : std::make_shared<PublicationCache>()) {
   if (fresh_start_) tracks_->start_empty();
 }
 
@@ -368,14 +390,6 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
       // the raw core is then stored apart, the next update's (and a restart's) starting point.
       // Incrementally (PublishParams::incremental): from this room's last publication here.
       const auto t_publish = Clock::now();
-      publication_order_.erase(
-          std::remove(publication_order_.begin(), publication_order_.end(), room_id),
-          publication_order_.end());
-      publication_order_.push_back(room_id);
-      while (publication_order_.size() > kPublicationsKept) {
-        publications_.erase(publication_order_.front());
-        publication_order_.erase(publication_order_.begin());
-      }
       if (params_.publish.surface_radius > 0.0) {
         // The core as the store keeps it (its quantum, key order), published and stored: each
         // version is then the projection of exactly the core the next update (or a restart)
@@ -385,8 +399,9 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
         mr.cloud = storage::to_cloud(storage::to_point_set(mr.cloud, q), q);
       }
       SurfaceProjectionResult published;
-      update.cloud =
-          published_cloud_incremental(mr, params_.publish, publications_[room_id], &published);
+      Publication last = publications_->take(room_id);
+      update.cloud = published_cloud_incremental(mr, params_.publish, last, &published);
+      if (!last.raw.empty()) publications_->put(room_id, std::move(last));
       if (params_.publish.surface_radius > 0.0) {
         update.core = mr.cloud;
         out.publish_path = published.incremental

@@ -32,6 +32,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <set>
 #include <string>
 #include <vector>
@@ -68,13 +69,34 @@ struct PipelineOutcome {
   double seconds_total = 0.0;
 };
 
+/// The rooms' last publications (published_cloud_incremental), shared by a process's workers
+/// so that a room's next version starts from its last one whichever worker published it. At most
+/// kKept rooms (~24 bytes a point each), the least recently published dropped first. Memory
+/// only: after a restart the first publication of each room is full. Thread-safe; a room taken
+/// by one worker is absent for another (which then publishes in full: the same cloud).
+class PublicationCache {
+ public:
+  static constexpr std::size_t kKept = 4;
+  /// The room's last publication, moved out (empty when none).
+  Publication take(storage::Id room);
+  /// Keeps `p` as the room's last publication.
+  void put(storage::Id room, Publication p);
+
+ private:
+  std::mutex mutex_;
+  std::map<storage::Id, Publication> rooms_;
+  std::vector<storage::Id> order_;  // least recently published first
+};
+
 class Pipeline {
  public:
   /// `generation` 0 is the live run; `rebuild` uses a new generation and `fresh_start`, so each
   /// room's first re-processed observation starts the meta-room anew (as a new version).
-  /// `tracks` is the site's track cache shared by all workers; null: a private one.
+  /// `tracks` is the site's track cache shared by all workers; null: a private one. The same for
+  /// `publications` (the rooms' last publications).
   Pipeline(CoreParams params, int generation = 0, bool fresh_start = false,
-           std::shared_ptr<TrackCache> tracks = nullptr);
+           std::shared_ptr<TrackCache> tracks = nullptr,
+           std::shared_ptr<PublicationCache> publications = nullptr);
 
   /// Processes stored sweep `sweep_row_id`. `cancelled` is polled between stages: when it turns
   /// true the work is abandoned before the transaction (nothing is written; the sweep stays
@@ -109,14 +131,10 @@ class Pipeline {
   int generation_;
   bool fresh_start_;
   std::set<storage::Id> started_rooms_;  // fresh_start: rooms already begun in this run
-  /// The last publication of the rooms this pipeline published most recently (at most
-  /// kPublicationsKept, ~24 bytes a point each), which the next one of the room starts from
-  /// (published_cloud_incremental). Memory only: after a restart the first one is full, and a
-  /// stale entry (another worker published the room since) only changes more points, so the
-  /// published cloud is the same either way.
-  static constexpr std::size_t kPublicationsKept = 4;
-  std::map<storage::Id, Publication> publications_;
-  std::vector<storage::Id> publication_order_;  // least recently published first
+  /// The rooms' last publications, which the next one of each room starts from
+  /// (published_cloud_incremental); a stale entry only changes more points, so the published
+  /// cloud is the same either way.
+  std::shared_ptr<PublicationCache> publications_;
 };
 
 /// Thrown when processing was abandoned because `cancelled` turned true.

@@ -66,6 +66,8 @@ struct Shared {
   std::atomic<std::int64_t>& last_processed_ns;  ///< wall clock of the last `processed` [ns]
   /// The site's tracks, shared by the workers (track_cache.hpp: its lock rule).
   std::shared_ptr<TrackCache> tracks = std::make_shared<TrackCache>();
+  /// The rooms' last publications, shared by the workers (pipeline.hpp PublicationCache).
+  std::shared_ptr<PublicationCache> publications = std::make_shared<PublicationCache>();
   /// The query service's read model; each worker refreshes it after its commits.
   std::shared_ptr<query::ReadModel> read_model = nullptr;
 };
@@ -270,7 +272,7 @@ void worker_main(const Shared& s, Heartbeat& hb, std::atomic<std::int64_t>& busy
     if (const std::string w = apply_worker_scheduling(s.config.processing); !w.empty())
       spdlog::warn("worker {}: {}", index, w);
     storage::Store store = storage::Store::open(s.config.store.path, store_options(s.config));
-    Pipeline pipeline(s.config.core, 0, false, s.tracks);
+    Pipeline pipeline(s.config.core, 0, false, s.tracks, s.publications);
     auto cancelled = [&] { return s.stop.load(); };
     while (!s.stop.load()) {
       hb.touch();

@@ -353,6 +353,22 @@ TEST(Pipeline, ADenoisedPublishedMetaRoomLeavesEveryUpdateAsItWasAndARestartCont
   }
 }
 
+TEST(Pipeline, TwoWorkersSharingTheRoomsPublicationsPublishIncrementallyWhicheverPublishedLast) {
+  // The daemon's workers share one PublicationCache: a room's sweeps alternating between two
+  // pipelines still publish from the last publication; a private cache would publish in full.
+  const metaroom::CoreParams p;
+  Store store = Store::open(fresh_db("publish_shared").string());
+  auto tracks = std::make_shared<metaroom::daemon::TrackCache>();
+  auto shared = std::make_shared<metaroom::daemon::PublicationCache>();
+  Pipeline w0(p, 0, false, tracks, shared), w1(p, 0, false, tracks, shared);
+  for (int k = 0; k < 3; ++k) {
+    const PipelineOutcome out = store_and_process(store, k % 2 ? w1 : w0, sweep_dirs()[k]);
+    ASSERT_TRUE(out.registered) << k;
+    EXPECT_EQ(out.publish_path.rfind(k == 0 ? "full" : "incremental", 0), 0u)
+        << k << " " << out.publish_path;
+  }
+}
+
 TEST(Pipeline, AStoreWithoutTheCoreApartTakesTheVersionAsTheCoreAndSaysSoAndAStaleOneIsAnError) {
   metaroom::CoreParams on;
   on.publish.surface_radius = 0.04;
