@@ -183,13 +183,35 @@ double load_floor_z(storage::Store& store, storage::Id room_id) {
 
 }  // namespace
 
+Publication PublicationCache::take(storage::Id room) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = rooms_.find(room);
+  if (it == rooms_.end()) return {};
+  Publication p = std::move(it->second);
+  rooms_.erase(it);
+  return p;
+}
+
+void PublicationCache::put(storage::Id room, Publication p) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  rooms_[room] = std::move(p);
+  order_.erase(std::remove(order_.begin(), order_.end(), room), order_.end());
+  order_.push_back(room);
+  while (order_.size() > kKept) {
+    rooms_.erase(order_.front());
+    order_.erase(order_.begin());
+  }
+}
+
 Pipeline::Pipeline(CoreParams params, int generation, bool fresh_start,
-                   std::shared_ptr<TrackCache> tracks)
+                   std::shared_ptr<TrackCache> tracks,
+                   std::shared_ptr<PublicationCache> publications)
     : params_(std::move(params)),
       classes_(SemanticClasses::from_params(params_.semantic_classes).classes),
       tracks_(tracks ? std::move(tracks) : std::make_shared<TrackCache>()),
       generation_(generation),
-      fresh_start_(fresh_start) {
+      fresh_start_(fresh_start),
+      publications_(publications ? std::move(publications) : std::make_shared<PublicationCache>()) {
   if (fresh_start_) tracks_->start_empty();
 }
 
@@ -366,9 +388,29 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
       storage::MetaroomUpdate update;
       // Published: core + shell layer, denoised with publish.surface_radius (docs/metaroom.md);
       // the raw core is then stored apart, the next update's (and a restart's) starting point.
+      // Incrementally (PublishParams::incremental): from this room's last publication here.
       const auto t_publish = Clock::now();
-      update.cloud = published_cloud(mr, params_.publish);
-      if (params_.publish.surface_radius > 0.0) update.core = mr.cloud;
+      if (params_.publish.surface_radius > 0.0) {
+        // The core as the store keeps it (its quantum, key order), published and stored: each
+        // version is then the projection of exactly the core the next update (or a restart)
+        // loads, so the next publication changes only around that update's own changes, not
+        // also around this update's additions moved onto the quantum by the reload.
+        const double q = store.options().quantum;
+        mr.cloud = storage::to_cloud(storage::to_point_set(mr.cloud, q), q);
+      }
+      SurfaceProjectionResult published;
+      Publication last = publications_->take(room_id);
+      update.cloud = published_cloud_incremental(mr, params_.publish, last, &published);
+      if (!last.raw.empty()) publications_->put(room_id, std::move(last));
+      if (params_.publish.surface_radius > 0.0) {
+        update.core = mr.cloud;
+        out.publish_path = published.incremental
+                               ? "incremental (" + std::to_string(published.reprojected) + " of " +
+                                     std::to_string(update.cloud.size()) +
+                                     " points fitted again, " + std::to_string(published.changed) +
+                                     " changed)"
+                               : "full (" + published.note + ")";
+      }
       seconds_publish = since(t_publish);
       if (params_.occlusion.shell_layer_voxel > 0.0)
         update.layer = shell_layer_record(mr.shell_layer, params_.occlusion.shell_layer_voxel);
@@ -526,6 +568,7 @@ PipelineOutcome Pipeline::finish(storage::Store& store, storage::Id room_id,
                             {"reidentification", reid.seconds},
                             {"room_state", seconds_room_state},
                             {"publish", seconds_publish}};
+  if (!out.publish_path.empty()) timings["publish_path"] = out.publish_path;
   out.seconds_update = since(t_update);
   timings["update"] = out.seconds_update;
   if (!sequence.is_null()) {
