@@ -596,6 +596,8 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.dynamic_clusters.present_margin = x;
   else if (k == "dynamic_clusters.colour_split_distance")
     p.dynamic_clusters.colour_split_distance = x;
+  else if (k == "dynamic_clusters.colour_split_history_share")
+    p.dynamic_clusters.colour_split_history_share = x;
   else if (k == "dynamic_clusters.gate_near_distance")
     p.dynamic_clusters.gate_near_distance = x;
   else if (k == "sliding_window.min_overlap")

@@ -9,12 +9,14 @@
 #include <pcl/sample_consensus/method_types.h>
 #include <pcl/sample_consensus/model_types.h>
 #include <pcl/segmentation/sac_segmentation.h>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <deque>
+#include <map>
 #include <unordered_map>
 
 namespace metaroom {
@@ -222,8 +224,156 @@ std::vector<std::size_t> near_surface_support(
 
 }  // namespace
 
+std::vector<SphericalRangeImage> unexplained_views(const std::deque<PointCloud>& views,
+                                                   std::size_t count, const PointCloud& metaroom,
+                                                   const DynamicClustersResult& result,
+                                                   const DifferenceParams& difference,
+                                                   const DynamicClusterParams& params,
+                                                   double angular_bin, double margin) {
+  std::vector<Eigen::AlignedBox3f> boxes;
+  for (const DynamicCluster& c : result.clusters) {
+    Eigen::AlignedBox3f b;
+    for (const auto& p : c.points.xyz) b.extend(p);
+    b.min().array() -= static_cast<float>(margin);
+    b.max().array() += static_cast<float>(margin);
+    boxes.push_back(b);
+  }
+  std::vector<SphericalRangeImage> out;
+  for (std::size_t v = 0; v < count && v < views.size(); ++v) {
+    const PointCloud& view = views[v];
+    out.emplace_back(view.sensor_origin, angular_bin);
+    std::vector<std::size_t> near;
+    for (std::size_t i = 0; i < view.size(); ++i)
+      if (std::any_of(boxes.begin(), boxes.end(),
+                      [&](const Eigen::AlignedBox3f& b) { return b.contains(view.xyz[i]); }))
+        near.push_back(i);
+    if (near.empty()) continue;
+    PointCloud sub = select(view, near);
+    sub.sensor_origin = view.sensor_origin;
+    const DifferenceResult d = difference_range_scaled(
+        sub, metaroom, difference, params.range_coefficient, view.sensor_origin);
+    if (d.ok) out.back().insert(select(sub, d.indices));
+  }
+  return out;
+}
+
+std::vector<int> history_of_part(const PointCloud& points,
+                                 const std::vector<SphericalRangeImage>& earlier,
+                                 const std::vector<SphericalRangeImage>& unexplained, double share,
+                                 double margin) {
+  const auto m = static_cast<float>(margin);
+  std::vector<int> out;
+  out.reserve(earlier.size());
+  std::vector<std::pair<std::uint32_t, float>> br;
+  for (std::size_t v = 0; v < earlier.size(); ++v) {
+    const SphericalRangeImage& image = earlier[v];
+    br.clear();
+    for (const auto& p : points.xyz) {
+      std::uint32_t b = 0;
+      float range = 0.f;
+      if (image.bin_of(p, b, range)) br.emplace_back(b, range);
+    }
+    std::sort(br.begin(), br.end());
+    std::size_t here = 0, gone = 0;
+    for (std::size_t i = 0; i < br.size();) {
+      std::size_t j = i;
+      while (j < br.size() && br[j].first == br[i].first) ++j;
+      const float rmin = image.nearest(br[i].first);
+      // No return: no evidence. Beyond the part (free, or what the part now covers: the seat
+      // under a jacket): not here. At the part: here, when that return was no room surface
+      // (the floor under a shoe is no evidence). Nearer: hidden, no evidence.
+      if (!std::isinf(rmin)) {
+        if (rmin > br[j - 1].second + m) {
+          ++gone;
+        } else if (rmin >= br[i].second - m && v < unexplained.size()) {
+          const float u = unexplained[v].nearest(br[i].first);
+          here += u >= br[i].second - m && u <= br[j - 1].second + m;
+        }
+      }
+      i = j;
+    }
+    int h = 0;
+    if (here + gone > 0) {
+      const double f = static_cast<double>(here) / static_cast<double>(here + gone);
+      h = f >= share ? 1 : f <= 1.0 - share ? -1 : 0;
+    }
+    out.push_back(h);
+  }
+  return out;
+}
+
+std::vector<std::vector<std::size_t>> join_parts_of_one_history(
+    const PointCloud& cluster, const std::vector<std::vector<std::size_t>>& parts,
+    const std::vector<SphericalRangeImage>& earlier,
+    const std::vector<SphericalRangeImage>& unexplained, double tolerance, double share,
+    double margin) {
+  const std::size_t k = parts.size();
+  std::vector<std::vector<int>> history(k);
+  for (std::size_t a = 0; a < k; ++a)
+    history[a] = history_of_part(select(cluster, parts[a]), earlier, unexplained, share, margin);
+  // Of different histories: one view saw one part here and the other not (one was there
+  // before the other came).
+  const auto differ = [&](std::size_t a, std::size_t b) {
+    for (std::size_t v = 0; v < earlier.size(); ++v)
+      if (history[a][v] * history[b][v] < 0) return true;
+    return false;
+  };
+  // Contact between parts: their point pairs within tolerance.
+  std::vector<int> part_of(cluster.size(), -1);
+  for (std::size_t a = 0; a < k; ++a)
+    for (std::size_t i : parts[a]) part_of[i] = static_cast<int>(a);
+  std::map<std::pair<std::size_t, std::size_t>, std::size_t> contact;
+  if (k > 1) {
+    pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+    tree.setInputCloud(to_pcl_xyz(cluster));
+    std::vector<int> nn;
+    std::vector<float> d2;
+    for (std::size_t i = 0; i < cluster.size(); ++i) {
+      if (part_of[i] < 0) continue;
+      const pcl::PointXYZ q(cluster.xyz[i].x(), cluster.xyz[i].y(), cluster.xyz[i].z());
+      tree.radiusSearch(q, static_cast<float>(tolerance), nn, d2);
+      for (int j : nn) {
+        const int pj = part_of[static_cast<std::size_t>(j)];
+        if (pj > part_of[i])
+          ++contact[{static_cast<std::size_t>(part_of[i]), static_cast<std::size_t>(pj)}];
+      }
+    }
+  }
+  std::vector<std::pair<std::size_t, std::size_t>> order;
+  order.reserve(contact.size());
+  for (const auto& [ab, n] : contact) order.push_back(ab);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](const auto& x, const auto& y) { return contact[x] > contact[y]; });
+  // Groups of parts (each part's group, and each group's parts).
+  std::vector<std::size_t> group(k);
+  std::vector<std::vector<std::size_t>> members(k);
+  for (std::size_t a = 0; a < k; ++a) group[a] = a, members[a] = {a};
+  for (const auto& [a, b] : order) {
+    const std::size_t ga = group[a], gb = group[b];
+    if (ga == gb) continue;
+    bool apart = false;
+    for (std::size_t x : members[ga])
+      for (std::size_t y : members[gb]) apart = apart || differ(x, y);
+    if (apart) continue;
+    for (std::size_t y : members[gb]) group[y] = ga;
+    members[ga].insert(members[ga].end(), members[gb].begin(), members[gb].end());
+    members[gb].clear();
+  }
+  std::vector<std::vector<std::size_t>> out;
+  for (std::size_t g = 0; g < k; ++g) {
+    if (members[g].empty()) continue;
+    std::vector<std::size_t> points;
+    for (std::size_t a : members[g]) points.insert(points.end(), parts[a].begin(), parts[a].end());
+    std::sort(points.begin(), points.end());
+    out.push_back(std::move(points));
+  }
+  return out;
+}
+
 void split_by_colour(DynamicClustersResult& result, const DynamicClusterParams& params,
-                     const Eigen::Vector3f& origin, const RoomBounds* bounds) {
+                     const Eigen::Vector3f& origin, const RoomBounds* bounds,
+                     const std::vector<SphericalRangeImage>* earlier,
+                     const std::vector<SphericalRangeImage>* unexplained, double present_margin) {
   if (!(params.colour_split_distance > 0.0) || !result.ok) return;
   const auto min_part = static_cast<std::size_t>(std::max(1, params.min_points));
   const auto make = [&](const DynamicCluster& c, const std::vector<std::size_t>& part) {
@@ -305,6 +455,19 @@ void split_by_colour(DynamicClustersResult& result, const DynamicClusterParams& 
           kept.push_back(part);
       }
       for (auto& k : kept) std::sort(k.begin(), k.end());
+    }
+    // colour_split_history_share: cut only where one part was here before and the other not
+    // (objects that arrive together, a person's head, shirt and trousers, move together).
+    if (params.colour_split_history_share > 0.0 && kept.size() > 1) {
+      if (earlier && unexplained && !earlier->empty()) {
+        kept = join_parts_of_one_history(c.points, kept, *earlier, *unexplained, params.tolerance,
+                                         params.colour_split_history_share, present_margin);
+      } else {  // a single frame: no history, no cut
+        std::vector<std::size_t> all;
+        for (const auto& k : kept) all.insert(all.end(), k.begin(), k.end());
+        std::sort(all.begin(), all.end());
+        kept = {std::move(all)};
+      }
     }
     if (kept.size() == 1 && shell == 0) {
       out.push_back(std::move(c));  // one object (and its faces) after all

@@ -13,6 +13,7 @@
 // Threading: pure function; safe to call concurrently.
 
 #include "core/cloud.hpp"
+#include "core/occlusion.hpp"
 #include "core/oriented_box.hpp"
 #include "core/params.hpp"
 #include "core/room_bounds.hpp"
@@ -21,6 +22,7 @@
 #include <Eigen/Core>
 
 #include <cstddef>
+#include <deque>
 #include <string>
 #include <vector>
 
@@ -93,8 +95,52 @@ DynamicClustersResult extract_dynamic_clusters(
 /// smaller than that part, and stays a part of its own when larger; with one part left and
 /// nothing dropped the cluster stays whole. Without colours, or with the distance 0, nothing
 /// changes.
+/// With colour_split_history_share, the parts are then re-joined where their history agrees
+/// (join_parts_of_one_history; `earlier`: the window's earlier views, each around its own
+/// sensor origin, and `unexplained` the same views' returns the meta-room does not explain,
+/// unexplained_views; `present_margin` [m] as need_change_evidence's; no views: every part
+/// re-joined).
 void split_by_colour(DynamicClustersResult& result, const DynamicClusterParams& params,
-                     const Eigen::Vector3f& origin, const RoomBounds* bounds = nullptr);
+                     const Eigen::Vector3f& origin, const RoomBounds* bounds = nullptr,
+                     const std::vector<SphericalRangeImage>* earlier = nullptr,
+                     const std::vector<SphericalRangeImage>* unexplained = nullptr,
+                     double present_margin = 0.02);
+
+/// For colour_split_history_share: range images (each around its view's sensor origin, bins of
+/// `angular_bin` [rad]) of the first `count` of `views`' returns near `result`'s clusters
+/// (within `margin` [m] of a cluster's axis-aligned box) that `metaroom` does not explain: the
+/// returns each view's own difference (range-scaled, as extract_dynamic_clusters) would keep.
+/// Something that was there then and is not room: the floor under a person's shoes is no such
+/// return, the seat of a chair that stood there is.
+std::vector<SphericalRangeImage> unexplained_views(const std::deque<PointCloud>& views,
+                                                   std::size_t count, const PointCloud& metaroom,
+                                                   const DynamicClustersResult& result,
+                                                   const DifferenceParams& difference,
+                                                   const DynamicClusterParams& params,
+                                                   double angular_bin, double margin);
+
+/// DynamicClusterParams::colour_split_history_share: what each earlier view saw of one part
+/// `points` (`earlier[v]` all its returns, `unexplained[v]` those the meta-room does not
+/// explain): +1 here before (at least `share` of the bins it could judge hold an unexplained
+/// return at the part, within `margin` of it), -1 not here (at most 1 - share: it saw through
+/// the part or a surface more than `margin` behind it), 0 no evidence (no bin judged: no
+/// return, something nearer hid it, or the return there was the room's) or mixed [per view].
+std::vector<int> history_of_part(const PointCloud& points,
+                                 const std::vector<SphericalRangeImage>& earlier,
+                                 const std::vector<SphericalRangeImage>& unexplained, double share,
+                                 double margin);
+
+/// The touching colour parts of one cluster (`parts`: indices into `cluster`, as split_by_colour
+/// found them) re-joined into groups that arrived together: two parts are of different
+/// histories when one earlier view saw one here and the other not (history_of_part); touching
+/// parts (points within `tolerance`) are joined, those in most contact first, unless the join
+/// would put two parts of different histories in one group. Groups, each the sorted indices of
+/// its parts' points; parts that touch no part of their history stay groups of their own.
+std::vector<std::vector<std::size_t>> join_parts_of_one_history(
+    const PointCloud& cluster, const std::vector<std::vector<std::size_t>>& parts,
+    const std::vector<SphericalRangeImage>& earlier,
+    const std::vector<SphericalRangeImage>& unexplained, double tolerance, double share,
+    double margin);
 
 /// The range up to which a camera of `pixel_pitch` [rad] samples a surface at least as densely
 /// as a voxel grid of `voxel_leaf` [m]: voxel_leaf / pixel_pitch (2.9 m for 1 cm at 320 px over

@@ -884,8 +884,22 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     r.seconds.apply += since(t0);
   }
   // ---- Report: one dynamic cluster where two objects touch is two where their colours meet
-  // (colour_split_distance). After every use of the clusters above, so the meta-room is the same.
-  split_by_colour(r.dynamic, params.dynamic_clusters, obs.sensor_origin, &room.bounds);
+  // (colour_split_distance), and with colour_split_history_share only where one of them was here
+  // in an earlier view of the window and the other not. After every use of the clusters above,
+  // so the meta-room is the same.
+  const DynamicClusterParams& dcp = params.dynamic_clusters;
+  const bool split_by_history = dcp.colour_split_distance > 0.0 &&
+                                dcp.colour_split_history_share > 0.0 && r.dynamic.ok &&
+                                !r.dynamic.clusters.empty();
+  const double split_margin =
+      dcp.present_margin >= 0.0 ? dcp.present_margin : params.occlusion.range_margin;
+  const std::vector<SphericalRangeImage> unexplained =
+      split_by_history
+          ? unexplained_views(room.history, room.history.size() - 1, room.cloud, r.dynamic,
+                              params.difference, dcp, params.occlusion.angular_bin, split_margin)
+          : std::vector<SphericalRangeImage>{};
+  split_by_colour(r.dynamic, dcp, obs.sensor_origin, &room.bounds,
+                  split_by_history ? &earlier_views() : nullptr, &unexplained, split_margin);
   r.ok = true;
   r.version = room.version;
   r.seconds.total = since(t_start);

@@ -323,6 +323,14 @@ struct DynamicClusterParams {
   /// splits the five into 43 parts (heads, shirts, trousers), which a real person's clothes
   /// always give; the simulator paints each object one colour. 0: no split [chromaticity, 0-1.41]
   double colour_split_distance = 0.0;
+  /// With colour_split_distance: two touching colour parts are cut apart only where their
+  /// history differs, one part "here before" and the other not in some earlier view of the
+  /// window (at least this share of the bins that view could judge show the part's own surface
+  /// there, within present_margin; at most 1 - share for the other: the view saw through it or
+  /// a surface behind it). Objects that arrive together (a person's head, shirt and trousers)
+  /// share their history and are re-joined; a jacket put on a chair that stood there is cut.
+  /// No earlier view (a single frame): nothing is cut. 0: every colour boundary is cut [0-1]
+  double colour_split_history_share = 0.0;
   /// The size gate of a component under it also counts the observation's points within
   /// tolerance of the component (not in the difference) that lie farther than this from the
   /// meta-room: the object's part the range-scaled difference threshold hid near the surface it

@@ -17,6 +17,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <deque>
 #include <map>
 #include <random>
 #include <set>
@@ -600,6 +601,142 @@ TEST(DynamicClusters, NoisyFarWallsAreNotDynamicButAnObjectInFrontOfThemIs) {
   const auto box_points = std::count(box.points.label.begin(), box.points.label.end(), 5u);
   EXPECT_GT(static_cast<std::size_t>(box_points), box.points.size() * 95 / 100);
   EXPECT_LT(r.difference_points, noisy.difference_points / 3);
+}
+
+// colour_split_history_share: the scenes of the history tests in the 4 x 12 m room, seen from
+// (-1, 0, 1.2) at 1 cm, each point's colour its label's shaded by a random Lambertian factor
+// 0.55-1.0 (the room's walls grey).
+PointCloud shaded_view(const std::vector<Box>& boxes,
+                       const std::map<std::uint32_t, Eigen::Vector3f>& colour) {
+  const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
+  PointCloud c = metaroom::test::observe(room, boxes, Eigen::Vector3f(-1.f, 0.f, 1.2f), 0.01f);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> shade(0.55f, 1.f);
+  c.rgb.resize(c.size());
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    const auto it = colour.find(c.label[i]);
+    const Eigen::Vector3f rgb =
+        shade(rng) * (it != colour.end() ? it->second : Eigen::Vector3f(230, 230, 225));
+    c.rgb[i] = (static_cast<std::uint32_t>(rgb.x()) << 16) |
+               (static_cast<std::uint32_t>(rgb.y()) << 8) | static_cast<std::uint32_t>(rgb.z());
+  }
+  return c;
+}
+
+// The report step of the update with the history rule on: the clusters of `now` against the
+// empty room, split by colour and re-joined by what `before` (the window's earlier views) saw.
+metaroom::DynamicClustersResult split_with_history(const PointCloud& now,
+                                                   const std::vector<PointCloud>& before,
+                                                   double history_share) {
+  const PointCloud empty = shaded_view({}, {});
+  const metaroom::RoomBounds bounds = room_bounds_4x12();
+  metaroom::DynamicClusterParams p;
+  p.colour_split_distance = 0.05;
+  p.colour_split_history_share = history_share;
+  auto r = metaroom::extract_dynamic_clusters(now, empty, {}, p, &bounds);
+  EXPECT_TRUE(r.ok) << r.failure;
+  std::vector<metaroom::SphericalRangeImage> earlier;
+  for (const PointCloud& b : before) {
+    earlier.emplace_back(b.sensor_origin, 0.00873);
+    earlier.back().insert(b);
+  }
+  const std::deque<PointCloud> views(before.begin(), before.end());
+  const auto unexplained =
+      metaroom::unexplained_views(views, views.size(), empty, r, {}, p, 0.00873, 0.02);
+  metaroom::split_by_colour(r, p, now.sensor_origin, &bounds, &earlier, &unexplained);
+  return r;
+}
+
+// Labels of each cluster, largest cluster first.
+std::vector<std::set<std::uint32_t>> cluster_labels(const metaroom::DynamicClustersResult& r) {
+  std::vector<std::set<std::uint32_t>> out;
+  for (const auto& c : r.clusters) out.emplace_back(c.points.label.begin(), c.points.label.end());
+  return out;
+}
+
+const Box kSeat{{0.3f, 0.5f, 0.33f}, {0.8f, 1.0f, 0.45f}, 11};
+const Box kJacket{{0.4f, 0.6f, 0.45f}, {0.7f, 0.9f, 0.55f}, 12};
+const std::map<std::uint32_t, Eigen::Vector3f> kChairAndJacket{{11, {170, 130, 90}},
+                                                               {12, {150, 30, 30}}};
+
+TEST(DynamicClusters, AJacketPutOnAChairThatStoodThereIsCutFromTheChairByItsHistory) {
+  // The seat (11) stood there in the earlier view (the meta-room has not absorbed it yet); now a
+  // jacket (12) lies on it: one cluster, two colours. The earlier view saw the seat's surface
+  // where the seat is and the room (or the seat, 10 cm below) beyond the jacket: two parts of
+  // different histories, cut apart.
+  const PointCloud before = shaded_view({kSeat}, kChairAndJacket);
+  const PointCloud now = shaded_view({kSeat, kJacket}, kChairAndJacket);
+  const auto r = split_with_history(now, {before}, 0.7);
+  EXPECT_EQ(r.colour_split, 1u);
+  EXPECT_EQ(cluster_labels(r), (std::vector<std::set<std::uint32_t>>{{11}, {12}}));
+  // Without the history rule the colour split alone cuts it too; with the rule and no earlier
+  // view nothing is cut.
+  EXPECT_EQ(split_with_history(now, {before}, 0.0).clusters.size(), 2u);
+  EXPECT_EQ(split_with_history(now, {}, 0.7).clusters.size(), 1u);
+}
+
+TEST(DynamicClusters, AJacketAndTheChairItLiesOnArrivingTogetherStayOneCluster) {
+  // The same chair and jacket, but the earlier view saw the room empty: both parts arrived
+  // since, one history, re-joined (the colour split alone cuts them).
+  const PointCloud before = shaded_view({}, kChairAndJacket);
+  const PointCloud now = shaded_view({kSeat, kJacket}, kChairAndJacket);
+  const auto r = split_with_history(now, {before}, 0.7);
+  EXPECT_EQ(r.colour_split, 0u);
+  EXPECT_EQ(cluster_labels(r), (std::vector<std::set<std::uint32_t>>{{11, 12}}));
+  EXPECT_EQ(split_with_history(now, {before}, 0.0).clusters.size(), 2u);
+}
+
+TEST(DynamicClusters, APersonWalkingInStaysWholeThoughHeadShirtAndTrousersDiffer) {
+  // Trousers (21), shirt (22) and head (23) of other colours, stacked: one component. The
+  // earlier views saw the room empty there (and one of them saw nothing of it: a view turned
+  // away), so every part arrived together and the person stays one cluster; the colour split
+  // alone makes three.
+  const Box trousers{{0.3f, 0.6f, 0.f}, {0.55f, 0.95f, 0.9f}, 21};
+  const Box shirt{{0.28f, 0.57f, 0.9f}, {0.58f, 0.98f, 1.5f}, 22};
+  const Box head{{0.29f, 0.68f, 1.5f}, {0.49f, 0.88f, 1.75f}, 23};
+  const std::map<std::uint32_t, Eigen::Vector3f> colours{
+      {21, {40, 50, 110}}, {22, {200, 40, 40}}, {23, {220, 170, 140}}};
+  const PointCloud empty = shaded_view({}, colours);
+  PointCloud away;  // no return where the person is
+  away.sensor_origin = empty.sensor_origin;
+  for (std::size_t i = 0; i < empty.size(); ++i)
+    if (empty.xyz[i].x() < -1.f) away.push_from(empty, i);
+  const PointCloud now = shaded_view({trousers, shirt, head}, colours);
+  const auto r = split_with_history(now, {away, empty}, 0.7);
+  EXPECT_EQ(r.colour_split, 0u);
+  EXPECT_EQ(cluster_labels(r), (std::vector<std::set<std::uint32_t>>{{21, 22, 23}}));
+  EXPECT_EQ(split_with_history(now, {away, empty}, 0.0).clusters.size(), 3u);
+}
+
+// The history rule on the real Kinect frame: alone (no earlier view) nothing is cut; with an
+// earlier view that saw the hall's floor empty where the five people now stand (the frame's
+// own floor), every part of every person arrived together: five people, each whole.
+TEST(DynamicClusters, FiveRealPeopleStayFiveWithTheHistorySplitOnWithAndWithoutAnEarlierView) {
+  FivePeopleFrame f;
+  ASSERT_NO_FATAL_FAILURE(load_five_people(true, f));
+  auto params = five_people_params();
+  params.colour_split_distance = 0.05;
+  params.colour_split_history_share = 0.7;
+  const auto fresh = [&] {
+    auto r =
+        metaroom::extract_dynamic_clusters(f.cloud, f.floor, metaroom::DifferenceParams{}, params);
+    EXPECT_TRUE(r.ok) << r.failure;
+    return r;
+  };
+  auto alone = fresh();
+  metaroom::split_by_colour(alone, params, f.cloud.sensor_origin, nullptr, nullptr, nullptr);
+  EXPECT_EQ(alone.clusters.size(), 5u);
+  EXPECT_EQ(person_sized_clusters(alone, f.up), 5);
+  std::vector<metaroom::SphericalRangeImage> earlier;
+  earlier.emplace_back(f.cloud.sensor_origin, 0.00873);
+  earlier.back().insert(f.floor);
+  auto seen_empty = fresh();
+  const auto unexplained =
+      metaroom::unexplained_views({f.floor}, 1, f.floor, seen_empty, {}, params, 0.00873, 0.02);
+  metaroom::split_by_colour(seen_empty, params, f.cloud.sensor_origin, nullptr, &earlier,
+                            &unexplained);
+  EXPECT_EQ(seen_empty.clusters.size(), 5u);
+  EXPECT_EQ(person_sized_clusters(seen_empty, f.up), 5);
 }
 
 }  // namespace
