@@ -66,18 +66,21 @@ std::size_t min_points_at(const PointCloud& d, const std::vector<std::size_t>& c
   return static_cast<std::size_t>(std::ceil(static_cast<double>(full) * k * k));
 }
 
+/// Within `distance` of the floor, the ceiling or a bounding wall.
+bool on_shell(const Eigen::Vector3f& q, const RoomBounds& bounds, double distance) {
+  const Eigen::Vector3d x = q.cast<double>();
+  bool near = x.z() < bounds.floor_z + distance || x.z() > bounds.ceiling_z - distance;
+  if (bounds.from_walls)
+    for (const Eigen::Vector4d& w : bounds.walls)
+      near = near || std::abs(w.head<3>().dot(x) + w.w()) < distance;
+  return near;
+}
+
 /// Share of `cloud`'s points within `distance` of the floor, the ceiling or a bounding wall.
 double share_on_shell(const PointCloud& cloud, const RoomBounds& bounds, double distance) {
   if (cloud.empty()) return 0.0;
   std::size_t on = 0;
-  for (const auto& q : cloud.xyz) {
-    const Eigen::Vector3d x = q.cast<double>();
-    bool near = x.z() < bounds.floor_z + distance || x.z() > bounds.ceiling_z - distance;
-    if (bounds.from_walls)
-      for (const Eigen::Vector4d& w : bounds.walls)
-        near = near || std::abs(w.head<3>().dot(x) + w.w()) < distance;
-    on += near;
-  }
+  for (const auto& q : cloud.xyz) on += on_shell(q, bounds, distance);
   return static_cast<double>(on) / static_cast<double>(cloud.size());
 }
 
@@ -224,35 +227,73 @@ std::vector<std::size_t> near_surface_support(
 
 }  // namespace
 
-std::vector<SphericalRangeImage> unexplained_views(const std::deque<PointCloud>& views,
-                                                   std::size_t count, const PointCloud& metaroom,
-                                                   const DynamicClustersResult& result,
-                                                   const DifferenceParams& difference,
-                                                   const DynamicClusterParams& params,
-                                                   double angular_bin, double margin) {
+std::vector<SphericalRangeImage> unexplained_views(
+    const std::deque<PointCloud>& views, std::size_t count, const PointCloud& metaroom,
+    const DynamicClustersResult& result, const DifferenceParams& difference,
+    const DynamicClusterParams& params, double angular_bin, double margin,
+    const RoomBounds* furniture_bounds, double shell_distance) {
   std::vector<Eigen::AlignedBox3f> boxes;
+  Eigen::AlignedBox3f all;
   for (const DynamicCluster& c : result.clusters) {
     Eigen::AlignedBox3f b;
     for (const auto& p : c.points.xyz) b.extend(p);
     b.min().array() -= static_cast<float>(margin);
     b.max().array() += static_cast<float>(margin);
     boxes.push_back(b);
+    all.extend(b);
   }
-  std::vector<SphericalRangeImage> out;
-  for (std::size_t v = 0; v < count && v < views.size(); ++v) {
+  // Each view's returns near a cluster, and the largest difference threshold among them.
+  count = std::min(count, views.size());
+  std::vector<PointCloud> near(count);
+  double threshold = difference.distance;
+  for (std::size_t v = 0; v < count; ++v) {
     const PointCloud& view = views[v];
-    out.emplace_back(view.sensor_origin, angular_bin);
-    std::vector<std::size_t> near;
-    for (std::size_t i = 0; i < view.size(); ++i)
+    std::vector<std::size_t> in;
+    for (std::size_t i = 0; i < view.size(); ++i) {
+      const Eigen::Vector3f& q = view.xyz[i];
+      if (!all.contains(q)) continue;
       if (std::any_of(boxes.begin(), boxes.end(),
-                      [&](const Eigen::AlignedBox3f& b) { return b.contains(view.xyz[i]); }))
-        near.push_back(i);
-    if (near.empty()) continue;
-    PointCloud sub = select(view, near);
-    sub.sensor_origin = view.sensor_origin;
+                      [&](const Eigen::AlignedBox3f& b) { return b.contains(q); })) {
+        in.push_back(i);
+        const double r = static_cast<double>((q - view.sensor_origin).norm());
+        threshold = std::max(threshold, params.range_coefficient * r * r);
+      }
+    }
+    near[v] = select(view, in);
+    near[v].sensor_origin = view.sensor_origin;
+  }
+  // Only meta-room points within the largest threshold of those returns can explain one: the
+  // meta-room cropped to the clusters' boxes grown by it (the same difference, a smaller tree).
+  Eigen::AlignedBox3f grown = all;
+  grown.min().array() -= static_cast<float>(threshold);
+  grown.max().array() += static_cast<float>(threshold);
+  std::vector<std::size_t> crop;
+  for (std::size_t i = 0; i < metaroom.size(); ++i)
+    if (grown.contains(metaroom.xyz[i])) crop.push_back(i);
+  const PointCloud room = select(metaroom, crop);
+  std::vector<SphericalRangeImage> out;
+  for (std::size_t v = 0; v < count; ++v) {
+    out.emplace_back(views[v].sensor_origin, angular_bin);
+    if (near[v].empty()) continue;
+    if (room.empty()) {
+      out.back().insert(near[v]);
+      continue;
+    }
     const DifferenceResult d = difference_range_scaled(
-        sub, metaroom, difference, params.range_coefficient, view.sensor_origin);
-    if (d.ok) out.back().insert(select(sub, d.indices));
+        near[v], room, difference, params.range_coefficient, views[v].sensor_origin);
+    if (!d.ok) continue;
+    if (!furniture_bounds) {
+      out.back().insert(select(near[v], d.indices));
+      continue;
+    }
+    std::vector<char> keep(near[v].size(), 0);
+    for (std::size_t i : d.indices) keep[i] = 1;
+    for (std::size_t i = 0; i < near[v].size(); ++i)
+      keep[i] = keep[i] || !on_shell(near[v].xyz[i], *furniture_bounds, shell_distance);
+    std::vector<std::size_t> in;
+    for (std::size_t i = 0; i < keep.size(); ++i)
+      if (keep[i]) in.push_back(i);
+    out.back().insert(select(near[v], in));
   }
   return out;
 }

@@ -108,16 +108,17 @@ void split_by_colour(DynamicClustersResult& result, const DynamicClusterParams& 
 
 /// For colour_split_history_share: range images (each around its view's sensor origin, bins of
 /// `angular_bin` [rad]) of the first `count` of `views`' returns near `result`'s clusters
-/// (within `margin` [m] of a cluster's axis-aligned box) that `metaroom` does not explain: the
-/// returns each view's own difference (range-scaled, as extract_dynamic_clusters) would keep.
-/// Something that was there then and is not room: the floor under a person's shoes is no such
-/// return, the seat of a chair that stood there is.
-std::vector<SphericalRangeImage> unexplained_views(const std::deque<PointCloud>& views,
-                                                   std::size_t count, const PointCloud& metaroom,
-                                                   const DynamicClustersResult& result,
-                                                   const DifferenceParams& difference,
-                                                   const DynamicClusterParams& params,
-                                                   double angular_bin, double margin);
+/// (within `margin` [m] of a cluster's axis-aligned box) that are evidence of something there
+/// then: those `metaroom` does not explain (each view's own difference, range-scaled as
+/// extract_dynamic_clusters, would keep them: a chair that stood there), and with
+/// `furniture_bounds` also those it explains that lie off the room's shell (farther than
+/// `shell_distance` [m] from the floor, ceiling and walls: the desk a laptop is now on). The
+/// floor under a person's shoes is never such a return.
+std::vector<SphericalRangeImage> unexplained_views(
+    const std::deque<PointCloud>& views, std::size_t count, const PointCloud& metaroom,
+    const DynamicClustersResult& result, const DifferenceParams& difference,
+    const DynamicClusterParams& params, double angular_bin, double margin,
+    const RoomBounds* furniture_bounds = nullptr, double shell_distance = 0.0);
 
 /// DynamicClusterParams::colour_split_history_share: what each earlier view saw of one part
 /// `points` (`earlier[v]` all its returns, `unexplained[v]` those the meta-room does not

@@ -896,7 +896,8 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   const std::vector<SphericalRangeImage> unexplained =
       split_by_history
           ? unexplained_views(room.history, room.history.size() - 1, room.cloud, r.dynamic,
-                              params.difference, dcp, params.occlusion.angular_bin, split_margin)
+                              params.difference, dcp, params.occlusion.angular_bin, split_margin,
+                              &room.bounds, params.occlusion.structure_distance)
           : std::vector<SphericalRangeImage>{};
   split_by_colour(r.dynamic, dcp, obs.sensor_origin, &room.bounds,
                   split_by_history ? &earlier_views() : nullptr, &unexplained, split_margin);

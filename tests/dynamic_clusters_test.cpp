@@ -708,6 +708,47 @@ TEST(DynamicClusters, APersonWalkingInStaysWholeThoughHeadShirtAndTrousersDiffer
   EXPECT_EQ(split_with_history(now, {away, empty}, 0.0).clusters.size(), 3u);
 }
 
+TEST(DynamicClusters, AnExplainedReturnIsPresenceOffTheRoomsShellButTheFloorIsNoEvidence) {
+  // The earlier view saw a desk top the meta-room holds: where a part now lies on that top (a
+  // sliver of the desk the difference kept, under a laptop), the return is evidence that the
+  // desk was there with the furniture rule (room bounds given), none without it. A patch of the
+  // floor the meta-room holds is never evidence (under a person's shoes).
+  const Box desk{{-0.5f, -1.5f, 0.7f}, {0.5f, -0.9f, 0.75f}, 10};
+  const PointCloud before = shaded_view({desk}, {});
+  const PointCloud& metaroom_cloud = before;  // it holds the desk and the floor
+  PointCloud top, floor;
+  for (std::size_t i = 0; i < before.size(); ++i) {
+    const Eigen::Vector3f& q = before.xyz[i];
+    if (before.label[i] == 10 && q.z() > 0.745f && q.x() > -0.3f && q.x() < 0.1f)
+      top.push_from(before, i);
+    if (before.label[i] == 0 && q.z() < 0.005f && q.x() > 0.2f && q.x() < 0.6f && q.y() > -0.3f &&
+        q.y() < 0.3f)
+      floor.push_from(before, i);
+  }
+  ASSERT_GT(top.size(), 500u);
+  ASSERT_GT(floor.size(), 500u);
+  metaroom::DynamicClustersResult parts;
+  parts.ok = true;
+  for (const PointCloud* c : {&top, &floor}) {
+    metaroom::DynamicCluster dc;
+    dc.points = *c;
+    parts.clusters.push_back(dc);
+  }
+  std::vector<metaroom::SphericalRangeImage> earlier;
+  earlier.emplace_back(before.sensor_origin, 0.00873);
+  earlier.back().insert(before);
+  const std::deque<PointCloud> views{before};
+  const metaroom::RoomBounds bounds = room_bounds_4x12();
+  metaroom::DynamicClusterParams p;
+  const auto with = metaroom::unexplained_views(views, 1, metaroom_cloud, parts, {}, p, 0.00873,
+                                                0.02, &bounds, 0.02);
+  const auto without =
+      metaroom::unexplained_views(views, 1, metaroom_cloud, parts, {}, p, 0.00873, 0.02);
+  EXPECT_EQ(metaroom::history_of_part(top, earlier, with, 0.7, 0.02), std::vector<int>{1});
+  EXPECT_EQ(metaroom::history_of_part(top, earlier, without, 0.7, 0.02), std::vector<int>{0});
+  EXPECT_EQ(metaroom::history_of_part(floor, earlier, with, 0.7, 0.02), std::vector<int>{0});
+}
+
 // The history rule on the real Kinect frame: alone (no earlier view) nothing is cut; with an
 // earlier view that saw the hall's floor empty where the five people now stand (the frame's
 // own floor), every part of every person arrived together: five people, each whole.
