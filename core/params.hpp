@@ -318,19 +318,21 @@ struct DynamicClusterParams {
   /// surface's intensity with the incidence angle, not its hue. Regions of at least min_points
   /// are the parts; the other points join the nearest part; fewer than two parts: the cluster
   /// stays whole. A report step after the meta-room's update (the meta-room is unchanged).
-  /// 0.05 raises office-week recall at 640 (BENCHMARKS.md issue 4, "Session 11 (recall)"), but
-  /// off by default: on the real Kinect frame of five people (data/real/five_people.pcd) it
-  /// splits the five into 43 parts (heads, shirts, trousers), which a real person's clothes
-  /// always give; the simulator paints each object one colour. 0: no split [chromaticity, 0-1.41]
-  double colour_split_distance = 0.0;
+  /// Alone (colour_split_history_share 0) it splits the real Kinect frame of five people
+  /// (data/real/five_people.pcd) into 43 parts (heads, shirts, trousers; the simulator paints
+  /// each object one colour): on only with the history rule, which keeps them five (BENCHMARKS.md
+  /// issue 4, "Session 11 (recall)", "Session 12 (split)"). 0: no split [chromaticity, 0-1.41]
+  double colour_split_distance = 0.05;
   /// With colour_split_distance: two touching colour parts are cut apart only where their
   /// history differs, one part "here before" and the other not in some earlier view of the
   /// window (at least this share of the bins that view could judge show the part's own surface
   /// there, within present_margin; at most 1 - share for the other: the view saw through it or
   /// a surface behind it). Objects that arrive together (a person's head, shirt and trousers)
   /// share their history and are re-joined; a jacket put on a chair that stood there is cut.
-  /// No earlier view (a single frame): nothing is cut. 0: every colour boundary is cut [0-1]
-  double colour_split_history_share = 0.0;
+  /// No earlier view (a single frame): nothing is cut. 0.7 (set once) raises office-week recall
+  /// at 640 on every seed, precision held or better (BENCHMARKS.md issue 4, "Session 12
+  /// (split)"). 0: every colour boundary is cut [0-1]
+  double colour_split_history_share = 0.7;
   /// The size gate of a component under it also counts the observation's points within
   /// tolerance of the component (not in the difference) that lie farther than this from the
   /// meta-room: the object's part the range-scaled difference threshold hid near the surface it

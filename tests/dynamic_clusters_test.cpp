@@ -247,6 +247,7 @@ TEST(DynamicClusters, AJacketLyingOnAChairSeatIsSplitOffWhereTheColourChangesNot
   }
   const metaroom::RoomBounds bounds = room_bounds_4x12();
   metaroom::DynamicClusterParams p;
+  p.colour_split_history_share = 0.0;  // the colour split alone (no history here)
   auto r = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
   ASSERT_TRUE(r.ok) << r.failure;
   ASSERT_EQ(r.clusters.size(), 2u);  // seat + jacket, and the box
@@ -533,9 +534,10 @@ TEST(DynamicClusters, FindsFivePeopleStandingOnTheFloorInARealKinectFrame) {
   EXPECT_EQ(person_sized_clusters(r, f.up), 5);
 }
 
-// The colour split (colour_split_distance) is off by default because real clothes have colours:
-// at 0.05 this frame's five people come apart into 43 clusters (heads, shirts, trousers). With
-// the points' own colours and the update's report step, the defaults keep each person whole.
+// The colour split alone (colour_split_history_share 0) cuts real clothes apart: at 0.05 this
+// frame's five people come apart into 43 clusters (heads, shirts, trousers). With the points' own
+// colours and the update's report step, the defaults (the split with the history rule, and a
+// single frame has no history) keep each person whole.
 TEST(DynamicClusters, TheDefaultsKeepFiveRealPeopleWholeWithTheirColours) {
   FivePeopleFrame f;
   ASSERT_NO_FATAL_FAILURE(load_five_people(true, f));
@@ -778,6 +780,10 @@ TEST(DynamicClusters, FiveRealPeopleStayFiveWithTheHistorySplitOnWithAndWithoutA
                             &unexplained);
   EXPECT_EQ(seen_empty.clusters.size(), 5u);
   EXPECT_EQ(person_sized_clusters(seen_empty, f.up), 5);
+  params.colour_split_history_share = 0.0;  // the colour split alone
+  auto cut = fresh();
+  metaroom::split_by_colour(cut, params, f.cloud.sensor_origin, nullptr, &earlier, &unexplained);
+  EXPECT_GT(cut.clusters.size(), 20u);
 }
 
 }  // namespace
