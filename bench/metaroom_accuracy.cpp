@@ -659,13 +659,19 @@ MetaRoom build(const std::vector<RoomObs>& obs, const std::vector<std::size_t>& 
 /// By ground-truth label (kind/id), by range from the room centre (mean true sensor origin), by
 /// whether the point is one of A's first observation's own samples (within 1 mm of it), and by
 /// how far B is: within 2 cm (sampling noise), 2-3 cm, beyond 3 cm (content B lacks).
+/// `slipped[a]`: order a had an update registered more than 5 mm off; the pairs are also split
+/// by that, and every row gives its points of the consistency mean (its share of |A (-) B| / |A|
+/// averaged over the pairs, in percentage points).
 void consistency_detail(const std::vector<PointCloud>& rooms, const std::vector<PointCloud>& firsts,
-                        const GroundTruth& last, const Eigen::Vector3f& centre) {
+                        const GroundTruth& last, const Eigen::Vector3f& centre,
+                        const std::vector<char>& slipped) {
   struct Row {
     std::size_t n = 0, b2 = 0, b3 = 0, far = 0, first = 0;
+    double of_mean = 0;  // points of the consistency mean [percentage points]
   };
-  std::map<std::string, Row> by_label, by_range, by_class;
+  std::map<std::string, Row> by_label, by_range, by_class, by_slip;
   Row all;
+  const double pairs = static_cast<double>(rooms.size() * (rooms.size() - 1));
   auto kind_of = [&](std::uint32_t l) {
     const GtObject* g = last.find(l);
     return g ? g->kind + "/" + std::to_string(l) : "none/" + std::to_string(l);
@@ -700,9 +706,13 @@ void consistency_detail(const std::vector<PointCloud>& rooms, const std::vector<
         const double r = (s.xyz[i] - centre).norm();
         char rb[32];
         std::snprintf(rb, sizeof rb, "%d-%d m", static_cast<int>(r), static_cast<int>(r) + 1);
+        const char* slip = slipped[a] && slipped[b]   ? "both orders slipped"
+                           : slipped[a] || slipped[b] ? "one order slipped"
+                                                      : "no order slipped";
         for (Row* row : {&all, &by_label[kind_of(s.label[i])], &by_range[rb],
-                         &by_class[class_of(s.label[i])]}) {
+                         &by_class[class_of(s.label[i])], &by_slip[slip]}) {
           ++row->n;
+          row->of_mean += 100.0 / static_cast<double>(rooms[a].size()) / pairs;
           row->first += own[i];
           if (!beyond2[i])
             ++row->b2;
@@ -720,9 +730,12 @@ void consistency_detail(const std::vector<PointCloud>& rooms, const std::vector<
         title);
     for (const auto& [k, row] : m) {
       if (row.n * 1000 < all.n) continue;  // under 0.1 %: not worth a line
-      std::printf("      %-22s %9zu (%5.1f %%)  2cm %5.1f  3cm %5.1f  far %5.1f  own %5.1f %%\n",
-                  k.c_str(), row.n, 100.0 * row.n / all.n, 100.0 * row.b2 / row.n,
-                  100.0 * row.b3 / row.n, 100.0 * row.far / row.n, 100.0 * row.first / row.n);
+      std::printf(
+          "      %-22s %9zu (%5.1f %%)  2cm %5.1f  3cm %5.1f  far %5.1f  own %5.1f %%  mean %.3f "
+          "(far %.3f)\n",
+          k.c_str(), row.n, 100.0 * row.n / all.n, 100.0 * row.b2 / row.n, 100.0 * row.b3 / row.n,
+          100.0 * row.far / row.n, 100.0 * row.first / row.n, row.of_mean,
+          row.of_mean * row.far / row.n);
     }
   };
   std::printf(
@@ -735,6 +748,7 @@ void consistency_detail(const std::vector<PointCloud>& rooms, const std::vector<
   print("class", by_class);
   print("label", by_label);
   print("range from the room centre", by_range);
+  print("pair (an order with an update > 5 mm off)", by_slip);
 }
 
 void run_room(const std::string& name, const std::vector<RoomObs>& obs, const CoreParams& params,
@@ -1252,6 +1266,7 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
   // Consistency: random orders, meta-rooms compared in the true frame at 1 cm.
   if (opt.orderings >= 2) {
     std::vector<PointCloud> rooms, firsts;
+    std::vector<char> slipped;  // per built order: an update off by more than 5 mm
     std::vector<std::vector<PointCloud>> rooms_k(opt.layer_ks.size());  // --layer-ks
     std::uint64_t state = seed * 0x9e3779b97f4a7c15ull + std::hash<std::string>{}(name);
     auto next = [&state]() {  // splitmix64: the same orders on every platform
@@ -1340,6 +1355,7 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
         }
         std::printf("\n");
       }
+      slipped.push_back(order_err.max > 0.005);
       std::printf("    order %d: first obs %d, %zu points\n", s, obs[order.front()].gt.observation,
                   rooms.back().size());
     }
@@ -1415,7 +1431,7 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
       Eigen::Vector3f centre = Eigen::Vector3f::Zero();
       for (const RoomObs& o : obs)
         centre += (o.C.cast<float>() * o.obs.cloud.sensor_origin) / static_cast<float>(obs.size());
-      consistency_detail(rooms, firsts, obs.back().gt, centre);
+      consistency_detail(rooms, firsts, obs.back().gt, centre, slipped);
     }
   }
   std::printf("    room seconds %.0f\n", since(t_room));
