@@ -506,6 +506,8 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.registration.retry_fitness = x;
   else if (k == "registration.retry_offset")
     p.registration.retry_offset = x;
+  else if (k == "registration.refine_correspondence")
+    p.registration.refine_correspondence = x;
   else if (k == "clustering.tolerance")
     p.clustering.tolerance = x;
   else if (k == "clustering.min_points")

@@ -80,6 +80,13 @@ struct RegistrationParams {
   /// off by more than about ndt_resolution is out of NDT's reach: room_scan2's guess, 0.68 m off,
   /// stayed 0.63 m off at 0.5 m cells (BENCHMARKS.md issue 4, session 6 (real)). 0: off [m]
   double ndt_coarse_resolution = 1.0;
+  /// After the method and its re-tries, point-to-plane ICP (pairs within this) runs from the
+  /// result and is kept when it converged less than this far from it: NDT's 0.5 m cells stop
+  /// a few mm to cm short under retry_fitness (random orders at 640x480: 7 of 120 updates
+  /// 5-8 mm off on seed 2, one 21.5 mm on seed 3; BENCHMARKS.md issue 4, session 12 (cons)),
+  /// and point-to-plane pairs pull each plane of the observation onto its own (the fitness
+  /// gate cannot rank poses a few mm apart: docs/observation.md). 0: off [m]
+  double refine_correspondence = 0.0;
 };
 
 /// Stage 4: the difference operator S = P (-) Q, eq. (1).

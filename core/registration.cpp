@@ -124,6 +124,21 @@ MethodOutcome run_icp_plane(const pcl::PointCloud<pcl::PointXYZ>::Ptr& source,
   return out;
 }
 
+/// The polish after the method (RegistrationParams::refine_correspondence): point-to-plane ICP
+/// from the method's result with pairs only within refine_correspondence, so that it moves the
+/// result within the basin it is in. NDT scores a point against the Gaussians of 0.5 m cells,
+/// whose covariance blurs a plane's position, and its step rule can stop a few mm to cm short of
+/// the minimum with a fit no gate tells from a good one (BENCHMARKS.md issue 4, sessions 10
+/// (thick) and 12 (cons)); point-to-plane residuals pull each plane of the observation onto its
+/// own plane of the meta-room (Chen and Medioni 1992), which is what the 1 cm difference needs.
+MethodOutcome refine_point_to_plane(const pcl::PointCloud<pcl::PointXYZ>::Ptr& source,
+                                    const pcl::PointCloud<pcl::PointXYZ>::Ptr& target,
+                                    const Eigen::Isometry3d& start, const RegistrationParams& p) {
+  RegistrationParams fine = p;
+  fine.max_correspondence = p.refine_correspondence;
+  return run_icp_plane(source, target, start.matrix().cast<float>(), fine);
+}
+
 double rotation_angle(const Eigen::Matrix3d& R) { return Eigen::AngleAxisd(R).angle(); }
 
 bool finite_isometry(const Eigen::Isometry3d& T) { return T.matrix().allFinite(); }
@@ -257,6 +272,21 @@ RegistrationResult register_clouds(const PointCloud& source, const PointCloud& t
     coarse.ndt_resolution = params.ndt_coarse_resolution;
     const MethodOutcome c = run_ndt(src, tgt, T_target_source_guess.matrix().cast<float>(), coarse);
     if (c.T.allFinite()) r.coarse_used = keep_if_better(run_ndt(src, tgt, c.T, params));
+  }
+  // The polish is kept whenever it converged within its own pair distance of the result: our
+  // point-to-point score against 5 cm voxel centroids cannot rank two poses a few mm apart (its
+  // floor, v^2 / 6 = 4.2 cm^2, is the sampling), and the plausibility checks below still apply.
+  if (params.refine_correspondence > 0.0 && m.converged) {
+    const MethodOutcome polish = refine_point_to_plane(src, tgt, T, params);
+    if (polish.converged && polish.T.allFinite()) {
+      const Eigen::Isometry3d T_polish = isometry(polish.T);
+      if ((T.inverse() * T_polish).translation().norm() < params.refine_correspondence) {
+        T = T_polish;
+        evaluate(T, &r.fitness, &r.inlier_fraction);
+        r.iterations += polish.iterations;
+        r.refined = true;
+      }
+    }
   }
   r.T_target_source = T;
 

@@ -34,6 +34,7 @@ struct RegistrationResult {
   int retries = 0;  ///< runs from shifted guesses (RegistrationParams::retry_fitness) [count]
   bool retry_used = false;   ///< the result is a re-try's (it fit better than the first run)
   bool coarse_used = false;  ///< that re-try was the coarse-to-fine NDT run (ndt_coarse_resolution)
+  bool refined = false;      ///< the point-to-plane polish was kept (refine_correspondence)
 };
 
 /// Finds T_target_source such that T_target_source * source lies on target, starting from the

@@ -151,6 +151,36 @@ TEST_P(RegistrationMethods, APoorFitIsRetriedFromShiftedGuessesAndStillFindsTheT
 INSTANTIATE_TEST_SUITE_P(AllMethods, RegistrationMethods,
                          ::testing::Values("ndt", "gicp", "icp_plane"));
 
+// NDT scores points against 0.5 m cells and stops where its step gets small, a few mm short of
+// the planes' own fit (BENCHMARKS.md issue 4, session 12 (cons)); the point-to-plane polish
+// from its result must land closer to the truth, and is reported.
+TEST(Registration, APointToPlanePolishTakesNdtFromWhereItStoppedCloserToTheTruth) {
+  RoomSpec spec;
+  const PointCloud target = sample_room(spec, 2000.0, 0.003, 11);
+  const Eigen::Isometry3d T_target_source = pose(0.15, -0.1, 0.02, 0.08, 0.01);
+  const PointCloud source =
+      transformed(sample_room(spec, 2000.0, 0.003, 12), T_target_source.inverse());
+  RegistrationParams p;  // NDT, stopping where a step moves under 1 cm (the reference's
+  p.epsilon = 0.01;      // epsilon), so that it stops short as it does in some random orders
+  const RegistrationResult ndt = register_clouds(source, target, Eigen::Isometry3d::Identity(), p);
+  ASSERT_TRUE(ndt.converged) << ndt.failure;
+  EXPECT_FALSE(ndt.refined);
+  p.refine_correspondence = 0.05;
+  const RegistrationResult r = register_clouds(source, target, Eigen::Isometry3d::Identity(), p);
+  ASSERT_TRUE(r.converged) << r.failure;
+  EXPECT_TRUE(r.refined);
+  EXPECT_FALSE(r.retry_used);
+  const Errors before = errors(T_target_source, ndt.T_target_source);
+  const Errors after = errors(T_target_source, r.T_target_source);
+  std::cout << "NDT " << 1000 * before.translation << " mm " << 1000 * before.rotation
+            << " mrad; polished " << 1000 * after.translation << " mm " << 1000 * after.rotation
+            << " mrad\n";
+  EXPECT_GT(before.translation, 0.002);  // the case: NDT alone stops short (2.5 mm, 1.9 mrad)
+  EXPECT_GT(before.rotation, 0.001);
+  EXPECT_LT(after.translation, 0.001);  // polished: 0.6 mm, 0.24 mrad
+  EXPECT_LT(after.rotation, 0.0005);
+}
+
 TEST(Registration, ReportsAnUnknownMethod) {
   RegistrationParams p;
   p.method = "magic";
