@@ -508,6 +508,8 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.registration.retry_offset = x;
   else if (k == "registration.refine_correspondence")
     p.registration.refine_correspondence = x;
+  else if (k == "registration.refine_min_correction")
+    p.registration.refine_min_correction = x;
   else if (k == "clustering.tolerance")
     p.clustering.tolerance = x;
   else if (k == "clustering.min_points")
@@ -1316,14 +1318,15 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
           std::printf(
               "        reg upd %zu (obs %d): err %.1f mm, corr %.1f mm, it %d, inl %.3f -> "
               "%.3f, fit %.2f -> %.2f cm^2, S1 %zu S2 %zu of %zu/%zu; +%zu -%zu, window +%zu "
-              "(overlap %zu, guarded %zu)\n",
+              "(overlap %zu, guarded %zu); polish %.1f mm%s\n",
               k, obs[order[k]].gt.observation, 1000 * err.translation().norm(),
               1000 * r.registration.correction_translation, r.registration.iterations,
               r.registration.initial_inlier_fraction, r.registration.inlier_fraction,
               1e4 * r.registration.initial_fitness, 1e4 * r.registration.fitness, r.s1_points,
               r.s2_points, r.metaroom_points_before, r.observation_points, r.points_added,
               r.points_removed, r.points_added_window, r.sliding_window.overlap_matches,
-              r.sliding_window.overlap_guarded);
+              r.sliding_window.overlap_guarded, 1000 * r.registration.refine_translation,
+              r.registration.refined ? " kept" : "");
       };
       const MetaRoom m = build(obs, order, params, scratch, each);
       if (opt.consistency_detail)

@@ -87,6 +87,11 @@ struct RegistrationParams {
   /// and point-to-plane pairs pull each plane of the observation onto its own (the fitness
   /// gate cannot rank poses a few mm apart: docs/observation.md). 0: off [m]
   double refine_correspondence = 0.0;
+  /// The polish is kept only when it moves the result at least this far: a smaller move cannot
+  /// take a surface across the 1 cm difference threshold (eq. 1), and at 640x480 every such
+  /// polish only re-sampled the walls (consistency 1.35 -> 1.39 %, 2.74 -> 2.85 % on seeds 1 and
+  /// 2), while the one it should fix is a 21.5 mm slip (seed 3). 0: keep every polish [m]
+  double refine_min_correction = 0.01;
 };
 
 /// Stage 4: the difference operator S = P (-) Q, eq. (1).

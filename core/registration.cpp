@@ -280,7 +280,9 @@ RegistrationResult register_clouds(const PointCloud& source, const PointCloud& t
     const MethodOutcome polish = refine_point_to_plane(src, tgt, T, params);
     if (polish.converged && polish.T.allFinite()) {
       const Eigen::Isometry3d T_polish = isometry(polish.T);
-      if ((T.inverse() * T_polish).translation().norm() < params.refine_correspondence) {
+      r.refine_translation = (T.inverse() * T_polish).translation().norm();
+      if (r.refine_translation < params.refine_correspondence &&
+          r.refine_translation >= params.refine_min_correction) {
         T = T_polish;
         evaluate(T, &r.fitness, &r.inlier_fraction);
         r.iterations += polish.iterations;

@@ -35,6 +35,7 @@ struct RegistrationResult {
   bool retry_used = false;   ///< the result is a re-try's (it fit better than the first run)
   bool coarse_used = false;  ///< that re-try was the coarse-to-fine NDT run (ndt_coarse_resolution)
   bool refined = false;      ///< the point-to-plane polish was kept (refine_correspondence)
+  double refine_translation = 0.0;  ///< how far the polish moved the method's result [m]
 };
 
 /// Finds T_target_source such that T_target_source * source lies on target, starting from the

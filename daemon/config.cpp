@@ -318,6 +318,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("retry_offset", p.retry_offset, 0.0, 10.0);
     b.real("ndt_coarse_resolution", p.ndt_coarse_resolution, 0.0, 100.0);
     b.real("refine_correspondence", p.refine_correspondence, 0.0, 10.0);
+    b.real("refine_min_correction", p.refine_min_correction, 0.0, 10.0);
   });
   b.section("difference", [&] { b.real("distance", core.difference.distance, 1e-4, 1.0); });
   b.section("clustering", [&] {

@@ -166,6 +166,7 @@ TEST(Registration, APointToPlanePolishTakesNdtFromWhereItStoppedCloserToTheTruth
   ASSERT_TRUE(ndt.converged) << ndt.failure;
   EXPECT_FALSE(ndt.refined);
   p.refine_correspondence = 0.05;
+  p.refine_min_correction = 0.0;  // every polish kept
   const RegistrationResult r = register_clouds(source, target, Eigen::Isometry3d::Identity(), p);
   ASSERT_TRUE(r.converged) << r.failure;
   EXPECT_TRUE(r.refined);
@@ -179,6 +180,46 @@ TEST(Registration, APointToPlanePolishTakesNdtFromWhereItStoppedCloserToTheTruth
   EXPECT_GT(before.rotation, 0.001);
   EXPECT_LT(after.translation, 0.001);  // polished: 0.6 mm, 0.24 mrad
   EXPECT_LT(after.rotation, 0.0005);
+}
+
+// The polish is kept only when it moves the result at least refine_min_correction (1 cm, the
+// difference threshold): a NDT result 2.5 mm short stays as it is, one a few cm short is taken
+// onto the truth.
+TEST(Registration, OnlyAPolishThatMovesTheResultAtLeastTheMinimumCorrectionIsKept) {
+  RoomSpec spec;
+  const PointCloud target = sample_room(spec, 2000.0, 0.003, 11);
+  const Eigen::Isometry3d T_target_source = pose(0.15, -0.1, 0.02, 0.08, 0.01);
+  const PointCloud source =
+      transformed(sample_room(spec, 2000.0, 0.003, 12), T_target_source.inverse());
+  RegistrationParams p;
+  p.epsilon = 0.01;  // NDT stops 2.5 mm short (the test above)
+  const RegistrationResult ndt = register_clouds(source, target, Eigen::Isometry3d::Identity(), p);
+  ASSERT_TRUE(ndt.converged) << ndt.failure;
+  p.refine_correspondence = 0.05;  // refine_min_correction at its default, 1 cm
+  const RegistrationResult small =
+      register_clouds(source, target, Eigen::Isometry3d::Identity(), p);
+  ASSERT_TRUE(small.converged) << small.failure;
+  EXPECT_FALSE(small.refined);
+  EXPECT_GT(small.refine_translation, 0.001);  // it ran, and moved under 1 cm
+  EXPECT_LT(small.refine_translation, p.refine_min_correction);
+  EXPECT_TRUE(small.T_target_source.isApprox(ndt.T_target_source));
+
+  p.epsilon = 0.05;  // NDT stops after a long first step, centimetres short
+  p.refine_correspondence = 0.0;
+  const RegistrationResult slip = register_clouds(source, target, Eigen::Isometry3d::Identity(), p);
+  ASSERT_TRUE(slip.converged) << slip.failure;
+  p.refine_correspondence = 0.05;
+  const RegistrationResult fixed =
+      register_clouds(source, target, Eigen::Isometry3d::Identity(), p);
+  ASSERT_TRUE(fixed.converged) << fixed.failure;
+  const Errors before = errors(T_target_source, slip.T_target_source);
+  const Errors after = errors(T_target_source, fixed.T_target_source);
+  std::cout << "NDT " << 1000 * before.translation << " mm; polish moved "
+            << 1000 * fixed.refine_translation << " mm, error " << 1000 * after.translation
+            << " mm\n";
+  EXPECT_GT(before.translation, 0.01);
+  EXPECT_TRUE(fixed.refined);
+  EXPECT_LT(after.translation, 0.002);
 }
 
 TEST(Registration, ReportsAnUnknownMethod) {
