@@ -510,6 +510,10 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.registration.retry_fitness = x;
   else if (k == "registration.retry_offset")
     p.registration.retry_offset = x;
+  else if (k == "registration.refine_correspondence")
+    p.registration.refine_correspondence = x;
+  else if (k == "registration.refine_min_correction")
+    p.registration.refine_min_correction = x;
   else if (k == "clustering.tolerance")
     p.clustering.tolerance = x;
   else if (k == "clustering.min_points")
@@ -671,13 +675,19 @@ MetaRoom build(const std::vector<RoomObs>& obs, const std::vector<std::size_t>& 
 /// By ground-truth label (kind/id), by range from the room centre (mean true sensor origin), by
 /// whether the point is one of A's first observation's own samples (within 1 mm of it), and by
 /// how far B is: within 2 cm (sampling noise), 2-3 cm, beyond 3 cm (content B lacks).
+/// `slipped[a]`: order a had an update registered more than 5 mm off; the pairs are also split
+/// by that, and every row gives its points of the consistency mean (its share of |A (-) B| / |A|
+/// averaged over the pairs, in percentage points).
 void consistency_detail(const std::vector<PointCloud>& rooms, const std::vector<PointCloud>& firsts,
-                        const GroundTruth& last, const Eigen::Vector3f& centre) {
+                        const GroundTruth& last, const Eigen::Vector3f& centre,
+                        const std::vector<char>& slipped) {
   struct Row {
     std::size_t n = 0, b2 = 0, b3 = 0, far = 0, first = 0;
+    double of_mean = 0;  // points of the consistency mean [percentage points]
   };
-  std::map<std::string, Row> by_label, by_range, by_class;
+  std::map<std::string, Row> by_label, by_range, by_class, by_slip;
   Row all;
+  const double pairs = static_cast<double>(rooms.size() * (rooms.size() - 1));
   auto kind_of = [&](std::uint32_t l) {
     const GtObject* g = last.find(l);
     return g ? g->kind + "/" + std::to_string(l) : "none/" + std::to_string(l);
@@ -712,9 +722,13 @@ void consistency_detail(const std::vector<PointCloud>& rooms, const std::vector<
         const double r = (s.xyz[i] - centre).norm();
         char rb[32];
         std::snprintf(rb, sizeof rb, "%d-%d m", static_cast<int>(r), static_cast<int>(r) + 1);
+        const char* slip = slipped[a] && slipped[b]   ? "both orders slipped"
+                           : slipped[a] || slipped[b] ? "one order slipped"
+                                                      : "no order slipped";
         for (Row* row : {&all, &by_label[kind_of(s.label[i])], &by_range[rb],
-                         &by_class[class_of(s.label[i])]}) {
+                         &by_class[class_of(s.label[i])], &by_slip[slip]}) {
           ++row->n;
+          row->of_mean += 100.0 / static_cast<double>(rooms[a].size()) / pairs;
           row->first += own[i];
           if (!beyond2[i])
             ++row->b2;
@@ -732,9 +746,12 @@ void consistency_detail(const std::vector<PointCloud>& rooms, const std::vector<
         title);
     for (const auto& [k, row] : m) {
       if (row.n * 1000 < all.n) continue;  // under 0.1 %: not worth a line
-      std::printf("      %-22s %9zu (%5.1f %%)  2cm %5.1f  3cm %5.1f  far %5.1f  own %5.1f %%\n",
-                  k.c_str(), row.n, 100.0 * row.n / all.n, 100.0 * row.b2 / row.n,
-                  100.0 * row.b3 / row.n, 100.0 * row.far / row.n, 100.0 * row.first / row.n);
+      std::printf(
+          "      %-22s %9zu (%5.1f %%)  2cm %5.1f  3cm %5.1f  far %5.1f  own %5.1f %%  mean %.3f "
+          "(far %.3f)\n",
+          k.c_str(), row.n, 100.0 * row.n / all.n, 100.0 * row.b2 / row.n, 100.0 * row.b3 / row.n,
+          100.0 * row.far / row.n, 100.0 * row.first / row.n, row.of_mean,
+          row.of_mean * row.far / row.n);
     }
   };
   std::printf(
@@ -747,6 +764,7 @@ void consistency_detail(const std::vector<PointCloud>& rooms, const std::vector<
   print("class", by_class);
   print("label", by_label);
   print("range from the room centre", by_range);
+  print("pair (an order with an update > 5 mm off)", by_slip);
 }
 
 void run_room(const std::string& name, const std::vector<RoomObs>& obs, const CoreParams& params,
@@ -1344,6 +1362,7 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
   // Consistency: random orders, meta-rooms compared in the true frame at 1 cm.
   if (opt.orderings >= 2) {
     std::vector<PointCloud> rooms, firsts;
+    std::vector<char> slipped;  // per built order: an update off by more than 5 mm
     std::vector<std::vector<PointCloud>> rooms_k(opt.layer_ks.size());  // --layer-ks
     std::uint64_t state = seed * 0x9e3779b97f4a7c15ull + std::hash<std::string>{}(name);
     auto next = [&state]() {  // splitmix64: the same orders on every platform
@@ -1391,14 +1410,15 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
           std::printf(
               "        reg upd %zu (obs %d): err %.1f mm, corr %.1f mm, it %d, inl %.3f -> "
               "%.3f, fit %.2f -> %.2f cm^2, S1 %zu S2 %zu of %zu/%zu; +%zu -%zu, window +%zu "
-              "(overlap %zu, guarded %zu)\n",
+              "(overlap %zu, guarded %zu); polish %.1f mm%s\n",
               k, obs[order[k]].gt.observation, 1000 * err.translation().norm(),
               1000 * r.registration.correction_translation, r.registration.iterations,
               r.registration.initial_inlier_fraction, r.registration.inlier_fraction,
               1e4 * r.registration.initial_fitness, 1e4 * r.registration.fitness, r.s1_points,
               r.s2_points, r.metaroom_points_before, r.observation_points, r.points_added,
               r.points_removed, r.points_added_window, r.sliding_window.overlap_matches,
-              r.sliding_window.overlap_guarded);
+              r.sliding_window.overlap_guarded, 1000 * r.registration.refine_translation,
+              r.registration.refined ? " kept" : "");
       };
       const MetaRoom m = build(obs, order, params, scratch, each);
       if (opt.consistency_detail)
@@ -1432,6 +1452,7 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
         }
         std::printf("\n");
       }
+      slipped.push_back(order_err.max > 0.005);
       std::printf("    order %d: first obs %d, %zu points\n", s, obs[order.front()].gt.observation,
                   rooms.back().size());
     }
@@ -1507,7 +1528,7 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
       Eigen::Vector3f centre = Eigen::Vector3f::Zero();
       for (const RoomObs& o : obs)
         centre += (o.C.cast<float>() * o.obs.cloud.sensor_origin) / static_cast<float>(obs.size());
-      consistency_detail(rooms, firsts, obs.back().gt, centre);
+      consistency_detail(rooms, firsts, obs.back().gt, centre, slipped);
     }
   }
   std::printf("    room seconds %.0f\n", since(t_room));

@@ -80,6 +80,18 @@ struct RegistrationParams {
   /// off by more than about ndt_resolution is out of NDT's reach: room_scan2's guess, 0.68 m off,
   /// stayed 0.63 m off at 0.5 m cells (BENCHMARKS.md issue 4, session 6 (real)). 0: off [m]
   double ndt_coarse_resolution = 1.0;
+  /// After the method and its re-tries, point-to-plane ICP (pairs within this) runs from the
+  /// result and is kept when it converged less than this far from it: NDT's 0.5 m cells stop
+  /// a few mm to cm short under retry_fitness (random orders at 640x480: 7 of 120 updates
+  /// 5-8 mm off on seed 2, one 21.5 mm on seed 3; BENCHMARKS.md issue 4, session 12 (cons)),
+  /// and point-to-plane pairs pull each plane of the observation onto its own (the fitness
+  /// gate cannot rank poses a few mm apart: docs/observation.md). 0: off [m]
+  double refine_correspondence = 0.0;
+  /// The polish is kept only when it moves the result at least this far: a smaller move cannot
+  /// take a surface across the 1 cm difference threshold (eq. 1), and at 640x480 every such
+  /// polish only re-sampled the walls (consistency 1.35 -> 1.39 %, 2.74 -> 2.85 % on seeds 1 and
+  /// 2), while the one it should fix is a 21.5 mm slip (seed 3). 0: keep every polish [m]
+  double refine_min_correction = 0.01;
 };
 
 /// Stage 4: the difference operator S = P (-) Q, eq. (1).
