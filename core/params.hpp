@@ -85,8 +85,9 @@ struct RegistrationParams {
   /// a few mm to cm short under retry_fitness (random orders at 640x480: 7 of 120 updates
   /// 5-8 mm off on seed 2, one 21.5 mm on seed 3; BENCHMARKS.md issue 4, session 12 (cons)),
   /// and point-to-plane pairs pull each plane of the observation onto its own (the fitness
-  /// gate cannot rank poses a few mm apart: docs/observation.md). 0: off [m]
-  double refine_correspondence = 0.0;
+  /// gate cannot rank poses a few mm apart: docs/observation.md). On since session 12: it fixes
+  /// seed 3's slip and changes no other figure on seeds 1-2 (BENCHMARKS.md). 0: off [m]
+  double refine_correspondence = 0.05;
   /// The polish is kept only when it moves the result at least this far: a smaller move cannot
   /// take a surface across the 1 cm difference threshold (eq. 1), and at 640x480 every such
   /// polish only re-sampled the walls (consistency 1.35 -> 1.39 %, 2.74 -> 2.85 % on seeds 1 and
