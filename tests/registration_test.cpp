@@ -31,15 +31,27 @@ Errors errors(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
   return {d.translation().norm(), Eigen::AngleAxisd(d.linear()).angle()};
 }
 
+// The synthetic room sampled twice (different noise), the second seen from a displaced pose.
+struct DisplacedRoom {
+  PointCloud target, source;
+  Eigen::Isometry3d T_target_source;
+};
+DisplacedRoom displaced_room() {
+  RoomSpec spec;
+  DisplacedRoom r;
+  r.target = sample_room(spec, 2000.0, 0.003, 11);
+  r.T_target_source = pose(0.15, -0.1, 0.02, 0.08, 0.01);
+  r.source = transformed(sample_room(spec, 2000.0, 0.003, 12), r.T_target_source.inverse());
+  return r;
+}
+
 class RegistrationMethods : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(RegistrationMethods, RecoversAKnownTransformOfASyntheticRoom) {
-  RoomSpec spec;
-  const PointCloud target = sample_room(spec, 2000.0, 0.003, 11);
-  // The source is another sampling (different noise), seen from a displaced pose.
-  const Eigen::Isometry3d T_target_source = pose(0.15, -0.1, 0.02, 0.08, 0.01);
-  const PointCloud source =
-      transformed(sample_room(spec, 2000.0, 0.003, 12), T_target_source.inverse());
+  const DisplacedRoom room = displaced_room();
+  const PointCloud& target = room.target;
+  const PointCloud& source = room.source;
+  const Eigen::Isometry3d& T_target_source = room.T_target_source;
   RegistrationParams p;
   p.method = GetParam();
   const RegistrationResult r = register_clouds(source, target, Eigen::Isometry3d::Identity(), p);
@@ -155,13 +167,13 @@ INSTANTIATE_TEST_SUITE_P(AllMethods, RegistrationMethods,
 // the planes' own fit (BENCHMARKS.md issue 4, session 12 (cons)); the point-to-plane polish
 // from its result must land closer to the truth, and is reported.
 TEST(Registration, APointToPlanePolishTakesNdtFromWhereItStoppedCloserToTheTruth) {
-  RoomSpec spec;
-  const PointCloud target = sample_room(spec, 2000.0, 0.003, 11);
-  const Eigen::Isometry3d T_target_source = pose(0.15, -0.1, 0.02, 0.08, 0.01);
-  const PointCloud source =
-      transformed(sample_room(spec, 2000.0, 0.003, 12), T_target_source.inverse());
+  const DisplacedRoom room = displaced_room();
+  const PointCloud& target = room.target;
+  const PointCloud& source = room.source;
+  const Eigen::Isometry3d& T_target_source = room.T_target_source;
   RegistrationParams p;  // NDT, stopping where a step moves under 1 cm (the reference's
   p.epsilon = 0.01;      // epsilon), so that it stops short as it does in some random orders
+  p.refine_correspondence = 0.0;  // NDT alone first (the polish is on by default)
   const RegistrationResult ndt = register_clouds(source, target, Eigen::Isometry3d::Identity(), p);
   ASSERT_TRUE(ndt.converged) << ndt.failure;
   EXPECT_FALSE(ndt.refined);
@@ -186,13 +198,13 @@ TEST(Registration, APointToPlanePolishTakesNdtFromWhereItStoppedCloserToTheTruth
 // difference threshold): a NDT result 2.5 mm short stays as it is, one a few cm short is taken
 // onto the truth.
 TEST(Registration, OnlyAPolishThatMovesTheResultAtLeastTheMinimumCorrectionIsKept) {
-  RoomSpec spec;
-  const PointCloud target = sample_room(spec, 2000.0, 0.003, 11);
-  const Eigen::Isometry3d T_target_source = pose(0.15, -0.1, 0.02, 0.08, 0.01);
-  const PointCloud source =
-      transformed(sample_room(spec, 2000.0, 0.003, 12), T_target_source.inverse());
+  const DisplacedRoom room = displaced_room();
+  const PointCloud& target = room.target;
+  const PointCloud& source = room.source;
+  const Eigen::Isometry3d& T_target_source = room.T_target_source;
   RegistrationParams p;
-  p.epsilon = 0.01;  // NDT stops 2.5 mm short (the test above)
+  p.epsilon = 0.01;               // NDT stops 2.5 mm short (the test above)
+  p.refine_correspondence = 0.0;  // NDT alone first (the polish is on by default)
   const RegistrationResult ndt = register_clouds(source, target, Eigen::Isometry3d::Identity(), p);
   ASSERT_TRUE(ndt.converged) << ndt.failure;
   p.refine_correspondence = 0.05;  // refine_min_correction at its default, 1 cm
