@@ -434,10 +434,29 @@ std::vector<char> admit_fill_samples(FillEvidence& evidence, const PointCloud& s
   return admit;
 }
 
-PointCloud published_cloud(const MetaRoom& room, const PublishParams& publish,
-                           SurfaceProjectionResult* result) {
+namespace {
+
+// What is published before denoising: the core and the shell layer (docs/metaroom.md).
+PointCloud core_and_layer(const MetaRoom& room) {
   PointCloud out = room.cloud;
   if (!room.shell_layer.points.empty()) append(out, room.shell_layer.points);
+  return out;
+}
+
+SurfaceProjectionParams projection_params(const PublishParams& publish) {
+  SurfaceProjectionParams sp;
+  sp.radius = publish.surface_radius;
+  sp.max_curvature = publish.surface_max_curvature;
+  sp.min_neighbours = publish.surface_min_neighbours;
+  sp.max_shift = publish.surface_max_shift;
+  return sp;
+}
+
+}  // namespace
+
+PointCloud published_cloud(const MetaRoom& room, const PublishParams& publish,
+                           SurfaceProjectionResult* result) {
+  PointCloud out = core_and_layer(room);
   if (result) {
     *result = SurfaceProjectionResult{};
     result->ok = true;
@@ -445,11 +464,7 @@ PointCloud published_cloud(const MetaRoom& room, const PublishParams& publish,
   if (!(publish.surface_radius > 0.0) || out.empty()) return out;
   // The published meta-room is an estimate of the room, not the first observation's samples:
   // a wall's depth-noise band, which orders keep differently (paper Table I), becomes a sheet.
-  SurfaceProjectionParams sp;
-  sp.radius = publish.surface_radius;
-  sp.max_curvature = publish.surface_max_curvature;
-  sp.min_neighbours = publish.surface_min_neighbours;
-  sp.max_shift = publish.surface_max_shift;
+  const SurfaceProjectionParams sp = projection_params(publish);
   std::vector<std::size_t> all(out.size());
   std::iota(all.begin(), all.end(), std::size_t{0});
   // In place: the planes are those of the cloud as it is (project_onto_local_planes moves the
@@ -467,13 +482,8 @@ PointCloud published_cloud_incremental(const MetaRoom& room, const PublishParams
     if (result && publish.surface_radius > 0.0) result->note = "incremental publishing off";
     return out;
   }
-  PointCloud out = room.cloud;
-  if (!room.shell_layer.points.empty()) append(out, room.shell_layer.points);
-  SurfaceProjectionParams sp;
-  sp.radius = publish.surface_radius;
-  sp.max_curvature = publish.surface_max_curvature;
-  sp.min_neighbours = publish.surface_min_neighbours;
-  sp.max_shift = publish.surface_max_shift;
+  PointCloud out = core_and_layer(room);
+  const SurfaceProjectionParams sp = projection_params(publish);
   // The previous publication is of use only with the same projection (another room's `last`
   // is just one whose points all changed: the full path, by the fraction changed).
   const PublishParams& was = last.publish;
