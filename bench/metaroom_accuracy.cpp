@@ -65,6 +65,8 @@
 #include <numeric>
 #include <set>
 #include <string>
+#include <unordered_map>
+#include <unordered_set>
 #include <vector>
 
 namespace fs = std::filesystem;
@@ -437,6 +439,7 @@ struct Options {
   /// --dump-holes: write every shell-hole point added after the 10th observation, in the true
   /// frame ("observation x y z label" per line), for bench/dropout_trace.
   fs::path dump_holes;
+  bool change_detail = false;  ///< --change-detail: each update's additions/removals by label
 };
 
 /// --layer-ks: a layer rule replayed on the layer's counts after every update (the layer never
@@ -528,6 +531,8 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.occlusion.structure_distance = x;
   else if (k == "occlusion.structure_hole")
     p.occlusion.structure_hole = x;
+  else if (k == "occlusion.structure_band")
+    p.occlusion.structure_band = x;
   else if (k == "occlusion.shell_layer_voxel")
     p.occlusion.shell_layer_voxel = x;
   else if (k == "occlusion.shell_layer_distance")
@@ -670,6 +675,168 @@ MetaRoom build(const std::vector<RoomObs>& obs, const std::vector<std::size_t>& 
   }
   return mr;
 }
+
+/// --change-detail: what one chronological update added (per stage) and removed, by GT label,
+/// to tell a quiet update's real content from noise (issue 4, convergence). Per slice: share
+/// within 2 cm of the static GT at this observation; how many earlier observations had a sample
+/// in the same or a neighbouring 2 cm voxel (a surface seen long ago vs one seen for the first
+/// time); share that lands where an earlier update removed meta-room points (came back).
+struct ChangeDetail {
+  std::vector<std::unordered_set<std::uint64_t>> seen;        ///< per observation: its 2 cm voxels
+  std::unordered_map<std::uint64_t, std::size_t> removed_at;  ///< 2 cm voxel -> last removal k
+  PointCloud before;                                          ///< the meta-room before the update
+
+  static std::uint64_t key(const Eigen::Vector3f& p, int dx = 0, int dy = 0, int dz = 0) {
+    auto q = [](float v, int d) {
+      return static_cast<std::uint64_t>(std::floor(v / 0.02f) + d + (1 << 20)) & 0x1fffffull;
+    };
+    return (q(p.x(), dx) << 42) | (q(p.y(), dy) << 21) | q(p.z(), dz);
+  }
+  static bool near_set(const std::unordered_set<std::uint64_t>& s, const Eigen::Vector3f& p) {
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz)
+          if (s.count(key(p, dx, dy, dz))) return true;
+    return false;
+  }
+
+  void slice(const char* name, const PointCloud& pts_mr, const std::vector<RoomObs>& obs,
+             std::size_t k, const GtGeometry& geom, bool removal, const RoomBounds& bounds,
+             const PointCloud& reference) const {
+    if (pts_mr.empty()) return;
+    const PointCloud pts_true = to_true(pts_mr, obs[0].C);
+    // On the room's shell (2 cm of the floor, ceiling or a bounding wall) and within 3 cm of
+    // `reference` (the meta-room before the update): the shell's depth-noise band.
+    std::size_t band = 0, within3 = 0;
+    {
+      DifferenceParams d3;
+      d3.distance = 0.03;
+      const DifferenceResult far = difference(pts_mr, reference, d3);
+      std::vector<char> is_far(pts_mr.size(), 0);
+      for (std::size_t i : far.indices) is_far[i] = 1;
+      for (std::size_t i = 0; i < pts_mr.size(); ++i) {
+        if (is_far[i]) continue;
+        ++within3;
+        const Eigen::Vector3d x = pts_mr.xyz[i].cast<double>();
+        bool shell =
+            std::abs(x.z() - bounds.floor_z) < 0.02 || std::abs(x.z() - bounds.ceiling_z) < 0.02;
+        if (bounds.from_walls)
+          for (const Eigen::Vector4d& w : bounds.walls)
+            shell = shell || std::abs(w.head<3>().dot(x) + w.w()) < 0.02;
+        band += shell;
+      }
+    }
+    std::size_t near = 0, s0 = 0, s12 = 0, s3 = 0, back = 0;
+    std::map<std::uint32_t, std::size_t> by_label;
+    std::map<std::uint32_t, std::pair<Eigen::Vector3f, Eigen::Vector3f>> box;
+    std::map<std::uint32_t, std::vector<std::size_t>> seen_by;  // per label, per earlier obs
+    for (std::size_t i = 0; i < pts_true.size(); ++i) {
+      const Eigen::Vector3f& p = pts_true.xyz[i];
+      near += geom.near(p);
+      std::size_t n = 0;
+      const std::uint32_t lab = pts_true.has_label() ? pts_true.label[i] : 0;
+      std::vector<std::size_t>& sb = seen_by[lab];
+      sb.resize(k, 0);
+      for (std::size_t j = 0; j < k && j < seen.size(); ++j) {
+        const bool there = near_set(seen[j], p);
+        n += there;
+        sb[j] += there;
+      }
+      (n == 0 ? s0 : n <= 2 ? s12 : s3)++;
+      if (!removal) {
+        bool b = false;
+        for (int dx = -1; dx <= 1 && !b; ++dx)
+          for (int dy = -1; dy <= 1 && !b; ++dy)
+            for (int dz = -1; dz <= 1 && !b; ++dz) b = removed_at.count(key(p, dx, dy, dz)) > 0;
+        back += b;
+      }
+      const std::uint32_t l = lab;
+      ++by_label[l];
+      auto it = box.find(l);
+      if (it == box.end())
+        box.emplace(l, std::make_pair(p, p));
+      else
+        it->second = {it->second.first.cwiseMin(p), it->second.second.cwiseMax(p)};
+    }
+    const double n = static_cast<double>(pts_true.size());
+    std::printf(
+        "      %s %zu: near static GT %.0f %%; earlier obs with a sample there: 0 %.0f %%, 1-2 "
+        "%.0f %%, >= 3 %.0f %%",
+        name, pts_true.size(), 100 * near / n, 100 * s0 / n, 100 * s12 / n, 100 * s3 / n);
+    if (!removal) std::printf("; where removed before %.0f %%", 100 * back / n);
+    std::printf("; within 3 cm of the meta-room before %.0f %% (on its shell %.0f %%)",
+                100 * within3 / n, 100 * band / n);
+    std::printf("\n");
+    std::vector<std::pair<std::size_t, std::uint32_t>> top;
+    for (const auto& [l, c] : by_label) top.emplace_back(c, l);
+    std::sort(top.rbegin(), top.rend());
+    for (std::size_t t = 0; t < top.size() && t < 6; ++t) {
+      const std::uint32_t l = top[t].second;
+      const GtObject* g = obs[k].gt.find(l);
+      const auto& b = box.at(l);
+      // Per earlier observation (oldest first), the tenths of these points it had a sample at.
+      std::string by_obs;
+      for (std::size_t c : seen_by.at(l))
+        by_obs += static_cast<char>('0' + std::min<std::size_t>(9, 10 * c / top[t].first));
+      std::printf(
+          "        %s/%u (%s%s) %zu pts, box (%.2f %.2f %.2f)-(%.2f %.2f %.2f), seen by %s\n",
+          g ? g->kind.c_str() : "?", l, g ? to_string(g->cls) : "-",
+          g && !g->present ? ", absent" : "", top[t].first, b.first.x(), b.first.y(), b.first.z(),
+          b.second.x(), b.second.y(), b.second.z(), by_obs.c_str());
+    }
+  }
+
+  /// Call after each chronological update k (the meta-room is in obs[0]'s estimated frame).
+  void update(std::size_t k, const std::vector<RoomObs>& obs, const UpdateResult& r,
+              const MetaRoom& room) {
+    if (seen.size() <= k) {
+      const PointCloud c = to_true(obs[k].obs.cloud, obs[k].C);
+      std::unordered_set<std::uint64_t> s;
+      for (const Eigen::Vector3f& p : c.xyz) s.insert(key(p));
+      seen.push_back(std::move(s));
+    }
+    if (!r.initialised && k >= 6) {
+      std::vector<const GtObject*> statics;
+      for (const GtObject& g : obs[k].gt.objects)
+        if (g.present && is_static(&g)) statics.push_back(&g);
+      const GtGeometry geom(statics, 0.02f);
+      // Removed: the old cloud minus the kept prefix (select() keeps the order).
+      const std::size_t kept = r.metaroom_points_before - r.points_removed_occlusion;
+      PointCloud removed;
+      for (std::size_t i = 0, j = 0; i < before.size(); ++i) {
+        if (j < kept && before.xyz[i] == room.cloud.xyz[j])
+          ++j;
+        else
+          removed.push_from(before, i);
+      }
+      const PointCloud removed_true = to_true(removed, obs[0].C);
+      // The appended slices, in update_metaroom's order.
+      const std::size_t counts[5] = {r.points_added_occlusion, r.points_added_structure,
+                                     r.points_added_window, r.points_added_densify,
+                                     r.points_added_fill};
+      const char* names[5] = {"added occlusion", "added shell holes", "added window",
+                              "added densify", "added fill"};
+      std::printf("    change detail obs %d:\n", obs[k].gt.observation);
+      std::size_t at = kept;
+      for (int s = 0; s < 5; ++s) {
+        std::vector<std::size_t> idx(counts[s]);
+        std::iota(idx.begin(), idx.end(), at);
+        at += counts[s];
+        slice(names[s], select(room.cloud, idx), obs, k, geom, false, room.bounds, before);
+      }
+      if (r.points_added_layer) {
+        const std::size_t nl = room.shell_layer.points.size();
+        std::vector<std::size_t> idx(r.points_added_layer);
+        std::iota(idx.begin(), idx.end(), nl - r.points_added_layer);
+        slice("added layer", select(room.shell_layer.points, idx), obs, k, geom, false, room.bounds,
+              before);
+      }
+      slice("removed", removed, obs, k, geom, true, room.bounds, room.cloud);
+      for (const Eigen::Vector3f& p : removed_true.xyz) removed_at[key(p)] = k;
+    }
+    before = room.cloud;
+  }
+};
 
 /// --consistency-detail: what the points of A (-) B (1 cm) are, summed over all ordered pairs.
 /// By ground-truth label (kind/id), by range from the room centre (mean true sensor origin), by
@@ -851,9 +1018,11 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
     last_keys = std::move(keys);
     last_raw_keys = std::move(raw_keys);
   };
+  ChangeDetail change_detail;  // --change-detail
   const MetaRoom mr = build(
       obs, chrono, params, t, [&](std::size_t k, const UpdateResult& r, const MetaRoom& room) {
         if (opt.check_incremental) check_incremental(room);
+        if (opt.change_detail) change_detail.update(k, obs, r, room);
         // --trace: where each traced object's points went in this update. The updated cloud is
         // [kept][occlusion adds][shell adds][window adds] (update_metaroom's append order), so
         // the stages' additions are slices from the end.
@@ -1602,13 +1771,15 @@ int main(int argc, char** argv) {
       g_range_scaled_outliers = true;
     } else if (a == "--dump-holes") {
       opt.dump_holes = value();
+    } else if (a == "--change-detail") {
+      opt.change_detail = true;
     } else {
       std::fprintf(stderr,
                    "usage: metaroom_accuracy --data DIR [--data DIR ...] [--rooms a,b] "
                    "[--orderings 6] [--cache DIR] [--frame-icp-iterations N] [--set "
                    "section.key=value] [--verbose] [--trace ID,ID] [--consistency-detail] "
                    "[--only-orders 1,3] [--dump-holes FILE] [--range-scaled-outliers] "
-                   "[--publish-surface R] [--check-incremental]\n");
+                   "[--publish-surface R] [--check-incremental] [--change-detail]\n");
       return 2;
     }
   }

@@ -68,6 +68,28 @@ PointCloud shell_points_missing(const PointCloud& obs, const std::vector<std::si
   return missing.ok ? select(on_shell, missing.indices) : PointCloud{};
 }
 
+/// OcclusionParams::structure_band: of `candidates` (indices into `obs`), those to add: all but
+/// the points on the room's shell (within `shell_distance`) with a meta-room point within
+/// `band`. The shell is static (paper IV-A) and already in the meta-room there; a sample 1-3 cm
+/// off it is its depth noise seen again, which the occlusion rule takes for surface "behind" the
+/// meta-room and the window for a recurring cluster (a far corner joined at a quiet update).
+std::vector<std::size_t> outside_shell_band(const PointCloud& obs,
+                                            const std::vector<std::size_t>& candidates,
+                                            const RoomBounds& bounds, double shell_distance,
+                                            const PointCloud& metaroom, double band) {
+  std::vector<std::size_t> shell, out;
+  for (std::size_t i : candidates)
+    (on_room_shell(obs.xyz[i], bounds, shell_distance) ? shell : out).push_back(i);
+  if (shell.empty() || metaroom.empty()) return candidates;
+  DifferenceParams near;
+  near.distance = band;
+  const DifferenceResult far = difference(select(obs, shell), metaroom, near);
+  if (!far.ok) return candidates;
+  for (std::size_t j : far.indices) out.push_back(shell[j]);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
 /// The shell samples of `obs` outside every dynamic cluster that are `far_distance` or more from
 /// the meta-room's core: what densification and the shell layer take from an observation.
 PointCloud shell_samples_outside_clusters(const PointCloud& obs,
@@ -688,7 +710,14 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   t0 = Clock::now();
   const std::vector<std::size_t> to_remove =
       flagged_points(c1.clusters, r.occlusion.remove, d1.indices);
-  const std::vector<std::size_t> to_add = flagged_points(c2.clusters, r.occlusion.add, d2.indices);
+  std::vector<std::size_t> to_add = flagged_points(c2.clusters, r.occlusion.add, d2.indices);
+  const OcclusionParams& op = params.occlusion;
+  if (op.structure_distance > 0.0 && op.structure_band > 0.0) {
+    const std::size_t flagged = to_add.size();
+    to_add = outside_shell_band(obs, to_add, room.bounds, op.structure_distance, room.cloud,
+                                op.structure_band);
+    r.points_shell_band += flagged - to_add.size();
+  }
   std::vector<char> removed(room.cloud.size(), 0);
   for (std::size_t i : to_remove) removed[i] = 1;
   std::vector<std::size_t> keep;
@@ -703,7 +732,6 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // Holes in the room's shell: S2 points on the floor, ceiling or a bounding wall (static by
   // definition, paper IV-A) far from every meta-room point. Far only: the 1-3 cm of depth noise
   // on a wall is not a hole, and adding it would change the meta-room at every update.
-  const OcclusionParams& op = params.occlusion;
   if (op.structure_distance > 0.0 && op.structure_hole > 0.0) {
     std::vector<char> added(obs.size(), 0);
     for (std::size_t i : to_add) added[i] = 1;
@@ -753,6 +781,15 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     r.failure = "sliding window: " + r.sliding_window.failure;
     r.version = room.version;
     return r;
+  }
+  if (op.structure_distance > 0.0 && op.structure_band > 0.0) {
+    PointCloud& w = r.sliding_window.to_add;
+    std::vector<std::size_t> all(w.size());
+    std::iota(all.begin(), all.end(), std::size_t{0});
+    const std::vector<std::size_t> kept = outside_shell_band(
+        w, all, room.bounds, op.structure_distance, room.cloud, op.structure_band);
+    r.points_shell_band += w.size() - kept.size();
+    if (kept.size() < w.size()) w = select(w, kept);
   }
   r.points_added_window = r.sliding_window.to_add.size();
   append(updated, r.sliding_window.to_add);

@@ -159,7 +159,10 @@ struct UpdateResult {
   std::size_t sightings_arrived = 0;
   std::size_t occlusion_mover_rejected = 0;  ///< C2 additions undone: they match a mover [count]
   std::size_t points_added_structure = 0;    ///< holes in the room's shell filled [count]
-  DynamicClustersResult dynamic;             ///< of observation (-) updated meta-room
+  /// Occlusion and window additions left out as the shell's noise band
+  /// (OcclusionParams::structure_band) [count]
+  std::size_t points_shell_band = 0;
+  DynamicClustersResult dynamic;  ///< of observation (-) updated meta-room
   /// Shell samples added after the dynamic clusters (OcclusionParams::structure_densify) [count]
   std::size_t points_added_densify = 0;
   /// Shell-layer points published by this update (OcclusionParams::shell_layer_voxel) [count]

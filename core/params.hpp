@@ -122,6 +122,13 @@ struct OcclusionParams {
   /// within structure_hole is added: it fills a hole in the room's shell. 0: off [m]
   double structure_distance = 0.02;
   double structure_hole = 0.03;  ///< see structure_distance [m]
+  /// Shell band: an occlusion (C2) or sliding-window addition within structure_distance of the
+  /// room's shell (static, paper IV-A) with a meta-room point within this is not added: it is
+  /// the shell seen again in its 1-3 cm depth noise, not content the meta-room lacks (the
+  /// structure-hole rule's "far only" for the other two stages). Without it a far corner's band
+  /// joined at a quiet update (office-week seed 3 obs 10: 5,819 wall points, BENCHMARKS.md
+  /// issue 4, "Session 13 (quiet)"). 0: off [m]
+  double structure_band = 0.0;
   /// Shell densification: after the dynamic clusters, an observation point within
   /// structure_distance of the shell, in no dynamic cluster, with no meta-room point within this
   /// is added, so every meta-room holds the shell's samples of every observation (up to this

@@ -335,6 +335,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("unknown_fraction", p.unknown_fraction, 0.0, 1.0);
     b.real("structure_distance", p.structure_distance, 0.0, 1.0);
     b.real("structure_hole", p.structure_hole, 0.0, 1.0);
+    b.real("structure_band", p.structure_band, 0.0, 1.0);
     b.real("structure_densify", p.structure_densify, 0.0, 1.0);
     b.real("shell_layer_voxel", p.shell_layer_voxel, 0.0, 1.0);
     b.real("shell_layer_distance", p.shell_layer_distance, 0.0, 1.0);

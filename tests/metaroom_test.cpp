@@ -670,6 +670,50 @@ TEST(MetaRoom, FillsAHoleInTheWallButAddsNothingOfANewPerson) {
   EXPECT_LT(patch_points(plain.cloud), seen / 10);
 }
 
+TEST(MetaRoom, AWallPatchSeenAgainInItsDepthNoiseIsNotAddedWithTheShellBand) {
+  // Every later observation sees a 1.0 x 0.8 m patch of the wall y = -2 m 1.5 cm beyond it (its
+  // depth noise at range): farther than the difference threshold from the meta-room's wall, so a
+  // C2 cluster that lies behind meta-room content (the occlusion rule adds it) and recurs (the
+  // window would). With structure_band (3 cm) none of it is added; the wall was there all along.
+  auto in_patch = [](const Eigen::Vector3f& p) {
+    return p.y() < -1.99f && p.x() > -1.2f && p.x() < -0.2f && p.z() > 0.8f && p.z() < 1.6f;
+  };
+  auto noisy = [&] {
+    Observation o = observe({kCabinet});
+    for (auto& p : o.cloud.xyz)
+      if (in_patch(p)) p.y() -= 0.015f;
+    return o;
+  };
+  auto band_points = [](const PointCloud& c) {
+    std::size_t n = 0;
+    for (const auto& p : c.xyz)
+      n += p.y() < -2.008f && p.x() > -1.2f && p.x() < -0.2f && p.z() > 0.8f && p.z() < 1.6f;
+    return n;
+  };
+  const std::size_t seen = band_points(noisy().cloud);
+  ASSERT_GT(seen, 1000u);
+  auto run = [&](const metaroom::CoreParams& p) {
+    MetaRoom room;
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
+    std::size_t left_out = 0;
+    for (int k = 0; k < 4; ++k) {
+      const auto r = metaroom::update_metaroom(room, noisy(), p);
+      EXPECT_TRUE(r.ok) << r.failure;
+      left_out += r.points_shell_band;
+    }
+    return std::make_pair(band_points(room.cloud), left_out);
+  };
+  auto with = params();
+  with.occlusion.structure_band = 0.03;
+  const auto [kept_with, left_out] = run(with);
+  EXPECT_LT(kept_with, seen / 50);
+  EXPECT_GT(left_out, seen / 2);
+  // Off (the default): the band joins the meta-room.
+  const auto [kept_without, none] = run(params());
+  EXPECT_GT(kept_without, seen / 2);
+  EXPECT_EQ(none, 0u);
+}
+
 TEST(MetaRoom, DensifiesTheShellWithANewSamplingButAddsNothingOfANewPerson) {
   // The second observation samples the room's shell half a sample step (7.5 mm) along each
   // surface from the first's, so its samples fall between them (as two sweeps' do); a person
