@@ -3,7 +3,7 @@
 //
 //   metaroom-sim generate --scenario office-week --seed S --out DIR --resolution 320x240 --quiet
 //   metaroom_accuracy --data DIR [--data DIR2 ...] [--rooms office_a,office_c] [--orderings 6]
-//                     [--cache DIR] [--frame-icp-iterations N] [--verbose]
+//                     [--cache DIR] [--frame-icp-iterations N] [--verbose] [--change-detail]
 //
 // Everything runs through the real pipeline: build_observation() on the sweep's frames at the
 // robot's pose ESTIMATES (localisation error included), then update_metaroom() with the default

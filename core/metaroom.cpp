@@ -90,6 +90,19 @@ std::vector<std::size_t> outside_shell_band(const PointCloud& obs,
   return out;
 }
 
+/// OcclusionParams::structure_band on a cloud of additions (the window's): the points to keep,
+/// in order; `left_out` counts the others.
+PointCloud without_shell_band(const PointCloud& added, const RoomBounds& bounds,
+                              const OcclusionParams& op, const PointCloud& metaroom,
+                              std::size_t& left_out) {
+  std::vector<std::size_t> all(added.size());
+  std::iota(all.begin(), all.end(), std::size_t{0});
+  const std::vector<std::size_t> kept =
+      outside_shell_band(added, all, bounds, op.structure_distance, metaroom, op.structure_band);
+  left_out += added.size() - kept.size();
+  return kept.size() < added.size() ? select(added, kept) : added;
+}
+
 /// The shell samples of `obs` outside every dynamic cluster that are `far_distance` or more from
 /// the meta-room's core: what densification and the shell layer take from an observation.
 PointCloud shell_samples_outside_clusters(const PointCloud& obs,
@@ -711,11 +724,13 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   const std::vector<std::size_t> to_remove =
       flagged_points(c1.clusters, r.occlusion.remove, d1.indices);
   std::vector<std::size_t> to_add = flagged_points(c2.clusters, r.occlusion.add, d2.indices);
-  const OcclusionParams& op = params.occlusion;
-  if (op.structure_distance > 0.0 && op.structure_band > 0.0) {
+  // Not the shell's depth-noise band (structure_band): the shell is static and held already.
+  const bool band =
+      params.occlusion.structure_distance > 0.0 && params.occlusion.structure_band > 0.0;
+  if (band) {
     const std::size_t flagged = to_add.size();
-    to_add = outside_shell_band(obs, to_add, room.bounds, op.structure_distance, room.cloud,
-                                op.structure_band);
+    to_add = outside_shell_band(obs, to_add, room.bounds, params.occlusion.structure_distance,
+                                room.cloud, params.occlusion.structure_band);
     r.points_shell_band += flagged - to_add.size();
   }
   std::vector<char> removed(room.cloud.size(), 0);
@@ -732,6 +747,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // Holes in the room's shell: S2 points on the floor, ceiling or a bounding wall (static by
   // definition, paper IV-A) far from every meta-room point. Far only: the 1-3 cm of depth noise
   // on a wall is not a hole, and adding it would change the meta-room at every update.
+  const OcclusionParams& op = params.occlusion;
   if (op.structure_distance > 0.0 && op.structure_hole > 0.0) {
     std::vector<char> added(obs.size(), 0);
     for (std::size_t i : to_add) added[i] = 1;
@@ -782,15 +798,9 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     r.version = room.version;
     return r;
   }
-  if (op.structure_distance > 0.0 && op.structure_band > 0.0) {
-    PointCloud& w = r.sliding_window.to_add;
-    std::vector<std::size_t> all(w.size());
-    std::iota(all.begin(), all.end(), std::size_t{0});
-    const std::vector<std::size_t> kept = outside_shell_band(
-        w, all, room.bounds, op.structure_distance, room.cloud, op.structure_band);
-    r.points_shell_band += w.size() - kept.size();
-    if (kept.size() < w.size()) w = select(w, kept);
-  }
+  if (band)  // nor the window's: a far wall's band recurs at every view (structure_band)
+    r.sliding_window.to_add = without_shell_band(r.sliding_window.to_add, room.bounds, op,
+                                                 room.cloud, r.points_shell_band);
   r.points_added_window = r.sliding_window.to_add.size();
   append(updated, r.sliding_window.to_add);
   r.sliding_window.to_add.clear();
