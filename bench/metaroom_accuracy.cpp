@@ -614,6 +614,8 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.dynamic_clusters.colour_split_history_share = x;
   else if (k == "dynamic_clusters.gate_near_distance")
     p.dynamic_clusters.gate_near_distance = x;
+  else if (k == "dynamic_clusters.protruding_gate_fraction")
+    p.dynamic_clusters.protruding_gate_fraction = x;
   else if (k == "sliding_window.min_overlap")
     p.sliding_window.min_overlap = x;
   else if (k == "sliding_window.min_candidate_overlap")
@@ -1035,7 +1037,18 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
               for (const DynamicCluster& c : r.dynamic.clusters) {
                 const auto n = static_cast<std::size_t>(
                     std::count(c.points.label.begin(), c.points.label.end(), id));
-                if (n) owners += " " + std::to_string(n) + "/" + std::to_string(c.points.size());
+                if (n) {
+                  owners += " " + std::to_string(n) + "/" + std::to_string(c.points.size());
+                  // Whose cluster it is (the majority label): what the view merged with.
+                  std::map<std::uint32_t, std::size_t> votes;
+                  for (std::uint32_t l : c.points.label) ++votes[l];
+                  const auto top = std::max_element(
+                      votes.begin(), votes.end(),
+                      [](const auto& a, const auto& b) { return a.second < b.second; });
+                  const GtObject* w = o.gt.find(top->first);
+                  owners += " (" + (w ? w->kind : std::string("none")) + " " +
+                            std::to_string(top->first) + ")";
+                }
                 in_clusters += n;
               }
               in_mr = static_cast<std::size_t>(

@@ -225,6 +225,47 @@ std::vector<std::size_t> near_surface_support(
   return support;
 }
 
+/// DynamicClusterParams::protruding_gate_fraction: for each component of `d` marked
+/// `candidate`, whether it stands off `metaroom`: more than half of its points farther than
+/// `tolerance` from it (an object in front of the room's surfaces, not a surface re-seen a
+/// little off them) [per component].
+std::vector<char> stands_off(const PointCloud& d,
+                             const std::vector<std::vector<std::size_t>>& comps,
+                             const std::vector<char>& candidate, const PointCloud& metaroom,
+                             double tolerance) {
+  std::vector<char> off(comps.size(), 0);
+  PointCloud points;
+  std::vector<std::size_t> owner;
+  Eigen::AlignedBox3f all;
+  for (std::size_t k = 0; k < comps.size(); ++k)
+    if (candidate[k])
+      for (std::size_t i : comps[k]) {
+        points.xyz.push_back(d.xyz[i]);
+        owner.push_back(k);
+        all.extend(d.xyz[i]);
+      }
+  if (points.empty()) return off;
+  // Only meta-room points within tolerance of the candidates matter: crop it to their box.
+  all.min().array() -= static_cast<float>(tolerance);
+  all.max().array() += static_cast<float>(tolerance);
+  std::vector<std::size_t> crop;
+  for (std::size_t i = 0; i < metaroom.size(); ++i)
+    if (all.contains(metaroom.xyz[i])) crop.push_back(i);
+  std::vector<std::size_t> far(comps.size(), 0);
+  if (crop.empty()) {
+    for (std::size_t k : owner) ++far[k];
+  } else {
+    DifferenceParams plain;
+    plain.distance = tolerance;
+    const DifferenceResult r = difference(points, select(metaroom, crop), plain);
+    if (!r.ok) return off;
+    for (std::size_t i : r.indices) ++far[owner[i]];
+  }
+  for (std::size_t k = 0; k < comps.size(); ++k)
+    off[k] = candidate[k] && 2 * far[k] > comps[k].size();
+  return off;
+}
+
 }  // namespace
 
 std::vector<SphericalRangeImage> unexplained_views(
@@ -607,13 +648,26 @@ DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
           ? near_surface_support(observation, diff.indices, d, cl.clusters, small, metaroom,
                                  params.tolerance, params.gate_near_distance)
           : std::vector<std::size_t>(cl.clusters.size(), 0);
+  // An object standing off the room's surfaces needs only a fraction of the gate: its part
+  // near the surface it stands on is hidden by the range-scaled threshold
+  // (protruding_gate_fraction).
+  std::vector<char> off(cl.clusters.size(), 0);
+  if (params.protruding_gate_fraction > 0.0) {
+    std::vector<char> candidate(cl.clusters.size(), 0);
+    for (std::size_t k = 0; k < cl.clusters.size(); ++k)
+      candidate[k] = small[k] && cl.clusters[k].size() + near[k] < gates[k] &&
+                     static_cast<double>(cl.clusters[k].size()) >=
+                         params.protruding_gate_fraction * static_cast<double>(gates[k]);
+    off = stands_off(d, cl.clusters, candidate, metaroom, params.tolerance);
+  }
   for (std::size_t k = 0; k < cl.clusters.size(); ++k) {
     const auto& c = cl.clusters[k];
-    if (c.size() + near[k] < gates[k]) {
+    if (c.size() + near[k] < gates[k] && !off[k]) {
       ++r.too_small;
       continue;
     }
-    r.near_gated += small[k];
+    r.protruding_gated += off[k];
+    r.near_gated += small[k] && !off[k];
     if (c.size() > static_cast<std::size_t>(params.max_points)) {
       ++r.too_large;
       continue;

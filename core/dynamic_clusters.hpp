@@ -59,6 +59,9 @@ struct DynamicClustersResult {
   /// Under the size gate on the difference alone, through it with their near-surface part
   /// (DynamicClusterParams::gate_near_distance; before the other tests) [count]
   std::size_t near_gated = 0;
+  /// Under the size gate, through it as standing off the meta-room
+  /// (DynamicClusterParams::protruding_gate_fraction; before the other tests) [count]
+  std::size_t protruding_gated = 0;
   std::size_t too_large = 0;    ///< [count]
   std::size_t too_far = 0;      ///< centroid beyond max_range [count]
   std::size_t planar = 0;       ///< planar slivers rejected [count]

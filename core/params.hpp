@@ -386,6 +386,14 @@ struct DynamicClusterParams {
   /// (0.01, the threshold the range scaling raised) is the natural value. 0: the difference's
   /// points only [m]
   double gate_near_distance = 0.0;
+  /// A component under the size gate that stands off the meta-room (at most half of its points
+  /// within tolerance of it) needs only this fraction of the gate: an object in front of the
+  /// room, of which the range-scaled threshold hid the part near the surface it stands on (an
+  /// 8 cm cup on a desk at 2.5-2.9 m keeps 32-44 of its 50-59 points at 640 px); a sliver of a
+  /// surface the meta-room holds slightly off (a cupboard face re-seen 1-3 cm out) lies within
+  /// tolerance of it and keeps the full gate. The other tests (planar, far) follow as for any
+  /// component. 0: the full gate for every component [0-1]
+  double protruding_gate_fraction = 0.0;
 };
 
 /// Objects 1: re-identification of dynamic clusters into tracks (meta-rooms paper, end of VI;

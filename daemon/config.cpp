@@ -398,6 +398,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("colour_split_distance", p.colour_split_distance, 0.0, 2.0);
     b.real("colour_split_history_share", p.colour_split_history_share, 0.0, 1.0);
     b.real("gate_near_distance", p.gate_near_distance, 0.0, 1.0);
+    b.real("protruding_gate_fraction", p.protruding_gate_fraction, 0.0, 1.0);
   });
   // Semi-dynamic paper (seeds/001): classes, object points, the lambda rule, sequential ICP.
   b.section("semantic_classes", [&] {

@@ -360,6 +360,52 @@ TEST(DynamicClusters, ACupsPartHiddenNearTheDeskByTheRangeScaledThresholdCountsF
   EXPECT_TRUE(above.clusters.empty());
 }
 
+TEST(DynamicClusters, ACupStandingOffTheDeskPassesAFractionOfTheGateButASliverOfAFaceDoesNot) {
+  // The cup of the test above, and a 6 x 8 cm face (a cupboard's, 22) that the meta-room holds
+  // and the observation sees 2.5 cm nearer (a face re-seen a little off: past the 2.1 cm
+  // range-scaled threshold, so in the difference, and a small upright patch inside the room,
+  // so kept by the planar test). With the gate above both, neither passes; with
+  // protruding_gate_fraction the cup, most of whose points stand more than 3 cm off the
+  // meta-room, needs only that fraction of the gate and is kept; the face, within 3 cm of the
+  // meta-room's face, keeps the full gate.
+  const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
+  const Eigen::Vector3f origin(0.f, -3.5f, 1.2f);
+  const Box desk{{-0.4f, -0.4f, 0.f}, {0.4f, 0.4f, 0.72f}, 20};
+  const Box cup{{-0.03f, -0.3f, 0.72f}, {0.03f, -0.24f, 0.80f}, 21};
+  const Box face_before{{0.8f, -0.2f, 0.9f}, {0.86f, 0.2f, 0.98f}, 22};
+  Box face_now = face_before;
+  face_now.lo.y() -= 0.025f;
+  face_now.hi.y() -= 0.025f;
+  const PointCloud metaroom_cloud =
+      metaroom::test::observe(room, {desk, face_before}, origin, 0.01f);
+  const PointCloud obs = metaroom::test::observe(room, {desk, cup, face_now}, origin, 0.01f);
+  const metaroom::RoomBounds bounds = room_bounds_4x12();
+  metaroom::DynamicClusterParams p;
+  p.min_points = 1;
+  const auto all = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(all.ok) << all.failure;
+  ASSERT_EQ(all.clusters.size(), 2u);  // both kept without a gate
+  std::map<std::uint32_t, std::size_t> size;
+  for (const auto& c : all.clusters) {
+    std::set<std::uint32_t> labels(c.points.label.begin(), c.points.label.end());
+    ASSERT_EQ(labels.size(), 1u);
+    size[*labels.begin()] = c.point_count;
+  }
+  ASSERT_EQ(size.count(21u) + size.count(22u), 2u);
+  p.min_points = static_cast<int>(std::max(size[21u], size[22u])) + 1;
+  const auto gated = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(gated.ok) << gated.failure;
+  EXPECT_TRUE(gated.clusters.empty());
+  p.protruding_gate_fraction =
+      static_cast<double>(std::min(size[21u], size[22u])) / static_cast<double>(p.min_points);
+  const auto on = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(on.ok) << on.failure;
+  ASSERT_EQ(on.clusters.size(), 1u);
+  EXPECT_EQ(on.protruding_gated, 1u);
+  EXPECT_EQ(on.clusters[0].point_count, size[21u]);
+  for (auto l : on.clusters[0].points.label) EXPECT_EQ(l, 21u);
+}
+
 TEST(DynamicClusters, BeyondTheFullDensityRangeTheSizeGateFallsWithTheSquareOfTheRange) {
   // Blobs of 36 points (3 x 3 x 4 at 2.5 cm: one cluster, not planar) in mid-air at 1.5 m and
   // 3.6 m, and one of 18 points at 3.6 m; the meta-room is a patch of floor far from them.
