@@ -266,6 +266,52 @@ std::vector<char> stands_off(const PointCloud& d,
   return off;
 }
 
+/// DynamicClusterParams::objects_on_slivers: the objects standing on the planar sliver
+/// `sliver` (the points of `d` at `comp`): its points off its RANSAC plane, clustered at
+/// tolerance, each part judged as a component of its own (the size gate at its range, the
+/// planar test; the movers' and the horizontal-top exceptions are the whole component's and
+/// are not tried here). Each kept part with its indices into the observation (`diff_indices`:
+/// d's points there).
+std::vector<DynamicCluster> objects_on_sliver(const DynamicCluster& sliver, const PointCloud& d,
+                                              const std::vector<std::size_t>& comp,
+                                              const std::vector<std::size_t>& diff_indices,
+                                              const Eigen::Vector3f& origin,
+                                              const DynamicClusterParams& p,
+                                              const RoomBounds* bounds, double full_range) {
+  std::vector<char> on_plane(comp.size(), 0);
+  for (int i : plane_inliers(sliver.points, p.plane_distance))
+    on_plane[static_cast<std::size_t>(i)] = 1;
+  std::vector<std::size_t> off;  // into comp
+  for (std::size_t i = 0; i < comp.size(); ++i)
+    if (!on_plane[i]) off.push_back(i);
+  std::vector<DynamicCluster> out;
+  if (off.empty()) return out;
+  const PointCloud rest = select(sliver.points, off);
+  const ClusteringResult cl = cluster_euclidean(rest, p.tolerance, 1, std::max(1, p.max_points));
+  if (!cl.ok) return out;
+  for (const auto& part : cl.clusters) {
+    std::vector<std::size_t> in_d;  // the part's indices into d
+    in_d.reserve(part.size());
+    for (std::size_t i : part) in_d.push_back(comp[off[i]]);
+    if (in_d.size() < min_points_at(d, in_d, origin, p, full_range)) continue;
+    DynamicCluster dc;
+    dc.points = select(d, in_d);
+    dc.centroid = centroid(dc.points);
+    dc.range = static_cast<double>((dc.centroid - origin).norm());
+    if (dc.range > p.max_range) continue;
+    dc.planar_fraction = planar_fraction(dc.points, p.plane_distance);
+    dc.box = oriented_box(dc.points);
+    if (dc.planar_fraction > p.max_planar_fraction &&
+        !small_and_inside(dc, p, bounds, p.planar_floor_keep))
+      continue;  // a sliver too (the desk's edge, a step of the sliver)
+    dc.indices.reserve(in_d.size());
+    for (std::size_t i : in_d) dc.indices.push_back(diff_indices[i]);
+    dc.point_count = in_d.size();
+    out.push_back(std::move(dc));
+  }
+  return out;
+}
+
 }  // namespace
 
 std::vector<SphericalRangeImage> unexplained_views(
@@ -574,6 +620,12 @@ double full_density_range(double pixel_pitch, double voxel_leaf) {
 
 double planar_fraction(const PointCloud& cloud, double distance) {
   if (cloud.size() < 3) return 1.0;  // degenerate: a point or a pair is "planar"
+  const std::vector<int> inliers = plane_inliers(cloud, distance);
+  return static_cast<double>(inliers.size()) / static_cast<double>(cloud.size());
+}
+
+std::vector<int> plane_inliers(const PointCloud& cloud, double distance) {
+  if (cloud.size() < 3) return {};
   auto pc = to_pcl_xyz(cloud);
   pcl::SACSegmentation<pcl::PointXYZ> seg(false);  // false: fixed seed, deterministic
   seg.setOptimizeCoefficients(false);
@@ -585,7 +637,7 @@ double planar_fraction(const PointCloud& cloud, double distance) {
   pcl::PointIndices inliers;
   pcl::ModelCoefficients coeffs;
   seg.segment(inliers, coeffs);
-  return static_cast<double>(inliers.indices.size()) / static_cast<double>(cloud.size());
+  return inliers.indices;
 }
 
 DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
@@ -660,6 +712,7 @@ DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
                          params.protruding_gate_fraction * static_cast<double>(gates[k]);
     off = stands_off(d, cl.clusters, candidate, metaroom, params.tolerance);
   }
+  std::vector<DynamicCluster> on_slivers;  // objects_on_slivers
   for (std::size_t k = 0; k < cl.clusters.size(); ++k) {
     const auto& c = cl.clusters[k];
     if (c.size() + near[k] < gates[k] && !off[k]) {
@@ -703,16 +756,35 @@ DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
         // change evidence to confirm (planar_top_needs_free), not a sliver yet.
         if (!params.planar_top_needs_free || !small_and_inside(dc, params, bounds, false, true)) {
           ++r.planar;
+          // A cup on a desk-top sliver is one component with it: judged apart
+          // (objects_on_slivers).
+          if (params.objects_on_slivers)
+            for (DynamicCluster& o : objects_on_sliver(dc, d, c, diff.indices, origin, params,
+                                                       bounds, full_density_range)) {
+              ++r.sliver_objects;
+              on_slivers.push_back(std::move(o));
+            }
           continue;
         }
         dc.needs_free_before = true;
       }
       ++r.planar_kept;
     }
+    // Half an object's samples are no object without evidence that something arrived: an
+    // earlier view must have seen free space there (update_metaroom; a surface the meta-room
+    // lacks, a shelf's face, was seen there and never through).
+    dc.needs_free_before = dc.needs_free_before || off[k];
     dc.indices.reserve(c.size());
     for (std::size_t i : c) dc.indices.push_back(diff.indices[i]);
     dc.point_count = c.size();
     r.clusters.push_back(std::move(dc));
+  }
+  if (!on_slivers.empty()) {  // largest first, as the components (stable: ties keep order)
+    for (DynamicCluster& o : on_slivers) r.clusters.push_back(std::move(o));
+    std::stable_sort(r.clusters.begin(), r.clusters.end(),
+                     [](const DynamicCluster& a, const DynamicCluster& b) {
+                       return a.point_count > b.point_count;
+                     });
   }
   r.seconds_filter = since(t0);
   r.ok = true;

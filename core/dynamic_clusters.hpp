@@ -66,6 +66,9 @@ struct DynamicClustersResult {
   std::size_t too_far = 0;      ///< centroid beyond max_range [count]
   std::size_t planar = 0;       ///< planar slivers rejected [count]
   std::size_t planar_kept = 0;  ///< planar but small and off the bounds: kept [count]
+  /// Objects standing on rejected slivers, kept as clusters of their own
+  /// (DynamicClusterParams::objects_on_slivers) [count]
+  std::size_t sliver_objects = 0;
   /// Dropped by DynamicClusterParams::need_change_evidence: seen there before, never seen free,
   /// no mover of its shape there (update_metaroom) [count]
   std::size_t unchanged = 0;
@@ -153,5 +156,9 @@ double full_density_range(double pixel_pitch, double voxel_leaf);
 
 /// Share of `cloud`'s points within `distance` of its best RANSAC plane (deterministic seed).
 double planar_fraction(const PointCloud& cloud, double distance);
+
+/// Indices of `cloud`'s points within `distance` of its best RANSAC plane (the plane
+/// planar_fraction measures; none for fewer than 3 points).
+std::vector<int> plane_inliers(const PointCloud& cloud, double distance);
 
 }  // namespace metaroom

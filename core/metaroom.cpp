@@ -813,7 +813,10 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
             : std::vector<Mover>{};
     weigh_change_evidence(r.dynamic, room, earlier_views(), removals, params);
   }
-  if (r.dynamic.ok && params.dynamic_clusters.planar_top_needs_free)
+  // Horizontal planar patches (planar_top_needs_free) and components through a fraction of the
+  // size gate (protruding_gate_fraction) need an earlier view that saw free space there.
+  if (r.dynamic.ok && (params.dynamic_clusters.planar_top_needs_free ||
+                       params.dynamic_clusters.protruding_gate_fraction > 0.0))
     confirm_planar_tops(r.dynamic, earlier_views, params);
   // Movers seen where they arrived (SlidingWindowParams::mover_from_dynamic): an object-sized,
   // non-planar dynamic cluster is something that is not part of the room; if it stands still

@@ -391,9 +391,18 @@ struct DynamicClusterParams {
   /// room, of which the range-scaled threshold hid the part near the surface it stands on (an
   /// 8 cm cup on a desk at 2.5-2.9 m keeps 32-44 of its 50-59 points at 640 px); a sliver of a
   /// surface the meta-room holds slightly off (a cupboard face re-seen 1-3 cm out) lies within
-  /// tolerance of it and keeps the full gate. The other tests (planar, far) follow as for any
-  /// component. 0: the full gate for every component [0-1]
+  /// tolerance of it and keeps the full gate. Such a component is kept only when an earlier
+  /// view of the window saw free space where it is (update_metaroom, as planar_top_needs_free):
+  /// a face of a shelf the meta-room lacks was seen there and never through. The other tests
+  /// (planar, far) follow as for any component. 0: the full gate for every component [0-1]
   double protruding_gate_fraction = 0.0;
+  /// A component rejected as a planar sliver (a desk top the meta-room holds a little off) may
+  /// carry an object standing on it, one 3 cm component with it (a cup on that desk top, 10 %
+  /// of the sliver's points or less): its points off the sliver's plane (farther than
+  /// plane_distance), clustered at tolerance, are each judged as a component (the size gate at
+  /// their range, the planar test) and kept as clusters of their own. false: the sliver is
+  /// dropped whole
+  bool objects_on_slivers = false;
 };
 
 /// Objects 1: re-identification of dynamic clusters into tracks (meta-rooms paper, end of VI;

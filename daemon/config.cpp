@@ -399,6 +399,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("colour_split_history_share", p.colour_split_history_share, 0.0, 1.0);
     b.real("gate_near_distance", p.gate_near_distance, 0.0, 1.0);
     b.real("protruding_gate_fraction", p.protruding_gate_fraction, 0.0, 1.0);
+    b.boolean("objects_on_slivers", p.objects_on_slivers);
   });
   // Semi-dynamic paper (seeds/001): classes, object points, the lambda rule, sequential ICP.
   b.section("semantic_classes", [&] {

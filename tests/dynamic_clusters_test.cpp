@@ -406,6 +406,42 @@ TEST(DynamicClusters, ACupStandingOffTheDeskPassesAFractionOfTheGateButASliverOf
   for (auto l : on.clusters[0].points.label) EXPECT_EQ(l, 21u);
 }
 
+TEST(DynamicClusters, ACupOnADeskTopSliverIsKeptApartFromTheSliverWithObjectsOnSlivers) {
+  // The meta-room holds the desk top 3 cm lower than the observation sees it (past the 1.9 cm
+  // range-scaled threshold: the whole top is in the difference), and a 6 x 6 x 8 cm cup stands
+  // on it: one component, over 90 % on the top's plane, so a horizontal sliver, dropped with
+  // the cup. With objects_on_slivers the component's points off that plane are the cup's
+  // (its rows more than 2 cm above the top), kept as a cluster of their own; the sliver stays
+  // dropped.
+  const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
+  const Eigen::Vector3f origin(0.f, -3.5f, 1.2f);
+  const Box desk_before{{-0.4f, -0.4f, 0.f}, {0.4f, 0.4f, 0.69f}, 20};
+  const Box desk{{-0.4f, -0.4f, 0.f}, {0.4f, 0.4f, 0.72f}, 20};
+  const Box cup{{-0.03f, -0.3f, 0.72f}, {0.03f, -0.24f, 0.80f}, 21};
+  const PointCloud metaroom_cloud = metaroom::test::observe(room, {desk_before}, origin, 0.01f);
+  const PointCloud obs = metaroom::test::observe(room, {desk, cup}, origin, 0.01f);
+  const metaroom::RoomBounds bounds = room_bounds_4x12();
+  metaroom::DynamicClusterParams p;
+  p.min_points = 30;
+  const auto off = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(off.ok) << off.failure;
+  EXPECT_TRUE(off.clusters.empty());
+  EXPECT_EQ(off.planar, 1u);
+  p.objects_on_slivers = true;
+  const auto on = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(on.ok) << on.failure;
+  EXPECT_EQ(on.planar, 1u);
+  EXPECT_EQ(on.sliver_objects, 1u);
+  ASSERT_EQ(on.clusters.size(), 1u);
+  const auto& c = on.clusters[0];
+  EXPECT_GE(c.point_count, 30u);
+  EXPECT_EQ(c.indices.size(), c.point_count);
+  for (std::size_t i = 0; i < c.indices.size(); ++i) {
+    EXPECT_EQ(c.points.label[i], 21u);
+    EXPECT_EQ(obs.label[c.indices[i]], 21u);
+  }
+}
+
 TEST(DynamicClusters, BeyondTheFullDensityRangeTheSizeGateFallsWithTheSquareOfTheRange) {
   // Blobs of 36 points (3 x 3 x 4 at 2.5 cm: one cluster, not planar) in mid-air at 1.5 m and
   // 3.6 m, and one of 18 points at 3.6 m; the meta-room is a patch of floor far from them.
