@@ -394,8 +394,10 @@ struct DynamicClusterParams {
   /// tolerance of it and keeps the full gate. Such a component is kept only when an earlier
   /// view of the window saw free space where it is (update_metaroom, as planar_top_needs_free):
   /// a face of a shelf the meta-room lacks was seen there and never through. The other tests
-  /// (planar, far) follow as for any component. 0: the full gate for every component [0-1]
-  double protruding_gate_fraction = 0.0;
+  /// (planar, far) follow as for any component. 0.5 (set once) raises seed 1's cups at 640 from
+  /// 10/14 to 12/14, every other figure held or better on all three seeds (BENCHMARKS.md
+  /// issue 4, "Session 13 (recall)"). 0: the full gate for every component [0-1]
+  double protruding_gate_fraction = 0.5;
   /// A component rejected as a planar sliver (a desk top the meta-room holds a little off) may
   /// carry an object standing on it, one 3 cm component with it (a cup on that desk top, 10 %
   /// of the sliver's points or less): its points off the sliver's plane (farther than

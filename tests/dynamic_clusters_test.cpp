@@ -366,8 +366,9 @@ TEST(DynamicClusters, ACupStandingOffTheDeskPassesAFractionOfTheGateButASliverOf
   // range-scaled threshold, so in the difference, and a small upright patch inside the room,
   // so kept by the planar test). With the gate above both, neither passes; with
   // protruding_gate_fraction the cup, most of whose points stand more than 3 cm off the
-  // meta-room, needs only that fraction of the gate and is kept; the face, within 3 cm of the
-  // meta-room's face, keeps the full gate.
+  // meta-room, needs only that fraction of the gate and is kept (for the update to confirm by
+  // an earlier view's free space there); the face, within 3 cm of the meta-room's face, keeps
+  // the full gate.
   const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
   const Eigen::Vector3f origin(0.f, -3.5f, 1.2f);
   const Box desk{{-0.4f, -0.4f, 0.f}, {0.4f, 0.4f, 0.72f}, 20};
@@ -403,6 +404,9 @@ TEST(DynamicClusters, ACupStandingOffTheDeskPassesAFractionOfTheGateButASliverOf
   ASSERT_EQ(on.clusters.size(), 1u);
   EXPECT_EQ(on.protruding_gated, 1u);
   EXPECT_EQ(on.clusters[0].point_count, size[21u]);
+  // Half an object's samples: kept by the update only where an earlier view saw free space.
+  EXPECT_TRUE(on.clusters[0].needs_free_before);
+  for (const auto& c : all.clusters) EXPECT_FALSE(c.needs_free_before);
   for (auto l : on.clusters[0].points.label) EXPECT_EQ(l, 21u);
 }
 
