@@ -333,6 +333,7 @@ TEST(DynamicClusters, ACupsPartHiddenNearTheDeskByTheRangeScaledThresholdCountsF
   const PointCloud obs = metaroom::test::observe(room, {desk, cup}, origin, 0.01f);
   const metaroom::RoomBounds bounds = room_bounds_4x12();
   metaroom::DynamicClusterParams p;
+  p.protruding_gate_fraction = 0.0;  // the near-surface gate alone (the cup stands off the desk)
   p.min_points = 1;
   const auto all = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
   ASSERT_TRUE(all.ok) << all.failure;
@@ -382,6 +383,7 @@ TEST(DynamicClusters, ACupStandingOffTheDeskPassesAFractionOfTheGateButASliverOf
   const PointCloud obs = metaroom::test::observe(room, {desk, cup, face_now}, origin, 0.01f);
   const metaroom::RoomBounds bounds = room_bounds_4x12();
   metaroom::DynamicClusterParams p;
+  p.protruding_gate_fraction = 0.0;  // off first
   p.min_points = 1;
   const auto all = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
   ASSERT_TRUE(all.ok) << all.failure;
@@ -472,6 +474,7 @@ TEST(DynamicClusters, BeyondTheFullDensityRangeTheSizeGateFallsWithTheSquareOfTh
   for (int i = 0; i < 20; ++i) metaroom_cloud.xyz.emplace_back(-3.f + 0.01f * i, 0.f, 0.f);
   auto kept_labels = [&](double full_density_range, bool on = true) {
     metaroom::DynamicClusterParams p;
+    p.protruding_gate_fraction = 0.0;  // the gate alone (these blobs stand off the meta-room)
     p.range_scaled_min_points = on;
     const auto r = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, nullptr, nullptr,
                                                       0.1, full_density_range);

@@ -445,6 +445,9 @@ TEST(MetaRoom, TheSizeGateOfAFarSmallObjectFollowsTheObservationsCamera) {
   auto run = [&](double pitch, bool on) {
     auto p = params();
     p.dynamic_clusters.range_scaled_min_points = on;
+    // The camera's gate alone: the object stands off the room where the first view saw free
+    // space, which the fractional gate would let through at 25 points.
+    p.dynamic_clusters.protruding_gate_fraction = 0.0;
     MetaRoom room;
     EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
     Observation o = observe({kCabinet});
