@@ -333,6 +333,7 @@ TEST(DynamicClusters, ACupsPartHiddenNearTheDeskByTheRangeScaledThresholdCountsF
   const PointCloud obs = metaroom::test::observe(room, {desk, cup}, origin, 0.01f);
   const metaroom::RoomBounds bounds = room_bounds_4x12();
   metaroom::DynamicClusterParams p;
+  p.protruding_gate_fraction = 0.0;  // the near-surface gate alone (the cup stands off the desk)
   p.min_points = 1;
   const auto all = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
   ASSERT_TRUE(all.ok) << all.failure;
@@ -358,6 +359,93 @@ TEST(DynamicClusters, ACupsPartHiddenNearTheDeskByTheRangeScaledThresholdCountsF
   const auto above = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
   ASSERT_TRUE(above.ok) << above.failure;
   EXPECT_TRUE(above.clusters.empty());
+}
+
+TEST(DynamicClusters, ACupStandingOffTheDeskPassesAFractionOfTheGateButASliverOfAFaceDoesNot) {
+  // The cup of the test above, and a 6 x 8 cm face (a cupboard's, 22) that the meta-room holds
+  // and the observation sees 2.5 cm nearer (a face re-seen a little off: past the 2.1 cm
+  // range-scaled threshold, so in the difference, and a small upright patch inside the room,
+  // so kept by the planar test). With the gate above both, neither passes; with
+  // protruding_gate_fraction the cup, most of whose points stand more than 3 cm off the
+  // meta-room, needs only that fraction of the gate and is kept (for the update to confirm by
+  // an earlier view's free space there); the face, within 3 cm of the meta-room's face, keeps
+  // the full gate.
+  const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
+  const Eigen::Vector3f origin(0.f, -3.5f, 1.2f);
+  const Box desk{{-0.4f, -0.4f, 0.f}, {0.4f, 0.4f, 0.72f}, 20};
+  const Box cup{{-0.03f, -0.3f, 0.72f}, {0.03f, -0.24f, 0.80f}, 21};
+  const Box face_before{{0.8f, -0.2f, 0.9f}, {0.86f, 0.2f, 0.98f}, 22};
+  Box face_now = face_before;
+  face_now.lo.y() -= 0.025f;
+  face_now.hi.y() -= 0.025f;
+  const PointCloud metaroom_cloud =
+      metaroom::test::observe(room, {desk, face_before}, origin, 0.01f);
+  const PointCloud obs = metaroom::test::observe(room, {desk, cup, face_now}, origin, 0.01f);
+  const metaroom::RoomBounds bounds = room_bounds_4x12();
+  metaroom::DynamicClusterParams p;
+  p.protruding_gate_fraction = 0.0;  // off first
+  p.min_points = 1;
+  const auto all = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(all.ok) << all.failure;
+  ASSERT_EQ(all.clusters.size(), 2u);  // both kept without a gate
+  std::map<std::uint32_t, std::size_t> size;
+  for (const auto& c : all.clusters) {
+    std::set<std::uint32_t> labels(c.points.label.begin(), c.points.label.end());
+    ASSERT_EQ(labels.size(), 1u);
+    size[*labels.begin()] = c.point_count;
+  }
+  ASSERT_EQ(size.count(21u) + size.count(22u), 2u);
+  p.min_points = static_cast<int>(std::max(size[21u], size[22u])) + 1;
+  const auto gated = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(gated.ok) << gated.failure;
+  EXPECT_TRUE(gated.clusters.empty());
+  p.protruding_gate_fraction =
+      static_cast<double>(std::min(size[21u], size[22u])) / static_cast<double>(p.min_points);
+  const auto on = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(on.ok) << on.failure;
+  ASSERT_EQ(on.clusters.size(), 1u);
+  EXPECT_EQ(on.protruding_gated, 1u);
+  EXPECT_EQ(on.clusters[0].point_count, size[21u]);
+  // Half an object's samples: kept by the update only where an earlier view saw free space.
+  EXPECT_TRUE(on.clusters[0].needs_free_before);
+  for (const auto& c : all.clusters) EXPECT_FALSE(c.needs_free_before);
+  for (auto l : on.clusters[0].points.label) EXPECT_EQ(l, 21u);
+}
+
+TEST(DynamicClusters, ACupOnADeskTopSliverIsKeptApartFromTheSliverWithObjectsOnSlivers) {
+  // The meta-room holds the desk top 3 cm lower than the observation sees it (past the 1.9 cm
+  // range-scaled threshold: the whole top is in the difference), and a 6 x 6 x 8 cm cup stands
+  // on it: one component, over 90 % on the top's plane, so a horizontal sliver, dropped with
+  // the cup. With objects_on_slivers the component's points off that plane are the cup's
+  // (its rows more than 2 cm above the top), kept as a cluster of their own; the sliver stays
+  // dropped.
+  const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
+  const Eigen::Vector3f origin(0.f, -3.5f, 1.2f);
+  const Box desk_before{{-0.4f, -0.4f, 0.f}, {0.4f, 0.4f, 0.69f}, 20};
+  const Box desk{{-0.4f, -0.4f, 0.f}, {0.4f, 0.4f, 0.72f}, 20};
+  const Box cup{{-0.03f, -0.3f, 0.72f}, {0.03f, -0.24f, 0.80f}, 21};
+  const PointCloud metaroom_cloud = metaroom::test::observe(room, {desk_before}, origin, 0.01f);
+  const PointCloud obs = metaroom::test::observe(room, {desk, cup}, origin, 0.01f);
+  const metaroom::RoomBounds bounds = room_bounds_4x12();
+  metaroom::DynamicClusterParams p;
+  p.min_points = 30;
+  const auto off = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(off.ok) << off.failure;
+  EXPECT_TRUE(off.clusters.empty());
+  EXPECT_EQ(off.planar, 1u);
+  p.objects_on_slivers = true;
+  const auto on = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(on.ok) << on.failure;
+  EXPECT_EQ(on.planar, 1u);
+  EXPECT_EQ(on.sliver_objects, 1u);
+  ASSERT_EQ(on.clusters.size(), 1u);
+  const auto& c = on.clusters[0];
+  EXPECT_GE(c.point_count, 30u);
+  EXPECT_EQ(c.indices.size(), c.point_count);
+  for (std::size_t i = 0; i < c.indices.size(); ++i) {
+    EXPECT_EQ(c.points.label[i], 21u);
+    EXPECT_EQ(obs.label[c.indices[i]], 21u);
+  }
 }
 
 TEST(DynamicClusters, BeyondTheFullDensityRangeTheSizeGateFallsWithTheSquareOfTheRange) {
@@ -386,6 +474,7 @@ TEST(DynamicClusters, BeyondTheFullDensityRangeTheSizeGateFallsWithTheSquareOfTh
   for (int i = 0; i < 20; ++i) metaroom_cloud.xyz.emplace_back(-3.f + 0.01f * i, 0.f, 0.f);
   auto kept_labels = [&](double full_density_range, bool on = true) {
     metaroom::DynamicClusterParams p;
+    p.protruding_gate_fraction = 0.0;  // the gate alone (these blobs stand off the meta-room)
     p.range_scaled_min_points = on;
     const auto r = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, nullptr, nullptr,
                                                       0.1, full_density_range);
