@@ -11,6 +11,7 @@
 #include <functional>
 #include <memory>
 #include <numeric>
+#include <unordered_set>
 #include <utility>
 #include <vector>
 
@@ -94,12 +95,53 @@ std::uint64_t cube_key(const Eigen::Vector3f& p, double voxel) {
   return (c(p.x()) << 42) | (c(p.y()) << 21) | c(p.z());
 }
 
+/// OcclusionParams::shell_layer_view_cell: the shell samples of `obs` outside every dynamic
+/// cluster, at any distance from the core: the spots of the shell this view saw.
+PointCloud shell_samples_seen(const PointCloud& obs, const DynamicClustersResult* dynamic,
+                              const RoomBounds& bounds, double shell_distance) {
+  std::vector<char> in_cluster(obs.size(), 0);
+  if (dynamic)
+    for (const DynamicCluster& c : dynamic->clusters)
+      for (std::size_t i : c.indices) in_cluster[i] = 1;
+  std::vector<std::size_t> shell;
+  for (std::size_t i = 0; i < obs.size(); ++i)
+    if (!in_cluster[i] && on_room_shell(obs.xyz[i], bounds, shell_distance)) shell.push_back(i);
+  return select(obs, shell);
+}
+
+/// Counts `seen` (shell_samples_seen) into the layer's view cells of side `cell`, at most once
+/// per cell and update (OcclusionParams::shell_layer_view_cell): every cell within one cell of a
+/// sample's, since a far surface sampled every few cm leaves some cells of the spot a view saw
+/// without a sample of that view.
+void count_shell_views(ShellLayer& layer, const PointCloud& seen, double cell,
+                       std::uint64_t version) {
+  std::unordered_set<std::uint64_t> own;
+  for (const Eigen::Vector3f& p : seen.xyz)
+    if (p.allFinite()) own.insert(cube_key(p, cell));
+  constexpr std::uint64_t kAxis = 0x1fffffull;  // cube_key's 21 bits per axis
+  for (const std::uint64_t key : own) {
+    const std::uint64_t x = key >> 42, y = (key >> 21) & kAxis, z = key & kAxis;
+    for (std::uint64_t dx = 0; dx < 3; ++dx)
+      for (std::uint64_t dy = 0; dy < 3; ++dy)
+        for (std::uint64_t dz = 0; dz < 3; ++dz) {
+          const std::uint64_t k = (((x + dx - 1) & kAxis) << 42) | (((y + dy - 1) & kAxis) << 21) |
+                                  ((z + dz - 1) & kAxis);
+          ShellLayer::Views& v = layer.views[k];
+          if (v.last == version) continue;
+          v.last = version;
+          ++v.observations;
+        }
+  }
+}
+
 /// Counts this update's shell samples into the layer's cubes (at most once per cube and
 /// update) and publishes a cube's first sample when the cube reaches `min_observations` and
-/// `min_fraction` of the `version` observations merged so far. The sample never changes after.
-/// Returns the number of points published.
+/// `min_fraction` of the `version` observations merged so far, or with `view_cell` > 0 of the
+/// observations that saw its spot (count_shell_views, counted before). The sample never changes
+/// after. Returns the number of points published.
 std::size_t add_to_shell_layer(ShellLayer& layer, const PointCloud& samples, double voxel,
-                               int min_observations, double min_fraction, std::uint64_t version) {
+                               int min_observations, double min_fraction, std::uint64_t version,
+                               double view_cell = 0.0) {
   std::size_t published = 0;
   const std::uint32_t need = static_cast<std::uint32_t>(std::max(1, min_observations));
   for (std::size_t i = 0; i < samples.size(); ++i) {
@@ -115,8 +157,13 @@ std::size_t add_to_shell_layer(ShellLayer& layer, const PointCloud& samples, dou
     if (layer.last[k] == version) continue;  // this observation counted it already
     layer.last[k] = version;
     // The share only rises when the cube is hit, so checking here is checking at every update.
+    std::uint64_t views = version;
+    if (view_cell > 0.0) {
+      const auto v = layer.views.find(cube_key(samples.xyz[i], view_cell));
+      views = v == layer.views.end() ? 1 : std::max<std::uint64_t>(1, v->second.observations);
+    }
     if (++layer.seen[k] >= need && !layer.entered[k] &&
-        static_cast<double>(layer.seen[k]) >= min_fraction * static_cast<double>(version)) {
+        static_cast<double>(layer.seen[k]) >= min_fraction * static_cast<double>(views)) {
       layer.entered[k] = 1;
       layer.points.push_from(layer.candidates, k);
       ++published;
@@ -558,6 +605,13 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     room.arrivals.clear();
     room.shell_layer = ShellLayer{};
     room.fill_evidence = FillEvidence{};
+    // The first observation saw the spots of the shell it holds (shell_layer_view_cell): it is
+    // one of the views a cube's share counts, as it is one of the merged observations.
+    if (params.occlusion.shell_layer_view_cell > 0.0 && params.occlusion.shell_layer_voxel > 0.0)
+      count_shell_views(room.shell_layer,
+                        shell_samples_seen(crop.inside, nullptr, room.bounds,
+                                           params.occlusion.structure_distance),
+                        params.occlusion.shell_layer_view_cell, room.version);
     remember(room, std::move(crop.inside), params.sliding_window.window);
     r.ok = true;
     r.initialised = true;
@@ -964,9 +1018,13 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     t0 = Clock::now();
     const PointCloud samples =
         shell_samples_outside_clusters(obs, r.dynamic, room, op, op.shell_layer_distance);
-    r.points_added_layer = add_to_shell_layer(room.shell_layer, samples, op.shell_layer_voxel,
-                                              op.shell_layer_min_observations,
-                                              op.shell_layer_min_fraction, room.version);
+    if (op.shell_layer_view_cell > 0.0)
+      count_shell_views(room.shell_layer,
+                        shell_samples_seen(obs, &r.dynamic, room.bounds, op.structure_distance),
+                        op.shell_layer_view_cell, room.version);
+    r.points_added_layer = add_to_shell_layer(
+        room.shell_layer, samples, op.shell_layer_voxel, op.shell_layer_min_observations,
+        op.shell_layer_min_fraction, room.version, op.shell_layer_view_cell);
     r.points_added += r.points_added_layer;
     r.seconds.apply += since(t0);
   }

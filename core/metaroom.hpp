@@ -40,6 +40,14 @@ struct ShellLayer {
   std::vector<std::uint64_t> last;  ///< per candidate: meta-room version that last counted it
   std::vector<char> entered;        ///< per candidate: its sample is in `points`
   std::unordered_map<std::uint64_t, std::size_t> cube;  ///< cube key -> candidate index
+  /// OcclusionParams::shell_layer_view_cell: per cell of that side, the observations with a
+  /// shell sample in it and the version that last counted it. Not stored by the daemon: after a
+  /// restart the counts start again (a share over fewer views: a few more cubes enter).
+  struct Views {
+    std::uint32_t observations = 0;
+    std::uint64_t last = 0;
+  };
+  std::unordered_map<std::uint64_t, Views> views;
 };
 
 /// OcclusionParams::surface_fill_min_observations / surface_fill_min_fraction: what the

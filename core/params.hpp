@@ -142,6 +142,13 @@ struct OcclusionParams {
   /// wall's noise band (hit by few observations) then never enters, so the layer stops growing
   /// instead of gaining the band's tail at every update (BENCHMARKS.md issue 4, session 6). [ratio]
   double shell_layer_min_fraction = 0.4;
+  /// ... the share counted over the observations that saw the cube's spot (a shell sample of
+  /// theirs outside the dynamic clusters, at any distance from the core, in the cube's cell of
+  /// this side on a fixed map-frame grid), not over all observations merged so far. A spot that
+  /// only a few views reach (the far floor past the furniture, 3-5 m out) then enters in every
+  /// order once enough of those views sampled it, not only in the orders that merged them first
+  /// (issue 4, Table I; BENCHMARKS.md issue 4, session 13 (hole)). 0: off (share of all merged) [m]
+  double shell_layer_view_cell = 0.0;
   /// Denoised surface: every point the update adds to the meta-room (the first observation, the
   /// occlusion, hole and window additions) is projected onto the PCA plane of the updated
   /// meta-room's points within this radius, when that neighbourhood is planar: a far wall is

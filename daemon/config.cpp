@@ -340,6 +340,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("shell_layer_distance", p.shell_layer_distance, 0.0, 1.0);
     b.integer("shell_layer_min_observations", p.shell_layer_min_observations, 1, 1000);
     b.real("shell_layer_min_fraction", p.shell_layer_min_fraction, 0.0, 1.0);
+    b.real("shell_layer_view_cell", p.shell_layer_view_cell, 0.0, 1.0);
     b.real("surface_radius", p.surface_radius, 0.0, 1.0);
     b.real("surface_max_curvature", p.surface_max_curvature, 0.0, 1.0);
     b.integer("surface_min_neighbours", p.surface_min_neighbours, 1, 100000);

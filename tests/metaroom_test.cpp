@@ -1126,6 +1126,59 @@ TEST(MetaRoom, AShellLayerCubeNeedsTheShareOfObservationsAndARestoredLayerContin
   EXPECT_TRUE(restored.shell_layer.candidates.empty());
 }
 
+// A floor patch that only two views reach (the others lack it, as the far floor past the
+// furniture): with the share over every merged observation it enters only in the order that
+// merges those two views early; counted over the views that saw the patch it enters in both
+// orders (its inside: within a view cell of its rim the other views count too), and where every
+// view saw the shell the late order publishes nothing (the shifted sampling seen by 2 of 7).
+TEST(MetaRoom, AShellSpotOnlySomeViewsReachEntersTheLayerWhateverTheOrderWithTheShareOfViews) {
+  auto in_patch = [](const Eigen::Vector3f& q, float rim) {
+    return std::abs(q.z()) < 0.03f && q.x() > -2.3f + rim && q.x() < -1.6f - rim &&
+           q.y() > 0.3f + rim && q.y() < 1.6f - rim;
+  };
+  auto without_patch = [&](const Observation& o) {
+    std::vector<std::size_t> keep;
+    for (std::size_t i = 0; i < o.cloud.size(); ++i)
+      if (!in_patch(o.cloud.xyz[i], 0.f)) keep.push_back(i);
+    Observation out = o;
+    out.cloud = metaroom::select(o.cloud, keep);
+    return out;
+  };
+  const Observation plain = without_patch(observe({kCabinet}));
+  Observation shifted = observe({kCabinet});  // the view that reaches the patch
+  shift_shell_samples(shifted.cloud);
+  auto layer_in_patch = [&](const MetaRoom& room, float rim) {
+    std::size_t n = 0;
+    for (const Eigen::Vector3f& q : room.shell_layer.points.xyz) n += in_patch(q, rim);
+    return n;
+  };
+  auto run = [&](double view_cell, bool views_first) {
+    auto p = params();
+    p.occlusion.structure_hole = 0.0;       // the patch stays out of the core: the layer's alone
+    p.sliding_window.min_points = 1000000;  // (the window would re-add it in the early order)
+    p.occlusion.shell_layer_voxel = 0.01;
+    p.occlusion.shell_layer_min_fraction = 0.4;
+    p.occlusion.shell_layer_view_cell = view_cell;
+    std::vector<const Observation*> seq = {&plain, &plain, &plain, &plain, &plain};
+    seq.insert(views_first ? seq.begin() + 1 : seq.end(), {&shifted, &shifted});
+    MetaRoom room;
+    for (const Observation* o : seq) EXPECT_TRUE(metaroom::update_metaroom(room, *o, p).ok);
+    return room;
+  };
+  const float inside = 0.1f;  // two view cells from the patch's rim
+  // Today's share: 2 of 3 merged in one order, 2 of 7 in the other.
+  const MetaRoom early = run(0.0, true), late = run(0.0, false);
+  EXPECT_GT(layer_in_patch(early, inside), 1000u);
+  EXPECT_EQ(layer_in_patch(late, 0.f), 0u);
+  // The share of the views that saw the patch: 2 of 2 in both orders.
+  const MetaRoom early_v = run(0.05, true), late_v = run(0.05, false);
+  EXPECT_GT(layer_in_patch(late_v, inside), 1000u);
+  EXPECT_EQ(layer_in_patch(late_v, inside), layer_in_patch(early_v, inside));
+  EXPECT_EQ(layer_in_patch(early_v, inside), layer_in_patch(early, inside));
+  // Elsewhere every view saw the shell: 2 of 7, and the late order publishes nothing there.
+  EXPECT_LT(late_v.shell_layer.points.size(), layer_in_patch(late_v, 0.f) + 100u);
+}
+
 TEST(MetaRoom, AFailedRegistrationLeavesTheMetaRoomUntouchedAndSaysWhy) {
   MetaRoom room;
   const auto p = params();
