@@ -65,6 +65,7 @@
 #include <numeric>
 #include <set>
 #include <string>
+#include <tuple>
 #include <vector>
 
 namespace fs = std::filesystem;
@@ -421,6 +422,7 @@ struct Options {
   int frame_icp_iterations = -1;
   bool verbose = false;
   std::set<std::uint32_t> trace;    ///< --trace: object ids followed through every update
+  bool hole_detail = false;         ///< --hole-detail: where the shell's lateral holes come from
   bool consistency_detail = false;  ///< --consistency-detail: decompose each pair's A (-) B
   /// --check-incremental: the chronological run publishes every version both ways
   /// (published_cloud vs published_cloud_incremental) and compares them bit for bit.
@@ -536,6 +538,8 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.occlusion.shell_layer_min_observations = n;
   else if (k == "occlusion.shell_layer_min_fraction")
     p.occlusion.shell_layer_min_fraction = x;
+  else if (k == "occlusion.shell_layer_view_cell")
+    p.occlusion.shell_layer_view_cell = x;
   else if (k == "occlusion.surface_radius")
     p.occlusion.surface_radius = x;
   else if (k == "occlusion.surface_max_curvature")
@@ -765,6 +769,74 @@ void consistency_detail(const std::vector<PointCloud>& rooms, const std::vector<
   print("label", by_label);
   print("range from the room centre", by_range);
   print("pair (an order with an update > 5 mm off)", by_slip);
+}
+
+/// --hole-detail (session 13, hole): where A's shell points that B lacks within 1 cm (but has
+/// within 3 cm) came from in A (core or shell layer) and what B holds there, pre-projection:
+/// a core or published layer sample within 1 cm (the published surface's projection moved it),
+/// a layer candidate within 1 cm not published (seen by >= 2 observations: the share rule; by
+/// 1: too few), or nothing (never sampled there, or removed).
+struct OrderState {
+  PointCloud core, published_layer, held2, held1;  // true frame, before the projection
+  std::vector<std::uint32_t> a_layer_seen;         // per published layer point: its cube's count
+};
+
+void hole_detail(const std::vector<PointCloud>& rooms, const std::vector<OrderState>& st,
+                 const GroundTruth& last) {
+  const std::size_t n = rooms.size();
+  const double pairs = static_cast<double>(n * (n - 1));
+  DifferenceParams d1, d3;
+  d1.distance = 0.01;
+  d3.distance = 0.03;
+  const char* names[] = {"B core within 1 cm (projection moved it)",
+                         "B layer point within 1 cm (projection moved it)",
+                         "B candidate held, seen >= 2 (share rule)", "B candidate held, seen 1",
+                         "B nothing within 1 cm"};
+  double pts[2][5] = {}, tot[2] = {};
+  std::map<std::uint32_t, double> a_seen;  // A layer hole points by A's cube count
+  for (std::size_t a = 0; a < n; ++a)
+    for (std::size_t b = 0; b < n; ++b) {
+      if (a == b) continue;
+      const std::vector<std::size_t> hole = difference(rooms[a], rooms[b], d1).indices;
+      std::vector<std::size_t> idx;
+      {
+        const PointCloud s = select(rooms[a], hole);
+        std::vector<char> far(s.size(), 0);
+        for (std::size_t i : difference(s, rooms[b], d3).indices) far[i] = 1;
+        for (std::size_t k = 0; k < hole.size(); ++k) {
+          const GtObject* g = last.find(s.label[k]);
+          if (!far[k] && g && g->cls == ObjectClass::Structure) idx.push_back(hole[k]);
+        }
+      }
+      const PointCloud s = select(rooms[a], idx);
+      const PointCloud* clouds[] = {&st[b].core, &st[b].published_layer, &st[b].held2,
+                                    &st[b].held1};
+      std::vector<int> cat(s.size(), 4);
+      for (int c = 3; c >= 0; --c) {
+        std::vector<char> no(s.size(), 0);
+        if (!clouds[c]->empty())
+          for (std::size_t i : difference(s, *clouds[c], d1).indices) no[i] = 1;
+        else
+          std::fill(no.begin(), no.end(), 1);
+        for (std::size_t i = 0; i < s.size(); ++i)
+          if (!no[i]) cat[i] = c;
+      }
+      const double w = 100.0 / static_cast<double>(rooms[a].size()) / pairs;
+      for (std::size_t i = 0; i < s.size(); ++i) {
+        const int src = idx[i] < st[a].core.size() ? 0 : 1;
+        pts[src][cat[i]] += w;
+        tot[src] += w;
+        if (src == 1) a_seen[st[a].a_layer_seen[idx[i] - st[a].core.size()]] += w;
+      }
+    }
+  std::printf("    hole detail (structure, B within 1-3 cm; points of the mean):\n");
+  for (int src = 0; src < 2; ++src) {
+    std::printf("      A's %s: %.3f\n", src ? "layer" : "core", tot[src]);
+    for (int c = 0; c < 5; ++c) std::printf("        %-50s %.3f\n", names[c], pts[src][c]);
+  }
+  std::printf("      A's layer points by their cube's count:");
+  for (const auto& [k, v] : a_seen) std::printf(" %u:%.3f", k, v);
+  std::printf("\n");
 }
 
 void run_room(const std::string& name, const std::vector<RoomObs>& obs, const CoreParams& params,
@@ -1362,7 +1434,8 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
   // Consistency: random orders, meta-rooms compared in the true frame at 1 cm.
   if (opt.orderings >= 2) {
     std::vector<PointCloud> rooms, firsts;
-    std::vector<char> slipped;  // per built order: an update off by more than 5 mm
+    std::vector<OrderState> states;  // --hole-detail
+    std::vector<char> slipped;       // per built order: an update off by more than 5 mm
     std::vector<std::vector<PointCloud>> rooms_k(opt.layer_ks.size());  // --layer-ks
     std::uint64_t state = seed * 0x9e3779b97f4a7c15ull + std::hash<std::string>{}(name);
     auto next = [&state]() {  // splitmix64: the same orders on every platform
@@ -1433,6 +1506,25 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
       for (std::size_t j = 0; j < order_rules.size(); ++j)
         rooms_k[j].push_back(to_true(order_rules[j].published(m), obs[order.front()].C));
       firsts.push_back(to_true(obs[order.front()].obs.cloud, obs[order.front()].C));
+      if (opt.hole_detail) {
+        const Eigen::Isometry3d& C = obs[order.front()].C;
+        OrderState o;
+        o.core = to_true(m.cloud, C);
+        std::vector<std::size_t> held2, held1;
+        std::map<std::tuple<float, float, float>, std::uint32_t> seen_at;  // layer.points is
+        for (std::size_t i = 0; i < m.shell_layer.candidates.size(); ++i)  // in entry order
+          if (m.shell_layer.entered[i]) {
+            const Eigen::Vector3f& q = m.shell_layer.candidates.xyz[i];
+            seen_at[{q.x(), q.y(), q.z()}] = m.shell_layer.seen[i];
+          } else
+            (m.shell_layer.seen[i] >= 2 ? held2 : held1).push_back(i);
+        for (const Eigen::Vector3f& q : m.shell_layer.points.xyz)
+          o.a_layer_seen.push_back(seen_at[{q.x(), q.y(), q.z()}]);
+        o.published_layer = to_true(m.shell_layer.points, C);
+        o.held2 = to_true(select(m.shell_layer.candidates, held2), C);
+        o.held1 = to_true(select(m.shell_layer.candidates, held1), C);
+        states.push_back(std::move(o));
+      }
       if (opt.consistency_detail) {  // how well each bound fits the meta-room's own shell points
         std::printf("      bounds: floor %.3f ceiling %.3f, %zu walls (estimated frame):",
                     m.bounds.floor_z, m.bounds.ceiling_z, m.bounds.walls.size());
@@ -1530,6 +1622,7 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
         centre += (o.C.cast<float>() * o.obs.cloud.sensor_origin) / static_cast<float>(obs.size());
       consistency_detail(rooms, firsts, obs.back().gt, centre, slipped);
     }
+    if (opt.hole_detail) hole_detail(rooms, states, obs.back().gt);
   }
   std::printf("    room seconds %.0f\n", since(t_room));
 }
@@ -1585,6 +1678,8 @@ int main(int argc, char** argv) {
             c == std::string::npos ? 0.0 : std::atof(item.substr(c + 1).c_str()));
         p = q == std::string::npos ? v.size() : q + 1;
       }
+    } else if (a == "--hole-detail") {
+      opt.hole_detail = true;
     } else if (a == "--only-orders") {
       std::string s = value();
       for (std::size_t p = 0; p <= s.size();) {
