@@ -147,8 +147,9 @@ struct OcclusionParams {
   /// this side on a fixed map-frame grid), not over all observations merged so far. A spot that
   /// only a few views reach (the far floor past the furniture, 3-5 m out) then enters in every
   /// order once enough of those views sampled it, not only in the orders that merged them first
-  /// (issue 4, Table I; BENCHMARKS.md issue 4, session 13 (hole)). 0: off (share of all merged) [m]
-  double shell_layer_view_cell = 0.0;
+  /// (issue 4, Table I; BENCHMARKS.md issue 4, session 13 (hole): consistency better on every
+  /// seed at 640x480, every met target kept). 0: off (the share of all merged) [m]
+  double shell_layer_view_cell = 0.05;
   /// Denoised surface: every point the update adds to the meta-room (the first observation, the
   /// occlusion, hole and window additions) is projected onto the PCA plane of the updated
   /// meta-room's points within this radius, when that neighbourhood is planar: a far wall is
