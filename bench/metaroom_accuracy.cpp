@@ -594,6 +594,8 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.sliding_window.mover_part_here = n != 0;
   else if (k == "sliding_window.mover_refresh_standing")
     p.sliding_window.mover_refresh_standing = n != 0;
+  else if (k == "sliding_window.went_no_return")
+    p.sliding_window.went_no_return = n != 0;
   else if (k == "sliding_window.mover_per_place")
     p.sliding_window.mover_per_place = n != 0;
   else if (k == "dynamic_clusters.planar_floor_keep")

@@ -234,19 +234,80 @@ bool seen_free_before(const PointCloud& cluster, const std::vector<SphericalRang
   });
 }
 
+/// The polar angles around `origin` between which `view` holds returns [rad]: where its sweep
+/// looked (its tilts). lo > hi for an empty view.
+std::pair<double, double> polar_span(const PointCloud& view, const Eigen::Vector3f& origin) {
+  double lo = M_PI, hi = 0.0;
+  for (const auto& p : view.xyz) {
+    const Eigen::Vector3d v = (p - origin).cast<double>();
+    const double r = v.norm();
+    if (!(r > 1e-6)) continue;
+    const double pol = std::acos(std::clamp(v.z() / r, -1.0, 1.0));
+    lo = std::min(lo, pol);
+    hi = std::max(hi, pol);
+  }
+  return {lo, hi};
+}
+
+/// Rule 5's test with missing returns (SlidingWindowParams::went_no_return): seen_free_in, and a
+/// bin with no return at all counts as seen through when every point of `cluster` in it lies at
+/// least `margin` inside `depth` (the range filter, observation.max_range) of `origin` and
+/// within the view's polar span `span`: a surface there would have returned. Points on the
+/// room's shell (within `shell_distance` of `bounds`) never do: the shell is static (IV-A), and
+/// a wall seen at a grazing angle or a dark surface returns nothing either.
+bool seen_free_or_no_return_in(const PointCloud& cluster, const SphericalRangeImage& image,
+                               const Eigen::Vector3f& origin, std::pair<double, double> span,
+                               double depth, double margin, double fraction,
+                               const RoomBounds& bounds, double shell_distance) {
+  const ViewTally t = view_tally(cluster, image, margin);
+  std::vector<std::pair<std::uint32_t, char>> bins;  // (bin, point within reach)
+  bins.reserve(cluster.size());
+  for (const auto& p : cluster.xyz) {
+    std::uint32_t b = 0;
+    float range = 0.f;
+    if (!image.bin_of(p, b, range) || !std::isinf(image.nearest(b))) continue;
+    const double pol =
+        std::acos(std::clamp(static_cast<double>((p - origin).z()) / range, -1.0, 1.0));
+    bins.emplace_back(b, range + margin <= depth && pol >= span.first && pol <= span.second &&
+                             !on_room_shell(p, bounds, shell_distance));
+  }
+  std::sort(bins.begin(), bins.end());
+  std::size_t beyond = 0;  // empty bins all of whose points lie within reach
+  for (std::size_t i = 0; i < bins.size();) {
+    std::size_t j = i;
+    bool reach = true;
+    for (; j < bins.size() && bins[j].first == bins[i].first; ++j) reach = reach && bins[j].second;
+    beyond += reach;
+    i = j;
+  }
+  const std::size_t free = t.free + beyond;
+  return free > 0 && static_cast<double>(free) >= fraction * static_cast<double>(free + t.present);
+}
+
 /// The sliding window's came-and-went test (SlidingWindowParams::refuse_came_and_went):
 /// seen_through(points, j) asks window[j], as seen from its own sensor origin (its range image
 /// built on first use), whether it saw free space through the points: seen_free_before's test
-/// of one observation. `window` must outlive the returned function.
+/// of one observation. With `no_return_depth` > 0 (SlidingWindowParams::went_no_return, the
+/// range filter's observation.max_range), a bin with no return within that depth is seen
+/// through too (seen_free_or_no_return_in, off `bounds`' shell). `window` must outlive the
+/// returned function.
 std::function<bool(const PointCloud&, std::size_t)> window_seen_through(
-    const std::deque<PointCloud>& window, const OcclusionParams& op) {
+    const std::deque<PointCloud>& window, const OcclusionParams& op, double no_return_depth = 0.0,
+    const RoomBounds& bounds = {}) {
   auto images = std::make_shared<std::vector<std::unique_ptr<SphericalRangeImage>>>(window.size());
-  return [images, &window, op](const PointCloud& points, std::size_t j) {
+  auto spans = std::make_shared<std::vector<std::pair<double, double>>>(window.size());
+  return [images, spans, &window, op, no_return_depth, bounds](const PointCloud& points,
+                                                                std::size_t j) {
     std::unique_ptr<SphericalRangeImage>& image = (*images)[j];
     if (!image) {
       image = std::make_unique<SphericalRangeImage>(window[j].sensor_origin, op.angular_bin);
       image->insert(window[j]);
+      (*spans)[j] = polar_span(window[j], window[j].sensor_origin);
     }
+    if (no_return_depth > 0.0)
+      return seen_free_or_no_return_in(points, *image, window[j].sensor_origin, (*spans)[j],
+                                       no_return_depth, op.range_margin, op.min_free_fraction,
+                                       bounds, op.structure_distance);
     return seen_free_in(points, *image, op.range_margin, op.min_free_fraction);
   };
 }
@@ -740,7 +801,10 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // A candidate that a later window observation saw through came and went
   // (refuse_came_and_went).
   std::function<bool(const PointCloud&, std::size_t)> seen_through;
-  if (swp.refuse_came_and_went) seen_through = window_seen_through(window, params.occlusion);
+  if (swp.refuse_came_and_went)
+    seen_through = window_seen_through(
+        window, params.occlusion, swp.went_no_return ? params.observation.max_range : 0.0,
+        room.bounds);
   // Rule 4b (mover_part_here): the movers seen standing within the window.
   const std::vector<Mover> standing = swp.mover_part_here
                                           ? standing_in_window(movers, room.version, swp.window)

@@ -374,6 +374,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.boolean("mover_from_small_planes", p.mover_from_small_planes);
     b.boolean("mover_part_here", p.mover_part_here);
     b.boolean("mover_refresh_standing", p.mover_refresh_standing);
+    b.boolean("went_no_return", p.went_no_return);
   });
   b.section("dynamic_clusters", [&] {
     auto& p = core.dynamic_clusters;

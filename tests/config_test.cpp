@@ -81,6 +81,7 @@ refuse_came_and_went = true
 mover_from_small_planes = true
 mover_part_here = true
 mover_refresh_standing = true
+went_no_return = true
 )");
   EXPECT_EQ(c.store.path, "/tmp/x.db");
   EXPECT_EQ(c.core.registration.method, "gicp");
@@ -91,6 +92,7 @@ mover_refresh_standing = true
   EXPECT_TRUE(c.core.sliding_window.mover_from_small_planes);
   EXPECT_TRUE(c.core.sliding_window.mover_part_here);
   EXPECT_TRUE(c.core.sliding_window.mover_refresh_standing);
+  EXPECT_TRUE(c.core.sliding_window.went_no_return);
 }
 
 TEST(Config, ThePublishSectionReachesTheCore) {

@@ -366,6 +366,54 @@ TEST(MetaRoom, WithRefuseCameAndWentAThingSeenInThreeOfFiveViewsIsNotAbsorbedBut
   EXPECT_GT(count_label(room.cloud, 10), 2000u);
 }
 
+TEST(MetaRoom, WithWentNoReturnAThingSeenInThreeOfFiveViewsAtTheDepthRangesEdgeIsNotAbsorbed) {
+  // As above, but the sensor's depth range is 2.6 m (returns farther are dropped, as
+  // observation.max_range does): a person sitting (11, on a stool: 0.4-1.2 m) 2.0-2.4 m away,
+  // with the walls and the floor behind them beyond 2.6 m. In views 2 and 4 the rays through
+  // their place return nothing at all, no evidence for rule 5, and the window absorbs them at
+  // observation 5; with went_no_return a missing return within the depth range is seen through.
+  const Box person{{1.7f, 1.0f, 0.4f}, {2.0f, 1.4f, 1.2f}, 11};
+  const Box cupboard{{-1.5f, 1.2f, 0.f}, {-0.7f, 1.6f, 1.6f}, 10};
+  const float depth = 2.6f;
+  const auto in_range = [&](const std::vector<Box>& boxes) {
+    Observation o = observe(boxes);
+    std::vector<std::size_t> keep;
+    for (std::size_t i = 0; i < o.cloud.size(); ++i)
+      if ((o.cloud.xyz[i] - kOrigin).norm() <= depth) keep.push_back(i);
+    o.cloud = metaroom::select(o.cloud, keep);
+    o.cloud.sensor_origin = kOrigin;
+    return o;
+  };
+  auto run = [&](const metaroom::CoreParams& p, MetaRoom& room) {
+    EXPECT_TRUE(metaroom::update_metaroom(room, in_range({kCabinet}), p).ok);
+    std::size_t went = 0;
+    for (int k = 1; k <= 5; ++k) {
+      const auto r = metaroom::update_metaroom(
+          room,
+          in_range(k % 2 ? std::vector<Box>{kCabinet, person, cupboard}
+                         : std::vector<Box>{kCabinet, cupboard}),
+          p);
+      EXPECT_TRUE(r.ok) << r.failure;
+      went += r.sliding_window.came_and_went;
+    }
+    return went;
+  };
+  auto base = params();
+  base.observation.max_range = depth;
+  base.sliding_window.refuse_came_and_went = true;
+  MetaRoom plain;  // rule 5 alone: views 2 and 4 are no evidence
+  EXPECT_EQ(run(base, plain), 0u);
+  EXPECT_GT(count_label(plain.cloud, 11), 500u);
+  EXPECT_GT(count_label(plain.cloud, 10), 2000u);
+
+  auto on = base;
+  on.sliding_window.went_no_return = true;
+  MetaRoom room;
+  EXPECT_GE(run(on, room), 1u);
+  EXPECT_LT(count_label(room.cloud, 11), 50u);
+  EXPECT_GT(count_label(room.cloud, 10), 2000u);  // arrived at 1 and stayed: joins
+}
+
 TEST(MetaRoom, AStaticBoxTheMetaRoomLacksIsADynamicClusterButNoMoverWithoutFreeSpaceSeenThere) {
   // The box (8) stood there at the first observation too, but the meta-room lost it (its points
   // are taken out by hand): the next observation finds it as a dynamic cluster. No earlier
