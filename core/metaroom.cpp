@@ -297,7 +297,7 @@ std::function<bool(const PointCloud&, std::size_t)> window_seen_through(
   auto images = std::make_shared<std::vector<std::unique_ptr<SphericalRangeImage>>>(window.size());
   auto spans = std::make_shared<std::vector<std::pair<double, double>>>(window.size());
   return [images, spans, &window, op, no_return_depth, bounds](const PointCloud& points,
-                                                                std::size_t j) {
+                                                               std::size_t j) {
     std::unique_ptr<SphericalRangeImage>& image = (*images)[j];
     if (!image) {
       image = std::make_unique<SphericalRangeImage>(window[j].sensor_origin, op.angular_bin);
@@ -802,9 +802,9 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // (refuse_came_and_went).
   std::function<bool(const PointCloud&, std::size_t)> seen_through;
   if (swp.refuse_came_and_went)
-    seen_through = window_seen_through(
-        window, params.occlusion, swp.went_no_return ? params.observation.max_range : 0.0,
-        room.bounds);
+    seen_through =
+        window_seen_through(window, params.occlusion,
+                            swp.went_no_return ? params.observation.max_range : 0.0, room.bounds);
   // Rule 4b (mover_part_here): the movers seen standing within the window.
   const std::vector<Mover> standing = swp.mover_part_here
                                           ? standing_in_window(movers, room.version, swp.window)

@@ -388,11 +388,11 @@ TEST(MetaRoom, WithWentNoReturnAThingSeenInThreeOfFiveViewsAtTheDepthRangesEdgeI
     EXPECT_TRUE(metaroom::update_metaroom(room, in_range({kCabinet}), p).ok);
     std::size_t went = 0;
     for (int k = 1; k <= 5; ++k) {
-      const auto r = metaroom::update_metaroom(
-          room,
-          in_range(k % 2 ? std::vector<Box>{kCabinet, person, cupboard}
-                         : std::vector<Box>{kCabinet, cupboard}),
-          p);
+      const auto r =
+          metaroom::update_metaroom(room,
+                                    in_range(k % 2 ? std::vector<Box>{kCabinet, person, cupboard}
+                                                   : std::vector<Box>{kCabinet, cupboard}),
+                                    p);
       EXPECT_TRUE(r.ok) << r.failure;
       went += r.sliding_window.came_and_went;
     }
