@@ -252,15 +252,25 @@ std::pair<double, double> polar_span(const PointCloud& view, const Eigen::Vector
 /// Rule 5's test with missing returns (SlidingWindowParams::went_no_return): seen_free_in, and a
 /// bin with no return at all counts as seen through when every point of `cluster` in it lies at
 /// least `margin` inside `depth` (the range filter, observation.max_range) of `origin` and
-/// within the view's polar span `span`: a surface there would have returned. Points on the
-/// room's shell (within `shell_distance` of `bounds`) never do: the shell is static (IV-A), and
-/// a wall seen at a grazing angle or a dark surface returns nothing either.
+/// within the view's polar span `span`, and no bin within kNoReturnReach of it holds a return
+/// short of those points + margin: a surface there would have returned. A surface that is there
+/// but drops out (a desk top or a cupboard's side at a grazing angle, a dark face: office-week
+/// seed 1's desk 1009 and cupboard 1011 were refused without this) leaves returns at its range
+/// in the bins around. Points on the room's shell (within `shell_distance` of `bounds`) never
+/// count: the shell is static (IV-A).
+constexpr int kNoReturnReach = 2;  // bins (0.5 degrees each by default) around an empty bin
+
 bool seen_free_or_no_return_in(const PointCloud& cluster, const SphericalRangeImage& image,
                                const Eigen::Vector3f& origin, std::pair<double, double> span,
                                double depth, double margin, double fraction,
                                const RoomBounds& bounds, double shell_distance) {
   const ViewTally t = view_tally(cluster, image, margin);
-  std::vector<std::pair<std::uint32_t, char>> bins;  // (bin, point within reach)
+  struct Empty {
+    std::uint32_t bin;
+    float range;
+    bool reach;
+  };
+  std::vector<Empty> bins;
   bins.reserve(cluster.size());
   for (const auto& p : cluster.xyz) {
     std::uint32_t b = 0;
@@ -268,15 +278,31 @@ bool seen_free_or_no_return_in(const PointCloud& cluster, const SphericalRangeIm
     if (!image.bin_of(p, b, range) || !std::isinf(image.nearest(b))) continue;
     const double pol =
         std::acos(std::clamp(static_cast<double>((p - origin).z()) / range, -1.0, 1.0));
-    bins.emplace_back(b, range + margin <= depth && pol >= span.first && pol <= span.second &&
-                             !on_room_shell(p, bounds, shell_distance));
+    bins.push_back({b, range,
+                    range + margin <= depth && pol >= span.first && pol <= span.second &&
+                        !on_room_shell(p, bounds, shell_distance)});
   }
-  std::sort(bins.begin(), bins.end());
-  std::size_t beyond = 0;  // empty bins all of whose points lie within reach
+  std::sort(bins.begin(), bins.end(), [](const Empty& x, const Empty& y) { return x.bin < y.bin; });
+  const int n_az = image.azimuth_bins(), n_pol = image.polar_bins();
+  const auto m = static_cast<float>(margin);
+  std::size_t beyond = 0;  // empty bins within reach, nothing short of them around
   for (std::size_t i = 0; i < bins.size();) {
     std::size_t j = i;
     bool reach = true;
-    for (; j < bins.size() && bins[j].first == bins[i].first; ++j) reach = reach && bins[j].second;
+    float r = 0.f;
+    for (; j < bins.size() && bins[j].bin == bins[i].bin; ++j) {
+      reach = reach && bins[j].reach;
+      r = std::max(r, bins[j].range);
+    }
+    const int ip = static_cast<int>(bins[i].bin) / n_az, ia = static_cast<int>(bins[i].bin) % n_az;
+    for (int dp = -kNoReturnReach; dp <= kNoReturnReach && reach; ++dp)
+      for (int da = -kNoReturnReach; da <= kNoReturnReach && reach; ++da) {
+        const int q = ip + dp;
+        if (q < 0 || q >= n_pol) continue;
+        const int a2 = ((ia + da) % n_az + n_az) % n_az;
+        const float n = image.nearest(static_cast<std::uint32_t>(q * n_az + a2));
+        reach = !(n <= r + m);  // empty (inf) or beyond the points
+      }
     beyond += reach;
     i = j;
   }

@@ -288,15 +288,15 @@ struct SlidingWindowParams {
   /// newer entries came (office-week seed 1, bin 1018, absorbed at obs 20 when the rules above
   /// added entries). false: entries age from when they were remembered
   bool mover_refresh_standing = false;
-  /// Rule 5 (refuse_came_and_went) also reads a view's missing returns: a bin with no return at
-  /// all is seen through when the candidate's points in it lie at least occlusion.range_margin
-  /// inside observation.max_range of that view's origin and within the polar span of that view's
-  /// returns (its sweep's tilts): a surface there would have returned, so the ray went past the
-  /// range filter. Without it such a bin is no evidence, and a person sitting at 4.2-4.4 m in 3
-  /// of 5 views, whose place the other views saw empty up to the 4.5 m depth range, was absorbed
-  /// (office-week seed 2, person 1025 with chair 1015 at obs 20: 4,488 points, BENCHMARKS.md
-  /// issue 4, "Session 13 (dyn)"). A dropout (a dark or grazing surface) reads as free space too,
-  /// so it asks the later views only, as rule 5 does. false: empty bins are no evidence
+  /// Rule 5 (refuse_came_and_went) also reads a view's missing returns: a bin with no return is
+  /// seen through when the candidate's points in it (off the room's shell) lie range_margin
+  /// (occlusion) inside observation.max_range of the view's origin, within the polar span of its
+  /// returns (its sweep's tilts), and no bin within 2 of it has a return short of them: a surface
+  /// there would have returned (a grazing desk top drops out but leaves returns around). Without
+  /// it such a bin is no evidence, and a person sitting at 4.2-4.4 m in 3 of 5 views, whose place
+  /// the other views saw empty up to the 4.5 m depth range, was absorbed (office-week seed 2,
+  /// person 1025 on chair 1015 at obs 20, 4,488 points; BENCHMARKS.md issue 4, "Session 13
+  /// (dyn)"; seen_free_or_no_return_in in core/metaroom.cpp). false: empty bins are no evidence
   bool went_no_return = false;
 };
 
