@@ -257,14 +257,25 @@ std::pair<double, double> polar_span(const PointCloud& view, const Eigen::Vector
 /// but drops out (a desk top or a cupboard's side at a grazing angle, a dark face: office-week
 /// seed 1's desk 1009 and cupboard 1011 were refused without this) leaves returns at its range
 /// in the bins around. Points on the room's shell (within `shell_distance` of `bounds`) never
-/// count: the shell is static (IV-A).
+/// count: the shell is static (IV-A). A planar candidate (a desk top, a cupboard's side: more
+/// than `plane_fraction` within `plane_distance` of one plane) counts no empty bin whose ray
+/// meets that plane beyond kGrazing of its normal: the camera's returns thin out there anyway
+/// (office-week seed 2, desk 1011's top 3.3 m from every viewpoint, 75 degrees, dropped out
+/// whole in two views and was refused without this).
 constexpr int kNoReturnReach = 2;  // bins (0.5 degrees each by default) around an empty bin
+constexpr double kGrazing = 70.0 * M_PI / 180.0;  // depth dropouts start (simulator and Kinect)
 
 bool seen_free_or_no_return_in(const PointCloud& cluster, const SphericalRangeImage& image,
                                const Eigen::Vector3f& origin, std::pair<double, double> span,
                                double depth, double margin, double fraction,
-                               const RoomBounds& bounds, double shell_distance) {
+                               const RoomBounds& bounds, double shell_distance,
+                               double plane_distance, double plane_fraction) {
   const ViewTally t = view_tally(cluster, image, margin);
+  const PointCloud off = off_room_shell(cluster, bounds, shell_distance);
+  const bool planar = planar_fraction(off, plane_distance) > plane_fraction;
+  const Eigen::Vector3f normal =
+      planar ? Eigen::Vector3f(oriented_box(off).axes.col(2)) : Eigen::Vector3f::Zero();
+  const auto grazing_cos = static_cast<float>(std::cos(kGrazing));
   struct Empty {
     std::uint32_t bin;
     float range;
@@ -278,9 +289,10 @@ bool seen_free_or_no_return_in(const PointCloud& cluster, const SphericalRangeIm
     if (!image.bin_of(p, b, range) || !std::isinf(image.nearest(b))) continue;
     const double pol =
         std::acos(std::clamp(static_cast<double>((p - origin).z()) / range, -1.0, 1.0));
+    const bool grazing = planar && std::abs(normal.dot(p - origin)) < grazing_cos * range;
     bins.push_back({b, range,
                     range + margin <= depth && pol >= span.first && pol <= span.second &&
-                        !on_room_shell(p, bounds, shell_distance)});
+                        !grazing && !on_room_shell(p, bounds, shell_distance)});
   }
   std::sort(bins.begin(), bins.end(), [](const Empty& x, const Empty& y) { return x.bin < y.bin; });
   const int n_az = image.azimuth_bins(), n_pol = image.polar_bins();
@@ -319,11 +331,11 @@ bool seen_free_or_no_return_in(const PointCloud& cluster, const SphericalRangeIm
 /// returned function.
 std::function<bool(const PointCloud&, std::size_t)> window_seen_through(
     const std::deque<PointCloud>& window, const OcclusionParams& op, double no_return_depth = 0.0,
-    const RoomBounds& bounds = {}) {
+    const RoomBounds& bounds = {}, const SlidingWindowParams& swp = {}) {
   auto images = std::make_shared<std::vector<std::unique_ptr<SphericalRangeImage>>>(window.size());
   auto spans = std::make_shared<std::vector<std::pair<double, double>>>(window.size());
-  return [images, spans, &window, op, no_return_depth, bounds](const PointCloud& points,
-                                                               std::size_t j) {
+  return [images, spans, &window, op, no_return_depth, bounds, swp](const PointCloud& points,
+                                                                    std::size_t j) {
     std::unique_ptr<SphericalRangeImage>& image = (*images)[j];
     if (!image) {
       image = std::make_unique<SphericalRangeImage>(window[j].sensor_origin, op.angular_bin);
@@ -333,7 +345,8 @@ std::function<bool(const PointCloud&, std::size_t)> window_seen_through(
     if (no_return_depth > 0.0)
       return seen_free_or_no_return_in(points, *image, window[j].sensor_origin, (*spans)[j],
                                        no_return_depth, op.range_margin, op.min_free_fraction,
-                                       bounds, op.structure_distance);
+                                       bounds, op.structure_distance, swp.mover_plane_distance,
+                                       swp.mover_max_planar_fraction);
     return seen_free_in(points, *image, op.range_margin, op.min_free_fraction);
   };
 }
@@ -828,9 +841,9 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // (refuse_came_and_went).
   std::function<bool(const PointCloud&, std::size_t)> seen_through;
   if (swp.refuse_came_and_went)
-    seen_through =
-        window_seen_through(window, params.occlusion,
-                            swp.went_no_return ? params.observation.max_range : 0.0, room.bounds);
+    seen_through = window_seen_through(window, params.occlusion,
+                                       swp.went_no_return ? params.observation.max_range : 0.0,
+                                       room.bounds, swp);
   // Rule 4b (mover_part_here): the movers seen standing within the window.
   const std::vector<Mover> standing = swp.mover_part_here
                                           ? standing_in_window(movers, room.version, swp.window)
