@@ -5,12 +5,15 @@
 #include "core/dynamic_clusters.hpp"
 #include "core/oriented_box.hpp"
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <functional>
 #include <memory>
 #include <numeric>
+#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -257,24 +260,48 @@ std::pair<double, double> polar_span(const PointCloud& view, const Eigen::Vector
 /// but drops out (a desk top or a cupboard's side at a grazing angle, a dark face: office-week
 /// seed 1's desk 1009 and cupboard 1011 were refused without this) leaves returns at its range
 /// in the bins around. Points on the room's shell (within `shell_distance` of `bounds`) never
-/// count: the shell is static (IV-A). A planar candidate (a desk top, a cupboard's side: more
-/// than `plane_fraction` within `plane_distance` of one plane) counts no empty bin whose ray
-/// meets that plane beyond kGrazing of its normal: the camera's returns thin out there anyway
-/// (office-week seed 2, desk 1011's top 3.3 m from every viewpoint, 75 degrees, dropped out
-/// whole in two views and was refused without this).
+/// count: the shell is static (IV-A). Nor does a point whose ray meets its local surface (the
+/// PCA normal of its kNormalCell cell) beyond kGrazing of the normal: the camera's returns thin
+/// out there anyway (office-week seed 2, desk 1011's top 3.3 m from every viewpoint, 75
+/// degrees, dropped out whole in two views and was refused without this; seed 1, a cupboard's
+/// sides).
 constexpr int kNoReturnReach = 2;  // bins (0.5 degrees each by default) around an empty bin
 constexpr double kGrazing = 70.0 * M_PI / 180.0;  // depth dropouts start (simulator and Kinect)
+constexpr float kNormalCell = 0.1f;               // [m]
+
+/// Per point of `cloud`, the PCA normal of the points in its cell of a `leaf` grid (smallest
+/// eigenvector of their covariance); zero where the cell holds fewer than 5 points.
+std::vector<Eigen::Vector3f> cell_normals(const PointCloud& cloud, float leaf) {
+  const auto key = [leaf](const Eigen::Vector3f& p) {
+    const auto c = [leaf](float v) {
+      return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v / leaf)) + 1048576) &
+             0x1fffff;
+    };
+    return (c(p.x()) << 42) | (c(p.y()) << 21) | c(p.z());
+  };
+  std::unordered_map<std::uint64_t, std::vector<std::size_t>> cells;
+  for (std::size_t i = 0; i < cloud.size(); ++i) cells[key(cloud.xyz[i])].push_back(i);
+  std::vector<Eigen::Vector3f> normals(cloud.size(), Eigen::Vector3f::Zero());
+  for (const auto& [k, idx] : cells) {
+    if (idx.size() < 5) continue;
+    Eigen::Vector3f mean = Eigen::Vector3f::Zero();
+    for (std::size_t i : idx) mean += cloud.xyz[i];
+    mean /= static_cast<float>(idx.size());
+    Eigen::Matrix3f cov = Eigen::Matrix3f::Zero();
+    for (std::size_t i : idx) cov += (cloud.xyz[i] - mean) * (cloud.xyz[i] - mean).transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> eig(cov);
+    const Eigen::Vector3f n = eig.eigenvectors().col(0);
+    for (std::size_t i : idx) normals[i] = n;
+  }
+  return normals;
+}
 
 bool seen_free_or_no_return_in(const PointCloud& cluster, const SphericalRangeImage& image,
                                const Eigen::Vector3f& origin, std::pair<double, double> span,
                                double depth, double margin, double fraction,
-                               const RoomBounds& bounds, double shell_distance,
-                               double plane_distance, double plane_fraction) {
+                               const RoomBounds& bounds, double shell_distance) {
   const ViewTally t = view_tally(cluster, image, margin);
-  const PointCloud off = off_room_shell(cluster, bounds, shell_distance);
-  const bool planar = planar_fraction(off, plane_distance) > plane_fraction;
-  const Eigen::Vector3f normal =
-      planar ? Eigen::Vector3f(oriented_box(off).axes.col(2)) : Eigen::Vector3f::Zero();
+  const std::vector<Eigen::Vector3f> normals = cell_normals(cluster, kNormalCell);
   const auto grazing_cos = static_cast<float>(std::cos(kGrazing));
   struct Empty {
     std::uint32_t bin;
@@ -283,13 +310,15 @@ bool seen_free_or_no_return_in(const PointCloud& cluster, const SphericalRangeIm
   };
   std::vector<Empty> bins;
   bins.reserve(cluster.size());
-  for (const auto& p : cluster.xyz) {
+  for (std::size_t i = 0; i < cluster.size(); ++i) {
+    const Eigen::Vector3f& p = cluster.xyz[i];
     std::uint32_t b = 0;
     float range = 0.f;
     if (!image.bin_of(p, b, range) || !std::isinf(image.nearest(b))) continue;
     const double pol =
         std::acos(std::clamp(static_cast<double>((p - origin).z()) / range, -1.0, 1.0));
-    const bool grazing = planar && std::abs(normal.dot(p - origin)) < grazing_cos * range;
+    // No normal (a sparse cell): no evidence either.
+    const bool grazing = std::abs(normals[i].dot(p - origin)) < grazing_cos * range;
     bins.push_back({b, range,
                     range + margin <= depth && pol >= span.first && pol <= span.second &&
                         !grazing && !on_room_shell(p, bounds, shell_distance)});
@@ -331,11 +360,11 @@ bool seen_free_or_no_return_in(const PointCloud& cluster, const SphericalRangeIm
 /// returned function.
 std::function<bool(const PointCloud&, std::size_t)> window_seen_through(
     const std::deque<PointCloud>& window, const OcclusionParams& op, double no_return_depth = 0.0,
-    const RoomBounds& bounds = {}, const SlidingWindowParams& swp = {}) {
+    const RoomBounds& bounds = {}) {
   auto images = std::make_shared<std::vector<std::unique_ptr<SphericalRangeImage>>>(window.size());
   auto spans = std::make_shared<std::vector<std::pair<double, double>>>(window.size());
-  return [images, spans, &window, op, no_return_depth, bounds, swp](const PointCloud& points,
-                                                                    std::size_t j) {
+  return [images, spans, &window, op, no_return_depth, bounds](const PointCloud& points,
+                                                               std::size_t j) {
     std::unique_ptr<SphericalRangeImage>& image = (*images)[j];
     if (!image) {
       image = std::make_unique<SphericalRangeImage>(window[j].sensor_origin, op.angular_bin);
@@ -345,8 +374,7 @@ std::function<bool(const PointCloud&, std::size_t)> window_seen_through(
     if (no_return_depth > 0.0)
       return seen_free_or_no_return_in(points, *image, window[j].sensor_origin, (*spans)[j],
                                        no_return_depth, op.range_margin, op.min_free_fraction,
-                                       bounds, op.structure_distance, swp.mover_plane_distance,
-                                       swp.mover_max_planar_fraction);
+                                       bounds, op.structure_distance);
     return seen_free_in(points, *image, op.range_margin, op.min_free_fraction);
   };
 }
@@ -841,9 +869,9 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // (refuse_came_and_went).
   std::function<bool(const PointCloud&, std::size_t)> seen_through;
   if (swp.refuse_came_and_went)
-    seen_through = window_seen_through(window, params.occlusion,
-                                       swp.went_no_return ? params.observation.max_range : 0.0,
-                                       room.bounds, swp);
+    seen_through =
+        window_seen_through(window, params.occlusion,
+                            swp.went_no_return ? params.observation.max_range : 0.0, room.bounds);
   // Rule 4b (mover_part_here): the movers seen standing within the window.
   const std::vector<Mover> standing = swp.mover_part_here
                                           ? standing_in_window(movers, room.version, swp.window)
