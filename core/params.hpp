@@ -292,7 +292,7 @@ struct SlidingWindowParams {
   /// seen through when the candidate's points in it (off the room's shell) lie range_margin
   /// (occlusion) inside observation.max_range of the view's origin, within the polar span of its
   /// returns (its sweep's tilts), and no bin within 2 of it has a return short of them: a surface
-  /// there would have returned (a grazing desk top drops out but leaves returns around). Without
+  /// there would have returned; not where the ray meets the local surface beyond 70 deg. Without
   /// it such a bin is no evidence, and a person sitting at 4.2-4.4 m in 3 of 5 views, whose place
   /// the other views saw empty up to the 4.5 m depth range, was absorbed (office-week seed 2,
   /// person 1025 on chair 1015 at obs 20, 4,488 points; BENCHMARKS.md issue 4, "Session 13
