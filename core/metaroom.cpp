@@ -5,12 +5,15 @@
 #include "core/dynamic_clusters.hpp"
 #include "core/oriented_box.hpp"
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <functional>
 #include <memory>
 #include <numeric>
+#include <unordered_map>
 #include <unordered_set>
 #include <utility>
 #include <vector>
@@ -316,19 +319,144 @@ bool seen_free_before(const PointCloud& cluster, const std::vector<SphericalRang
   });
 }
 
+/// The polar angles around `origin` between which `view` holds returns [rad]: where its sweep
+/// looked (its tilts). lo > hi for an empty view.
+std::pair<double, double> polar_span(const PointCloud& view, const Eigen::Vector3f& origin) {
+  double lo = M_PI, hi = 0.0;
+  for (const auto& p : view.xyz) {
+    const Eigen::Vector3d v = (p - origin).cast<double>();
+    const double r = v.norm();
+    if (!(r > 1e-6)) continue;
+    const double pol = std::acos(std::clamp(v.z() / r, -1.0, 1.0));
+    lo = std::min(lo, pol);
+    hi = std::max(hi, pol);
+  }
+  return {lo, hi};
+}
+
+/// Rule 5's test with missing returns (SlidingWindowParams::went_no_return): seen_free_in, and a
+/// bin with no return at all counts as seen through when every point of `cluster` in it lies at
+/// least `margin` inside `depth` (the range filter, observation.max_range) of `origin` and
+/// within the view's polar span `span`, and no bin within kNoReturnReach of it holds a return
+/// short of those points + margin: a surface there would have returned. A surface that is there
+/// but drops out (a desk top or a cupboard's side at a grazing angle, a dark face: office-week
+/// seed 1's desk 1009 and cupboard 1011 were refused without this) leaves returns at its range
+/// in the bins around. Points on the room's shell (within `shell_distance` of `bounds`) never
+/// count: the shell is static (IV-A). Nor does a point whose ray meets its local surface (the
+/// PCA normal of its kNormalCell cell) beyond kGrazing of the normal: the camera's returns thin
+/// out there anyway (office-week seed 2, desk 1011's top 3.3 m from every viewpoint, 75
+/// degrees, dropped out whole in two views and was refused without this; seed 1, a cupboard's
+/// sides).
+constexpr int kNoReturnReach = 2;  // bins (0.5 degrees each by default) around an empty bin
+constexpr double kGrazing = 70.0 * M_PI / 180.0;  // depth dropouts start (simulator and Kinect)
+constexpr float kNormalCell = 0.1f;               // [m]
+
+/// Per point of `cloud`, the PCA normal of the points in its cell of a `leaf` grid (smallest
+/// eigenvector of their covariance); zero where the cell holds fewer than 5 points.
+std::vector<Eigen::Vector3f> cell_normals(const PointCloud& cloud, float leaf) {
+  const auto key = [leaf](const Eigen::Vector3f& p) {
+    const auto c = [leaf](float v) {
+      return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v / leaf)) + 1048576) &
+             0x1fffff;
+    };
+    return (c(p.x()) << 42) | (c(p.y()) << 21) | c(p.z());
+  };
+  std::unordered_map<std::uint64_t, std::vector<std::size_t>> cells;
+  for (std::size_t i = 0; i < cloud.size(); ++i) cells[key(cloud.xyz[i])].push_back(i);
+  std::vector<Eigen::Vector3f> normals(cloud.size(), Eigen::Vector3f::Zero());
+  for (const auto& [k, idx] : cells) {
+    if (idx.size() < 5) continue;
+    Eigen::Vector3f mean = Eigen::Vector3f::Zero();
+    for (std::size_t i : idx) mean += cloud.xyz[i];
+    mean /= static_cast<float>(idx.size());
+    Eigen::Matrix3f cov = Eigen::Matrix3f::Zero();
+    for (std::size_t i : idx) cov += (cloud.xyz[i] - mean) * (cloud.xyz[i] - mean).transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> eig(cov);
+    const Eigen::Vector3f n = eig.eigenvectors().col(0);
+    for (std::size_t i : idx) normals[i] = n;
+  }
+  return normals;
+}
+
+bool seen_free_or_no_return_in(const PointCloud& cluster, const SphericalRangeImage& image,
+                               const Eigen::Vector3f& origin, std::pair<double, double> span,
+                               double depth, double margin, double fraction,
+                               const RoomBounds& bounds, double shell_distance) {
+  const ViewTally t = view_tally(cluster, image, margin);
+  const std::vector<Eigen::Vector3f> normals = cell_normals(cluster, kNormalCell);
+  const auto grazing_cos = static_cast<float>(std::cos(kGrazing));
+  struct Empty {
+    std::uint32_t bin;
+    float range;
+    bool reach;
+  };
+  std::vector<Empty> bins;
+  bins.reserve(cluster.size());
+  for (std::size_t i = 0; i < cluster.size(); ++i) {
+    const Eigen::Vector3f& p = cluster.xyz[i];
+    std::uint32_t b = 0;
+    float range = 0.f;
+    if (!image.bin_of(p, b, range) || !std::isinf(image.nearest(b))) continue;
+    const double pol =
+        std::acos(std::clamp(static_cast<double>((p - origin).z()) / range, -1.0, 1.0));
+    // No normal (a sparse cell): no evidence either.
+    const bool grazing = std::abs(normals[i].dot(p - origin)) < grazing_cos * range;
+    bins.push_back({b, range,
+                    range + margin <= depth && pol >= span.first && pol <= span.second &&
+                        !grazing && !on_room_shell(p, bounds, shell_distance)});
+  }
+  std::sort(bins.begin(), bins.end(), [](const Empty& x, const Empty& y) { return x.bin < y.bin; });
+  const int n_az = image.azimuth_bins(), n_pol = image.polar_bins();
+  const auto m = static_cast<float>(margin);
+  std::size_t beyond = 0;  // empty bins within reach, nothing short of them around
+  for (std::size_t i = 0; i < bins.size();) {
+    std::size_t j = i;
+    bool reach = true;
+    float r = 0.f;
+    for (; j < bins.size() && bins[j].bin == bins[i].bin; ++j) {
+      reach = reach && bins[j].reach;
+      r = std::max(r, bins[j].range);
+    }
+    const int ip = static_cast<int>(bins[i].bin) / n_az, ia = static_cast<int>(bins[i].bin) % n_az;
+    for (int dp = -kNoReturnReach; dp <= kNoReturnReach && reach; ++dp)
+      for (int da = -kNoReturnReach; da <= kNoReturnReach && reach; ++da) {
+        const int q = ip + dp;
+        if (q < 0 || q >= n_pol) continue;
+        const int a2 = ((ia + da) % n_az + n_az) % n_az;
+        const float n = image.nearest(static_cast<std::uint32_t>(q * n_az + a2));
+        reach = !(n <= r + m);  // empty (inf) or beyond the points
+      }
+    beyond += reach;
+    i = j;
+  }
+  const std::size_t free = t.free + beyond;
+  return free > 0 && static_cast<double>(free) >= fraction * static_cast<double>(free + t.present);
+}
+
 /// The sliding window's came-and-went test (SlidingWindowParams::refuse_came_and_went):
 /// seen_through(points, j) asks window[j], as seen from its own sensor origin (its range image
 /// built on first use), whether it saw free space through the points: seen_free_before's test
-/// of one observation. `window` must outlive the returned function.
+/// of one observation. With `no_return_depth` > 0 (SlidingWindowParams::went_no_return, the
+/// range filter's observation.max_range), a bin with no return within that depth is seen
+/// through too (seen_free_or_no_return_in, off `bounds`' shell). `window` must outlive the
+/// returned function.
 std::function<bool(const PointCloud&, std::size_t)> window_seen_through(
-    const std::deque<PointCloud>& window, const OcclusionParams& op) {
+    const std::deque<PointCloud>& window, const OcclusionParams& op, double no_return_depth = 0.0,
+    const RoomBounds& bounds = {}) {
   auto images = std::make_shared<std::vector<std::unique_ptr<SphericalRangeImage>>>(window.size());
-  return [images, &window, op](const PointCloud& points, std::size_t j) {
+  auto spans = std::make_shared<std::vector<std::pair<double, double>>>(window.size());
+  return [images, spans, &window, op, no_return_depth, bounds](const PointCloud& points,
+                                                               std::size_t j) {
     std::unique_ptr<SphericalRangeImage>& image = (*images)[j];
     if (!image) {
       image = std::make_unique<SphericalRangeImage>(window[j].sensor_origin, op.angular_bin);
       image->insert(window[j]);
+      (*spans)[j] = polar_span(window[j], window[j].sensor_origin);
     }
+    if (no_return_depth > 0.0)
+      return seen_free_or_no_return_in(points, *image, window[j].sensor_origin, (*spans)[j],
+                                       no_return_depth, op.range_margin, op.min_free_fraction,
+                                       bounds, op.structure_distance);
     return seen_free_in(points, *image, op.range_margin, op.min_free_fraction);
   };
 }
@@ -838,7 +966,10 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // A candidate that a later window observation saw through came and went
   // (refuse_came_and_went).
   std::function<bool(const PointCloud&, std::size_t)> seen_through;
-  if (swp.refuse_came_and_went) seen_through = window_seen_through(window, params.occlusion);
+  if (swp.refuse_came_and_went)
+    seen_through =
+        window_seen_through(window, params.occlusion,
+                            swp.went_no_return ? params.observation.max_range : 0.0, room.bounds);
   // Rule 4b (mover_part_here): the movers seen standing within the window.
   const std::vector<Mover> standing = swp.mover_part_here
                                           ? standing_in_window(movers, room.version, swp.window)
