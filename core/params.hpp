@@ -428,8 +428,8 @@ struct DynamicClusterParams {
   /// of the sliver's points or less): its points off the sliver's plane (farther than
   /// plane_distance), clustered at tolerance, are each judged as a component (the size gate at
   /// their range, the planar test) and kept as clusters of their own. false: the sliver is
-  /// dropped whole
-  bool objects_on_slivers = false;
+  /// dropped whole (the behaviour before session 13)
+  bool objects_on_slivers = true;
 };
 
 /// Objects 1: re-identification of dynamic clusters into tracks (meta-rooms paper, end of VI;

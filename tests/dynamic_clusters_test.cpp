@@ -429,6 +429,7 @@ TEST(DynamicClusters, ACupOnADeskTopSliverIsKeptApartFromTheSliverWithObjectsOnS
   const metaroom::RoomBounds bounds = room_bounds_4x12();
   metaroom::DynamicClusterParams p;
   p.min_points = 30;
+  p.objects_on_slivers = false;
   const auto off = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
   ASSERT_TRUE(off.ok) << off.failure;
   EXPECT_TRUE(off.clusters.empty());
