@@ -534,6 +534,9 @@ TEST(MetaRoom, AHorizontalPatchIsADynamicClusterOnlyWhereAnEarlierViewSawFreeSpa
     auto p = params();
     p.dynamic_clusters.planar_top_needs_free = on;
     p.dynamic_clusters.need_change_evidence = false;
+    // objects_on_slivers would judge the slab's side faces (off its top's plane) as an object
+    // standing on the sliver: this test is about the top alone.
+    p.dynamic_clusters.objects_on_slivers = false;
     MetaRoom room;
     if (lost) {
       room = room_that_lost({kCabinet, seat}, 11, p);
