@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <random>
 #include <tuple>
 
@@ -332,6 +333,26 @@ TEST(MetaRoom, WithMoverPartHereAPartialViewWhereAMovedChairStoodIsNotAbsorbed) 
   EXPECT_GT(count_label(plain.cloud, 10), 2000u);
 }
 
+// The came-and-went scene: one view of the cabinet alone, then five with the cabinet and the
+// cupboard, the person only in views 1, 3 and 5; `look` renders a view's boxes. Returns the
+// updates' came-and-went refusals.
+std::size_t person_in_three_of_five(
+    const metaroom::CoreParams& p, MetaRoom& room, const Box& person, const Box& cupboard,
+    const std::function<Observation(const std::vector<Box>&)>& look) {
+  EXPECT_TRUE(metaroom::update_metaroom(room, look({kCabinet}), p).ok);
+  std::size_t went = 0;
+  for (int k = 1; k <= 5; ++k) {
+    const auto r =
+        metaroom::update_metaroom(room,
+                                  look(k % 2 ? std::vector<Box>{kCabinet, person, cupboard}
+                                             : std::vector<Box>{kCabinet, cupboard}),
+                                  p);
+    EXPECT_TRUE(r.ok) << r.failure;
+    went += r.sliding_window.came_and_went;
+  }
+  return went;
+}
+
 TEST(MetaRoom, WithRefuseCameAndWentAThingSeenInThreeOfFiveViewsIsNotAbsorbedButACupboardIs) {
   // A person sitting (11, 1.3 m across: wider than mover_max_extent, never a mover) is there in
   // observations 1, 3 and 5 and gone in 2 and 4; a cupboard (10) arrives at 1 and stays. At
@@ -340,18 +361,8 @@ TEST(MetaRoom, WithRefuseCameAndWentAThingSeenInThreeOfFiveViewsIsNotAbsorbedBut
   const Box person{{0.2f, 0.9f, 0.f}, {1.5f, 1.5f, 1.2f}, 11};
   const Box cupboard{{-1.5f, 1.5f, 0.f}, {-0.5f, 1.95f, 1.9f}, 10};
   auto run = [&](const metaroom::CoreParams& p, MetaRoom& room) {
-    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
-    std::size_t went = 0;
-    for (int k = 1; k <= 5; ++k) {
-      const auto r =
-          metaroom::update_metaroom(room,
-                                    observe(k % 2 ? std::vector<Box>{kCabinet, person, cupboard}
-                                                  : std::vector<Box>{kCabinet, cupboard}),
-                                    p);
-      EXPECT_TRUE(r.ok) << r.failure;
-      went += r.sliding_window.came_and_went;
-    }
-    return went;
+    return person_in_three_of_five(p, room, person, cupboard,
+                                   [](const std::vector<Box>& boxes) { return observe(boxes); });
   };
   MetaRoom plain;
   EXPECT_EQ(run(params(), plain), 0u);  // the default: off
@@ -385,18 +396,7 @@ TEST(MetaRoom, WithWentNoReturnAThingSeenInThreeOfFiveViewsAtTheDepthRangesEdgeI
     return o;
   };
   auto run = [&](const metaroom::CoreParams& p, MetaRoom& room) {
-    EXPECT_TRUE(metaroom::update_metaroom(room, in_range({kCabinet}), p).ok);
-    std::size_t went = 0;
-    for (int k = 1; k <= 5; ++k) {
-      const auto r =
-          metaroom::update_metaroom(room,
-                                    in_range(k % 2 ? std::vector<Box>{kCabinet, person, cupboard}
-                                                   : std::vector<Box>{kCabinet, cupboard}),
-                                    p);
-      EXPECT_TRUE(r.ok) << r.failure;
-      went += r.sliding_window.came_and_went;
-    }
-    return went;
+    return person_in_three_of_five(p, room, person, cupboard, in_range);
   };
   auto base = params();
   base.observation.max_range = depth;
