@@ -18,6 +18,7 @@
 #include <deque>
 #include <map>
 #include <unordered_map>
+#include <utility>
 
 namespace metaroom {
 namespace {
@@ -229,6 +230,22 @@ std::vector<std::size_t> near_surface_support(
 /// `candidate`, whether it stands off `metaroom`: more than half of its points farther than
 /// `tolerance` from it (an object in front of the room's surfaces, not a surface re-seen a
 /// little off them) [per component].
+/// A cluster of `points` with its centroid and its range from the sensor at `origin` (the range
+/// gate reads it before the shape is worth computing).
+DynamicCluster located(PointCloud points, const Eigen::Vector3f& origin) {
+  DynamicCluster dc;
+  dc.points = std::move(points);
+  dc.centroid = centroid(dc.points);
+  dc.range = static_cast<double>((dc.centroid - origin).norm());
+  return dc;
+}
+
+/// The cluster's shape: the planar test's inlier fraction and its oriented box.
+void add_shape(DynamicCluster& dc, double plane_distance) {
+  dc.planar_fraction = planar_fraction(dc.points, plane_distance);
+  dc.box = oriented_box(dc.points);
+}
+
 std::vector<char> stands_off(const PointCloud& d,
                              const std::vector<std::vector<std::size_t>>& comps,
                              const std::vector<char>& candidate, const PointCloud& metaroom,
@@ -294,13 +311,9 @@ std::vector<DynamicCluster> objects_on_sliver(const DynamicCluster& sliver, cons
     in_d.reserve(part.size());
     for (std::size_t i : part) in_d.push_back(comp[off[i]]);
     if (in_d.size() < min_points_at(d, in_d, origin, p, full_range)) continue;
-    DynamicCluster dc;
-    dc.points = select(d, in_d);
-    dc.centroid = centroid(dc.points);
-    dc.range = static_cast<double>((dc.centroid - origin).norm());
+    DynamicCluster dc = located(select(d, in_d), origin);
     if (dc.range > p.max_range) continue;
-    dc.planar_fraction = planar_fraction(dc.points, p.plane_distance);
-    dc.box = oriented_box(dc.points);
+    add_shape(dc, p.plane_distance);
     if (dc.planar_fraction > p.max_planar_fraction &&
         !small_and_inside(dc, p, bounds, p.planar_floor_keep))
       continue;  // a sliver too (the desk's edge, a step of the sliver)
@@ -505,15 +518,11 @@ void split_by_colour(DynamicClustersResult& result, const DynamicClusterParams& 
   if (!(params.colour_split_distance > 0.0) || !result.ok) return;
   const auto min_part = static_cast<std::size_t>(std::max(1, params.min_points));
   const auto make = [&](const DynamicCluster& c, const std::vector<std::size_t>& part) {
-    DynamicCluster dc;
-    dc.points = select(c.points, part);
+    DynamicCluster dc = located(select(c.points, part), origin);
+    add_shape(dc, params.plane_distance);
     dc.indices.reserve(part.size());
     for (std::size_t i : part) dc.indices.push_back(c.indices[i]);
     dc.point_count = part.size();
-    dc.centroid = centroid(dc.points);
-    dc.range = static_cast<double>((dc.centroid - origin).norm());
-    dc.planar_fraction = planar_fraction(dc.points, params.plane_distance);
-    dc.box = oriented_box(dc.points);
     dc.free_before = c.free_before;
     dc.present_before = c.present_before;
     dc.mover_here = c.mover_here;
@@ -725,16 +734,12 @@ DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
       ++r.too_large;
       continue;
     }
-    DynamicCluster dc;
-    dc.points = select(d, c);
-    dc.centroid = centroid(dc.points);
-    dc.range = static_cast<double>((dc.centroid - origin).norm());
+    DynamicCluster dc = located(select(d, c), origin);
     if (dc.range > params.max_range) {
       ++r.too_far;
       continue;
     }
-    dc.planar_fraction = planar_fraction(dc.points, params.plane_distance);
-    dc.box = oriented_box(dc.points);
+    add_shape(dc, params.plane_distance);
     if (dc.planar_fraction > params.max_planar_fraction) {
       // Or a patch standing on the floor shaped like something that moved before: a box seen
       // face-on (planar_mover_keep; its descriptor without the floor, as the movers').
