@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <numeric>
 #include <unordered_map>
@@ -105,6 +106,58 @@ PointCloud without_shell_band(const PointCloud& added, const RoomBounds& bounds,
       outside_shell_band(added, all, bounds, op.structure_distance, metaroom, op.structure_band);
   left_out += added.size() - kept.size();
   return kept.size() < added.size() ? select(added, kept) : added;
+}
+
+/// OcclusionParams::window_band_share: the window's additions without the clusters (its
+/// connected components at the clustering tolerance: the window's own clusters, which are
+/// components of one difference cloud) that lie (nearly) wholly in the shell's noise band: on
+/// the shell with a `metaroom` point within window_band_distance. The shell is static (paper
+/// IV-A) and held already; a far wall's band recurs at every view, so the window (IV-C) takes
+/// it for a static cluster left out. Whole clusters only: a furniture face standing on a wall
+/// is partly band-shaped and must still join. `clusters` / `points` count what was refused.
+PointCloud without_window_band_clusters(const PointCloud& added, const RoomBounds& bounds,
+                                        const OcclusionParams& op, double tolerance,
+                                        const PointCloud& metaroom, std::size_t& clusters,
+                                        std::size_t& points) {
+  if (added.empty() || metaroom.empty()) return added;
+  std::vector<std::size_t> all(added.size());
+  std::iota(all.begin(), all.end(), std::size_t{0});
+  const std::vector<std::size_t> off_band = outside_shell_band(
+      added, all, bounds, op.structure_distance, metaroom, op.window_band_distance);
+  std::vector<char> in_band(added.size(), 1);
+  for (std::size_t i : off_band) in_band[i] = 0;
+  const ClusteringResult parts =
+      cluster_euclidean(added, tolerance, 1, std::numeric_limits<int>::max());
+  if (!parts.ok) return added;
+  std::vector<char> refuse(added.size(), 0);
+  for (const auto& c : parts.clusters) {
+    std::size_t band = 0;
+    for (std::size_t i : c) band += in_band[i];
+    if (static_cast<double>(band) < op.window_band_share * static_cast<double>(c.size())) continue;
+    for (std::size_t i : c) refuse[i] = 1;
+    ++clusters;
+    points += c.size();
+  }
+  std::vector<std::size_t> kept;
+  for (std::size_t i = 0; i < added.size(); ++i)
+    if (!refuse[i]) kept.push_back(i);
+  return kept.size() < added.size() ? select(added, kept) : added;
+}
+
+/// OcclusionParams::removal_keeps_shell: of `to_remove` (indices into `metaroom`), those off the
+/// room's shell (farther than `shell_distance` from the floor, the ceiling and every bounding
+/// wall). The shell is static by definition (paper IV-A): a C1 cluster that left (a box) is
+/// connected to the floor it stood on, and removing that floor with it only makes the next
+/// views add it back. `kept` counts the shell points left in place.
+std::vector<std::size_t> removals_off_shell(const std::vector<std::size_t>& to_remove,
+                                            const PointCloud& metaroom, const RoomBounds& bounds,
+                                            double shell_distance, std::size_t& kept) {
+  std::vector<std::size_t> out;
+  out.reserve(to_remove.size());
+  for (std::size_t i : to_remove)
+    if (!on_room_shell(metaroom.xyz[i], bounds, shell_distance)) out.push_back(i);
+  kept += to_remove.size() - out.size();
+  return out;
 }
 
 /// The shell samples of `obs` outside every dynamic cluster that are `far_distance` or more from
@@ -903,8 +956,11 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
 
   // ---- Algorithm 1, lines 16-17: mr += toAdd; mr -= toRemove.
   t0 = Clock::now();
-  const std::vector<std::size_t> to_remove =
-      flagged_points(c1.clusters, r.occlusion.remove, d1.indices);
+  std::vector<std::size_t> to_remove = flagged_points(c1.clusters, r.occlusion.remove, d1.indices);
+  // Never the shell with what it touched (removal_keeps_shell): it is static (IV-A).
+  if (params.occlusion.removal_keeps_shell && params.occlusion.structure_distance > 0.0)
+    to_remove = removals_off_shell(to_remove, room.cloud, room.bounds,
+                                   params.occlusion.structure_distance, r.points_shell_kept);
   std::vector<std::size_t> to_add = flagged_points(c2.clusters, r.occlusion.add, d2.indices);
   // Not the shell's depth-noise band (structure_band): the shell is static and held already.
   const bool band =
@@ -986,6 +1042,11 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   if (band)  // nor the window's: a far wall's band recurs at every view (structure_band)
     r.sliding_window.to_add = without_shell_band(r.sliding_window.to_add, room.bounds, op,
                                                  room.cloud, r.points_shell_band);
+  // Nor a window cluster wholly in the shell's band (window_band_share): the shell is held.
+  if (op.window_band_share > 0.0 && op.structure_distance > 0.0)
+    r.sliding_window.to_add = without_window_band_clusters(
+        r.sliding_window.to_add, room.bounds, op, params.clustering.tolerance, room.cloud,
+        r.window_band_clusters, r.points_window_band);
   r.points_added_window = r.sliding_window.to_add.size();
   append(updated, r.sliding_window.to_add);
   r.sliding_window.to_add.clear();

@@ -170,6 +170,12 @@ struct UpdateResult {
   /// Occlusion and window additions left out as the shell's noise band
   /// (OcclusionParams::structure_band) [count]
   std::size_t points_shell_band = 0;
+  /// Window clusters refused as the shell's band (OcclusionParams::window_band_share) and their
+  /// points [count]
+  std::size_t window_band_clusters = 0, points_window_band = 0;
+  /// Shell points the occlusion rule's removals kept (OcclusionParams::removal_keeps_shell)
+  /// [count]
+  std::size_t points_shell_kept = 0;
   DynamicClustersResult dynamic;  ///< of observation (-) updated meta-room
   /// Shell samples added after the dynamic clusters (OcclusionParams::structure_densify) [count]
   std::size_t points_added_densify = 0;

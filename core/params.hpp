@@ -198,6 +198,20 @@ struct OcclusionParams {
   /// fill saturates sooner and every order's sheet is dense where any view saw it (Table I;
   /// BENCHMARKS.md issue 4, session 9 (cons)). 0: off [m]
   double surface_fill_bridge = 0.0;
+  /// Window band clusters: a cluster the sliding window adds is refused when at least this
+  /// share of its points lie within structure_distance of the room's shell with a meta-room
+  /// point within window_band_distance: the shell (static, paper IV-A, already held) seen again
+  /// in its depth noise, which recurs at every view of a far wall (office-week seed 3 obs 10: a
+  /// 6,713-point corner and a floor cluster, wholly shell). Whole clusters only: a furniture
+  /// face on a wall is band-shaped too, and point by point (structure_band) held back part of a
+  /// new cupboard (BENCHMARKS.md issue 4, "Session 13 (quiet)"). 0: off [0,1]
+  double window_band_share = 0.0;
+  double window_band_distance = 0.03;  ///< see window_band_share [m]
+  /// Removals keep the shell: the occlusion rule never removes a meta-room point within
+  /// structure_distance of the floor, ceiling or a bounding wall (static by definition, paper
+  /// IV-A) with the C1 cluster it belongs to: a box that leaves takes the floor it touched with
+  /// it, and later views re-add that floor (seed 3 obs 12 / 15: 8,767 / 9,322 points). false: off
+  bool removal_keeps_shell = false;
 };
 
 /// Stage 7: the sliding-window analyser for static clusters left out (paper IV-C).

@@ -768,6 +768,109 @@ TEST(MetaRoom, AWallPatchSeenAgainInItsDepthNoiseIsNotAddedWithTheShellBand) {
   EXPECT_EQ(none, 0u);
 }
 
+TEST(MetaRoom, AWindowClusterWhollyInTheShellsBandIsRefusedButANewCabinetOnTheWallJoins) {
+  // Every later observation sees a 1.0 x 0.8 m patch of the wall y = -2 m 1.5 cm beyond it (its
+  // depth noise at range) and a new cabinet standing against the wall x = -2.5 m. Both recur,
+  // so the window adds both without the rule. With window_band_share (0.9) the patch, a
+  // cluster wholly on the shell within 3 cm of the meta-room, is refused; the cabinet, whose
+  // sides only touch the wall, still joins.
+  const Box cabinet{{-2.5f, 0.5f, 0.f}, {-2.1f, 1.1f, 1.0f}, 9};
+  auto in_patch = [](const Eigen::Vector3f& p) {
+    return p.y() < -1.99f && p.x() > -1.2f && p.x() < -0.2f && p.z() > 0.8f && p.z() < 1.6f;
+  };
+  auto later = [&] {
+    Observation o = observe({kCabinet, cabinet});
+    for (auto& p : o.cloud.xyz)
+      if (in_patch(p)) p.y() -= 0.015f;
+    return o;
+  };
+  auto band_points = [](const PointCloud& c) {
+    std::size_t n = 0;
+    for (const auto& p : c.xyz)
+      n += p.y() < -2.008f && p.x() > -1.2f && p.x() < -0.2f && p.z() > 0.8f && p.z() < 1.6f;
+    return n;
+  };
+  const std::size_t seen = band_points(later().cloud);
+  const std::size_t cabinet_seen = count_label(later().cloud, 9);
+  ASSERT_GT(seen, 1000u);
+  ASSERT_GT(cabinet_seen, 1000u);
+  struct Run {
+    std::size_t band, cabinet, refused;
+  };
+  auto run = [&](const metaroom::CoreParams& p) {
+    MetaRoom room;
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
+    std::size_t refused = 0;
+    for (int k = 0; k < 4; ++k) {
+      const auto r = metaroom::update_metaroom(room, later(), p);
+      EXPECT_TRUE(r.ok) << r.failure;
+      refused += r.points_window_band;
+    }
+    return Run{band_points(room.cloud), count_label(room.cloud, 9), refused};
+  };
+  auto with = params();
+  with.occlusion.window_band_share = 0.9;
+  const Run on = run(with);
+  EXPECT_LT(on.band, seen / 50);
+  EXPECT_GT(on.refused, seen / 2);
+  EXPECT_GT(on.cabinet, cabinet_seen * 9 / 10);
+  // Off (the default): the band joins the meta-room with the cabinet.
+  const Run off = run(params());
+  EXPECT_GT(off.band, seen / 2);
+  EXPECT_EQ(off.refused, 0u);
+  EXPECT_GT(off.cabinet, cabinet_seen * 9 / 10);
+}
+
+TEST(MetaRoom, ABoxThatLeftIsRemovedWithoutTheFloorItTouchedWhenRemovalsKeepTheShell) {
+  // A box stands on the floor; the next observation sees it gone and did not sample a 6 cm rim
+  // of floor around its footprint, so the meta-room's rim is in the box's C1 cluster (connected
+  // to its sides) and the free space seen through the box removes it all. With
+  // removal_keeps_shell the floor rim (static, paper IV-A) stays; the box goes either way.
+  const Box box{{-1.4f, 0.6f, 0.f}, {-1.0f, 1.0f, 0.6f}, 9};
+  auto in_rim = [&](const Eigen::Vector3f& p) {
+    return std::abs(p.z()) < 0.005f && p.x() > box.lo.x() - 0.06f && p.x() < box.hi.x() + 0.06f &&
+           p.y() > box.lo.y() - 0.06f && p.y() < box.hi.y() + 0.06f &&
+           !(p.x() > box.lo.x() && p.x() < box.hi.x() && p.y() > box.lo.y() && p.y() < box.hi.y());
+  };
+  auto rim_points = [&](const PointCloud& c) {
+    std::size_t n = 0;
+    for (const auto& p : c.xyz) n += in_rim(p);
+    return n;
+  };
+  Observation gone;
+  {
+    const Observation all = observe({kCabinet});
+    for (std::size_t i = 0; i < all.cloud.size(); ++i)
+      if (!in_rim(all.cloud.xyz[i])) gone.cloud.push_from(all.cloud, i);
+    gone.cloud.sensor_origin = all.cloud.sensor_origin;
+  }
+  struct Run {
+    std::size_t rim, box, kept;
+  };
+  auto run = [&](const metaroom::CoreParams& p) {
+    MetaRoom room;
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet, box}), p).ok);
+    EXPECT_GT(count_label(room.cloud, 9), 1000u);
+    const std::size_t rim_before = rim_points(room.cloud);
+    EXPECT_GT(rim_before, 200u);
+    const auto r = metaroom::update_metaroom(room, gone, p);
+    EXPECT_TRUE(r.ok) << r.failure;
+    return std::make_pair(
+        rim_before, Run{rim_points(room.cloud), count_label(room.cloud, 9), r.points_shell_kept});
+  };
+  auto with = params();
+  with.occlusion.removal_keeps_shell = true;
+  const auto [rim_before, on] = run(with);
+  EXPECT_GT(on.rim, rim_before * 95 / 100);
+  EXPECT_GT(on.kept, rim_before * 9 / 10);
+  EXPECT_LT(on.box, 200u);  // at most its lowest 2 cm (on the floor's shell)
+  // Off (the default): the rim goes with the box.
+  const auto [rim_before_off, off] = run(params());
+  EXPECT_LT(off.rim, rim_before_off / 10);
+  EXPECT_LT(off.box, 30u);
+  EXPECT_EQ(off.kept, 0u);
+}
+
 TEST(MetaRoom, DensifiesTheShellWithANewSamplingButAddsNothingOfANewPerson) {
   // The second observation samples the room's shell half a sample step (7.5 mm) along each
   // surface from the first's, so its samples fall between them (as two sweeps' do); a person
