@@ -537,8 +537,10 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.occlusion.structure_band = x;
   else if (k == "occlusion.window_band_share")
     p.occlusion.window_band_share = x;
-  else if (k == "occlusion.window_band_distance")
-    p.occlusion.window_band_distance = x;
+  else if (k == "occlusion.occlusion_band_share")
+    p.occlusion.occlusion_band_share = x;
+  else if (k == "occlusion.band_cluster_distance")
+    p.occlusion.band_cluster_distance = x;
   else if (k == "occlusion.removal_keeps_shell")
     p.occlusion.removal_keeps_shell = n != 0;
   else if (k == "occlusion.shell_layer_voxel")
@@ -1373,13 +1375,14 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
               r.movers_remembered, r.movers_from_dynamic, r.sightings_arrived,
               r.sliding_window.mover_rejected, r.sliding_window.never_seen_empty,
               r.occlusion_mover_rejected);
-        if (r.window_band_clusters ||
-            r.points_shell_kept)  // window_band_share, removal_keeps_shell
+        if (r.window_band_clusters || r.points_shell_kept || r.occlusion_band_clusters)
           std::printf(
-              "      quiet rules: window band clusters refused %zu (%zu points); removals "
-              "kept %zu shell points; added occlusion %zu, shell holes %zu, layer %zu\n",
-              r.window_band_clusters, r.points_window_band, r.points_shell_kept,
-              r.points_added_occlusion, r.points_added_structure, r.points_added_layer);
+              "      quiet rules: window band clusters refused %zu (%zu points), occlusion "
+              "%zu (%zu); removals kept %zu shell points; added occlusion %zu, shell "
+              "holes %zu, layer %zu\n",
+              r.window_band_clusters, r.points_window_band, r.occlusion_band_clusters,
+              r.points_occlusion_band, r.points_shell_kept, r.points_added_occlusion,
+              r.points_added_structure, r.points_added_layer);
         if (opt.verbose && r.sliding_window.mover_part_rejected)  // sliding_window.mover_part_here
           std::printf("      window rejected %zu as parts of a mover standing there\n",
                       r.sliding_window.mover_part_rejected);

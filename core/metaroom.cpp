@@ -111,7 +111,7 @@ PointCloud without_shell_band(const PointCloud& added, const RoomBounds& bounds,
 /// OcclusionParams::window_band_share: the window's additions without the clusters (its
 /// connected components at the clustering tolerance: the window's own clusters, which are
 /// components of one difference cloud) that lie (nearly) wholly in the shell's noise band: on
-/// the shell with a `metaroom` point within window_band_distance. The shell is static (paper
+/// the shell with a `metaroom` point within band_cluster_distance. The shell is static (paper
 /// IV-A) and held already; a far wall's band recurs at every view, so the window (IV-C) takes
 /// it for a static cluster left out. Whole clusters only: a furniture face standing on a wall
 /// is partly band-shaped and must still join. `clusters` / `points` count what was refused.
@@ -123,7 +123,7 @@ PointCloud without_window_band_clusters(const PointCloud& added, const RoomBound
   std::vector<std::size_t> all(added.size());
   std::iota(all.begin(), all.end(), std::size_t{0});
   const std::vector<std::size_t> off_band = outside_shell_band(
-      added, all, bounds, op.structure_distance, metaroom, op.window_band_distance);
+      added, all, bounds, op.structure_distance, metaroom, op.band_cluster_distance);
   std::vector<char> in_band(added.size(), 1);
   for (std::size_t i : off_band) in_band[i] = 0;
   const ClusteringResult parts =
@@ -142,6 +142,34 @@ PointCloud without_window_band_clusters(const PointCloud& added, const RoomBound
   for (std::size_t i = 0; i < added.size(); ++i)
     if (!refuse[i]) kept.push_back(i);
   return kept.size() < added.size() ? select(added, kept) : added;
+}
+
+/// OcclusionParams::occlusion_band_share: the C2 clusters flagged for addition (`add`, per
+/// cluster of `clusters`, indices into the difference cloud whose points are obs[diff[i]]) that
+/// lie (nearly) wholly in the shell's band are unflagged: the shell seen again in its depth
+/// noise behind content that left is "behind" the meta-room (Algorithm 1) but no new surface.
+/// `clusters_out` / `points` count what was unflagged.
+void unflag_band_additions(const std::vector<std::vector<std::size_t>>& clusters,
+                           std::vector<char>& add, const std::vector<std::size_t>& diff,
+                           const PointCloud& obs, const RoomBounds& bounds,
+                           const OcclusionParams& op, const PointCloud& metaroom,
+                           std::size_t& clusters_out, std::size_t& points) {
+  const std::vector<std::size_t> flagged = flagged_points(clusters, add, diff);
+  if (flagged.empty() || metaroom.empty()) return;
+  const std::vector<std::size_t> off_band = outside_shell_band(
+      obs, flagged, bounds, op.structure_distance, metaroom, op.band_cluster_distance);
+  std::vector<char> in_band(obs.size(), 0);
+  for (std::size_t i : flagged) in_band[i] = 1;
+  for (std::size_t i : off_band) in_band[i] = 0;
+  for (std::size_t k = 0; k < clusters.size(); ++k) {
+    if (!add[k]) continue;
+    std::size_t band = 0;
+    for (std::size_t i : clusters[k]) band += in_band[diff[i]];
+    if (static_cast<double>(band) < op.occlusion_band_share * clusters[k].size()) continue;
+    add[k] = 0;
+    ++clusters_out;
+    points += clusters[k].size();
+  }
 }
 
 /// OcclusionParams::removal_keeps_shell: of `to_remove` (indices into `metaroom`), those off the
@@ -956,6 +984,14 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
 
   // ---- Algorithm 1, lines 16-17: mr += toAdd; mr -= toRemove.
   t0 = Clock::now();
+  // No addition wholly in the shell's band (occlusion_band_share): the shell is held (IV-A).
+  if (params.occlusion.occlusion_band_share > 0.0 && params.occlusion.structure_distance > 0.0) {
+    const std::size_t before = r.occlusion_band_clusters;
+    unflag_band_additions(c2.clusters, r.occlusion.add, d2.indices, obs, room.bounds,
+                          params.occlusion, room.cloud, r.occlusion_band_clusters,
+                          r.points_occlusion_band);
+    r.occlusion.c2_added -= r.occlusion_band_clusters - before;
+  }
   std::vector<std::size_t> to_remove = flagged_points(c1.clusters, r.occlusion.remove, d1.indices);
   // Never the shell with what it touched (removal_keeps_shell): it is static (IV-A).
   if (params.occlusion.removal_keeps_shell && params.occlusion.structure_distance > 0.0)

@@ -173,6 +173,9 @@ struct UpdateResult {
   /// Window clusters refused as the shell's band (OcclusionParams::window_band_share) and their
   /// points [count]
   std::size_t window_band_clusters = 0, points_window_band = 0;
+  /// C2 clusters the occlusion rule did not add as the shell's band
+  /// (OcclusionParams::occlusion_band_share) and their points [count]
+  std::size_t occlusion_band_clusters = 0, points_occlusion_band = 0;
   /// Shell points the occlusion rule's removals kept (OcclusionParams::removal_keeps_shell)
   /// [count]
   std::size_t points_shell_kept = 0;

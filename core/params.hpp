@@ -200,13 +200,17 @@ struct OcclusionParams {
   double surface_fill_bridge = 0.0;
   /// Window band clusters: a cluster the sliding window adds is refused when at least this
   /// share of its points lie within structure_distance of the room's shell with a meta-room
-  /// point within window_band_distance: the shell (static, paper IV-A, already held) seen again
+  /// point within band_cluster_distance: the shell (static, paper IV-A, already held) seen again
   /// in its depth noise, which recurs at every view of a far wall (office-week seed 3 obs 10: a
   /// 6,713-point corner and a floor cluster, wholly shell). Whole clusters only: a furniture
   /// face on a wall is band-shaped too, and point by point (structure_band) held back part of a
   /// new cupboard (BENCHMARKS.md issue 4, "Session 13 (quiet)"). 0: off [0,1]
   double window_band_share = 0.0;
-  double window_band_distance = 0.03;  ///< see window_band_share [m]
+  /// The same for the occlusion rule's additions: a C2 cluster flagged "behind" with at least
+  /// this share of its points in the shell's band is not added (seed 1 with the window's rule:
+  /// obs 11 added 8,182 band points of a wall behind a box that left). 0: off [0,1]
+  double occlusion_band_share = 0.0;
+  double band_cluster_distance = 0.03;  ///< the band of both: a meta-room point within this [m]
   /// Removals keep the shell: the occlusion rule never removes a meta-room point within
   /// structure_distance of the floor, ceiling or a bounding wall (static by definition, paper
   /// IV-A) with the C1 cluster it belongs to: a box that leaves takes the floor it touched with

@@ -352,7 +352,8 @@ void bind(Binder& b, DaemonConfig& c) {
     b.boolean("surface_fill_beyond_shell", p.surface_fill_beyond_shell);
     b.real("surface_fill_bridge", p.surface_fill_bridge, 0.0, 1.0);
     b.real("window_band_share", p.window_band_share, 0.0, 1.0);
-    b.real("window_band_distance", p.window_band_distance, 0.0, 1.0);
+    b.real("occlusion_band_share", p.occlusion_band_share, 0.0, 1.0);
+    b.real("band_cluster_distance", p.band_cluster_distance, 0.0, 1.0);
     b.boolean("removal_keeps_shell", p.removal_keeps_shell);
   });
   b.section("sliding_window", [&] {

@@ -821,6 +821,49 @@ TEST(MetaRoom, AWindowClusterWhollyInTheShellsBandIsRefusedButANewCabinetOnTheWa
   EXPECT_GT(off.cabinet, cabinet_seen * 9 / 10);
 }
 
+TEST(MetaRoom, TheWallsBandBehindABoxThatLeftIsNotAddedWithTheOcclusionBandShare) {
+  // The meta-room holds the whole room and a box standing 0.3 m in front of the wall y = -2 m.
+  // The next observation sees the box gone and the wall patch behind it 1.5 cm beyond the wall
+  // (its depth noise): a C2 cluster behind removed content, which Algorithm 1 adds. With
+  // occlusion_band_share (0.9) it is not added (the wall is held within 3 cm); without it is.
+  const Box box{{-1.f, -1.7f, 0.6f}, {0.f, -1.5f, 1.8f}, 9};
+  auto in_patch = [](const Eigen::Vector3f& p) {
+    return p.y() < -1.99f && p.x() > -0.9f && p.x() < -0.1f && p.z() > 0.9f && p.z() < 1.5f;
+  };
+  Observation gone = observe({kCabinet});
+  for (auto& p : gone.cloud.xyz)
+    if (in_patch(p)) p.y() -= 0.015f;
+  std::size_t seen = 0;
+  for (const auto& p : gone.cloud.xyz) seen += in_patch(p);
+  ASSERT_GT(seen, 1000u);
+  auto band_points = [](const PointCloud& c) {
+    std::size_t n = 0;
+    for (const auto& p : c.xyz)
+      n += p.y() < -2.008f && p.x() > -0.9f && p.x() < -0.1f && p.z() > 0.9f && p.z() < 1.5f;
+    return n;
+  };
+  auto run = [&](const metaroom::CoreParams& p) {
+    MetaRoom room;
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
+    const Observation with_box = observe({kCabinet, box});
+    for (std::size_t i = 0; i < with_box.cloud.size(); ++i)
+      if (with_box.cloud.label[i] == 9) room.cloud.push_from(with_box.cloud, i);
+    const auto r = metaroom::update_metaroom(room, gone, p);
+    EXPECT_TRUE(r.ok) << r.failure;
+    EXPECT_LT(count_label(room.cloud, 9), 30u);  // the box is removed either way
+    return std::make_pair(band_points(room.cloud), r.points_occlusion_band);
+  };
+  auto with = params();
+  with.occlusion.occlusion_band_share = 0.9;
+  const auto [kept_with, refused] = run(with);
+  EXPECT_LT(kept_with, seen / 50);
+  EXPECT_GT(refused, seen / 2);
+  // Off (the default): the band joins as "behind" the box.
+  const auto [kept_without, none] = run(params());
+  EXPECT_GT(kept_without, seen / 2);
+  EXPECT_EQ(none, 0u);
+}
+
 TEST(MetaRoom, ABoxThatLeftIsRemovedWithoutTheFloorItTouchedWhenRemovalsKeepTheShell) {
   // A box stands on the floor; the next observation sees it gone and did not sample a 6 cm rim
   // of floor around its footprint, so the meta-room's rim is in the box's C1 cluster (connected
