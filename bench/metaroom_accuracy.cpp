@@ -426,6 +426,7 @@ struct Options {
   std::set<std::uint32_t> trace;    ///< --trace: object ids followed through every update
   bool hole_detail = false;         ///< --hole-detail: where the shell's lateral holes come from
   bool consistency_detail = false;  ///< --consistency-detail: decompose each pair's A (-) B
+  bool edge_trace = false;  ///< --edge-trace: the last observation's lost dynamic points by cause
   /// --check-incremental: the chronological run publishes every version both ways
   /// (published_cloud vs published_cloud_incremental) and compares them bit for bit.
   bool check_incremental = false;
@@ -691,6 +692,155 @@ MetaRoom build(const std::vector<RoomObs>& obs, const std::vector<std::size_t>& 
 /// within 2 cm of the static GT at this observation; how many earlier observations had a sample
 /// in the same or a neighbouring 2 cm voxel (a surface seen long ago vs one seen for the first
 /// time); share that lands where an earlier update removed meta-room points (came back).
+/// --edge-trace: the last observation's dynamic points that no dynamic cluster holds, per object
+/// and by cause (issue 4's dynamic accuracy): cropped; within the range-scaled difference
+/// distance of the updated meta-room (its own label there: absorbed; the floor: the foot;
+/// another surface: a side), and whether within tolerance of a cluster holding the object; or in
+/// the difference, in a component under the size gate, planar, far, cut (part of it reported),
+/// or dropped after the filters (change evidence).
+void edge_trace(const RoomObs& o, const UpdateResult& r, const MetaRoom& room,
+                const CoreParams& params) {
+  const DynamicClusterParams& dp = params.dynamic_clusters;
+  const PointCloud obs_mr = transformed(o.obs.cloud, r.registration.T_target_source);
+  PointCloud clustered;
+  for (const DynamicCluster& c : r.dynamic.clusters) append(clustered, c.points);
+  std::vector<std::size_t> dyn;
+  for (std::size_t i = 0; i < obs_mr.size(); ++i)
+    if (o.dynamic_ids.count(obs_mr.label[i])) dyn.push_back(i);
+  DifferenceParams exact;
+  exact.distance = 0.001;
+  const PointCloud dyn_pts = select(obs_mr, dyn);
+  const DifferenceResult lost_r = difference(dyn_pts, clustered, exact);
+  PointCloud lost = select(dyn_pts, lost_r.indices);
+  lost.sensor_origin = obs_mr.sensor_origin;
+  const CropResult crop = crop_to_room(lost, room.bounds, params.room_bounds);
+  PointCloud inside = crop.inside;
+  inside.sensor_origin = obs_mr.sensor_origin;
+  // In the difference (the extraction's) or within its distance of the meta-room.
+  const DifferenceResult in_d = difference_range_scaled(inside, room.cloud, params.difference,
+                                                        dp.range_coefficient, inside.sensor_origin);
+  std::vector<char> far_from_mr(inside.size(), 0);
+  for (std::size_t i : in_d.indices) far_from_mr[i] = 1;
+  // Near points: which meta-room surface explains them.
+  std::vector<std::size_t> own_idx, floor_idx;
+  for (std::size_t i = 0; i < room.cloud.size(); ++i) {
+    if (o.dynamic_ids.count(room.cloud.label[i]) ||
+        (o.gt.find(room.cloud.label[i]) && !is_static(o.gt.find(room.cloud.label[i]))))
+      own_idx.push_back(i);
+    else if (room.cloud.xyz[i].z() < room.bounds.floor_z + 0.03)
+      floor_idx.push_back(i);
+  }
+  const auto near_set = [&](const std::vector<std::size_t>& sub) {
+    std::vector<char> near(inside.size(), 1);
+    const DifferenceResult d =
+        difference_range_scaled(inside, select(room.cloud, sub), params.difference,
+                                dp.range_coefficient, inside.sensor_origin);
+    for (std::size_t i : d.indices) near[i] = 0;
+    return near;
+  };
+  const std::vector<char> near_own = near_set(own_idx), near_floor = near_set(floor_idx);
+  DifferenceParams adj;
+  adj.distance = dp.tolerance;
+  std::vector<char> adjacent(inside.size(), 0), within10(inside.size(), 1);
+  {
+    const DifferenceResult d = difference(inside, clustered, adj);
+    std::fill(adjacent.begin(), adjacent.end(), 1);
+    for (std::size_t i : d.indices) adjacent[i] = 0;
+    DifferenceParams ten;
+    ten.distance = 0.10;
+    for (std::size_t i : difference(inside, clustered, ten).indices) within10[i] = 0;
+  }
+  // Difference points: their components in the extraction's difference.
+  const DifferenceResult dd = difference_range_scaled(obs_mr, room.cloud, params.difference,
+                                                      dp.range_coefficient, obs_mr.sensor_origin);
+  const PointCloud dpts = select(obs_mr, dd.indices);
+  const ClusteringResult cl = cluster_euclidean(dpts, dp.tolerance, 1, 100000000);
+  const double full_range = full_density_range(o.obs.pixel_pitch, params.observation.voxel_leaf);
+  enum Cause { kSmall, kPlanar, kFar, kLarge, kCut, kDropped, kCauses };
+  const char* names[kCauses] = {"small", "planar", "far", "large", "cut", "dropped"};
+  // Each lost difference point's component cause, by matching positions (exact).
+  std::vector<int> cause_of_dpt(dpts.size(), -1);
+  for (const auto& comp : cl.clusters) {
+    const PointCloud cp = select(dpts, comp);
+    const Eigen::Vector3f c = centroid(cp);
+    const double range = (c - obs_mr.sensor_origin).norm();
+    std::size_t gate = static_cast<std::size_t>(dp.min_points);
+    if (dp.range_scaled_min_points && full_range > 0 && range > full_range)
+      gate = static_cast<std::size_t>(
+          std::ceil(dp.min_points * (full_range / range) * (full_range / range)));
+    const double in_clusters = clustered.empty() ? 0.0 : share_within(cp, clustered, 0.001);
+    int cause = kDropped;
+    if (in_clusters > 0.0)
+      cause = kCut;
+    else if (comp.size() < gate)
+      cause = kSmall;
+    else if (comp.size() > static_cast<std::size_t>(dp.max_points))
+      cause = kLarge;
+    else if (range > dp.max_range)
+      cause = kFar;
+    else if (planar_fraction(cp, dp.plane_distance) > dp.max_planar_fraction)
+      cause = kPlanar;
+    for (std::size_t i : comp) cause_of_dpt[i] = cause;
+  }
+  // inside's far points -> their dpts index (exact position).
+  std::map<std::tuple<float, float, float>, std::size_t> at;
+  for (std::size_t i = 0; i < dpts.size(); ++i)
+    at[{dpts.xyz[i].x(), dpts.xyz[i].y(), dpts.xyz[i].z()}] = i;
+  struct Row {
+    std::size_t total = 0, lost = 0, cropped = 0, own = 0, foot = 0, side = 0, near_adj = 0;
+    std::size_t diff_near = 0;  // in the difference, within 10 cm of a cluster
+    std::size_t diff[kCauses + 1] = {};
+  };
+  std::map<std::uint32_t, Row> rows;
+  for (std::uint32_t l : dyn_pts.label) ++rows[l].total;
+  for (std::uint32_t l : lost.label) ++rows[l].lost;
+  // cropped by label: lost minus inside
+  for (std::uint32_t l : inside.label) --rows[l].cropped;
+  for (auto& [l, row] : rows) row.cropped += row.lost;
+  for (std::size_t i = 0; i < inside.size(); ++i) {
+    Row& row = rows[inside.label[i]];
+    if (!far_from_mr[i]) {
+      if (near_own[i])
+        ++row.own;
+      else if (near_floor[i])
+        ++row.foot;
+      else
+        ++row.side;
+      row.near_adj += adjacent[i];
+    } else {
+      const auto it = at.find({inside.xyz[i].x(), inside.xyz[i].y(), inside.xyz[i].z()});
+      const int cause = it == at.end() ? -1 : cause_of_dpt[it->second];
+      ++row.diff[cause < 0 ? kCauses : cause];
+      row.diff_near += within10[i];
+    }
+  }
+  std::printf("    edge trace, last observation %d: lost dynamic points per object\n",
+              o.gt.observation);
+  Row sum;
+  for (const auto& [l, row] : rows) {
+    const GtObject* g = o.gt.find(l);
+    std::printf(
+        "      %s %u: %zu of %zu lost | cropped %zu | near meta-room: absorbed %zu foot %zu side "
+        "%zu (within %.0f cm of a cluster %zu) | in difference:",
+        g ? g->kind.c_str() : "?", l, row.lost, row.total, row.cropped, row.own, row.foot, row.side,
+        100 * dp.tolerance, row.near_adj);
+    for (int c = 0; c <= kCauses; ++c)
+      std::printf(" %s %zu", c < kCauses ? names[c] : "?", row.diff[c]);
+    std::printf(" (within 10 cm of a cluster %zu)\n", row.diff_near);
+    sum.total += row.total, sum.lost += row.lost, sum.cropped += row.cropped, sum.own += row.own;
+    sum.foot += row.foot, sum.side += row.side, sum.near_adj += row.near_adj;
+    for (int c = 0; c <= kCauses; ++c) sum.diff[c] += row.diff[c];
+    sum.diff_near += row.diff_near;
+  }
+  std::printf(
+      "      all: %zu of %zu lost | cropped %zu | near meta-room: absorbed %zu foot %zu side %zu "
+      "(adjacent %zu) | in difference:",
+      sum.lost, sum.total, sum.cropped, sum.own, sum.foot, sum.side, sum.near_adj);
+  for (int c = 0; c <= kCauses; ++c)
+    std::printf(" %s %zu", c < kCauses ? names[c] : "?", sum.diff[c]);
+  std::printf(" (within 10 cm of a cluster %zu)\n", sum.diff_near);
+}
+
 struct ChangeDetail {
   std::vector<std::unordered_set<std::uint64_t>> seen;        ///< per observation: its 2 cm voxels
   std::unordered_map<std::uint64_t, std::size_t> removed_at;  ///< 2 cm voxel -> last removal k
@@ -1328,6 +1478,7 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
           t.dyn_ok += dyn_in;
           std::printf("    last observation: static %zu/%zu, dynamic %zu/%zu points\n",
                       static_pts - static_in, static_pts, dyn_in, dyn_pts);
+          if (opt.edge_trace) edge_trace(o, r, room, params);
           if (opt.verbose)  // where the last observation's dynamic points are, per object
             for (std::uint32_t id : o.dynamic_ids) {
               if (!visible.count(id)) continue;
@@ -1883,15 +2034,18 @@ int main(int argc, char** argv) {
       g_range_scaled_outliers = true;
     } else if (a == "--dump-holes") {
       opt.dump_holes = value();
+    } else if (a == "--edge-trace") {
+      opt.edge_trace = true;
     } else if (a == "--change-detail") {
       opt.change_detail = true;
     } else {
-      std::fprintf(stderr,
-                   "usage: metaroom_accuracy --data DIR [--data DIR ...] [--rooms a,b] "
-                   "[--orderings 6] [--cache DIR] [--frame-icp-iterations N] [--set "
-                   "section.key=value] [--verbose] [--trace ID,ID] [--consistency-detail] "
-                   "[--only-orders 1,3] [--dump-holes FILE] [--range-scaled-outliers] "
-                   "[--publish-surface R] [--check-incremental] [--change-detail]\n");
+      std::fprintf(
+          stderr,
+          "usage: metaroom_accuracy --data DIR [--data DIR ...] [--rooms a,b] "
+          "[--orderings 6] [--cache DIR] [--frame-icp-iterations N] [--set "
+          "section.key=value] [--verbose] [--trace ID,ID] [--consistency-detail] "
+          "[--only-orders 1,3] [--dump-holes FILE] [--range-scaled-outliers] "
+          "[--publish-surface R] [--check-incremental] [--change-detail] [--edge-trace]\n");
       return 2;
     }
   }

@@ -9,6 +9,7 @@
 #include <pcl/sample_consensus/method_types.h>
 #include <pcl/sample_consensus/model_types.h>
 #include <pcl/segmentation/sac_segmentation.h>
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
 #include <algorithm>
@@ -620,6 +621,131 @@ void split_by_colour(DynamicClustersResult& result, const DynamicClusterParams& 
     return a.point_count > b.point_count;
   });
   result.clusters = std::move(out);
+}
+
+namespace {
+/// The plane of `pts` (PCA: centroid and the normal of least variance) and the points' RMS
+/// distance from it; false under 3 points.
+bool fit_plane(const std::vector<Eigen::Vector3f>& pts, Eigen::Vector3d& normal,
+               Eigen::Vector3d& centre, double& rms) {
+  if (pts.size() < 3) return false;
+  centre.setZero();
+  for (const auto& q : pts) centre += q.cast<double>();
+  centre /= static_cast<double>(pts.size());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& q : pts) {
+    const Eigen::Vector3d x = q.cast<double>() - centre;
+    cov += x * x.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+  normal = es.eigenvectors().col(0);  // eigenvalues ascending
+  rms = std::sqrt(std::max(0.0, es.eigenvalues()[0]) / static_cast<double>(pts.size()));
+  return normal.allFinite();
+}
+}  // namespace
+
+void grow_into_edges(DynamicClustersResult& result, const PointCloud& observation,
+                     const PointCloud& metaroom, const DifferenceParams& difference,
+                     const DynamicClusterParams& params) {
+  const double reach = params.edge_grow_distance;
+  if (!(reach > 0.0) || !result.ok || result.clusters.empty() || metaroom.empty()) return;
+  const double fit = params.tolerance;
+  const auto margin = static_cast<float>(reach + fit);
+  const std::size_t n = observation.size();
+  // The clusters' points as extracted (each with its cluster), and their boxes.
+  std::vector<char> taken(n, 0);
+  PointCloud members;
+  std::vector<std::size_t> member_of;
+  std::vector<Eigen::AlignedBox3f> boxes(result.clusters.size());
+  for (std::size_t k = 0; k < result.clusters.size(); ++k)
+    for (std::size_t i : result.clusters[k].indices) {
+      if (i >= n) continue;
+      taken[i] = 1;
+      members.xyz.push_back(observation.xyz[i]);
+      member_of.push_back(k);
+      boxes[k].extend(observation.xyz[i]);
+    }
+  if (members.empty()) return;
+  for (auto& b : boxes) {
+    b.min().array() -= margin;
+    b.max().array() += margin;
+  }
+  const auto near_a_box = [&](const Eigen::Vector3f& q) {
+    return std::any_of(boxes.begin(), boxes.end(),
+                       [&](const Eigen::AlignedBox3f& b) { return b.contains(q); });
+  };
+  std::vector<std::size_t> crop;  // the meta-room near the clusters
+  for (std::size_t i = 0; i < metaroom.size(); ++i)
+    if (near_a_box(metaroom.xyz[i])) crop.push_back(i);
+  if (crop.empty()) return;
+  const PointCloud room = select(metaroom, crop);
+  pcl::KdTreeFLANN<pcl::PointXYZ> member_tree, room_tree;
+  member_tree.setInputCloud(to_pcl_xyz(members));
+  room_tree.setInputCloud(to_pcl_xyz(room));
+  const Eigen::Vector3f origin = observation.sensor_origin;
+  std::vector<std::vector<std::size_t>> grown(result.clusters.size());
+  std::vector<int> nn;
+  std::vector<float> d2;
+  std::vector<Eigen::Vector3f> local;
+  const auto fit_r = static_cast<float>(fit), own_r = static_cast<float>(reach + fit);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3f& p = observation.xyz[i];
+    if (taken[i] || !p.allFinite() || !near_a_box(p)) continue;
+    const pcl::PointXYZ q(p.x(), p.y(), p.z());
+    // Its cluster: the one of its nearest cluster point, within reach.
+    if (member_tree.nearestKSearch(q, 1, nn, d2) < 1 || static_cast<double>(d2[0]) > reach * reach)
+      continue;
+    const std::size_t k = member_of[static_cast<std::size_t>(nn[0])];
+    // Left out by the difference: within its range-scaled distance of the meta-room (IV-B's
+    // 1 cm, widened with the depth noise as extract_dynamic_clusters does).
+    const double range2 = static_cast<double>((p - origin).squaredNorm());
+    const double t = std::max(difference.distance, params.range_coefficient * range2);
+    if (room_tree.nearestKSearch(q, 1, nn, d2) < 1 || static_cast<double>(d2[0]) > t * t) continue;
+    // The meta-room's local surface there, and the cluster's own.
+    Eigen::Vector3d n_room, c_room, n_own, c_own;
+    double rms_room = 0.0, rms_own = 0.0;
+    local.clear();
+    room_tree.radiusSearch(q, fit_r, nn, d2);
+    for (int j : nn) local.push_back(room.xyz[static_cast<std::size_t>(j)]);
+    if (!fit_plane(local, n_room, c_room, rms_room)) continue;
+    local.clear();
+    // The cluster's surface from beyond the band the difference left out (the foot's height is
+    // up to the difference distance): its points within reach + tolerance.
+    member_tree.radiusSearch(q, own_r, nn, d2);
+    for (int j : nn)
+      if (member_of[static_cast<std::size_t>(j)] == k)
+        local.push_back(members.xyz[static_cast<std::size_t>(j)]);
+    if (!fit_plane(local, n_own, c_own, rms_own)) continue;
+    // Each distance in its surface's own spread (the depth noise along the ray differs between
+    // a face seen head-on and a floor seen at a grazing angle): the point is on the surface it
+    // is fewer standard deviations from.
+    const Eigen::Vector3d x = p.cast<double>();
+    const double floor_rms = 1e-4;  // [m] noiseless surfaces: a point off the plane is off it
+    if (std::abs(n_own.dot(x - c_own)) * std::max(rms_room, floor_rms) <
+        std::abs(n_room.dot(x - c_room)) * std::max(rms_own, floor_rms))
+      grown[k].push_back(i);
+  }
+  for (std::size_t k = 0; k < result.clusters.size(); ++k) {
+    if (grown[k].empty()) continue;
+    DynamicCluster& c = result.clusters[k];
+    std::vector<std::size_t> indices = c.indices;
+    indices.insert(indices.end(), grown[k].begin(), grown[k].end());
+    std::sort(indices.begin(), indices.end());
+    DynamicCluster dc = located(select(observation, indices), origin);
+    add_shape(dc, params.plane_distance);
+    dc.indices = std::move(indices);
+    dc.point_count = dc.indices.size();
+    dc.free_before = c.free_before;
+    dc.present_before = c.present_before;
+    dc.mover_here = c.mover_here;
+    dc.needs_free_before = c.needs_free_before;
+    result.edge_points += grown[k].size();
+    c = std::move(dc);
+  }
+  std::stable_sort(result.clusters.begin(), result.clusters.end(),
+                   [](const DynamicCluster& a, const DynamicCluster& b) {
+                     return a.point_count > b.point_count;
+                   });
 }
 
 double full_density_range(double pixel_pitch, double voxel_leaf) {

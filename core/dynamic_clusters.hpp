@@ -78,6 +78,8 @@ struct DynamicClustersResult {
   /// Clusters split where two colours meet (split_by_colour), and the parts they gave [count]
   std::size_t colour_split = 0, colour_parts = 0;
   std::size_t colour_parts_planar = 0;  ///< parts in the room's shell, dropped [count]
+  /// Observation points the clusters took at their edges (grow_into_edges) [count]
+  std::size_t edge_points = 0;
   double seconds_difference = 0.0, seconds_clustering = 0.0, seconds_filter = 0.0;  ///< [s]
 };
 
@@ -111,6 +113,19 @@ void split_by_colour(DynamicClustersResult& result, const DynamicClusterParams& 
                      const std::vector<SphericalRangeImage>* earlier = nullptr,
                      const std::vector<SphericalRangeImage>* unexplained = nullptr,
                      double present_margin = 0.02);
+
+/// DynamicClusterParams::edge_grow_distance: each cluster of `result` (its indices into
+/// `observation`) takes the observation's points outside every cluster, within
+/// edge_grow_distance of it and within the difference's range-scaled distance (`difference`,
+/// params.range_coefficient, from observation.sensor_origin) of `metaroom`, whose distance to
+/// the plane of the cluster's own points within params.tolerance of them is smaller than their
+/// distance to the plane of the meta-room's points there (at least 3 points each; a point near
+/// two clusters goes to the nearer). Every point is judged against the clusters as they were
+/// (no chaining: the result does not depend on the clusters' order). Centroid, box, range and
+/// planar fraction are recomputed; result.edge_points counts the points taken.
+void grow_into_edges(DynamicClustersResult& result, const PointCloud& observation,
+                     const PointCloud& metaroom, const DifferenceParams& difference,
+                     const DynamicClusterParams& params);
 
 /// For colour_split_history_share: range images (each around its view's sensor origin, bins of
 /// `angular_bin` [rad]) of the first `count` of `views`' returns near `result`'s clusters

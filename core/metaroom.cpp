@@ -1227,6 +1227,9 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
           : std::vector<SphericalRangeImage>{};
   split_by_colour(r.dynamic, dcp, obs.sensor_origin, &room.bounds,
                   split_by_history ? &earlier_views() : nullptr, &unexplained, split_margin);
+  // ---- Report: each cluster's foot and sides, which the difference left within its distance
+  // of the meta-room, where the cluster's own surface explains them (edge_grow_distance).
+  grow_into_edges(r.dynamic, obs, room.cloud, params.difference, dcp);
   r.ok = true;
   r.version = room.version;
   r.seconds.total = since(t_start);

@@ -430,6 +430,16 @@ struct DynamicClusterParams {
   /// their range, the planar test) and kept as clusters of their own. false: the sliver is
   /// dropped whole (the behaviour before session 13)
   bool objects_on_slivers = true;
+  /// A reported cluster's edge: the observation's points within this distance of the cluster
+  /// that the difference left out, lying within its (range-scaled) distance of the meta-room
+  /// (an object's foot on the floor, its side next to a desk), join the cluster where the
+  /// cluster's own local surface explains them better than the meta-room's: each such point's
+  /// distance to the plane fitted to the cluster's points within tolerance of it is smaller
+  /// than its distance to the plane fitted to the meta-room's points there (a floor point lies
+  /// on the floor's plane, so it stays static). Judged against the clusters as extracted
+  /// (order-free), a report step after the meta-room's update (the meta-room is unchanged).
+  /// 0: off [m]
+  double edge_grow_distance = 0.0;
 };
 
 /// Objects 1: re-identification of dynamic clusters into tracks (meta-rooms paper, end of VI;

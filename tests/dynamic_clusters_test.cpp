@@ -695,6 +695,87 @@ TEST(DynamicClusters, NoisyFarWallsAreNotDynamicButAnObjectInFrontOfThemIs) {
   EXPECT_LT(r.difference_points, noisy.difference_points / 3);
 }
 
+TEST(DynamicClusters, ABoxsFootWithinTheDifferenceDistanceOfTheFloorJoinsItWithEdgeGrowing) {
+  // A 40 x 40 x 60 cm box on the floor 3.2-3.6 m from the sensor, the floor and the box sampled
+  // at 1 cm with the Kinect's axial noise (15 frames averaged); the meta-room is the floor seen
+  // before, sampled on a grid shifted by half a step. The range-scaled difference distance there
+  // is 2.3-2.8 cm: the box's lowest centimetres lie within it of the floor and are no
+  // difference. Ground truth: every observed box point (label 5) is the object, every floor
+  // point (2) static.
+  const Eigen::Vector3f origin(0.f, 0.f, 1.2f);
+  const float step = 0.01f;
+  const Box box{{3.2f, -0.2f, 0.f}, {3.6f, 0.2f, 0.6f}, 5};
+  auto view = [&](std::uint32_t seed, bool with_box) {
+    const float shift = with_box ? 0.f : 0.5f * step;
+    std::mt19937 rng(seed);
+    std::normal_distribution<float> unit(0.f, 1.f);
+    std::vector<Eigen::Vector3f> pts;
+    std::vector<std::uint32_t> labels;
+    for (float x = 2.5f + shift; x < 4.5f; x += step)
+      for (float y = -1.f + shift; y <= 1.f; y += step)
+        pts.emplace_back(x, y, 0.f), labels.push_back(2);
+    if (with_box) metaroom::test::sample_box(box, step, pts, labels);
+    PointCloud c;
+    c.sensor_origin = origin;
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      const Eigen::Vector3f ray = pts[i] - origin;
+      const float r = ray.norm();
+      if (with_box && metaroom::test::ray_hits(box, origin, ray / r, r - 0.005f)) continue;
+      const float sigma = 0.0019f * r * r / std::sqrt(15.f);
+      c.xyz.push_back(pts[i] + ray / r * (sigma * unit(rng)));
+      c.label.push_back(labels[i]);
+    }
+    return c;
+  };
+  const PointCloud metaroom_cloud = view(1, false);
+  const PointCloud obs = view(2, true);
+  const auto box_points =
+      static_cast<std::size_t>(std::count(obs.label.begin(), obs.label.end(), 5u));
+  const auto in_clusters = [](const metaroom::DynamicClustersResult& r, std::uint32_t label) {
+    std::size_t n = 0;
+    for (const auto& c : r.clusters)
+      n +=
+          static_cast<std::size_t>(std::count(c.points.label.begin(), c.points.label.end(), label));
+    return n;
+  };
+  metaroom::DynamicClusterParams p;
+  auto r = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p);
+  ASSERT_TRUE(r.ok) << r.failure;
+  ASSERT_EQ(r.clusters.size(), 1u);
+  // The box's points above its lowest row (which lies on the floor: either surface's) that the
+  // clusters miss.
+  const auto missed_above_floor = [&](const metaroom::DynamicClustersResult& res) {
+    std::vector<char> in(obs.size(), 0);
+    for (const auto& c : res.clusters)
+      for (std::size_t i : c.indices) in[i] = 1;
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < obs.size(); ++i)
+      n += obs.label[i] == 5u && obs.xyz[i].z() > 0.008f && !in[i];
+    return n;
+  };
+  const std::size_t before = in_clusters(r, 5), floor_before = in_clusters(r, 2);
+  // Without the rule the foot is lost: a band of the box up to the difference distance.
+  EXPECT_GT(missed_above_floor(r), 60u);
+  metaroom::grow_into_edges(r, obs, metaroom_cloud, {}, p);  // off: nothing changes
+  EXPECT_EQ(in_clusters(r, 5), before);
+  EXPECT_EQ(r.edge_points, 0u);
+
+  p.edge_grow_distance = 0.03;
+  metaroom::grow_into_edges(r, obs, metaroom_cloud, {}, p);
+  ASSERT_EQ(r.clusters.size(), 1u);
+  const std::size_t after = in_clusters(r, 5), floor_after = in_clusters(r, 2);
+  // The foot joins the box; the floor around it stays static (a few points at the seam).
+  EXPECT_LE(missed_above_floor(r), 3u);
+  EXPECT_GT(after, box_points * 98 / 100);
+  EXPECT_LT(floor_after - floor_before, (after - before) / 8);
+  EXPECT_EQ(r.edge_points, after + floor_after - before - floor_before);
+  const auto& c = r.clusters[0];
+  EXPECT_EQ(c.point_count, c.points.size());
+  EXPECT_EQ(c.indices.size(), c.points.size());
+  for (std::size_t i = 0; i < c.indices.size(); ++i)
+    EXPECT_EQ(obs.xyz[c.indices[i]], c.points.xyz[i]);
+}
+
 // colour_split_history_share: the scenes of the history tests in the 4 x 12 m room, seen from
 // (-1, 0, 1.2) at 1 cm, each point's colour its label's shaded by a random Lambertian factor
 // 0.55-1.0 (the room's walls grey).
