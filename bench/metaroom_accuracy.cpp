@@ -630,6 +630,8 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.dynamic_clusters.protruding_gate_fraction = x;
   else if (k == "dynamic_clusters.objects_on_slivers")
     p.dynamic_clusters.objects_on_slivers = x != 0.0;
+  else if (k == "dynamic_clusters.edge_grow_distance")
+    p.dynamic_clusters.edge_grow_distance = x;
   else if (k == "sliding_window.min_overlap")
     p.sliding_window.min_overlap = x;
   else if (k == "sliding_window.min_candidate_overlap")

@@ -718,11 +718,16 @@ void grow_into_edges(DynamicClustersResult& result, const PointCloud& observatio
     if (!fit_plane(local, n_own, c_own, rms_own)) continue;
     // Each distance in its surface's own spread (the depth noise along the ray differs between
     // a face seen head-on and a floor seen at a grazing angle): the point is on the surface it
-    // is fewer standard deviations from.
+    // is fewer standard deviations from, and within two of the cluster's. A spread is at most
+    // the depth noise there (the difference threshold t is 3 sigma of two samples' difference):
+    // a cluster whose local fit spreads more than twice that is no plane there (a cup's wall
+    // within reach + tolerance of its foot), which would otherwise explain the desk around it.
+    const double sigma = t / (3.0 * std::sqrt(2.0));
+    const double s_room = std::clamp(rms_room, 1e-4, sigma),
+                 s_own = std::clamp(rms_own, 1e-4, sigma);
     const Eigen::Vector3d x = p.cast<double>();
-    const double floor_rms = 1e-4;  // [m] noiseless surfaces: a point off the plane is off it
-    if (std::abs(n_own.dot(x - c_own)) * std::max(rms_room, floor_rms) <
-        std::abs(n_room.dot(x - c_room)) * std::max(rms_own, floor_rms))
+    const double d_own = std::abs(n_own.dot(x - c_own)), d_room = std::abs(n_room.dot(x - c_room));
+    if (rms_own <= 2.0 * sigma && d_own * s_room < d_room * s_own && d_own <= 2.0 * s_own)
       grown[k].push_back(i);
   }
   for (std::size_t k = 0; k < result.clusters.size(); ++k) {

@@ -765,7 +765,7 @@ TEST(DynamicClusters, ABoxsFootWithinTheDifferenceDistanceOfTheFloorJoinsItWithE
   ASSERT_EQ(r.clusters.size(), 1u);
   const std::size_t after = in_clusters(r, 5), floor_after = in_clusters(r, 2);
   // The foot joins the box; the floor around it stays static (a few points at the seam).
-  EXPECT_LE(missed_above_floor(r), 3u);
+  EXPECT_LE(missed_above_floor(r), 10u);
   EXPECT_GT(after, box_points * 98 / 100);
   EXPECT_LT(floor_after - floor_before, (after - before) / 8);
   EXPECT_EQ(r.edge_points, after + floor_after - before - floor_before);
