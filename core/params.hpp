@@ -438,8 +438,9 @@ struct DynamicClusterParams {
   /// than its distance to the plane fitted to the meta-room's points there (a floor point lies
   /// on the floor's plane, so it stays static). Judged against the clusters as extracted
   /// (order-free), a report step after the meta-room's update (the meta-room is unchanged).
-  /// 0: off [m]
-  double edge_grow_distance = 0.0;
+  /// 0.03 (set once, the clustering tolerance) raises office-week's dynamic accuracy at 640 on
+  /// every seed, every other figure held (BENCHMARKS.md issue 4, "Session 14 (edges)"). 0: off [m]
+  double edge_grow_distance = 0.03;
 };
 
 /// Objects 1: re-identification of dynamic clusters into tracks (meta-rooms paper, end of VI;

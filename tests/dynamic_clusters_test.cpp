@@ -739,6 +739,7 @@ TEST(DynamicClusters, ABoxsFootWithinTheDifferenceDistanceOfTheFloorJoinsItWithE
     return n;
   };
   metaroom::DynamicClusterParams p;
+  p.edge_grow_distance = 0.0;
   auto r = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p);
   ASSERT_TRUE(r.ok) << r.failure;
   ASSERT_EQ(r.clusters.size(), 1u);
