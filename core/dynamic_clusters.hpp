@@ -118,11 +118,14 @@ void split_by_colour(DynamicClustersResult& result, const DynamicClusterParams& 
 /// `observation`) takes the observation's points outside every cluster, within
 /// edge_grow_distance of it and within the difference's range-scaled distance (`difference`,
 /// params.range_coefficient, from observation.sensor_origin) of `metaroom`, whose distance to
-/// the plane of the cluster's own points within params.tolerance of them is smaller than their
-/// distance to the plane of the meta-room's points there (at least 3 points each; a point near
-/// two clusters goes to the nearer). Every point is judged against the clusters as they were
-/// (no chaining: the result does not depend on the clusters' order). Centroid, box, range and
-/// planar fraction are recomputed; result.edge_points counts the points taken.
+/// the PCA plane of the cluster's own points within edge_grow_distance + params.tolerance, in
+/// that fit's RMS spread, is smaller than their distance to the plane of the meta-room's points
+/// within params.tolerance, in that one's (each spread clamped to [0.1 mm, sigma], sigma the
+/// depth noise t / (3 sqrt 2) at the point's difference distance t), at most two of the
+/// cluster's spreads, where the cluster's fit spreads at most 2 sigma (at least 3 points each;
+/// a point near two clusters goes to the nearer's). Every point is judged against the clusters as
+/// they were (no chaining: the result does not depend on the clusters' order). Centroid, box, range
+/// and planar fraction are recomputed; result.edge_points counts the points taken.
 void grow_into_edges(DynamicClustersResult& result, const PointCloud& observation,
                      const PointCloud& metaroom, const DifferenceParams& difference,
                      const DynamicClusterParams& params);

@@ -434,9 +434,11 @@ struct DynamicClusterParams {
   /// that the difference left out, lying within its (range-scaled) distance of the meta-room
   /// (an object's foot on the floor, its side next to a desk), join the cluster where the
   /// cluster's own local surface explains them better than the meta-room's: each such point's
-  /// distance to the plane fitted to the cluster's points within tolerance of it is smaller
-  /// than its distance to the plane fitted to the meta-room's points there (a floor point lies
-  /// on the floor's plane, so it stays static). Judged against the clusters as extracted
+  /// distance to the plane fitted to the cluster's points within this + tolerance of it is,
+  /// in that fit's spread, smaller than its distance to the plane of the meta-room's points
+  /// within tolerance, in that one's (spreads clamped to the depth noise there; at most two of
+  /// the cluster's; no growth where the cluster's fit is no plane): a floor point lies on the
+  /// floor's plane, so it stays static (grow_into_edges). Judged against the clusters as extracted
   /// (order-free), a report step after the meta-room's update (the meta-room is unchanged).
   /// 0.03 (set once, the clustering tolerance) raises office-week's dynamic accuracy at 640 on
   /// every seed, every other figure held (BENCHMARKS.md issue 4, "Session 14 (edges)"). 0: off [m]
