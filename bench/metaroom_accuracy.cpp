@@ -545,6 +545,8 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.occlusion.shell_layer_min_fraction = x;
   else if (k == "occlusion.shell_layer_view_cell")
     p.occlusion.shell_layer_view_cell = x;
+  else if (k == "occlusion.shell_layer_hole")
+    p.occlusion.shell_layer_hole = x;
   else if (k == "occlusion.surface_radius")
     p.occlusion.surface_radius = x;
   else if (k == "occlusion.surface_max_curvature")

@@ -228,6 +228,64 @@ SurfaceProjectionParams surface_params(const OcclusionParams& op) {
   return s;
 }
 
+/// OcclusionParams::shell_layer_hole: this update's layer candidates (`samples`, counted by
+/// add_to_shell_layer() before) whose cube has not entered, and that lie `hole` or more from
+/// every core and layer point both as sampled and once moved onto the local plane of the
+/// published cloud and this view's held samples, enter now. The count and share rules keep the
+/// noise band's tail out (Table I, session 6), but they also hold back a view's samples of a sparse
+/// spot that another order's core took unconditionally from the same view (BENCHMARKS.md issue 4,
+/// "Session 13 (hole)"). Across the sheet the band lands on the plane next to the core, so only
+/// lateral holes enter. Returns the number of points published.
+std::size_t fill_shell_layer_holes(ShellLayer& layer, const PointCloud& samples,
+                                   const PointCloud& core, double voxel, double hole,
+                                   const PublishParams& publish) {
+  std::vector<std::size_t> held;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const auto it = layer.cube.find(cube_key(samples.xyz[i], voxel));
+    if (it != layer.cube.end() && !layer.entered[it->second]) held.push_back(i);
+  }
+  if (held.empty() || !(hole > 0.0)) return 0;
+  PointCloud published = core;  // what the publication fits its planes to
+  append(published, layer.points);
+  DifferenceParams gap;
+  gap.distance = hole;
+  const PointCloud candidates = select(samples, held);
+  const DifferenceResult far = difference(candidates, published, gap);
+  if (!far.ok || far.indices.empty()) return 0;
+  PointCloud moved = select(candidates, far.indices);
+  // The planes: the published cloud and this view's held samples, so a spot the core lacks
+  // (a hole wider than the plane radius) is fitted to the view's own sampling of it.
+  PointCloud reference = published;
+  append(reference, candidates);
+  SurfaceProjectionParams sp;
+  sp.radius = publish.surface_radius > 0.0 ? publish.surface_radius : 0.04;
+  sp.max_curvature = publish.surface_max_curvature;
+  sp.min_neighbours = publish.surface_min_neighbours;
+  sp.max_shift = publish.surface_max_shift;
+  std::vector<std::size_t> all(moved.size());
+  std::iota(all.begin(), all.end(), std::size_t{0});
+  std::vector<char> projected;
+  const SurfaceProjectionResult r =
+      project_onto_local_planes(reference, moved, all, sp, &projected);
+  if (!r.ok) return 0;
+  std::vector<std::size_t> planar;  // a sample on no plane is an edge or a sparse spot: left out
+  for (std::size_t i = 0; i < moved.size(); ++i)
+    if (projected[i]) planar.push_back(i);
+  const PointCloud on_plane = select(moved, planar);
+  const DifferenceResult lateral = difference(on_plane, published, gap);
+  if (!lateral.ok) return 0;
+  std::size_t entered = 0;
+  for (const std::size_t j : lateral.indices) {
+    const std::size_t i = far.indices[planar[j]];
+    const std::size_t k = layer.cube.at(cube_key(candidates.xyz[i], voxel));
+    if (layer.entered[k]) continue;  // two held samples of one cube
+    layer.entered[k] = 1;
+    layer.points.push_from(layer.candidates, k);
+    ++entered;
+  }
+  return entered;
+}
+
 /// Fill bridges (OcclusionParams::surface_fill_bridge): points between two of this view's
 /// samples on the surface (`on_surface`), moved onto the meta-room's local planes and kept where
 /// that moved them by at most surface_fill / 2 (the segment lay on the plane, not across an edge)
@@ -1206,6 +1264,10 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     r.points_added_layer = add_to_shell_layer(
         room.shell_layer, samples, op.shell_layer_voxel, op.shell_layer_min_observations,
         op.shell_layer_min_fraction, room.version, op.shell_layer_view_cell);
+    if (op.shell_layer_hole > 0.0)
+      r.points_added_layer +=
+          fill_shell_layer_holes(room.shell_layer, samples, room.cloud, op.shell_layer_voxel,
+                                 op.shell_layer_hole, params.publish);
     r.points_added += r.points_added_layer;
     r.seconds.apply += since(t0);
   }

@@ -198,6 +198,16 @@ struct OcclusionParams {
   /// fill saturates sooner and every order's sheet is dense where any view saw it (Table I;
   /// BENCHMARKS.md issue 4, session 9 (cons)). 0: off [m]
   double surface_fill_bridge = 0.0;
+  /// Shell-layer holes: a layer candidate of this update that the count and share rules hold
+  /// back enters at once when it lies a lateral hole of the published sheet: this far or more
+  /// from every core and layer point both as sampled and once moved onto the published cloud's
+  /// local plane (PublishParams). An order's core holds the first view's sampling of a spot
+  /// unconditionally while another order's layer held the same view's samples back (paper
+  /// Table I; BENCHMARKS.md issue 4, "Session 13 (hole)": 0.75-1.07 points of seed 2's mean);
+  /// with this every order's published sheet has a sample within this distance wherever any view
+  /// sampled it, and the noise band across the sheet stays out (on the plane it is no hole).
+  /// 0: off [m]
+  double shell_layer_hole = 0.0;
 };
 
 /// Stage 7: the sliding-window analyser for static clusters left out (paper IV-C).

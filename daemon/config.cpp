@@ -351,6 +351,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("surface_fill_min_fraction", p.surface_fill_min_fraction, 0.0, 1.0);
     b.boolean("surface_fill_beyond_shell", p.surface_fill_beyond_shell);
     b.real("surface_fill_bridge", p.surface_fill_bridge, 0.0, 1.0);
+    b.real("shell_layer_hole", p.shell_layer_hole, 0.0, 1.0);
   });
   b.section("sliding_window", [&] {
     auto& p = core.sliding_window;

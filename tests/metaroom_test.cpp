@@ -1277,6 +1277,63 @@ TEST(MetaRoom, AShellSpotOnlySomeViewsReachEntersTheLayerWhateverTheOrderWithThe
   EXPECT_LT(late_v.shell_layer.points.size(), layer_in_patch(late_v, 0.f) + 100u);
 }
 
+// A floor patch that one view alone samples (the others lack it, as a far spot of the floor only
+// some views reach): merged first, the view's samples of it are the core's; merged last, they
+// reach the shell layer seen once and the count rule holds them back, so the two orders publish
+// different shells. As lateral holes of the published sheet (shell_layer_hole) they enter the
+// late order's layer at once, and both orders publish the patch.
+TEST(MetaRoom, ASpotOneViewAloneSamplesIsPublishedWhetherThatViewCameFirstOrLast) {
+  auto in_patch = [](const Eigen::Vector3f& q, float rim) {
+    return std::abs(q.z()) < 0.03f && q.x() > -2.3f + rim && q.x() < -1.6f - rim &&
+           q.y() > 0.3f + rim && q.y() < 1.6f - rim;
+  };
+  Observation plain = observe({kCabinet});
+  {
+    std::vector<std::size_t> keep;
+    for (std::size_t i = 0; i < plain.cloud.size(); ++i)
+      if (!in_patch(plain.cloud.xyz[i], 0.f)) keep.push_back(i);
+    plain.cloud = metaroom::select(plain.cloud, keep);
+  }
+  Observation reaching = observe({kCabinet});  // the view that samples the patch
+  shift_shell_samples(reaching.cloud);
+  auto published = [&](double hole, bool reaching_first) {
+    auto p = params();
+    p.occlusion.structure_hole = 0.0;       // the patch enters the core only as a first view's
+    p.sliding_window.min_points = 1000000;  // (nor through the window)
+    p.occlusion.shell_layer_hole = hole;
+    std::vector<const Observation*> seq = {&plain, &plain, &plain, &plain};
+    seq.insert(reaching_first ? seq.begin() : seq.end(), &reaching);
+    MetaRoom room;
+    for (const Observation* o : seq) EXPECT_TRUE(metaroom::update_metaroom(room, *o, p).ok);
+    return metaroom::published_cloud(room, p.publish);
+  };
+  // The points of `a` in the patch with no point of `b` within 1 cm (paper Table I).
+  auto missing_in_patch = [&](const PointCloud& a, const PointCloud& b) {
+    metaroom::DifferenceParams d;
+    d.distance = 0.01;
+    std::size_t n = 0;
+    for (std::size_t i : metaroom::difference(a, b, d).indices) n += in_patch(a.xyz[i], 0.05f);
+    return n;
+  };
+  std::size_t patch = 0;
+  const PointCloud first = published(0.0, true), last = published(0.0, false);
+  for (const Eigen::Vector3f& q : first.xyz) patch += in_patch(q, 0.05f);
+  ASSERT_GT(patch, 2000u);
+  EXPECT_GT(missing_in_patch(first, last), patch / 2);  // the late order lacks the patch
+  // With the rule (1.5 cm: the reaching view's samples lie 1.06 cm from the others' elsewhere,
+  // so only the patch is a hole) both orders publish it.
+  const PointCloud first_h = published(0.015, true), last_h = published(0.015, false);
+  EXPECT_LT(missing_in_patch(first_h, last_h), patch / 100);
+  EXPECT_LT(missing_in_patch(last_h, first_h), patch / 100);
+  // Where every view sampled the shell nothing more enters: the orders differ by the patch only.
+  auto beyond_patch = [&](const PointCloud& c) {
+    std::size_t n = 0;
+    for (const Eigen::Vector3f& q : c.xyz) n += !in_patch(q, -0.05f);
+    return n;
+  };
+  EXPECT_LT(beyond_patch(last_h), beyond_patch(last) + patch / 100);
+}
+
 TEST(MetaRoom, AFailedRegistrationLeavesTheMetaRoomUntouchedAndSaysWhy) {
   MetaRoom room;
   const auto p = params();
