@@ -205,9 +205,10 @@ struct OcclusionParams {
   /// unconditionally while another order's layer held the same view's samples back (paper
   /// Table I; BENCHMARKS.md issue 4, "Session 13 (hole)": 0.75-1.07 points of seed 2's mean);
   /// with this every order's published sheet has a sample within this distance wherever any view
-  /// sampled it, and the noise band across the sheet stays out (on the plane it is no hole).
-  /// 0: off [m]
-  double shell_layer_hole = 0.0;
+  /// sampled it, and the noise band across the sheet stays out (on the plane it is no hole). On
+  /// since session 14: consistency better on every seed at 640x480, every met target kept
+  /// (BENCHMARKS.md issue 4, "Session 14 (hole)"). 0: off [m]
+  double shell_layer_hole = 0.01;
 };
 
 /// Stage 7: the sliding-window analyser for static clusters left out (paper IV-C).

@@ -1032,6 +1032,8 @@ TEST(MetaRoom, KeepsANewShellSamplingInALayerApartFromTheCoreOnceSeenTwice) {
   };
   auto p = params();
   p.occlusion.shell_layer_voxel = 0.01;
+  p.occlusion.shell_layer_hole = 0.0;  // the count rule alone (the test sheets are sampled at
+                                       // 1.5 cm: a half-step shifted sample is a 1 cm hole)
   MetaRoom room;
   ASSERT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
   const std::size_t core_before = room.cloud.size();
@@ -1183,6 +1185,8 @@ TEST(MetaRoom, AShellLayerCubeNeedsTheShareOfObservationsAndARestoredLayerContin
     p.occlusion.shell_layer_voxel = 0.01;
     p.occlusion.shell_layer_min_observations = 1;
     p.occlusion.shell_layer_min_fraction = share;
+    p.occlusion.shell_layer_hole = 0.0;  // the share rule alone (the shifted sampling lies 1.06 cm
+                                         // from the plain one: every sample a 1 cm hole)
     MetaRoom room;
     for (const Observation* o : seq) EXPECT_TRUE(metaroom::update_metaroom(room, *o, p).ok);
     return room;
@@ -1257,6 +1261,8 @@ TEST(MetaRoom, AShellSpotOnlySomeViewsReachEntersTheLayerWhateverTheOrderWithThe
     p.occlusion.shell_layer_voxel = 0.01;
     p.occlusion.shell_layer_min_fraction = 0.4;
     p.occlusion.shell_layer_view_cell = view_cell;
+    p.occlusion.shell_layer_hole = 0.0;  // the share rule alone (the shifted sampling lies 1.06 cm
+                                         // from the plain one: every sample a 1 cm hole)
     std::vector<const Observation*> seq = {&plain, &plain, &plain, &plain, &plain};
     seq.insert(views_first ? seq.begin() + 1 : seq.end(), {&shifted, &shifted});
     MetaRoom room;
