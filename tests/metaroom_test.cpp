@@ -1428,8 +1428,11 @@ TEST(MetaRoom, RegistersTwoRealScansOfAHallAndReportsSaneNumbers) {
   EXPECT_GT(r1.cropped_outside + r2.cropped_outside, 0u);  // openings let outside points in
   // Sane: the update changes a minority of the meta-room, and the books balance.
   EXPECT_LT(r2.points_added + r2.points_removed, r2.metaroom_points_before / 2);
-  EXPECT_EQ(r2.metaroom_points_after,
+  // (points_added counts the shell layer's entries too, which the core does not hold; after
+  // one update only lateral holes of the sheet enter it, shell_layer_hole.)
+  EXPECT_EQ(r2.metaroom_points_after + r2.points_added_layer,
             r2.metaroom_points_before + r2.points_added - r2.points_removed);
+  EXPECT_EQ(room.shell_layer.points.size(), r2.points_added_layer);
   EXPECT_EQ(room.version, 2u);
 }
 
