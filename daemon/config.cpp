@@ -355,6 +355,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("occlusion_band_share", p.occlusion_band_share, 0.0, 1.0);
     b.real("band_cluster_distance", p.band_cluster_distance, 0.0, 1.0);
     b.boolean("removal_keeps_shell", p.removal_keeps_shell);
+    b.real("shell_layer_hole", p.shell_layer_hole, 0.0, 1.0);
   });
   b.section("sliding_window", [&] {
     auto& p = core.sliding_window;
