@@ -633,6 +633,8 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.sliding_window.min_overlap = x;
   else if (k == "sliding_window.min_candidate_overlap")
     p.sliding_window.min_candidate_overlap = x;
+  else if (k == "sliding_window.min_share_after_whole")
+    p.sliding_window.min_share_after_whole = x;
   else if (k == "sliding_window.mover_planar_extent")
     p.sliding_window.mover_planar_extent = x;
   else if (k == "dynamic_clusters.planar_mover_keep")
@@ -1494,8 +1496,12 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
           for (std::size_t i = 0; i < w.added.size(); ++i) {
             by_label("added", w.added[i], room.cloud, from,
                      i < w.added_pattern.size() ? w.added_pattern[i] : std::string());
+            if (i < w.added_support.size())  // which views supported it, and how much of it
+              std::printf("        support: %s\n", w.added_support[i].c_str());
             from += w.added[i].points;
           }
+          for (const std::string& s : w.refused_support)
+            std::printf("      window refused, support: %s\n", s.c_str());
           from = 0;
           for (std::size_t i = 0; i < w.went.size(); ++i) {
             by_label("went", w.went[i], w.went_points, from, w.went_pattern[i]);

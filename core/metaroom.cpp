@@ -574,6 +574,21 @@ void weigh_change_evidence(DynamicClustersResult& dynamic, MetaRoom& room,
   dynamic.clusters = std::move(kept);
 }
 
+/// SlidingWindowParams::min_share_after_whole: a window candidate that a later view found only
+/// part of (rule 2b) came or went, so its place is change evidence for need_change_evidence (in
+/// MetaRoom::arrivals, as a cluster seen arriving): a person who sat there in views 18 and 20
+/// and was gone in view 19, whose rays then met nothing within the depth range, is no surface
+/// the meta-room lacks (office-week seed 2, person 1025; BENCHMARKS.md issue 4, "Session 14
+/// (window)").
+void remember_shrunk_candidates(MetaRoom& room, const SlidingWindowResult& window,
+                                const SlidingWindowParams& swp) {
+  for (Mover m : window.shrunk_clusters) {
+    m.version = room.version;
+    m.seen_standing = true;
+    remember_mover(room.arrivals, m, swp.mover_tolerance, swp.mover_memory, true);
+  }
+}
+
 /// DynamicClusterParams::planar_top_needs_free: a horizontal planar patch (a chair's seat seen
 /// from above, or a table top the meta-room lacks) stays a dynamic cluster only when an earlier
 /// view of the window saw free space there (the C1 test asked of an earlier view, as
@@ -1016,6 +1031,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
 
   // ---- Dynamic clusters: observation (-) updated meta-room.
   t0 = Clock::now();
+  remember_shrunk_candidates(room, r.sliding_window, swp);
   active = moved_movers(room.movers);
   // The size gate follows the observation's camera (its samples vs the voxel grid).
   r.dynamic = extract_dynamic_clusters(

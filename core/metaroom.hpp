@@ -79,6 +79,7 @@ struct MetaRoom {
   /// SlidingWindowParams::mover_memory): change evidence for
   /// DynamicClusterParams::need_change_evidence only (a cup that arrived, then stands still).
   /// Filled only with that flag on; not persisted (a restarted daemon keeps fewer clusters).
+  /// Also the window candidates a later view found only part of (min_share_after_whole).
   std::vector<Mover> arrivals;
   /// Shell samples apart from `cloud` (registration's target stays `cloud`); empty when off.
   ShellLayer shell_layer;

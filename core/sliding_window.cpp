@@ -112,6 +112,26 @@ bool covers_candidate(const WindowCluster& candidate, const WindowCluster& o, do
   return !(share > 0.0) || share_within(candidate.points, o.points, d, share);
 }
 
+/// The share of `candidate`'s points within `d` of some cluster of `view` (the clusters whose
+/// bounding boxes come that close): how much of the candidate recurs in that observation,
+/// whichever of its clusters (a chair and a person on it may be one cluster or two).
+double share_recurring(const WindowCluster& candidate, const std::vector<WindowCluster>& view,
+                       double d) {
+  const auto df = static_cast<float>(d);
+  PointCloud near;
+  for (const WindowCluster& o : view)
+    if (!(((candidate.lo.array() - df) > o.hi.array()).any() ||
+          ((o.lo.array() - df) > candidate.hi.array()).any()))
+      append(near, o.points);
+  if (near.empty() || candidate.points.empty()) return 0.0;
+  DifferenceParams dp;
+  dp.distance = d;
+  const DifferenceResult r = difference(candidate.points, near, dp);
+  if (!r.ok) return 0.0;
+  return static_cast<double>(candidate.points.size() - r.indices.size()) /
+         static_cast<double>(candidate.points.size());
+}
+
 /// The q-quantile of `v` (0 <= q <= 1), v non-empty; reorders v.
 float quantile(std::vector<float>& v, double q) {
   const auto k = static_cast<std::size_t>(std::lround(q * static_cast<double>(v.size() - 1)));
@@ -278,6 +298,23 @@ void remember_mover(std::vector<Mover>& movers, const Mover& m_in, double tolera
   while (movers.size() > static_cast<std::size_t>(memory)) movers.erase(movers.begin());
 }
 
+std::size_t support_after_whole(std::vector<bool>& supported, const std::vector<double>& share,
+                                double min_share) {
+  if (!(min_share > 0.0)) return 0;
+  std::size_t dropped = 0;
+  bool whole = false;  // an earlier view found at least min_share of the candidate
+  for (std::size_t k = 0; k + 1 < supported.size() && k < share.size(); ++k) {
+    if (!supported[k]) continue;
+    if (share[k] >= min_share) {
+      whole = true;
+    } else if (whole) {  // part of what was there: the rest left (IV-C's "recur" fails)
+      supported[k] = false;
+      ++dropped;
+    }
+  }
+  return dropped;
+}
+
 bool came_and_went(const PointCloud& points, const std::vector<bool>& supported, std::size_t first,
                    const std::function<bool(const PointCloud&, std::size_t)>& seen_through) {
   if (!seen_through) return false;
@@ -300,10 +337,12 @@ SlidingWindowResult analyse_sliding_window(
   if (params.window < 1 || !(params.min_fraction > 0.0 && params.min_fraction <= 1.0) ||
       !(params.centroid_distance > 0.0) || !(params.max_vfh_distance >= 0.0) ||
       !(params.min_overlap >= 0.0 && params.min_overlap <= 1.0) ||
-      !(params.min_candidate_overlap >= 0.0 && params.min_candidate_overlap <= 1.0)) {
+      !(params.min_candidate_overlap >= 0.0 && params.min_candidate_overlap <= 1.0) ||
+      !(params.min_share_after_whole >= 0.0 && params.min_share_after_whole <= 1.0)) {
     r.failure =
         "sliding window needs window >= 1, min_fraction in (0, 1], centroid_distance > 0, "
-        "max_vfh_distance >= 0, min_overlap and min_candidate_overlap in [0, 1]";
+        "max_vfh_distance >= 0, min_overlap, min_candidate_overlap and min_share_after_whole in "
+        "[0, 1]";
     return r;
   }
   if (!(params.mover_tolerance >= 0.0) || !(params.mover_plane_distance > 0.0) ||
@@ -338,6 +377,9 @@ SlidingWindowResult analyse_sliding_window(
   // Which window observations support each candidate (rule 5 reads their order).
   std::vector<std::vector<bool>> supported(candidates.size(), std::vector<bool>(n, false));
   for (auto& s : supported) s.back() = true;
+  // Which older cluster supported it and how: 'C' centroid + VFH, 'O' overlap (diagnostics).
+  std::vector<std::vector<std::pair<char, std::size_t>>> by(
+      candidates.size(), std::vector<std::pair<char, std::size_t>>(n, {'-', 0}));
 
   const float radius2 = static_cast<float>(params.centroid_distance * params.centroid_distance);
   for (std::size_t k = 0; k + 1 < n; ++k) {
@@ -356,6 +398,7 @@ SlidingWindowResult analyse_sliding_window(
           if (vfh_distance(candidates[c].signature(), per_obs[k][m.first].signature()) <=
               params.max_vfh_distance) {
             same = true;
+            by[c][k] = {'C', m.first};
             break;
           }
         }
@@ -363,7 +406,8 @@ SlidingWindowResult analyse_sliding_window(
       }
       // Or the same surface from another viewpoint (SlidingWindowParams::min_overlap).
       if (!same && params.min_overlap > 0.0) {
-        for (const WindowCluster& o : per_obs[k]) {
+        for (std::size_t i = 0; i < per_obs[k].size(); ++i) {
+          const WindowCluster& o = per_obs[k][i];
           if (!overlaps(candidates[c], o, params.centroid_distance, params.min_overlap)) continue;
           if (!covers_candidate(candidates[c], o, params.centroid_distance,
                                 params.min_candidate_overlap)) {
@@ -371,6 +415,7 @@ SlidingWindowResult analyse_sliding_window(
             continue;
           }
           same = true;
+          by[c][k] = {'O', i};
           ++r.overlap_matches;
           break;
         }
@@ -381,7 +426,51 @@ SlidingWindowResult analyse_sliding_window(
       }
     }
   }
+  // How much of candidate c recurs in window observation k (share_recurring), computed once,
+  // only for supported pairs of candidates that reach the support (rule 2b, diagnostics).
+  std::vector<std::vector<double>> shares(candidates.size());
+  const auto share_of = [&](std::size_t c, std::size_t k) {
+    if (shares[c].empty()) shares[c].assign(n, -1.0);
+    if (shares[c][k] < 0.0)
+      shares[c][k] =
+          k + 1 == n ? 1.0 : share_recurring(candidates[c], per_obs[k], params.centroid_distance);
+    return shares[c][k];
+  };
+  // Diagnostics: how each window observation supported candidate c, and how much of it.
+  const auto detail = [&](std::size_t c) {
+    std::string out;
+    for (std::size_t k = 0; k < n; ++k) {
+      if (!out.empty()) out += ' ';
+      if (k + 1 == n) {
+        out += "self";
+        continue;
+      }
+      if (by[c][k].first == '-') {
+        out += '-';
+        continue;
+      }
+      out += by[c][k].first + std::to_string(per_obs[k][by[c][k].second].points.size()) + '/' +
+             std::to_string(static_cast<int>(std::lround(100.0 * share_of(c, k))));
+      if (!supported[c][k]) out += 'x';  // dropped by rule 2b
+    }
+    return out;
+  };
   for (std::size_t c = 0; c < candidates.size(); ++c) {
+    if (r.support[c] >= r.required_support && params.min_share_after_whole > 0.0) {
+      // Rule 2b: a view finding only part of what an earlier view found whole does not count.
+      std::vector<double> share(n, 0.0);
+      for (std::size_t k = 0; k + 1 < n; ++k)
+        if (supported[c][k]) share[k] = share_of(c, k);
+      const std::size_t dropped =
+          support_after_whole(supported[c], share, params.min_share_after_whole);
+      r.support[c] -= dropped;
+      if (dropped > 0 && r.support[c] < r.required_support) {
+        ++r.shrunk;
+        r.shrunk_clusters.push_back(describe_mover(candidates[c].points));
+        r.refused_support.push_back("shrunk: " + detail(c));
+        continue;
+      }
+    }
     if (r.support[c] >= r.required_support) {
       if (!movers.empty()) {  // rule 4: something that moved before is not static
         const PointCloud pts = bounds
@@ -398,6 +487,7 @@ SlidingWindowResult analyse_sliding_window(
           });
           if (!seen_empty || mover_there || seen_empty(candidates[c].points)) {
             ++r.mover_rejected;
+            r.refused_support.push_back("mover: " + detail(c));
             continue;
           }
           ++r.never_seen_empty;  // always there: nothing moved at its place
@@ -406,6 +496,7 @@ SlidingWindowResult analyse_sliding_window(
       if (params.mover_part_here && !standing.empty() &&
           part_of_standing_mover(candidates[c].points, standing, params, bounds, shell_distance)) {
         ++r.mover_part_rejected;
+        r.refused_support.push_back("part: " + detail(c));
         continue;
       }
       std::string pattern;
@@ -420,10 +511,12 @@ SlidingWindowResult analyse_sliding_window(
         r.went.push_back(describe_mover(candidates[c].points));
         append(r.went_points, candidates[c].points);
         r.went_pattern.push_back(pattern);
+        r.refused_support.push_back("went: " + detail(c));
         continue;
       }
       if (!pattern.empty()) r.added_pattern.push_back(pattern);
       append(r.to_add, candidates[c].points);
+      r.added_support.push_back(detail(c));
       r.added.push_back(describe_mover(candidates[c].points));
       ++r.added_clusters;
     }

@@ -11,6 +11,9 @@
 //      centroid and the VFH of a large cluster move with what is visible); with
 //      min_candidate_overlap > 0 that overlap must also cover at least that share of the
 //      candidate's own points (a small older patch does not support a whole slipped wall);
+//   2b. Whole, then part (SlidingWindowParams::min_share_after_whole): after a view whose
+//      clusters cover at least that share of the candidate's points, a later view covering less
+//      does not support it (the rest of what was there left: a person gone from the chair);
 //   3. a candidate seen in at least ceil(min_fraction * window) observations (itself included)
 //      is added to the meta-room (its points from the newest observation).
 // The count is against the configured window N, not the history held so far: early on, when
@@ -139,15 +142,24 @@ struct SlidingWindowResult {
   std::size_t never_seen_empty = 0;  ///< matched a mover but added: place never seen empty [count]
   std::size_t came_and_went = 0;     ///< reached the support but were seen through later [count]
   std::size_t mover_part_rejected = 0;  ///< reached the support but fit in a mover here (4b)
-  std::vector<Mover> went;              ///< those clusters' shape descriptors (diagnostics)
-  PointCloud went_points;               ///< ... and their points, in that order (diagnostics)
+  /// reached the support, but not once rule 2b dropped the views that found only part of it
+  /// after an earlier view found it whole (SlidingWindowParams::min_share_after_whole) [count]
+  std::size_t shrunk = 0;
+  std::vector<Mover> shrunk_clusters;  ///< those candidates' shape descriptors
+  std::vector<Mover> went;             ///< those clusters' shape descriptors (diagnostics)
+  PointCloud went_points;              ///< ... and their points, in that order (diagnostics)
   /// With refuse_came_and_went, per added and per refused cluster (`added` then `went` order):
   /// one character per window observation, oldest first: S supports it, o saw through it,
   /// . neither (occluded, out of view, or its place seen present) (diagnostics)
   std::vector<std::string> added_pattern, went_pattern;
   std::vector<std::size_t> support;  ///< per candidate, observations it recurs in
-  std::vector<Mover> added;          ///< the added clusters' shape descriptors (diagnostics)
-  double seconds = 0.0;              ///< [s]
+  /// Per added, then per refused (mover, 4b, came and went) candidate that reached the support:
+  /// one entry per window observation, oldest first, ' '-separated: "-" no support, "C<n>/<p>"
+  /// or "O<n>/<p>" supported by centroid + VFH or by overlap from a cluster of n points lying on
+  /// p % of the candidate's own points, "self" the candidate (diagnostics)
+  std::vector<std::string> added_support, refused_support;
+  std::vector<Mover> added;  ///< the added clusters' shape descriptors (diagnostics)
+  double seconds = 0.0;      ///< [s]
 };
 
 /// `window`: the last observations registered into the meta-room frame, oldest first (only the
@@ -167,6 +179,17 @@ SlidingWindowResult analyse_sliding_window(
     const std::function<bool(const PointCloud&)>& seen_empty = {},
     const std::function<bool(const PointCloud&, std::size_t)>& seen_through = {},
     const std::vector<Mover>& standing = {});
+
+/// Rule 2b for one candidate (SlidingWindowParams::min_share_after_whole): `supported[k]` tells
+/// whether window observation k supports it (the last is the candidate's own), `share[k]` how
+/// much of the candidate's points recur in that observation's clusters. A supporting view with
+/// share < min_share after an earlier supporting view with share >= min_share no longer
+/// supports it (its entry becomes false): it found only part of what was there before, so the
+/// rest left. Views before the first such whole view are kept: a surface revealed as the robot
+/// moves grows from view to view. Returns how many were dropped; 0 and no change when
+/// min_share <= 0.
+std::size_t support_after_whole(std::vector<bool>& supported, const std::vector<double>& share,
+                                double min_share);
 
 /// Rule 5 for one candidate: `supported[k]` tells whether window observation `first + k` (the
 /// last one is the candidate's own) supports it. True when an observation after the first

@@ -414,6 +414,58 @@ TEST(MetaRoom, WithWentNoReturnAThingSeenInThreeOfFiveViewsAtTheDepthRangesEdgeI
   EXPECT_GT(count_label(room.cloud, 10), 2000u);  // arrived at 1 and stayed: joins
 }
 
+TEST(MetaRoom,
+     WithMinShareAfterWholeAPersonGoneFromTheStoolInOneViewIsNotAbsorbedButADynamicCluster) {
+  // Office-week seed 2, person 1025 on chair 1015 (BENCHMARKS.md issue 4, "Session 14
+  // (window)"): a stool (12) and a person sitting on it (11), 2.0-2.4 m away, with a 2.6 m depth
+  // range (the walls behind beyond it: no view ever sees free space there). Views 1-2: nobody;
+  // 3 and 5: the person on the stool; 4: the stool alone. At observation 5 the stool alone of
+  // view 4 supports the candidate (the smaller side's overlap) and IV-C absorbs the person. With
+  // the rule view 4, which finds less than half of what view 3 found, no longer counts, and the
+  // person is reported: the refused candidate is change evidence at its place.
+  const Box stool{{1.7f, 1.0f, 0.f}, {2.0f, 1.4f, 0.5f}, 12};
+  const Box person{{1.7f, 1.0f, 0.5f}, {2.0f, 1.4f, 1.4f}, 11};
+  const Box cupboard{{-1.5f, 1.2f, 0.f}, {-0.7f, 1.6f, 1.6f}, 10};
+  const float depth = 2.6f;
+  const auto in_range = [&](const std::vector<Box>& boxes) {
+    Observation o = observe(boxes);
+    std::vector<std::size_t> keep;
+    for (std::size_t i = 0; i < o.cloud.size(); ++i)
+      if ((o.cloud.xyz[i] - kOrigin).norm() <= depth) keep.push_back(i);
+    o.cloud = metaroom::select(o.cloud, keep);
+    o.cloud.sensor_origin = kOrigin;
+    return o;
+  };
+  // Returns the last update's dynamic points of the person.
+  auto run = [&](const metaroom::CoreParams& p, MetaRoom& room) {
+    EXPECT_TRUE(metaroom::update_metaroom(room, in_range({kCabinet}), p).ok);
+    std::size_t reported = 0;
+    for (int k = 1; k <= 5; ++k) {
+      std::vector<Box> boxes{kCabinet, cupboard};
+      if (k >= 3) boxes.push_back(stool);
+      if (k == 3 || k == 5) boxes.push_back(person);
+      const auto r = metaroom::update_metaroom(room, in_range(boxes), p);
+      EXPECT_TRUE(r.ok) << r.failure;
+      reported = 0;
+      for (const auto& c : r.dynamic.clusters) reported += count_label(c.points, 11);
+    }
+    return reported;
+  };
+  auto base = params();
+  base.observation.max_range = depth;
+  MetaRoom plain;  // the default: off
+  run(base, plain);
+  EXPECT_GT(count_label(plain.cloud, 11), 500u);
+  EXPECT_GT(count_label(plain.cloud, 10), 2000u);
+
+  auto on = base;
+  on.sliding_window.min_share_after_whole = 0.5;
+  MetaRoom room;
+  EXPECT_GT(run(on, room), 500u);
+  EXPECT_LT(count_label(room.cloud, 11), 50u);
+  EXPECT_GT(count_label(room.cloud, 10), 2000u);  // arrived at 1 and stayed: joins
+}
+
 TEST(MetaRoom, AStaticBoxTheMetaRoomLacksIsADynamicClusterButNoMoverWithoutFreeSpaceSeenThere) {
   // The box (8) stood there at the first observation too, but the meta-room lost it (its points
   // are taken out by hand): the next observation finds it as a dynamic cluster. No earlier

@@ -384,6 +384,98 @@ TEST(SlidingWindow, AThingThatCameAndWentIsNotAddedButAnArrivalThatStaysIs) {
   EXPECT_EQ(s.added_clusters, 2u);
 }
 
+/// A chair (label 9) at (2, 1), and with `person` someone sitting on it (label 7): a narrower
+/// box from the seat up to 1.4 m, one cluster with the chair; a shelf far away (label 5) so that
+/// every view holds something.
+PointCloud seated(bool person, std::uint32_t seed) {
+  PointCloud c = box_surface({2.f, 1.f, 0.f}, {2.45f, 1.45f, 0.9f}, 9, seed);
+  if (person)
+    metaroom::append(c,
+                     box_surface({2.08f, 1.08f, 0.5f}, {2.37f, 1.37f, 1.4f}, 7, seed + 1, 60000));
+  metaroom::append(c, box_surface({-2.f, -1.f, 0.f}, {-1.6f, -0.6f, 0.8f}, 5, seed + 2));
+  c.sensor_origin = {0.f, 0.f, 1.2f};
+  return c;
+}
+
+TEST(SlidingWindow, APersonGoneFromTheChairInALaterViewIsNotAddedWithMinShareAfterWhole) {
+  // Office-week seed 2, person 1025 on chair 1015 (BENCHMARKS.md issue 4, "Session 14
+  // (window)"): nobody there in views 0-1, the person on the chair in view 2, the chair alone in
+  // view 3, the person on it again in view 4 (the candidate). The chair alone lies on the
+  // candidate (all of the smaller cluster) and supports it: 3 of 5, added. It covers a fifth of
+  // the candidate after view 2 found all of it: with the rule it no longer counts.
+  std::deque<PointCloud> window;
+  for (std::uint32_t k = 0; k < 2; ++k) {  // the shelf alone
+    window.push_back(box_surface({-2.f, -1.f, 0.f}, {-1.6f, -0.6f, 0.8f}, 5, 300 + k));
+    window.back().sensor_origin = {0.f, 0.f, 1.2f};
+  }
+  window.push_back(seated(true, 310));
+  window.push_back(seated(false, 320));
+  window.push_back(seated(true, 330));
+  metaroom::SlidingWindowParams off;  // the default: min_share_after_whole 0
+  const auto plain = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, off);
+  ASSERT_TRUE(plain.ok) << plain.failure;
+  ASSERT_EQ(plain.added_clusters, 2u);  // the shelf and the person on the chair
+  std::size_t person = 0;
+  for (auto l : plain.to_add.label) person += l == 7u;
+  EXPECT_GT(person, 10000u);
+  EXPECT_EQ(plain.shrunk, 0u);
+  ASSERT_EQ(plain.added_support.size(), 2u);
+
+  metaroom::SlidingWindowParams on;
+  on.min_share_after_whole = 0.5;
+  const auto r = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, on);
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_EQ(r.shrunk, 1u);
+  ASSERT_EQ(r.added_clusters, 1u);
+  for (auto l : r.to_add.label) EXPECT_EQ(l, 5u);  // only the shelf, there all along
+}
+
+TEST(SlidingWindow,
+     ASurfaceGrowingFromViewToViewAndTheCupboardAreStillAddedWithMinShareAfterWhole) {
+  // Revealed as the robot moves: a wall segment seen 0.6 m, then 1.2 m, then 2 m wide (30 % and
+  // 60 % of the candidate): partial views before any whole one still support it.
+  std::deque<PointCloud> window;
+  window.push_back(scene(false, 0, 1));
+  window.push_back(scene(false, 1, 2));
+  for (float x1 : {0.6f, 1.2f, 2.0f}) {
+    PointCloud w = wall(0.f, x1, 3.f);
+    w.sensor_origin = {0.f, 0.f, 1.2f};
+    window.push_back(w);
+  }
+  metaroom::SlidingWindowParams on;
+  on.min_share_after_whole = 0.5;
+  const auto r = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, on);
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_EQ(r.shrunk, 0u);
+  ASSERT_EQ(r.added_clusters, 1u);
+  EXPECT_EQ(r.to_add.size(), window.back().size());
+
+  // The cupboard seen front+left, front+right, front (ANewCupboardSeenFromThreeViewpoints...):
+  // every view finds most of the newest one.
+  const Eigen::Vector3f lo(1.f, 1.f, 0.f), hi(2.2f, 1.6f, 2.f);
+  std::deque<PointCloud> cupboard;
+  cupboard.push_back(scene(false, 0, 1));
+  cupboard.push_back(scene(false, 1, 2));
+  for (int k = 0; k < 3; ++k)
+    cupboard.push_back(view_of(box_surface(lo, hi, 5, 30 + k, 200000), lo, hi,
+                               k == 0   ? -1
+                               : k == 1 ? 1
+                                        : 0));
+  const auto c = metaroom::analyse_sliding_window(cupboard, floor_patch(), {}, {}, on);
+  ASSERT_TRUE(c.ok) << c.failure;
+  EXPECT_EQ(c.shrunk, 0u);
+  ASSERT_EQ(c.added_clusters, 1u);
+  EXPECT_EQ(c.to_add.size(), cupboard.back().size());
+
+  // The rule itself: a part after a whole view is dropped, a part before one is kept.
+  std::vector<bool> s = {false, true, true, true, true};
+  EXPECT_EQ(metaroom::support_after_whole(s, {0.0, 1.0, 0.14, 0.9, 1.0}, 0.5), 1u);
+  EXPECT_EQ(s, (std::vector<bool>{false, true, false, true, true}));
+  s = {true, true, true, false, true};
+  EXPECT_EQ(metaroom::support_after_whole(s, {0.07, 0.26, 0.8, 0.0, 1.0}, 0.5), 0u);
+  EXPECT_EQ(metaroom::support_after_whole(s, {1.0, 0.1, 0.1, 0.0, 1.0}, 0.0), 0u);  // off
+}
+
 TEST(SlidingWindow, MoversOfOneShapeAtTwoPlacesKeepTwoEntriesWithPerPlace) {
   metaroom::Mover a;
   a.z_max = 0.4f;
