@@ -1502,6 +1502,10 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
           }
           for (const std::string& s : w.refused_support)
             std::printf("      window refused, support: %s\n", s.c_str());
+          for (const Mover& m : w.shrunk_clusters)  // min_share_after_whole's refusals
+            std::printf("      window shrunk: %zu pts at (%.2f %.2f %.2f), top %.2f, extent %.2f\n",
+                        m.points, m.centroid.x(), m.centroid.y(), m.centroid.z(), m.z_max,
+                        m.extent);
           from = 0;
           for (std::size_t i = 0; i < w.went.size(); ++i) {
             by_label("went", w.went[i], w.went_points, from, w.went_pattern[i]);

@@ -574,8 +574,9 @@ void weigh_change_evidence(DynamicClustersResult& dynamic, MetaRoom& room,
   dynamic.clusters = std::move(kept);
 }
 
-/// SlidingWindowParams::min_share_after_whole: a window candidate that a later view found only
-/// part of (rule 2b) came or went, so its place is change evidence for need_change_evidence (in
+/// SlidingWindowParams::min_share_after_whole: a window candidate (an object: off the room's
+/// shell, at most mover_max_extent across, not planar) that a later view found only part of (rule
+/// 2b) came or went, so its place is change evidence for need_change_evidence (in
 /// MetaRoom::arrivals, as a cluster seen arriving): a person who sat there in views 18 and 20
 /// and was gone in view 19, whose rays then met nothing within the depth range, is no surface
 /// the meta-room lacks (office-week seed 2, person 1025; BENCHMARKS.md issue 4, "Session 14

@@ -172,6 +172,25 @@ bool part_of_standing_mover(const PointCloud& points, const std::vector<Mover>& 
   return part_of_mover_here(describe_mover(off), standing, params.mover_tolerance);
 }
 
+/// Rule 2b asks only objects, as the movers from dynamic clusters are: at least min_points off
+/// the room's shell, at most mover_max_extent across (horizontal diagonal) and not planar. A
+/// floor patch, a desk top or a shelf face found whole and then in part was occluded in the later
+/// view, not gone (office-week seed 2, obs 4-6: three floor patches, a desk top and a low shelf
+/// refused so; the meta-room then diverged and precision fell 95.1 -> 93.6 %).
+bool object_sized(const PointCloud& points, const SlidingWindowParams& params,
+                  const RoomBounds* bounds, double shell_distance) {
+  PointCloud off = points;
+  if (bounds && shell_distance > 0.0) {
+    std::vector<std::size_t> keep;
+    for (std::size_t i = 0; i < points.size(); ++i)
+      if (!on_room_shell(points.xyz[i], *bounds, shell_distance)) keep.push_back(i);
+    off = select(points, keep);
+  }
+  if (off.size() < static_cast<std::size_t>(std::max(1, params.min_points))) return false;
+  return describe_mover(off).extent <= params.mover_max_extent &&
+         planar_fraction(off, params.mover_plane_distance) <= params.mover_max_planar_fraction;
+}
+
 }  // namespace
 
 PointCloud off_room_shell(const PointCloud& cluster, const RoomBounds& b, double d) {
@@ -456,7 +475,8 @@ SlidingWindowResult analyse_sliding_window(
     return out;
   };
   for (std::size_t c = 0; c < candidates.size(); ++c) {
-    if (r.support[c] >= r.required_support && params.min_share_after_whole > 0.0) {
+    if (r.support[c] >= r.required_support && params.min_share_after_whole > 0.0 &&
+        object_sized(candidates[c].points, params, bounds, shell_distance)) {
       // Rule 2b: a view finding only part of what an earlier view found whole does not count.
       std::vector<double> share(n, 0.0);
       for (std::size_t k = 0; k + 1 < n; ++k)

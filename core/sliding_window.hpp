@@ -11,9 +11,10 @@
 //      centroid and the VFH of a large cluster move with what is visible); with
 //      min_candidate_overlap > 0 that overlap must also cover at least that share of the
 //      candidate's own points (a small older patch does not support a whole slipped wall);
-//   2b. Whole, then part (SlidingWindowParams::min_share_after_whole): after a view whose
-//      clusters cover at least that share of the candidate's points, a later view covering less
-//      does not support it (the rest of what was there left: a person gone from the chair);
+//   2b. Whole, then part (SlidingWindowParams::min_share_after_whole): for an object-sized
+//      candidate (off the shell, at most mover_max_extent across, not planar), after a view whose
+//      clusters cover at least that share of its points a later view covering less does not
+//      support it (the rest of what was there left: a person gone from the chair);
 //   3. a candidate seen in at least ceil(min_fraction * window) observations (itself included)
 //      is added to the meta-room (its points from the newest observation).
 // The count is against the configured window N, not the history held so far: early on, when
