@@ -318,14 +318,14 @@ void remember_mover(std::vector<Mover>& movers, const Mover& m_in, double tolera
 }
 
 std::size_t support_after_whole(std::vector<bool>& supported, const std::vector<double>& share,
-                                double min_share) {
+                                const std::vector<bool>& same_cluster, double min_share) {
   if (!(min_share > 0.0)) return 0;
   std::size_t dropped = 0;
-  bool whole = false;  // an earlier view found at least min_share of the candidate
+  bool whole = false;  // an earlier view found this very cluster: IV-C's centroid + VFH match
   for (std::size_t k = 0; k + 1 < supported.size() && k < share.size(); ++k) {
     if (!supported[k]) continue;
     if (share[k] >= min_share) {
-      whole = true;
+      whole = whole || (k < same_cluster.size() && same_cluster[k]);
     } else if (whole) {  // part of what was there: the rest left (IV-C's "recur" fails)
       supported[k] = false;
       ++dropped;
@@ -479,10 +479,13 @@ SlidingWindowResult analyse_sliding_window(
         object_sized(candidates[c].points, params, bounds, shell_distance)) {
       // Rule 2b: a view finding only part of what an earlier view found whole does not count.
       std::vector<double> share(n, 0.0);
-      for (std::size_t k = 0; k + 1 < n; ++k)
+      std::vector<bool> same_cluster(n, false);
+      for (std::size_t k = 0; k + 1 < n; ++k) {
         if (supported[c][k]) share[k] = share_of(c, k);
+        same_cluster[k] = by[c][k].first == 'C';
+      }
       const std::size_t dropped =
-          support_after_whole(supported[c], share, params.min_share_after_whole);
+          support_after_whole(supported[c], share, same_cluster, params.min_share_after_whole);
       r.support[c] -= dropped;
       if (dropped > 0 && r.support[c] < r.required_support) {
         ++r.shrunk;

@@ -12,9 +12,9 @@
 //      min_candidate_overlap > 0 that overlap must also cover at least that share of the
 //      candidate's own points (a small older patch does not support a whole slipped wall);
 //   2b. Whole, then part (SlidingWindowParams::min_share_after_whole): for an object-sized
-//      candidate (off the shell, at most mover_max_extent across, not planar), after a view whose
-//      clusters cover at least that share of its points a later view covering less does not
-//      support it (the rest of what was there left: a person gone from the chair);
+//      candidate (off the shell, at most mover_max_extent across, not planar), after a view that
+//      matched it by centroid + VFH and covers at least that share of its points, a later view
+//      covering less does not support it (the rest left: a person gone from the chair);
 //   3. a candidate seen in at least ceil(min_fraction * window) observations (itself included)
 //      is added to the meta-room (its points from the newest observation).
 // The count is against the configured window N, not the history held so far: early on, when
@@ -183,14 +183,16 @@ SlidingWindowResult analyse_sliding_window(
 
 /// Rule 2b for one candidate (SlidingWindowParams::min_share_after_whole): `supported[k]` tells
 /// whether window observation k supports it (the last is the candidate's own), `share[k]` how
-/// much of the candidate's points recur in that observation's clusters. A supporting view with
-/// share < min_share after an earlier supporting view with share >= min_share no longer
-/// supports it (its entry becomes false): it found only part of what was there before, so the
-/// rest left. Views before the first such whole view are kept: a surface revealed as the robot
-/// moves grows from view to view. Returns how many were dropped; 0 and no change when
-/// min_share <= 0.
+/// much of the candidate's points recur in that observation's clusters, `same_cluster[k]` whether
+/// it matched by IV-C's own test (centroid + VFH: that view saw this very cluster). After such a
+/// view with share >= min_share (the candidate seen whole), a supporting view with share <
+/// min_share no longer supports it (its entry becomes false): it found only part of what was
+/// there, so the rest left. Overlap views alone never make a view whole: they are partial views
+/// by nature (a shelf's compartment seen 58 %, then 30 %, then whole, is revealed, not leaving).
+/// Views before the whole view are kept: a surface revealed as the robot moves grows from view
+/// to view. Returns how many were dropped; 0 and no change when min_share <= 0.
 std::size_t support_after_whole(std::vector<bool>& supported, const std::vector<double>& share,
-                                double min_share);
+                                const std::vector<bool>& same_cluster, double min_share);
 
 /// Rule 5 for one candidate: `supported[k]` tells whether window observation `first + k` (the
 /// last one is the candidate's own) supports it. True when an observation after the first

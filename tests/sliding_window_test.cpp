@@ -468,12 +468,20 @@ TEST(SlidingWindow,
   EXPECT_EQ(c.to_add.size(), cupboard.back().size());
 
   // The rule itself: a part after a whole view is dropped, a part before one is kept.
+  // Whole means matched by centroid + VFH (the same cluster) and covering min_share.
+  const std::vector<bool> same = {true, true, true, true, true};
   std::vector<bool> s = {false, true, true, true, true};
-  EXPECT_EQ(metaroom::support_after_whole(s, {0.0, 1.0, 0.14, 0.9, 1.0}, 0.5), 1u);
+  EXPECT_EQ(metaroom::support_after_whole(s, {0.0, 1.0, 0.14, 0.9, 1.0}, same, 0.5), 1u);
   EXPECT_EQ(s, (std::vector<bool>{false, true, false, true, true}));
   s = {true, true, true, false, true};
-  EXPECT_EQ(metaroom::support_after_whole(s, {0.07, 0.26, 0.8, 0.0, 1.0}, 0.5), 0u);
-  EXPECT_EQ(metaroom::support_after_whole(s, {1.0, 0.1, 0.1, 0.0, 1.0}, 0.0), 0u);  // off
+  EXPECT_EQ(metaroom::support_after_whole(s, {0.07, 0.26, 0.8, 0.0, 1.0}, same, 0.5), 0u);
+  EXPECT_EQ(metaroom::support_after_whole(s, {1.0, 0.1, 0.1, 0.0, 1.0}, same, 0.0), 0u);  // off
+  // Office-week seed 2's shelf compartment at obs 14: overlap views of 58 % then 30 %, no view
+  // matched it whole by centroid + VFH: revealed, not leaving; kept.
+  s = {false, false, true, true, true};
+  EXPECT_EQ(metaroom::support_after_whole(s, {0.0, 0.0, 0.58, 0.30, 1.0},
+                                          {false, false, false, false, true}, 0.5),
+            0u);
 }
 
 TEST(SlidingWindow, MoversOfOneShapeAtTwoPlacesKeepTwoEntriesWithPerPlace) {
