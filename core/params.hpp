@@ -313,12 +313,12 @@ struct SlidingWindowParams {
   /// person 1025 on chair 1015 at obs 20, 4,488 points; BENCHMARKS.md issue 4, "Session 13
   /// (dyn)"; seen_free_or_no_return_in in core/metaroom.cpp). false: empty bins are no evidence
   bool went_no_return = false;
-  /// Rule 2b (support_after_whole in core/sliding_window.cpp): after a window view whose clusters
-  /// cover at least this share of the candidate's own points (within centroid_distance), a later
-  /// view supports it only when its clusters cover at least this share too. A view that finds
-  /// only part of what an earlier view found whole at that place shows that the rest left: a
-  /// person who sat on a chair in view 18 is gone in view 19, and the chair alone (14 % of the
-  /// 4,488-point candidate) counted as support (office-week seed 2, person 1025 at obs 20;
+  /// Rule 2b (support_after_whole in core/sliding_window.cpp), for object-sized candidates (off
+  /// the shell, at most mover_max_extent across, not planar): after a view that matched one by
+  /// centroid + VFH and covers at least this share of its points (within centroid_distance), a
+  /// later view supports it only covering this share too: it found part of what was there, the
+  /// rest left. Person 1025 sat on chair 1015 in view 18 and was gone in view 19, where the chair
+  /// alone (14 % of the 4,488-point candidate) counted as support (office-week seed 2, obs 20;
   /// BENCHMARKS.md issue 4, "Session 14 (window)"). A surface revealed as the robot moves grows
   /// from view to view, and its earlier partial views still count (unlike min_candidate_overlap).
   /// A candidate refused so is change evidence at its place (MetaRoom::arrivals): no later view
