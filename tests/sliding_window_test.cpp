@@ -433,7 +433,9 @@ TEST(SlidingWindow, APersonGoneFromTheChairInALaterViewIsNotAddedWithMinShareAft
 TEST(SlidingWindow,
      ASurfaceGrowingFromViewToViewAndTheCupboardAreStillAddedWithMinShareAfterWhole) {
   // Revealed as the robot moves: a wall segment seen 0.6 m, then 1.2 m, then 2 m wide (30 % and
-  // 60 % of the candidate): partial views before any whole one still support it.
+  // 60 % of the candidate). A 2 m surface is no object, so the rule does not ask it at all; the
+  // order logic (partial views before a whole one still count) is checked on
+  // support_after_whole below.
   std::deque<PointCloud> window;
   window.push_back(scene(false, 0, 1));
   window.push_back(scene(false, 1, 2));
