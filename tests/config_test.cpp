@@ -82,7 +82,7 @@ mover_from_small_planes = true
 mover_part_here = true
 mover_refresh_standing = true
 went_no_return = true
-min_share_after_whole = 0.5
+min_share_after_whole = 0.3
 )");
   EXPECT_EQ(c.store.path, "/tmp/x.db");
   EXPECT_EQ(c.core.registration.method, "gicp");
@@ -94,7 +94,7 @@ min_share_after_whole = 0.5
   EXPECT_TRUE(c.core.sliding_window.mover_part_here);
   EXPECT_TRUE(c.core.sliding_window.mover_refresh_standing);
   EXPECT_TRUE(c.core.sliding_window.went_no_return);
-  EXPECT_DOUBLE_EQ(c.core.sliding_window.min_share_after_whole, 0.5);
+  EXPECT_DOUBLE_EQ(c.core.sliding_window.min_share_after_whole, 0.3);
 }
 
 TEST(Config, ThePublishSectionReachesTheCore) {

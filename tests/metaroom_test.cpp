@@ -453,7 +453,8 @@ TEST(MetaRoom,
   };
   auto base = params();
   base.observation.max_range = depth;
-  MetaRoom plain;  // the default: off
+  base.sliding_window.min_share_after_whole = 0.0;  // off
+  MetaRoom plain;
   run(base, plain);
   EXPECT_GT(count_label(plain.cloud, 11), 500u);
   EXPECT_GT(count_label(plain.cloud, 10), 2000u);

@@ -411,7 +411,8 @@ TEST(SlidingWindow, APersonGoneFromTheChairInALaterViewIsNotAddedWithMinShareAft
   window.push_back(seated(true, 310));
   window.push_back(seated(false, 320));
   window.push_back(seated(true, 330));
-  metaroom::SlidingWindowParams off;  // the default: min_share_after_whole 0
+  metaroom::SlidingWindowParams off;
+  off.min_share_after_whole = 0.0;  // off: today's support counting
   const auto plain = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, off);
   ASSERT_TRUE(plain.ok) << plain.failure;
   ASSERT_EQ(plain.added_clusters, 2u);  // the shelf and the person on the chair
