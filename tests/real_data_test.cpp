@@ -202,12 +202,15 @@ TEST(RealData, TwoHallScansAsObservationsRegisterCropTheOpeningsAndUpdateSanely)
   }
   EXPECT_LT(max_range, 10.0f);  // the scans themselves reach 15 m
 
-  // Sane numbers: version 2, the books balance, and the update changes a minority of the
-  // meta-room. S1 is 43 % of it at 5 cm (63 % when it was 0.63 m off): what the laser's 10-20 cm
-  // sample spacing leaves unmatched and what only scan1 saw, not misregistration.
+  // Sane numbers: version 2, the books balance (points_added counts the shell layer's entries,
+  // kept beside the core cloud: occlusion.shell_layer_hole lets a hole-filling sample in at the
+  // second scan), and the update changes a minority of the meta-room. S1 is 43 % of it at 5 cm (63
+  // % when it was 0.63 m off): what the laser's 10-20 cm sample spacing leaves unmatched and what
+  // only scan1 saw, not misregistration.
   EXPECT_EQ(room.version, 2u);
-  EXPECT_EQ(r2.metaroom_points_after,
-            r2.metaroom_points_before + r2.points_added - r2.points_removed);
+  EXPECT_EQ(r2.metaroom_points_after, r2.metaroom_points_before + r2.points_added -
+                                          r2.points_removed - r2.points_added_layer);
+  EXPECT_EQ(room.shell_layer.points.size(), r2.points_added_layer);
   EXPECT_LT(r2.points_added + r2.points_removed, r2.metaroom_points_before / 2);
   EXPECT_GT(room.cloud.size(), o1.observation.cloud.size() / 2);
 }
