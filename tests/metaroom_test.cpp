@@ -41,6 +41,39 @@ std::size_t count_label(const PointCloud& c, std::uint32_t label) {
   return n;
 }
 
+/// A patch (x in [x0, x1], z in [z0, z1]) of the wall y = -2 m, which later observations see
+/// 1.5 cm beyond the wall: its depth noise at range, farther than the difference threshold from
+/// the meta-room's wall. The shell band rules' tests share it.
+struct WallPatch {
+  float x0, x1, z0, z1;
+  bool on_wall(const Eigen::Vector3f& p) const {
+    return p.y() < -1.99f && p.x() > x0 && p.x() < x1 && p.z() > z0 && p.z() < z1;
+  }
+  /// Pushes the patch's points of `o` 1.5 cm beyond the wall.
+  void push_beyond(Observation& o) const {
+    for (auto& p : o.cloud.xyz)
+      if (on_wall(p)) p.y() -= 0.015f;
+  }
+  /// Points of `c` on the patch beyond the wall (the band).
+  std::size_t beyond(const PointCloud& c) const {
+    std::size_t n = 0;
+    for (const auto& p : c.xyz) n += on_wall(p) && p.y() < -2.008f;
+    return n;
+  }
+};
+
+/// A band rule's verdict, each run as (band points left in the meta-room, points the rule kept
+/// out): with the rule at most 2 % of the `seen` band stays and the rule accounts for at least
+/// half of it; without it (the default) the band joins and the rule reports nothing.
+void expect_band_kept_out_only_with_the_rule(std::pair<std::size_t, std::size_t> on,
+                                             std::pair<std::size_t, std::size_t> off,
+                                             std::size_t seen) {
+  EXPECT_LT(on.first, seen / 50);
+  EXPECT_GT(on.second, seen / 2);
+  EXPECT_GT(off.first, seen / 2);
+  EXPECT_EQ(off.second, 0u);
+}
+
 /// Moves the room's own faces (label 0) half a sample step (7.5 mm) along each surface, so the
 /// cloud samples the shell between another observation's samples, as two sweeps' do.
 void shift_shell_samples(PointCloud& cloud) {
@@ -782,22 +815,13 @@ TEST(MetaRoom, AWallPatchSeenAgainInItsDepthNoiseIsNotAddedWithTheShellBand) {
   // depth noise at range): farther than the difference threshold from the meta-room's wall, so a
   // C2 cluster that lies behind meta-room content (the occlusion rule adds it) and recurs (the
   // window would). With structure_band (3 cm) none of it is added; the wall was there all along.
-  auto in_patch = [](const Eigen::Vector3f& p) {
-    return p.y() < -1.99f && p.x() > -1.2f && p.x() < -0.2f && p.z() > 0.8f && p.z() < 1.6f;
-  };
+  const WallPatch patch{-1.2f, -0.2f, 0.8f, 1.6f};
   auto noisy = [&] {
     Observation o = observe({kCabinet});
-    for (auto& p : o.cloud.xyz)
-      if (in_patch(p)) p.y() -= 0.015f;
+    patch.push_beyond(o);
     return o;
   };
-  auto band_points = [](const PointCloud& c) {
-    std::size_t n = 0;
-    for (const auto& p : c.xyz)
-      n += p.y() < -2.008f && p.x() > -1.2f && p.x() < -0.2f && p.z() > 0.8f && p.z() < 1.6f;
-    return n;
-  };
-  const std::size_t seen = band_points(noisy().cloud);
+  const std::size_t seen = patch.beyond(noisy().cloud);
   ASSERT_GT(seen, 1000u);
   auto run = [&](const metaroom::CoreParams& p) {
     MetaRoom room;
@@ -808,17 +832,11 @@ TEST(MetaRoom, AWallPatchSeenAgainInItsDepthNoiseIsNotAddedWithTheShellBand) {
       EXPECT_TRUE(r.ok) << r.failure;
       left_out += r.points_shell_band;
     }
-    return std::make_pair(band_points(room.cloud), left_out);
+    return std::make_pair(patch.beyond(room.cloud), left_out);
   };
   auto with = params();
   with.occlusion.structure_band = 0.03;
-  const auto [kept_with, left_out] = run(with);
-  EXPECT_LT(kept_with, seen / 50);
-  EXPECT_GT(left_out, seen / 2);
-  // Off (the default): the band joins the meta-room.
-  const auto [kept_without, none] = run(params());
-  EXPECT_GT(kept_without, seen / 2);
-  EXPECT_EQ(none, 0u);
+  expect_band_kept_out_only_with_the_rule(run(with), run(params()), seen);
 }
 
 TEST(MetaRoom, AWindowClusterWhollyInTheShellsBandIsRefusedButANewCabinetOnTheWallJoins) {
@@ -828,22 +846,13 @@ TEST(MetaRoom, AWindowClusterWhollyInTheShellsBandIsRefusedButANewCabinetOnTheWa
   // cluster wholly on the shell within 3 cm of the meta-room, is refused; the cabinet, whose
   // sides only touch the wall, still joins.
   const Box cabinet{{-2.5f, 0.5f, 0.f}, {-2.1f, 1.1f, 1.0f}, 9};
-  auto in_patch = [](const Eigen::Vector3f& p) {
-    return p.y() < -1.99f && p.x() > -1.2f && p.x() < -0.2f && p.z() > 0.8f && p.z() < 1.6f;
-  };
+  const WallPatch patch{-1.2f, -0.2f, 0.8f, 1.6f};
   auto later = [&] {
     Observation o = observe({kCabinet, cabinet});
-    for (auto& p : o.cloud.xyz)
-      if (in_patch(p)) p.y() -= 0.015f;
+    patch.push_beyond(o);
     return o;
   };
-  auto band_points = [](const PointCloud& c) {
-    std::size_t n = 0;
-    for (const auto& p : c.xyz)
-      n += p.y() < -2.008f && p.x() > -1.2f && p.x() < -0.2f && p.z() > 0.8f && p.z() < 1.6f;
-    return n;
-  };
-  const std::size_t seen = band_points(later().cloud);
+  const std::size_t seen = patch.beyond(later().cloud);
   const std::size_t cabinet_seen = count_label(later().cloud, 9);
   ASSERT_GT(seen, 1000u);
   ASSERT_GT(cabinet_seen, 1000u);
@@ -859,18 +868,14 @@ TEST(MetaRoom, AWindowClusterWhollyInTheShellsBandIsRefusedButANewCabinetOnTheWa
       EXPECT_TRUE(r.ok) << r.failure;
       refused += r.points_window_band;
     }
-    return Run{band_points(room.cloud), count_label(room.cloud, 9), refused};
+    return Run{patch.beyond(room.cloud), count_label(room.cloud, 9), refused};
   };
   auto with = params();
   with.occlusion.window_band_share = 0.9;
   const Run on = run(with);
-  EXPECT_LT(on.band, seen / 50);
-  EXPECT_GT(on.refused, seen / 2);
+  const Run off = run(params());  // the default: the band joins the meta-room with the cabinet
+  expect_band_kept_out_only_with_the_rule({on.band, on.refused}, {off.band, off.refused}, seen);
   EXPECT_GT(on.cabinet, cabinet_seen * 9 / 10);
-  // Off (the default): the band joins the meta-room with the cabinet.
-  const Run off = run(params());
-  EXPECT_GT(off.band, seen / 2);
-  EXPECT_EQ(off.refused, 0u);
   EXPECT_GT(off.cabinet, cabinet_seen * 9 / 10);
 }
 
@@ -880,21 +885,11 @@ TEST(MetaRoom, TheWallsBandBehindABoxThatLeftIsNotAddedWithTheOcclusionBandShare
   // (its depth noise): a C2 cluster behind removed content, which Algorithm 1 adds. With
   // occlusion_band_share (0.9) it is not added (the wall is held within 3 cm); without it is.
   const Box box{{-1.f, -1.7f, 0.6f}, {0.f, -1.5f, 1.8f}, 9};
-  auto in_patch = [](const Eigen::Vector3f& p) {
-    return p.y() < -1.99f && p.x() > -0.9f && p.x() < -0.1f && p.z() > 0.9f && p.z() < 1.5f;
-  };
+  const WallPatch patch{-0.9f, -0.1f, 0.9f, 1.5f};
   Observation gone = observe({kCabinet});
-  for (auto& p : gone.cloud.xyz)
-    if (in_patch(p)) p.y() -= 0.015f;
-  std::size_t seen = 0;
-  for (const auto& p : gone.cloud.xyz) seen += in_patch(p);
+  patch.push_beyond(gone);
+  const std::size_t seen = patch.beyond(gone.cloud);
   ASSERT_GT(seen, 1000u);
-  auto band_points = [](const PointCloud& c) {
-    std::size_t n = 0;
-    for (const auto& p : c.xyz)
-      n += p.y() < -2.008f && p.x() > -0.9f && p.x() < -0.1f && p.z() > 0.9f && p.z() < 1.5f;
-    return n;
-  };
   auto run = [&](const metaroom::CoreParams& p) {
     MetaRoom room;
     EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
@@ -904,17 +899,12 @@ TEST(MetaRoom, TheWallsBandBehindABoxThatLeftIsNotAddedWithTheOcclusionBandShare
     const auto r = metaroom::update_metaroom(room, gone, p);
     EXPECT_TRUE(r.ok) << r.failure;
     EXPECT_LT(count_label(room.cloud, 9), 30u);  // the box is removed either way
-    return std::make_pair(band_points(room.cloud), r.points_occlusion_band);
+    return std::make_pair(patch.beyond(room.cloud), r.points_occlusion_band);
   };
   auto with = params();
   with.occlusion.occlusion_band_share = 0.9;
-  const auto [kept_with, refused] = run(with);
-  EXPECT_LT(kept_with, seen / 50);
-  EXPECT_GT(refused, seen / 2);
-  // Off (the default): the band joins as "behind" the box.
-  const auto [kept_without, none] = run(params());
-  EXPECT_GT(kept_without, seen / 2);
-  EXPECT_EQ(none, 0u);
+  // Off (the default), the band joins as "behind" the box.
+  expect_band_kept_out_only_with_the_rule(run(with), run(params()), seen);
 }
 
 TEST(MetaRoom, ABoxThatLeftIsRemovedWithoutTheFloorItTouchedWhenRemovalsKeepTheShell) {
