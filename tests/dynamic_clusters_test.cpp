@@ -37,6 +37,28 @@ metaroom::RoomBounds room_bounds_4x12() {
   return bounds;
 }
 
+/// What a sensor at `origin` sees of the labelled points `pts`: those `occluder` (when given)
+/// hides dropped (its own far faces included), the rest moved along their rays by the Kinect's
+/// axial noise at their range, 15 frames averaged (sigma = 0.0019 r^2 / sqrt(15)).
+PointCloud seen_with_axial_noise(const std::vector<Eigen::Vector3f>& pts,
+                                 const std::vector<std::uint32_t>& labels,
+                                 const Eigen::Vector3f& origin, const Box* occluder,
+                                 std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> unit(0.f, 1.f);
+  PointCloud c;
+  c.sensor_origin = origin;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const Eigen::Vector3f ray = pts[i] - origin;
+    const float r = ray.norm();
+    if (occluder && metaroom::test::ray_hits(*occluder, origin, ray / r, r - 0.005f)) continue;
+    const float sigma = 0.0019f * r * r / std::sqrt(15.f);
+    c.xyz.push_back(pts[i] + ray / r * (sigma * unit(rng)));
+    c.label.push_back(labels[i]);
+  }
+  return c;
+}
+
 TEST(OrientedBox, RecoversTheSidesOfARotatedCuboid) {
   std::mt19937 rng(3);
   std::uniform_real_distribution<float> u(0.f, 1.f);
@@ -652,8 +674,6 @@ TEST(DynamicClusters, NoisyFarWallsAreNotDynamicButAnObjectInFrontOfThemIs) {
   const float step = 0.012f;
   auto corner = [&](std::uint32_t seed, bool with_box) {
     const float shift = with_box ? 0.5f * step : 0.f;
-    std::mt19937 rng(seed);
-    std::normal_distribution<float> unit(0.f, 1.f);
     std::vector<Eigen::Vector3f> pts;
     std::vector<std::uint32_t> labels;
     for (float y = -1.5f + shift; y <= 1.5f; y += step) {
@@ -663,18 +683,7 @@ TEST(DynamicClusters, NoisyFarWallsAreNotDynamicButAnObjectInFrontOfThemIs) {
     }
     const Box box{{3.3f, -0.2f, 0.f}, {3.7f, 0.2f, 1.f}, 5};
     if (with_box) metaroom::test::sample_box(box, step, pts, labels);
-    PointCloud c;
-    c.sensor_origin = origin;
-    for (std::size_t i = 0; i < pts.size(); ++i) {
-      const Eigen::Vector3f ray = pts[i] - origin;
-      const float r = ray.norm();
-      // What the box hides (its own far faces included) is not seen.
-      if (with_box && metaroom::test::ray_hits(box, origin, ray / r, r - 0.005f)) continue;
-      const float sigma = 0.0019f * r * r / std::sqrt(15.f);
-      c.xyz.push_back(pts[i] + ray / r * (sigma * unit(rng)));
-      c.label.push_back(labels[i]);
-    }
-    return c;
+    return seen_with_axial_noise(pts, labels, origin, with_box ? &box : nullptr, seed);
   };
   const PointCloud metaroom_cloud = corner(1, false);
   const PointCloud obs = corner(2, true);
@@ -707,25 +716,13 @@ TEST(DynamicClusters, ABoxsFootWithinTheDifferenceDistanceOfTheFloorJoinsItWithE
   const Box box{{3.2f, -0.2f, 0.f}, {3.6f, 0.2f, 0.6f}, 5};
   auto view = [&](std::uint32_t seed, bool with_box) {
     const float shift = with_box ? 0.f : 0.5f * step;
-    std::mt19937 rng(seed);
-    std::normal_distribution<float> unit(0.f, 1.f);
     std::vector<Eigen::Vector3f> pts;
     std::vector<std::uint32_t> labels;
     for (float x = 2.5f + shift; x < 4.5f; x += step)
       for (float y = -1.f + shift; y <= 1.f; y += step)
         pts.emplace_back(x, y, 0.f), labels.push_back(2);
     if (with_box) metaroom::test::sample_box(box, step, pts, labels);
-    PointCloud c;
-    c.sensor_origin = origin;
-    for (std::size_t i = 0; i < pts.size(); ++i) {
-      const Eigen::Vector3f ray = pts[i] - origin;
-      const float r = ray.norm();
-      if (with_box && metaroom::test::ray_hits(box, origin, ray / r, r - 0.005f)) continue;
-      const float sigma = 0.0019f * r * r / std::sqrt(15.f);
-      c.xyz.push_back(pts[i] + ray / r * (sigma * unit(rng)));
-      c.label.push_back(labels[i]);
-    }
-    return c;
+    return seen_with_axial_noise(pts, labels, origin, with_box ? &box : nullptr, seed);
   };
   const PointCloud metaroom_cloud = view(1, false);
   const PointCloud obs = view(2, true);
