@@ -35,6 +35,18 @@ Observation observe(const std::vector<Box>& boxes) {
   return o;
 }
 
+/// What a sensor with a `depth` range returns of the room with `boxes`: farther returns dropped,
+/// as observation.max_range drops them.
+Observation observe_within(const std::vector<Box>& boxes, float depth) {
+  Observation o = observe(boxes);
+  std::vector<std::size_t> keep;
+  for (std::size_t i = 0; i < o.cloud.size(); ++i)
+    if ((o.cloud.xyz[i] - kOrigin).norm() <= depth) keep.push_back(i);
+  o.cloud = metaroom::select(o.cloud, keep);
+  o.cloud.sensor_origin = kOrigin;
+  return o;
+}
+
 std::size_t count_label(const PointCloud& c, std::uint32_t label) {
   std::size_t n = 0;
   for (auto l : c.label) n += l == label;
@@ -419,15 +431,7 @@ TEST(MetaRoom, WithWentNoReturnAThingSeenInThreeOfFiveViewsAtTheDepthRangesEdgeI
   const Box person{{1.7f, 1.0f, 0.4f}, {2.0f, 1.4f, 1.2f}, 11};
   const Box cupboard{{-1.5f, 1.2f, 0.f}, {-0.7f, 1.6f, 1.6f}, 10};
   const float depth = 2.6f;
-  const auto in_range = [&](const std::vector<Box>& boxes) {
-    Observation o = observe(boxes);
-    std::vector<std::size_t> keep;
-    for (std::size_t i = 0; i < o.cloud.size(); ++i)
-      if ((o.cloud.xyz[i] - kOrigin).norm() <= depth) keep.push_back(i);
-    o.cloud = metaroom::select(o.cloud, keep);
-    o.cloud.sensor_origin = kOrigin;
-    return o;
-  };
+  const auto in_range = [&](const std::vector<Box>& boxes) { return observe_within(boxes, depth); };
   auto run = [&](const metaroom::CoreParams& p, MetaRoom& room) {
     return person_in_three_of_five(p, room, person, cupboard, in_range);
   };
@@ -460,15 +464,7 @@ TEST(MetaRoom,
   const Box person{{1.7f, 1.0f, 0.5f}, {2.0f, 1.4f, 1.4f}, 11};
   const Box cupboard{{-1.5f, 1.2f, 0.f}, {-0.7f, 1.6f, 1.6f}, 10};
   const float depth = 2.6f;
-  const auto in_range = [&](const std::vector<Box>& boxes) {
-    Observation o = observe(boxes);
-    std::vector<std::size_t> keep;
-    for (std::size_t i = 0; i < o.cloud.size(); ++i)
-      if ((o.cloud.xyz[i] - kOrigin).norm() <= depth) keep.push_back(i);
-    o.cloud = metaroom::select(o.cloud, keep);
-    o.cloud.sensor_origin = kOrigin;
-    return o;
-  };
+  const auto in_range = [&](const std::vector<Box>& boxes) { return observe_within(boxes, depth); };
   // Returns the last update's dynamic points of the person.
   auto run = [&](const metaroom::CoreParams& p, MetaRoom& room) {
     EXPECT_TRUE(metaroom::update_metaroom(room, in_range({kCabinet}), p).ok);
