@@ -1,13 +1,12 @@
 #include "core/detection_points.hpp"
 
 #include "core/pcl_adapters.hpp"
+#include "core/plane_fit.hpp"
 #include "core/voxel_grid.hpp"
 
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/search/kdtree.h>
 #include <pcl/segmentation/extract_clusters.h>
-
-#include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
@@ -28,21 +27,11 @@ bool frame_is_organized(const Frame& frame) {
 // Least-squares plane through `points`: unit normal (oriented along `up`) and offset.
 bool fit_plane(const std::vector<Eigen::Vector3f>& points, const Eigen::Vector3f& up,
                Eigen::Vector4f* plane) {
-  if (points.size() < 3) return false;
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const auto& p : points) mean += p.cast<double>();
-  mean /= static_cast<double>(points.size());
-  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-  for (const auto& p : points) {
-    const Eigen::Vector3d d = p.cast<double>() - mean;
-    cov += d * d.transpose();
-  }
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(cov);
-  if (solver.info() != Eigen::Success) return false;
-  Eigen::Vector3d n = solver.eigenvectors().col(0);  // smallest eigenvalue first
-  if (n.dot(up.cast<double>()) < 0.0) n = -n;
+  const PlaneFit f = metaroom::fit_plane(points);
+  if (!f.ok) return false;
+  const Eigen::Vector3d n = f.normal.dot(up.cast<double>()) < 0.0 ? -f.normal : f.normal;
   plane->head<3>() = n.cast<float>();
-  (*plane)[3] = static_cast<float>(-n.dot(mean));
+  (*plane)[3] = static_cast<float>(-n.dot(f.centre));
   return true;
 }
 

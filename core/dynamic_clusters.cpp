@@ -3,13 +3,13 @@
 #include "core/clustering.hpp"
 #include "core/difference.hpp"
 #include "core/pcl_adapters.hpp"
+#include "core/plane_fit.hpp"
 
 #include <pcl/ModelCoefficients.h>
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/sample_consensus/method_types.h>
 #include <pcl/sample_consensus/model_types.h>
 #include <pcl/segmentation/sac_segmentation.h>
-#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
 #include <algorithm>
@@ -623,27 +623,6 @@ void split_by_colour(DynamicClustersResult& result, const DynamicClusterParams& 
   result.clusters = std::move(out);
 }
 
-namespace {
-/// The plane of `pts` (PCA: centroid and the normal of least variance) and the points' RMS
-/// distance from it; false under 3 points.
-bool fit_plane(const std::vector<Eigen::Vector3f>& pts, Eigen::Vector3d& normal,
-               Eigen::Vector3d& centre, double& rms) {
-  if (pts.size() < 3) return false;
-  centre.setZero();
-  for (const auto& q : pts) centre += q.cast<double>();
-  centre /= static_cast<double>(pts.size());
-  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-  for (const auto& q : pts) {
-    const Eigen::Vector3d x = q.cast<double>() - centre;
-    cov += x * x.transpose();
-  }
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
-  normal = es.eigenvectors().col(0);  // eigenvalues ascending
-  rms = std::sqrt(std::max(0.0, es.eigenvalues()[0]) / static_cast<double>(pts.size()));
-  return normal.allFinite();
-}
-}  // namespace
-
 void grow_into_edges(DynamicClustersResult& result, const PointCloud& observation,
                      const PointCloud& metaroom, const DifferenceParams& difference,
                      const DynamicClusterParams& params) {
@@ -702,12 +681,11 @@ void grow_into_edges(DynamicClustersResult& result, const PointCloud& observatio
     const double t = std::max(difference.distance, params.range_coefficient * range2);
     if (room_tree.nearestKSearch(q, 1, nn, d2) < 1 || static_cast<double>(d2[0]) > t * t) continue;
     // The meta-room's local surface there, and the cluster's own.
-    Eigen::Vector3d n_room, c_room, n_own, c_own;
-    double rms_room = 0.0, rms_own = 0.0;
     local.clear();
     room_tree.radiusSearch(q, fit_r, nn, d2);
     for (int j : nn) local.push_back(room.xyz[static_cast<std::size_t>(j)]);
-    if (!fit_plane(local, n_room, c_room, rms_room)) continue;
+    const PlaneFit room_fit = fit_plane(local);
+    if (!room_fit.ok) continue;
     local.clear();
     // The cluster's surface from beyond the band the difference left out (the foot's height is
     // up to the difference distance): its points within reach + tolerance.
@@ -715,7 +693,8 @@ void grow_into_edges(DynamicClustersResult& result, const PointCloud& observatio
     for (int j : nn)
       if (member_of[static_cast<std::size_t>(j)] == k)
         local.push_back(members.xyz[static_cast<std::size_t>(j)]);
-    if (!fit_plane(local, n_own, c_own, rms_own)) continue;
+    const PlaneFit own = fit_plane(local);
+    if (!own.ok) continue;
     // Each distance in its surface's own spread (the depth noise along the ray differs between
     // a face seen head-on and a floor seen at a grazing angle): the point is on the surface it
     // is fewer standard deviations from, and within two of the cluster's. A spread is at most
@@ -723,11 +702,12 @@ void grow_into_edges(DynamicClustersResult& result, const PointCloud& observatio
     // a cluster whose local fit spreads more than twice that is no plane there (a cup's wall
     // within reach + tolerance of its foot), which would otherwise explain the desk around it.
     const double sigma = t / (3.0 * std::sqrt(2.0));
-    const double s_room = std::clamp(rms_room, 1e-4, sigma),
-                 s_own = std::clamp(rms_own, 1e-4, sigma);
+    const double s_room = std::clamp(room_fit.rms, 1e-4, sigma),
+                 s_own = std::clamp(own.rms, 1e-4, sigma);
     const Eigen::Vector3d x = p.cast<double>();
-    const double d_own = std::abs(n_own.dot(x - c_own)), d_room = std::abs(n_room.dot(x - c_room));
-    if (rms_own <= 2.0 * sigma && d_own * s_room < d_room * s_own && d_own <= 2.0 * s_own)
+    const double d_own = std::abs(own.normal.dot(x - own.centre)),
+                 d_room = std::abs(room_fit.normal.dot(x - room_fit.centre));
+    if (own.rms <= 2.0 * sigma && d_own * s_room < d_room * s_own && d_own <= 2.0 * s_own)
       grown[k].push_back(i);
   }
   for (std::size_t k = 0; k < result.clusters.size(); ++k) {
