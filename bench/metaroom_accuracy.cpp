@@ -616,6 +616,8 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.sliding_window.mover_refresh_standing = n != 0;
   else if (k == "sliding_window.went_no_return")
     p.sliding_window.went_no_return = n != 0;
+  else if (k == "sliding_window.mover_arrived_here")
+    p.sliding_window.mover_arrived_here = n != 0;
   else if (k == "sliding_window.mover_per_place")
     p.sliding_window.mover_per_place = n != 0;
   else if (k == "dynamic_clusters.planar_floor_keep")
@@ -1540,6 +1542,9 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
               r.window_band_clusters, r.points_window_band, r.occlusion_band_clusters,
               r.points_occlusion_band, r.points_shell_kept, r.points_added_occlusion,
               r.points_added_structure, r.points_added_layer);
+        if (opt.verbose && r.sliding_window.mover_arrival_rejected)  // mover_arrived_here
+          std::printf("      window rejected %zu as movers arrived here\n",
+                      r.sliding_window.mover_arrival_rejected);
         if (opt.verbose && r.sliding_window.mover_part_rejected)  // sliding_window.mover_part_here
           std::printf("      window rejected %zu as parts of a mover standing there\n",
                       r.sliding_window.mover_part_rejected);
@@ -1669,6 +1674,28 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
                      i < w.added_pattern.size() ? w.added_pattern[i] : std::string());
             if (i < w.added_support.size())  // which views supported it, and how much of it
               std::printf("        support: %s\n", w.added_support[i].c_str());
+            {  // movers helper: which moved movers share its shape, which arrivals hold it
+              const Mover& a = w.added[i];
+              const double tol = params.sliding_window.mover_tolerance;
+              std::size_t shape = 0, shape_here = 0, arr = 0;
+              for (const Mover& m : room.movers)
+                if (m.moved && matches_mover(a, m, tol)) {
+                  ++shape;
+                  shape_here += within_footprint(a, m, tol);
+                }
+              std::string near;
+              for (const Mover& m : room.arrivals)
+                if (within_footprint(a, m, tol)) {
+                  ++arr;
+                  char b[120];
+                  std::snprintf(b, sizeof b, " v%llu (%.2f %.2f) top %.2f ext %.2f;",
+                                static_cast<unsigned long long>(m.version), m.centroid.x(),
+                                m.centroid.y(), m.z_max, m.extent);
+                  near += b;
+                }
+              std::printf("        movers of its shape %zu (%zu here); arrivals here %zu:%s\n",
+                          shape, shape_here, arr, near.c_str());
+            }
             from += w.added[i].points;
           }
           for (const std::string& s : w.refused_support)

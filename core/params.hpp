@@ -355,6 +355,18 @@ struct SlidingWindowParams {
   /// dropped its dynamic cluster as a surface seen there before. On since session 14: dynamic
   /// accuracy on seed 2 80.47 -> 94.35 %, nothing else moved beyond noise. 0: off [0,1]
   double min_share_after_whole = 0.5;
+  /// Rule 4c (arrived_mover_here in core/sliding_window.cpp): a window candidate (without the
+  /// room's shell) is not added when it has the shape of a mover that moved (matches_mover
+  /// against a Mover::moved entry, anywhere: a chair is a chair wherever it stands) and something
+  /// was seen arriving at its place (the footprint of a MetaRoom::arrivals entry, a dynamic
+  /// cluster where an earlier view saw free space; for a plane at most mover_planar_extent long,
+  /// an arrival of its own shape, as rule 4 asks a mover seen standing there). The arrival is rule
+  /// 4's "seen empty" kept beyond the window, whose views no longer reach back to before the chair
+  /// came once it stood still through them (office-week seed 3, chair 1018: arrived at obs 3,
+  /// absorbed at obs 6 as "never seen empty"; seed 2, chairs 1017 / 1018 seen from behind, one
+  /// plane, at obs 11-12 / 16-17, absorbed at obs 13 / 18). A new cupboard arrives too, but
+  /// nothing of its shape ever moved. false: off
+  bool mover_arrived_here = false;
 };
 
 /// Stage 8: dynamic clusters of observation (-) meta-room.

@@ -172,6 +172,23 @@ bool part_of_standing_mover(const PointCloud& points, const std::vector<Mover>& 
   return part_of_mover_here(describe_mover(off), standing, params.mover_tolerance);
 }
 
+/// Rule 4c for one candidate (SlidingWindowParams::mover_arrived_here): its points off the
+/// room's shell have a moved mover's shape and something arrived at its place. A plane is asked
+/// only up to mover_planar_extent long and only where an arrival of its own shape stood, as rule 4
+/// asks a mover seen standing there: a longer plane is a surface (a cupboard's face).
+bool arrival_of_a_mover(const PointCloud& points, const std::vector<Mover>& movers,
+                        const std::vector<Mover>& arrivals, const SlidingWindowParams& params,
+                        const RoomBounds* bounds, double shell_distance) {
+  const PointCloud off = bounds ? off_room_shell(points, *bounds, shell_distance) : points;
+  const bool plane =
+      planar_fraction(off, params.mover_plane_distance) > params.mover_max_planar_fraction;
+  if (plane &&
+      (!(params.mover_planar_extent > 0.0) ||
+       static_cast<double>(oriented_box(off).sides.maxCoeff()) > params.mover_planar_extent))
+    return false;
+  return arrived_mover_here(describe_mover(off), movers, arrivals, params.mover_tolerance, plane);
+}
+
 /// Rule 2b asks only objects, as the movers from dynamic clusters are: at least min_points off
 /// the room's shell, at most mover_max_extent across (horizontal diagonal) and not planar. A
 /// floor patch, a desk top or a shelf face found whole and then in part was occluded in the later
@@ -270,6 +287,16 @@ bool part_of_mover_here(const Mover& candidate, const std::vector<Mover>& standi
   });
 }
 
+bool arrived_mover_here(const Mover& candidate, const std::vector<Mover>& movers,
+                        const std::vector<Mover>& arrivals, double tolerance, bool same_shape) {
+  const auto shape_of = [&](const Mover& m) { return matches_mover(candidate, m, tolerance); };
+  const bool moved_shape = std::any_of(movers.begin(), movers.end(),
+                                       [&](const Mover& m) { return m.moved && shape_of(m); });
+  return moved_shape && std::any_of(arrivals.begin(), arrivals.end(), [&](const Mover& a) {
+           return (!same_shape || shape_of(a)) && within_footprint(candidate, a, tolerance);
+         });
+}
+
 bool stands_on_floor(const PointCloud& cluster, const RoomBounds& bounds, double tolerance) {
   if (cluster.empty()) return false;
   std::vector<float> z;
@@ -350,7 +377,7 @@ SlidingWindowResult analyse_sliding_window(
     const SlidingWindowParams& params, const std::vector<Mover>& movers, const RoomBounds* bounds,
     double shell_distance, const std::function<bool(const PointCloud&)>& seen_empty,
     const std::function<bool(const PointCloud&, std::size_t)>& seen_through,
-    const std::vector<Mover>& standing) {
+    const std::vector<Mover>& standing, const std::vector<Mover>& arrivals) {
   const auto t0 = std::chrono::steady_clock::now();
   SlidingWindowResult r;
   if (params.window < 1 || !(params.min_fraction > 0.0 && params.min_fraction <= 1.0) ||
@@ -515,6 +542,14 @@ SlidingWindowResult analyse_sliding_window(
           }
           ++r.never_seen_empty;  // always there: nothing moved at its place
         }
+      }
+      // Rule 4c: a moved mover's shape arrived here (the arrival: its place seen empty).
+      if (params.mover_arrived_here && !arrivals.empty() &&
+          arrival_of_a_mover(candidates[c].points, movers, arrivals, params, bounds,
+                             shell_distance)) {
+        ++r.mover_arrival_rejected;
+        r.refused_support.push_back("arrived: " + detail(c));
+        continue;
       }
       if (params.mover_part_here && !standing.empty() &&
           part_of_standing_mover(candidates[c].points, standing, params, bounds, shell_distance)) {

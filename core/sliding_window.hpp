@@ -34,6 +34,11 @@
 //      that fits in a mover seen standing at its place within the window (top not above it, not
 //      wider, within its footprint; a plane only standing on the floor) is a partial view of it
 //      and is NOT added.
+//   4c. A mover arrived here (SlidingWindowParams::mover_arrived_here, with `arrivals`): a
+//      candidate of a moved mover's shape (anywhere) where something was seen arriving
+//      (MetaRoom::arrivals: a dynamic cluster where an earlier view saw free space; for a plane,
+//      at most mover_planar_extent long, an arrival of its own shape) is NOT added: the arrival
+//      is rule 4's "seen empty", remembered beyond the window.
 //   5. Came and went (SlidingWindowParams::refuse_came_and_went, with a seen_through test): a
 //      candidate is refused when a window observation after its first supporting one does not
 //      support it and saw free space through its points. IV-C's support counts sightings, not
@@ -103,6 +108,15 @@ bool matches_any_mover(const PointCloud& cluster, const std::vector<Mover>& move
 bool part_of_mover_here(const Mover& candidate, const std::vector<Mover>& standing,
                         double tolerance);
 
+/// Rule 4c (SlidingWindowParams::mover_arrived_here): true when `candidate` has the shape of one
+/// of `movers` that moved (matches_mover) and the footprint of one of `arrivals` holds it
+/// (within_footprint; with `same_shape`, only an arrival of its shape, matches_mover): its place
+/// was seen empty before something arrived there. The arrival's shape is not asked otherwise: a
+/// chair arriving seen edge-on (0.38 m across) and standing still seen whole are one thing.
+bool arrived_mover_here(const Mover& candidate, const std::vector<Mover>& movers,
+                        const std::vector<Mover>& arrivals, double tolerance,
+                        bool same_shape = false);
+
 /// True when the cluster stands on the room's floor: its lowest points (1st percentile of z)
 /// within `tolerance` of bounds.floor_z, as a chair's legs or a box are (not a desk's rail).
 bool stands_on_floor(const PointCloud& cluster, const RoomBounds& bounds, double tolerance);
@@ -143,6 +157,8 @@ struct SlidingWindowResult {
   std::size_t never_seen_empty = 0;  ///< matched a mover but added: place never seen empty [count]
   std::size_t came_and_went = 0;     ///< reached the support but were seen through later [count]
   std::size_t mover_part_rejected = 0;  ///< reached the support but fit in a mover here (4b)
+  /// reached the support, but a moved mover's shape arrived at its place (4c) [count]
+  std::size_t mover_arrival_rejected = 0;
   /// reached the support, but not once rule 2b dropped the views that found only part of it
   /// after an earlier view found it whole (SlidingWindowParams::min_share_after_whole) [count]
   std::size_t shrunk = 0;
@@ -171,7 +187,8 @@ struct SlidingWindowResult {
 /// empty: SlidingWindowParams::mover_needs_seen_empty). With `seen_through` and
 /// params.refuse_came_and_went, rule 5: seen_through(points, j) is true when window[j] saw free
 /// space through the points. With params.mover_part_here, rule 4b against `standing` (the
-/// movers seen standing within the window; the caller picks them).
+/// movers seen standing within the window; the caller picks them). With
+/// params.mover_arrived_here, rule 4c against `arrivals` (MetaRoom::arrivals).
 SlidingWindowResult analyse_sliding_window(
     const std::deque<PointCloud>& window, const PointCloud& metaroom,
     const DifferenceParams& difference, const ClusteringParams& clustering,
@@ -179,7 +196,7 @@ SlidingWindowResult analyse_sliding_window(
     const RoomBounds* bounds = nullptr, double shell_distance = 0.0,
     const std::function<bool(const PointCloud&)>& seen_empty = {},
     const std::function<bool(const PointCloud&, std::size_t)>& seen_through = {},
-    const std::vector<Mover>& standing = {});
+    const std::vector<Mover>& standing = {}, const std::vector<Mover>& arrivals = {});
 
 /// Rule 2b for one candidate (SlidingWindowParams::min_share_after_whole): `supported[k]` tells
 /// whether window observation k supports it (the last is the candidate's own), `share[k]` how

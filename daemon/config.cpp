@@ -383,6 +383,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.boolean("mover_refresh_standing", p.mover_refresh_standing);
     b.boolean("went_no_return", p.went_no_return);
     b.real("min_share_after_whole", p.min_share_after_whole, 0.0, 1.0);
+    b.boolean("mover_arrived_here", p.mover_arrived_here);
   });
   b.section("dynamic_clusters", [&] {
     auto& p = core.dynamic_clusters;

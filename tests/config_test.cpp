@@ -83,6 +83,7 @@ mover_part_here = true
 mover_refresh_standing = true
 went_no_return = true
 min_share_after_whole = 0.3
+mover_arrived_here = true
 )");
   EXPECT_EQ(c.store.path, "/tmp/x.db");
   EXPECT_EQ(c.core.registration.method, "gicp");
@@ -95,6 +96,7 @@ min_share_after_whole = 0.3
   EXPECT_TRUE(c.core.sliding_window.mover_refresh_standing);
   EXPECT_TRUE(c.core.sliding_window.went_no_return);
   EXPECT_DOUBLE_EQ(c.core.sliding_window.min_share_after_whole, 0.3);
+  EXPECT_TRUE(c.core.sliding_window.mover_arrived_here);
 }
 
 TEST(Config, ThePublishSectionReachesTheCore) {

@@ -325,6 +325,55 @@ TEST(SlidingWindow, AMoverLikeClusterWhosePlaceWasNeverSeenEmptyIsAddedWithMover
   EXPECT_EQ(c.never_seen_empty, 0u);
 }
 
+TEST(SlidingWindow,
+     AChairThatArrivedWhereItNowStandsIsNotAddedWithMoverArrivedHereButTheCupboardIs) {
+  // Rule 4c (mover_arrived_here). The chair (9) stands still at place 4 through the whole
+  // window, the cupboard (5) too; a chair of its shape moved elsewhere (a moved mover at place
+  // 0). No window view saw its place empty (it came before the window), so rule 4 adds it
+  // ("never seen empty"). Both were seen arriving where they stand (MetaRoom::arrivals: a dynamic
+  // cluster where an earlier view saw free space; the chair only in part, its lower half): the
+  // chair, of a moved mover's shape, is refused then; the cupboard, whose shape never moved, is
+  // added either way.
+  const auto never_seen_empty = [](const PointCloud&) { return false; };
+  const PointCloud elsewhere = box_surface({-2.f, -1.f, 0.f}, {-1.6f, -0.6f, 0.8f}, 9, 77);
+  const std::vector<metaroom::Mover> movers = {metaroom::describe_mover(elsewhere)};
+  std::deque<PointCloud> window;
+  for (std::uint32_t k = 0; k < 5; ++k) window.push_back(scene(true, 4, 150 + k));
+  const PointCloud chair_arrived = box_surface({0.9f, -1.f, 0.f}, {1.1f, -0.8f, 0.5f}, 9, 79);
+  const PointCloud cupboard_arrived = box_surface({1.f, 1.f, 0.f}, {1.5f, 1.4f, 1.2f}, 5, 80);
+  const std::vector<metaroom::Mover> arrivals = {metaroom::describe_mover(chair_arrived),
+                                                 metaroom::describe_mover(cupboard_arrived)};
+  metaroom::SlidingWindowParams off;
+  const auto a = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, off, movers,
+                                                  nullptr, 0.0, never_seen_empty, {}, {}, arrivals);
+  ASSERT_TRUE(a.ok) << a.failure;
+  EXPECT_EQ(a.added_clusters, 2u);  // without the rule: the chair and the cupboard
+  EXPECT_EQ(a.never_seen_empty, 1u);
+  EXPECT_EQ(a.mover_arrival_rejected, 0u);
+
+  metaroom::SlidingWindowParams on;
+  on.mover_arrived_here = true;
+  const auto b = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, on, movers,
+                                                  nullptr, 0.0, never_seen_empty, {}, {}, arrivals);
+  ASSERT_TRUE(b.ok) << b.failure;
+  EXPECT_EQ(b.mover_arrival_rejected, 1u);
+  ASSERT_EQ(b.added_clusters, 1u);
+  for (auto l : b.to_add.label) EXPECT_EQ(l, 5u);  // only the cupboard
+
+  // An arrival elsewhere, or nothing of its shape that moved, is no evidence: the chair joins.
+  const PointCloud far_arrival = box_surface({-1.f, 1.5f, 0.f}, {-0.6f, 1.9f, 0.8f}, 9, 81);
+  const auto c = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, on, movers,
+                                                  nullptr, 0.0, never_seen_empty, {}, {},
+                                                  {metaroom::describe_mover(far_arrival)});
+  ASSERT_TRUE(c.ok) << c.failure;
+  EXPECT_EQ(c.mover_arrival_rejected, 0u);
+  EXPECT_EQ(c.added_clusters, 2u);
+  const auto d = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, on, {}, nullptr,
+                                                  0.0, never_seen_empty, {}, {}, arrivals);
+  ASSERT_TRUE(d.ok) << d.failure;
+  EXPECT_EQ(d.added_clusters, 2u);
+}
+
 TEST(SlidingWindow, AThingThatCameAndWentIsNotAddedButAnArrivalThatStaysIs) {
   // The chair (9) stands at place 4 in observations 0, 2 and 4 and at place 0 in 1 and 3: IV-C
   // counts 3 of 5 and adds it. The cupboard (5) arrives at observation 2 and stays. Seen
