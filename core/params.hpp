@@ -355,17 +355,19 @@ struct SlidingWindowParams {
   /// dropped its dynamic cluster as a surface seen there before. On since session 14: dynamic
   /// accuracy on seed 2 80.47 -> 94.35 %, nothing else moved beyond noise. 0: off [0,1]
   double min_share_after_whole = 0.5;
-  /// Rule 4c (arrived_mover_here in core/sliding_window.cpp): a window candidate (without the
-  /// room's shell) is not added when it has the shape of a mover that moved (matches_mover
-  /// against a Mover::moved entry, anywhere: a chair is a chair wherever it stands) and something
-  /// was seen arriving at its place (the footprint of a MetaRoom::arrivals entry, a dynamic
-  /// cluster where an earlier view saw free space; for a plane at most mover_planar_extent long,
-  /// an arrival of its own shape, as rule 4 asks a mover seen standing there). The arrival is rule
-  /// 4's "seen empty" kept beyond the window, whose views no longer reach back to before the chair
-  /// came once it stood still through them (office-week seed 3, chair 1018: arrived at obs 3,
-  /// absorbed at obs 6 as "never seen empty"; seed 2, chairs 1017 / 1018 seen from behind, one
-  /// plane, at obs 11-12 / 16-17, absorbed at obs 13 / 18). A new cupboard arrives too, but
-  /// nothing of its shape ever moved. false: off
+  /// Rule 4c (arrived_mover_here in core/sliding_window.cpp): a window candidate (at least
+  /// min_points off the room's shell; a plane at most mover_planar_extent long) is not added when
+  /// it fits in something that was seen arriving at its place and has a moved mover's shape: an
+  /// entry of MetaRoom::arrivals (a dynamic cluster where an earlier view saw free space) whose
+  /// top is at most mover_tolerance below the candidate's, at most mover_tolerance narrower,
+  /// whose footprint holds it, and that matches a Mover::moved entry (matches_mover: a chair is a
+  /// chair wherever it stands). The arrival is rule 4's "seen empty" kept beyond the window,
+  /// whose views no longer reach back to before the chair came once it stood still through them,
+  /// and it holds where rule 4's shape test does not: a partial view has a lower top (office-week
+  /// seed 3, chair 1018: arrived at obs 5 seen whole, absorbed at obs 6 in part, top 0.63 m; seed
+  /// 2, chairs 1017 / 1018 seen from behind, one plane, arrived at obs 11 / 16, absorbed at obs
+  /// 13 / 18; seed 1, chair 1016's seat at obs 20). A new cupboard arrives too, but nothing of
+  /// its shape ever moved. false: off
   bool mover_arrived_here = false;
 };
 

@@ -173,20 +173,27 @@ bool part_of_standing_mover(const PointCloud& points, const std::vector<Mover>& 
 }
 
 /// Rule 4c for one candidate (SlidingWindowParams::mover_arrived_here): its points off the
-/// room's shell have a moved mover's shape and something arrived at its place. A plane is asked
-/// only up to mover_planar_extent long and only where an arrival of its own shape stood, as rule 4
-/// asks a mover seen standing there: a longer plane is a surface (a cupboard's face).
+/// room's shell (at least min_points: a floor patch a chair uncovered is the room's) fit in
+/// something of a moved mover's shape that arrived at its place. A plane longer than
+/// mover_planar_extent is a surface (a cupboard's face), never asked, as in rule 4.
 bool arrival_of_a_mover(const PointCloud& points, const std::vector<Mover>& movers,
                         const std::vector<Mover>& arrivals, const SlidingWindowParams& params,
                         const RoomBounds* bounds, double shell_distance) {
-  const PointCloud off = bounds ? off_room_shell(points, *bounds, shell_distance) : points;
+  PointCloud off = points;
+  if (bounds && shell_distance > 0.0) {  // a floor patch a chair uncovered is the room's
+    std::vector<std::size_t> keep;
+    for (std::size_t i = 0; i < points.size(); ++i)
+      if (!on_room_shell(points.xyz[i], *bounds, shell_distance)) keep.push_back(i);
+    off = select(points, keep);
+  }
+  if (off.size() < static_cast<std::size_t>(std::max(1, params.min_points))) return false;
   const bool plane =
       planar_fraction(off, params.mover_plane_distance) > params.mover_max_planar_fraction;
   if (plane &&
       (!(params.mover_planar_extent > 0.0) ||
        static_cast<double>(oriented_box(off).sides.maxCoeff()) > params.mover_planar_extent))
     return false;
-  return arrived_mover_here(describe_mover(off), movers, arrivals, params.mover_tolerance, plane);
+  return arrived_mover_here(describe_mover(off), movers, arrivals, params.mover_tolerance);
 }
 
 /// Rule 2b asks only objects, as the movers from dynamic clusters are: at least min_points off
@@ -288,13 +295,16 @@ bool part_of_mover_here(const Mover& candidate, const std::vector<Mover>& standi
 }
 
 bool arrived_mover_here(const Mover& candidate, const std::vector<Mover>& movers,
-                        const std::vector<Mover>& arrivals, double tolerance, bool same_shape) {
-  const auto shape_of = [&](const Mover& m) { return matches_mover(candidate, m, tolerance); };
-  const bool moved_shape = std::any_of(movers.begin(), movers.end(),
-                                       [&](const Mover& m) { return m.moved && shape_of(m); });
-  return moved_shape && std::any_of(arrivals.begin(), arrivals.end(), [&](const Mover& a) {
-           return (!same_shape || shape_of(a)) && within_footprint(candidate, a, tolerance);
-         });
+                        const std::vector<Mover>& arrivals, double tolerance) {
+  const auto tol = static_cast<float>(tolerance);
+  const auto of_a_moved_shape = [&](const Mover& a) {
+    return std::any_of(movers.begin(), movers.end(),
+                       [&](const Mover& m) { return m.moved && matches_mover(a, m, tolerance); });
+  };
+  return std::any_of(arrivals.begin(), arrivals.end(), [&](const Mover& a) {
+    return candidate.z_max <= a.z_max + tol && candidate.extent <= a.extent + tol &&
+           within_footprint(candidate, a, tolerance) && of_a_moved_shape(a);
+  });
 }
 
 bool stands_on_floor(const PointCloud& cluster, const RoomBounds& bounds, double tolerance) {
@@ -543,7 +553,8 @@ SlidingWindowResult analyse_sliding_window(
           ++r.never_seen_empty;  // always there: nothing moved at its place
         }
       }
-      // Rule 4c: a moved mover's shape arrived here (the arrival: its place seen empty).
+      // Rule 4c: part of a mover-shaped thing that arrived here (the arrival: its place seen
+      // empty before, remembered beyond the window).
       if (params.mover_arrived_here && !arrivals.empty() &&
           arrival_of_a_mover(candidates[c].points, movers, arrivals, params, bounds,
                              shell_distance)) {

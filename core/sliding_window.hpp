@@ -35,10 +35,10 @@
 //      wider, within its footprint; a plane only standing on the floor) is a partial view of it
 //      and is NOT added.
 //   4c. A mover arrived here (SlidingWindowParams::mover_arrived_here, with `arrivals`): a
-//      candidate of a moved mover's shape (anywhere) where something was seen arriving
-//      (MetaRoom::arrivals: a dynamic cluster where an earlier view saw free space; for a plane,
-//      at most mover_planar_extent long, an arrival of its own shape) is NOT added: the arrival
-//      is rule 4's "seen empty", remembered beyond the window.
+//      candidate (off the shell; a plane at most mover_planar_extent long) that fits in
+//      something of a moved mover's shape seen arriving at its place (MetaRoom::arrivals: a
+//      dynamic cluster where an earlier view saw free space) is NOT added: the arrival is rule
+//      4's "seen empty", remembered beyond the window.
 //   5. Came and went (SlidingWindowParams::refuse_came_and_went, with a seen_through test): a
 //      candidate is refused when a window observation after its first supporting one does not
 //      support it and saw free space through its points. IV-C's support counts sightings, not
@@ -108,14 +108,13 @@ bool matches_any_mover(const PointCloud& cluster, const std::vector<Mover>& move
 bool part_of_mover_here(const Mover& candidate, const std::vector<Mover>& standing,
                         double tolerance);
 
-/// Rule 4c (SlidingWindowParams::mover_arrived_here): true when `candidate` has the shape of one
-/// of `movers` that moved (matches_mover) and the footprint of one of `arrivals` holds it
-/// (within_footprint; with `same_shape`, only an arrival of its shape, matches_mover): its place
-/// was seen empty before something arrived there. The arrival's shape is not asked otherwise: a
-/// chair arriving seen edge-on (0.38 m across) and standing still seen whole are one thing.
+/// Rule 4c (SlidingWindowParams::mover_arrived_here): true when `candidate` fits in one of
+/// `arrivals` (top at most `tolerance` above it, at most `tolerance` wider, within its footprint)
+/// whose shape is that of one of `movers` that moved (matches_mover): a view of something that
+/// moves, at a place it was seen arriving. A partial view of a chair has a lower top than the
+/// chair seen arriving whole; a desk's front below a laptop that arrived on it is wider.
 bool arrived_mover_here(const Mover& candidate, const std::vector<Mover>& movers,
-                        const std::vector<Mover>& arrivals, double tolerance,
-                        bool same_shape = false);
+                        const std::vector<Mover>& arrivals, double tolerance);
 
 /// True when the cluster stands on the room's floor: its lowest points (1st percentile of z)
 /// within `tolerance` of bounds.floor_z, as a chair's legs or a box are (not a desk's rail).

@@ -326,20 +326,26 @@ TEST(SlidingWindow, AMoverLikeClusterWhosePlaceWasNeverSeenEmptyIsAddedWithMover
 }
 
 TEST(SlidingWindow,
-     AChairThatArrivedWhereItNowStandsIsNotAddedWithMoverArrivedHereButTheCupboardIs) {
-  // Rule 4c (mover_arrived_here). The chair (9) stands still at place 4 through the whole
-  // window, the cupboard (5) too; a chair of its shape moved elsewhere (a moved mover at place
-  // 0). No window view saw its place empty (it came before the window), so rule 4 adds it
-  // ("never seen empty"). Both were seen arriving where they stand (MetaRoom::arrivals: a dynamic
-  // cluster where an earlier view saw free space; the chair only in part, its lower half): the
-  // chair, of a moved mover's shape, is refused then; the cupboard, whose shape never moved, is
+     APartialViewOfAChairWhereItArrivedIsNotAddedWithMoverArrivedHereButTheCupboardIs) {
+  // Rule 4c (mover_arrived_here). The lower part of a chair (9, top 0.5 m) stands still at place
+  // 4 through the whole window, the cupboard (5) too; a chair (top 0.8 m) moved elsewhere (a
+  // moved mover at place 0). The partial view matches no mover (rule 4 compares tops), and no
+  // window view saw its place empty: both are added without the rule. Both were seen arriving
+  // where they stand (MetaRoom::arrivals: a dynamic cluster where an earlier view saw free
+  // space), the chair whole: the partial view fits in that arrival, which has a moved mover's
+  // shape, so it is refused with the rule; nothing of the cupboard's shape ever moved, so it is
   // added either way.
   const auto never_seen_empty = [](const PointCloud&) { return false; };
   const PointCloud elsewhere = box_surface({-2.f, -1.f, 0.f}, {-1.6f, -0.6f, 0.8f}, 9, 77);
   const std::vector<metaroom::Mover> movers = {metaroom::describe_mover(elsewhere)};
   std::deque<PointCloud> window;
-  for (std::uint32_t k = 0; k < 5; ++k) window.push_back(scene(true, 4, 150 + k));
-  const PointCloud chair_arrived = box_surface({0.9f, -1.f, 0.f}, {1.1f, -0.8f, 0.5f}, 9, 79);
+  for (std::uint32_t k = 0; k < 5; ++k) {
+    PointCloud c = box_surface({1.f, 1.f, 0.f}, {1.5f, 1.4f, 1.2f}, 5, 150 + k);
+    metaroom::append(c, box_surface({0.8f, -1.f, 0.f}, {1.2f, -0.6f, 0.5f}, 9, 160 + k));
+    c.sensor_origin = {0.f, 0.f, 1.2f};
+    window.push_back(c);
+  }
+  const PointCloud chair_arrived = box_surface({0.8f, -1.f, 0.f}, {1.2f, -0.6f, 0.8f}, 9, 79);
   const PointCloud cupboard_arrived = box_surface({1.f, 1.f, 0.f}, {1.5f, 1.4f, 1.2f}, 5, 80);
   const std::vector<metaroom::Mover> arrivals = {metaroom::describe_mover(chair_arrived),
                                                  metaroom::describe_mover(cupboard_arrived)};
@@ -347,8 +353,8 @@ TEST(SlidingWindow,
   const auto a = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, off, movers,
                                                   nullptr, 0.0, never_seen_empty, {}, {}, arrivals);
   ASSERT_TRUE(a.ok) << a.failure;
-  EXPECT_EQ(a.added_clusters, 2u);  // without the rule: the chair and the cupboard
-  EXPECT_EQ(a.never_seen_empty, 1u);
+  EXPECT_EQ(a.added_clusters, 2u);  // without the rule: the chair's part and the cupboard
+  EXPECT_EQ(a.mover_rejected, 0u);
   EXPECT_EQ(a.mover_arrival_rejected, 0u);
 
   metaroom::SlidingWindowParams on;
@@ -360,18 +366,22 @@ TEST(SlidingWindow,
   ASSERT_EQ(b.added_clusters, 1u);
   for (auto l : b.to_add.label) EXPECT_EQ(l, 5u);  // only the cupboard
 
-  // An arrival elsewhere, or nothing of its shape that moved, is no evidence: the chair joins.
+  // No evidence, the part joins: an arrival elsewhere; an arrival it does not fit in (a laptop
+  // 0.15 m across at a chair's top height: the desk's front below it is wider); nothing of the
+  // arrival's shape that moved.
+  const auto added_with = [&](const std::vector<metaroom::Mover>& ms,
+                              const std::vector<metaroom::Mover>& as) {
+    const auto r = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, on, ms, nullptr,
+                                                    0.0, never_seen_empty, {}, {}, as);
+    EXPECT_TRUE(r.ok) << r.failure;
+    EXPECT_EQ(r.mover_arrival_rejected, 0u);
+    return r.added_clusters;
+  };
   const PointCloud far_arrival = box_surface({-1.f, 1.5f, 0.f}, {-0.6f, 1.9f, 0.8f}, 9, 81);
-  const auto c = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, on, movers,
-                                                  nullptr, 0.0, never_seen_empty, {}, {},
-                                                  {metaroom::describe_mover(far_arrival)});
-  ASSERT_TRUE(c.ok) << c.failure;
-  EXPECT_EQ(c.mover_arrival_rejected, 0u);
-  EXPECT_EQ(c.added_clusters, 2u);
-  const auto d = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, on, {}, nullptr,
-                                                  0.0, never_seen_empty, {}, {}, arrivals);
-  ASSERT_TRUE(d.ok) << d.failure;
-  EXPECT_EQ(d.added_clusters, 2u);
+  EXPECT_EQ(added_with(movers, {metaroom::describe_mover(far_arrival)}), 2u);
+  const PointCloud laptop = box_surface({0.93f, -0.87f, 0.6f}, {1.07f, -0.73f, 0.8f}, 9, 82);
+  EXPECT_EQ(added_with(movers, {metaroom::describe_mover(laptop)}), 2u);
+  EXPECT_EQ(added_with({}, arrivals), 2u);
 }
 
 TEST(SlidingWindow, AThingThatCameAndWentIsNotAddedButAnArrivalThatStaysIs) {
