@@ -45,6 +45,7 @@
 #include "core/difference.hpp"
 #include "core/metaroom.hpp"
 #include "core/observation.hpp"
+#include "core/plane_fit.hpp"
 #include "core/surface.hpp"
 #include "core/voxel_grid.hpp"
 #include "sim/sweep_dir.hpp"
@@ -426,7 +427,8 @@ struct Options {
   std::set<std::uint32_t> trace;    ///< --trace: object ids followed through every update
   bool hole_detail = false;         ///< --hole-detail: where the shell's lateral holes come from
   bool consistency_detail = false;  ///< --consistency-detail: decompose each pair's A (-) B
-  bool edge_trace = false;  ///< --edge-trace: the last observation's lost dynamic points by cause
+  bool edge_trace = false;   ///< --edge-trace: the last observation's lost dynamic points by cause
+  bool piece_trace = false;  ///< --piece-trace: the last observation's unreported components
   /// --check-incremental: the chronological run publishes every version both ways
   /// (published_cloud vs published_cloud_incremental) and compares them bit for bit.
   bool check_incremental = false;
@@ -642,6 +644,10 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.dynamic_clusters.objects_on_slivers = x != 0.0;
   else if (k == "dynamic_clusters.edge_grow_distance")
     p.dynamic_clusters.edge_grow_distance = x;
+  else if (k == "dynamic_clusters.piece_join_distance")
+    p.dynamic_clusters.piece_join_distance = x;
+  else if (k == "dynamic_clusters.piece_surface_reach")
+    p.dynamic_clusters.piece_surface_reach = x;
   else if (k == "sliding_window.min_overlap")
     p.sliding_window.min_overlap = x;
   else if (k == "sliding_window.min_candidate_overlap")
@@ -853,6 +859,113 @@ void edge_trace(const RoomObs& o, const UpdateResult& r, const MetaRoom& room,
   for (int c = 0; c <= kCauses; ++c)
     std::printf(" %s %zu", c < kCauses ? names[c] : "?", sum.diff[c]);
   std::printf(" (within 10 cm of a cluster %zu)\n", sum.diff_near);
+}
+
+/// --piece-trace: the last observation's components of obs (-) meta-room that no reported cluster
+/// holds (the extraction's size gate or planar test refused them; issue 4's dynamic accuracy),
+/// each with its labels, size and gate, planarity, distance to the nearest reported cluster, and
+/// whether it lies along a meta-room surface: of the meta-room points within 5 cm of it, how many
+/// and what share lie within plane_distance of the component's plane (its RANSAC inliers' PCA
+/// plane; a wall or desk-top sliver re-seen a little off has the meta-room on its plane, a chair
+/// back seen edge-on does not).
+void piece_trace(const RoomObs& o, const UpdateResult& r, const MetaRoom& room,
+                 const CoreParams& params) {
+  const DynamicClusterParams& dp = params.dynamic_clusters;
+  const PointCloud obs_mr = transformed(o.obs.cloud, r.registration.T_target_source);
+  PointCloud clustered;
+  for (const DynamicCluster& c : r.dynamic.clusters) append(clustered, c.points);
+  const DifferenceResult dd = difference_range_scaled(obs_mr, room.cloud, params.difference,
+                                                      dp.range_coefficient, obs_mr.sensor_origin);
+  const PointCloud dpts = select(obs_mr, dd.indices);
+  const ClusteringResult cl = cluster_euclidean(dpts, dp.tolerance, 1, 100000000);
+  const double full_range = full_density_range(o.obs.pixel_pitch, params.observation.voxel_leaf);
+  std::printf("    piece trace, last observation %d: unreported components of >= 10 points\n",
+              o.gt.observation);
+  std::size_t sum_dyn = 0, sum_stat = 0, sum_none = 0;
+  for (const auto& comp : cl.clusters) {
+    if (comp.size() < 10) continue;
+    const PointCloud cp = select(dpts, comp);
+    if (!clustered.empty() && share_within(cp, clustered, 0.001) > 0.0) continue;  // reported
+    const Eigen::Vector3f c = centroid(cp);
+    const double range = (c - obs_mr.sensor_origin).norm();
+    std::size_t gate = static_cast<std::size_t>(dp.min_points);
+    if (dp.range_scaled_min_points && full_range > 0 && range > full_range)
+      gate = static_cast<std::size_t>(
+          std::ceil(dp.min_points * (full_range / range) * (full_range / range)));
+    std::map<std::uint32_t, std::size_t> dyn_by;
+    std::size_t stat = 0, none = 0;
+    for (std::uint32_t l : cp.label) {
+      if (o.dynamic_ids.count(l))
+        ++dyn_by[l];
+      else if (is_static(o.gt.find(l)))
+        ++stat;
+      else
+        ++none;
+    }
+    std::size_t dyn = 0;
+    std::uint32_t top = 0;
+    for (const auto& [l, n] : dyn_by) {
+      dyn += n;
+      if (!top || n > dyn_by[top]) top = l;
+    }
+    const double pf = planar_fraction(cp, dp.plane_distance);
+    const OrientedBox box = oriented_box(cp);
+    // Nearest reported cluster point (brute force over those within 1 m of the box).
+    Eigen::AlignedBox3f bb;
+    for (const auto& q : cp.xyz) bb.extend(q);
+    bb.min().array() -= 1.f;
+    bb.max().array() += 1.f;
+    double nearest = 1e9;
+    for (const auto& q : clustered.xyz) {
+      if (!bb.contains(q)) continue;
+      for (const auto& p : cp.xyz) nearest = std::min(nearest, double((p - q).squaredNorm()));
+    }
+    nearest = nearest < 1e8 ? std::sqrt(nearest) : -1.0;
+    // Along a meta-room surface: the meta-room within 5 cm, on the component's plane?
+    std::vector<Eigen::Vector3f> in;
+    for (int i : plane_inliers(cp, dp.plane_distance))
+      in.push_back(cp.xyz[static_cast<std::size_t>(i)]);
+    const PlaneFit plane = fit_plane(in);
+    std::vector<std::size_t> crop;
+    bb.min().array() += 0.95f;
+    bb.max().array() -= 0.95f;
+    for (std::size_t i = 0; i < room.cloud.size(); ++i)
+      if (bb.contains(room.cloud.xyz[i])) crop.push_back(i);
+    const PointCloud mr = select(room.cloud, crop);
+    DifferenceParams five;
+    five.distance = 0.05;
+    const DifferenceResult far = difference(mr, cp, five);
+    std::vector<char> is_far(mr.size(), 0);
+    for (std::size_t i : far.indices) is_far[i] = 1;
+    std::size_t near_mr = 0, on_plane = 0;
+    for (std::size_t i = 0; i < mr.size(); ++i) {
+      if (is_far[i]) continue;
+      ++near_mr;
+      if (plane.ok &&
+          std::abs(plane.normal.dot(mr.xyz[i].cast<double>() - plane.centre)) < dp.plane_distance)
+        ++on_plane;
+    }
+    const double within5 = share_within(cp, mr, 0.05);
+    const GtObject* g = o.gt.find(top);
+    std::printf(
+        "      comp %zu pts (gate %zu) %s | dyn %zu (%s %u) static %zu none %zu | planar %.2f "
+        "box %.2f x %.2f x %.2f normal z %.2f | range %.2f m | floor +%.2f m | nearest cluster "
+        "%.3f m | meta-room within 5 cm: %zu points, %.0f %% on its plane; its points with the "
+        "meta-room within 5 cm %.0f %%\n",
+        comp.size(), gate,
+        comp.size() < gate ? "SMALL" : (pf > dp.max_planar_fraction ? "PLANAR" : "OTHER"), dyn,
+        g ? g->kind.c_str() : "-", top, stat, none, pf, box.sides[0], box.sides[1], box.sides[2],
+        std::abs(box.axes.col(2).z()), range,
+        [&] {
+          float z = 1e9f;
+          for (const auto& q : cp.xyz) z = std::min(z, q.z());
+          return double(z) - room.bounds.floor_z;
+        }(),
+        nearest, near_mr, near_mr ? 100.0 * on_plane / near_mr : 0.0, 100.0 * within5);
+    sum_dyn += dyn, sum_stat += stat, sum_none += none;
+  }
+  std::printf("      all unreported components >= 10: dyn %zu static %zu none %zu\n", sum_dyn,
+              sum_stat, sum_none);
 }
 
 struct ChangeDetail {
@@ -1493,6 +1606,7 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
           std::printf("    last observation: static %zu/%zu, dynamic %zu/%zu points\n",
                       static_pts - static_in, static_pts, dyn_in, dyn_pts);
           if (opt.edge_trace) edge_trace(o, r, room, params);
+          if (opt.piece_trace) piece_trace(o, r, room, params);
           if (opt.verbose)  // where the last observation's dynamic points are, per object
             for (std::uint32_t id : o.dynamic_ids) {
               if (!visible.count(id)) continue;
@@ -2066,16 +2180,18 @@ int main(int argc, char** argv) {
       opt.dump_holes = value();
     } else if (a == "--edge-trace") {
       opt.edge_trace = true;
+    } else if (a == "--piece-trace") {
+      opt.piece_trace = true;
     } else if (a == "--change-detail") {
       opt.change_detail = true;
     } else {
-      std::fprintf(
-          stderr,
-          "usage: metaroom_accuracy --data DIR [--data DIR ...] [--rooms a,b] "
-          "[--orderings 6] [--cache DIR] [--frame-icp-iterations N] [--set "
-          "section.key=value] [--verbose] [--trace ID,ID] [--consistency-detail] "
-          "[--only-orders 1,3] [--dump-holes FILE] [--range-scaled-outliers] "
-          "[--publish-surface R] [--check-incremental] [--change-detail] [--edge-trace]\n");
+      std::fprintf(stderr,
+                   "usage: metaroom_accuracy --data DIR [--data DIR ...] [--rooms a,b] "
+                   "[--orderings 6] [--cache DIR] [--frame-icp-iterations N] [--set "
+                   "section.key=value] [--verbose] [--trace ID,ID] [--consistency-detail] "
+                   "[--only-orders 1,3] [--dump-holes FILE] [--range-scaled-outliers] "
+                   "[--publish-surface R] [--check-incremental] [--change-detail] [--edge-trace] "
+                   "[--piece-trace]\n");
       return 2;
     }
   }

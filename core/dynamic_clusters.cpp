@@ -17,6 +17,7 @@
 #include <cmath>
 #include <cstdint>
 #include <deque>
+#include <limits>
 #include <map>
 #include <unordered_map>
 #include <utility>
@@ -733,6 +734,115 @@ void grow_into_edges(DynamicClustersResult& result, const PointCloud& observatio
                    });
 }
 
+bool along_metaroom_surface(const PointCloud& piece, const PointCloud& metaroom,
+                            double plane_distance, double reach) {
+  if (piece.size() < 3 || metaroom.empty()) return false;
+  std::vector<Eigen::Vector3f> inliers;
+  for (int i : plane_inliers(piece, plane_distance))
+    inliers.push_back(piece.xyz[static_cast<std::size_t>(i)]);
+  const PlaneFit plane = fit_plane(inliers);
+  if (!plane.ok) return false;
+  // The meta-room within reach of the piece: cropped to its box, then by the exact difference.
+  Eigen::AlignedBox3f box;
+  for (const auto& q : piece.xyz) box.extend(q);
+  box.min().array() -= static_cast<float>(reach);
+  box.max().array() += static_cast<float>(reach);
+  std::vector<std::size_t> crop;
+  for (std::size_t i = 0; i < metaroom.size(); ++i)
+    if (box.contains(metaroom.xyz[i])) crop.push_back(i);
+  if (crop.empty()) return false;
+  const PointCloud room = select(metaroom, crop);
+  DifferenceParams within;
+  within.distance = reach;
+  const DifferenceResult far = difference(room, piece, within);
+  if (!far.ok) return false;
+  std::vector<char> is_far(room.size(), 0);
+  for (std::size_t i : far.indices) is_far[i] = 1;
+  // Their signed distances from the piece's plane: a surface parallel to it (the wall the
+  // sliver was re-seen off) holds them in one band; the floor at a leg's foot spreads them
+  // across the piece's plane.
+  std::vector<double> offset;
+  for (std::size_t i = 0; i < room.size(); ++i)
+    if (!is_far[i]) offset.push_back(plane.normal.dot(room.xyz[i].cast<double>() - plane.centre));
+  if (offset.empty() || 10 * offset.size() < piece.size()) return false;
+  std::vector<double> sorted = offset;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2),
+                   sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  const auto on =
+      static_cast<std::size_t>(std::count_if(offset.begin(), offset.end(), [&](double o) {
+        return std::abs(o - median) < plane_distance;
+      }));
+  return 3 * on >= 2 * offset.size();
+}
+
+void join_pieces(DynamicClustersResult& result, const PointCloud& observation,
+                 const PointCloud& metaroom, const DynamicClusterParams& params) {
+  const double reach = params.piece_join_distance;
+  if (!(reach > 0.0) || !result.ok || result.clusters.empty() || result.refused.empty()) return;
+  const std::size_t n = observation.size();
+  PointCloud members;
+  std::vector<std::size_t> member_of;
+  for (std::size_t k = 0; k < result.clusters.size(); ++k)
+    for (std::size_t i : result.clusters[k].indices)
+      if (i < n) {
+        members.xyz.push_back(observation.xyz[i]);
+        member_of.push_back(k);
+      }
+  if (members.empty()) return;
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  tree.setInputCloud(to_pcl_xyz(members));
+  std::vector<std::vector<std::size_t>> joined(result.clusters.size());
+  std::vector<std::size_t> pieces(result.clusters.size(), 0);
+  std::vector<int> nn;
+  std::vector<float> d2;
+  for (const std::vector<std::size_t>& piece : result.refused) {
+    // The piece's nearest cluster: the one of the nearest cluster point to any of its points.
+    float best = std::numeric_limits<float>::infinity();
+    std::size_t k = 0;
+    for (std::size_t i : piece) {
+      if (i >= n || !observation.xyz[i].allFinite()) continue;
+      const Eigen::Vector3f& p = observation.xyz[i];
+      if (tree.nearestKSearch(pcl::PointXYZ(p.x(), p.y(), p.z()), 1, nn, d2) < 1) continue;
+      if (d2[0] < best) best = d2[0], k = member_of[static_cast<std::size_t>(nn[0])];
+    }
+    if (!(static_cast<double>(best) <= reach * reach)) continue;
+    if (along_metaroom_surface(select(observation, piece), metaroom, params.plane_distance,
+                               params.piece_surface_reach))
+      continue;
+    joined[k].insert(joined[k].end(), piece.begin(), piece.end());
+    ++pieces[k];
+  }
+  const Eigen::Vector3f origin = observation.sensor_origin;
+  for (std::size_t k = 0; k < result.clusters.size(); ++k) {
+    if (joined[k].empty()) continue;
+    DynamicCluster& c = result.clusters[k];
+    // An object's pieces are the smaller part of it: where the pieces near a cluster hold as
+    // many points as it or more, the cluster is the small thing beside them (a cup among a
+    // desk's edge slivers, office-week seed 1 obs 14) and none joins: it keeps its majority.
+    if (joined[k].size() >= c.point_count) continue;
+    std::vector<std::size_t> indices = c.indices;
+    indices.insert(indices.end(), joined[k].begin(), joined[k].end());
+    std::sort(indices.begin(), indices.end());
+    indices.erase(std::unique(indices.begin(), indices.end()), indices.end());
+    DynamicCluster dc = located(select(observation, indices), origin);
+    add_shape(dc, params.plane_distance);
+    dc.indices = std::move(indices);
+    dc.point_count = dc.indices.size();
+    dc.free_before = c.free_before;
+    dc.present_before = c.present_before;
+    dc.mover_here = c.mover_here;
+    dc.needs_free_before = c.needs_free_before;
+    result.pieces_joined += pieces[k];
+    result.piece_points += dc.point_count - c.point_count;
+    c = std::move(dc);
+  }
+  std::stable_sort(result.clusters.begin(), result.clusters.end(),
+                   [](const DynamicCluster& a, const DynamicCluster& b) {
+                     return a.point_count > b.point_count;
+                   });
+}
+
 double full_density_range(double pixel_pitch, double voxel_leaf) {
   if (!(pixel_pitch > 0.0) || !(voxel_leaf > 0.0) || !std::isfinite(pixel_pitch)) return 0.0;
   return voxel_leaf / pixel_pitch;
@@ -835,8 +945,14 @@ DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
   std::vector<DynamicCluster> on_slivers;  // objects_on_slivers
   for (std::size_t k = 0; k < cl.clusters.size(); ++k) {
     const auto& c = cl.clusters[k];
+    const auto refuse = [&](const std::vector<std::size_t>& part) {  // for join_pieces
+      if (!(params.piece_join_distance > 0.0) || part.empty()) return;
+      r.refused.emplace_back();
+      for (std::size_t i : part) r.refused.back().push_back(diff.indices[i]);
+    };
     if (c.size() + near[k] < gates[k] && !off[k]) {
       ++r.too_small;
+      refuse(c);
       continue;
     }
     r.protruding_gated += off[k];
@@ -874,12 +990,22 @@ DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
           ++r.planar;
           // A cup on a desk-top sliver is one component with it: judged apart
           // (objects_on_slivers).
+          std::vector<std::size_t> objects;  // observation indices the sliver's objects took
           if (params.objects_on_slivers)
             for (DynamicCluster& o : objects_on_sliver(dc, d, c, diff.indices, origin, params,
                                                        bounds, full_density_range)) {
               ++r.sliver_objects;
+              objects.insert(objects.end(), o.indices.begin(), o.indices.end());
               on_slivers.push_back(std::move(o));
             }
+          if (params.piece_join_distance > 0.0) {
+            std::sort(objects.begin(), objects.end());
+            std::vector<std::size_t> rest;
+            for (std::size_t i : c)
+              if (!std::binary_search(objects.begin(), objects.end(), diff.indices[i]))
+                rest.push_back(i);
+            refuse(rest);
+          }
           continue;
         }
         dc.needs_free_before = true;

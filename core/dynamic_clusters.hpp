@@ -80,6 +80,12 @@ struct DynamicClustersResult {
   std::size_t colour_parts_planar = 0;  ///< parts in the room's shell, dropped [count]
   /// Observation points the clusters took at their edges (grow_into_edges) [count]
   std::size_t edge_points = 0;
+  /// The components the size gate or the planar test refused, each as indices into the
+  /// observation (a sliver without the objects_on_slivers parts it carried); recorded only with
+  /// DynamicClusterParams::piece_join_distance > 0, for join_pieces
+  std::vector<std::vector<std::size_t>> refused;
+  /// Refused components that joined a cluster (join_pieces), and their points [count]
+  std::size_t pieces_joined = 0, piece_points = 0;
   double seconds_difference = 0.0, seconds_clustering = 0.0, seconds_filter = 0.0;  ///< [s]
 };
 
@@ -129,6 +135,25 @@ void split_by_colour(DynamicClustersResult& result, const DynamicClusterParams& 
 void grow_into_edges(DynamicClustersResult& result, const PointCloud& observation,
                      const PointCloud& metaroom, const DifferenceParams& difference,
                      const DynamicClusterParams& params);
+
+/// DynamicClusterParams::piece_join_distance: each refused component of `result`
+/// (result.refused) whose nearest point lies within piece_join_distance of a cluster joins the
+/// nearest such cluster, unless it lies along `metaroom` (along_metaroom_surface: a sliver of a
+/// surface the meta-room holds); a cluster whose pieces hold as many points as it or more takes
+/// none (it is the small thing beside them). Judged against the clusters as they are (no
+/// chaining). Centroid, box, range (from observation.sensor_origin) and
+/// planar fraction are recomputed; result.pieces_joined and piece_points count what joined.
+void join_pieces(DynamicClustersResult& result, const PointCloud& observation,
+                 const PointCloud& metaroom, const DynamicClusterParams& params);
+
+/// Whether `piece` lies along a surface of `metaroom`: the meta-room points within `reach` of
+/// the piece (at least a tenth as many as the piece has points) lie on one plane parallel to
+/// the piece's (the PCA plane of its RANSAC inliers at `plane_distance`): at least two thirds
+/// of them within plane_distance of their median offset from it. A wall or desk top re-seen a
+/// little off; a piece standing free (a chair's leg, its back seen edge-on) has the floor or a
+/// wall across its plane near it. reach 0: no piece lies along a surface.
+bool along_metaroom_surface(const PointCloud& piece, const PointCloud& metaroom,
+                            double plane_distance, double reach);
 
 /// For colour_split_history_share: range images (each around its view's sensor origin, bins of
 /// `angular_bin` [rad]) of the first `count` of `views`' returns near `result`'s clusters

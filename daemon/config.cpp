@@ -410,6 +410,8 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("protruding_gate_fraction", p.protruding_gate_fraction, 0.0, 1.0);
     b.boolean("objects_on_slivers", p.objects_on_slivers);
     b.real("edge_grow_distance", p.edge_grow_distance, 0.0, 1.0);
+    b.real("piece_join_distance", p.piece_join_distance, 0.0, 1.0);
+    b.real("piece_surface_reach", p.piece_surface_reach, 0.0, 1.0);
   });
   // Semi-dynamic paper (seeds/001): classes, object points, the lambda rule, sequential ICP.
   b.section("semantic_classes", [&] {

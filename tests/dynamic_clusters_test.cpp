@@ -774,6 +774,115 @@ TEST(DynamicClusters, ABoxsFootWithinTheDifferenceDistanceOfTheFloorJoinsItWithE
     EXPECT_EQ(obs.xyz[c.indices[i]], c.points.xyz[i]);
 }
 
+TEST(DynamicClusters, AChairLegCutOffItsChairJoinsItButAWallSliverBesideABoxDoesNot) {
+  // A 40 x 40 x 50 cm box (a chair's body, label 21) with a 2 x 2 x 40 cm leg (21) standing on
+  // the floor 6 cm beside it, seen from (-1, 0, 1.2) at 1 cm: the leg is a strip of its own
+  // component, refused as planar (office-week at 640: chair legs 4-6 cm from their chair's
+  // cluster, 453 of seed 1's lost dynamic points). Beside a second box (22) at the wall x = 2,
+  // a 20 x 20 cm panel 4 cm in front of the wall (a sliver of it re-seen off: static, label 2)
+  // is refused as a wall sliver 5 cm from that box. Ground truth: the leg is the chair's, the
+  // sliver static.
+  const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
+  const Eigen::Vector3f origin(-1.f, 0.f, 1.2f);
+  const PointCloud metaroom_cloud = metaroom::test::observe(room, {}, origin, 0.01f);
+  const Box body{{0.5f, -0.2f, 0.f}, {0.9f, 0.2f, 0.5f}, 21};
+  const Box leg{{0.5f, 0.26f, 0.f}, {0.52f, 0.28f, 0.4f}, 21};
+  const Box other{{1.5f, -1.2f, 0.f}, {1.9f, -0.8f, 0.6f}, 22};
+  const Box sliver{{1.96f, -0.75f, 0.3f}, {1.97f, -0.55f, 0.5f}, 2};
+  const PointCloud obs = metaroom::test::observe(room, {body, leg, other, sliver}, origin, 0.01f);
+  const metaroom::RoomBounds bounds = room_bounds_4x12();
+  const auto count = [&](const metaroom::DynamicClustersResult& r, std::uint32_t label,
+                         bool leg_only) {
+    std::size_t n = 0;
+    for (const auto& c : r.clusters)
+      for (std::size_t i : c.indices)
+        n += obs.label[i] == label && (!leg_only || obs.xyz[i].y() > 0.25f);
+    return n;
+  };
+  std::size_t leg_points = 0;  // the leg's points above the floor's row
+  for (std::size_t i = 0; i < obs.size(); ++i)
+    leg_points += obs.label[i] == 21u && obs.xyz[i].y() > 0.25f && obs.xyz[i].z() > 0.005f;
+  ASSERT_GT(leg_points, 150u);
+
+  metaroom::DynamicClusterParams p;
+  ASSERT_EQ(p.piece_join_distance, 0.0);  // off: the leg is lost
+  auto off = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(off.ok) << off.failure;
+  ASSERT_EQ(off.clusters.size(), 2u);
+  EXPECT_TRUE(off.refused.empty());
+  metaroom::join_pieces(off, obs, metaroom_cloud, p);
+  EXPECT_EQ(count(off, 21, true), 0u);
+  EXPECT_EQ(off.pieces_joined, 0u);
+
+  p.piece_join_distance = 0.1;
+  auto on = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(on.ok);
+  ASSERT_EQ(on.clusters.size(), 2u);
+  EXPECT_GE(on.refused.size(), 2u);  // the leg and the sliver at least
+  const std::size_t body_points = count(on, 21, false);
+  metaroom::join_pieces(on, obs, metaroom_cloud, p);
+  ASSERT_EQ(on.clusters.size(), 2u);
+  EXPECT_EQ(count(on, 21, true), leg_points);  // the whole leg, in the chair's cluster
+  EXPECT_EQ(count(on, 21, false), body_points + leg_points);
+  EXPECT_EQ(count(on, 2, false), 0u);  // the sliver lies along the wall: not joined
+  EXPECT_EQ(on.pieces_joined, 1u);
+  EXPECT_EQ(on.piece_points, leg_points);
+  for (const auto& c : on.clusters) {
+    EXPECT_EQ(c.point_count, c.indices.size());
+    ASSERT_EQ(c.points.size(), c.indices.size());
+    for (std::size_t i = 0; i < c.indices.size(); ++i)
+      EXPECT_EQ(obs.xyz[c.indices[i]], c.points.xyz[i]);
+  }
+
+  // Without the along-a-surface test the sliver joins the box beside it.
+  p.piece_surface_reach = 0.0;
+  auto unguarded = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(unguarded.ok);
+  metaroom::join_pieces(unguarded, obs, metaroom_cloud, p);
+  EXPECT_GT(count(unguarded, 2, false), 300u);
+}
+
+TEST(DynamicClusters, ASmallObjectAmongPiecesLargerThanItTakesNoneOfThem) {
+  // A 10 x 10 x 12 cm box (a cup-sized object, label 23) on the floor between two 2 x 2 x 35 cm
+  // strips 5 cm either side (static: a desk's edge slivers, label 2; office-week seed 1 obs 14,
+  // a cup with 75 desk points joined became a desk cluster). Each strip alone is smaller than
+  // the box, both together are not: the box takes neither; with one strip it takes that one.
+  const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
+  const Eigen::Vector3f origin(-1.f, 0.f, 1.2f);
+  const PointCloud metaroom_cloud = metaroom::test::observe(room, {}, origin, 0.01f);
+  const Box cup{{0.5f, -0.05f, 0.f}, {0.6f, 0.05f, 0.12f}, 23};
+  const Box left{{0.5f, -0.12f, 0.f}, {0.52f, -0.1f, 0.35f}, 2};
+  const Box right{{0.5f, 0.1f, 0.f}, {0.52f, 0.12f, 0.35f}, 2};
+  const metaroom::RoomBounds bounds = room_bounds_4x12();
+  metaroom::DynamicClusterParams p;
+  p.piece_join_distance = 0.1;
+  const auto static_in_clusters = [](const PointCloud& obs, const auto& r) {
+    std::size_t n = 0;
+    for (const auto& c : r.clusters)
+      for (std::size_t i : c.indices) n += obs.label[i] == 2u;
+    return n;
+  };
+  const PointCloud both = metaroom::test::observe(room, {cup, left, right}, origin, 0.01f);
+  auto r = metaroom::extract_dynamic_clusters(both, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(r.ok) << r.failure;
+  ASSERT_EQ(r.clusters.size(), 1u);
+  EXPECT_EQ(r.refused.size(), 2u);
+  const std::size_t cup_points = r.clusters[0].point_count;
+  metaroom::join_pieces(r, both, metaroom_cloud, p);
+  EXPECT_EQ(r.clusters[0].point_count, cup_points);
+  EXPECT_EQ(static_in_clusters(both, r), 0u);
+  EXPECT_EQ(r.pieces_joined, 0u);
+
+  const PointCloud one = metaroom::test::observe(room, {cup, left}, origin, 0.01f);
+  auto r1 = metaroom::extract_dynamic_clusters(one, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(r1.ok);
+  ASSERT_EQ(r1.clusters.size(), 1u);
+  metaroom::join_pieces(r1, one, metaroom_cloud, p);
+  EXPECT_EQ(r1.pieces_joined, 1u);
+  EXPECT_GT(static_in_clusters(one, r1), 0u);
+  EXPECT_LT(static_in_clusters(one, r1), r1.clusters[0].point_count / 2);
+}
+
 // colour_split_history_share: the scenes of the history tests in the 4 x 12 m room, seen from
 // (-1, 0, 1.2) at 1 cm, each point's colour its label's shaded by a random Lambertian factor
 // 0.55-1.0 (the room's walls grey).
