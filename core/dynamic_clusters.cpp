@@ -817,10 +817,12 @@ void join_pieces(DynamicClustersResult& result, const PointCloud& observation,
   for (std::size_t k = 0; k < result.clusters.size(); ++k) {
     if (joined[k].empty()) continue;
     DynamicCluster& c = result.clusters[k];
-    // An object's pieces are the smaller part of it: where the pieces near a cluster hold as
-    // many points as it or more, the cluster is the small thing beside them (a cup among a
-    // desk's edge slivers, office-week seed 1 obs 14) and none joins: it keeps its majority.
-    if (joined[k].size() >= c.point_count) continue;
+    // An object's pieces are the smaller part of it: where the pieces near a cluster hold more
+    // than half as many points as it, the cluster is the small thing beside them (a cup among
+    // a desk's edge slivers, office-week seed 1 obs 14 and seed 3 obs 13: the desk became the
+    // cluster's majority) and none joins; with at most half, its own points stay two thirds
+    // of it however impure it was, before the edges.
+    if (2 * joined[k].size() > c.point_count) continue;
     std::vector<std::size_t> indices = c.indices;
     indices.insert(indices.end(), joined[k].begin(), joined[k].end());
     std::sort(indices.begin(), indices.end());

@@ -139,8 +139,8 @@ void grow_into_edges(DynamicClustersResult& result, const PointCloud& observatio
 /// DynamicClusterParams::piece_join_distance: each refused component of `result`
 /// (result.refused) whose nearest point lies within piece_join_distance of a cluster joins the
 /// nearest such cluster, unless it lies along `metaroom` (along_metaroom_surface: a sliver of a
-/// surface the meta-room holds); a cluster whose pieces hold as many points as it or more takes
-/// none (it is the small thing beside them). Judged against the clusters as they are (no
+/// surface the meta-room holds); a cluster whose pieces hold more than half as many points as
+/// it takes none (it is the small thing beside them). Judged against the clusters as they are (no
 /// chaining). Centroid, box, range (from observation.sensor_origin) and
 /// planar fraction are recomputed; result.pieces_joined and piece_points count what joined.
 void join_pieces(DynamicClustersResult& result, const PointCloud& observation,

@@ -486,16 +486,17 @@ struct DynamicClusterParams {
   /// every seed, every other figure held (BENCHMARKS.md issue 4, "Session 14 (edges)"). 0: off [m]
   double edge_grow_distance = 0.03;
   /// A component the size gate or the planar test refused is a piece of a found object when its
-  /// nearest point lies within this distance of a reported cluster larger than it (an object
-  /// the difference broke: a chair's leg or its back's edge seen edge-on, cut from its seat by
-  /// the band the range-scaled threshold leaves out) and it does not lie along a meta-room
-  /// surface (a wall or desk-top sliver re-seen a little off: the meta-room near it lies on its
-  /// plane): it joins that cluster (the nearest; judged against the clusters as reported, so
-  /// order-free). A report step after the colour split, before edge_grow_distance (the
-  /// meta-room is unchanged). 0: off [m]
+  /// nearest point lies within this distance of a reported cluster (an object the difference
+  /// broke: a chair's leg, 2-3 cm wide, a strip of its own component 4-6 cm from its seat) and
+  /// it does not lie along a meta-room surface (piece_surface_reach: a wall or desk-top sliver
+  /// re-seen a little off): it joins the nearest cluster, unless that cluster's pieces hold more
+  /// than half as many points as it (a cup among desk slivers). Judged against the clusters as
+  /// reported (order-free); a report step after the colour split, before edge_grow_distance
+  /// (the meta-room is unchanged; BENCHMARKS.md issue 4, "Session 15 (pieces)"). 0: off [m]
   double piece_join_distance = 0.0;
   /// piece_join_distance's "along a meta-room surface": the meta-room points within this of the
-  /// piece are the surface it would be a sliver of [m]
+  /// piece (at least a tenth as many as it has) lie on one plane parallel to the piece's, two
+  /// thirds of them within plane_distance of their median offset from it. 0: no piece does [m]
   double piece_surface_reach = 0.05;
 };
 

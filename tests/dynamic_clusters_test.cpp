@@ -843,16 +843,16 @@ TEST(DynamicClusters, AChairLegCutOffItsChairJoinsItButAWallSliverBesideABoxDoes
 }
 
 TEST(DynamicClusters, ASmallObjectAmongPiecesLargerThanItTakesNoneOfThem) {
-  // A 10 x 10 x 12 cm box (a cup-sized object, label 23) on the floor between two 2 x 2 x 35 cm
+  // A 10 x 10 x 12 cm box (a cup-sized object, label 23) on the floor between two 2 x 2 x 15 cm
   // strips 5 cm either side (static: a desk's edge slivers, label 2; office-week seed 1 obs 14,
-  // a cup with 75 desk points joined became a desk cluster). Each strip alone is smaller than
-  // the box, both together are not: the box takes neither; with one strip it takes that one.
+  // a cup with 75 desk points joined became a desk cluster). Each strip alone holds under half
+  // the box's points, both together more: the box takes neither; with one strip it takes it.
   const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
   const Eigen::Vector3f origin(-1.f, 0.f, 1.2f);
   const PointCloud metaroom_cloud = metaroom::test::observe(room, {}, origin, 0.01f);
   const Box cup{{0.5f, -0.05f, 0.f}, {0.6f, 0.05f, 0.12f}, 23};
-  const Box left{{0.5f, -0.12f, 0.f}, {0.52f, -0.1f, 0.35f}, 2};
-  const Box right{{0.5f, 0.1f, 0.f}, {0.52f, 0.12f, 0.35f}, 2};
+  const Box left{{0.5f, -0.12f, 0.f}, {0.52f, -0.1f, 0.15f}, 2};
+  const Box right{{0.5f, 0.1f, 0.f}, {0.52f, 0.12f, 0.15f}, 2};
   const metaroom::RoomBounds bounds = room_bounds_4x12();
   metaroom::DynamicClusterParams p;
   p.piece_join_distance = 0.1;
@@ -880,7 +880,7 @@ TEST(DynamicClusters, ASmallObjectAmongPiecesLargerThanItTakesNoneOfThem) {
   metaroom::join_pieces(r1, one, metaroom_cloud, p);
   EXPECT_EQ(r1.pieces_joined, 1u);
   EXPECT_GT(static_in_clusters(one, r1), 0u);
-  EXPECT_LT(static_in_clusters(one, r1), r1.clusters[0].point_count / 2);
+  EXPECT_LT(3 * static_in_clusters(one, r1), r1.clusters[0].point_count);
 }
 
 // colour_split_history_share: the scenes of the history tests in the 4 x 12 m room, seen from
