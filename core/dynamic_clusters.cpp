@@ -734,15 +734,9 @@ void grow_into_edges(DynamicClustersResult& result, const PointCloud& observatio
                    });
 }
 
-bool along_metaroom_surface(const PointCloud& piece, const PointCloud& metaroom,
-                            double plane_distance, double reach) {
-  if (piece.size() < 3 || metaroom.empty()) return false;
-  std::vector<Eigen::Vector3f> inliers;
-  for (int i : plane_inliers(piece, plane_distance))
-    inliers.push_back(piece.xyz[static_cast<std::size_t>(i)]);
-  const PlaneFit plane = fit_plane(inliers);
-  if (!plane.ok) return false;
-  // The meta-room within reach of the piece: cropped to its box, then by the exact difference.
+bool along_metaroom_surface(const PointCloud& piece, const PointCloud& metaroom, double reach) {
+  if (piece.empty() || metaroom.empty() || !(reach > 0.0)) return false;
+  // The meta-room near the piece: cropped to its box grown by reach, then the exact difference.
   Eigen::AlignedBox3f box;
   for (const auto& q : piece.xyz) box.extend(q);
   box.min().array() -= static_cast<float>(reach);
@@ -751,29 +745,12 @@ bool along_metaroom_surface(const PointCloud& piece, const PointCloud& metaroom,
   for (std::size_t i = 0; i < metaroom.size(); ++i)
     if (box.contains(metaroom.xyz[i])) crop.push_back(i);
   if (crop.empty()) return false;
-  const PointCloud room = select(metaroom, crop);
   DifferenceParams within;
   within.distance = reach;
-  const DifferenceResult far = difference(room, piece, within);
+  const DifferenceResult far = difference(piece, select(metaroom, crop), within);
   if (!far.ok) return false;
-  std::vector<char> is_far(room.size(), 0);
-  for (std::size_t i : far.indices) is_far[i] = 1;
-  // Their signed distances from the piece's plane: a surface parallel to it (the wall the
-  // sliver was re-seen off) holds them in one band; the floor at a leg's foot spreads them
-  // across the piece's plane.
-  std::vector<double> offset;
-  for (std::size_t i = 0; i < room.size(); ++i)
-    if (!is_far[i]) offset.push_back(plane.normal.dot(room.xyz[i].cast<double>() - plane.centre));
-  if (offset.empty() || 10 * offset.size() < piece.size()) return false;
-  std::vector<double> sorted = offset;
-  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2),
-                   sorted.end());
-  const double median = sorted[sorted.size() / 2];
-  const auto on =
-      static_cast<std::size_t>(std::count_if(offset.begin(), offset.end(), [&](double o) {
-        return std::abs(o - median) < plane_distance;
-      }));
-  return 3 * on >= 2 * offset.size();
+  // A sliver of a surface lies all along it; a leg touches the floor with its foot only.
+  return 2 * (piece.size() - far.indices.size()) > piece.size();
 }
 
 void join_pieces(DynamicClustersResult& result, const PointCloud& observation,
@@ -807,8 +784,7 @@ void join_pieces(DynamicClustersResult& result, const PointCloud& observation,
       if (d2[0] < best) best = d2[0], k = member_of[static_cast<std::size_t>(nn[0])];
     }
     if (!(static_cast<double>(best) <= reach * reach)) continue;
-    if (along_metaroom_surface(select(observation, piece), metaroom, params.plane_distance,
-                               params.piece_surface_reach))
+    if (along_metaroom_surface(select(observation, piece), metaroom, params.piece_surface_reach))
       continue;
     joined[k].insert(joined[k].end(), piece.begin(), piece.end());
     ++pieces[k];

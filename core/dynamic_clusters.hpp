@@ -146,14 +146,12 @@ void grow_into_edges(DynamicClustersResult& result, const PointCloud& observatio
 void join_pieces(DynamicClustersResult& result, const PointCloud& observation,
                  const PointCloud& metaroom, const DynamicClusterParams& params);
 
-/// Whether `piece` lies along a surface of `metaroom`: the meta-room points within `reach` of
-/// the piece (at least a tenth as many as the piece has points) lie on one plane parallel to
-/// the piece's (the PCA plane of its RANSAC inliers at `plane_distance`): at least two thirds
-/// of them within plane_distance of their median offset from it. A wall or desk top re-seen a
-/// little off; a piece standing free (a chair's leg, its back seen edge-on) has the floor or a
-/// wall across its plane near it. reach 0: no piece lies along a surface.
-bool along_metaroom_surface(const PointCloud& piece, const PointCloud& metaroom,
-                            double plane_distance, double reach);
+/// Whether `piece` lies along a surface of `metaroom`: more than half of its points within
+/// `reach` of it. A wall or desk-top sliver re-seen a little off lies all along the surface
+/// (office-week at 640: 97-100 % of such pieces' points); a piece standing free (a chair's
+/// leg, its back seen edge-on) touches the floor with its foot only (0-35 %). reach 0: no
+/// piece does.
+bool along_metaroom_surface(const PointCloud& piece, const PointCloud& metaroom, double reach);
 
 /// For colour_split_history_share: range images (each around its view's sensor origin, bins of
 /// `angular_bin` [rad]) of the first `count` of `views`' returns near `result`'s clusters

@@ -1403,13 +1403,14 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
           : std::vector<SphericalRangeImage>{};
   split_by_colour(r.dynamic, dcp, obs.sensor_origin, &room.bounds,
                   split_by_history ? &earlier_views() : nullptr, &unexplained, split_margin);
-  // ---- Report: components the size gate or the planar test refused that are pieces of a
-  // found object (next to it, smaller, along no meta-room surface) join it
-  // (piece_join_distance).
-  join_pieces(r.dynamic, obs, room.cloud, dcp);
   // ---- Report: each cluster's foot and sides, which the difference left within its distance
   // of the meta-room, where the cluster's own surface explains them (edge_grow_distance).
   grow_into_edges(r.dynamic, obs, room.cloud, params.difference, dcp);
+  // ---- Report: components the size gate or the planar test refused that are pieces of a
+  // found object (next to it, along no meta-room surface) join it (piece_join_distance). After
+  // the edges: a desk sliver joined to a cup would give the cup's edge a plane that explains
+  // the desk around it (seed 3 obs 13).
+  join_pieces(r.dynamic, obs, room.cloud, dcp);
   r.ok = true;
   r.version = room.version;
   r.seconds.total = since(t_start);

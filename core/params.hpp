@@ -491,12 +491,12 @@ struct DynamicClusterParams {
   /// it does not lie along a meta-room surface (piece_surface_reach: a wall or desk-top sliver
   /// re-seen a little off): it joins the nearest cluster, unless that cluster's pieces hold more
   /// than half as many points as it (a cup among desk slivers). Judged against the clusters as
-  /// reported (order-free); a report step after the colour split, before edge_grow_distance
-  /// (the meta-room is unchanged; BENCHMARKS.md issue 4, "Session 15 (pieces)"). 0: off [m]
+  /// reported (order-free); a report step after edge_grow_distance (the meta-room is
+  /// unchanged; BENCHMARKS.md issue 4, "Session 15 (pieces)"). 0: off [m]
   double piece_join_distance = 0.0;
-  /// piece_join_distance's "along a meta-room surface": the meta-room points within this of the
-  /// piece (at least a tenth as many as it has) lie on one plane parallel to the piece's, two
-  /// thirds of them within plane_distance of their median offset from it. 0: no piece does [m]
+  /// piece_join_distance's "along a meta-room surface": more than half of the piece's points
+  /// lie within this of the meta-room (a sliver re-seen off a wall or desk top; a chair's leg
+  /// touches the floor with its foot only). 0: no piece does [m]
   double piece_surface_reach = 0.05;
 };
 
