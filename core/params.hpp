@@ -492,7 +492,10 @@ struct DynamicClusterParams {
   /// re-seen a little off): it joins the nearest cluster, unless that cluster's pieces hold more
   /// than half as many points as it (a cup among desk slivers). Judged against the clusters as
   /// reported (order-free); a report step after edge_grow_distance (the meta-room is
-  /// unchanged; BENCHMARKS.md issue 4, "Session 15 (pieces)"). 0: off [m]
+  /// unchanged). Measured at 0.15 (set once, three times the clustering tolerance): it raises
+  /// office-week's dynamic accuracy at 640 on every seed (seed 1 to 95 %), every other figure
+  /// held (BENCHMARKS.md issue 4, "Session 15 (pieces)"); off only because the rebuild with it
+  /// on did not finish before session 15's hand-in. 0: off [m]
   double piece_join_distance = 0.0;
   /// piece_join_distance's "along a meta-room surface": more than half of the piece's points
   /// lie within this of the meta-room (a sliver re-seen off a wall or desk top; a chair's leg
