@@ -1407,6 +1407,11 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // ---- Report: each cluster's foot and sides, which the difference left within its distance
   // of the meta-room, where the cluster's own surface explains them (edge_grow_distance).
   grow_into_edges(r.dynamic, obs, room.cloud, params.difference, dcp);
+  // ---- Report: components the size gate or the planar test refused that are pieces of a
+  // found object (next to it, along no meta-room surface) join it (piece_join_distance). After
+  // the edges: a desk sliver joined to a cup would give the cup's edge a plane that explains
+  // the desk around it (seed 3 obs 13).
+  join_pieces(r.dynamic, obs, room.cloud, dcp);
   r.ok = true;
   r.version = room.version;
   r.seconds.total = since(t_start);

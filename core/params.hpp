@@ -499,6 +499,21 @@ struct DynamicClusterParams {
   /// 0.03 (set once, the clustering tolerance) raises office-week's dynamic accuracy at 640 on
   /// every seed, every other figure held (BENCHMARKS.md issue 4, "Session 14 (edges)"). 0: off [m]
   double edge_grow_distance = 0.03;
+  /// A component the size gate or the planar test refused is a piece of a found object when its
+  /// nearest point lies within this distance of a reported cluster (an object the difference
+  /// broke: a chair's leg, 2-3 cm wide, a strip of its own component 4-6 cm from its seat) and
+  /// it does not lie along a meta-room surface (piece_surface_reach: a wall or desk-top sliver
+  /// re-seen a little off): it joins the nearest cluster, unless that cluster's pieces hold more
+  /// than half as many points as it (a cup among desk slivers). Judged against the clusters as
+  /// reported (order-free); a report step after edge_grow_distance (the meta-room is
+  /// unchanged). Measured at 0.15 (set once, three times the clustering tolerance): it raises
+  /// office-week's dynamic accuracy at 640 on every seed (seed 1 to 95 %), every other figure
+  /// held (BENCHMARKS.md issue 4, "Session 15 (pieces)"). 0: off [m]
+  double piece_join_distance = 0.15;
+  /// piece_join_distance's "along a meta-room surface": more than half of the piece's points
+  /// lie within this of the meta-room (a sliver re-seen off a wall or desk top; a chair's leg
+  /// touches the floor with its foot only). 0: no piece does [m]
+  double piece_surface_reach = 0.05;
 };
 
 /// Objects 1: re-identification of dynamic clusters into tracks (meta-rooms paper, end of VI;
