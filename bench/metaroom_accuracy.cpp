@@ -538,6 +538,10 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.occlusion.structure_band = x;
   else if (k == "occlusion.window_band_share")
     p.occlusion.window_band_share = x;
+  else if (k == "occlusion.window_layer_band")
+    p.occlusion.window_layer_band = x;
+  else if (k == "occlusion.window_layer_band_share")
+    p.occlusion.window_layer_band_share = x;
   else if (k == "occlusion.occlusion_band_share")
     p.occlusion.occlusion_band_share = x;
   else if (k == "occlusion.band_cluster_distance")
@@ -1540,6 +1544,21 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
               r.window_band_clusters, r.points_window_band, r.occlusion_band_clusters,
               r.points_occlusion_band, r.points_shell_kept, r.points_added_occlusion,
               r.points_added_structure, r.points_added_layer);
+        // --verbose, occlusion.window_layer_band: every window cluster the rule judged (a share
+        // above 1 traces without refusing).
+        if (opt.verbose)
+          for (const UpdateResult::WindowBandCluster& wb : r.window_band_trace) {
+            const GtObject* g = o.gt.find(wb.label);
+            std::printf(
+                "      window cluster %zu pts, %s %u, range %.2f m: shell %.0f %%, band %.0f %%, "
+                "layer %.0f %%, band+layer %.0f %%, beyond the plane %.0f %%%s\n",
+                wb.points, g ? g->kind.c_str() : "?", wb.label, wb.range, 100 * wb.on_shell,
+                100 * wb.band, 100 * wb.in_layer, 100 * wb.band_layer, 100 * wb.beyond,
+                wb.refused ? " REFUSED" : "");
+          }
+        if (r.window_layer_band_clusters)
+          std::printf("      window layer band: refused %zu clusters (%zu points)\n",
+                      r.window_layer_band_clusters, r.points_window_layer_band);
         if (opt.verbose && r.sliding_window.mover_part_rejected)  // sliding_window.mover_part_here
           std::printf("      window rejected %zu as parts of a mover standing there\n",
                       r.sliding_window.mover_part_rejected);

@@ -144,6 +144,111 @@ PointCloud without_window_band_clusters(const PointCloud& added, const RoomBound
   return kept.size() < added.size() ? select(added, kept) : added;
 }
 
+std::uint64_t cube_key(const Eigen::Vector3f& p, double voxel);
+
+/// Signed distance of `p` to the nearest of the room's floor, ceiling and bounding walls:
+/// negative beyond it (below the floor, above the ceiling, behind a wall).
+double signed_shell_distance(const Eigen::Vector3f& p, const RoomBounds& b) {
+  const Eigen::Vector3d x = p.cast<double>();
+  double best = x.z() - b.floor_z;
+  const auto consider = [&](double d) {
+    if (std::abs(d) < std::abs(best)) best = d;
+  };
+  consider(b.ceiling_z - x.z());
+  if (b.from_walls)
+    for (const Eigen::Vector4d& w : b.walls) consider(w.head<3>().dot(x) + w.w());
+  return best;
+}
+
+/// OcclusionParams::window_layer_band: the window's additions without the clusters (connected
+/// components at the clustering tolerance, as in without_window_band_clusters) of which at
+/// least window_layer_band_share lie in the shell's band (on the shell, a `core` point within
+/// band_cluster_distance) at a spot the published layer holds (a layer sample within
+/// window_layer_band) and that at least as many views as the `window` holds had seen before
+/// this one (the layer's view cells, shell_layer_view_cell). There the published meta-room holds
+/// the shell already (IV-A: static), and the core had a whole window's views to take that spot's
+/// band: a cluster recurring there now is the far wall's depth noise seen again, which the
+/// window (IV-C) takes for a static cluster left out (office-week seed 3 obs 10: a far corner's
+/// 6,713 points, supported by two views of five, one of them on 7 % of it). A spot seen by fewer
+/// views still takes its band into the core, which keeps later views' noise within the
+/// difference threshold (the lesson of window_band_share, which refused it everywhere).
+/// `trace` gets every cluster judged; `clusters` / `points` count what was refused.
+PointCloud without_window_band_in_layer(const PointCloud& added, const RoomBounds& bounds,
+                                        const OcclusionParams& op, double tolerance,
+                                        const PointCloud& core, const ShellLayer& layer,
+                                        const Eigen::Vector3f& origin, int window,
+                                        std::vector<UpdateResult::WindowBandCluster>& trace,
+                                        std::size_t& clusters, std::size_t& points) {
+  if (added.empty() || core.empty()) return added;
+  // The views that saw each point's spot before this one (shell_layer_view_cell; without it
+  // every observation merged counts): more than a window's worth and the core had its chance.
+  std::vector<char> saturated(added.size(), 0);
+  for (std::size_t i = 0; i < added.size(); ++i) {
+    if (!(op.shell_layer_view_cell > 0.0)) {
+      saturated[i] = 1;  // no view counts: the layer's own count and share alone
+      continue;
+    }
+    const auto v = layer.views.find(cube_key(added.xyz[i], op.shell_layer_view_cell));
+    saturated[i] = v != layer.views.end() &&
+                   v->second.observations >= static_cast<std::uint32_t>(std::max(1, window));
+  }
+  std::vector<std::size_t> all(added.size());
+  std::iota(all.begin(), all.end(), std::size_t{0});
+  std::vector<char> on_shell(added.size(), 0), in_band(added.size(), 1), in_layer(added.size(), 0);
+  for (std::size_t i = 0; i < added.size(); ++i)
+    on_shell[i] = on_room_shell(added.xyz[i], bounds, op.structure_distance);
+  for (std::size_t i : outside_shell_band(added, all, bounds, op.structure_distance, core,
+                                          op.band_cluster_distance))
+    in_band[i] = 0;
+  if (!layer.points.empty()) {
+    DifferenceParams near;
+    near.distance = op.window_layer_band;
+    const DifferenceResult far = difference(added, layer.points, near);
+    if (!far.ok) return added;
+    std::fill(in_layer.begin(), in_layer.end(), 1);
+    for (std::size_t i : far.indices) in_layer[i] = 0;
+  }
+  const ClusteringResult parts =
+      cluster_euclidean(added, tolerance, 1, std::numeric_limits<int>::max());
+  if (!parts.ok) return added;
+  std::vector<char> refuse(added.size(), 0);
+  for (const auto& c : parts.clusters) {
+    UpdateResult::WindowBandCluster t;
+    t.points = c.size();
+    std::unordered_map<std::uint32_t, std::size_t> labels;
+    std::size_t shell = 0, band = 0, lay = 0, both = 0, beyond = 0;
+    for (std::size_t i : c) {
+      t.range += (added.xyz[i] - origin).norm();
+      shell += on_shell[i];
+      band += in_band[i];
+      lay += in_layer[i];
+      both += in_band[i] && in_layer[i] && saturated[i];
+      beyond += on_shell[i] && signed_shell_distance(added.xyz[i], bounds) < 0.0;
+      if (added.has_label()) ++labels[added.label[i]];
+    }
+    std::size_t most = 0;
+    for (const auto& [l, n] : labels)
+      if (n > most) most = n, t.label = l;
+    const double n = static_cast<double>(c.size());
+    t.range /= n;
+    t.on_shell = shell / n;
+    t.band = band / n;
+    t.in_layer = lay / n;
+    t.band_layer = both / n;
+    t.beyond = beyond / n;
+    t.refused = t.band_layer >= op.window_layer_band_share;
+    trace.push_back(t);
+    if (!t.refused) continue;
+    for (std::size_t i : c) refuse[i] = 1;
+    ++clusters;
+    points += c.size();
+  }
+  std::vector<std::size_t> kept;
+  for (std::size_t i = 0; i < added.size(); ++i)
+    if (!refuse[i]) kept.push_back(i);
+  return kept.size() < added.size() ? select(added, kept) : added;
+}
+
 /// OcclusionParams::occlusion_band_share: the C2 clusters flagged for addition (`add`, per
 /// cluster of `clusters`, indices into the difference cloud whose points are obs[diff[i]]) that
 /// lie (nearly) wholly in the shell's band are unflagged: the shell seen again in its depth
@@ -1157,6 +1262,13 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     r.sliding_window.to_add = without_window_band_clusters(
         r.sliding_window.to_add, room.bounds, op, params.clustering.tolerance, room.cloud,
         r.window_band_clusters, r.points_window_band);
+  // Nor a window cluster in the band where the published layer holds the shell
+  // (window_layer_band): the spot is held, and views enough saw it.
+  if (op.window_layer_band > 0.0 && op.structure_distance > 0.0)
+    r.sliding_window.to_add = without_window_band_in_layer(
+        r.sliding_window.to_add, room.bounds, op, params.clustering.tolerance, room.cloud,
+        room.shell_layer, obs.sensor_origin, swp.window, r.window_band_trace,
+        r.window_layer_band_clusters, r.points_window_layer_band);
   r.points_added_window = r.sliding_window.to_add.size();
   append(updated, r.sliding_window.to_add);
   r.sliding_window.to_add.clear();

@@ -180,6 +180,23 @@ struct UpdateResult {
   /// Shell points the occlusion rule's removals kept (OcclusionParams::removal_keeps_shell)
   /// [count]
   std::size_t points_shell_kept = 0;
+  /// Window clusters refused as band the shell layer holds (OcclusionParams::window_layer_band)
+  /// and their points [count]
+  std::size_t window_layer_band_clusters = 0, points_window_layer_band = 0;
+  /// OcclusionParams::window_layer_band: every window cluster the rule judged, for diagnostics
+  /// (bench/metaroom_accuracy --verbose).
+  struct WindowBandCluster {
+    std::size_t points = 0;
+    std::uint32_t label = 0;  ///< the majority label (0 without labels)
+    double range = 0.0;       ///< mean distance from this observation's sensor [m]
+    double on_shell = 0.0;    ///< share within structure_distance of the shell [0,1]
+    double band = 0.0;        ///< share on the shell with a core point within the band [0,1]
+    double in_layer = 0.0;    ///< share with a published layer point within the distance [0,1]
+    double band_layer = 0.0;  ///< share in the band, the layer and a seen spot: the rule's [0,1]
+    double beyond = 0.0;      ///< share outside the nearest bounding plane (behind the wall) [0,1]
+    bool refused = false;
+  };
+  std::vector<WindowBandCluster> window_band_trace;
   DynamicClustersResult dynamic;  ///< of observation (-) updated meta-room
   /// Shell samples added after the dynamic clusters (OcclusionParams::structure_densify) [count]
   std::size_t points_added_densify = 0;

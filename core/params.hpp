@@ -227,6 +227,21 @@ struct OcclusionParams {
   /// since session 14: consistency better on every seed at 640x480, every met target kept
   /// (BENCHMARKS.md issue 4, "Session 14 (hole)"). 0: off [m]
   double shell_layer_hole = 0.01;
+  /// Window band the layer holds: a cluster the sliding window adds is refused when at least
+  /// window_layer_band_share of its points lie in the shell's band (within structure_distance of
+  /// the shell, a core point within band_cluster_distance) with a published shell-layer point
+  /// within this, at a spot (shell_layer_view_cell) that at least SlidingWindowParams::window
+  /// earlier views had seen: the published meta-room (core + layer) holds that spot of the shell
+  /// (static, paper IV-A) and the core had a whole window's views to take its band, so the
+  /// window's recurring cluster there is the far wall's depth noise seen again (office-week seed
+  /// 3 obs 10: a far corner's 6,713 points at a quiet update, BENCHMARKS.md issue 4, "Session 15
+  /// (band)"). Unlike window_band_share, a spot seen by fewer views, or one the layer lacks,
+  /// still takes the band into the core, which keeps later views' noise within the difference
+  /// threshold. 0: off [m]
+  double window_layer_band = 0.0;
+  /// ... the share (see window_layer_band); above 1 every cluster is judged (traced) and none
+  /// refused [ratio]
+  double window_layer_band_share = 0.9;
 };
 
 /// Stage 7: the sliding-window analyser for static clusters left out (paper IV-C).

@@ -356,6 +356,8 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("band_cluster_distance", p.band_cluster_distance, 0.0, 1.0);
     b.boolean("removal_keeps_shell", p.removal_keeps_shell);
     b.real("shell_layer_hole", p.shell_layer_hole, 0.0, 1.0);
+    b.real("window_layer_band", p.window_layer_band, 0.0, 1.0);
+    b.real("window_layer_band_share", p.window_layer_band_share, 0.0, 2.0);
   });
   b.section("sliding_window", [&] {
     auto& p = core.sliding_window;

@@ -875,6 +875,63 @@ TEST(MetaRoom, AWindowClusterWhollyInTheShellsBandIsRefusedButANewCabinetOnTheWa
   EXPECT_GT(off.cabinet, cabinet_seen * 9 / 10);
 }
 
+TEST(MetaRoom, AWindowBandClusterASeenSpotTheLayerHoldsIsRefusedButANewSpotOrCabinetJoins) {
+  // Every other view sees a wall patch 1.5 cm beyond the wall (its depth noise at range, which
+  // recurs now and then), and every view after the first a new cabinet against the wall x =
+  // -2.5 m. The shell layer publishes the patch's samples at the second such view (2 of 4 views
+  // of the spot); the window adds the patch at the third, the sixth view, when 5 views had seen
+  // the spot before. With window_layer_band (2 cm) that cluster is refused: the published
+  // meta-room holds the spot, and more views than the window holds (5) had seen it. Where the
+  // layer lacks the spot (it needs ten views here), or where the patch recurs in every view from
+  // the second on (the window adds it at the fourth, a spot seen by 3 views: the core's own
+  // band), it joins the core as without the rule; the cabinet joins either way.
+  const Box cabinet{{-2.5f, 0.5f, 0.f}, {-2.1f, 1.1f, 1.0f}, 9};
+  const WallPatch patch{-1.2f, -0.2f, 0.8f, 1.6f};
+  auto later = [&](bool band) {
+    Observation o = observe({kCabinet, cabinet});
+    if (band) patch.push_beyond(o);
+    return o;
+  };
+  const std::size_t seen = patch.beyond(later(true).cloud);
+  const std::size_t cabinet_seen = count_label(later(false).cloud, 9);
+  ASSERT_GT(seen, 1000u);
+  ASSERT_GT(cabinet_seen, 1000u);
+  struct Run {
+    std::size_t band, cabinet, refused, published;
+  };
+  // `views`: one letter per view after the first, 'b' with the patch beyond, '.' without.
+  auto run = [&](const metaroom::CoreParams& p, const std::string& views) {
+    MetaRoom room;
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
+    std::size_t refused = 0;
+    for (char v : views) {
+      const auto r = metaroom::update_metaroom(room, later(v == 'b'), p);
+      EXPECT_TRUE(r.ok) << r.failure;
+      refused += r.points_window_layer_band;
+    }
+    return Run{patch.beyond(room.cloud), count_label(room.cloud, 9), refused,
+               patch.beyond(room.shell_layer.points)};
+  };
+  const std::string now_and_then = "b.b.b.b";
+  auto with = params();
+  with.occlusion.window_layer_band = 0.02;
+  const Run on = run(with, now_and_then);
+  const Run off = run(params(), now_and_then);  // the default: the band joins the core
+  expect_band_kept_out_only_with_the_rule({on.band, on.refused}, {off.band, off.refused}, seen);
+  EXPECT_GT(on.published, seen / 2);  // the published meta-room still holds the patch
+  EXPECT_GT(on.cabinet, cabinet_seen * 9 / 10);
+  EXPECT_GT(off.cabinet, cabinet_seen * 9 / 10);
+  auto unheld = with;
+  unheld.occlusion.shell_layer_min_observations = 10;
+  const Run lacking = run(unheld, now_and_then);
+  EXPECT_GT(lacking.band, seen / 2);
+  EXPECT_EQ(lacking.refused, 0u);
+  const Run young = run(with, "bbb");
+  EXPECT_GT(young.band, seen / 2);
+  EXPECT_EQ(young.refused, 0u);
+  EXPECT_GT(young.cabinet, cabinet_seen * 9 / 10);
+}
+
 TEST(MetaRoom, TheWallsBandBehindABoxThatLeftIsNotAddedWithTheOcclusionBandShare) {
   // The meta-room holds the whole room and a box standing 0.3 m in front of the wall y = -2 m.
   // The next observation sees the box gone and the wall patch behind it 1.5 cm beyond the wall
