@@ -426,6 +426,7 @@ struct Options {
   std::set<std::uint32_t> trace;    ///< --trace: object ids followed through every update
   bool hole_detail = false;         ///< --hole-detail: where the shell's lateral holes come from
   bool consistency_detail = false;  ///< --consistency-detail: decompose each pair's A (-) B
+  bool furniture_detail = false;    ///< --furniture-detail: the never-moved furniture's A (-) B
   bool edge_trace = false;  ///< --edge-trace: the last observation's lost dynamic points by cause
   /// --check-incremental: the chronological run publishes every version both ways
   /// (published_cloud vs published_cloud_incremental) and compares them bit for bit.
@@ -556,6 +557,10 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.occlusion.shell_layer_view_cell = x;
   else if (k == "occlusion.shell_layer_hole")
     p.occlusion.shell_layer_hole = x;
+  else if (k == "occlusion.furniture_hole")
+    p.occlusion.furniture_hole = x;
+  else if (k == "occlusion.furniture_hole_reach")
+    p.occlusion.furniture_hole_reach = x;
   else if (k == "occlusion.surface_radius")
     p.occlusion.surface_radius = x;
   else if (k == "occlusion.surface_max_curvature")
@@ -985,14 +990,14 @@ struct ChangeDetail {
       }
       const PointCloud removed_true = to_true(removed, obs[0].C);
       // The appended slices, in update_metaroom's order.
-      const std::size_t counts[5] = {r.points_added_occlusion, r.points_added_structure,
-                                     r.points_added_window, r.points_added_densify,
-                                     r.points_added_fill};
-      const char* names[5] = {"added occlusion", "added shell holes", "added window",
-                              "added densify", "added fill"};
+      const std::size_t counts[6] = {r.points_added_occlusion, r.points_added_structure,
+                                     r.points_added_window,    r.points_added_densify,
+                                     r.points_added_fill,      r.points_added_furniture_hole};
+      const char* names[6] = {"added occlusion", "added shell holes", "added window",
+                              "added densify",   "added fill",        "added furniture holes"};
       std::printf("    change detail obs %d:\n", obs[k].gt.observation);
       std::size_t at = kept;
-      for (int s = 0; s < 5; ++s) {
+      for (int s = 0; s < 6; ++s) {
         std::vector<std::size_t> idx(counts[s]);
         std::iota(idx.begin(), idx.end(), at);
         at += counts[s];
@@ -1174,6 +1179,238 @@ void hole_detail(const std::vector<PointCloud>& rooms, const std::vector<OrderSt
   std::printf("      A's layer points by their cube's count:");
   for (const auto& [k, v] : a_seen) std::printf(" %u:%.3f", k, v);
   std::printf("\n");
+}
+
+/// --furniture-detail (session 15, furniture): where the never-moved furniture's points of
+/// A (-) B come from. Each order's core is followed through its updates (kept points keep their
+/// coordinates bit for bit, so the updated core is the kept old points in order, then the
+/// additions in the order update_metaroom() appends them), so every point carries the rule and
+/// the observation that added it, and every removed point the observation that removed it.
+struct Provenance {
+  PointCloud core;                  // the order's core as it is (estimated frame, raw)
+  std::vector<std::uint8_t> rule;   // per core point: kProvRule index
+  std::vector<std::int16_t> added;  // per core point: the observation that added it
+  PointCloud removed;               // every point removed so far (estimated frame)
+  std::vector<std::uint8_t> removed_rule;
+  std::vector<std::int16_t> removed_added, removed_at;
+};
+const char* const kProvRule[] = {"first view", "occlusion add", "shell hole",     "window",
+                                 "densify",    "fill",          "furniture hole", "?"};
+
+void track_provenance(Provenance& p, const UpdateResult& r, const MetaRoom& room, int obs_id) {
+  const PointCloud& now = room.cloud;
+  std::vector<std::uint8_t> rule;
+  std::vector<std::int16_t> added;
+  rule.reserve(now.size());
+  added.reserve(now.size());
+  std::size_t j = 0;
+  if (!r.initialised)
+    for (std::size_t i = 0; i < p.core.size(); ++i) {
+      if (j < now.size() && now.xyz[j] == p.core.xyz[i]) {
+        rule.push_back(p.rule[i]);
+        added.push_back(p.added[i]);
+        ++j;
+      } else {
+        p.removed.push_from(p.core, i);
+        p.removed_rule.push_back(p.rule[i]);
+        p.removed_added.push_back(p.added[i]);
+        p.removed_at.push_back(static_cast<std::int16_t>(obs_id));
+      }
+    }
+  const std::size_t counts[] = {
+      r.initialised ? now.size() : 0, r.initialised ? 0 : r.points_added_occlusion,
+      r.points_added_structure,       r.points_added_window,
+      r.points_added_densify,         r.points_added_fill,
+      r.points_added_furniture_hole};
+  for (std::uint8_t k = 0; k < 7; ++k)
+    for (std::size_t n = 0; n < counts[k] && j < now.size(); ++n, ++j) {
+      rule.push_back(k);
+      added.push_back(static_cast<std::int16_t>(obs_id));
+    }
+  for (; j < now.size(); ++j) {  // the counts did not cover the core: say so in the table
+    rule.push_back(7);
+    added.push_back(static_cast<std::int16_t>(obs_id));
+  }
+  p.core = now;
+  p.rule = std::move(rule);
+  p.added = std::move(added);
+}
+
+/// A 1 cm hash grid over a cloud: the nearest point within `reach` (<= the cell) of a query.
+class NearIndex {
+ public:
+  NearIndex(const PointCloud& c, float cell) : c_(c), cell_(cell) {
+    for (std::size_t i = 0; i < c.size(); ++i) grid_[key(c.xyz[i], 0, 0, 0)].push_back(i);
+  }
+  long nearest(const Eigen::Vector3f& x, float reach) const {
+    long best = -1;
+    float bd = reach * reach;
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          auto it = grid_.find(key(x, dx, dy, dz));
+          if (it == grid_.end()) continue;
+          for (std::size_t i : it->second) {
+            const float d = (c_.xyz[i] - x).squaredNorm();
+            if (d <= bd) {
+              bd = d;
+              best = static_cast<long>(i);
+            }
+          }
+        }
+    return best;
+  }
+
+ private:
+  std::uint64_t key(const Eigen::Vector3f& x, int dx, int dy, int dz) const {
+    auto q = [&](float v, int d) {
+      return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v / cell_)) + d +
+                                        (1 << 20)) &
+             0x1fffffull;
+    };
+    return (q(x.x(), dx) << 42) | (q(x.y(), dy) << 21) | q(x.z(), dz);
+  }
+  const PointCloud& c_;
+  float cell_;
+  std::unordered_map<std::uint64_t, std::vector<std::size_t>> grid_;
+};
+
+/// The face of `g` nearest `x`: "pK top/under/+x/-x/+y/-y" (the part's index and the face's
+/// outward normal in the true map frame), and whether that normal meets the room's structure
+/// within 25 cm (the part against a wall, or the underside over the floor).
+std::string face_of(const GtObject& g, const Eigen::Vector3f& x, const GtGeometry& structure) {
+  float best = 1e9f;
+  std::size_t part = 0;
+  Eigen::Vector3f normal = Eigen::Vector3f::UnitZ();
+  for (std::size_t k = 0; k < g.parts.size(); ++k) {
+    const Eigen::Isometry3f T = (g.T_map_object * g.parts[k].T_object_part).cast<float>();
+    const Eigen::Vector3f q = T.inverse() * x;
+    const Eigen::Vector3f half = (0.5 * g.parts[k].size).cast<float>();
+    const Eigen::Vector3f d = q.cwiseAbs() - half;
+    const float s = d.maxCoeff() > 0.f ? d.cwiseMax(0.f).norm() : -d.maxCoeff();
+    if (s >= best) continue;
+    best = s;
+    part = k;
+    int a = 0;
+    d.maxCoeff(&a);
+    normal = T.linear().col(a) * (q[a] < 0 ? -1.f : 1.f);
+  }
+  std::string f = "p" + std::to_string(part) + " ";
+  if (normal.z() > 0.7f)
+    f += "top";
+  else if (normal.z() < -0.7f)
+    f += "under";
+  else if (std::abs(normal.x()) > std::abs(normal.y()))
+    f += normal.x() > 0 ? "+x" : "-x";
+  else
+    f += normal.y() > 0 ? "+y" : "-y";
+  for (float t = 0.03f; t <= 0.25f; t += 0.02f)
+    if (structure.near(x + t * normal)) return f + " (faces structure)";
+  return f;
+}
+
+void furniture_detail(const std::vector<PointCloud>& rooms, const std::vector<Provenance>& prov,
+                      const std::vector<Eigen::Isometry3d>& C, const GroundTruth& first,
+                      const std::vector<RoomObs>& obs) {
+  // The furniture: static (not structure) objects at the same pose in every observation.
+  std::map<std::uint32_t, const GtObject*> fixed;
+  std::vector<const GtObject*> shell;
+  for (const GtObject& g : first.objects) {
+    if (g.cls == ObjectClass::Structure) shell.push_back(&g);
+    if (!g.present || g.cls != ObjectClass::Static) continue;
+    bool same = true;
+    for (const RoomObs& o : obs) {
+      const GtObject* h = o.gt.find(g.id);
+      same = same && h && h->present && same_pose(h->T_map_object, g.T_map_object);
+    }
+    if (same) fixed[g.id] = &g;
+  }
+  const GtGeometry structure(shell, 0.01f);
+  const std::size_t n = rooms.size();
+  const double pairs = static_cast<double>(n * (n - 1));
+  std::vector<PointCloud> raw_true(n), removed_true(n);
+  for (std::size_t b = 0; b < n; ++b) {
+    raw_true[b] = to_true(prov[b].core, C[b]);
+    removed_true[b] = to_true(prov[b].removed, C[b]);
+  }
+  std::map<std::string, double> by_label, by_status, by_rule, by_rule_obs, by_face, rows, removal;
+  std::map<std::uint32_t, std::vector<std::size_t>> per_order;  // label -> points per order
+  for (std::size_t a = 0; a < n; ++a)
+    for (std::size_t i = 0; i < rooms[a].size(); ++i)
+      if (fixed.count(rooms[a].label[i])) {
+        auto& v = per_order[rooms[a].label[i]];
+        v.resize(n, 0);
+        ++v[a];
+      }
+  DifferenceParams d1, d3;
+  d1.distance = 0.01;
+  d3.distance = 0.03;
+  for (std::size_t b = 0; b < n; ++b) {
+    const NearIndex braw(raw_true[b], 0.01f), brem(removed_true[b], 0.03f);
+    for (std::size_t a = 0; a < n; ++a) {
+      if (a == b) continue;
+      std::vector<std::size_t> idx;
+      for (std::size_t i : difference(rooms[a], rooms[b], d1).indices)
+        if (fixed.count(rooms[a].label[i])) idx.push_back(i);
+      const PointCloud s = select(rooms[a], idx);
+      std::vector<char> far(s.size(), 0);
+      for (std::size_t i : difference(s, rooms[b], d3).indices) far[i] = 1;
+      const double w = 100.0 / static_cast<double>(rooms[a].size()) / pairs;
+      const std::size_t core_n = prov[a].core.size();
+      for (std::size_t k = 0; k < s.size(); ++k) {
+        const std::size_t i = idx[k];
+        const GtObject& g = *fixed.at(s.label[k]);
+        const std::string label = g.kind + "/" + std::to_string(g.id);
+        const std::string rule = i < core_n ? kProvRule[prov[a].rule[i]] : "layer";
+        std::string status;
+        const long r1 = braw.nearest(s.xyz[k], 0.01f);
+        const long rm = brem.nearest(s.xyz[k], far[k] ? 0.03f : 0.01f);
+        if (r1 >= 0)
+          status = "B raw within 1 cm (publishing moved)";
+        else if (rm >= 0) {
+          status = far[k] ? "B removed it (> 3 cm now)" : "B removed it (1-3 cm now)";
+          char buf[96];
+          std::snprintf(buf, sizeof buf, "%s: B added obs %d by %s, removed obs %d", label.c_str(),
+                        prov[b].removed_added[rm], kProvRule[prov[b].removed_rule[rm]],
+                        prov[b].removed_at[rm]);
+          removal[buf] += w;
+        } else
+          status = far[k] ? "B nothing within 3 cm" : "B within 1-3 cm";
+        const std::string face = face_of(g, s.xyz[k], structure);
+        by_label[label] += w;
+        by_status[label + " | " + status] += w;
+        by_rule[label + " | A " + rule] += w;
+        if (i < core_n)
+          by_rule_obs[label + " | A " + rule + " at obs " + std::to_string(prov[a].added[i])] += w;
+        by_face[label + " | " + face] += w;
+        rows[label + " | " + face + " | A " + rule + " | " + status] += w;
+      }
+    }
+  }
+  auto print = [](const char* title, const std::map<std::string, double>& m, std::size_t top,
+                  double min) {
+    std::vector<std::pair<double, std::string>> v;
+    for (const auto& [k, x] : m) v.emplace_back(-x, k);
+    std::sort(v.begin(), v.end());
+    std::printf("    furniture detail by %s (points of the consistency mean):\n", title);
+    for (std::size_t i = 0; i < v.size() && i < top; ++i)
+      if (-v[i].first >= min) std::printf("      %-90s %.4f\n", v[i].second.c_str(), -v[i].first);
+  };
+  std::printf("    furniture detail: never-moved static objects' points of A (-) B at 1 cm\n");
+  std::printf("      points per order:");
+  for (const auto& [l, v] : per_order) {
+    std::printf(" %u [", l);
+    for (std::size_t c : v) std::printf(" %zu", c);
+    std::printf(" ]");
+  }
+  std::printf("\n");
+  print("object", by_label, 40, 0.005);
+  print("object and B's state", by_status, 60, 0.003);
+  print("object and A's rule", by_rule, 60, 0.003);
+  print("object, A's rule and the observation that added it", by_rule_obs, 40, 0.003);
+  print("object and face", by_face, 80, 0.003);
+  print("object, face, A's rule, B's state", rows, 80, 0.003);
+  print("B's removal", removal, 60, 0.002);
 }
 
 void run_room(const std::string& name, const std::vector<RoomObs>& obs, const CoreParams& params,
@@ -1540,6 +1777,20 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
               r.window_band_clusters, r.points_window_band, r.occlusion_band_clusters,
               r.points_occlusion_band, r.points_shell_kept, r.points_added_occlusion,
               r.points_added_structure, r.points_added_layer);
+        if (r.points_added_furniture_hole) {  // occlusion.furniture_hole: by GT label
+          std::map<std::uint32_t, std::size_t> by;
+          const std::size_t n = room.cloud.size();
+          for (std::size_t i = n - std::min(n, r.points_added_furniture_hole);
+               i < n && room.cloud.has_label(); ++i)
+            ++by[room.cloud.label[i]];
+          std::printf("      furniture holes +%zu:", r.points_added_furniture_hole);
+          for (const auto& [l, c] : by)
+            if (c >= 100) {
+              const GtObject* g = o.gt.find(l);
+              std::printf(" %s/%u %zu", g ? g->kind.c_str() : "?", l, c);
+            }
+          std::printf("\n");
+        }
         if (opt.verbose && r.sliding_window.mover_part_rejected)  // sliding_window.mover_part_here
           std::printf("      window rejected %zu as parts of a mover standing there\n",
                       r.sliding_window.mover_part_rejected);
@@ -1663,7 +1914,8 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
                 what, m.points, m.centroid.x(), m.centroid.y(), m.z_max, m.extent, dyn, top, top_n,
                 pattern.c_str());
           };
-          std::size_t from = room.cloud.size() - r.points_added_fill - r.points_added_window;
+          std::size_t from = room.cloud.size() - r.points_added_furniture_hole -
+                             r.points_added_fill - r.points_added_window;
           for (std::size_t i = 0; i < w.added.size(); ++i) {
             by_label("added", w.added[i], room.cloud, from,
                      i < w.added_pattern.size() ? w.added_pattern[i] : std::string());
@@ -1802,7 +2054,9 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
   if (opt.orderings >= 2) {
     std::vector<PointCloud> rooms, firsts;
     std::vector<OrderState> states;  // --hole-detail
-    std::vector<char> slipped;       // per built order: an update off by more than 5 mm
+    std::vector<Provenance> provs;   // --furniture-detail
+    std::vector<Eigen::Isometry3d> order_C;
+    std::vector<char> slipped;  // per built order: an update off by more than 5 mm
     std::vector<std::vector<PointCloud>> rooms_k(opt.layer_ks.size());  // --layer-ks
     std::uint64_t state = seed * 0x9e3779b97f4a7c15ull + std::hash<std::string>{}(name);
     auto next = [&state]() {  // splitmix64: the same orders on every platform
@@ -1824,8 +2078,10 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
       std::vector<LayerRule> order_rules;
       for (const auto& [K, F] : opt.layer_ks) order_rules.push_back(LayerRule{K, F, {}, 0});
       std::function<void(std::size_t, const UpdateResult&, const MetaRoom&)> each;
+      Provenance prov;
       each = [&](std::size_t k, const UpdateResult& r, const MetaRoom& room) {
         for (LayerRule& rule : order_rules) rule.update(room.shell_layer, room.version);
+        if (opt.furniture_detail) track_provenance(prov, r, room, obs[order[k]].gt.observation);
         if (r.initialised) return;
         const Eigen::Isometry3d ideal = obs[order.front()].C.inverse() * obs[order[k]].C;
         const Eigen::Isometry3d err = ideal.inverse() * r.registration.T_target_source;
@@ -1873,6 +2129,10 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
       for (std::size_t j = 0; j < order_rules.size(); ++j)
         rooms_k[j].push_back(to_true(order_rules[j].published(m), obs[order.front()].C));
       firsts.push_back(to_true(obs[order.front()].obs.cloud, obs[order.front()].C));
+      if (opt.furniture_detail) {
+        provs.push_back(std::move(prov));
+        order_C.push_back(obs[order.front()].C);
+      }
       if (opt.hole_detail) {
         const Eigen::Isometry3d& C = obs[order.front()].C;
         OrderState o;
@@ -1990,6 +2250,7 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
       consistency_detail(rooms, firsts, obs.back().gt, centre, slipped);
     }
     if (opt.hole_detail) hole_detail(rooms, states, obs.back().gt);
+    if (opt.furniture_detail) furniture_detail(rooms, provs, order_C, obs.front().gt, obs);
   }
   std::printf("    room seconds %.0f\n", since(t_room));
 }
@@ -2056,6 +2317,8 @@ int main(int argc, char** argv) {
       }
     } else if (a == "--consistency-detail") {
       opt.consistency_detail = true;
+    } else if (a == "--furniture-detail") {
+      opt.furniture_detail = true;
     } else if (a == "--check-incremental") {
       opt.check_incremental = true;
     } else if (a == "--publish-surface") {
@@ -2074,6 +2337,7 @@ int main(int argc, char** argv) {
           "usage: metaroom_accuracy --data DIR [--data DIR ...] [--rooms a,b] "
           "[--orderings 6] [--cache DIR] [--frame-icp-iterations N] [--set "
           "section.key=value] [--verbose] [--trace ID,ID] [--consistency-detail] "
+          "[--furniture-detail] "
           "[--only-orders 1,3] [--dump-holes FILE] [--range-scaled-outliers] "
           "[--publish-surface R] [--check-incremental] [--change-detail] [--edge-trace]\n");
       return 2;

@@ -367,6 +367,67 @@ std::size_t fill_shell_layer_holes(ShellLayer& layer, const PointCloud& samples,
   return entered;
 }
 
+/// OcclusionParams::furniture_hole: the samples of `obs` off the room's shell (farther than
+/// `shell_distance` from its bounds) and in no dynamic cluster that lie `hole` or more from every
+/// point of the published cloud (core and layer), within `reach` of a core point, and still
+/// `hole` or more from it once moved onto its local plane (PublishParams; fitted to the
+/// published cloud and these samples): the lateral holes of the furniture faces the core holds.
+/// The core takes a face's samples from the first view that saw it and a later view's samples of
+/// it only as a new cluster, so without this two orders keep two samplings of one face, 1-3 cm
+/// apart at 2-4 m (paper Table I; BENCHMARKS.md issue 4, "Session 15 (furniture)"). Across the
+/// face a sample lands on the plane next to the core (no hole), and beyond `reach` nothing
+/// enters: no new object joins here. Returns the samples as moved onto the plane.
+PointCloud furniture_hole_samples(const PointCloud& obs, const DynamicClustersResult& dynamic,
+                                  const MetaRoom& room, double shell_distance, double hole,
+                                  double reach, const PublishParams& publish) {
+  std::vector<char> in_cluster(obs.size(), 0);
+  for (const DynamicCluster& c : dynamic.clusters)
+    for (std::size_t i : c.indices) in_cluster[i] = 1;
+  std::vector<std::size_t> off_shell;
+  for (std::size_t i = 0; i < obs.size(); ++i)
+    if (!in_cluster[i] && !on_room_shell(obs.xyz[i], room.bounds, shell_distance))
+      off_shell.push_back(i);
+  if (off_shell.empty() || room.cloud.empty()) return {};
+  PointCloud published = room.cloud;  // what the publication fits its planes to
+  append(published, room.shell_layer.points);
+  DifferenceParams gap, near;
+  gap.distance = hole;
+  near.distance = reach;
+  const PointCloud samples = select(obs, off_shell);
+  const DifferenceResult far = difference(samples, published, gap);
+  if (!far.ok || far.indices.empty()) return {};
+  const PointCloud holes = select(samples, far.indices);
+  std::vector<char> beyond(holes.size(), 0);  // no core point within reach: not a held face
+  const DifferenceResult out = difference(holes, room.cloud, near);
+  if (!out.ok) return {};
+  for (std::size_t i : out.indices) beyond[i] = 1;
+  std::vector<std::size_t> held;
+  for (std::size_t i = 0; i < holes.size(); ++i)
+    if (!beyond[i]) held.push_back(i);
+  if (held.empty()) return {};
+  PointCloud moved = select(holes, held);
+  PointCloud reference = published;
+  append(reference, moved);
+  SurfaceProjectionParams sp;
+  sp.radius = publish.surface_radius > 0.0 ? publish.surface_radius : 0.04;
+  sp.max_curvature = publish.surface_max_curvature;
+  sp.min_neighbours = publish.surface_min_neighbours;
+  sp.max_shift = publish.surface_max_shift;
+  std::vector<std::size_t> all(moved.size());
+  std::iota(all.begin(), all.end(), std::size_t{0});
+  std::vector<char> projected;
+  const SurfaceProjectionResult r =
+      project_onto_local_planes(reference, moved, all, sp, &projected);
+  if (!r.ok) return {};
+  std::vector<std::size_t> planar;  // an edge or a sparse spot: left to the other rules
+  for (std::size_t i = 0; i < moved.size(); ++i)
+    if (projected[i]) planar.push_back(i);
+  const PointCloud on_plane = select(moved, planar);
+  const DifferenceResult lateral = difference(on_plane, published, gap);
+  if (!lateral.ok) return {};
+  return select(on_plane, lateral.indices);
+}
+
 /// Fill bridges (OcclusionParams::surface_fill_bridge): points between two of this view's
 /// samples on the surface (`on_surface`), moved onto the meta-room's local planes and kept where
 /// that moved them by at most surface_fill / 2 (the segment lay on the plane, not across an edge)
@@ -1383,6 +1444,21 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
           fill_shell_layer_holes(room.shell_layer, samples, room.cloud, op.shell_layer_voxel,
                                  op.shell_layer_hole, params.publish);
     r.points_added += r.points_added_layer;
+    r.seconds.apply += since(t0);
+  }
+  // ---- Furniture-face holes: this view's samples of the faces the core holds, where the
+  // published faces have a lateral hole (furniture_hole). Into the core: furniture moves.
+  if (op.furniture_hole > 0.0 && op.structure_distance > 0.0 && r.dynamic.ok) {
+    t0 = Clock::now();
+    const PointCloud holes =
+        furniture_hole_samples(obs, r.dynamic, room, op.structure_distance, op.furniture_hole,
+                               op.furniture_hole_reach, params.publish);
+    if (!holes.empty()) {
+      append(room.cloud, holes);
+      r.points_added_furniture_hole = holes.size();
+      r.points_added += holes.size();
+      r.metaroom_points_after = room.cloud.size();
+    }
     r.seconds.apply += since(t0);
   }
   // ---- Report: one dynamic cluster where two objects touch is two where their colours meet

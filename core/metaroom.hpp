@@ -190,6 +190,9 @@ struct UpdateResult {
   SurfaceProjectionResult surface;
   /// Shell samples added into the surface's gaps (OcclusionParams::surface_fill) [count]
   std::size_t points_added_fill = 0;
+  /// Furniture-face samples added into lateral holes of the faces (OcclusionParams::
+  /// furniture_hole) [count]
+  std::size_t points_added_furniture_hole = 0;
   /// Gap samples not (yet) added: their cube lacks evidence (surface_fill_min_*) [count]
   std::size_t fill_gaps_held = 0;
   UpdateSeconds seconds;

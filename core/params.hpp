@@ -227,6 +227,17 @@ struct OcclusionParams {
   /// since session 14: consistency better on every seed at 640x480, every met target kept
   /// (BENCHMARKS.md issue 4, "Session 14 (hole)"). 0: off [m]
   double shell_layer_hole = 0.01;
+  /// Furniture-face holes: after the shell layer, the samples of this view off the shell and in
+  /// no dynamic cluster that lie this far or more from every core and layer point, both as
+  /// sampled and once moved onto the published cloud's local plane (PublishParams), but within
+  /// furniture_hole_reach of a core point, join the core: a lateral hole of a face the meta-room
+  /// holds. The core keeps the first view's sampling of a face (a view's samples within the
+  /// difference distance are "present"), so two orders publish a furniture face sampled by two
+  /// views, 1-3 cm apart at 2-4 m (BENCHMARKS.md issue 4, "Session 15 (furniture)": 0.17-0.20
+  /// points of seeds 1 and 3's mean). The core, not the layer: furniture moves, and the
+  /// occlusion rule removes the core's points with it. 0: off [m]
+  double furniture_hole = 0.0;
+  double furniture_hole_reach = 0.03;  ///< ... a core point within this: the face is held [m]
 };
 
 /// Stage 7: the sliding-window analyser for static clusters left out (paper IV-C).

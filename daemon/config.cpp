@@ -356,6 +356,8 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("band_cluster_distance", p.band_cluster_distance, 0.0, 1.0);
     b.boolean("removal_keeps_shell", p.removal_keeps_shell);
     b.real("shell_layer_hole", p.shell_layer_hole, 0.0, 1.0);
+    b.real("furniture_hole", p.furniture_hole, 0.0, 1.0);
+    b.real("furniture_hole_reach", p.furniture_hole_reach, 0.0, 1.0);
   });
   b.section("sliding_window", [&] {
     auto& p = core.sliding_window;

@@ -1525,6 +1525,63 @@ TEST(MetaRoom, ASpotOneViewAloneSamplesIsPublishedWhetherThatViewCameFirstOrLast
   EXPECT_LT(beyond_patch(last_h), beyond_patch(last) + patch / 100);
 }
 
+// A strip of a cabinet's front that one view alone samples (the others drop two rows of it, as
+// two views sample a furniture face 1-3 cm apart at range): merged first, the view's samples
+// of it are the core's; merged last, they lie 1.5 cm from the core's rows, too few to be a new
+// cluster the window re-adds, so the late order publishes the face without them. As lateral
+// holes of a face the core holds (furniture_hole) they join the late order's core, and both
+// orders publish the strip; a person standing in the open in the last view still does not.
+TEST(MetaRoom, AFurnitureFaceOneViewAloneSamplesIsPublishedWhetherThatViewCameFirstOrLast) {
+  auto in_strip = [](const Eigen::Vector3f& q, float rim) {
+    return std::abs(q.x() - 1.6f) < 0.005f && q.y() > -1.5f + rim && q.y() < -0.9f - rim &&
+           q.z() > 0.5f + rim && q.z() < 0.53f - rim;
+  };
+  Observation plain = observe({kCabinet});
+  {
+    std::vector<std::size_t> keep;
+    for (std::size_t i = 0; i < plain.cloud.size(); ++i)
+      if (!in_strip(plain.cloud.xyz[i], 0.f)) keep.push_back(i);
+    plain.cloud = metaroom::select(plain.cloud, keep);
+  }
+  const Observation reaching = observe({kCabinet});  // the view that samples the strip
+  Observation with_person = observe({kCabinet, kPerson});
+  auto published = [&](double hole, bool reaching_first, std::size_t* person = nullptr) {
+    auto p = params();
+    p.sliding_window.min_points = 1000000;  // the strip enters only as a first view's
+    p.occlusion.furniture_hole = hole;
+    std::vector<const Observation*> seq = {&plain, &plain, &plain, &plain};
+    seq.insert(reaching_first ? seq.begin() : seq.end(), &reaching);
+    if (person) seq.push_back(&with_person);
+    MetaRoom room;
+    for (const Observation* o : seq) EXPECT_TRUE(metaroom::update_metaroom(room, *o, p).ok);
+    if (person) *person = count_label(room.cloud, kPerson.label);
+    return metaroom::published_cloud(room, p.publish);
+  };
+  // The points of `a` in the strip with no point of `b` within 1 cm (paper Table I).
+  auto missing_in_strip = [&](const PointCloud& a, const PointCloud& b) {
+    metaroom::DifferenceParams d;
+    d.distance = 0.01;
+    std::size_t n = 0;
+    for (std::size_t i : metaroom::difference(a, b, d).indices) n += in_strip(a.xyz[i], 0.f);
+    return n;
+  };
+  std::size_t strip = 0;
+  const PointCloud first = published(0.0, true), last = published(0.0, false);
+  for (const Eigen::Vector3f& q : first.xyz) strip += in_strip(q, 0.f);
+  ASSERT_GT(strip, 60u);
+  EXPECT_GT(missing_in_strip(first, last), strip / 2);  // the late order lacks the strip
+  const PointCloud first_h = published(0.01, true), last_h = published(0.01, false);
+  EXPECT_LT(missing_in_strip(first_h, last_h), strip / 20);
+  EXPECT_LT(missing_in_strip(last_h, first_h), strip / 20);
+  // Where every view sampled the face nothing more enters: the orders differ by the strip only.
+  EXPECT_EQ(first_h.size(), first.size());
+  EXPECT_LE(last_h.size(), last.size() + strip);
+  // Nor does a person standing in the open (no face the core holds within reach).
+  std::size_t person = 0;
+  published(0.01, false, &person);
+  EXPECT_EQ(person, 0u);
+}
+
 TEST(MetaRoom, AFailedRegistrationLeavesTheMetaRoomUntouchedAndSaysWhy) {
   MetaRoom room;
   const auto p = params();
