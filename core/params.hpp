@@ -237,11 +237,23 @@ struct OcclusionParams {
   /// 3 obs 10: a far corner's 6,713 points at a quiet update, BENCHMARKS.md issue 4, "Session 15
   /// (band)"). Unlike window_band_share, a spot seen by fewer views, or one the layer lacks,
   /// still takes the band into the core, which keeps later views' noise within the difference
-  /// threshold. 0: off [m]
-  double window_layer_band = 0.0;
+  /// threshold. On since session 15 (seed 3's obs 10 1.19 -> 0.86 %, no met target lost). 0: off
+  /// [m]
+  double window_layer_band = 0.02;
   /// ... the share (see window_layer_band); above 1 every cluster is judged (traced) and none
   /// refused [ratio]
   double window_layer_band_share = 0.9;
+  /// Furniture-face holes: after the shell layer, the samples of this view off the shell and in
+  /// no dynamic cluster that lie this far or more from every core and layer point, both as
+  /// sampled and once moved onto the published cloud's local plane (PublishParams), but within
+  /// furniture_hole_reach of a core point, join the core: a lateral hole of a face the meta-room
+  /// holds. The core keeps the first view's sampling of a face (a view's samples within the
+  /// difference distance are "present"), so two orders publish a furniture face sampled by two
+  /// views, 1-3 cm apart at 2-4 m (BENCHMARKS.md issue 4, "Session 15 (furniture)": 0.17-0.20
+  /// points of seeds 1 and 3's mean). The core, not the layer: furniture moves, and the
+  /// occlusion rule removes the core's points with it. 0: off [m]
+  double furniture_hole = 0.0;
+  double furniture_hole_reach = 0.03;  ///< ... a core point within this: the face is held [m]
 };
 
 /// Stage 7: the sliding-window analyser for static clusters left out (paper IV-C).

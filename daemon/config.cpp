@@ -358,6 +358,8 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("shell_layer_hole", p.shell_layer_hole, 0.0, 1.0);
     b.real("window_layer_band", p.window_layer_band, 0.0, 1.0);
     b.real("window_layer_band_share", p.window_layer_band_share, 0.0, 2.0);
+    b.real("furniture_hole", p.furniture_hole, 0.0, 1.0);
+    b.real("furniture_hole_reach", p.furniture_hole_reach, 0.0, 1.0);
   });
   b.section("sliding_window", [&] {
     auto& p = core.sliding_window;
