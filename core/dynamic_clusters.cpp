@@ -624,6 +624,31 @@ void split_by_colour(DynamicClustersResult& result, const DynamicClusterParams& 
   result.clusters = std::move(out);
 }
 
+namespace {
+
+/// `c` grown by `extra` (observation indices outside every cluster): re-located and re-shaped
+/// with its own evidence kept (free before, present before, mover here), for the report steps
+/// after extraction (edges, pieces).
+DynamicCluster grown_by(const DynamicCluster& c, const std::vector<std::size_t>& extra,
+                        const PointCloud& observation, const Eigen::Vector3f& origin,
+                        double plane_distance) {
+  std::vector<std::size_t> indices = c.indices;
+  indices.insert(indices.end(), extra.begin(), extra.end());
+  std::sort(indices.begin(), indices.end());
+  indices.erase(std::unique(indices.begin(), indices.end()), indices.end());
+  DynamicCluster dc = located(select(observation, indices), origin);
+  add_shape(dc, plane_distance);
+  dc.indices = std::move(indices);
+  dc.point_count = dc.indices.size();
+  dc.free_before = c.free_before;
+  dc.present_before = c.present_before;
+  dc.mover_here = c.mover_here;
+  dc.needs_free_before = c.needs_free_before;
+  return dc;
+}
+
+}  // namespace
+
 void grow_into_edges(DynamicClustersResult& result, const PointCloud& observation,
                      const PointCloud& metaroom, const DifferenceParams& difference,
                      const DynamicClusterParams& params) {
@@ -714,19 +739,8 @@ void grow_into_edges(DynamicClustersResult& result, const PointCloud& observatio
   for (std::size_t k = 0; k < result.clusters.size(); ++k) {
     if (grown[k].empty()) continue;
     DynamicCluster& c = result.clusters[k];
-    std::vector<std::size_t> indices = c.indices;
-    indices.insert(indices.end(), grown[k].begin(), grown[k].end());
-    std::sort(indices.begin(), indices.end());
-    DynamicCluster dc = located(select(observation, indices), origin);
-    add_shape(dc, params.plane_distance);
-    dc.indices = std::move(indices);
-    dc.point_count = dc.indices.size();
-    dc.free_before = c.free_before;
-    dc.present_before = c.present_before;
-    dc.mover_here = c.mover_here;
-    dc.needs_free_before = c.needs_free_before;
     result.edge_points += grown[k].size();
-    c = std::move(dc);
+    c = grown_by(c, grown[k], observation, origin, params.plane_distance);
   }
   std::stable_sort(result.clusters.begin(), result.clusters.end(),
                    [](const DynamicCluster& a, const DynamicCluster& b) {
@@ -799,18 +813,7 @@ void join_pieces(DynamicClustersResult& result, const PointCloud& observation,
     // cluster's majority) and none joins; with at most half, its own points stay two thirds
     // of it however impure it was, before the edges.
     if (2 * joined[k].size() > c.point_count) continue;
-    std::vector<std::size_t> indices = c.indices;
-    indices.insert(indices.end(), joined[k].begin(), joined[k].end());
-    std::sort(indices.begin(), indices.end());
-    indices.erase(std::unique(indices.begin(), indices.end()), indices.end());
-    DynamicCluster dc = located(select(observation, indices), origin);
-    add_shape(dc, params.plane_distance);
-    dc.indices = std::move(indices);
-    dc.point_count = dc.indices.size();
-    dc.free_before = c.free_before;
-    dc.present_before = c.present_before;
-    dc.mover_here = c.mover_here;
-    dc.needs_free_before = c.needs_free_before;
+    DynamicCluster dc = grown_by(c, joined[k], observation, origin, params.plane_distance);
     result.pieces_joined += pieces[k];
     result.piece_points += dc.point_count - c.point_count;
     c = std::move(dc);

@@ -414,6 +414,37 @@ SurfaceProjectionParams surface_params(const OcclusionParams& op) {
   return s;
 }
 
+/// The publication's plane test of the hole rules: `moved` (a view's samples in a hole of
+/// `published`) moved onto the local planes of `reference` (the published cloud and the view's
+/// own samples) as the publication would (PublishParams), and of those on a plane (a sample on
+/// none is an edge or a sparse spot: left out) the indices into `moved` that still lie `hole` or
+/// more from `published`: the lateral holes (across a sheet the band lands on the plane next to
+/// the points already there). Empty when a stage fails.
+std::vector<std::size_t> lateral_holes(const PointCloud& reference, PointCloud& moved,
+                                       const PointCloud& published, double hole,
+                                       const PublishParams& publish) {
+  SurfaceProjectionParams sp;
+  sp.radius = publish.surface_radius > 0.0 ? publish.surface_radius : 0.04;
+  sp.max_curvature = publish.surface_max_curvature;
+  sp.min_neighbours = publish.surface_min_neighbours;
+  sp.max_shift = publish.surface_max_shift;
+  std::vector<std::size_t> all(moved.size());
+  std::iota(all.begin(), all.end(), std::size_t{0});
+  std::vector<char> projected;
+  if (!project_onto_local_planes(reference, moved, all, sp, &projected).ok) return {};
+  std::vector<std::size_t> planar;
+  for (std::size_t i = 0; i < moved.size(); ++i)
+    if (projected[i]) planar.push_back(i);
+  DifferenceParams gap;
+  gap.distance = hole;
+  const DifferenceResult lateral = difference(select(moved, planar), published, gap);
+  if (!lateral.ok) return {};
+  std::vector<std::size_t> out;
+  out.reserve(lateral.indices.size());
+  for (const std::size_t j : lateral.indices) out.push_back(planar[j]);
+  return out;
+}
+
 /// OcclusionParams::shell_layer_hole: this update's layer candidates (`samples`, counted by
 /// add_to_shell_layer() before) whose cube has not entered, and that lie `hole` or more from
 /// every core and layer point both as sampled and once moved onto the local plane of the
@@ -443,26 +474,9 @@ std::size_t fill_shell_layer_holes(ShellLayer& layer, const PointCloud& samples,
   // (a hole wider than the plane radius) is fitted to the view's own sampling of it.
   PointCloud reference = published;
   append(reference, candidates);
-  SurfaceProjectionParams sp;
-  sp.radius = publish.surface_radius > 0.0 ? publish.surface_radius : 0.04;
-  sp.max_curvature = publish.surface_max_curvature;
-  sp.min_neighbours = publish.surface_min_neighbours;
-  sp.max_shift = publish.surface_max_shift;
-  std::vector<std::size_t> all(moved.size());
-  std::iota(all.begin(), all.end(), std::size_t{0});
-  std::vector<char> projected;
-  const SurfaceProjectionResult r =
-      project_onto_local_planes(reference, moved, all, sp, &projected);
-  if (!r.ok) return 0;
-  std::vector<std::size_t> planar;  // a sample on no plane is an edge or a sparse spot: left out
-  for (std::size_t i = 0; i < moved.size(); ++i)
-    if (projected[i]) planar.push_back(i);
-  const PointCloud on_plane = select(moved, planar);
-  const DifferenceResult lateral = difference(on_plane, published, gap);
-  if (!lateral.ok) return 0;
   std::size_t entered = 0;
-  for (const std::size_t j : lateral.indices) {
-    const std::size_t i = far.indices[planar[j]];
+  for (const std::size_t m : lateral_holes(reference, moved, published, hole, publish)) {
+    const std::size_t i = far.indices[m];
     const std::size_t k = layer.cube.at(cube_key(candidates.xyz[i], voxel));
     if (layer.entered[k]) continue;  // two held samples of one cube
     layer.entered[k] = 1;
@@ -513,24 +527,9 @@ PointCloud furniture_hole_samples(const PointCloud& obs, const DynamicClustersRe
   PointCloud moved = select(holes, held);
   PointCloud reference = published;
   append(reference, moved);
-  SurfaceProjectionParams sp;
-  sp.radius = publish.surface_radius > 0.0 ? publish.surface_radius : 0.04;
-  sp.max_curvature = publish.surface_max_curvature;
-  sp.min_neighbours = publish.surface_min_neighbours;
-  sp.max_shift = publish.surface_max_shift;
-  std::vector<std::size_t> all(moved.size());
-  std::iota(all.begin(), all.end(), std::size_t{0});
-  std::vector<char> projected;
-  const SurfaceProjectionResult r =
-      project_onto_local_planes(reference, moved, all, sp, &projected);
-  if (!r.ok) return {};
-  std::vector<std::size_t> planar;  // an edge or a sparse spot: left to the other rules
-  for (std::size_t i = 0; i < moved.size(); ++i)
-    if (projected[i]) planar.push_back(i);
-  const PointCloud on_plane = select(moved, planar);
-  const DifferenceResult lateral = difference(on_plane, published, gap);
-  if (!lateral.ok) return {};
-  return select(on_plane, lateral.indices);
+  const std::vector<std::size_t> lateral =
+      lateral_holes(reference, moved, published, hole, publish);
+  return select(moved, lateral);
 }
 
 /// Fill bridges (OcclusionParams::surface_fill_bridge): points between two of this view's
