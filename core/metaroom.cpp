@@ -108,6 +108,14 @@ PointCloud without_shell_band(const PointCloud& added, const RoomBounds& bounds,
   return kept.size() < added.size() ? select(added, kept) : added;
 }
 
+/// `added` without the points `refuse` marks (the band rules refuse the window's clusters whole).
+PointCloud without_refused(const PointCloud& added, const std::vector<char>& refuse) {
+  std::vector<std::size_t> kept;
+  for (std::size_t i = 0; i < added.size(); ++i)
+    if (!refuse[i]) kept.push_back(i);
+  return kept.size() < added.size() ? select(added, kept) : added;
+}
+
 /// OcclusionParams::window_band_share: the window's additions without the clusters (its
 /// connected components at the clustering tolerance: the window's own clusters, which are
 /// components of one difference cloud) that lie (nearly) wholly in the shell's noise band: on
@@ -138,10 +146,7 @@ PointCloud without_window_band_clusters(const PointCloud& added, const RoomBound
     ++clusters;
     points += c.size();
   }
-  std::vector<std::size_t> kept;
-  for (std::size_t i = 0; i < added.size(); ++i)
-    if (!refuse[i]) kept.push_back(i);
-  return kept.size() < added.size() ? select(added, kept) : added;
+  return without_refused(added, refuse);
 }
 
 std::uint64_t cube_key(const Eigen::Vector3f& p, double voxel);
@@ -243,10 +248,7 @@ PointCloud without_window_band_in_layer(const PointCloud& added, const RoomBound
     ++clusters;
     points += c.size();
   }
-  std::vector<std::size_t> kept;
-  for (std::size_t i = 0; i < added.size(); ++i)
-    if (!refuse[i]) kept.push_back(i);
-  return kept.size() < added.size() ? select(added, kept) : added;
+  return without_refused(added, refuse);
 }
 
 /// OcclusionParams::occlusion_band_share: the C2 clusters flagged for addition (`add`, per
