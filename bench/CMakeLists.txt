@@ -14,7 +14,7 @@ endfunction()
 metaroom_bench(difference_bench SOURCES difference_bench.cpp LIBS metaroom_core)
 metaroom_bench(clustering_bench SOURCES clustering_bench.cpp LIBS metaroom_core)
 # Issue 4 "Accuracy": the whole update on office-week against ground truth (run by hand).
-metaroom_bench(metaroom_accuracy SOURCES metaroom_accuracy.cpp LIBS metaroom_core metaroom_sweep_dir nlohmann_json::nlohmann_json)
+metaroom_bench(metaroom_accuracy SOURCES metaroom_accuracy.cpp LIBS metaroom_core metaroom_config metaroom_sweep_dir nlohmann_json::nlohmann_json)
 # Session 7 (conv): why earlier observations had no return where a shell hole was added.
 metaroom_bench(dropout_trace SOURCES dropout_trace.cpp LIBS metaroom_sim)
 # storage (issue 5): codec vs PCL binary_compressed PCD, and the 2,000-observation scale run.

@@ -48,6 +48,7 @@
 #include "core/plane_fit.hpp"
 #include "core/surface.hpp"
 #include "core/voxel_grid.hpp"
+#include "daemon/config.hpp"
 #include "sim/sweep_dir.hpp"
 
 #include <nlohmann/json.hpp>
@@ -433,7 +434,7 @@ struct Options {
   /// --check-incremental: the chronological run publishes every version both ways
   /// (published_cloud vs published_cloud_incremental) and compares them bit for bit.
   bool check_incremental = false;
-  std::vector<std::string> sets;  ///< --set section.key=value overrides of CoreParams
+  std::vector<std::string> sets;  ///< --set section.key=value: any config key (daemon/config.cpp)
   std::set<int>
       only_orders;  ///< --only-orders: build just these random orders (0-based; empty: all)
   /// --layer-ks: with the shell layer on, also score the layer as if it published a cube once
@@ -480,221 +481,6 @@ struct LayerRule {
     return b;
   }
 };
-
-/// The CoreParams fields this harness can override (for experiments; the figures recorded in
-/// BENCHMARKS.md say which, if any, were used).
-bool apply_set(CoreParams& p, const std::string& kv) {
-  const std::size_t eq = kv.find('=');
-  if (eq == std::string::npos) return false;
-  const std::string k = kv.substr(0, eq), v = kv.substr(eq + 1);
-  const double x = std::atof(v.c_str());
-  const int n = std::atoi(v.c_str());
-  if (k == "registration.method")
-    p.registration.method = v;
-  else if (k == "registration.source_voxel")
-    p.registration.source_voxel = x;
-  else if (k == "registration.target_voxel")
-    p.registration.target_voxel = x;
-  else if (k == "observation.outlier_mean_k")  // observations are built anew: use your own --cache
-    p.observation.outlier_mean_k = n;
-  else if (k == "observation.outlier_range_scaled")  // built anew: use your own --cache
-    p.observation.outlier_range_scaled = n != 0;
-  else if (k == "observation.outlier_stddev")
-    p.observation.outlier_stddev = x;
-  else if (k == "observation.max_range")
-    p.observation.max_range = x;
-  else if (k == "registration.ndt_resolution")
-    p.registration.ndt_resolution = x;
-  else if (k == "registration.ndt_step")
-    p.registration.ndt_step = x;
-  else if (k == "registration.epsilon")
-    p.registration.epsilon = x;
-  else if (k == "registration.icp_epsilon")
-    p.registration.icp_epsilon = x;
-  else if (k == "registration.max_correspondence")
-    p.registration.max_correspondence = x;
-  else if (k == "registration.max_iterations")
-    p.registration.max_iterations = n;
-  else if (k == "registration.retry_fitness")
-    p.registration.retry_fitness = x;
-  else if (k == "registration.retry_offset")
-    p.registration.retry_offset = x;
-  else if (k == "registration.refine_correspondence")
-    p.registration.refine_correspondence = x;
-  else if (k == "registration.refine_min_correction")
-    p.registration.refine_min_correction = x;
-  else if (k == "clustering.tolerance")
-    p.clustering.tolerance = x;
-  else if (k == "clustering.min_points")
-    p.clustering.min_points = n;
-  else if (k == "occlusion.range_margin")
-    p.occlusion.range_margin = x;
-  else if (k == "occlusion.min_free_fraction")
-    p.occlusion.min_free_fraction = x;
-  else if (k == "occlusion.unknown_fraction")
-    p.occlusion.unknown_fraction = x;
-  else if (k == "occlusion.structure_distance")
-    p.occlusion.structure_distance = x;
-  else if (k == "occlusion.structure_hole")
-    p.occlusion.structure_hole = x;
-  else if (k == "occlusion.structure_band")
-    p.occlusion.structure_band = x;
-  else if (k == "occlusion.window_band_share")
-    p.occlusion.window_band_share = x;
-  else if (k == "occlusion.window_layer_band")
-    p.occlusion.window_layer_band = x;
-  else if (k == "occlusion.window_layer_band_share")
-    p.occlusion.window_layer_band_share = x;
-  else if (k == "occlusion.occlusion_band_share")
-    p.occlusion.occlusion_band_share = x;
-  else if (k == "occlusion.band_cluster_distance")
-    p.occlusion.band_cluster_distance = x;
-  else if (k == "occlusion.removal_keeps_shell")
-    p.occlusion.removal_keeps_shell = n != 0;
-  else if (k == "occlusion.shell_layer_voxel")
-    p.occlusion.shell_layer_voxel = x;
-  else if (k == "occlusion.shell_layer_distance")
-    p.occlusion.shell_layer_distance = x;
-  else if (k == "occlusion.shell_layer_min_observations")
-    p.occlusion.shell_layer_min_observations = n;
-  else if (k == "occlusion.shell_layer_min_fraction")
-    p.occlusion.shell_layer_min_fraction = x;
-  else if (k == "occlusion.shell_layer_view_cell")
-    p.occlusion.shell_layer_view_cell = x;
-  else if (k == "occlusion.shell_layer_hole")
-    p.occlusion.shell_layer_hole = x;
-  else if (k == "occlusion.furniture_hole")
-    p.occlusion.furniture_hole = x;
-  else if (k == "occlusion.furniture_hole_reach")
-    p.occlusion.furniture_hole_reach = x;
-  else if (k == "occlusion.surface_radius")
-    p.occlusion.surface_radius = x;
-  else if (k == "occlusion.surface_max_curvature")
-    p.occlusion.surface_max_curvature = x;
-  else if (k == "occlusion.surface_min_neighbours")
-    p.occlusion.surface_min_neighbours = n;
-  else if (k == "occlusion.surface_max_shift")
-    p.occlusion.surface_max_shift = x;
-  else if (k == "occlusion.surface_fill")
-    p.occlusion.surface_fill = x;
-  else if (k == "publish.surface_radius")
-    p.publish.surface_radius = x;
-  else if (k == "publish.surface_max_curvature")
-    p.publish.surface_max_curvature = x;
-  else if (k == "publish.surface_min_neighbours")
-    p.publish.surface_min_neighbours = n;
-  else if (k == "publish.surface_max_shift")
-    p.publish.surface_max_shift = x;
-  else if (k == "occlusion.surface_fill_min_observations")
-    p.occlusion.surface_fill_min_observations = n;
-  else if (k == "occlusion.surface_fill_min_fraction")
-    p.occlusion.surface_fill_min_fraction = x;
-  else if (k == "occlusion.surface_fill_beyond_shell")
-    p.occlusion.surface_fill_beyond_shell = n != 0;
-  else if (k == "occlusion.surface_fill_bridge")
-    p.occlusion.surface_fill_bridge = x;
-  else if (k == "dynamic_clusters.planar_keep_extent")
-    p.dynamic_clusters.planar_keep_extent = x;
-  else if (k == "dynamic_clusters.planar_min_width")
-    p.dynamic_clusters.planar_min_width = x;
-  else if (k == "dynamic_clusters.planar_max_normal_z")
-    p.dynamic_clusters.planar_max_normal_z = x;
-  else if (k == "sliding_window.window")
-    p.sliding_window.window = n;
-  else if (k == "sliding_window.min_fraction")
-    p.sliding_window.min_fraction = x;
-  else if (k == "sliding_window.centroid_distance")
-    p.sliding_window.centroid_distance = x;
-  else if (k == "sliding_window.max_vfh_distance")
-    p.sliding_window.max_vfh_distance = x;
-  else if (k == "sliding_window.min_points")
-    p.sliding_window.min_points = n;
-  else if (k == "sliding_window.mover_from_dynamic")
-    p.sliding_window.mover_from_dynamic = n != 0;
-  else if (k == "sliding_window.mover_needs_free_space")
-    p.sliding_window.mover_needs_free_space = n != 0;
-  else if (k == "sliding_window.mover_needs_seen_empty")
-    p.sliding_window.mover_needs_seen_empty = n != 0;
-  else if (k == "sliding_window.mover_needs_seen_elsewhere")
-    p.sliding_window.mover_needs_seen_elsewhere = n != 0;
-  else if (k == "sliding_window.refuse_came_and_went")
-    p.sliding_window.refuse_came_and_went = n != 0;
-  else if (k == "sliding_window.mover_from_small_planes")
-    p.sliding_window.mover_from_small_planes = n != 0;
-  else if (k == "sliding_window.mover_part_here")
-    p.sliding_window.mover_part_here = n != 0;
-  else if (k == "sliding_window.mover_refresh_standing")
-    p.sliding_window.mover_refresh_standing = n != 0;
-  else if (k == "sliding_window.went_no_return")
-    p.sliding_window.went_no_return = n != 0;
-  else if (k == "sliding_window.mover_arrived_here")
-    p.sliding_window.mover_arrived_here = n != 0;
-  else if (k == "sliding_window.mover_per_place")
-    p.sliding_window.mover_per_place = n != 0;
-  else if (k == "dynamic_clusters.planar_floor_keep")
-    p.dynamic_clusters.planar_floor_keep = n != 0;
-  else if (k == "dynamic_clusters.need_change_evidence")
-    p.dynamic_clusters.need_change_evidence = n != 0;
-  else if (k == "dynamic_clusters.change_from_removal")
-    p.dynamic_clusters.change_from_removal = n != 0;
-  else if (k == "dynamic_clusters.range_scaled_min_points")
-    p.dynamic_clusters.range_scaled_min_points = n != 0;
-  else if (k == "dynamic_clusters.planar_top_needs_free")
-    p.dynamic_clusters.planar_top_needs_free = n != 0;
-  else if (k == "dynamic_clusters.present_margin")
-    p.dynamic_clusters.present_margin = x;
-  else if (k == "dynamic_clusters.colour_split_distance")
-    p.dynamic_clusters.colour_split_distance = x;
-  else if (k == "dynamic_clusters.colour_split_history_share")
-    p.dynamic_clusters.colour_split_history_share = x;
-  else if (k == "dynamic_clusters.gate_near_distance")
-    p.dynamic_clusters.gate_near_distance = x;
-  else if (k == "dynamic_clusters.protruding_gate_fraction")
-    p.dynamic_clusters.protruding_gate_fraction = x;
-  else if (k == "dynamic_clusters.objects_on_slivers")
-    p.dynamic_clusters.objects_on_slivers = x != 0.0;
-  else if (k == "dynamic_clusters.edge_grow_distance")
-    p.dynamic_clusters.edge_grow_distance = x;
-  else if (k == "dynamic_clusters.piece_join_distance")
-    p.dynamic_clusters.piece_join_distance = x;
-  else if (k == "dynamic_clusters.piece_surface_reach")
-    p.dynamic_clusters.piece_surface_reach = x;
-  else if (k == "sliding_window.min_overlap")
-    p.sliding_window.min_overlap = x;
-  else if (k == "sliding_window.min_candidate_overlap")
-    p.sliding_window.min_candidate_overlap = x;
-  else if (k == "sliding_window.min_share_after_whole")
-    p.sliding_window.min_share_after_whole = x;
-  else if (k == "sliding_window.mover_planar_extent")
-    p.sliding_window.mover_planar_extent = x;
-  else if (k == "dynamic_clusters.planar_mover_keep")
-    p.dynamic_clusters.planar_mover_keep = n != 0;
-  else if (k == "sliding_window.mover_memory")
-    p.sliding_window.mover_memory = n;
-  else if (k == "sliding_window.mover_max_extent")
-    p.sliding_window.mover_max_extent = x;
-  else if (k == "sliding_window.mover_tolerance")
-    p.sliding_window.mover_tolerance = x;
-  else if (k == "dynamic_clusters.tolerance")
-    p.dynamic_clusters.tolerance = x;
-  else if (k == "dynamic_clusters.min_points")
-    p.dynamic_clusters.min_points = n;
-  else if (k == "dynamic_clusters.max_range")
-    p.dynamic_clusters.max_range = x;
-  else if (k == "dynamic_clusters.range_coefficient")
-    p.dynamic_clusters.range_coefficient = x;
-  else if (k == "dynamic_clusters.max_planar_fraction")
-    p.dynamic_clusters.max_planar_fraction = x;
-  else if (k == "occlusion.structure_densify")
-    p.occlusion.structure_densify = x;
-  else if (k == "room_bounds.refine_distance")
-    p.room_bounds.refine_distance = x;
-  else if (k == "difference.distance")
-    p.difference.distance = x;
-  else
-    return false;
-  return true;
-}
 
 /// Runs the room's observations in `order` through update_metaroom(); returns the meta-room.
 MetaRoom build(const std::vector<RoomObs>& obs, const std::vector<std::size_t>& order,
@@ -2512,12 +2298,18 @@ int main(int argc, char** argv) {
   if (g_publish_surface > 0.0) params.publish.surface_radius = g_publish_surface;
   if (opt.frame_icp_iterations >= 0)
     params.observation.icp_max_iterations = opt.frame_icp_iterations;
-  for (const std::string& kv : opt.sets) {
-    if (!apply_set(params, kv)) {
-      std::fprintf(stderr, "metaroom_accuracy: cannot --set %s\n", kv.c_str());
+  if (!opt.sets.empty()) {
+    // The daemon's own key list and ranges (daemon/config.cpp), so every config key can be set
+    // here and a typo or an out-of-range value is refused as metaroomd would refuse it.
+    try {
+      daemon::DaemonConfig config;
+      config.core = params;
+      params = daemon::apply_overrides(std::move(config), opt.sets, "--set").core;
+    } catch (const daemon::ConfigError& e) {
+      std::fprintf(stderr, "metaroom_accuracy: %s\n", e.what());
       return 2;
     }
-    std::printf("set %s\n", kv.c_str());
+    for (const std::string& kv : opt.sets) std::printf("set %s\n", kv.c_str());
   }
 
   const auto t0 = Clock::now();

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <fstream>
 #include <initializer_list>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -32,7 +33,9 @@ std::string format_real(double v) {
 // log.
 class Binder {
  public:
-  Binder(const toml::table* root, std::string source) : root_(root), source_(std::move(source)) {}
+  /// `integer_booleans`: 0 and 1 are accepted for booleans (command-line overrides only).
+  Binder(const toml::table* root, std::string source, bool integer_booleans = false)
+      : root_(root), source_(std::move(source)), integer_booleans_(integer_booleans) {}
 
   template <class Body>
   void section(const char* name, Body&& body) {
@@ -94,9 +97,14 @@ class Binder {
 
   void boolean(const char* key, bool& field) {
     if (const toml::node* node = lookup(key)) {
-      auto b = node->as_boolean();
-      if (!b) fail(dotted(key), line_of(node->source()), "must be true or false");
-      field = b->get();
+      if (auto b = node->as_boolean()) {
+        field = b->get();
+      } else if (auto i = node->as_integer();
+                 i && integer_booleans_ && (i->get() == 0 || i->get() == 1)) {
+        field = i->get() == 1;
+      } else {
+        fail(dotted(key), line_of(node->source()), "must be true or false");
+      }
     }
     record(key, field ? "true" : "false");
   }
@@ -148,6 +156,7 @@ class Binder {
 
   const toml::table* root_;
   std::string source_;
+  bool integer_booleans_ = false;
   const toml::table* table_ = nullptr;
   std::string prefix_;
   std::set<std::string> consumed_;
@@ -546,6 +555,55 @@ DaemonConfig parse_config(std::string_view toml_text, std::string_view source) {
   }
   DaemonConfig config;
   Binder binder(&root, std::string(source));
+  bind(binder, config);
+  check_relations(config, source);
+  return config;
+}
+
+DaemonConfig apply_overrides(DaemonConfig config, const std::vector<std::string>& assignments,
+                             std::string_view source) {
+  // One dotted key per line ("occlusion.furniture_hole = 0.01"), so a TOML error or a binder error
+  // carries the assignment's position as its line. A key given twice keeps its last value (TOML
+  // itself refuses a redefinition).
+  std::vector<std::string> lines;
+  std::map<std::string, std::size_t> line_of_key;
+  for (std::size_t i = 0; i < assignments.size(); ++i) {
+    const std::string& a = assignments[i];
+    const std::size_t eq = a.find('=');
+    const std::string where = std::string(source) + ":" + std::to_string(i + 1) + ": ";
+    if (eq == std::string::npos || eq == 0)
+      throw ConfigError("", static_cast<int>(i + 1),
+                        where + "\"" + a + "\" is not section.key=value");
+    const std::string key = a.substr(0, eq), value = a.substr(eq + 1);
+    if (a.find_first_of("\r\n") != std::string::npos)
+      throw ConfigError(key, static_cast<int>(i + 1), where + key + " has a line break");
+    if (key.find('.') == std::string::npos)
+      throw ConfigError(key, static_cast<int>(i + 1), where + key + " is not section.key");
+    std::string toml_value = value;
+    try {
+      (void)toml::parse("v = " + value);
+    } catch (const toml::parse_error&) {
+      toml_value = "\"";
+      for (const char ch : value)
+        toml_value += (ch == '"' || ch == '\\') ? std::string("\\") + ch : std::string(1, ch);
+      toml_value += "\"";
+    }
+    if (const auto it = line_of_key.find(key); it != line_of_key.end()) lines[it->second].clear();
+    line_of_key[key] = lines.size();
+    lines.push_back(key + " = " + toml_value);
+  }
+  std::string text;
+  for (const std::string& line : lines) text += line + "\n";
+  toml::table root;
+  try {
+    root = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    const int line = line_of(e.source());
+    throw ConfigError(
+        "", line,
+        std::string(source) + ":" + std::to_string(line) + ": " + std::string(e.description()));
+  }
+  Binder binder(&root, std::string(source), /*integer_booleans=*/true);
   bind(binder, config);
   check_relations(config, source);
   return config;

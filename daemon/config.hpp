@@ -88,6 +88,14 @@ DaemonConfig parse_config(std::string_view toml_text, std::string_view source = 
 /// Reads and parses a file. Throws ConfigError (also when the file cannot be read).
 DaemonConfig load_config(const std::string& path);
 
+/// Applies "section.key=value" assignments (from a command line: experiments, one-off runs) over
+/// `config`, checked against the same key list and ranges as a file. Each value is read as a TOML
+/// value (`0.01`, `true`, `"icp"`); a bare word that is not one is taken as a string, and 0 / 1
+/// stand for false / true. A later assignment of a key wins. Errors name the assignment by its
+/// position: "<source>:2: occlusion.foo unknown key". Throws ConfigError.
+DaemonConfig apply_overrides(DaemonConfig config, const std::vector<std::string>& assignments,
+                             std::string_view source = "<overrides>");
+
 /// Every resolved value as ("section.key", "value"), in file order, for the start-up log.
 std::vector<std::pair<std::string, std::string>> describe(const DaemonConfig& config);
 

@@ -26,6 +26,7 @@
 
 namespace {
 
+using metaroom::daemon::apply_overrides;
 using metaroom::daemon::ConfigError;
 using metaroom::daemon::DaemonConfig;
 using metaroom::daemon::describe;
@@ -257,6 +258,66 @@ TEST(Config, DescribeListsEverySectionInFileOrder) {
   std::vector<std::string> in_code;
   for (const auto& [key, value] : values) in_code.push_back(key);
   EXPECT_EQ(in_code, in_file);
+}
+
+TEST(Config, OverridesSetKeysOverAConfigAndLeaveTheRestAlone) {
+  DaemonConfig base = parse_config("[store]\npath = \"a.db\"\n[occlusion]\nrange_margin = 0.3\n");
+  const DaemonConfig c = apply_overrides(
+      base, {"occlusion.furniture_hole=0.01", "sliding_window.mover_arrived_here=1",
+             "registration.method=gicp", "dynamic_clusters.objects_on_slivers=false",
+             "clustering.min_points=40", "occlusion.furniture_hole=0.02"});
+  EXPECT_EQ(c.store.path, "a.db");  // from the file, untouched
+  EXPECT_DOUBLE_EQ(c.core.occlusion.range_margin, 0.3);
+  EXPECT_DOUBLE_EQ(c.core.occlusion.furniture_hole, 0.02);  // the later assignment wins
+  EXPECT_TRUE(c.core.sliding_window.mover_arrived_here);    // 1 stands for true
+  EXPECT_EQ(c.core.registration.method, "gicp");            // a bare word is a string
+  EXPECT_FALSE(c.core.dynamic_clusters.objects_on_slivers);
+  EXPECT_EQ(c.core.clustering.min_points, 40);
+  // Nothing else moved: every other resolved value equals the base's.
+  auto expected = describe(base), got = describe(c);
+  ASSERT_EQ(expected.size(), got.size());
+  std::size_t differing = 0;
+  for (std::size_t i = 0; i < got.size(); ++i) differing += got[i] != expected[i];
+  EXPECT_EQ(differing,
+            5u);  // furniture_hole, mover_arrived_here, method, objects_on_slivers, min_points
+}
+
+TEST(Config, ABadOverrideIsNamedByItsPositionAndLosesNothing) {
+  const DaemonConfig base;
+  const auto error_of_overrides = [&](const std::vector<std::string>& a) {
+    try {
+      apply_overrides(base, a, "--set");
+    } catch (const ConfigError& e) {
+      return e;
+    }
+    ADD_FAILURE() << "no error";
+    return ConfigError("", -1, "");
+  };
+  auto e = error_of_overrides({"store.path=x.db", "occlusion.furniture_hol=0.01"});
+  EXPECT_EQ(e.key(), "occlusion.furniture_hol");
+  EXPECT_EQ(e.line(), 2);
+  EXPECT_NE(std::string(e.what()).find("--set:2"), std::string::npos) << e.what();
+  EXPECT_NE(std::string(e.what()).find("unknown key"), std::string::npos) << e.what();
+
+  e = error_of_overrides({"dds.domain_id=300"});
+  EXPECT_NE(std::string(e.what()).find("must be in ["), std::string::npos) << e.what();
+  e = error_of_overrides({"occlusion.range_margin=wide"});
+  EXPECT_NE(std::string(e.what()).find("must be a number"), std::string::npos) << e.what();
+  e = error_of_overrides({"sliding_window.mover_arrived_here=2"});
+  EXPECT_NE(std::string(e.what()).find("must be true or false"), std::string::npos) << e.what();
+  e = error_of_overrides({"noequals"});
+  EXPECT_NE(std::string(e.what()).find("section.key=value"), std::string::npos) << e.what();
+  e = error_of_overrides({"nosection=1"});
+  EXPECT_NE(std::string(e.what()).find("not section.key"), std::string::npos) << e.what();
+  e = error_of_overrides({"store.path=a\nlog.level = \"off\""});
+  EXPECT_NE(std::string(e.what()).find("line break"), std::string::npos) << e.what();
+  e = error_of_overrides({"registration.method=teleport"});
+  EXPECT_NE(std::string(e.what()).find("must be one of"), std::string::npos) << e.what();
+  e = error_of_overrides({"dynamic_clusters.min_points=100000", "dynamic_clusters.max_points=10"});
+  EXPECT_NE(std::string(e.what()).find("must not exceed"), std::string::npos) << e.what();
+  // A file's booleans stay strict: 1 is accepted from a command line only.
+  EXPECT_NE(std::string(error_of("[publish]\nincremental = 1\n").what()).find("true or false"),
+            std::string::npos);
 }
 
 }  // namespace
