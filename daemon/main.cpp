@@ -42,10 +42,13 @@ int main(int argc, char** argv) {
   std::string config_path;
   std::string log_level;
   bool check_config = false;
+  std::vector<std::string> overrides;
   app.add_option("-c,--config", config_path, "TOML config file (default: the built-in defaults)")
       ->check(CLI::ExistingFile);
   app.add_option("--log-level", log_level,
                  "trace, debug, info, warn, error, critical, off (overrides [log] level)");
+  app.add_option("--set", overrides,
+                 "section.key=value over the config file (repeatable; kept on SIGHUP reload)");
   app.add_flag("--check-config", check_config,
                "validate the config, print every resolved value, exit");
 
@@ -74,12 +77,16 @@ int main(int argc, char** argv) {
     try {
       config = config_path.empty() ? metaroom::daemon::DaemonConfig{}
                                    : metaroom::daemon::load_config(config_path);
+      if (!overrides.empty())
+        config = metaroom::daemon::apply_overrides(std::move(config), overrides, "--set");
     } catch (const metaroom::daemon::ConfigError& e) {
       spdlog::error("config error: {}", e.what());
       return kExitConfig;
     }
     if (log_level.empty()) metaroom::daemon::set_log_level(config.log.level);
-    log_config(config, config_path.empty() ? "<built-in defaults>" : config_path);
+    std::string source = config_path.empty() ? "<built-in defaults>" : config_path;
+    for (const std::string& o : overrides) source += " --set " + o;
+    log_config(config, source);
     if (check_config) {
       spdlog::info("config OK");
       return 0;
@@ -88,7 +95,7 @@ int main(int argc, char** argv) {
       return report("ingest", metaroom::daemon::batch_ingest(config, db, room, paths));
     if (rebuild->parsed())
       return report("rebuild", metaroom::daemon::batch_rebuild(config, db, room));
-    return metaroom::daemon::run_service(config, config_path);
+    return metaroom::daemon::run_service(config, config_path, overrides);
   } catch (const std::exception& e) {
     spdlog::critical("fatal: {}", e.what());
     return 1;

@@ -400,7 +400,8 @@ std::unique_ptr<dds::Domain> open_daemon_domain(const DaemonConfig& config, std:
   return std::make_unique<dds::Domain>(config.dds.domain_id, xml);
 }
 
-int run_service(const DaemonConfig& config, const std::string& config_path) {
+int run_service(const DaemonConfig& config, const std::string& config_path,
+                const std::vector<std::string>& overrides) {
   // Signals: blocked in every thread (threads inherit the mask), read from a signalfd here.
   sigset_t mask;
   sigemptyset(&mask);
@@ -527,7 +528,8 @@ int run_service(const DaemonConfig& config, const std::string& config_path) {
             spdlog::info("SIGHUP: no config file to reload");
           } else {
             try {
-              const DaemonConfig fresh = load_config(config_path);
+              const DaemonConfig fresh =
+                  apply_overrides(load_config(config_path), overrides, "--set");
               set_log_level(fresh.log.level);
               spdlog::info("SIGHUP: reloaded {}: log.level = {} (other keys need a restart)",
                            config_path, fresh.log.level);

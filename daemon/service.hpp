@@ -24,12 +24,14 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace metaroom::daemon {
 
 /// Runs until SIGTERM/SIGINT. Returns the process exit code. `config_path` ("" = none) is
-/// re-read on SIGHUP.
-int run_service(const DaemonConfig& config, const std::string& config_path);
+/// re-read on SIGHUP, with the command line's `overrides` (apply_overrides) over it again.
+int run_service(const DaemonConfig& config, const std::string& config_path,
+                const std::vector<std::string>& overrides = {});
 
 /// The query service's options as run_service() configures them from `config` (also used by
 /// bench/query_bench --config, so the bench measures the service the daemon runs).
