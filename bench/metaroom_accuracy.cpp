@@ -629,6 +629,10 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.sliding_window.went_no_return = n != 0;
   else if (k == "sliding_window.mover_arrived_here")
     p.sliding_window.mover_arrived_here = n != 0;
+  else if (k == "sliding_window.mover_arrival_span")
+    p.sliding_window.mover_arrival_span = n != 0;
+  else if (k == "sliding_window.mover_arrival_planes_standing")
+    p.sliding_window.mover_arrival_planes_standing = n != 0;
   else if (k == "sliding_window.mover_per_place")
     p.sliding_window.mover_per_place = n != 0;
   else if (k == "dynamic_clusters.planar_floor_keep")
@@ -2073,9 +2077,9 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
                 if (within_footprint(a, m, tol)) {
                   ++arr;
                   char b[120];
-                  std::snprintf(b, sizeof b, " v%llu (%.2f %.2f) top %.2f ext %.2f;",
+                  std::snprintf(b, sizeof b, " v%llu (%.2f %.2f) top %.2f bottom %.2f ext %.2f;",
                                 static_cast<unsigned long long>(m.version), m.centroid.x(),
-                                m.centroid.y(), m.z_max, m.extent);
+                                m.centroid.y(), m.z_max, m.z_min, m.extent);
                   near += b;
                 }
               std::printf("        movers of its shape %zu (%zu here); arrivals here %zu:%s\n",

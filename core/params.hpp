@@ -396,6 +396,17 @@ struct SlidingWindowParams {
   /// 13 / 18; seed 1, chair 1016's seat at obs 20). A new cupboard arrives too, but nothing of
   /// its shape ever moved. false: off
   bool mover_arrived_here = false;
+  /// Rule 4c asks "fits in" in height too: the candidate's bottom (1st percentile of z off the
+  /// room's shell) at most mover_tolerance below the arrival's (Mover::z_min). A chair's seat or
+  /// back lies within the chair that arrived; a desk's front under a laptop that arrived on the
+  /// desk lies below it, and was there before (office-week seed 2, desk 1009 under laptop 1028:
+  /// BENCHMARKS.md issue 4, "Session 15 (movers)"). false: 4c's footprint and top only
+  bool mover_arrival_span = false;
+  /// Rule 4c asks a plane only standing on the floor (a chair's back with its rear legs, seen
+  /// from behind) or lying flat (normal within 45 deg of vertical: a seat), not an upright plane
+  /// off the floor (a desk's rail beside a box that arrived; "Session 15 (movers)" variant D).
+  /// false: every plane up to mover_planar_extent
+  bool mover_arrival_planes_standing = false;
 };
 
 /// Stage 8: dynamic clusters of observation (-) meta-room.

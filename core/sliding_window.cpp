@@ -172,10 +172,21 @@ bool part_of_standing_mover(const PointCloud& points, const std::vector<Mover>& 
   return part_of_mover_here(describe_mover(off), standing, params.mover_tolerance);
 }
 
+/// SlidingWindowParams::mover_arrival_planes_standing: a plane that stands on the floor (a
+/// chair's back with its rear legs) or lies flat (its normal within 45 deg of vertical: a seat)
+/// may be part of a chair; an upright plane off the floor is furniture's (a desk's rail).
+bool lying_or_standing(const PointCloud& plane, const SlidingWindowParams& params,
+                       const RoomBounds* bounds) {
+  if (bounds && stands_on_floor(plane, *bounds, params.mover_tolerance)) return true;
+  const OrientedBox box = oriented_box(plane);
+  return box.valid && std::abs(box.axes.col(2).z()) >= std::sqrt(0.5f);
+}
+
 /// Rule 4c for one candidate (SlidingWindowParams::mover_arrived_here): its points off the
 /// room's shell (at least min_points: a floor patch a chair uncovered is the room's) fit in
 /// something of a moved mover's shape that arrived at its place. A plane longer than
-/// mover_planar_extent is a surface (a cupboard's face), never asked, as in rule 4.
+/// mover_planar_extent is a surface (a cupboard's face), never asked, as in rule 4; with
+/// mover_arrival_planes_standing, nor an upright plane off the floor (a desk's rail).
 bool arrival_of_a_mover(const PointCloud& points, const std::vector<Mover>& movers,
                         const std::vector<Mover>& arrivals, const SlidingWindowParams& params,
                         const RoomBounds* bounds, double shell_distance) {
@@ -193,7 +204,10 @@ bool arrival_of_a_mover(const PointCloud& points, const std::vector<Mover>& move
       (!(params.mover_planar_extent > 0.0) ||
        static_cast<double>(oriented_box(off).sides.maxCoeff()) > params.mover_planar_extent))
     return false;
-  return arrived_mover_here(describe_mover(off), movers, arrivals, params.mover_tolerance);
+  if (plane && params.mover_arrival_planes_standing && !lying_or_standing(off, params, bounds))
+    return false;
+  return arrived_mover_here(describe_mover(off), movers, arrivals, params.mover_tolerance,
+                            params.mover_arrival_span);
 }
 
 /// Rule 2b asks only objects, as the movers from dynamic clusters are: at least min_points off
@@ -235,6 +249,7 @@ Mover describe_mover(const PointCloud& cluster) {
   z.reserve(cluster.size());
   for (const auto& p : cluster.xyz) z.push_back(p.z());
   m.z_max = quantile(z, 0.99);
+  m.z_min = quantile(z, 0.01);
   // Horizontal PCA: the footprint's axes, whatever the object's yaw.
   Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
   const Eigen::Vector2d c = m.centroid.head<2>().cast<double>();
@@ -295,7 +310,7 @@ bool part_of_mover_here(const Mover& candidate, const std::vector<Mover>& standi
 }
 
 bool arrived_mover_here(const Mover& candidate, const std::vector<Mover>& movers,
-                        const std::vector<Mover>& arrivals, double tolerance) {
+                        const std::vector<Mover>& arrivals, double tolerance, bool span) {
   const auto tol = static_cast<float>(tolerance);
   const auto of_a_moved_shape = [&](const Mover& a) {
     return std::any_of(movers.begin(), movers.end(),
@@ -303,6 +318,7 @@ bool arrived_mover_here(const Mover& candidate, const std::vector<Mover>& movers
   };
   return std::any_of(arrivals.begin(), arrivals.end(), [&](const Mover& a) {
     return candidate.z_max <= a.z_max + tol && candidate.extent <= a.extent + tol &&
+           (!span || candidate.z_min >= a.z_min - tol) &&
            within_footprint(candidate, a, tolerance) && of_a_moved_shape(a);
   });
 }
@@ -344,6 +360,7 @@ void remember_mover(std::vector<Mover>& movers, const Mover& m_in, double tolera
                                     (!per_place || within_footprint(m_in, o, tolerance));
                                 if (same) {
                                   m.extent = std::max(m.extent, o.extent);
+                                  m.z_min = std::min(m.z_min, o.z_min);
                                   m.seen_standing = m.seen_standing || o.seen_standing;
                                   m.moved = m.moved || o.moved;  // it moved to this place
                                 }

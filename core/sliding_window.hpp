@@ -77,6 +77,7 @@ struct Mover {
   /// seen at another place before (SlidingWindowParams::mover_needs_seen_elsewhere). false: a
   /// sighting of something that arrived, which the movers rules ignore.
   bool moved = true;
+  float z_min = 0.f;  ///< its bottom: 1st percentile of z [m] (rule 4c's mover_arrival_span)
 };
 
 /// The shape descriptor of a cluster (z is up). An empty cloud gives a zero mover.
@@ -112,9 +113,11 @@ bool part_of_mover_here(const Mover& candidate, const std::vector<Mover>& standi
 /// `arrivals` (top at most `tolerance` above it, at most `tolerance` wider, within its footprint)
 /// whose shape is that of one of `movers` that moved (matches_mover): a view of something that
 /// moves, at a place it was seen arriving. A partial view of a chair has a lower top than the
-/// chair seen arriving whole; a desk's front below a laptop that arrived on it is wider.
+/// chair seen arriving whole; a desk's front below a laptop that arrived on it is wider. With
+/// `span` (SlidingWindowParams::mover_arrival_span) it fits in height too: its bottom at most
+/// `tolerance` below the arrival's (a desk's front under a laptop is not within the laptop).
 bool arrived_mover_here(const Mover& candidate, const std::vector<Mover>& movers,
-                        const std::vector<Mover>& arrivals, double tolerance);
+                        const std::vector<Mover>& arrivals, double tolerance, bool span = false);
 
 /// True when the cluster stands on the room's floor: its lowest points (1st percentile of z)
 /// within `tolerance` of bounds.floor_z, as a chair's legs or a box are (not a desk's rail).

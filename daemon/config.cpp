@@ -388,6 +388,8 @@ void bind(Binder& b, DaemonConfig& c) {
     b.boolean("went_no_return", p.went_no_return);
     b.real("min_share_after_whole", p.min_share_after_whole, 0.0, 1.0);
     b.boolean("mover_arrived_here", p.mover_arrived_here);
+    b.boolean("mover_arrival_span", p.mover_arrival_span);
+    b.boolean("mover_arrival_planes_standing", p.mover_arrival_planes_standing);
   });
   b.section("dynamic_clusters", [&] {
     auto& p = core.dynamic_clusters;

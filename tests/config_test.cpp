@@ -84,6 +84,8 @@ mover_refresh_standing = true
 went_no_return = true
 min_share_after_whole = 0.3
 mover_arrived_here = true
+mover_arrival_span = true
+mover_arrival_planes_standing = true
 )");
   EXPECT_EQ(c.store.path, "/tmp/x.db");
   EXPECT_EQ(c.core.registration.method, "gicp");
@@ -97,6 +99,8 @@ mover_arrived_here = true
   EXPECT_TRUE(c.core.sliding_window.went_no_return);
   EXPECT_DOUBLE_EQ(c.core.sliding_window.min_share_after_whole, 0.3);
   EXPECT_TRUE(c.core.sliding_window.mover_arrived_here);
+  EXPECT_TRUE(c.core.sliding_window.mover_arrival_span);
+  EXPECT_TRUE(c.core.sliding_window.mover_arrival_planes_standing);
 }
 
 TEST(Config, ThePublishSectionReachesTheCore) {

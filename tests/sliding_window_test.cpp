@@ -384,6 +384,89 @@ TEST(SlidingWindow,
   EXPECT_EQ(added_with({}, arrivals), 2u);
 }
 
+TEST(SlidingWindow,
+     ADeskFrontUnderAnArrivedLaptopIsAddedWithMoverArrivalSpanButTheChairsPartIsNot) {
+  // Rule 4c with mover_arrival_span. The lower part of a chair (9, 0-0.5 m) and a desk's front
+  // (3, 0.35-0.65 m, a box 0.3 x 0.1 m: not planar) stand still through the window. The chair
+  // arrived whole (0-0.8 m) where its part stands; a laptop arrived on the desk above the front
+  // (0.72-0.8 m, 0.4 x 0.3 m), at a chair's top height and narrower than the moved chair (0.4 x
+  // 0.4 m, elsewhere), so it has a moved mover's shape, and the front fits under its top, within
+  // its width and footprint: plain 4c refuses both. The front's bottom lies 0.37 m below the
+  // laptop's, so it is not within what arrived (it was there before, as seed 2's desk 1009 under
+  // laptop 1028); the chair's part lies within the chair.
+  const auto never_seen_empty = [](const PointCloud&) { return false; };
+  const PointCloud elsewhere = box_surface({-2.f, -1.f, 0.f}, {-1.6f, -0.6f, 0.8f}, 9, 77);
+  const std::vector<metaroom::Mover> movers = {metaroom::describe_mover(elsewhere)};
+  std::deque<PointCloud> window;
+  for (std::uint32_t k = 0; k < 5; ++k) {
+    PointCloud c = box_surface({2.f, 0.8f, 0.35f}, {2.3f, 0.9f, 0.65f}, 3, 250 + k);
+    metaroom::append(c, box_surface({0.8f, -1.f, 0.f}, {1.2f, -0.6f, 0.5f}, 9, 260 + k));
+    c.sensor_origin = {0.f, 0.f, 1.2f};
+    window.push_back(c);
+  }
+  const PointCloud chair_arrived = box_surface({0.8f, -1.f, 0.f}, {1.2f, -0.6f, 0.8f}, 9, 279);
+  const PointCloud laptop_arrived = box_surface({1.95f, 0.7f, 0.72f}, {2.35f, 1.f, 0.8f}, 4, 280);
+  const std::vector<metaroom::Mover> arrivals = {metaroom::describe_mover(chair_arrived),
+                                                 metaroom::describe_mover(laptop_arrived)};
+  metaroom::SlidingWindowParams plain;
+  plain.mover_arrived_here = true;
+  const auto a = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, plain, movers,
+                                                  nullptr, 0.0, never_seen_empty, {}, {}, arrivals);
+  ASSERT_TRUE(a.ok) << a.failure;
+  EXPECT_EQ(a.mover_rejected, 0u);
+  EXPECT_EQ(a.mover_arrival_rejected, 2u);  // plain 4c: the chair's part and the desk's front
+  EXPECT_EQ(a.added_clusters, 0u);
+
+  metaroom::SlidingWindowParams span = plain;
+  span.mover_arrival_span = true;
+  const auto b = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, span, movers,
+                                                  nullptr, 0.0, never_seen_empty, {}, {}, arrivals);
+  ASSERT_TRUE(b.ok) << b.failure;
+  EXPECT_EQ(b.mover_arrival_rejected, 1u);
+  ASSERT_EQ(b.added_clusters, 1u);
+  for (auto l : b.to_add.label) EXPECT_EQ(l, 3u);  // only the desk's front
+}
+
+TEST(SlidingWindow,
+     AnUprightRailBesideAnArrivedBoxIsAddedWithMoverArrivalPlanesStandingButASeatIsNot) {
+  // Rule 4c with mover_arrival_planes_standing. A desk's rail (3: an upright plane 0.6 x 0.07 m,
+  // 0.25-0.32 m above the floor) stands beside where a box arrived (0-0.4 m, 0.7 x 0.4 m; a box
+  // of its shape moved elsewhere), and a chair's seat (9: a horizontal plane at 0.45 m) where a
+  // chair arrived (a chair moved elsewhere). Both fit in their arrival: plain 4c refuses both.
+  // Asking planes only lying flat or standing on the floor keeps the rail, refuses the seat.
+  const auto never_seen_empty = [](const PointCloud&) { return false; };
+  const std::vector<metaroom::Mover> movers = {
+      metaroom::describe_mover(box_surface({-2.f, -1.f, 0.f}, {-1.6f, -0.6f, 0.8f}, 9, 77)),
+      metaroom::describe_mover(box_surface({-2.f, 1.f, 0.f}, {-1.3f, 1.4f, 0.4f}, 6, 78))};
+  std::deque<PointCloud> window;
+  for (std::uint32_t k = 0; k < 5; ++k) {
+    PointCloud c = box_surface({2.f, 0.8f, 0.25f}, {2.6f, 0.8f, 0.32f}, 3, 350 + k);
+    metaroom::append(c, box_surface({0.8f, -1.f, 0.45f}, {1.2f, -0.6f, 0.45f}, 9, 360 + k));
+    c.sensor_origin = {0.f, 0.f, 1.2f};
+    window.push_back(c);
+  }
+  const std::vector<metaroom::Mover> arrivals = {
+      metaroom::describe_mover(box_surface({0.8f, -1.f, 0.f}, {1.2f, -0.6f, 0.8f}, 9, 379)),
+      metaroom::describe_mover(box_surface({1.9f, 0.6f, 0.f}, {2.6f, 1.f, 0.4f}, 6, 380))};
+  metaroom::SlidingWindowParams plain;
+  plain.mover_arrived_here = true;
+  const auto a = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, plain, movers,
+                                                  nullptr, 0.0, never_seen_empty, {}, {}, arrivals);
+  ASSERT_TRUE(a.ok) << a.failure;
+  EXPECT_EQ(a.mover_rejected, 0u);
+  EXPECT_EQ(a.mover_arrival_rejected, 2u);  // plain 4c: the rail and the seat
+  EXPECT_EQ(a.added_clusters, 0u);
+
+  metaroom::SlidingWindowParams standing = plain;
+  standing.mover_arrival_planes_standing = true;
+  const auto b = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, standing, movers,
+                                                  nullptr, 0.0, never_seen_empty, {}, {}, arrivals);
+  ASSERT_TRUE(b.ok) << b.failure;
+  EXPECT_EQ(b.mover_arrival_rejected, 1u);
+  ASSERT_EQ(b.added_clusters, 1u);
+  for (auto l : b.to_add.label) EXPECT_EQ(l, 3u);  // only the rail
+}
+
 TEST(SlidingWindow, AThingThatCameAndWentIsNotAddedButAnArrivalThatStaysIs) {
   // The chair (9) stands at place 4 in observations 0, 2 and 4 and at place 0 in 1 and 3: IV-C
   // counts 3 of 5 and adds it. The cupboard (5) arrives at observation 2 and stays. Seen
