@@ -825,6 +825,28 @@ std::vector<Mover> removed_content(const PointCloud& s1, const ClusteringResult&
   return out;
 }
 
+/// SlidingWindowParams::mover_arrival_span: the bottom (1st percentile of z) of what arrived in
+/// `cluster` (its points off the shell), leaving out the points an earlier view saw present (the
+/// nearest return of their bin within `margin` of them): a desk's front clustered with the laptop
+/// that arrived on the desk was there before. Every point seen before: the cluster's bottom.
+float arrived_bottom(const PointCloud& cluster, const std::vector<SphericalRangeImage>& earlier,
+                     double margin) {
+  const auto m = static_cast<float>(margin);
+  std::vector<std::size_t> arrived;
+  for (std::size_t i = 0; i < cluster.size(); ++i) {
+    const bool seen =
+        std::any_of(earlier.begin(), earlier.end(), [&](const SphericalRangeImage& v) {
+          std::uint32_t b = 0;
+          float range = 0.f;
+          if (!v.bin_of(cluster.xyz[i], b, range)) return false;
+          const float rmin = v.nearest(b);
+          return !std::isinf(rmin) && std::abs(rmin - range) <= m;
+        });
+    if (!seen) arrived.push_back(i);
+  }
+  return describe_mover(arrived.empty() ? cluster : select(cluster, arrived)).z_min;
+}
+
 /// Change evidence for every dynamic cluster from the window's earlier views (`earlier`, each
 /// from its own sensor origin): DynamicCluster::free_before, present_before and mover_here. With
 /// DynamicClusterParams::need_change_evidence, a cluster that an earlier view saw there, that no
@@ -867,6 +889,15 @@ void weigh_change_evidence(DynamicClustersResult& dynamic, MetaRoom& room,
     const bool rule = params.dynamic_clusters.need_change_evidence;
     if (rule && seen_free) {  // it arrived here
       Mover a = m;
+      // Rule 4c asks what arrived, not what it stands beside; and nothing of a cluster an earlier
+      // view also saw there (present_before: a far desk front seen free by one view and present
+      // by another, office-week seed 2, desk 1009 at 4.3 m), which then holds no candidate.
+      if (swp.mover_arrival_span)
+        a.z_min = c.present_before >= fraction
+                      ? std::numeric_limits<float>::infinity()
+                      : arrived_bottom(off_room_shell(c.points, room.bounds,
+                                                      params.occlusion.structure_distance),
+                                       earlier, params.occlusion.range_margin);
       a.version = room.version;
       a.seen_standing = true;
       remember_mover(room.arrivals, a, swp.mover_tolerance, swp.mover_memory, true);
