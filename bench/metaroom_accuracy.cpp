@@ -1859,9 +1859,9 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
                 if (within_footprint(a, m, tol)) {
                   ++arr;
                   char b[120];
-                  std::snprintf(b, sizeof b, " v%llu (%.2f %.2f) top %.2f ext %.2f;",
+                  std::snprintf(b, sizeof b, " v%llu (%.2f %.2f) top %.2f bottom %.2f ext %.2f;",
                                 static_cast<unsigned long long>(m.version), m.centroid.x(),
-                                m.centroid.y(), m.z_max, m.extent);
+                                m.centroid.y(), m.z_max, m.z_min, m.extent);
                   near += b;
                 }
               std::printf("        movers of its shape %zu (%zu here); arrivals here %zu:%s\n",
