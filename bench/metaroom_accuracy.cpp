@@ -429,7 +429,8 @@ struct Options {
   bool consistency_detail = false;  ///< --consistency-detail: decompose each pair's A (-) B
   bool edge_trace = false;   ///< --edge-trace: the last observation's lost dynamic points by cause
   bool piece_trace = false;  ///< --piece-trace: the last observation's unreported components
-  bool furniture_detail = false;  ///< --furniture-detail: the never-moved furniture's A (-) B
+  bool furniture_detail = false;        ///< --furniture-detail: the never-moved furniture's A (-) B
+  std::set<std::uint32_t> patch_trace;  ///< --patch-trace: these objects' tops per update
   /// --check-incremental: the chronological run publishes every version both ways
   /// (published_cloud vs published_cloud_incremental) and compares them bit for bit.
   bool check_incremental = false;
@@ -567,6 +568,14 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.occlusion.furniture_hole = x;
   else if (k == "occlusion.furniture_hole_reach")
     p.occlusion.furniture_hole_reach = x;
+  else if (k == "occlusion.coplanar_patch")
+    p.occlusion.coplanar_patch = x;
+  else if (k == "occlusion.coplanar_patch_reach")
+    p.occlusion.coplanar_patch_reach = x;
+  else if (k == "occlusion.coplanar_patch_share")
+    p.occlusion.coplanar_patch_share = x;
+  else if (k == "occlusion.coplanar_patch_min_points")
+    p.occlusion.coplanar_patch_min_points = n;
   else if (k == "occlusion.surface_radius")
     p.occlusion.surface_radius = x;
   else if (k == "occlusion.surface_max_curvature")
@@ -1313,8 +1322,9 @@ struct Provenance {
   std::vector<std::uint8_t> removed_rule;
   std::vector<std::int16_t> removed_added, removed_at;
 };
-const char* const kProvRule[] = {"first view", "occlusion add", "shell hole",     "window",
-                                 "densify",    "fill",          "furniture hole", "?"};
+const char* const kProvRule[] = {"first view",     "occlusion add",  "shell hole",
+                                 "window",         "densify",        "fill",
+                                 "furniture hole", "coplanar patch", "?"};
 
 void track_provenance(Provenance& p, const UpdateResult& r, const MetaRoom& room, int obs_id) {
   const PointCloud& now = room.cloud;
@@ -1340,14 +1350,14 @@ void track_provenance(Provenance& p, const UpdateResult& r, const MetaRoom& room
       r.initialised ? now.size() : 0, r.initialised ? 0 : r.points_added_occlusion,
       r.points_added_structure,       r.points_added_window,
       r.points_added_densify,         r.points_added_fill,
-      r.points_added_furniture_hole};
-  for (std::uint8_t k = 0; k < 7; ++k)
+      r.points_added_furniture_hole,  r.points_added_coplanar_patch};
+  for (std::uint8_t k = 0; k < 8; ++k)
     for (std::size_t n = 0; n < counts[k] && j < now.size(); ++n, ++j) {
       rule.push_back(k);
       added.push_back(static_cast<std::int16_t>(obs_id));
     }
   for (; j < now.size(); ++j) {  // the counts did not cover the core: say so in the table
-    rule.push_back(7);
+    rule.push_back(8);
     added.push_back(static_cast<std::int16_t>(obs_id));
   }
   p.core = now;
@@ -1426,6 +1436,92 @@ std::string face_of(const GtObject& g, const Eigen::Vector3f& x, const GtGeometr
   for (float t = 0.03f; t <= 0.25f; t += 0.02f)
     if (structure.near(x + t * normal)) return f + " (faces structure)";
   return f;
+}
+
+/// --patch-trace (session 16, patches): per update of an order, the observation's points on
+/// object `id`'s top (its label, within 2 cm of its 95th-percentile z): how many the core held
+/// within 1 cm before, how many this update admitted, and the patches (2 cm components of 100
+/// points or more) still beyond 1 cm of the core after it, each with what every window view had
+/// in its bins (range image around that view's origin): S a return within 3 cm of the point's
+/// range (sampled), o nearer (occluded), t farther (seen through), d no return (dropout).
+struct PatchTraceState {
+  PointCloud before;
+};
+void patch_trace(PatchTraceState& st, const std::set<std::uint32_t>& ids, int order, std::size_t k,
+                 int obs_id, const UpdateResult& r, const MetaRoom& room,
+                 const CoreParams& params) {
+  if (r.initialised || room.history.empty() || !room.history.back().has_label()) {
+    st.before = room.cloud;
+    return;
+  }
+  const PointCloud& obs = room.history.back();
+  for (std::uint32_t id : ids) {
+    std::vector<float> z;
+    for (std::size_t i = 0; i < obs.size(); ++i)
+      if (obs.label[i] == id) z.push_back(obs.xyz[i].z());
+    if (z.size() < 100) continue;
+    std::nth_element(z.begin(), z.begin() + z.size() * 95 / 100, z.end());
+    const float top = z[z.size() * 95 / 100];
+    std::vector<std::size_t> idx;
+    for (std::size_t i = 0; i < obs.size(); ++i)
+      if (obs.label[i] == id && std::abs(obs.xyz[i].z() - top) <= 0.02f) idx.push_back(i);
+    const PointCloud tops = select(obs, idx);
+    DifferenceParams d1;
+    d1.distance = 0.01;
+    const DifferenceResult nb = difference(tops, st.before, d1);
+    const DifferenceResult na = difference(tops, room.cloud, d1);
+    if (!nb.ok || !na.ok) continue;
+    const PointCloud missing = select(tops, na.indices);
+    std::printf(
+        "      patch order %d upd %zu obs %d id %u top z %.3f: %zu points, held before %zu, "
+        "admitted %zu, missing %zu (occl +%zu window +%zu in %zu clusters, furn +%zu)\n",
+        order, k, obs_id, id, top, tops.size(), tops.size() - nb.indices.size(),
+        nb.indices.size() - na.indices.size(), missing.size(), r.points_added_occlusion,
+        r.points_added_window, r.sliding_window.added_clusters, r.points_added_furniture_hole);
+    if (missing.size() < 100) continue;
+    const ClusteringResult c = cluster_euclidean(missing, 0.02, 100, 2000000);
+    if (!c.ok || c.clusters.empty()) continue;
+    std::vector<SphericalRangeImage> views;
+    for (const PointCloud& v : room.history) {
+      views.emplace_back(v.sensor_origin, params.occlusion.angular_bin);
+      views.back().insert(v);
+    }
+    DifferenceParams d3;
+    d3.distance = 0.03;
+    for (const auto& cl : c.clusters) {
+      const PointCloud pts = select(missing, cl);
+      Eigen::Vector3f m = Eigen::Vector3f::Zero();
+      for (const auto& x : pts.xyz) m += x;
+      m /= static_cast<float>(pts.size());
+      const DifferenceResult beyond3 = difference(pts, room.cloud, d3);
+      std::printf("        patch %zu pts at (%.2f %.2f %.2f), beyond 3 cm %zu; views:", pts.size(),
+                  m.x(), m.y(), m.z(), beyond3.ok ? beyond3.indices.size() : 0);
+      for (const SphericalRangeImage& img : views) {
+        std::size_t S = 0, o = 0, t = 0, dr = 0;
+        for (const auto& x : pts.xyz) {
+          std::uint32_t bin;
+          float range;
+          if (!img.bin_of(x, bin, range)) {
+            ++dr;
+            continue;
+          }
+          const float near = img.nearest(bin);
+          if (!std::isfinite(near))
+            ++dr;
+          else if (near < range - 0.03f)
+            ++o;
+          else if (near > range + 0.03f)
+            ++t;
+          else
+            ++S;
+        }
+        const double n = static_cast<double>(pts.size()) / 100.0;
+        std::printf(" [S%.0f o%.0f t%.0f d%.0f]", S / n, o / n, t / n, dr / n);
+      }
+      std::printf("\n");
+    }
+  }
+  st.before = room.cloud;
 }
 
 void furniture_detail(const std::vector<PointCloud>& rooms, const std::vector<Provenance>& prov,
@@ -2052,8 +2148,9 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
                 what, m.points, m.centroid.x(), m.centroid.y(), m.z_max, m.extent, dyn, top, top_n,
                 pattern.c_str());
           };
-          std::size_t from = room.cloud.size() - r.points_added_furniture_hole -
-                             r.points_added_fill - r.points_added_window;
+          std::size_t from = room.cloud.size() - r.points_added_coplanar_patch -
+                             r.points_added_furniture_hole - r.points_added_fill -
+                             r.points_added_window;
           for (std::size_t i = 0; i < w.added.size(); ++i) {
             by_label("added", w.added[i], room.cloud, from,
                      i < w.added_pattern.size() ? w.added_pattern[i] : std::string());
@@ -2239,7 +2336,11 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
       for (const auto& [K, F] : opt.layer_ks) order_rules.push_back(LayerRule{K, F, {}, 0});
       std::function<void(std::size_t, const UpdateResult&, const MetaRoom&)> each;
       Provenance prov;
+      PatchTraceState patch_state;  // --patch-trace
       each = [&](std::size_t k, const UpdateResult& r, const MetaRoom& room) {
+        if (!opt.patch_trace.empty())
+          patch_trace(patch_state, opt.patch_trace, s, k, obs[order[k]].gt.observation, r, room,
+                      params);
         for (LayerRule& rule : order_rules) rule.update(room.shell_layer, room.version);
         if (opt.furniture_detail) track_provenance(prov, r, room, obs[order[k]].gt.observation);
         if (r.initialised) return;
@@ -2477,6 +2578,14 @@ int main(int argc, char** argv) {
       }
     } else if (a == "--consistency-detail") {
       opt.consistency_detail = true;
+    } else if (a == "--patch-trace") {
+      std::string s = value();
+      for (std::size_t p = 0; p <= s.size();) {
+        const std::size_t q = std::min(s.find(',', p), s.size());
+        if (q > p)
+          opt.patch_trace.insert(static_cast<std::uint32_t>(std::atoi(s.substr(p, q - p).c_str())));
+        p = q + 1;
+      }
     } else if (a == "--furniture-detail") {
       opt.furniture_detail = true;
     } else if (a == "--check-incremental") {
@@ -2500,7 +2609,7 @@ int main(int argc, char** argv) {
                    "section.key=value] [--verbose] [--trace ID,ID] [--consistency-detail] "
                    "[--only-orders 1,3] [--dump-holes FILE] [--range-scaled-outliers] "
                    "[--publish-surface R] [--check-incremental] [--change-detail] [--edge-trace] "
-                   "[--piece-trace] [--furniture-detail]\n");
+                   "[--piece-trace] [--furniture-detail] [--patch-trace ID,ID]\n");
       return 2;
     }
   }

@@ -4,6 +4,7 @@
 #include "core/difference.hpp"
 #include "core/dynamic_clusters.hpp"
 #include "core/oriented_box.hpp"
+#include "core/plane_fit.hpp"
 
 #include <Eigen/Eigenvalues>
 
@@ -532,6 +533,101 @@ PointCloud furniture_hole_samples(const PointCloud& obs, const DynamicClustersRe
   const std::vector<std::size_t> lateral =
       lateral_holes(reference, moved, published, hole, publish);
   return select(moved, lateral);
+}
+
+/// OcclusionParams::coplanar_patch: the components (clustering tolerance, at least
+/// coplanar_patch_min_points) of this view's samples off the room's shell and in no dynamic
+/// cluster that lie `gap` or more from every core and layer point, and that continue a plane the
+/// core holds beside them: the core points within coplanar_patch_reach of the component have a
+/// RANSAC plane (coplanar_patch distance) holding most of them, and at least
+/// coplanar_patch_share of the component lies within that distance of it. Those samples, kept
+/// where they are still `gap` from the published cloud once moved onto its local plane (a
+/// lateral hole, not the depth band across the sheet), join the core. A desk top seen from the
+/// sweep's height at a grazing angle is sampled in patches that differ per view; the first
+/// view's patch is the core's, and a later view's patch beside it is a new cluster behind
+/// nothing (paper Algorithm 1 keeps it out) that the other views do not sample again, so the
+/// sliding window (IV-C) never re-adds it either: two orders then hold two different tops
+/// (Table I; BENCHMARKS.md issue 4, "Session 16 (patches)"). A thing standing on the top (a cup,
+/// a laptop) stands off its plane; a component that touches no held face is left to IV-C.
+/// Returns the samples as moved onto the plane.
+PointCloud coplanar_patch_samples(const PointCloud& obs, const DynamicClustersResult& dynamic,
+                                  const MetaRoom& room, const OcclusionParams& op,
+                                  const ClusteringParams& clustering, double gap,
+                                  const PublishParams& publish) {
+  std::vector<char> in_cluster(obs.size(), 0);
+  for (const DynamicCluster& c : dynamic.clusters)
+    for (std::size_t i : c.indices) in_cluster[i] = 1;
+  std::vector<std::size_t> off_shell;
+  for (std::size_t i = 0; i < obs.size(); ++i)
+    if (!in_cluster[i] && !on_room_shell(obs.xyz[i], room.bounds, op.structure_distance))
+      off_shell.push_back(i);
+  if (off_shell.empty() || room.cloud.empty()) return {};
+  PointCloud published = room.cloud;
+  append(published, room.shell_layer.points);
+  DifferenceParams far_params;
+  far_params.distance = gap;
+  const PointCloud samples = select(obs, off_shell);
+  const DifferenceResult far = difference(samples, published, far_params);
+  if (!far.ok || far.indices.empty()) return {};
+  const PointCloud candidates = select(samples, far.indices);
+  const int min_points = std::max(3, op.coplanar_patch_min_points);
+  const ClusteringResult comps =
+      cluster_euclidean(candidates, clustering.tolerance, min_points, clustering.max_points);
+  if (!comps.ok) return {};
+  const float reach = static_cast<float>(op.coplanar_patch_reach);
+  DifferenceParams reach_params;
+  reach_params.distance = op.coplanar_patch_reach;
+  PointCloud accepted;
+  for (const std::vector<std::size_t>& comp : comps.clusters) {
+    const PointCloud pts = select(candidates, comp);
+    // The held face beside it: the core points within reach (a box first, then the distance).
+    Eigen::Vector3f lo = pts.xyz.front(), hi = pts.xyz.front();
+    for (const Eigen::Vector3f& x : pts.xyz) {
+      lo = lo.cwiseMin(x);
+      hi = hi.cwiseMax(x);
+    }
+    lo.array() -= reach;
+    hi.array() += reach;
+    std::vector<std::size_t> boxed;
+    for (std::size_t i = 0; i < room.cloud.size(); ++i) {
+      const Eigen::Vector3f& x = room.cloud.xyz[i];
+      if ((x.array() >= lo.array()).all() && (x.array() <= hi.array()).all()) boxed.push_back(i);
+    }
+    if (boxed.size() < static_cast<std::size_t>(min_points)) continue;
+    const PointCloud box = select(room.cloud, boxed);
+    const DifferenceResult away = difference(box, pts, reach_params);
+    if (!away.ok) continue;
+    std::vector<char> is_away(box.size(), 0);
+    for (std::size_t i : away.indices) is_away[i] = 1;
+    PointCloud face;
+    for (std::size_t i = 0; i < box.size(); ++i)
+      if (!is_away[i]) face.xyz.push_back(box.xyz[i]);
+    if (face.size() < static_cast<std::size_t>(min_points)) continue;
+    // One plane holds most of the held face there (not an edge, a corner or clutter).
+    const std::vector<int> inliers = plane_inliers(face, op.coplanar_patch);
+    if (inliers.size() <
+        static_cast<std::size_t>(op.coplanar_patch_share * static_cast<double>(face.size())))
+      continue;
+    std::vector<Eigen::Vector3f> on;
+    on.reserve(inliers.size());
+    for (int i : inliers) on.push_back(face.xyz[static_cast<std::size_t>(i)]);
+    const PlaneFit plane = fit_plane(on);
+    if (!plane.ok) continue;
+    std::vector<std::size_t> coplanar;
+    for (std::size_t i = 0; i < pts.size(); ++i)
+      if (std::abs(plane.normal.dot(pts.xyz[i].cast<double>() - plane.centre)) <= op.coplanar_patch)
+        coplanar.push_back(i);
+    if (coplanar.size() <
+        static_cast<std::size_t>(op.coplanar_patch_share * static_cast<double>(pts.size())))
+      continue;  // the component stands off the face: something on it, or another surface
+    append(accepted, select(pts, coplanar));
+  }
+  if (accepted.empty()) return {};
+  PointCloud reference = published;
+  append(reference, accepted);
+  const std::vector<std::size_t> lateral =
+      lateral_holes(reference, accepted, published, gap, publish);
+  return select(accepted, lateral);
 }
 
 /// Fill bridges (OcclusionParams::surface_fill_bridge): points between two of this view's
@@ -1571,6 +1667,20 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
       append(room.cloud, holes);
       r.points_added_furniture_hole = holes.size();
       r.points_added += holes.size();
+      r.metaroom_points_after = room.cloud.size();
+    }
+    r.seconds.apply += since(t0);
+  }
+  // ---- Coplanar patches: this view's samples of a face the core holds, in a patch beside the
+  // held one that no other view samples again (coplanar_patch). Into the core: furniture moves.
+  if (op.coplanar_patch > 0.0 && r.dynamic.ok) {
+    t0 = Clock::now();
+    const PointCloud patches = coplanar_patch_samples(obs, r.dynamic, room, op, params.clustering,
+                                                      params.difference.distance, params.publish);
+    if (!patches.empty()) {
+      append(room.cloud, patches);
+      r.points_added_coplanar_patch = patches.size();
+      r.points_added += patches.size();
       r.metaroom_points_after = room.cloud.size();
     }
     r.seconds.apply += since(t0);

@@ -210,6 +210,9 @@ struct UpdateResult {
   /// Furniture-face samples added into lateral holes of the faces (OcclusionParams::
   /// furniture_hole) [count]
   std::size_t points_added_furniture_hole = 0;
+  /// of points_added: this view's patches coplanar with a held face beside them
+  /// (OcclusionParams::coplanar_patch) [count]
+  std::size_t points_added_coplanar_patch = 0;
   /// Gap samples not (yet) added: their cube lacks evidence (surface_fill_min_*) [count]
   std::size_t fill_gaps_held = 0;
   UpdateSeconds seconds;

@@ -254,6 +254,16 @@ struct OcclusionParams {
   /// occlusion rule removes the core's points with it. 0: off [m]
   double furniture_hole = 0.0;
   double furniture_hole_reach = 0.03;  ///< ... a core point within this: the face is held [m]
+  /// Coplanar patches: after the furniture holes, a component of this view's samples off the
+  /// shell, in no dynamic cluster and beyond the difference distance of every core and layer
+  /// point, whose share coplanar_patch_share lies within this of the plane of the core points
+  /// within coplanar_patch_reach of it (a RANSAC plane holding that share of them), joins the
+  /// core where it is a lateral hole of the published cloud: a desk top sampled by each view in
+  /// its own patch (BENCHMARKS.md issue 4, "Session 16 (patches)"). 0: off [m]
+  double coplanar_patch = 0.0;
+  double coplanar_patch_reach = 0.05;  ///< ... the held face: core points this near the patch [m]
+  double coplanar_patch_share = 0.9;   ///< ... share on the plane, of both [ratio]
+  int coplanar_patch_min_points = 50;  ///< ... smaller components and faces are left out [count]
 };
 
 /// Stage 7: the sliding-window analyser for static clusters left out (paper IV-C).

@@ -360,6 +360,10 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("window_layer_band_share", p.window_layer_band_share, 0.0, 2.0);
     b.real("furniture_hole", p.furniture_hole, 0.0, 1.0);
     b.real("furniture_hole_reach", p.furniture_hole_reach, 0.0, 1.0);
+    b.real("coplanar_patch", p.coplanar_patch, 0.0, 1.0);
+    b.real("coplanar_patch_reach", p.coplanar_patch_reach, 0.0, 1.0);
+    b.real("coplanar_patch_share", p.coplanar_patch_share, 0.0, 1.0);
+    b.integer("coplanar_patch_min_points", p.coplanar_patch_min_points, 3, 10000000);
   });
   b.section("sliding_window", [&] {
     auto& p = core.sliding_window;

@@ -1641,6 +1641,66 @@ TEST(MetaRoom, AFurnitureFaceOneViewAloneSamplesIsPublishedWhetherThatViewCameFi
   EXPECT_EQ(person, 0u);
 }
 
+// A desk top that each view samples in its own patch (at a grazing angle the depth drops out
+// elsewhere): every view samples its near part, one view also a 30 cm patch at its far end.
+// Merged first, that view's patch is the core's; merged last, the patch is a new cluster behind
+// nothing that no other view samples again, so neither the occlusion rule nor the window adds
+// it and the late order publishes the top without it. As a patch coplanar with the held top
+// beside it (coplanar_patch) it joins the late order's core, and both orders publish the same
+// top; a box standing on the top in the last view stands off the plane and does not enter.
+TEST(MetaRoom, ADeskTopPatchOneViewAloneSamplesIsPublishedWhetherThatViewCameFirstOrLast) {
+  const Box desk{{-1.2f, 0.9f, 0.f}, {0.4f, 1.7f, 0.72f}, 9};
+  const Box book{{-0.3f, 1.25f, 0.72f}, {-0.1f, 1.4f, 0.78f}, 10};
+  auto in_patch = [](const Eigen::Vector3f& q, float rim) {
+    return q.z() > 0.715f && q.z() < 0.725f && q.y() > 1.4f + rim && q.y() < 1.7f - rim &&
+           q.x() > -1.2f + rim && q.x() < 0.4f - rim;
+  };
+  auto without_patch = [&](Observation o) {
+    std::vector<std::size_t> keep;
+    for (std::size_t i = 0; i < o.cloud.size(); ++i)
+      if (!in_patch(o.cloud.xyz[i], 0.f)) keep.push_back(i);
+    o.cloud = metaroom::select(o.cloud, keep);
+    return o;
+  };
+  const Observation plain = without_patch(observe({desk}));
+  const Observation reaching = observe({desk});  // the view that samples the far patch
+  const Observation with_book = without_patch(observe({desk, book}));
+  auto published = [&](double plane, bool reaching_first, std::size_t* on_top = nullptr) {
+    auto p = params();
+    p.occlusion.coplanar_patch = plane;
+    std::vector<const Observation*> seq = {&plain, &plain, &plain, &plain};
+    seq.insert(reaching_first ? seq.begin() : seq.end(), &reaching);
+    if (on_top) seq.push_back(&with_book);
+    MetaRoom room;
+    for (const Observation* o : seq) EXPECT_TRUE(metaroom::update_metaroom(room, *o, p).ok);
+    if (on_top) *on_top = count_label(room.cloud, book.label);
+    return metaroom::published_cloud(room, p.publish);
+  };
+  // The points of `a` in the patch with no point of `b` within 1 cm (paper Table I).
+  auto missing_in_patch = [&](const PointCloud& a, const PointCloud& b) {
+    metaroom::DifferenceParams d;
+    d.distance = 0.01;
+    std::size_t n = 0;
+    for (std::size_t i : metaroom::difference(a, b, d).indices) n += in_patch(a.xyz[i], 0.f);
+    return n;
+  };
+  std::size_t patch = 0;
+  const PointCloud first = published(0.0, true), last = published(0.0, false);
+  for (const Eigen::Vector3f& q : first.xyz) patch += in_patch(q, 0.f);
+  ASSERT_GT(patch, 1000u);
+  EXPECT_GT(missing_in_patch(first, last), patch / 2);  // the late order lacks the patch
+  const PointCloud first_c = published(0.01, true), last_c = published(0.01, false);
+  EXPECT_LT(missing_in_patch(first_c, last_c), patch / 50);
+  EXPECT_LT(missing_in_patch(last_c, first_c), patch / 50);
+  // Where every view sampled the top nothing more enters: the orders differ by the patch only.
+  EXPECT_EQ(first_c.size(), first.size());
+  EXPECT_LE(last_c.size(), last.size() + patch + patch / 50);
+  // Nor does a box standing on the top (off its plane).
+  std::size_t on_top = 0;
+  published(0.01, false, &on_top);
+  EXPECT_EQ(on_top, 0u);
+}
+
 TEST(MetaRoom, AFailedRegistrationLeavesTheMetaRoomUntouchedAndSaysWhy) {
   MetaRoom room;
   const auto p = params();
