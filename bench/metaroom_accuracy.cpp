@@ -567,6 +567,10 @@ bool apply_set(CoreParams& p, const std::string& kv) {
     p.occlusion.furniture_hole = x;
   else if (k == "occlusion.furniture_hole_reach")
     p.occlusion.furniture_hole_reach = x;
+  else if (k == "occlusion.furniture_hole_min_size")
+    p.occlusion.furniture_hole_min_size = x;
+  else if (k == "occlusion.furniture_hole_join")
+    p.occlusion.furniture_hole_join = x;
   else if (k == "occlusion.surface_radius")
     p.occlusion.surface_radius = x;
   else if (k == "occlusion.surface_max_curvature")

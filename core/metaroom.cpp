@@ -8,6 +8,7 @@
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <functional>
@@ -488,6 +489,111 @@ std::size_t fill_shell_layer_holes(ShellLayer& layer, const PointCloud& samples,
   return entered;
 }
 
+/// OcclusionParams::furniture_hole_min_size: per sample of `samples`, 1 when every component of
+/// the core next to it (core points off the room's shell, joined through touching cubes of side
+/// `cube`; "next to": a cube of the sample's own 3x3x3) spans `min_size` or more, horizontally
+/// (the diagonal of its bounding rectangle, the narrowest of four orientations 22.5 degrees
+/// apart) or vertically: static furniture (desks, cupboards, shelves) rather than something that
+/// moves (chairs, bins, boxes, a person: object-sized, paper IV-C's semi-dynamic objects). A
+/// moving thing the first view absorbed into the core must not have its faces filled: they would
+/// stay where it stood, or hide it when it comes back (BENCHMARKS.md issue 4, "Session 16
+/// (furniture)"). From the core alone, so the same for any order that holds the same core.
+std::vector<char> on_furniture_sized(const PointCloud& core, const RoomBounds& bounds,
+                                     double shell_distance, const PointCloud& samples, double cube,
+                                     double min_size) {
+  using Cube = std::array<std::int64_t, 3>;
+  auto cube_of = [&](const Eigen::Vector3f& p) {
+    return Cube{static_cast<std::int64_t>(std::floor(p.x() / cube)),
+                static_cast<std::int64_t>(std::floor(p.y() / cube)),
+                static_cast<std::int64_t>(std::floor(p.z() / cube))};
+  };
+  auto key = [](const Cube& c) {
+    auto k = [](std::int64_t v) {
+      return static_cast<std::uint64_t>(v + (std::int64_t{1} << 20)) & 0x1fffffull;
+    };
+    return (k(c[0]) << 42) | (k(c[1]) << 21) | k(c[2]);
+  };
+  std::unordered_map<std::uint64_t, std::size_t> index;  // occupied cube -> its slot
+  std::vector<Cube> cubes;
+  for (const Eigen::Vector3f& p : core.xyz) {
+    if (on_room_shell(p, bounds, shell_distance)) continue;
+    const Cube c = cube_of(p);
+    if (index.emplace(key(c), cubes.size()).second) cubes.push_back(c);
+  }
+  constexpr int kTurns = 4;  // orientations of the bounding rectangle, 22.5 degrees apart
+  std::array<double, kTurns> cs{}, sn{};
+  for (int t = 0; t < kTurns; ++t) {
+    cs[t] = std::cos(t * M_PI / 8.0);
+    sn[t] = std::sin(t * M_PI / 8.0);
+  }
+  std::vector<int> component(cubes.size(), -1);
+  std::vector<char> big;  // per component
+  // Grows the component of cube `seed` until it spans min_size (then it is furniture-sized and
+  // the rest of it need not be visited: a later seed that meets its cubes stops there too).
+  auto grow = [&](std::size_t seed) {
+    const int id = static_cast<int>(big.size());
+    big.push_back(0);
+    std::array<double, kTurns> ulo, uhi, vlo, vhi;
+    ulo.fill(1e30);
+    vlo.fill(1e30);
+    uhi.fill(-1e30);
+    vhi.fill(-1e30);
+    double zlo = 1e30, zhi = -1e30;
+    std::vector<std::size_t> queue{seed};
+    component[seed] = id;
+    for (std::size_t q = 0; q < queue.size(); ++q) {
+      const Cube& c = cubes[queue[q]];
+      const double x = static_cast<double>(c[0]) * cube, y = static_cast<double>(c[1]) * cube,
+                   z = static_cast<double>(c[2]) * cube;
+      zlo = std::min(zlo, z);
+      zhi = std::max(zhi, z);
+      double diag = 1e30;
+      for (int t = 0; t < kTurns; ++t) {
+        const double u = x * cs[t] + y * sn[t], v = -x * sn[t] + y * cs[t];
+        ulo[t] = std::min(ulo[t], u);
+        uhi[t] = std::max(uhi[t], u);
+        vlo[t] = std::min(vlo[t], v);
+        vhi[t] = std::max(vhi[t], v);
+        diag = std::min(diag, std::hypot(uhi[t] - ulo[t] + cube, vhi[t] - vlo[t] + cube));
+      }
+      if (diag >= min_size || zhi - zlo + cube >= min_size) {
+        big[id] = 1;
+        return;
+      }
+      for (std::int64_t dx = -1; dx <= 1; ++dx)
+        for (std::int64_t dy = -1; dy <= 1; ++dy)
+          for (std::int64_t dz = -1; dz <= 1; ++dz) {
+            const auto it = index.find(key(Cube{c[0] + dx, c[1] + dy, c[2] + dz}));
+            if (it == index.end()) continue;
+            const int other = component[it->second];
+            if (other == id) continue;
+            if (other >= 0) {  // only a component cut short (furniture-sized) is left unvisited
+              big[id] = big[other];
+              return;
+            }
+            component[it->second] = id;
+            queue.push_back(it->second);
+          }
+    }
+  };
+  std::vector<char> sized(samples.size(), 0);
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const Cube c = cube_of(samples.xyz[i]);
+    bool any = false, all = true;
+    for (std::int64_t dx = -1; dx <= 1 && all; ++dx)
+      for (std::int64_t dy = -1; dy <= 1 && all; ++dy)
+        for (std::int64_t dz = -1; dz <= 1 && all; ++dz) {
+          const auto it = index.find(key(Cube{c[0] + dx, c[1] + dy, c[2] + dz}));
+          if (it == index.end()) continue;
+          if (component[it->second] < 0) grow(it->second);
+          any = true;
+          all = big[static_cast<std::size_t>(component[it->second])] != 0;
+        }
+    sized[i] = any && all;
+  }
+  return sized;
+}
+
 /// OcclusionParams::furniture_hole: the samples of `obs` off the room's shell (farther than
 /// `shell_distance` from its bounds) and in no dynamic cluster that lie `hole` or more from every
 /// point of the published cloud (core and layer), within `reach` of a core point, and still
@@ -500,7 +606,8 @@ std::size_t fill_shell_layer_holes(ShellLayer& layer, const PointCloud& samples,
 /// enters: no new object joins here. Returns the samples as moved onto the plane.
 PointCloud furniture_hole_samples(const PointCloud& obs, const DynamicClustersResult& dynamic,
                                   const MetaRoom& room, double shell_distance, double hole,
-                                  double reach, const PublishParams& publish) {
+                                  double reach, double min_size, double join,
+                                  const PublishParams& publish) {
   std::vector<char> in_cluster(obs.size(), 0);
   for (const DynamicCluster& c : dynamic.clusters)
     for (std::size_t i : c.indices) in_cluster[i] = 1;
@@ -527,6 +634,15 @@ PointCloud furniture_hole_samples(const PointCloud& obs, const DynamicClustersRe
     if (!beyond[i]) held.push_back(i);
   if (held.empty()) return {};
   PointCloud moved = select(holes, held);
+  if (min_size > 0.0) {  // only the faces of static furniture: a chair absorbed stays as seen
+    const std::vector<char> sized =
+        on_furniture_sized(room.cloud, room.bounds, shell_distance, moved, join, min_size);
+    std::vector<std::size_t> keep;
+    for (std::size_t i = 0; i < moved.size(); ++i)
+      if (sized[i]) keep.push_back(i);
+    if (keep.empty()) return {};
+    moved = select(moved, keep);
+  }
   PointCloud reference = published;
   append(reference, moved);
   const std::vector<std::size_t> lateral =
@@ -1564,9 +1680,9 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // published faces have a lateral hole (furniture_hole). Into the core: furniture moves.
   if (op.furniture_hole > 0.0 && op.structure_distance > 0.0 && r.dynamic.ok) {
     t0 = Clock::now();
-    const PointCloud holes =
-        furniture_hole_samples(obs, r.dynamic, room, op.structure_distance, op.furniture_hole,
-                               op.furniture_hole_reach, params.publish);
+    const PointCloud holes = furniture_hole_samples(
+        obs, r.dynamic, room, op.structure_distance, op.furniture_hole, op.furniture_hole_reach,
+        op.furniture_hole_min_size, op.furniture_hole_join, params.publish);
     if (!holes.empty()) {
       append(room.cloud, holes);
       r.points_added_furniture_hole = holes.size();

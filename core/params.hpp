@@ -254,6 +254,16 @@ struct OcclusionParams {
   /// occlusion rule removes the core's points with it. 0: off [m]
   double furniture_hole = 0.0;
   double furniture_hole_reach = 0.03;  ///< ... a core point within this: the face is held [m]
+  /// ... and only where every core component next to the sample (core points off the shell,
+  /// joined through touching cubes of furniture_hole_join) spans this or more, horizontally
+  /// (diagonal) or vertically: the faces of static furniture (desks 1.3-1.5 m long, cupboards
+  /// and shelves 1.8 m high), not of a chair, bin, box or person the core absorbed (0.5-1 m),
+  /// whose filled faces would stay where it stood or hide it when it comes back (BENCHMARKS.md
+  /// issue 4, "Session 16 (furniture)"). 0: every held face [m]
+  double furniture_hole_min_size = 0.0;
+  /// ... the side of those cubes (measured: 0.03; a desk top seen at a grazing angle has rows
+  /// 2-4 cm apart at 2-4 m, which such cubes may cut into pieces) [m]
+  double furniture_hole_join = 0.03;
 };
 
 /// Stage 7: the sliding-window analyser for static clusters left out (paper IV-C).

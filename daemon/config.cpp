@@ -360,6 +360,8 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("window_layer_band_share", p.window_layer_band_share, 0.0, 2.0);
     b.real("furniture_hole", p.furniture_hole, 0.0, 1.0);
     b.real("furniture_hole_reach", p.furniture_hole_reach, 0.0, 1.0);
+    b.real("furniture_hole_min_size", p.furniture_hole_min_size, 0.0, 10.0);
+    b.real("furniture_hole_join", p.furniture_hole_join, 0.001, 1.0);
   });
   b.section("sliding_window", [&] {
     auto& p = core.sliding_window;

@@ -1641,6 +1641,64 @@ TEST(MetaRoom, AFurnitureFaceOneViewAloneSamplesIsPublishedWhetherThatViewCameFi
   EXPECT_EQ(person, 0u);
 }
 
+// As above, with a desk (1.4 m long) and a chair (0.4 m across, 0.9 m high) the first view
+// absorbed, each with a strip of its front face that one view alone samples. With
+// furniture_hole_min_size the desk's hole is filled whichever view came first, the chair's is
+// not: a chair moves, and its filled face would stay where it stood (BENCHMARKS.md issue 4,
+// "Session 16 (furniture)").
+TEST(MetaRoom, AFurnitureHoleIsFilledOnADeskButNotOnAChairWhicheverViewCameFirst) {
+  const Box desk{{-1.8f, 0.8f, 0.f}, {-0.4f, 1.5f, 0.75f}, 12};
+  auto in_desk_strip = [](const Eigen::Vector3f& q) {
+    return std::abs(q.y() - 0.8f) < 0.005f && q.x() > -1.5f && q.x() < -0.9f && q.z() > 0.5f &&
+           q.z() < 0.53f;
+  };
+  auto in_chair_strip = [](const Eigen::Vector3f& q) {  // kChair's face towards the sensor
+    return std::abs(q.y() + 0.4f) < 0.005f && q.x() > -1.35f && q.x() < -1.05f && q.z() > 0.5f &&
+           q.z() < 0.53f;
+  };
+  const Observation reaching = observe({desk, kChair});
+  Observation plain = reaching;
+  {
+    std::vector<std::size_t> keep;
+    for (std::size_t i = 0; i < plain.cloud.size(); ++i)
+      if (!in_desk_strip(plain.cloud.xyz[i]) && !in_chair_strip(plain.cloud.xyz[i]))
+        keep.push_back(i);
+    plain.cloud = metaroom::select(plain.cloud, keep);
+  }
+  std::size_t desk_strip = 0, chair_strip = 0;
+  for (const Eigen::Vector3f& q : reaching.cloud.xyz) {
+    desk_strip += in_desk_strip(q);
+    chair_strip += in_chair_strip(q);
+  }
+  ASSERT_GT(desk_strip, 60u);
+  ASSERT_GT(chair_strip, 25u);
+  // The strip points of the view that samples them with no published point within 1 cm.
+  auto missing = [&](double min_size, bool reaching_first, bool chair) {
+    auto p = params();
+    p.sliding_window.min_points = 1000000;  // the strips enter only as a first view's
+    p.occlusion.furniture_hole = 0.01;
+    p.occlusion.furniture_hole_min_size = min_size;
+    std::vector<const Observation*> seq = {&plain, &plain, &plain, &plain};
+    seq.insert(reaching_first ? seq.begin() : seq.end(), &reaching);
+    MetaRoom room;
+    for (const Observation* o : seq) EXPECT_TRUE(metaroom::update_metaroom(room, *o, p).ok);
+    const PointCloud published = metaroom::published_cloud(room, p.publish);
+    metaroom::DifferenceParams d;
+    d.distance = 0.01;
+    std::size_t n = 0;
+    for (std::size_t i : metaroom::difference(reaching.cloud, published, d).indices)
+      n += chair ? in_chair_strip(reaching.cloud.xyz[i]) : in_desk_strip(reaching.cloud.xyz[i]);
+    return n;
+  };
+  // Every held face (min_size 0): the chair's strip is filled too.
+  EXPECT_LT(missing(0.0, false, true), chair_strip / 5);
+  for (const bool first : {true, false}) {
+    EXPECT_LT(missing(1.2, first, false), desk_strip / 20) << first;
+  }
+  EXPECT_LT(missing(1.2, true, true), chair_strip / 20);  // the view that came first: the core's
+  EXPECT_GT(missing(1.2, false, true), chair_strip / 2);  // a later view's: not filled
+}
+
 TEST(MetaRoom, AFailedRegistrationLeavesTheMetaRoomUntouchedAndSaysWhy) {
   MetaRoom room;
   const auto p = params();
