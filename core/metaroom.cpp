@@ -1227,6 +1227,15 @@ SurfaceProjectionParams projection_params(const PublishParams& publish) {
   return sp;
 }
 
+// Appends `points` to the core and counts them in `r`; returns how many.
+std::size_t add_to_core(MetaRoom& room, const PointCloud& points, UpdateResult& r) {
+  if (points.empty()) return 0;
+  append(room.cloud, points);
+  r.points_added += points.size();
+  r.metaroom_points_after = room.cloud.size();
+  return points.size();
+}
+
 }  // namespace
 
 PointCloud published_cloud(const MetaRoom& room, const PublishParams& publish,
@@ -1810,12 +1819,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     const PointCloud holes = furniture_hole_samples(
         obs, r.dynamic, room, op.structure_distance, op.furniture_hole, op.furniture_hole_reach,
         op.furniture_hole_min_size, op.furniture_hole_join, params.publish);
-    if (!holes.empty()) {
-      append(room.cloud, holes);
-      r.points_added_furniture_hole = holes.size();
-      r.points_added += holes.size();
-      r.metaroom_points_after = room.cloud.size();
-    }
+    r.points_added_furniture_hole = add_to_core(room, holes, r);
     r.seconds.apply += since(t0);
   }
   // ---- Coplanar patches: this view's samples of a face the core holds, in a patch beside the
@@ -1824,12 +1828,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     t0 = Clock::now();
     const PointCloud patches = coplanar_patch_samples(obs, r.dynamic, room, op, params.clustering,
                                                       params.difference.distance, params.publish);
-    if (!patches.empty()) {
-      append(room.cloud, patches);
-      r.points_added_coplanar_patch = patches.size();
-      r.points_added += patches.size();
-      r.metaroom_points_after = room.cloud.size();
-    }
+    r.points_added_coplanar_patch = add_to_core(room, patches, r);
     r.seconds.apply += since(t0);
   }
   // ---- Report: one dynamic cluster where two objects touch is two where their colours meet

@@ -549,18 +549,22 @@ void check_relations(const DaemonConfig& c, std::string_view source) {
   }
 }
 
-}  // namespace
-
-DaemonConfig parse_config(std::string_view toml_text, std::string_view source) {
-  toml::table root;
+// TOML syntax errors as ConfigError with their line.
+toml::table parse_toml(std::string_view text, std::string_view source) {
   try {
-    root = toml::parse(toml_text, source);
+    return toml::parse(text, source);
   } catch (const toml::parse_error& e) {
     const int line = line_of(e.source());
     throw ConfigError(
         "", line,
         std::string(source) + ":" + std::to_string(line) + ": " + std::string(e.description()));
   }
+}
+
+}  // namespace
+
+DaemonConfig parse_config(std::string_view toml_text, std::string_view source) {
+  const toml::table root = parse_toml(toml_text, source);
   DaemonConfig config;
   Binder binder(&root, std::string(source));
   bind(binder, config);
@@ -602,15 +606,7 @@ DaemonConfig apply_overrides(DaemonConfig config, const std::vector<std::string>
   }
   std::string text;
   for (const std::string& line : lines) text += line + "\n";
-  toml::table root;
-  try {
-    root = toml::parse(text, source);
-  } catch (const toml::parse_error& e) {
-    const int line = line_of(e.source());
-    throw ConfigError(
-        "", line,
-        std::string(source) + ":" + std::to_string(line) + ": " + std::string(e.description()));
-  }
+  const toml::table root = parse_toml(text, source);
   Binder binder(&root, std::string(source), /*integer_booleans=*/true);
   bind(binder, config);
   check_relations(config, source);
