@@ -595,6 +595,42 @@ std::vector<char> on_furniture_sized(const PointCloud& core, const RoomBounds& b
   return sized;
 }
 
+/// The furniture-hole and coplanar-patch rules' candidates: this view's samples off the room's
+/// shell and in no dynamic cluster that lie `gap` or more from every core and layer point.
+/// `published` is set to the core and layer (what the publication fits its planes to).
+PointCloud unheld_samples(const PointCloud& obs, const DynamicClustersResult& dynamic,
+                          const MetaRoom& room, double shell_distance, double gap,
+                          PointCloud& published) {
+  std::vector<char> in_cluster(obs.size(), 0);
+  for (const DynamicCluster& c : dynamic.clusters)
+    for (std::size_t i : c.indices) in_cluster[i] = 1;
+  std::vector<std::size_t> off_shell;
+  for (std::size_t i = 0; i < obs.size(); ++i)
+    if (!in_cluster[i] && !on_room_shell(obs.xyz[i], room.bounds, shell_distance))
+      off_shell.push_back(i);
+  if (off_shell.empty() || room.cloud.empty()) return {};
+  published = room.cloud;
+  append(published, room.shell_layer.points);
+  DifferenceParams far_params;
+  far_params.distance = gap;
+  const PointCloud samples = select(obs, off_shell);
+  const DifferenceResult far = difference(samples, published, far_params);
+  if (!far.ok || far.indices.empty()) return {};
+  return select(samples, far.indices);
+}
+
+/// The points of `candidates` still `gap` from `published` once moved onto its local plane (with
+/// the candidates among the plane's points): a lateral hole, not the depth band across the sheet.
+/// Returns them as moved onto the plane.
+PointCloud in_lateral_holes(const PointCloud& published, PointCloud candidates, double gap,
+                            const PublishParams& publish) {
+  PointCloud reference = published;
+  append(reference, candidates);
+  const std::vector<std::size_t> lateral =
+      lateral_holes(reference, candidates, published, gap, publish);
+  return select(candidates, lateral);
+}
+
 /// OcclusionParams::furniture_hole: the samples of `obs` off the room's shell (farther than
 /// `shell_distance` from its bounds) and in no dynamic cluster that lie `hole` or more from every
 /// point of the published cloud (core and layer), within `reach` of a core point, and still
@@ -609,23 +645,11 @@ PointCloud furniture_hole_samples(const PointCloud& obs, const DynamicClustersRe
                                   const MetaRoom& room, double shell_distance, double hole,
                                   double reach, double min_size, double join,
                                   const PublishParams& publish) {
-  std::vector<char> in_cluster(obs.size(), 0);
-  for (const DynamicCluster& c : dynamic.clusters)
-    for (std::size_t i : c.indices) in_cluster[i] = 1;
-  std::vector<std::size_t> off_shell;
-  for (std::size_t i = 0; i < obs.size(); ++i)
-    if (!in_cluster[i] && !on_room_shell(obs.xyz[i], room.bounds, shell_distance))
-      off_shell.push_back(i);
-  if (off_shell.empty() || room.cloud.empty()) return {};
-  PointCloud published = room.cloud;  // what the publication fits its planes to
-  append(published, room.shell_layer.points);
-  DifferenceParams gap, near;
-  gap.distance = hole;
+  PointCloud published;
+  const PointCloud holes = unheld_samples(obs, dynamic, room, shell_distance, hole, published);
+  if (holes.empty()) return {};
+  DifferenceParams near;
   near.distance = reach;
-  const PointCloud samples = select(obs, off_shell);
-  const DifferenceResult far = difference(samples, published, gap);
-  if (!far.ok || far.indices.empty()) return {};
-  const PointCloud holes = select(samples, far.indices);
   std::vector<char> beyond(holes.size(), 0);  // no core point within reach: not a held face
   const DifferenceResult out = difference(holes, room.cloud, near);
   if (!out.ok) return {};
@@ -644,11 +668,7 @@ PointCloud furniture_hole_samples(const PointCloud& obs, const DynamicClustersRe
     if (keep.empty()) return {};
     moved = select(moved, keep);
   }
-  PointCloud reference = published;
-  append(reference, moved);
-  const std::vector<std::size_t> lateral =
-      lateral_holes(reference, moved, published, hole, publish);
-  return select(moved, lateral);
+  return in_lateral_holes(published, moved, hole, publish);
 }
 
 /// OcclusionParams::coplanar_patch: the components (clustering tolerance, at least
@@ -670,22 +690,10 @@ PointCloud coplanar_patch_samples(const PointCloud& obs, const DynamicClustersRe
                                   const MetaRoom& room, const OcclusionParams& op,
                                   const ClusteringParams& clustering, double gap,
                                   const PublishParams& publish) {
-  std::vector<char> in_cluster(obs.size(), 0);
-  for (const DynamicCluster& c : dynamic.clusters)
-    for (std::size_t i : c.indices) in_cluster[i] = 1;
-  std::vector<std::size_t> off_shell;
-  for (std::size_t i = 0; i < obs.size(); ++i)
-    if (!in_cluster[i] && !on_room_shell(obs.xyz[i], room.bounds, op.structure_distance))
-      off_shell.push_back(i);
-  if (off_shell.empty() || room.cloud.empty()) return {};
-  PointCloud published = room.cloud;
-  append(published, room.shell_layer.points);
-  DifferenceParams far_params;
-  far_params.distance = gap;
-  const PointCloud samples = select(obs, off_shell);
-  const DifferenceResult far = difference(samples, published, far_params);
-  if (!far.ok || far.indices.empty()) return {};
-  const PointCloud candidates = select(samples, far.indices);
+  PointCloud published;
+  const PointCloud candidates =
+      unheld_samples(obs, dynamic, room, op.structure_distance, gap, published);
+  if (candidates.empty()) return {};
   const int min_points = std::max(3, op.coplanar_patch_min_points);
   const ClusteringResult comps =
       cluster_euclidean(candidates, clustering.tolerance, min_points, clustering.max_points);
@@ -739,11 +747,7 @@ PointCloud coplanar_patch_samples(const PointCloud& obs, const DynamicClustersRe
     append(accepted, select(pts, coplanar));
   }
   if (accepted.empty()) return {};
-  PointCloud reference = published;
-  append(reference, accepted);
-  const std::vector<std::size_t> lateral =
-      lateral_holes(reference, accepted, published, gap, publish);
-  return select(accepted, lateral);
+  return in_lateral_holes(published, accepted, gap, publish);
 }
 
 /// Fill bridges (OcclusionParams::surface_fill_bridge): points between two of this view's
