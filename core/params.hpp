@@ -214,8 +214,11 @@ struct OcclusionParams {
   /// Removals keep the shell: the occlusion rule never removes a meta-room point within
   /// structure_distance of the floor, ceiling or a bounding wall (static by definition, paper
   /// IV-A) with the C1 cluster it belongs to: a box that leaves takes the floor it touched with
-  /// it, and later views re-add that floor (seed 3 obs 12 / 15: 8,767 / 9,322 points). false: off
-  bool removal_keeps_shell = false;
+  /// it, and later views re-add that floor (seed 3 obs 12 / 15: 8,767 / 9,322 points). On since
+  /// session 17, with furniture_hole: a moved desk's filled faces bridge its cluster to the floor
+  /// and the wall behind it (seed 2 obs 13: 8,068 shell points removed, re-added at obs 16;
+  /// BENCHMARKS.md issue 4, "Session 17 (lead)"). false: off
+  bool removal_keeps_shell = true;
   /// Shell-layer holes: a layer candidate of this update that the count and share rules hold
   /// back enters at once when it lies a lateral hole of the published sheet: this far or more
   /// from every core and layer point both as sampled and once moved onto the published cloud's
@@ -251,16 +254,18 @@ struct OcclusionParams {
   /// difference distance are "present"), so two orders publish a furniture face sampled by two
   /// views, 1-3 cm apart at 2-4 m (BENCHMARKS.md issue 4, "Session 15 (furniture)": 0.17-0.20
   /// points of seeds 1 and 3's mean). The core, not the layer: furniture moves, and the
-  /// occlusion rule removes the core's points with it. 0: off [m]
-  double furniture_hole = 0.0;
+  /// occlusion rule removes the core's points with it. On since session 17 (0.01 with
+  /// furniture_hole_min_size 1.2 and removal_keeps_shell: BENCHMARKS.md issue 4, "Session 17
+  /// (lead)"). 0: off [m]
+  double furniture_hole = 0.01;
   double furniture_hole_reach = 0.03;  ///< ... a core point within this: the face is held [m]
   /// ... and only where every core component next to the sample (core points off the shell,
   /// joined through touching cubes of furniture_hole_join) spans this or more, horizontally
   /// (diagonal) or vertically: the faces of static furniture (desks 1.3-1.5 m long, cupboards
   /// and shelves 1.8 m high), not of a chair, bin, box or person the core absorbed (0.5-1 m),
   /// whose filled faces would stay where it stood or hide it when it comes back (BENCHMARKS.md
-  /// issue 4, "Session 16 (furniture)"). 0: every held face [m]
-  double furniture_hole_min_size = 0.0;
+  /// issue 4, "Session 16 (furniture)"; 1.2 since session 17). 0: every held face [m]
+  double furniture_hole_min_size = 1.2;
   /// ... the side of those cubes (measured: 0.03; a desk top seen at a grazing angle has rows
   /// 2-4 cm apart at 2-4 m, which such cubes may cut into pieces) [m]
   double furniture_hole_join = 0.03;

@@ -1005,8 +1005,10 @@ TEST(MetaRoom, ABoxThatLeftIsRemovedWithoutTheFloorItTouchedWhenRemovalsKeepTheS
   EXPECT_GT(on.rim, rim_before * 95 / 100);
   EXPECT_GT(on.kept, rim_before * 9 / 10);
   EXPECT_LT(on.box, 200u);  // at most its lowest 2 cm (on the floor's shell)
-  // Off (the default): the rim goes with the box.
-  const auto [rim_before_off, off] = run(params());
+  // Off (the default before session 17): the rim goes with the box.
+  auto without = params();
+  without.occlusion.removal_keeps_shell = false;
+  const auto [rim_before_off, off] = run(without);
   EXPECT_LT(off.rim, rim_before_off / 10);
   EXPECT_LT(off.box, 30u);
   EXPECT_EQ(off.kept, 0u);
@@ -1608,6 +1610,7 @@ TEST(MetaRoom, AFurnitureFaceOneViewAloneSamplesIsPublishedWhetherThatViewCameFi
     auto p = params();
     p.sliding_window.min_points = 1000000;  // the strip enters only as a first view's
     p.occlusion.furniture_hole = hole;
+    p.occlusion.furniture_hole_min_size = 0.0;  // every held face: the rule itself, not its gate
     std::vector<const Observation*> seq = {&plain, &plain, &plain, &plain};
     seq.insert(reaching_first ? seq.begin() : seq.end(), &reaching);
     if (person) seq.push_back(&with_person);

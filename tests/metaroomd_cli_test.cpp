@@ -65,12 +65,12 @@ TEST(MetaroomdCli, TheLogLevelFlagOverridesTheConfigAndIsValidated) {
 TEST(MetaroomdCli, SetOverridesTheConfigFileAndABadSetExitsWithEXConfig) {
   const std::string path = write_temp("set_metaroomd.toml", "[occlusion]\nrange_margin = 0.3\n");
   ProcessRun r = run("--check-config --config " + path +
-                     " --set occlusion.furniture_hole=0.01 --set store.path=other.db");
+                     " --set occlusion.furniture_hole=0.02 --set store.path=other.db");
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("occlusion.range_margin = 0.3"), std::string::npos) << r.output;
-  EXPECT_NE(r.output.find("occlusion.furniture_hole = 0.01"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("occlusion.furniture_hole = 0.02"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("store.path = \"other.db\""), std::string::npos) << r.output;
-  EXPECT_NE(r.output.find("--set occlusion.furniture_hole=0.01"), std::string::npos)
+  EXPECT_NE(r.output.find("--set occlusion.furniture_hole=0.02"), std::string::npos)
       << "the start-up log names the overrides: " << r.output;
   r = run("--check-config --set occlusion.range_margin=-1");
   EXPECT_EQ(r.exit_code, 78) << r.output;
