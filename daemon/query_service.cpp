@@ -47,6 +47,16 @@ std::string apply_realtime_priority(int priority) {
          "at normal priority";
 }
 
+// The participant of the writer `publication` matched by `reader`; false when it is no longer
+// matched (its participant has left).
+bool writer_participant(dds_entity_t reader, dds_instance_handle_t publication, dds_guid_t& out) {
+  dds_builtintopic_endpoint_t* ep = dds_get_matched_publication_data(reader, publication);
+  if (ep == nullptr) return false;
+  out = ep->participant_key;
+  dds_builtintopic_free_endpoint(ep);
+  return true;
+}
+
 }  // namespace
 
 QueryService::QueryService(const dds::Domain& domain, storage::Store store,
@@ -169,18 +179,75 @@ void QueryService::run() {
 }
 
 void QueryService::run_handed_over() {
+  // Requests whose reply reader was not matched yet, oldest first; polled every millisecond
+  // (discovery gives no event this thread could wait on without a listener of its own).
+  std::deque<Request> waiting;
   for (;;) {
-    Request rq;
+    std::deque<Request> batch;
     {
       std::unique_lock<std::mutex> lock(slow_mutex_);
-      handed_cv_.wait(lock, [this] { return stop_.load() || !handed_over_.empty(); });
+      const auto ready = [this] { return stop_.load() || !handed_over_.empty(); };
+      if (waiting.empty())
+        handed_cv_.wait(lock, ready);
+      else
+        handed_cv_.wait_for(lock, std::chrono::milliseconds(1), ready);
       if (stop_) return;
-      rq = std::move(handed_over_.front());
-      handed_over_.pop_front();
+      batch.swap(handed_over_);
     }
-    std::lock_guard<std::mutex> lock(engine_mutex_);
-    answer(engine_, rq, writer_.get());
+    for (Request& rq : batch) waiting.push_back(std::move(rq));
+    for (auto it = waiting.begin(); it != waiting.end();) {
+      const bool slow = slow_engine_ && is_slow(it->kind, it->params_json);
+      // The slow lane writes on writer_ as this thread does.
+      if (!reply_can_go(writer_.get(), *it)) {
+        ++it;
+        continue;
+      }
+      Request rq = std::move(*it);
+      it = waiting.erase(it);
+      if (slow) {
+        {
+          std::lock_guard<std::mutex> lock(slow_mutex_);
+          slow_queue_.push_back(std::move(rq));
+        }
+        slow_cv_.notify_one();
+      } else {
+        dispatch(std::move(rq));
+      }
+    }
   }
+}
+
+void QueryService::dispatch(Request rq) {
+  std::lock_guard<std::mutex> lock(engine_mutex_);
+  answer(engine_, rq, writer_.get());
+}
+
+bool QueryService::reply_reader_matched(dds_entity_t writer, const Request& rq) const {
+  if (!rq.has_participant) return true;  // nothing to wait for
+  dds_instance_handle_t handles[64];
+  const dds_return_t n = dds_get_matched_subscriptions(writer, handles, 64);
+  if (n < 0 || n > 64) return true;  // an error, or too many readers to look through: write
+  for (dds_return_t i = 0; i < n; ++i) {
+    dds_builtintopic_endpoint_t* ep = dds_get_matched_subscription_data(writer, handles[i]);
+    if (ep == nullptr) continue;
+    const bool same =
+        std::memcmp(&ep->participant_key, &rq.participant, sizeof rq.participant) == 0;
+    dds_builtintopic_free_endpoint(ep);
+    if (same) return true;
+  }
+  return false;
+}
+
+bool QueryService::reply_can_go(dds_entity_t writer, Request& rq) const {
+  const double waited =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - rq.taken)
+          .count();
+  if (rq.held) rq.match_wait_ms = waited;
+  if (reply_reader_matched(writer, rq)) return true;
+  dds_guid_t still{};
+  const bool gone = !writer_participant(reader_.get(), rq.publication, still);
+  // Gone or waited long enough: written anyway, as before (lost if the reader never comes).
+  return gone || waited >= options_.reply_match_wait_ms;
 }
 
 void QueryService::take_requests(bool in_listener) {
@@ -195,19 +262,43 @@ void QueryService::take_requests(bool in_listener) {
       for (int i = 0; i < n; ++i) {
         if (!infos[i].valid_data) continue;
         const auto* rq = static_cast<const metaroom_msgs_msg_dds__QueryRequest_*>(samples[i]);
-        requests.push_back({rq->client_id ? rq->client_id : "", rq->request_id,
-                            rq->kind ? rq->kind : "", rq->params_json ? rq->params_json : "", taken,
-                            rq->reply_format});
+        Request r{rq->client_id ? rq->client_id : "",     rq->request_id, rq->kind ? rq->kind : "",
+                  rq->params_json ? rq->params_json : "", taken,          rq->reply_format};
+        r.publication = infos[i].publication_handle;
+        if (options_.reply_match_wait_ms > 0)
+          r.has_participant = writer_participant(reader_.get(), r.publication, r.participant);
+        requests.push_back(std::move(r));
       }
       dds_return_loan(reader_.get(), samples, n);  // before answering: the loan is not held long
       for (Request& rq : requests) {
-        if (slow_engine_ && !rq.client_id.empty() && is_slow(rq.kind, rq.params_json)) {
+        const bool slow = is_slow(rq.kind, rq.params_json);
+        const bool to_slow_lane = slow_engine_ && !rq.client_id.empty() && slow;
+        // The writer this request's reply goes out on.
+        const dds_entity_t writer = in_listener && !slow ? listener_writer_.get() : writer_.get();
+        if (!rq.client_id.empty() && !reply_reader_matched(writer, rq)) {
+          // The client's reply reader is not discovered yet: a reply now would be lost to it.
+          // The service thread holds the request until it is (never this receive thread).
+          ++held_for_match_;
+          rq.held = true;
+          if (in_listener) {
+            {
+              std::lock_guard<std::mutex> lock(slow_mutex_);
+              handed_over_.push_back(std::move(rq));
+            }
+            handed_cv_.notify_one();
+            if (stop_) break;
+            continue;
+          }
+          while (!stop_ && !reply_can_go(writer, rq))
+            std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        }
+        if (to_slow_lane) {
           {
             std::lock_guard<std::mutex> lock(slow_mutex_);
             slow_queue_.push_back(std::move(rq));
           }
           slow_cv_.notify_one();
-        } else if (in_listener && is_slow(rq.kind, rq.params_json)) {
+        } else if (in_listener && slow) {
           // No slow lane: clouds and the like are written in chunks, blocking, by the service
           // thread, never on the receive thread.
           {
@@ -375,7 +466,8 @@ bool QueryService::answer(query::QueryEngine& engine, const Request& rq, dds_ent
                       engine_cpu,
                       u1.ru_minflt - u0.ru_minflt,
                       u1.ru_nvcsw - u0.ru_nvcsw,
-                      u1.ru_nivcsw - u0.ru_nivcsw};
+                      u1.ru_nivcsw - u0.ru_nivcsw,
+                      rq.match_wait_ms};
   {
     std::lock_guard<std::mutex> lock(times_mutex_);
     if (times_.size() < kMaxTimes) {

@@ -23,6 +23,9 @@
 // them within one query's time; requests still queued for the slow lane are dropped (their
 // clients time out). The daemon-status callback is called on either thread, so it must be
 // thread-safe (read atomics). start/stop are called from one controlling thread.
+// A request whose client's reply reader the reply writer has not matched yet (a new client the
+// service is still discovering) is held by the service thread until it is (reply_match_wait_ms):
+// a volatile reply written before would never reach that reader.
 
 #include "client/query_engine.hpp"
 #include "daemon/dds_entity.hpp"
@@ -83,6 +86,15 @@ struct QueryServiceOptions {
   /// waits for acknowledgements it would itself have to receive. false: the session-5 path
   /// (waitset, every quick answer on the service thread).
   bool answer_in_listener = true;
+  /// How long a reply may wait for the requester's reply reader to be matched by the reply
+  /// writer [ms]. A new client's request can arrive before the service has discovered that
+  /// client's reply reader (its request writer and reply reader are announced separately, and
+  /// the client only checks its own side of the match): a volatile reply written then is lost
+  /// to that reader for good and the client times out (bench/BENCHMARKS.md, "Query API",
+  /// session 17). Such a request is held (off the receive thread) until the reader is matched,
+  /// its client is gone, or this much time has passed since it was taken; then it is answered.
+  /// 0: answer at once, as before session 17.
+  int reply_match_wait_ms = 5000;
 };
 
 /// How long the service took for one request: engine and reply writes, in the service thread.
@@ -100,6 +112,9 @@ struct AnswerTime {
   /// (blocked) and involuntary (preempted) context switches.
   double engine_cpu_ms = 0.0;
   long minflt = 0, nvcsw = 0, nivcsw = 0;
+  /// Taken to the requester's reply reader matched, when the request was held for it (0 when
+  /// the reader was matched on arrival) [ms]; included in neither ms nor engine_ms.
+  double match_wait_ms = 0.0;
 };
 
 class QueryService {
@@ -131,6 +146,9 @@ class QueryService {
   std::vector<AnswerTime> answer_times() const;
   /// True for the kinds the slow lane answers (when enabled).
   static bool is_slow(const std::string& kind, const std::string& params_json);
+  /// Requests held because their reply reader was not matched yet on arrival (for tests and
+  /// benchmarks: a discovery race that would have lost the reply before session 17).
+  std::uint64_t held_for_match() const { return held_for_match_.load(); }
 
  private:
   struct Request {
@@ -138,8 +156,20 @@ class QueryService {
     std::uint64_t request_id = 0;
     std::string kind, params_json;
     std::chrono::steady_clock::time_point taken;
-    std::uint8_t reply_format = 0;  ///< QueryRequest_.reply_format (query::kReplyJson/Rows)
+    std::uint8_t reply_format = 0;          ///< QueryRequest_.reply_format (query::kReplyJson/Rows)
+    dds_instance_handle_t publication = 0;  ///< the request writer (the reader's handle for it)
+    dds_guid_t participant{};               ///< the requester's participant
+    bool has_participant = false;           ///< false: its writer is no longer matched
+    bool held = false;                      ///< its reply reader was not matched on arrival
+    double match_wait_ms = 0.0;             ///< see AnswerTime::match_wait_ms
   };
+  /// Whether `writer` has matched a reader of `rq`'s participant (true when that is unknown).
+  bool reply_reader_matched(dds_entity_t writer, const Request& rq) const;
+  /// Whether `rq` can be answered on `writer` now: its reply reader is matched, its client is
+  /// gone, or it has waited reply_match_wait_ms.
+  bool reply_can_go(dds_entity_t writer, Request& rq) const;
+  /// Queues `rq` for the slow lane or answers it with the service thread's engine and writer.
+  void dispatch(Request rq);
   void run();
   void run_handed_over();
   void run_slow();
@@ -170,6 +200,7 @@ class QueryService {
   std::thread thread_, slow_thread_;
   std::atomic<bool> stop_{false};
   std::atomic<std::uint64_t> served_{0};
+  std::atomic<std::uint64_t> held_for_match_{0};
   std::mutex slow_mutex_;
   std::condition_variable slow_cv_;
   std::deque<Request> slow_queue_;

@@ -581,6 +581,10 @@ int run_service(const DaemonConfig& config, const std::string& config_path,
   }).detach();
   const auto t_stop = Clock::now();
   queries.stop();  // joins within one query's time (the exit guard above covers a stuck write)
+  spdlog::info(
+      "query service: {} requests answered, {} held until their client's reply reader "
+      "was matched",
+      queries.served(), queries.held_for_match());
   stop.store(true);
   queue.close();
   queue.clear();

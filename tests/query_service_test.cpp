@@ -25,6 +25,7 @@
 #include <fstream>
 #include <functional>
 #include <future>
+#include <map>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -876,6 +877,126 @@ TEST_F(QueryServiceTest, AnUnknownReplyFormatIsABadRequestNamingIt) {
   }
   EXPECT_EQ(status, static_cast<int>(query::Status::bad_request));
   EXPECT_NE(error.find("unknown reply_format 7"), std::string::npos) << error;
+}
+
+/// A client of its own participant that announces its request writer first and its reply
+/// reader only when asked: the order in which a busy service may discover a new client's two
+/// endpoints (the reply race of bench/BENCHMARKS.md, "Query API", session 17).
+class LateReaderClient {
+ public:
+  explicit LateReaderClient(int domain_id) : domain_(domain_id, "") {
+    request_topic_ = dds::create_topic(domain_, &metaroom_msgs_msg_dds__QueryRequest__desc,
+                                       METAROOM_TOPIC_QUERY_REQUESTS);
+    reply_topic_ = dds::create_topic(domain_, &metaroom_msgs_msg_dds__QueryReply__desc,
+                                     METAROOM_TOPIC_QUERY_REPLIES);
+    writer_ = dds::create_writer(domain_, request_topic_, dds::TopicKind::queries);
+  }
+  bool wait_for_service() { return dds::wait_for_readers(writer_.get(), 1, DDS_SECS(10)); }
+  void send(std::uint64_t id, const char* kind, const char* params) {
+    metaroom_msgs_msg_dds__QueryRequest_ rq{};
+    rq.client_id = const_cast<char*>("late-reader");
+    rq.request_id = id;
+    rq.kind = const_cast<char*>(kind);
+    rq.params_json = const_cast<char*>(params);
+    ASSERT_EQ(dds_write(writer_.get(), &rq), DDS_RETCODE_OK);
+  }
+  void create_reader() {
+    reader_ = dds::create_reader(domain_, reply_topic_, dds::TopicKind::queries);
+  }
+  /// Statuses of the first reply samples to `ids` received within `timeout`, by request id.
+  std::map<std::uint64_t, int> replies(std::size_t count, milliseconds timeout) {
+    std::map<std::uint64_t, int> got;
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    while (got.size() < count && std::chrono::steady_clock::now() < deadline) {
+      void* samples[4] = {};
+      dds_sample_info_t infos[4];
+      const dds_return_t n = dds_take(reader_.get(), samples, infos, 4, 4);
+      for (dds_return_t i = 0; i < n; ++i) {
+        const auto* r = static_cast<const metaroom_msgs_msg_dds__QueryReply_*>(samples[i]);
+        if (infos[i].valid_data && std::string(r->client_id) == "late-reader" &&
+            r->chunk_index == 0)
+          got[r->request_id] = r->status;
+      }
+      if (n > 0)
+        dds_return_loan(reader_.get(), samples, n);
+      else
+        std::this_thread::sleep_for(milliseconds(5));
+    }
+    return got;
+  }
+
+ private:
+  dds::Domain domain_;
+  dds_entity_t request_topic_ = 0, reply_topic_ = 0;
+  dds::Entity writer_, reader_;
+};
+
+// A request that arrives before the service has matched its client's reply reader is held, not
+// answered into the void: once the reader appears (here 300 ms later) the replies come, quick
+// and slow kinds alike, on the listener path and on the service-thread path. With the hold
+// switched off (reply_match_wait_ms 0, the behaviour before session 17) the replies are lost and
+// the client would time out.
+TEST_F(QueryServiceTest, ARequestIsHeldUntilItsClientsReplyReaderIsMatched) {
+  for (const bool in_listener : {true, false}) {
+    SCOPED_TRACE(in_listener ? "answer_in_listener" : "service thread");
+    daemon::QueryServiceOptions options;
+    options.answer_in_listener = in_listener;
+    daemon::QueryService service(domain, storage::Store::open_read_only(*path_), {}, options);
+    service.start();
+    LateReaderClient client(212);
+    ASSERT_TRUE(client.wait_for_service());
+    client.send(1, "rooms", "{}");
+    client.send(2, "status", "{}");  // the slow lane's
+    std::this_thread::sleep_for(milliseconds(300));
+    EXPECT_EQ(service.served(), 0u);
+    // The service-thread path holds the first and takes the second once the reader is there.
+    EXPECT_EQ(service.held_for_match(), in_listener ? 2u : 1u);
+    client.create_reader();
+    const auto got = client.replies(2, kTimeout);
+    ASSERT_EQ(got.size(), 2u);
+    EXPECT_EQ(got.at(1), static_cast<int>(query::Status::ok));
+    EXPECT_EQ(got.at(2), static_cast<int>(query::Status::ok));
+    ASSERT_EQ(served_soon(service, 2), 2u);
+    const auto times = service.answer_times();
+    ASSERT_EQ(times.size(), 2u);
+    for (const auto& t : times) {
+      if (in_listener || t.kind == "rooms") {
+        EXPECT_GE(t.match_wait_ms, 250.0) << t.kind;
+      }
+    }
+  }
+  daemon::QueryServiceOptions off;
+  off.reply_match_wait_ms = 0;
+  daemon::QueryService service(domain, storage::Store::open_read_only(*path_), {}, off);
+  service.start();
+  LateReaderClient client(212);
+  ASSERT_TRUE(client.wait_for_service());
+  client.send(1, "rooms", "{}");
+  ASSERT_EQ(served_soon(service, 1), 1u);  // answered at once, to no reader
+  client.create_reader();
+  EXPECT_TRUE(client.replies(1, milliseconds(1000)).empty());
+  EXPECT_EQ(service.held_for_match(), 0u);
+}
+
+// A client whose reply reader never comes costs one bounded wait: its request is answered (to
+// no one) after reply_match_wait_ms, and the service goes on answering others meanwhile.
+TEST_F(QueryServiceTest, ARequestWhoseReplyReaderNeverComesIsAnsweredAfterTheWait) {
+  daemon::QueryServiceOptions options;
+  options.reply_match_wait_ms = 1500;
+  daemon::QueryService service(domain, storage::Store::open_read_only(*path_), {}, options);
+  service.start();
+  LateReaderClient mute(212);
+  ASSERT_TRUE(mute.wait_for_service());
+  const auto t0 = std::chrono::steady_clock::now();
+  mute.send(1, "rooms", "{}");
+  client::QueryClient other(domain);
+  ASSERT_TRUE(other.wait_for_service(kTimeout));
+  const auto r = other.query("rooms", json::object(), kTimeout);
+  EXPECT_EQ(r.status, query::Status::ok);
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, milliseconds(1500));  // not behind the mute
+  ASSERT_EQ(served_soon(service, 2), 2u);
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, milliseconds(1500));
+  EXPECT_EQ(service.held_for_match(), 1u);
 }
 
 }  // namespace
