@@ -53,6 +53,40 @@ std::size_t count_label(const PointCloud& c, std::uint32_t label) {
   return n;
 }
 
+/// A part of the room in the map frame (a patch, a strip of a face).
+using Region = std::function<bool(const Eigen::Vector3f&)>;
+
+/// `o` without its points in `region`: a view that does not sample it.
+Observation without(Observation o, const Region& region) {
+  std::vector<std::size_t> keep;
+  for (std::size_t i = 0; i < o.cloud.size(); ++i)
+    if (!region(o.cloud.xyz[i])) keep.push_back(i);
+  o.cloud = metaroom::select(o.cloud, keep);
+  return o;
+}
+
+/// The "one view alone samples it" order tests: four `plain` views with `reaching` (the view that
+/// samples the part) merged first or last, then `extra` when given.
+MetaRoom merged_with_one_view(const Observation& plain, const Observation& reaching,
+                              bool reaching_first, const metaroom::CoreParams& p,
+                              const Observation* extra = nullptr) {
+  std::vector<const Observation*> seq = {&plain, &plain, &plain, &plain};
+  seq.insert(reaching_first ? seq.begin() : seq.end(), &reaching);
+  if (extra) seq.push_back(extra);
+  MetaRoom room;
+  for (const Observation* o : seq) EXPECT_TRUE(metaroom::update_metaroom(room, *o, p).ok);
+  return room;
+}
+
+/// The points of `a` in `region` with no point of `b` within 1 cm (paper Table I).
+std::size_t missing_in(const PointCloud& a, const PointCloud& b, const Region& region) {
+  metaroom::DifferenceParams d;
+  d.distance = 0.01;
+  std::size_t n = 0;
+  for (std::size_t i : metaroom::difference(a, b, d).indices) n += region(a.xyz[i]);
+  return n;
+}
+
 /// A patch (x in [x0, x1], z in [z0, z1]) of the wall y = -2 m, which later observations see
 /// 1.5 cm beyond the wall: its depth noise at range, farther than the difference threshold from
 /// the meta-room's wall. The shell band rules' tests share it.
@@ -1537,13 +1571,8 @@ TEST(MetaRoom, ASpotOneViewAloneSamplesIsPublishedWhetherThatViewCameFirstOrLast
     return std::abs(q.z()) < 0.03f && q.x() > -2.3f + rim && q.x() < -1.6f - rim &&
            q.y() > 0.3f + rim && q.y() < 1.6f - rim;
   };
-  Observation plain = observe({kCabinet});
-  {
-    std::vector<std::size_t> keep;
-    for (std::size_t i = 0; i < plain.cloud.size(); ++i)
-      if (!in_patch(plain.cloud.xyz[i], 0.f)) keep.push_back(i);
-    plain.cloud = metaroom::select(plain.cloud, keep);
-  }
+  const Observation plain =
+      without(observe({kCabinet}), [&](const Eigen::Vector3f& q) { return in_patch(q, 0.f); });
   Observation reaching = observe({kCabinet});  // the view that samples the patch
   shift_shell_samples(reaching.cloud);
   auto published = [&](double hole, bool reaching_first) {
@@ -1551,19 +1580,11 @@ TEST(MetaRoom, ASpotOneViewAloneSamplesIsPublishedWhetherThatViewCameFirstOrLast
     p.occlusion.structure_hole = 0.0;       // the patch enters the core only as a first view's
     p.sliding_window.min_points = 1000000;  // (nor through the window)
     p.occlusion.shell_layer_hole = hole;
-    std::vector<const Observation*> seq = {&plain, &plain, &plain, &plain};
-    seq.insert(reaching_first ? seq.begin() : seq.end(), &reaching);
-    MetaRoom room;
-    for (const Observation* o : seq) EXPECT_TRUE(metaroom::update_metaroom(room, *o, p).ok);
-    return metaroom::published_cloud(room, p.publish);
+    return metaroom::published_cloud(merged_with_one_view(plain, reaching, reaching_first, p),
+                                     p.publish);
   };
-  // The points of `a` in the patch with no point of `b` within 1 cm (paper Table I).
   auto missing_in_patch = [&](const PointCloud& a, const PointCloud& b) {
-    metaroom::DifferenceParams d;
-    d.distance = 0.01;
-    std::size_t n = 0;
-    for (std::size_t i : metaroom::difference(a, b, d).indices) n += in_patch(a.xyz[i], 0.05f);
-    return n;
+    return missing_in(a, b, [&](const Eigen::Vector3f& q) { return in_patch(q, 0.05f); });
   };
   std::size_t patch = 0;
   const PointCloud first = published(0.0, true), last = published(0.0, false);
@@ -1595,34 +1616,21 @@ TEST(MetaRoom, AFurnitureFaceOneViewAloneSamplesIsPublishedWhetherThatViewCameFi
     return std::abs(q.x() - 1.6f) < 0.005f && q.y() > -1.5f + rim && q.y() < -0.9f - rim &&
            q.z() > 0.5f + rim && q.z() < 0.53f - rim;
   };
-  Observation plain = observe({kCabinet});
-  {
-    std::vector<std::size_t> keep;
-    for (std::size_t i = 0; i < plain.cloud.size(); ++i)
-      if (!in_strip(plain.cloud.xyz[i], 0.f)) keep.push_back(i);
-    plain.cloud = metaroom::select(plain.cloud, keep);
-  }
+  const auto in_the_strip = [&](const Eigen::Vector3f& q) { return in_strip(q, 0.f); };
+  const Observation plain = without(observe({kCabinet}), in_the_strip);
   const Observation reaching = observe({kCabinet});  // the view that samples the strip
-  Observation with_person = observe({kCabinet, kPerson});
+  const Observation with_person = observe({kCabinet, kPerson});
   auto published = [&](double hole, bool reaching_first, std::size_t* person = nullptr) {
     auto p = params();
     p.sliding_window.min_points = 1000000;  // the strip enters only as a first view's
     p.occlusion.furniture_hole = hole;
-    std::vector<const Observation*> seq = {&plain, &plain, &plain, &plain};
-    seq.insert(reaching_first ? seq.begin() : seq.end(), &reaching);
-    if (person) seq.push_back(&with_person);
-    MetaRoom room;
-    for (const Observation* o : seq) EXPECT_TRUE(metaroom::update_metaroom(room, *o, p).ok);
+    const MetaRoom room =
+        merged_with_one_view(plain, reaching, reaching_first, p, person ? &with_person : nullptr);
     if (person) *person = count_label(room.cloud, kPerson.label);
     return metaroom::published_cloud(room, p.publish);
   };
-  // The points of `a` in the strip with no point of `b` within 1 cm (paper Table I).
   auto missing_in_strip = [&](const PointCloud& a, const PointCloud& b) {
-    metaroom::DifferenceParams d;
-    d.distance = 0.01;
-    std::size_t n = 0;
-    for (std::size_t i : metaroom::difference(a, b, d).indices) n += in_strip(a.xyz[i], 0.f);
-    return n;
+    return missing_in(a, b, in_the_strip);
   };
   std::size_t strip = 0;
   const PointCloud first = published(0.0, true), last = published(0.0, false);
@@ -1655,34 +1663,20 @@ TEST(MetaRoom, ADeskTopPatchOneViewAloneSamplesIsPublishedWhetherThatViewCameFir
     return q.z() > 0.715f && q.z() < 0.725f && q.y() > 1.4f + rim && q.y() < 1.7f - rim &&
            q.x() > -1.2f + rim && q.x() < 0.4f - rim;
   };
-  auto without_patch = [&](Observation o) {
-    std::vector<std::size_t> keep;
-    for (std::size_t i = 0; i < o.cloud.size(); ++i)
-      if (!in_patch(o.cloud.xyz[i], 0.f)) keep.push_back(i);
-    o.cloud = metaroom::select(o.cloud, keep);
-    return o;
-  };
-  const Observation plain = without_patch(observe({desk}));
+  const auto in_the_patch = [&](const Eigen::Vector3f& q) { return in_patch(q, 0.f); };
+  const Observation plain = without(observe({desk}), in_the_patch);
   const Observation reaching = observe({desk});  // the view that samples the far patch
-  const Observation with_book = without_patch(observe({desk, book}));
+  const Observation with_book = without(observe({desk, book}), in_the_patch);
   auto published = [&](double plane, bool reaching_first, std::size_t* on_top = nullptr) {
     auto p = params();
     p.occlusion.coplanar_patch = plane;
-    std::vector<const Observation*> seq = {&plain, &plain, &plain, &plain};
-    seq.insert(reaching_first ? seq.begin() : seq.end(), &reaching);
-    if (on_top) seq.push_back(&with_book);
-    MetaRoom room;
-    for (const Observation* o : seq) EXPECT_TRUE(metaroom::update_metaroom(room, *o, p).ok);
+    const MetaRoom room =
+        merged_with_one_view(plain, reaching, reaching_first, p, on_top ? &with_book : nullptr);
     if (on_top) *on_top = count_label(room.cloud, book.label);
     return metaroom::published_cloud(room, p.publish);
   };
-  // The points of `a` in the patch with no point of `b` within 1 cm (paper Table I).
   auto missing_in_patch = [&](const PointCloud& a, const PointCloud& b) {
-    metaroom::DifferenceParams d;
-    d.distance = 0.01;
-    std::size_t n = 0;
-    for (std::size_t i : metaroom::difference(a, b, d).indices) n += in_patch(a.xyz[i], 0.f);
-    return n;
+    return missing_in(a, b, in_the_patch);
   };
   std::size_t patch = 0;
   const PointCloud first = published(0.0, true), last = published(0.0, false);
@@ -1717,14 +1711,8 @@ TEST(MetaRoom, AFurnitureHoleIsFilledOnADeskButNotOnAChairWhicheverViewCameFirst
            q.z() < 0.53f;
   };
   const Observation reaching = observe({desk, kChair});
-  Observation plain = reaching;
-  {
-    std::vector<std::size_t> keep;
-    for (std::size_t i = 0; i < plain.cloud.size(); ++i)
-      if (!in_desk_strip(plain.cloud.xyz[i]) && !in_chair_strip(plain.cloud.xyz[i]))
-        keep.push_back(i);
-    plain.cloud = metaroom::select(plain.cloud, keep);
-  }
+  const Observation plain = without(
+      reaching, [&](const Eigen::Vector3f& q) { return in_desk_strip(q) || in_chair_strip(q); });
   std::size_t desk_strip = 0, chair_strip = 0;
   for (const Eigen::Vector3f& q : reaching.cloud.xyz) {
     desk_strip += in_desk_strip(q);
@@ -1738,17 +1726,10 @@ TEST(MetaRoom, AFurnitureHoleIsFilledOnADeskButNotOnAChairWhicheverViewCameFirst
     p.sliding_window.min_points = 1000000;  // the strips enter only as a first view's
     p.occlusion.furniture_hole = 0.01;
     p.occlusion.furniture_hole_min_size = min_size;
-    std::vector<const Observation*> seq = {&plain, &plain, &plain, &plain};
-    seq.insert(reaching_first ? seq.begin() : seq.end(), &reaching);
-    MetaRoom room;
-    for (const Observation* o : seq) EXPECT_TRUE(metaroom::update_metaroom(room, *o, p).ok);
-    const PointCloud published = metaroom::published_cloud(room, p.publish);
-    metaroom::DifferenceParams d;
-    d.distance = 0.01;
-    std::size_t n = 0;
-    for (std::size_t i : metaroom::difference(reaching.cloud, published, d).indices)
-      n += chair ? in_chair_strip(reaching.cloud.xyz[i]) : in_desk_strip(reaching.cloud.xyz[i]);
-    return n;
+    const PointCloud published = metaroom::published_cloud(
+        merged_with_one_view(plain, reaching, reaching_first, p), p.publish);
+    return chair ? missing_in(reaching.cloud, published, in_chair_strip)
+                 : missing_in(reaching.cloud, published, in_desk_strip);
   };
   // Every held face (min_size 0): the chair's strip is filled too.
   EXPECT_LT(missing(0.0, false, true), chair_strip / 5);
