@@ -173,9 +173,16 @@ query::QueryResult QueryClient::exchange(const std::string& kind, const std::str
     if (n > 0) dds_return_loan(impl_->reader.get(), samples, n);
     if (have_json && chunks.size() >= chunk_count) break;
     const auto now = std::chrono::steady_clock::now();
-    if (now >= deadline)
-      throw BackendUnavailable("no reply to " + kind + " request " + std::to_string(request_id) +
-                               " within " + std::to_string(timeout.count()) + " ms");
+    if (now >= deadline) {
+      // Which side it was: the request never reached a service, or it did and the reply did
+      // not come (lost, e.g. written before the service matched this reader; or not answered).
+      const bool acked = dds_wait_for_acks(impl_->writer.get(), 0) == DDS_RETCODE_OK;
+      throw BackendUnavailable(
+          "no reply to " + kind + " request " + std::to_string(request_id) + " within " +
+          std::to_string(timeout.count()) + " ms" +
+          (acked ? " (the query service acknowledged the request; its reply did not arrive)"
+                 : " (the query service has not acknowledged the request)"));
+    }
     dds_waitset_wait(impl_->waitset.get(), nullptr, 0,
                      std::chrono::duration_cast<std::chrono::nanoseconds>(deadline - now).count());
   }

@@ -999,4 +999,26 @@ TEST_F(QueryServiceTest, ARequestWhoseReplyReaderNeverComesIsAnsweredAfterTheWai
   EXPECT_EQ(service.held_for_match(), 1u);
 }
 
+// A reply that does not come names which side failed: here a "service" takes the request (its
+// reliable reader acknowledges it) and never answers.
+TEST_F(QueryServiceTest, ATimeoutSaysWhetherTheServiceAcknowledgedTheRequest) {
+  const auto rq_topic = dds::create_topic(domain, &metaroom_msgs_msg_dds__QueryRequest__desc,
+                                          METAROOM_TOPIC_QUERY_REQUESTS);
+  const auto rep_topic = dds::create_topic(domain, &metaroom_msgs_msg_dds__QueryReply__desc,
+                                           METAROOM_TOPIC_QUERY_REPLIES);
+  auto silent_reader = dds::create_reader(domain, rq_topic, dds::TopicKind::queries);
+  auto silent_writer = dds::create_writer(domain, rep_topic, dds::TopicKind::queries);
+  client::QueryClient client(domain);
+  ASSERT_TRUE(client.wait_for_service(kTimeout));
+  try {
+    client.query("rooms", json::object(), milliseconds(300));
+    FAIL() << "a reply came from a service that never answers";
+  } catch (const client::BackendUnavailable& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("no reply to rooms request 1 within 300 ms"), std::string::npos) << what;
+    EXPECT_NE(what.find("acknowledged the request; its reply did not arrive"), std::string::npos)
+        << what;
+  }
+}
+
 }  // namespace
