@@ -222,18 +222,37 @@ void QueryService::dispatch(Request rq) {
   answer(engine_, rq, writer_.get());
 }
 
+bool QueryService::participant_of(dds_entity_t entity, dds_instance_handle_t handle,
+                                  bool subscription, dds_guid_t& out) const {
+  {
+    std::lock_guard<std::mutex> lock(participants_mutex_);
+    const auto it = participants_.find(handle);
+    if (it != participants_.end()) {
+      out = it->second;
+      return true;
+    }
+  }
+  dds_builtintopic_endpoint_t* ep = subscription ? dds_get_matched_subscription_data(entity, handle)
+                                                 : dds_get_matched_publication_data(entity, handle);
+  if (ep == nullptr) return false;
+  out = ep->participant_key;
+  dds_builtintopic_free_endpoint(ep);
+  std::lock_guard<std::mutex> lock(participants_mutex_);
+  if (participants_.size() >= 4096) participants_.clear();  // bounded: clients come and go
+  participants_.emplace(handle, out);
+  return true;
+}
+
 bool QueryService::reply_reader_matched(dds_entity_t writer, const Request& rq) const {
   if (!rq.has_participant) return true;  // nothing to wait for
   dds_instance_handle_t handles[64];
   const dds_return_t n = dds_get_matched_subscriptions(writer, handles, 64);
   if (n < 0 || n > 64) return true;  // an error, or too many readers to look through: write
   for (dds_return_t i = 0; i < n; ++i) {
-    dds_builtintopic_endpoint_t* ep = dds_get_matched_subscription_data(writer, handles[i]);
-    if (ep == nullptr) continue;
-    const bool same =
-        std::memcmp(&ep->participant_key, &rq.participant, sizeof rq.participant) == 0;
-    dds_builtintopic_free_endpoint(ep);
-    if (same) return true;
+    dds_guid_t p{};
+    if (participant_of(writer, handles[i], true, p) &&
+        std::memcmp(&p, &rq.participant, sizeof p) == 0)
+      return true;
   }
   return false;
 }
@@ -266,7 +285,7 @@ void QueryService::take_requests(bool in_listener) {
                   rq->params_json ? rq->params_json : "", taken,          rq->reply_format};
         r.publication = infos[i].publication_handle;
         if (options_.reply_match_wait_ms > 0)
-          r.has_participant = writer_participant(reader_.get(), r.publication, r.participant);
+          r.has_participant = participant_of(reader_.get(), r.publication, false, r.participant);
         requests.push_back(std::move(r));
       }
       dds_return_loan(reader_.get(), samples, n);  // before answering: the loan is not held long

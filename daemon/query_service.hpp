@@ -42,6 +42,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <unordered_map>
 #include <vector>
 
 namespace metaroom::daemon {
@@ -163,6 +164,11 @@ class QueryService {
     bool held = false;                      ///< its reply reader was not matched on arrival
     double match_wait_ms = 0.0;             ///< see AnswerTime::match_wait_ms
   };
+  /// The participant of the endpoint `handle` matched by `entity` (a subscription matched by a
+  /// writer, or a publication matched by a reader), cached by handle (each lookup otherwise
+  /// copies the endpoint's QoS); false when it is not matched.
+  bool participant_of(dds_entity_t entity, dds_instance_handle_t handle, bool subscription,
+                      dds_guid_t& out) const;
   /// Whether `writer` has matched a reader of `rq`'s participant (true when that is unknown).
   bool reply_reader_matched(dds_entity_t writer, const Request& rq) const;
   /// Whether `rq` can be answered on `writer` now: its reply reader is matched, its client is
@@ -201,6 +207,8 @@ class QueryService {
   std::atomic<bool> stop_{false};
   std::atomic<std::uint64_t> served_{0};
   std::atomic<std::uint64_t> held_for_match_{0};
+  mutable std::mutex participants_mutex_;
+  mutable std::unordered_map<dds_instance_handle_t, dds_guid_t> participants_;  // by handle
   std::mutex slow_mutex_;
   std::condition_variable slow_cv_;
   std::deque<Request> slow_queue_;
