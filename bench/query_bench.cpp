@@ -56,13 +56,16 @@
 //               [--client-realtime P] [--config metaroomd.toml] [--cyclone cyclonedds.xml]
 //               [--tree-json] [--service-thread-only] [--without-page-indices] [--trace CSV]
 //               [--no-writer] [--no-read-model] [--json-replies] [--waitset] [--mmap BYTES]
+//               [--no-reply-hold]
 //               [--workers N [--worker-policy P] [--worker-nice K]]
 // Session 6: the client asks for typed rows (QueryClient::query_rows: IDL sequences that Cyclone
 // deserialises, no JSON parse of the rows), as a robot node would; --json-replies asks for the
 // JSON text and parses it into a tree (sessions 1-5). The service answers the quick kinds in the
 // request reader's listener, on Cyclone's receive thread (QueryServiceOptions::
 // answer_in_listener); --waitset wakes the service thread through a waitset instead (sessions
-// 1-5). The profile's "typed rows" lines time the
+// 1-5). --no-reply-hold answers at once even when the client's reply reader is not matched yet
+// (QueryServiceOptions::reply_match_wait_ms 0, before session 17: what the hold check costs).
+// The profile's "typed rows" lines time the
 // service's run_rows and the client's conversion of the rows without DDS.
 //
 // A plain harness (not Google Benchmark): the figures are latency percentiles.
@@ -545,7 +548,8 @@ int main(int argc, char** argv) {
        service_thread_only = false;
   std::string config_path, cyclone_path, trace_path;
   int busy_workers = 0;
-  bool no_writer = false, no_read_model = false, json_replies = false, waitset = false;
+  bool no_writer = false, no_read_model = false, json_replies = false, waitset = false,
+       no_reply_hold = false;
   long long mmap_bytes = -1;  // --mmap: the service's PRAGMA mmap_size (-1: its default)
   daemon::ProcessingParams worker_sched;  // --worker-policy / --worker-nice of --workers
   for (int i = 1; i < argc; ++i) {
@@ -583,6 +587,8 @@ int main(int argc, char** argv) {
       json_replies = true;
     else if (!std::strcmp(argv[i], "--waitset"))
       waitset = true;
+    else if (!std::strcmp(argv[i], "--no-reply-hold"))
+      no_reply_hold = true;
     else if (!std::strcmp(argv[i], "--trace") && i + 1 < argc)
       trace_path = argv[++i];
     else if (!std::strcmp(argv[i], "--workers") && i + 1 < argc)
@@ -592,13 +598,14 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--worker-nice") && i + 1 < argc)
       worker_sched.worker_nice = std::atoi(argv[++i]);
     else {
-      std::fprintf(stderr,
-                   "usage: query_bench [--store PATH] [--queries N] [--keep] [--in-process] "
-                   "[--domain D] [--realtime P] [--client-realtime P] [--config metaroomd.toml] "
-                   "[--cyclone cyclonedds.xml] "
-                   "[--tree-json] [--service-thread-only] [--without-page-indices] [--trace "
-                   "FILE.csv] [--no-writer] [--no-read-model] [--json-replies] [--waitset] "
-                   "[--workers N [--worker-policy other|batch|idle] [--worker-nice K]]\n");
+      std::fprintf(
+          stderr,
+          "usage: query_bench [--store PATH] [--queries N] [--keep] [--in-process] "
+          "[--domain D] [--realtime P] [--client-realtime P] [--config metaroomd.toml] "
+          "[--cyclone cyclonedds.xml] "
+          "[--tree-json] [--service-thread-only] [--without-page-indices] [--trace "
+          "FILE.csv] [--no-writer] [--no-read-model] [--json-replies] [--waitset] "
+          "[--no-reply-hold] [--workers N [--worker-policy other|batch|idle] [--worker-nice K]]\n");
       return 64;
     }
   }
@@ -719,6 +726,10 @@ int main(int argc, char** argv) {
   }
   if (tree_json) std::printf("service: JSON tree then dump (--tree-json)\n");
   service_options.answer_in_listener = !waitset;
+  if (no_reply_hold) {
+    service_options.reply_match_wait_ms = 0;
+    std::printf("service: no reply hold (--no-reply-hold, before session 17)\n");
+  }
   std::printf("service answers on %s; client asks for %s\n",
               waitset ? "its own thread (--waitset)" : "Cyclone's receive thread (listener)",
               json_replies ? "JSON text (--json-replies)" : "typed rows");
