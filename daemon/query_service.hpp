@@ -94,7 +94,10 @@ struct QueryServiceOptions {
   /// to that reader for good and the client times out (bench/BENCHMARKS.md, "Query API",
   /// session 17). Such a request is held (off the receive thread) until the reader is matched,
   /// its client is gone, or this much time has passed since it was taken; then it is answered.
-  /// 0: answer at once, as before session 17.
+  /// With answer_in_listener the service thread polls the held requests every 1 ms and answers
+  /// the others meanwhile; without it the service thread waits for each inline. A writer with
+  /// over 64 matched readers is not looked through (no hold). 0: answer at once, as before
+  /// session 17.
   int reply_match_wait_ms = 5000;
 };
 
