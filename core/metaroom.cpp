@@ -675,7 +675,7 @@ PointCloud furniture_hole_samples(const PointCloud& obs, const DynamicClustersRe
 /// coplanar_patch_min_points) of this view's samples off the room's shell and in no dynamic
 /// cluster that lie `gap` or more from every core and layer point, and that continue a plane the
 /// core holds beside them: the core points within coplanar_patch_reach of the component have a
-/// RANSAC plane (coplanar_patch distance) holding most of them, and at least
+/// RANSAC plane (coplanar_patch distance) holding coplanar_patch_face_share of them, and at least
 /// coplanar_patch_share of the component lies within that distance of it. Those samples, kept
 /// where they are still `gap` from the published cloud once moved onto its local plane (a
 /// lateral hole, not the depth band across the sheet), join the core. A desk top seen from the
@@ -730,7 +730,7 @@ PointCloud coplanar_patch_samples(const PointCloud& obs, const DynamicClustersRe
     // One plane holds most of the held face there (not an edge, a corner or clutter).
     const std::vector<int> inliers = plane_inliers(face, op.coplanar_patch);
     if (inliers.size() <
-        static_cast<std::size_t>(op.coplanar_patch_share * static_cast<double>(face.size())))
+        static_cast<std::size_t>(op.coplanar_patch_face_share * static_cast<double>(face.size())))
       continue;
     std::vector<Eigen::Vector3f> on;
     on.reserve(inliers.size());

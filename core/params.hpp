@@ -277,8 +277,12 @@ struct OcclusionParams {
   /// its own patch (BENCHMARKS.md issue 4, "Session 16 (patches)"). 0: off [m]
   double coplanar_patch = 0.0;
   double coplanar_patch_reach = 0.05;  ///< ... the held face: core points this near the patch [m]
-  double coplanar_patch_share = 0.9;   ///< ... share on the plane, of both [ratio]
+  double coplanar_patch_share = 0.9;   ///< ... share of the component on the plane [ratio]
   int coplanar_patch_min_points = 50;  ///< ... smaller components and faces are left out [count]
+  /// ... share of the held face on its RANSAC plane: the core's desk top seen at a grazing angle
+  /// lies only 71-81 % on one plane at 1 cm within the reach (BENCHMARKS.md issue 4, "Session 16
+  /// (patches)"), so 0.9 refuses most patches beside it [ratio]
+  double coplanar_patch_face_share = 0.9;
 };
 
 /// Stage 7: the sliding-window analyser for static clusters left out (paper IV-C).

@@ -375,6 +375,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("coplanar_patch_reach", p.coplanar_patch_reach, 0.0, 1.0);
     b.real("coplanar_patch_share", p.coplanar_patch_share, 0.0, 1.0);
     b.integer("coplanar_patch_min_points", p.coplanar_patch_min_points, 3, 10000000);
+    b.real("coplanar_patch_face_share", p.coplanar_patch_face_share, 0.0, 1.0);
   });
   b.section("sliding_window", [&] {
     auto& p = core.sliding_window;

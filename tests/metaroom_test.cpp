@@ -1698,6 +1698,45 @@ TEST(MetaRoom, ADeskTopPatchOneViewAloneSamplesIsPublishedWhetherThatViewCameFir
   EXPECT_EQ(on_top, 0u);
 }
 
+// As ADeskTopPatchOneViewAloneSamplesIsPublishedWhetherThatViewCameFirstOrLast, with the held top
+// beside the patch rough: every view samples a third of it 2 cm high (the core's grazing-angle top
+// lies 71-81 % on one plane at 1 cm in office-week; BENCHMARKS.md issue 4, "Session 16
+// (patches)"). A face share of 0.9 then refuses the patch and the late order lacks it; a share
+// of 0.5 admits it, and both orders publish it.
+TEST(MetaRoom, ADeskTopPatchBesideARoughHeldTopNeedsALowerFaceShare) {
+  const Box desk{{-1.2f, 0.9f, 0.f}, {0.4f, 1.7f, 0.72f}, 9};
+  auto in_patch = [](const Eigen::Vector3f& q) {
+    return q.z() > 0.715f && q.z() < 0.725f && q.y() > 1.4f && q.y() < 1.7f && q.x() > -1.2f &&
+           q.x() < 0.4f;
+  };
+  // The top's samples within 10 cm of the patch in every third 10 cm stripe across it, lifted
+  // 2 cm, the same in every view (whole stripes: sparse lifted samples would be outliers).
+  auto roughen = [](Observation o) {
+    for (Eigen::Vector3f& q : o.cloud.xyz)
+      if (std::abs(q.z() - 0.72f) < 0.005f && q.y() > 1.3f && q.y() <= 1.4f &&
+          static_cast<int>(std::floor((q.x() + 2.f) / 0.1f)) % 3 == 0)
+        q.z() += 0.02f;
+    return o;
+  };
+  const Observation plain = roughen(without(observe({desk}), in_patch));
+  const Observation reaching = roughen(observe({desk}));
+  auto published = [&](double face_share, bool reaching_first) {
+    auto p = params();
+    p.occlusion.coplanar_patch = 0.01;
+    p.occlusion.coplanar_patch_face_share = face_share;
+    return metaroom::published_cloud(merged_with_one_view(plain, reaching, reaching_first, p),
+                                     p.publish);
+  };
+  std::size_t patch = 0;
+  const PointCloud first = published(0.9, true);
+  for (const Eigen::Vector3f& q : first.xyz) patch += in_patch(q);
+  ASSERT_GT(patch, 1000u);
+  EXPECT_GT(missing_in(first, published(0.9, false), in_patch), patch / 2);  // refused
+  const PointCloud first_h = published(0.5, true), last_h = published(0.5, false);
+  EXPECT_LT(missing_in(first_h, last_h, in_patch), patch / 50);
+  EXPECT_LT(missing_in(last_h, first_h, in_patch), patch / 50);
+}
+
 // As AFurnitureFaceOneViewAloneSamplesIsPublishedWhetherThatViewCameFirstOrLast, with a desk (1.4 m
 // long) and a chair (0.4 m across, 0.9 m high) the first view absorbed, each with a strip of its
 // front face that one view alone samples. With furniture_hole_min_size the desk's hole is filled
