@@ -1566,7 +1566,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   r.sliding_window = analyse_sliding_window(
       window, updated, params.difference, params.clustering, params.sliding_window, active,
       &room.bounds, params.occlusion.structure_distance, seen_empty, seen_through, standing,
-      swp.mover_arrived_here ? room.arrivals : std::vector<Mover>{});
+      swp.mover_arrived_here ? room.arrivals : std::vector<Mover>{}, room.version + 1);
   r.seconds.sliding_window = since(t0);
   if (!r.sliding_window.ok) {
     r.failure = "sliding window: " + r.sliding_window.failure;

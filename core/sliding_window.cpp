@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 
 namespace metaroom {
 namespace {
@@ -206,7 +207,16 @@ bool arrival_of_a_mover(const PointCloud& points, const std::vector<Mover>& move
     return false;
   if (plane && params.mover_arrival_planes_standing && !lying_or_standing(off, params, bounds))
     return false;
-  return arrived_mover_here(describe_mover(off), movers, arrivals, params.mover_tolerance,
+  const Mover d = describe_mover(off);
+  if (!params.mover_arrival_seen_before)
+    return arrived_mover_here(d, movers, arrivals, params.mover_tolerance,
+                              params.mover_arrival_span);
+  // What lies wholly below an arrival (its top under the arrival's bottom) is not part of it: a
+  // desk's front under a laptop that arrived on the desk.
+  std::vector<Mover> reaching;
+  for (const Mover& a : arrivals)
+    if (d.z_max >= a.z_min) reaching.push_back(a);
+  return arrived_mover_here(d, movers, reaching, params.mover_tolerance,
                             params.mover_arrival_span);
 }
 
@@ -323,6 +333,14 @@ bool arrived_mover_here(const Mover& candidate, const std::vector<Mover>& movers
   });
 }
 
+std::vector<Mover> arrived_by(const std::vector<Mover>& arrivals, std::uint64_t first_seen) {
+  if (first_seen == 0) return arrivals;
+  std::vector<Mover> out;
+  for (const Mover& a : arrivals)
+    if ((a.since ? a.since : a.version) <= first_seen) out.push_back(a);
+  return out;
+}
+
 bool stands_on_floor(const PointCloud& cluster, const RoomBounds& bounds, double tolerance) {
   if (cluster.empty()) return false;
   std::vector<float> z;
@@ -361,6 +379,11 @@ void remember_mover(std::vector<Mover>& movers, const Mover& m_in, double tolera
                                 if (same) {
                                   m.extent = std::max(m.extent, o.extent);
                                   m.z_min = std::min(m.z_min, o.z_min);
+                                  // When it was first seen here: a chair re-seen standing where
+                                  // it arrived did not arrive again.
+                                  const std::uint64_t a = m.since ? m.since : m.version,
+                                                      b = o.since ? o.since : o.version;
+                                  m.since = std::min(a, b);
                                   m.seen_standing = m.seen_standing || o.seen_standing;
                                   m.moved = m.moved || o.moved;  // it moved to this place
                                 }
@@ -404,7 +427,8 @@ SlidingWindowResult analyse_sliding_window(
     const SlidingWindowParams& params, const std::vector<Mover>& movers, const RoomBounds* bounds,
     double shell_distance, const std::function<bool(const PointCloud&)>& seen_empty,
     const std::function<bool(const PointCloud&, std::size_t)>& seen_through,
-    const std::vector<Mover>& standing, const std::vector<Mover>& arrivals) {
+    const std::vector<Mover>& standing, const std::vector<Mover>& arrivals,
+    std::uint64_t version) {
   const auto t0 = std::chrono::steady_clock::now();
   SlidingWindowResult r;
   if (params.window < 1 || !(params.min_fraction > 0.0 && params.min_fraction <= 1.0) ||
@@ -528,6 +552,55 @@ SlidingWindowResult analyse_sliding_window(
     }
     return out;
   };
+  // Diagnostics: where candidate c is and its height span (off nothing: all its points).
+  const auto where = [&](std::size_t c) {
+    const Mover d = describe_mover(candidates[c].points);
+    char b[96];
+    std::snprintf(b, sizeof b, " | %zu pts at (%.2f %.2f), z %.2f-%.2f, extent %.2f", d.points,
+                  d.centroid.x(), d.centroid.y(), d.z_min, d.z_max, d.extent);
+    return std::string(b);
+  };
+  // Diagnostics: the arrival that holds candidate c under rule 4c, and the moved mover whose
+  // shape it has (arrived_mover_here's test, reported).
+  const auto held_by = [&](std::size_t c, const std::vector<Mover>& held) {
+    const PointCloud off = bounds && shell_distance > 0.0
+                               ? off_room_shell(candidates[c].points, *bounds, shell_distance)
+                               : candidates[c].points;
+    const Mover d = describe_mover(off);
+    const auto tol = static_cast<float>(params.mover_tolerance);
+    std::string out;
+    for (const Mover& a : held) {
+      if (!(d.z_max <= a.z_max + tol && d.extent <= a.extent + tol &&
+            (!params.mover_arrival_span || d.z_min >= a.z_min - tol) &&
+            within_footprint(d, a, params.mover_tolerance)))
+        continue;
+      for (const Mover& m : movers) {
+        if (!m.moved || !matches_mover(a, m, params.mover_tolerance)) continue;
+        char b[200];
+        std::snprintf(b, sizeof b,
+                      " | arrival v%llu since %llu at (%.2f %.2f) z %.2f-%.2f ext %.2f, %zu pts;"
+                      " mover v%llu at (%.2f %.2f) z %.2f-%.2f ext %.2f, %zu pts%s",
+                      static_cast<unsigned long long>(a.version),
+                      static_cast<unsigned long long>(a.since), a.centroid.x(), a.centroid.y(),
+                      a.z_min, a.z_max, a.extent, a.points,
+                      static_cast<unsigned long long>(m.version), m.centroid.x(), m.centroid.y(),
+                      m.z_min, m.z_max, m.extent, m.points, m.seen_standing ? " standing" : "");
+        out += b;
+        break;
+      }
+    }
+    return out;
+  };
+  // SlidingWindowParams::mover_arrival_seen_before: the version of the oldest window view that
+  // supported candidate c with most of its points (at least half within centroid_distance): it
+  // was there then. The candidate's own view when none did; 0 when versions are unknown.
+  const auto first_seen = [&](std::size_t c) -> std::uint64_t {
+    if (version == 0) return 0;
+    for (std::size_t k = 0; k + 1 < n; ++k)
+      if (supported[c][k] && share_of(c, k) >= 0.5)
+        return version > n - 1 - k ? version - (n - 1 - k) : 1;
+    return version;
+  };
   for (std::size_t c = 0; c < candidates.size(); ++c) {
     if (r.support[c] >= r.required_support && params.min_share_after_whole > 0.0 &&
         object_sized(candidates[c].points, params, bounds, shell_distance)) {
@@ -564,7 +637,7 @@ SlidingWindowResult analyse_sliding_window(
           });
           if (!seen_empty || mover_there || seen_empty(candidates[c].points)) {
             ++r.mover_rejected;
-            r.refused_support.push_back("mover: " + detail(c));
+            r.refused_support.push_back("mover: " + detail(c) + where(c));
             continue;
           }
           ++r.never_seen_empty;  // always there: nothing moved at its place
@@ -572,12 +645,15 @@ SlidingWindowResult analyse_sliding_window(
       }
       // Rule 4c: part of a mover-shaped thing that arrived here (the arrival: its place seen
       // empty before, remembered beyond the window).
-      if (params.mover_arrived_here && !arrivals.empty() &&
-          arrival_of_a_mover(candidates[c].points, movers, arrivals, params, bounds,
-                             shell_distance)) {
-        ++r.mover_arrival_rejected;
-        r.refused_support.push_back("arrived: " + detail(c));
-        continue;
+      if (params.mover_arrived_here && !arrivals.empty()) {
+        const std::uint64_t seen = params.mover_arrival_seen_before ? first_seen(c) : 0;
+        if (arrival_of_a_mover(candidates[c].points, movers, arrived_by(arrivals, seen), params,
+                               bounds, shell_distance)) {
+          ++r.mover_arrival_rejected;
+          r.refused_support.push_back("arrived: " + detail(c) + where(c) +
+                                      held_by(c, arrived_by(arrivals, seen)));
+          continue;
+        }
       }
       if (params.mover_part_here && !standing.empty() &&
           part_of_standing_mover(candidates[c].points, standing, params, bounds, shell_distance)) {

@@ -38,7 +38,10 @@
 //      candidate (off the shell; a plane at most mover_planar_extent long) that fits in
 //      something of a moved mover's shape seen arriving at its place (MetaRoom::arrivals: a
 //      dynamic cluster where an earlier view saw free space) is NOT added: the arrival is rule
-//      4's "seen empty", remembered beyond the window.
+//      4's "seen empty", remembered beyond the window. With mover_arrival_seen_before only the
+//      arrivals first seen no later than the oldest window view that found the candidate, and
+//      not wholly above it: a part seen there before something arrived at its place, or lying
+//      below what arrived, is not what arrived.
 //   5. Came and went (SlidingWindowParams::refuse_came_and_went, with a seen_through test): a
 //      candidate is refused when a window observation after its first supporting one does not
 //      support it and saw free space through its points. IV-C's support counts sightings, not
@@ -78,6 +81,9 @@ struct Mover {
   /// sighting of something that arrived, which the movers rules ignore.
   bool moved = true;
   float z_min = 0.f;  ///< its bottom: 1st percentile of z [m] (rule 4c's mover_arrival_span)
+  /// The first meta-room version it was seen at its place (remember_mover keeps the earliest of
+  /// the entries it merges); 0: `version` (rule 4c's mover_arrival_seen_before)
+  std::uint64_t since = 0;
 };
 
 /// The shape descriptor of a cluster (z is up). An empty cloud gives a zero mover.
@@ -108,6 +114,12 @@ bool matches_any_mover(const PointCloud& cluster, const std::vector<Mover>& move
 /// lower top than the whole of it, so rule 4's match on the top misses it.
 bool part_of_mover_here(const Mover& candidate, const std::vector<Mover>& standing,
                         double tolerance);
+
+/// SlidingWindowParams::mover_arrival_seen_before: the entries of `arrivals` first seen (since,
+/// else version) at or before `first_seen`, the version of the oldest window view that found the
+/// candidate: what arrived after it was seen there is not its arrival. All of them when
+/// first_seen is 0 (no versions known).
+std::vector<Mover> arrived_by(const std::vector<Mover>& arrivals, std::uint64_t first_seen);
 
 /// Rule 4c (SlidingWindowParams::mover_arrived_here): true when `candidate` fits in one of
 /// `arrivals` (top at most `tolerance` above it, at most `tolerance` wider, within its footprint)
@@ -190,7 +202,10 @@ struct SlidingWindowResult {
 /// params.refuse_came_and_went, rule 5: seen_through(points, j) is true when window[j] saw free
 /// space through the points. With params.mover_part_here, rule 4b against `standing` (the
 /// movers seen standing within the window; the caller picks them). With
-/// params.mover_arrived_here, rule 4c against `arrivals` (MetaRoom::arrivals).
+/// params.mover_arrived_here, rule 4c against `arrivals` (MetaRoom::arrivals). `version`: the
+/// meta-room version of the newest window observation (window[k] is version - (n - 1 - k): one
+/// version per update), which params.mover_arrival_seen_before compares with the arrivals'; 0:
+/// unknown, every arrival asked.
 SlidingWindowResult analyse_sliding_window(
     const std::deque<PointCloud>& window, const PointCloud& metaroom,
     const DifferenceParams& difference, const ClusteringParams& clustering,
@@ -198,7 +213,8 @@ SlidingWindowResult analyse_sliding_window(
     const RoomBounds* bounds = nullptr, double shell_distance = 0.0,
     const std::function<bool(const PointCloud&)>& seen_empty = {},
     const std::function<bool(const PointCloud&, std::size_t)>& seen_through = {},
-    const std::vector<Mover>& standing = {}, const std::vector<Mover>& arrivals = {});
+    const std::vector<Mover>& standing = {}, const std::vector<Mover>& arrivals = {},
+    std::uint64_t version = 0);
 
 /// Rule 2b for one candidate (SlidingWindowParams::min_share_after_whole): `supported[k]` tells
 /// whether window observation k supports it (the last is the candidate's own), `share[k]` how

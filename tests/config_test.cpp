@@ -87,6 +87,7 @@ min_share_after_whole = 0.3
 mover_arrived_here = true
 mover_arrival_span = true
 mover_arrival_planes_standing = true
+mover_arrival_seen_before = true
 )");
   EXPECT_EQ(c.store.path, "/tmp/x.db");
   EXPECT_EQ(c.core.registration.method, "gicp");
@@ -102,6 +103,7 @@ mover_arrival_planes_standing = true
   EXPECT_TRUE(c.core.sliding_window.mover_arrived_here);
   EXPECT_TRUE(c.core.sliding_window.mover_arrival_span);
   EXPECT_TRUE(c.core.sliding_window.mover_arrival_planes_standing);
+  EXPECT_TRUE(c.core.sliding_window.mover_arrival_seen_before);
 }
 
 TEST(Config, ThePublishSectionReachesTheCore) {

@@ -467,6 +467,89 @@ TEST(SlidingWindow,
   for (auto l : b.to_add.label) EXPECT_EQ(l, 3u);  // only the rail
 }
 
+TEST(SlidingWindow,
+     ADeskPartSeenBeforeAChairShapedArrivalIsAddedWithMoverArrivalSeenBeforeButTheChairIsNot) {
+  // Rule 4c with mover_arrival_seen_before. The window holds versions 6-10. A desk's part (3,
+  // 0.35-0.65 m, a box 0.3 x 0.1 m: not planar) is in every view; a chair's lower part (9, 0-0.5
+  // m) only from version 8 on, when the chair arrived whole (0-0.8 m) where it stands. At the
+  // desk's part two things of a chair's shape (a chair of that shape, 0.4 x 0.4 m and 0.8 m tall,
+  // moved elsewhere) were seen arriving: one 0-0.8 m first seen at version 9, after views 6-8
+  // had found the part (as seed 2's far desk front, its own sliver remembered as an arrival a
+  // view later), and a laptop on the desk, 0.72-0.8 m, at version 6 with the part (as laptop
+  // 1028 on desk 1009, both moved there at obs 13). Plain 4c refuses both candidates. Asking only
+  // arrivals first seen no later than the oldest view that found the candidate, and reaching down
+  // to its top, adds the desk's part (the first arrived after it was seen, the laptop lies wholly
+  // above it) and still refuses the chair's (first found at version 8, its arrival's).
+  const auto never_seen_empty = [](const PointCloud&) { return false; };
+  const std::vector<metaroom::Mover> movers = {
+      metaroom::describe_mover(box_surface({-2.f, -1.f, 0.f}, {-1.6f, -0.6f, 0.8f}, 9, 77))};
+  std::deque<PointCloud> window;
+  for (std::uint32_t k = 0; k < 5; ++k) {
+    PointCloud c = box_surface({2.f, 0.8f, 0.35f}, {2.3f, 0.9f, 0.65f}, 3, 450 + k);
+    if (k >= 2)
+      metaroom::append(c, box_surface({0.8f, -1.f, 0.f}, {1.2f, -0.6f, 0.5f}, 9, 460 + k));
+    c.sensor_origin = {0.f, 0.f, 1.2f};
+    window.push_back(c);
+  }
+  metaroom::Mover chair = metaroom::describe_mover(
+      box_surface({0.8f, -1.f, 0.f}, {1.2f, -0.6f, 0.8f}, 9, 479));
+  chair.version = 8;
+  metaroom::Mover at_desk = metaroom::describe_mover(
+      box_surface({1.95f, 0.65f, 0.f}, {2.35f, 1.05f, 0.8f}, 4, 480));
+  at_desk.version = 9;
+  metaroom::Mover laptop = metaroom::describe_mover(
+      box_surface({1.95f, 0.7f, 0.72f}, {2.35f, 1.f, 0.8f}, 4, 481));
+  laptop.version = 6;
+  const std::vector<metaroom::Mover> arrivals = {chair, at_desk, laptop};
+  metaroom::SlidingWindowParams plain;
+  plain.mover_arrived_here = true;
+  const auto a = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, plain, movers,
+                                                  nullptr, 0.0, never_seen_empty, {}, {},
+                                                  arrivals, 10);
+  ASSERT_TRUE(a.ok) << a.failure;
+  EXPECT_EQ(a.mover_rejected, 0u);
+  EXPECT_EQ(a.mover_arrival_rejected, 2u);  // plain 4c: the chair's part and the desk's
+  EXPECT_EQ(a.added_clusters, 0u);
+
+  metaroom::SlidingWindowParams before = plain;
+  before.mover_arrival_seen_before = true;
+  const auto b = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, before, movers,
+                                                  nullptr, 0.0, never_seen_empty, {}, {},
+                                                  arrivals, 10);
+  ASSERT_TRUE(b.ok) << b.failure;
+  EXPECT_EQ(b.mover_arrival_rejected, 1u);
+  ASSERT_EQ(b.added_clusters, 1u);
+  for (auto l : b.to_add.label) EXPECT_EQ(l, 3u);  // only the desk's part
+
+  // Versions unknown (0): every arrival is asked (the one first seen at version 9 holds it).
+  const auto c = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, before, movers,
+                                                  nullptr, 0.0, never_seen_empty, {}, {},
+                                                  arrivals);
+  ASSERT_TRUE(c.ok) << c.failure;
+  EXPECT_EQ(c.mover_arrival_rejected, 2u);
+}
+
+TEST(SlidingWindow, AnArrivalSeenAgainAtItsPlaceKeepsTheVersionItWasFirstSeen) {
+  // A chair that arrived at version 8 and is seen again standing there at 9 and 10 did not
+  // arrive at 10: the merged entry is the newest sighting (version 10) first seen at 8, which
+  // arrived_by keeps for a candidate first found at 8 and drops for one found at 7.
+  metaroom::Mover a;
+  a.z_max = 0.8f;
+  a.extent = 0.57f;
+  a.centroid = {1.f, -0.8f, 0.4f};
+  std::vector<metaroom::Mover> arrivals;
+  for (std::uint64_t v = 8; v <= 10; ++v) {
+    a.version = v;
+    metaroom::remember_mover(arrivals, a, 0.1, 8, true);
+  }
+  ASSERT_EQ(arrivals.size(), 1u);
+  EXPECT_EQ(arrivals[0].version, 10u);
+  EXPECT_EQ(arrivals[0].since, 8u);
+  EXPECT_EQ(metaroom::arrived_by(arrivals, 8).size(), 1u);
+  EXPECT_EQ(metaroom::arrived_by(arrivals, 7).size(), 0u);
+  EXPECT_EQ(metaroom::arrived_by(arrivals, 0).size(), 1u);  // versions unknown: every arrival
+}
+
 TEST(SlidingWindow, AThingThatCameAndWentIsNotAddedButAnArrivalThatStaysIs) {
   // The chair (9) stands at place 4 in observations 0, 2 and 4 and at place 0 in 1 and 3: IV-C
   // counts 3 of 5 and adds it. The cupboard (5) arrives at observation 2 and stays. Seen
