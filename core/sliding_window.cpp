@@ -216,8 +216,7 @@ bool arrival_of_a_mover(const PointCloud& points, const std::vector<Mover>& move
   std::vector<Mover> reaching;
   for (const Mover& a : arrivals)
     if (d.z_max >= a.z_min) reaching.push_back(a);
-  return arrived_mover_here(d, movers, reaching, params.mover_tolerance,
-                            params.mover_arrival_span);
+  return arrived_mover_here(d, movers, reaching, params.mover_tolerance, params.mover_arrival_span);
 }
 
 /// Rule 2b asks only objects, as the movers from dynamic clusters are: at least min_points off
@@ -427,8 +426,7 @@ SlidingWindowResult analyse_sliding_window(
     const SlidingWindowParams& params, const std::vector<Mover>& movers, const RoomBounds* bounds,
     double shell_distance, const std::function<bool(const PointCloud&)>& seen_empty,
     const std::function<bool(const PointCloud&, std::size_t)>& seen_through,
-    const std::vector<Mover>& standing, const std::vector<Mover>& arrivals,
-    std::uint64_t version) {
+    const std::vector<Mover>& standing, const std::vector<Mover>& arrivals, std::uint64_t version) {
   const auto t0 = std::chrono::steady_clock::now();
   SlidingWindowResult r;
   if (params.window < 1 || !(params.min_fraction > 0.0 && params.min_fraction <= 1.0) ||

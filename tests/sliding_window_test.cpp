@@ -491,21 +491,21 @@ TEST(SlidingWindow,
     c.sensor_origin = {0.f, 0.f, 1.2f};
     window.push_back(c);
   }
-  metaroom::Mover chair = metaroom::describe_mover(
-      box_surface({0.8f, -1.f, 0.f}, {1.2f, -0.6f, 0.8f}, 9, 479));
+  metaroom::Mover chair =
+      metaroom::describe_mover(box_surface({0.8f, -1.f, 0.f}, {1.2f, -0.6f, 0.8f}, 9, 479));
   chair.version = 8;
-  metaroom::Mover at_desk = metaroom::describe_mover(
-      box_surface({1.95f, 0.65f, 0.f}, {2.35f, 1.05f, 0.8f}, 4, 480));
+  metaroom::Mover at_desk =
+      metaroom::describe_mover(box_surface({1.95f, 0.65f, 0.f}, {2.35f, 1.05f, 0.8f}, 4, 480));
   at_desk.version = 9;
-  metaroom::Mover laptop = metaroom::describe_mover(
-      box_surface({1.95f, 0.7f, 0.72f}, {2.35f, 1.f, 0.8f}, 4, 481));
+  metaroom::Mover laptop =
+      metaroom::describe_mover(box_surface({1.95f, 0.7f, 0.72f}, {2.35f, 1.f, 0.8f}, 4, 481));
   laptop.version = 6;
   const std::vector<metaroom::Mover> arrivals = {chair, at_desk, laptop};
   metaroom::SlidingWindowParams plain;
   plain.mover_arrived_here = true;
-  const auto a = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, plain, movers,
-                                                  nullptr, 0.0, never_seen_empty, {}, {},
-                                                  arrivals, 10);
+  const auto a =
+      metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, plain, movers, nullptr, 0.0,
+                                       never_seen_empty, {}, {}, arrivals, 10);
   ASSERT_TRUE(a.ok) << a.failure;
   EXPECT_EQ(a.mover_rejected, 0u);
   EXPECT_EQ(a.mover_arrival_rejected, 2u);  // plain 4c: the chair's part and the desk's
@@ -513,9 +513,9 @@ TEST(SlidingWindow,
 
   metaroom::SlidingWindowParams before = plain;
   before.mover_arrival_seen_before = true;
-  const auto b = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, before, movers,
-                                                  nullptr, 0.0, never_seen_empty, {}, {},
-                                                  arrivals, 10);
+  const auto b =
+      metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, before, movers, nullptr, 0.0,
+                                       never_seen_empty, {}, {}, arrivals, 10);
   ASSERT_TRUE(b.ok) << b.failure;
   EXPECT_EQ(b.mover_arrival_rejected, 1u);
   ASSERT_EQ(b.added_clusters, 1u);
@@ -523,8 +523,7 @@ TEST(SlidingWindow,
 
   // Versions unknown (0): every arrival is asked (the one first seen at version 9 holds it).
   const auto c = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, before, movers,
-                                                  nullptr, 0.0, never_seen_empty, {}, {},
-                                                  arrivals);
+                                                  nullptr, 0.0, never_seen_empty, {}, {}, arrivals);
   ASSERT_TRUE(c.ok) << c.failure;
   EXPECT_EQ(c.mover_arrival_rejected, 2u);
 }
