@@ -427,14 +427,12 @@ struct SlidingWindowParams {
   /// off the floor (a desk's rail beside a box that arrived; "Session 15 (movers)" variant D).
   /// false: every plane up to mover_planar_extent
   bool mover_arrival_planes_standing = false;
-  /// Rule 4c asks only the arrivals that could have brought the candidate: first seen
-  /// (Mover::since) no later than the oldest window view that supported it with at least half of
-  /// its points, and reaching down to it (the arrival's bottom not above the candidate's top). A
-  /// chair that arrived was not there before its arrival and its parts lie within it; a static
-  /// part was there before what later arrived at its place (office-week seed 2, desk 1009's front
-  /// at 4.3 m, its own sliver remembered as an arrival a view after the window first found it),
-  /// and a desk's front lies wholly below a laptop that arrived on the desk (laptop 1028;
-  /// BENCHMARKS.md issue 4, "Session 17 (movers)"). false: every arrival, as plain 4c
+  /// Rule 4c asks only arrivals that could have brought the candidate: first seen (Mover::since)
+  /// no later than the oldest window view that supported it with half its points, and not wholly
+  /// above it (bottom not above its top). A chair's parts came with it and lie within it; seed 2's
+  /// desk 1009 front (4.3 m) lies below laptop 1028, and its sliver was remembered as an arrival a
+  /// view after the window found it (BENCHMARKS.md issue 4, "Session 17 (movers)": seed 3's chair
+  /// 1018 has that timeline too, so off). false: every arrival, as plain 4c
   bool mover_arrival_seen_before = false;
 };
 

@@ -39,9 +39,8 @@
 //      something of a moved mover's shape seen arriving at its place (MetaRoom::arrivals: a
 //      dynamic cluster where an earlier view saw free space) is NOT added: the arrival is rule
 //      4's "seen empty", remembered beyond the window. With mover_arrival_seen_before only the
-//      arrivals first seen no later than the oldest window view that found the candidate, and
-//      not wholly above it: a part seen there before something arrived at its place, or lying
-//      below what arrived, is not what arrived.
+//      arrivals first seen no later than the oldest view that found the candidate, not wholly
+//      above it: a part seen before something arrived there, or below it, is not what arrived.
 //   5. Came and went (SlidingWindowParams::refuse_came_and_went, with a seen_through test): a
 //      candidate is refused when a window observation after its first supporting one does not
 //      support it and saw free space through its points. IV-C's support counts sightings, not
