@@ -434,6 +434,13 @@ struct SlidingWindowParams {
   /// view after the window found it (BENCHMARKS.md issue 4, "Session 17 (movers)": seed 3's chair
   /// 1018 has that timeline too, so off). false: every arrival, as plain 4c
   bool mover_arrival_seen_before = false;
+  /// Rule 4c asks only arrivals at least mover_tolerance across (horizontal extent) and not wholly
+  /// above the candidate (their bottom not above its top): a mover is object-sized, a 6 cm sliver
+  /// of a far desk panel remembered as an arrival is not, and a desk's front lies below a laptop
+  /// that arrived on it (office-week seed 2, desk 1009 and laptop 1028 moved at obs 13; chair
+  /// arrivals are 0.16-0.76 m across; BENCHMARKS.md issue 4, "Session 17 (movers)"). false: every
+  /// arrival, as plain 4c
+  bool mover_arrival_object_sized = false;
 };
 
 /// Stage 8: dynamic clusters of observation (-) meta-room.

@@ -208,15 +208,18 @@ bool arrival_of_a_mover(const PointCloud& points, const std::vector<Mover>& move
   if (plane && params.mover_arrival_planes_standing && !lying_or_standing(off, params, bounds))
     return false;
   const Mover d = describe_mover(off);
-  if (!params.mover_arrival_seen_before)
+  if (!params.mover_arrival_seen_before && !params.mover_arrival_object_sized)
     return arrived_mover_here(d, movers, arrivals, params.mover_tolerance,
                               params.mover_arrival_span);
   // What lies wholly below an arrival (its top under the arrival's bottom) is not part of it: a
-  // desk's front under a laptop that arrived on the desk.
-  std::vector<Mover> reaching;
+  // desk's front under a laptop that arrived on the desk. With mover_arrival_object_sized an
+  // arrival narrower than mover_tolerance is no mover's (a far desk panel's sliver).
+  std::vector<Mover> asked;
   for (const Mover& a : arrivals)
-    if (d.z_max >= a.z_min) reaching.push_back(a);
-  return arrived_mover_here(d, movers, reaching, params.mover_tolerance, params.mover_arrival_span);
+    if (d.z_max >= a.z_min && (!params.mover_arrival_object_sized ||
+                               a.extent >= static_cast<float>(params.mover_tolerance)))
+      asked.push_back(a);
+  return arrived_mover_here(d, movers, asked, params.mover_tolerance, params.mover_arrival_span);
 }
 
 /// Rule 2b asks only objects, as the movers from dynamic clusters are: at least min_points off

@@ -406,6 +406,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.boolean("mover_arrival_span", p.mover_arrival_span);
     b.boolean("mover_arrival_planes_standing", p.mover_arrival_planes_standing);
     b.boolean("mover_arrival_seen_before", p.mover_arrival_seen_before);
+    b.boolean("mover_arrival_object_sized", p.mover_arrival_object_sized);
   });
   b.section("dynamic_clusters", [&] {
     auto& p = core.dynamic_clusters;

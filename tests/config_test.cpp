@@ -88,6 +88,7 @@ mover_arrived_here = true
 mover_arrival_span = true
 mover_arrival_planes_standing = true
 mover_arrival_seen_before = true
+mover_arrival_object_sized = true
 )");
   EXPECT_EQ(c.store.path, "/tmp/x.db");
   EXPECT_EQ(c.core.registration.method, "gicp");
@@ -104,6 +105,7 @@ mover_arrival_seen_before = true
   EXPECT_TRUE(c.core.sliding_window.mover_arrival_span);
   EXPECT_TRUE(c.core.sliding_window.mover_arrival_planes_standing);
   EXPECT_TRUE(c.core.sliding_window.mover_arrival_seen_before);
+  EXPECT_TRUE(c.core.sliding_window.mover_arrival_object_sized);
 }
 
 TEST(Config, ThePublishSectionReachesTheCore) {

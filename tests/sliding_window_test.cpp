@@ -528,6 +528,47 @@ TEST(SlidingWindow,
   EXPECT_EQ(c.mover_arrival_rejected, 2u);
 }
 
+TEST(SlidingWindow, ASliverArrivalHoldsNothingWithMoverArrivalObjectSizedButAChairArrivalDoes) {
+  // Rule 4c with mover_arrival_object_sized. A desk panel seen edge-on (3: 5 x 3 cm, 0.05-0.65 m)
+  // and a chair's lower part (9, 0-0.5 m) stand still through the window. The panel was itself
+  // remembered as an arrival (one view saw free space behind it at the depth range's edge), with
+  // the shape of a desk piece that moved elsewhere (0.1 x 0.1 m, 0.65 m tall); the chair arrived
+  // whole (0-0.8 m), a chair moved elsewhere. Plain 4c refuses both; asking only arrivals at least
+  // mover_tolerance across adds the panel (as seed 2's desk 1009 at 4.3 m) and refuses the chair's.
+  const auto never_seen_empty = [](const PointCloud&) { return false; };
+  const std::vector<metaroom::Mover> movers = {
+      metaroom::describe_mover(box_surface({-2.f, -1.f, 0.f}, {-1.6f, -0.6f, 0.8f}, 9, 77)),
+      metaroom::describe_mover(box_surface({-2.f, 1.f, 0.05f}, {-1.9f, 1.1f, 0.65f}, 3, 78))};
+  std::deque<PointCloud> window;
+  for (std::uint32_t k = 0; k < 5; ++k) {
+    PointCloud c = box_surface({2.f, 0.8f, 0.05f}, {2.05f, 0.83f, 0.65f}, 3, 550 + k);
+    metaroom::append(c, box_surface({0.8f, -1.f, 0.f}, {1.2f, -0.6f, 0.5f}, 9, 560 + k));
+    c.sensor_origin = {0.f, 0.f, 1.2f};
+    window.push_back(c);
+  }
+  const std::vector<metaroom::Mover> arrivals = {
+      metaroom::describe_mover(box_surface({0.8f, -1.f, 0.f}, {1.2f, -0.6f, 0.8f}, 9, 579)),
+      metaroom::describe_mover(box_surface({2.f, 0.8f, 0.05f}, {2.05f, 0.83f, 0.65f}, 3, 580))};
+  ASSERT_LT(arrivals[1].extent, 0.1f);
+  metaroom::SlidingWindowParams plain;
+  plain.mover_arrived_here = true;
+  const auto a = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, plain, movers,
+                                                  nullptr, 0.0, never_seen_empty, {}, {}, arrivals);
+  ASSERT_TRUE(a.ok) << a.failure;
+  EXPECT_EQ(a.mover_rejected, 0u);
+  EXPECT_EQ(a.mover_arrival_rejected, 2u);  // plain 4c: the panel and the chair's part
+  EXPECT_EQ(a.added_clusters, 0u);
+
+  metaroom::SlidingWindowParams sized = plain;
+  sized.mover_arrival_object_sized = true;
+  const auto b = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, sized, movers,
+                                                  nullptr, 0.0, never_seen_empty, {}, {}, arrivals);
+  ASSERT_TRUE(b.ok) << b.failure;
+  EXPECT_EQ(b.mover_arrival_rejected, 1u);
+  ASSERT_EQ(b.added_clusters, 1u);
+  for (auto l : b.to_add.label) EXPECT_EQ(l, 3u);  // only the panel
+}
+
 TEST(SlidingWindow, AnArrivalSeenAgainAtItsPlaceKeepsTheVersionItWasFirstSeen) {
   // A chair that arrived at version 8 and is seen again standing there at 9 and 10 did not
   // arrive at 10: the merged entry is the newest sighting (version 10) first seen at 8, which
