@@ -436,6 +436,20 @@ struct SlidingWindowParams {
   /// off the floor (a desk's rail beside a box that arrived; "Session 15 (movers)" variant D).
   /// false: every plane up to mover_planar_extent
   bool mover_arrival_planes_standing = false;
+  /// Rule 4c asks only arrivals that could have brought the candidate: first seen (Mover::since)
+  /// no later than the oldest window view that supported it with half its points, and not wholly
+  /// above it (bottom not above its top). A chair's parts came with it and lie within it; seed 2's
+  /// desk 1009 front (4.3 m) lies below laptop 1028, and its sliver was remembered as an arrival a
+  /// view after the window found it (BENCHMARKS.md issue 4, "Session 17 (movers)": seed 3's chair
+  /// 1018 has that timeline too, so off). false: every arrival, as plain 4c
+  bool mover_arrival_seen_before = false;
+  /// Rule 4c asks only arrivals at least mover_tolerance across (horizontal extent) and not wholly
+  /// above the candidate (their bottom not above its top): a mover is object-sized, a 6 cm sliver
+  /// of a far desk panel remembered as an arrival is not, and a desk's front lies below a laptop
+  /// that arrived on it (office-week seed 2, desk 1009 and laptop 1028 moved at obs 13; chair
+  /// arrivals are 0.16-0.76 m across; BENCHMARKS.md issue 4, "Session 17 (movers)"). false: every
+  /// arrival, as plain 4c
+  bool mover_arrival_object_sized = false;
 };
 
 /// Stage 8: dynamic clusters of observation (-) meta-room.
