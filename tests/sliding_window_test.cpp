@@ -384,6 +384,32 @@ TEST(SlidingWindow,
   EXPECT_EQ(added_with({}, arrivals), 2u);
 }
 
+/// Rule 4c's refinements (each test's window holds two candidates, both fitting in an arrival
+/// of a moved mover's shape): `plain` (4c alone) refuses both; `variant` (4c with one
+/// refinement) adds only the one labelled `kept` and still refuses the other.
+void expect_only_the_variant_adds(const std::deque<PointCloud>& window,
+                                  const std::vector<metaroom::Mover>& movers,
+                                  const std::vector<metaroom::Mover>& arrivals,
+                                  const metaroom::SlidingWindowParams& plain,
+                                  const metaroom::SlidingWindowParams& variant, std::uint32_t kept,
+                                  std::uint64_t version = 0) {
+  const auto never_seen_empty = [](const PointCloud&) { return false; };
+  const auto a =
+      metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, plain, movers, nullptr, 0.0,
+                                       never_seen_empty, {}, {}, arrivals, version);
+  ASSERT_TRUE(a.ok) << a.failure;
+  EXPECT_EQ(a.mover_rejected, 0u);
+  EXPECT_EQ(a.mover_arrival_rejected, 2u);
+  EXPECT_EQ(a.added_clusters, 0u);
+  const auto b =
+      metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, variant, movers, nullptr, 0.0,
+                                       never_seen_empty, {}, {}, arrivals, version);
+  ASSERT_TRUE(b.ok) << b.failure;
+  EXPECT_EQ(b.mover_arrival_rejected, 1u);
+  ASSERT_EQ(b.added_clusters, 1u);
+  for (auto l : b.to_add.label) EXPECT_EQ(l, kept);
+}
+
 TEST(SlidingWindow,
      ADeskFrontUnderAnArrivedLaptopIsAddedWithMoverArrivalSpanButTheChairsPartIsNot) {
   // Rule 4c with mover_arrival_span. The lower part of a chair (9, 0-0.5 m) and a desk's front
@@ -394,7 +420,6 @@ TEST(SlidingWindow,
   // its width and footprint: plain 4c refuses both. The front's bottom lies 0.37 m below the
   // laptop's, so it is not within what arrived (it was there before, as seed 2's desk 1009 under
   // laptop 1028); the chair's part lies within the chair.
-  const auto never_seen_empty = [](const PointCloud&) { return false; };
   const PointCloud elsewhere = box_surface({-2.f, -1.f, 0.f}, {-1.6f, -0.6f, 0.8f}, 9, 77);
   const std::vector<metaroom::Mover> movers = {metaroom::describe_mover(elsewhere)};
   std::deque<PointCloud> window;
@@ -410,21 +435,10 @@ TEST(SlidingWindow,
                                                  metaroom::describe_mover(laptop_arrived)};
   metaroom::SlidingWindowParams plain;
   plain.mover_arrived_here = true;
-  const auto a = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, plain, movers,
-                                                  nullptr, 0.0, never_seen_empty, {}, {}, arrivals);
-  ASSERT_TRUE(a.ok) << a.failure;
-  EXPECT_EQ(a.mover_rejected, 0u);
-  EXPECT_EQ(a.mover_arrival_rejected, 2u);  // plain 4c: the chair's part and the desk's front
-  EXPECT_EQ(a.added_clusters, 0u);
-
   metaroom::SlidingWindowParams span = plain;
   span.mover_arrival_span = true;
-  const auto b = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, span, movers,
-                                                  nullptr, 0.0, never_seen_empty, {}, {}, arrivals);
-  ASSERT_TRUE(b.ok) << b.failure;
-  EXPECT_EQ(b.mover_arrival_rejected, 1u);
-  ASSERT_EQ(b.added_clusters, 1u);
-  for (auto l : b.to_add.label) EXPECT_EQ(l, 3u);  // only the desk's front
+  // plain 4c: the chair's part and the desk's front; with the key only the desk's front
+  expect_only_the_variant_adds(window, movers, arrivals, plain, span, 3u);
 }
 
 TEST(SlidingWindow,
@@ -434,7 +448,6 @@ TEST(SlidingWindow,
   // of its shape moved elsewhere), and a chair's seat (9: a horizontal plane at 0.45 m) where a
   // chair arrived (a chair moved elsewhere). Both fit in their arrival: plain 4c refuses both.
   // Asking planes only lying flat or standing on the floor keeps the rail, refuses the seat.
-  const auto never_seen_empty = [](const PointCloud&) { return false; };
   const std::vector<metaroom::Mover> movers = {
       metaroom::describe_mover(box_surface({-2.f, -1.f, 0.f}, {-1.6f, -0.6f, 0.8f}, 9, 77)),
       metaroom::describe_mover(box_surface({-2.f, 1.f, 0.f}, {-1.3f, 1.4f, 0.4f}, 6, 78))};
@@ -450,21 +463,10 @@ TEST(SlidingWindow,
       metaroom::describe_mover(box_surface({1.9f, 0.6f, 0.f}, {2.6f, 1.f, 0.4f}, 6, 380))};
   metaroom::SlidingWindowParams plain;
   plain.mover_arrived_here = true;
-  const auto a = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, plain, movers,
-                                                  nullptr, 0.0, never_seen_empty, {}, {}, arrivals);
-  ASSERT_TRUE(a.ok) << a.failure;
-  EXPECT_EQ(a.mover_rejected, 0u);
-  EXPECT_EQ(a.mover_arrival_rejected, 2u);  // plain 4c: the rail and the seat
-  EXPECT_EQ(a.added_clusters, 0u);
-
   metaroom::SlidingWindowParams standing = plain;
   standing.mover_arrival_planes_standing = true;
-  const auto b = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, standing, movers,
-                                                  nullptr, 0.0, never_seen_empty, {}, {}, arrivals);
-  ASSERT_TRUE(b.ok) << b.failure;
-  EXPECT_EQ(b.mover_arrival_rejected, 1u);
-  ASSERT_EQ(b.added_clusters, 1u);
-  for (auto l : b.to_add.label) EXPECT_EQ(l, 3u);  // only the rail
+  // plain 4c: the rail and the seat; with the key only the rail
+  expect_only_the_variant_adds(window, movers, arrivals, plain, standing, 3u);
 }
 
 TEST(SlidingWindow,
@@ -503,23 +505,10 @@ TEST(SlidingWindow,
   const std::vector<metaroom::Mover> arrivals = {chair, at_desk, laptop};
   metaroom::SlidingWindowParams plain;
   plain.mover_arrived_here = true;
-  const auto a =
-      metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, plain, movers, nullptr, 0.0,
-                                       never_seen_empty, {}, {}, arrivals, 10);
-  ASSERT_TRUE(a.ok) << a.failure;
-  EXPECT_EQ(a.mover_rejected, 0u);
-  EXPECT_EQ(a.mover_arrival_rejected, 2u);  // plain 4c: the chair's part and the desk's
-  EXPECT_EQ(a.added_clusters, 0u);
-
   metaroom::SlidingWindowParams before = plain;
   before.mover_arrival_seen_before = true;
-  const auto b =
-      metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, before, movers, nullptr, 0.0,
-                                       never_seen_empty, {}, {}, arrivals, 10);
-  ASSERT_TRUE(b.ok) << b.failure;
-  EXPECT_EQ(b.mover_arrival_rejected, 1u);
-  ASSERT_EQ(b.added_clusters, 1u);
-  for (auto l : b.to_add.label) EXPECT_EQ(l, 3u);  // only the desk's part
+  // plain 4c: the chair's part and the desk's; with the key only the desk's part
+  expect_only_the_variant_adds(window, movers, arrivals, plain, before, 3u, 10);
 
   // Versions unknown (0): every arrival is asked (the one first seen at version 9 holds it).
   const auto c = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, before, movers,
@@ -535,7 +524,6 @@ TEST(SlidingWindow, ASliverArrivalHoldsNothingWithMoverArrivalObjectSizedButACha
   // the shape of a desk piece that moved elsewhere (0.1 x 0.1 m, 0.65 m tall); the chair arrived
   // whole (0-0.8 m), a chair moved elsewhere. Plain 4c refuses both; asking only arrivals at least
   // mover_tolerance across adds the panel (as seed 2's desk 1009 at 4.3 m) and refuses the chair's.
-  const auto never_seen_empty = [](const PointCloud&) { return false; };
   const std::vector<metaroom::Mover> movers = {
       metaroom::describe_mover(box_surface({-2.f, -1.f, 0.f}, {-1.6f, -0.6f, 0.8f}, 9, 77)),
       metaroom::describe_mover(box_surface({-2.f, 1.f, 0.05f}, {-1.9f, 1.1f, 0.65f}, 3, 78))};
@@ -552,21 +540,10 @@ TEST(SlidingWindow, ASliverArrivalHoldsNothingWithMoverArrivalObjectSizedButACha
   ASSERT_LT(arrivals[1].extent, 0.1f);
   metaroom::SlidingWindowParams plain;
   plain.mover_arrived_here = true;
-  const auto a = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, plain, movers,
-                                                  nullptr, 0.0, never_seen_empty, {}, {}, arrivals);
-  ASSERT_TRUE(a.ok) << a.failure;
-  EXPECT_EQ(a.mover_rejected, 0u);
-  EXPECT_EQ(a.mover_arrival_rejected, 2u);  // plain 4c: the panel and the chair's part
-  EXPECT_EQ(a.added_clusters, 0u);
-
   metaroom::SlidingWindowParams sized = plain;
   sized.mover_arrival_object_sized = true;
-  const auto b = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, sized, movers,
-                                                  nullptr, 0.0, never_seen_empty, {}, {}, arrivals);
-  ASSERT_TRUE(b.ok) << b.failure;
-  EXPECT_EQ(b.mover_arrival_rejected, 1u);
-  ASSERT_EQ(b.added_clusters, 1u);
-  for (auto l : b.to_add.label) EXPECT_EQ(l, 3u);  // only the panel
+  // plain 4c: the panel and the chair's part; with the key only the panel
+  expect_only_the_variant_adds(window, movers, arrivals, plain, sized, 3u);
 }
 
 TEST(SlidingWindow, AnArrivalSeenAgainAtItsPlaceKeepsTheVersionItWasFirstSeen) {
