@@ -321,17 +321,24 @@ bool part_of_mover_here(const Mover& candidate, const std::vector<Mover>& standi
   });
 }
 
+namespace {
+/// Rule 4c's fit: `candidate` lies within what arrived (`a`): not taller or wider, within its
+/// footprint and, with `span`, not reaching below its bottom.
+bool fits_in_arrival(const Mover& candidate, const Mover& a, double tolerance, bool span) {
+  const auto tol = static_cast<float>(tolerance);
+  return candidate.z_max <= a.z_max + tol && candidate.extent <= a.extent + tol &&
+         (!span || candidate.z_min >= a.z_min - tol) && within_footprint(candidate, a, tolerance);
+}
+}  // namespace
+
 bool arrived_mover_here(const Mover& candidate, const std::vector<Mover>& movers,
                         const std::vector<Mover>& arrivals, double tolerance, bool span) {
-  const auto tol = static_cast<float>(tolerance);
   const auto of_a_moved_shape = [&](const Mover& a) {
     return std::any_of(movers.begin(), movers.end(),
                        [&](const Mover& m) { return m.moved && matches_mover(a, m, tolerance); });
   };
   return std::any_of(arrivals.begin(), arrivals.end(), [&](const Mover& a) {
-    return candidate.z_max <= a.z_max + tol && candidate.extent <= a.extent + tol &&
-           (!span || candidate.z_min >= a.z_min - tol) &&
-           within_footprint(candidate, a, tolerance) && of_a_moved_shape(a);
+    return fits_in_arrival(candidate, a, tolerance, span) && of_a_moved_shape(a);
   });
 }
 
@@ -568,13 +575,9 @@ SlidingWindowResult analyse_sliding_window(
                                ? off_room_shell(candidates[c].points, *bounds, shell_distance)
                                : candidates[c].points;
     const Mover d = describe_mover(off);
-    const auto tol = static_cast<float>(params.mover_tolerance);
     std::string out;
     for (const Mover& a : held) {
-      if (!(d.z_max <= a.z_max + tol && d.extent <= a.extent + tol &&
-            (!params.mover_arrival_span || d.z_min >= a.z_min - tol) &&
-            within_footprint(d, a, params.mover_tolerance)))
-        continue;
+      if (!fits_in_arrival(d, a, params.mover_tolerance, params.mover_arrival_span)) continue;
       for (const Mover& m : movers) {
         if (!m.moved || !matches_mover(a, m, params.mover_tolerance)) continue;
         char b[200];
