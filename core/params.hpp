@@ -423,8 +423,9 @@ struct SlidingWindowParams {
   /// seed 3, chair 1018: arrived at obs 5 seen whole, absorbed at obs 6 in part, top 0.63 m; seed
   /// 2, chairs 1017 / 1018 seen from behind, one plane, arrived at obs 11 / 16, absorbed at obs
   /// 13 / 18; seed 1, chair 1016's seat at obs 20). A new cupboard arrives too, but nothing of
-  /// its shape ever moved. false: off
-  bool mover_arrived_here = false;
+  /// its shape ever moved. Default on since session 18 (BENCHMARKS.md issue 4, "Session 17
+  /// (lead)": with mover_arrival_object_sized, the quiet maximum met on every seed). false: off
+  bool mover_arrived_here = true;
   /// Rule 4c asks "fits in" in height too: the candidate's bottom (1st percentile of z off the
   /// room's shell) at most mover_tolerance below the arrival's (Mover::z_min). A chair's seat or
   /// back lies within the chair that arrived; a desk's front under a laptop that arrived on the
@@ -448,8 +449,8 @@ struct SlidingWindowParams {
   /// of a far desk panel remembered as an arrival is not, and a desk's front lies below a laptop
   /// that arrived on it (office-week seed 2, desk 1009 and laptop 1028 moved at obs 13; chair
   /// arrivals are 0.16-0.76 m across; BENCHMARKS.md issue 4, "Session 17 (movers)"). false: every
-  /// arrival, as plain 4c
-  bool mover_arrival_object_sized = false;
+  /// arrival, as plain 4c. Default on since session 18, with mover_arrived_here
+  bool mover_arrival_object_sized = true;
 };
 
 /// Stage 8: dynamic clusters of observation (-) meta-room.

@@ -271,14 +271,14 @@ TEST(Config, DescribeListsEverySectionInFileOrder) {
 TEST(Config, OverridesSetKeysOverAConfigAndLeaveTheRestAlone) {
   DaemonConfig base = parse_config("[store]\npath = \"a.db\"\n[occlusion]\nrange_margin = 0.3\n");
   const DaemonConfig c = apply_overrides(
-      base, {"occlusion.furniture_hole=0.01", "sliding_window.mover_arrived_here=1",
+      base, {"occlusion.furniture_hole=0.01", "sliding_window.mover_arrival_seen_before=1",
              "registration.method=gicp", "dynamic_clusters.objects_on_slivers=false",
              "clustering.min_points=40", "occlusion.furniture_hole=0.02"});
   EXPECT_EQ(c.store.path, "a.db");  // from the file, untouched
   EXPECT_DOUBLE_EQ(c.core.occlusion.range_margin, 0.3);
-  EXPECT_DOUBLE_EQ(c.core.occlusion.furniture_hole, 0.02);  // the later assignment wins
-  EXPECT_TRUE(c.core.sliding_window.mover_arrived_here);    // 1 stands for true
-  EXPECT_EQ(c.core.registration.method, "gicp");            // a bare word is a string
+  EXPECT_DOUBLE_EQ(c.core.occlusion.furniture_hole, 0.02);       // the later assignment wins
+  EXPECT_TRUE(c.core.sliding_window.mover_arrival_seen_before);  // 1 stands for true
+  EXPECT_EQ(c.core.registration.method, "gicp");                 // a bare word is a string
   EXPECT_FALSE(c.core.dynamic_clusters.objects_on_slivers);
   EXPECT_EQ(c.core.clustering.min_points, 40);
   // Nothing else moved: every other resolved value equals the base's.
@@ -286,8 +286,9 @@ TEST(Config, OverridesSetKeysOverAConfigAndLeaveTheRestAlone) {
   ASSERT_EQ(expected.size(), got.size());
   std::size_t differing = 0;
   for (std::size_t i = 0; i < got.size(); ++i) differing += got[i] != expected[i];
-  EXPECT_EQ(differing,
-            5u);  // furniture_hole, mover_arrived_here, method, objects_on_slivers, min_points
+  EXPECT_EQ(
+      differing,
+      5u);  // furniture_hole, mover_arrival_seen_before, method, objects_on_slivers, min_points
 }
 
 TEST(Config, ABadOverrideIsNamedByItsPositionAndLosesNothing) {

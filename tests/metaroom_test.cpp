@@ -398,18 +398,27 @@ TEST(MetaRoom, WithMoverPartHereAPartialViewWhereAMovedChairStoodIsNotAbsorbed) 
     }
     return parts_rejected;
   };
-  auto on = params();
+  // Rule 4c (on by default) refuses the part too (the chair was seen arriving whole at B): both
+  // halves run without it, so that they ask rule 4b alone.
+  auto plain_params = params();
+  plain_params.sliding_window.mover_arrived_here = false;
+  auto on = plain_params;
   on.sliding_window.mover_part_here = true;
   MetaRoom room;
   EXPECT_GE(run(on, room), 1u);
   EXPECT_LT(count_label(room.cloud, 11), 50u);
   EXPECT_LT(count_label(room.cloud, 9), 50u);
   EXPECT_GT(count_label(room.cloud, 10), 2000u);
-  // Off (the default): the lower part is absorbed.
+  // Neither rule: the lower part is absorbed.
   MetaRoom plain;
-  EXPECT_EQ(run(params(), plain), 0u);
+  EXPECT_EQ(run(plain_params, plain), 0u);
   EXPECT_GT(count_label(plain.cloud, 11), 300u);
   EXPECT_GT(count_label(plain.cloud, 10), 2000u);
+  // The defaults (4c, not 4b): kept out all the same.
+  MetaRoom by_default;
+  EXPECT_EQ(run(params(), by_default), 0u);
+  EXPECT_LT(count_label(by_default.cloud, 11), 50u);
+  EXPECT_GT(count_label(by_default.cloud, 10), 2000u);
 }
 
 // The came-and-went scene: one view of the cabinet alone, then five with the cabinet and the

@@ -350,6 +350,7 @@ TEST(SlidingWindow,
   const std::vector<metaroom::Mover> arrivals = {metaroom::describe_mover(chair_arrived),
                                                  metaroom::describe_mover(cupboard_arrived)};
   metaroom::SlidingWindowParams off;
+  off.mover_arrived_here = false;
   const auto a = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, off, movers,
                                                   nullptr, 0.0, never_seen_empty, {}, {}, arrivals);
   ASSERT_TRUE(a.ok) << a.failure;
@@ -359,6 +360,7 @@ TEST(SlidingWindow,
 
   metaroom::SlidingWindowParams on;
   on.mover_arrived_here = true;
+  on.mover_arrival_object_sized = false;  // plain 4c (the default asks object-sized arrivals)
   const auto b = metaroom::analyse_sliding_window(window, floor_patch(), {}, {}, on, movers,
                                                   nullptr, 0.0, never_seen_empty, {}, {}, arrivals);
   ASSERT_TRUE(b.ok) << b.failure;
@@ -435,6 +437,7 @@ TEST(SlidingWindow,
                                                  metaroom::describe_mover(laptop_arrived)};
   metaroom::SlidingWindowParams plain;
   plain.mover_arrived_here = true;
+  plain.mover_arrival_object_sized = false;  // plain 4c
   metaroom::SlidingWindowParams span = plain;
   span.mover_arrival_span = true;
   // plain 4c: the chair's part and the desk's front; with the key only the desk's front
@@ -463,6 +466,7 @@ TEST(SlidingWindow,
       metaroom::describe_mover(box_surface({1.9f, 0.6f, 0.f}, {2.6f, 1.f, 0.4f}, 6, 380))};
   metaroom::SlidingWindowParams plain;
   plain.mover_arrived_here = true;
+  plain.mover_arrival_object_sized = false;  // plain 4c
   metaroom::SlidingWindowParams standing = plain;
   standing.mover_arrival_planes_standing = true;
   // plain 4c: the rail and the seat; with the key only the rail
@@ -505,6 +509,7 @@ TEST(SlidingWindow,
   const std::vector<metaroom::Mover> arrivals = {chair, at_desk, laptop};
   metaroom::SlidingWindowParams plain;
   plain.mover_arrived_here = true;
+  plain.mover_arrival_object_sized = false;  // plain 4c
   metaroom::SlidingWindowParams before = plain;
   before.mover_arrival_seen_before = true;
   // plain 4c: the chair's part and the desk's; with the key only the desk's part
@@ -540,6 +545,7 @@ TEST(SlidingWindow, ASliverArrivalHoldsNothingWithMoverArrivalObjectSizedButACha
   ASSERT_LT(arrivals[1].extent, 0.1f);
   metaroom::SlidingWindowParams plain;
   plain.mover_arrived_here = true;
+  plain.mover_arrival_object_sized = false;  // plain 4c
   metaroom::SlidingWindowParams sized = plain;
   sized.mover_arrival_object_sized = true;
   // plain 4c: the panel and the chair's part; with the key only the panel
