@@ -26,7 +26,7 @@ metaroom_bench(registration_bench SOURCES registration_bench.cpp LIBS metaroom_c
 metaroom_bench(real_registration_study SOURCES real_registration_study.cpp LIBS metaroom_core)
 metaroom_bench(corridor_experiment SOURCES corridor_experiment.cpp LIBS metaroom_core metaroom_sim)
 # Engineer "speed" (issue 4): whole update vs a reference-style PCL pipeline, memory, scaling.
-metaroom_bench(pipeline_bench SOURCES pipeline_bench.cpp LIBS metaroom_core metaroom_sim)
+metaroom_bench(pipeline_bench SOURCES pipeline_bench.cpp LIBS metaroom_core metaroom_config metaroom_sim)
 # Objects (issue 7): re-identification, classes, pick-up, change reports, anomalies on sim data.
 metaroom_bench(objects_accuracy SOURCES objects_accuracy.cpp LIBS metaroom_core metaroom_sweep_dir nlohmann_json::nlohmann_json)
 # metaroomd (issue 6): stored-ack latency, 3-robot throughput, peak memory (real process).

@@ -26,6 +26,7 @@
 #include "core/observation.hpp"
 #include "core/params.hpp"
 #include "core/pcl_adapters.hpp"
+#include "daemon/config.hpp"
 #include "sim/ground_truth.hpp"
 #include "sim/scenarios.hpp"
 #include "sim/sensor.hpp"
@@ -381,9 +382,18 @@ RefCounts reference_update(const PclCloud::Ptr& mr_xyz, const PclCloudL::Ptr& mr
   return rc;
 }
 
+/// The core parameters with `--set section.key=value` assignments applied through the daemon's
+/// own key list (daemon/config.cpp), so a typo or an out-of-range value is refused as metaroomd
+/// refuses it. Throws daemon::ConfigError.
+CoreParams params_with(const std::vector<std::string>& sets) {
+  if (sets.empty()) return CoreParams{};
+  return metaroom::daemon::apply_overrides(metaroom::daemon::DaemonConfig{}, sets, "--set").core;
+}
+
 // ---- Child processes: one configuration each, one result line on stdout.
-int run_child(const std::string& mode, const fs::path& dir, std::size_t size, int repeats) {
-  CoreParams params;
+int run_child(const std::string& mode, const fs::path& dir, std::size_t size, int repeats,
+              const std::vector<std::string>& sets) {
+  const CoreParams params = params_with(sets);
   const std::string tag = std::to_string(size);
   if (mode == "ours" || mode == "ours+obs") {
     double obs_cpu = 0, obs_wall = 0;
@@ -653,10 +663,11 @@ int run_observation(int w, int h, int sweeps) {
 
 int main(int argc, char** argv) {
   std::vector<std::string> args(argv + 1, argv + argc);
-  if (args.size() >= 4 && args[0] == "--child") {
+  if (args.size() >= 5 && args[0] == "--child") {
     return run_child(args[1], args[2], std::strtoull(args[3].c_str(), nullptr, 10),
-                     args.size() > 4 ? std::atoi(args[4].c_str()) : 1);
+                     std::atoi(args[4].c_str()), {args.begin() + 5, args.end()});
   }
+  std::vector<std::string> sets;  // --set section.key=value, for every child too
   int w = 640, h = 480, seed = 1, repeats = 1, seeds = 3;
   double leaf = 0.01;
   bool refinement = false, observation = false, per_frame = false;
@@ -679,6 +690,8 @@ int main(int argc, char** argv) {
       refinement = true;
     else if (args[i] == "--observation")
       observation = true;
+    else if (args[i] == "--set")
+      sets.push_back(next());
     else if (args[i] == "--sizes") {
       sizes.clear();
       std::stringstream ss(next());
@@ -689,6 +702,17 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  try {
+    params_with(sets);  // refused here, before any child runs
+  } catch (const metaroom::daemon::ConfigError& e) {
+    std::fprintf(stderr, "pipeline_bench: %s\n", e.what());
+    return 2;
+  }
+  for (const auto& a : sets)
+    if (a.find_first_of(" '\"\\$`;&|<>") != std::string::npos) {
+      std::fprintf(stderr, "pipeline_bench: --set %s: no spaces or shell characters\n", a.c_str());
+      return 2;
+    }
   if (refinement) return run_refinement(w, h, seeds, per_frame);
   if (observation) return run_observation(w, h, seeds);
 
@@ -727,7 +751,7 @@ int main(int argc, char** argv) {
   for (std::size_t n : sizes) cfg.push_back(std::min(n, full));
   std::sort(cfg.begin(), cfg.end());
   cfg.erase(std::unique(cfg.begin(), cfg.end()), cfg.end());
-  CoreParams params;
+  const CoreParams params = params_with(sets);
   for (std::size_t n : cfg) {
     const float limit = sector_limit(obs_b, obs_b.sensor_origin, n);
     const PointCloud a = sector(obs_a, obs_b.sensor_origin, limit);
@@ -757,8 +781,9 @@ int main(int argc, char** argv) {
     std::vector<std::string> modes = {"ours", "reference"};
     if (n == full) modes.push_back("ours+obs");
     for (const auto& mode : modes) {
-      const std::string cmd = std::string(self) + " --child " + mode + " " + dir.string() + " " +
-                              std::to_string(n) + " " + std::to_string(repeats);
+      std::string cmd = std::string(self) + " --child " + mode + " " + dir.string() + " " +
+                        std::to_string(n) + " " + std::to_string(repeats);
+      for (const auto& a : sets) cmd += " " + a;
       const std::string out = run_and_capture(cmd);
       std::printf("  %s", out.c_str());
       const auto at = out.find("RESULT ");

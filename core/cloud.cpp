@@ -1,6 +1,11 @@
 #include "core/cloud.hpp"
 
+#include "core/cell_set.hpp"
+
+#include <array>
 #include <cmath>
+#include <limits>
+#include <numeric>
 
 namespace metaroom {
 
@@ -38,6 +43,60 @@ PointCloud select(const PointCloud& cloud, const std::vector<std::size_t>& indic
     out.xyz.push_back(cloud.xyz[i]);
     if (cloud.has_rgb()) out.rgb.push_back(cloud.rgb[i]);
     if (cloud.has_label()) out.label.push_back(cloud.label[i]);
+  }
+  return out;
+}
+
+std::vector<std::size_t> indices_near(const PointCloud& cloud, const PointCloud& around,
+                                      double reach) {
+  std::vector<std::size_t> out;
+  const auto every = [&]() {
+    out.resize(cloud.size());
+    std::iota(out.begin(), out.end(), std::size_t{0});
+    return out;
+  };
+  if (!(reach > 0.0) || !std::isfinite(reach)) return every();
+  // Coordinates beyond what a cell index holds (a far point at a tiny reach) would overflow the
+  // cast; they only occur far outside any room: such a point of `cloud` is kept, and such a point
+  // of `around` keeps every point (a superset is all that is promised).
+  constexpr double kMaxCell = 1e15;
+  const auto cell_of = [reach](float v, std::int64_t& c) {
+    const double f = std::floor(static_cast<double>(v) / reach);
+    if (!(std::abs(f) < kMaxCell)) return false;
+    c = static_cast<std::int64_t>(f);
+    return true;
+  };
+  CellSet cells(around.size());  // the cells of `around`
+  Eigen::Vector3f lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::infinity());
+  Eigen::Vector3f hi = -lo;
+  std::vector<std::array<std::int64_t, 3>> centres;
+  for (const Eigen::Vector3f& p : around.xyz) {
+    if (!p.allFinite()) continue;
+    std::array<std::int64_t, 3> c{};
+    if (!cell_of(p.x(), c[0]) || !cell_of(p.y(), c[1]) || !cell_of(p.z(), c[2])) return every();
+    if (cells.insert(cell_key(c[0], c[1], c[2]))) centres.push_back(c);
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  if (centres.empty()) return out;
+  CellSet block(centres.size() * 27);  // their 27-cell blocks
+  for (const auto& c : centres)
+    for (std::int64_t dx = -1; dx <= 1; ++dx)
+      for (std::int64_t dy = -1; dy <= 1; ++dy)
+        for (std::int64_t dz = -1; dz <= 1; ++dz)
+          block.insert(cell_key(c[0] + dx, c[1] + dy, c[2] + dz));
+  // A box test first: most of a room lies outside the blocks' bounding box (2 reach margin).
+  const float margin = static_cast<float>(2.0 * reach);
+  lo.array() -= margin;
+  hi.array() += margin;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const Eigen::Vector3f& p = cloud.xyz[i];
+    if (!p.allFinite()) continue;
+    if ((p.array() < lo.array()).any() || (p.array() > hi.array()).any()) continue;
+    std::array<std::int64_t, 3> c{};
+    if (!cell_of(p.x(), c[0]) || !cell_of(p.y(), c[1]) || !cell_of(p.z(), c[2]) ||
+        block.contains(cell_key(c[0], c[1], c[2])))
+      out.push_back(i);
   }
   return out;
 }

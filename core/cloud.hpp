@@ -42,6 +42,16 @@ PointCloud transformed(const PointCloud& cloud_a, const Eigen::Isometry3d& T_b_a
 /// Appends every point of `extra` to `cloud` (channels are kept when both have them).
 void append(PointCloud& cloud, const PointCloud& extra);
 
+/// The indices (ascending) of the points of `cloud` in the 3 x 3 x 3 cubic cells of side `reach`
+/// around the cell of some finite point of `around`: every point within `reach` of `around`, and
+/// some up to twice that far. A stage whose result for `around` depends only on the points within
+/// `reach` of it, as a set (a difference at that distance, a plane fitted to a radius), gives
+/// the same result on select(cloud, indices_near(...)) and skips the rest of a large cloud (the
+/// meta-room's million points around a few thousand samples). Non-finite points of `cloud` are
+/// left out. Every index when `reach` is not a positive finite number.
+std::vector<std::size_t> indices_near(const PointCloud& cloud, const PointCloud& around,
+                                      double reach);
+
 /// Removes non-finite points (NaN/Inf: "no return" in organized clouds).
 PointCloud finite_only(const PointCloud& cloud);
 

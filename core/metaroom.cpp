@@ -418,20 +418,44 @@ SurfaceProjectionParams surface_params(const OcclusionParams& op) {
   return s;
 }
 
-/// The publication's plane test of the hole rules: `moved` (a view's samples in a hole of
-/// `published`) moved onto the local planes of `reference` (the published cloud and the view's
-/// own samples) as the publication would (PublishParams), and of those on a plane (a sample on
-/// none is an edge or a sparse spot: left out) the indices into `moved` that still lie `hole` or
-/// more from `published`: the lateral holes (across a sheet the band lands on the plane next to
-/// the points already there). Empty when a stage fails.
-std::vector<std::size_t> lateral_holes(const PointCloud& reference, PointCloud& moved,
-                                       const PointCloud& published, double hole,
-                                       const PublishParams& publish) {
+/// The plane fit of the hole rules' lateral test: the publication's (PublishParams), at 4 cm when
+/// the publication fits none.
+SurfaceProjectionParams lateral_plane_params(const PublishParams& publish) {
   SurfaceProjectionParams sp;
   sp.radius = publish.surface_radius > 0.0 ? publish.surface_radius : 0.04;
   sp.max_curvature = publish.surface_max_curvature;
   sp.min_neighbours = publish.surface_min_neighbours;
   sp.max_shift = publish.surface_max_shift;
+  return sp;
+}
+
+/// How far from a sample lateral_holes() reads its clouds: the plane radius, and `hole` beyond
+/// the sample once moved onto its plane (a move of at most max_shift).
+double lateral_reach(double hole, const PublishParams& publish) {
+  const SurfaceProjectionParams sp = lateral_plane_params(publish);
+  return std::max(sp.radius, hole + std::max(0.0, sp.max_shift));
+}
+
+/// The points of `cloud` within lateral_reach() of `samples` (and some farther: indices_near).
+/// lateral_holes() reads nothing else, and its planes and differences are the same on them bit
+/// for bit (a plane's moments are summed in an order of position, core/surface.hpp), so the hole
+/// rules need not sort the whole meta-room around a few thousand samples.
+PointCloud near_lateral(const PointCloud& cloud, const PointCloud& samples, double hole,
+                        const PublishParams& publish) {
+  return select(cloud, indices_near(cloud, samples, lateral_reach(hole, publish)));
+}
+
+/// The publication's plane test of the hole rules: `moved` (a view's samples in a hole of
+/// `published`) moved onto the local planes of `reference` (the published cloud and the view's
+/// own samples) as the publication would (PublishParams), and of those on a plane (a sample on
+/// none is an edge or a sparse spot: left out) the indices into `moved` that still lie `hole` or
+/// more from `published`: the lateral holes (across a sheet the band lands on the plane next to
+/// the points already there). `reference` and `published` need hold only their points within
+/// lateral_reach() of `moved` (near_lateral). Empty when a stage fails.
+std::vector<std::size_t> lateral_holes(const PointCloud& reference, PointCloud& moved,
+                                       const PointCloud& published, double hole,
+                                       const PublishParams& publish) {
+  const SurfaceProjectionParams sp = lateral_plane_params(publish);
   std::vector<std::size_t> all(moved.size());
   std::iota(all.begin(), all.end(), std::size_t{0});
   std::vector<char> projected;
@@ -466,21 +490,30 @@ std::size_t fill_shell_layer_holes(ShellLayer& layer, const PointCloud& samples,
     if (it != layer.cube.end() && !layer.entered[it->second]) held.push_back(i);
   }
   if (held.empty() || !(hole > 0.0)) return 0;
-  PointCloud published = core;  // what the publication fits its planes to
-  append(published, layer.points);
+  // `hole` or more from the published cloud (core and layer): (candidates (-) core) (-) layer,
+  // the same set as one difference with their union, without copying the meta-room.
   DifferenceParams gap;
   gap.distance = hole;
   const PointCloud candidates = select(samples, held);
-  const DifferenceResult far = difference(candidates, published, gap);
-  if (!far.ok || far.indices.empty()) return 0;
-  PointCloud moved = select(candidates, far.indices);
-  // The planes: the published cloud and this view's held samples, so a spot the core lacks
-  // (a hole wider than the plane radius) is fitted to the view's own sampling of it.
+  const DifferenceResult off_core = difference(candidates, core, gap);
+  if (!off_core.ok || off_core.indices.empty()) return 0;
+  const DifferenceResult off_layer =
+      difference(select(candidates, off_core.indices), layer.points, gap);
+  if (!off_layer.ok || off_layer.indices.empty()) return 0;
+  std::vector<std::size_t> far;  // into candidates
+  far.reserve(off_layer.indices.size());
+  for (const std::size_t j : off_layer.indices) far.push_back(off_core.indices[j]);
+  PointCloud moved = select(candidates, far);
+  // What the publication fits its planes to, near these samples (near_lateral): the published
+  // cloud and this view's held samples, so a spot the core lacks (a hole wider than the plane
+  // radius) is fitted to the view's own sampling of it.
+  PointCloud published = near_lateral(core, moved, hole, publish);
+  append(published, near_lateral(layer.points, moved, hole, publish));
   PointCloud reference = published;
-  append(reference, candidates);
+  append(reference, near_lateral(candidates, moved, hole, publish));
   std::size_t entered = 0;
   for (const std::size_t m : lateral_holes(reference, moved, published, hole, publish)) {
-    const std::size_t i = far.indices[m];
+    const std::size_t i = far[m];
     const std::size_t k = layer.cube.at(cube_key(candidates.xyz[i], voxel));
     if (layer.entered[k]) continue;  // two held samples of one cube
     layer.entered[k] = 1;
@@ -597,10 +630,8 @@ std::vector<char> on_furniture_sized(const PointCloud& core, const RoomBounds& b
 
 /// The furniture-hole and coplanar-patch rules' candidates: this view's samples off the room's
 /// shell and in no dynamic cluster that lie `gap` or more from every core and layer point.
-/// `published` is set to the core and layer (what the publication fits its planes to).
 PointCloud unheld_samples(const PointCloud& obs, const DynamicClustersResult& dynamic,
-                          const MetaRoom& room, double shell_distance, double gap,
-                          PointCloud& published) {
+                          const MetaRoom& room, double shell_distance, double gap) {
   std::vector<char> in_cluster(obs.size(), 0);
   for (const DynamicCluster& c : dynamic.clusters)
     for (std::size_t i : c.indices) in_cluster[i] = 1;
@@ -609,25 +640,28 @@ PointCloud unheld_samples(const PointCloud& obs, const DynamicClustersResult& dy
     if (!in_cluster[i] && !on_room_shell(obs.xyz[i], room.bounds, shell_distance))
       off_shell.push_back(i);
   if (off_shell.empty() || room.cloud.empty()) return {};
-  published = room.cloud;
-  append(published, room.shell_layer.points);
+  // (samples (-) core) (-) layer: one difference with their union, without copying the core.
   DifferenceParams far_params;
   far_params.distance = gap;
   const PointCloud samples = select(obs, off_shell);
-  const DifferenceResult far = difference(samples, published, far_params);
+  const DifferenceResult off_core = difference(samples, room.cloud, far_params);
+  if (!off_core.ok || off_core.indices.empty()) return {};
+  const PointCloud beyond = select(samples, off_core.indices);
+  const DifferenceResult far = difference(beyond, room.shell_layer.points, far_params);
   if (!far.ok || far.indices.empty()) return {};
-  return select(samples, far.indices);
+  return select(beyond, far.indices);
 }
 
-/// The points of `candidates` still `gap` from `published` once moved onto its local plane (with
-/// the candidates among the plane's points): a lateral hole, not the depth band across the sheet.
-/// Returns them as moved onto the plane.
-PointCloud in_lateral_holes(const PointCloud& published, PointCloud candidates, double gap,
+/// The points of `candidates` still `gap` from the published cloud (the room's core and layer)
+/// once moved onto its local plane (with the candidates among the plane's points): a lateral
+/// hole, not the depth band across the sheet. Returns them as moved onto the plane.
+PointCloud in_lateral_holes(const MetaRoom& room, PointCloud candidates, double gap,
                             const PublishParams& publish) {
-  PointCloud reference = published;
+  PointCloud near = near_lateral(room.cloud, candidates, gap, publish);  // the published cloud
+  append(near, near_lateral(room.shell_layer.points, candidates, gap, publish));
+  PointCloud reference = near;
   append(reference, candidates);
-  const std::vector<std::size_t> lateral =
-      lateral_holes(reference, candidates, published, gap, publish);
+  const std::vector<std::size_t> lateral = lateral_holes(reference, candidates, near, gap, publish);
   return select(candidates, lateral);
 }
 
@@ -645,8 +679,7 @@ PointCloud furniture_hole_samples(const PointCloud& obs, const DynamicClustersRe
                                   const MetaRoom& room, double shell_distance, double hole,
                                   double reach, double min_size, double join,
                                   const PublishParams& publish) {
-  PointCloud published;
-  const PointCloud holes = unheld_samples(obs, dynamic, room, shell_distance, hole, published);
+  const PointCloud holes = unheld_samples(obs, dynamic, room, shell_distance, hole);
   if (holes.empty()) return {};
   DifferenceParams near;
   near.distance = reach;
@@ -668,7 +701,7 @@ PointCloud furniture_hole_samples(const PointCloud& obs, const DynamicClustersRe
     if (keep.empty()) return {};
     moved = select(moved, keep);
   }
-  return in_lateral_holes(published, moved, hole, publish);
+  return in_lateral_holes(room, moved, hole, publish);
 }
 
 /// OcclusionParams::coplanar_patch: the components (clustering tolerance, at least
@@ -690,9 +723,7 @@ PointCloud coplanar_patch_samples(const PointCloud& obs, const DynamicClustersRe
                                   const MetaRoom& room, const OcclusionParams& op,
                                   const ClusteringParams& clustering, double gap,
                                   const PublishParams& publish) {
-  PointCloud published;
-  const PointCloud candidates =
-      unheld_samples(obs, dynamic, room, op.structure_distance, gap, published);
+  const PointCloud candidates = unheld_samples(obs, dynamic, room, op.structure_distance, gap);
   if (candidates.empty()) return {};
   const int min_points = std::max(3, op.coplanar_patch_min_points);
   const ClusteringResult comps =
@@ -747,7 +778,7 @@ PointCloud coplanar_patch_samples(const PointCloud& obs, const DynamicClustersRe
     append(accepted, select(pts, coplanar));
   }
   if (accepted.empty()) return {};
-  return in_lateral_holes(published, accepted, gap, publish);
+  return in_lateral_holes(room, accepted, gap, publish);
 }
 
 /// Fill bridges (OcclusionParams::surface_fill_bridge): points between two of this view's

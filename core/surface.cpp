@@ -1,5 +1,7 @@
 #include "core/surface.hpp"
 
+#include "core/cell_set.hpp"
+
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
@@ -12,14 +14,6 @@
 
 namespace metaroom {
 namespace {
-
-/// 21 bits per axis of a cubic cell index (+-10 km at 1 cm cells).
-std::uint64_t cell_key(std::int64_t x, std::int64_t y, std::int64_t z) {
-  auto c = [](std::int64_t v) {
-    return static_cast<std::uint64_t>(v + (std::int64_t{1} << 20)) & 0x1fffffull;
-  };
-  return (c(x) << 42) | (c(y) << 21) | c(z);
-}
 
 /// A reference point with its cell (see project_onto_local_planes).
 struct RefPoint {
@@ -68,42 +62,6 @@ std::vector<std::uint64_t> sorted_entries(const std::vector<Eigen::Vector3f>& xy
   }
   return e;
 }
-
-/// A set of cell keys (cell_key: never all ones), open addressing: the incremental path looks
-/// every point's cell up twice.
-class CellSet {
- public:
-  explicit CellSet(std::size_t expected) {
-    std::size_t cap = 16;
-    while (cap < 2 * expected + 16) cap *= 2;
-    shift_ = 64;
-    for (std::size_t c = cap; c > 1; c /= 2) --shift_;
-    slots_.assign(cap, kEmpty);
-  }
-  void insert(std::uint64_t k) {
-    for (std::size_t s = slot(k);; s = (s + 1) & (slots_.size() - 1)) {
-      if (slots_[s] == k) return;
-      if (slots_[s] == kEmpty) {
-        slots_[s] = k;
-        return;
-      }
-    }
-  }
-  bool contains(std::uint64_t k) const {
-    for (std::size_t s = slot(k);; s = (s + 1) & (slots_.size() - 1)) {
-      if (slots_[s] == k) return true;
-      if (slots_[s] == kEmpty) return false;
-    }
-  }
-
- private:
-  static constexpr std::uint64_t kEmpty = ~std::uint64_t{0};
-  std::size_t slot(std::uint64_t k) const {
-    return static_cast<std::size_t>((k * 0x9e3779b97f4a7c15ull) >> shift_);
-  }
-  int shift_ = 60;
-  std::vector<std::uint64_t> slots_;
-};
 
 }  // namespace
 

@@ -3,8 +3,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <random>
+#include <vector>
 
 namespace {
 
@@ -61,6 +64,57 @@ TEST(Cloud, BoundsAndCentroidMatchHandComputedValues) {
   EXPECT_EQ(b.max, Eigen::Vector3f(1, 2, 0));
   EXPECT_TRUE(metaroom::centroid(three_points()).isApprox(Eigen::Vector3f(1.f / 3, 2.f / 3, 0)));
   EXPECT_FALSE(metaroom::bounds(PointCloud{}).valid);
+}
+
+PointCloud random_cloud(std::size_t n, unsigned seed, float extent) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-extent, extent);
+  PointCloud c;
+  for (std::size_t i = 0; i < n; ++i) c.xyz.emplace_back(u(rng), u(rng), 0.5f * u(rng));
+  return c;
+}
+
+TEST(Cloud, IndicesNearHoldEveryPointWithinReachAsBruteForceFindsAndNoneFarAway) {
+  const PointCloud cloud = random_cloud(20000, 7, 2.f);
+  for (const float reach : {0.01f, 0.05f, 0.3f}) {
+    const PointCloud around = random_cloud(200, 11, 2.f);
+    const std::vector<std::size_t> near = metaroom::indices_near(cloud, around, reach);
+    EXPECT_TRUE(std::is_sorted(near.begin(), near.end()));
+    std::vector<char> in(cloud.size(), 0);
+    for (std::size_t i : near) in[i] = 1;
+    std::size_t within = 0;
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+      float nearest_axis = std::numeric_limits<float>::infinity(), nearest = nearest_axis;
+      for (const auto& a : around.xyz) {
+        nearest = std::min(nearest, (cloud.xyz[i] - a).norm());
+        nearest_axis = std::min(nearest_axis, (cloud.xyz[i] - a).cwiseAbs().maxCoeff());
+      }
+      if (nearest <= reach) {
+        ++within;
+        EXPECT_TRUE(in[i]) << "point " << i << " within " << reach << " left out";
+      }
+      // Kept only from the 27-cell block around an `around` point: under 2 reach per axis.
+      if (in[i]) {
+        EXPECT_LT(nearest_axis, 2.f * reach * 1.001f) << i;
+      }
+    }
+    EXPECT_GT(within, 0u);
+    EXPECT_LT(near.size(), cloud.size());  // the point of it: most of the cloud is skipped
+  }
+}
+
+TEST(Cloud, IndicesNearKeepEveryPointForABadReachAndLeaveOutNonFinitePoints) {
+  PointCloud c = three_points();
+  const PointCloud around = metaroom::select(c, {0});
+  for (const double bad : {0.0, -1.0, std::numeric_limits<double>::quiet_NaN(),
+                           std::numeric_limits<double>::infinity()})
+    EXPECT_EQ(metaroom::indices_near(c, around, bad).size(), 3u) << bad;
+  EXPECT_EQ(metaroom::indices_near(c, around, 0.1), std::vector<std::size_t>{0});
+  c.xyz[0].x() = std::numeric_limits<float>::quiet_NaN();  // no return: never near anything
+  PointCloud at_origin;
+  at_origin.xyz = {{0, 0, 0}, {std::numeric_limits<float>::infinity(), 0, 0}};
+  EXPECT_TRUE(metaroom::indices_near(c, at_origin, 0.1).empty());
+  EXPECT_TRUE(metaroom::indices_near(c, PointCloud{}, 0.1).empty());
 }
 
 TEST(Cloud, PclAdaptersRoundTripPositionsColoursAndOrigin) {

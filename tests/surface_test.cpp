@@ -265,6 +265,30 @@ TEST(Surface, TheProjectionIsTheSameBitForBitForAnyOrderOrBlockHoldingSubsetOfTh
   EXPECT_EQ(one.xyz[q], expected.xyz[q]);
 }
 
+// The hole rules project a few thousand samples onto the meta-room's planes and read only the
+// reference points near them (indices_near at the radius): the same floats as the whole reference.
+TEST(Surface, SamplesProjectedOntoTheReferencePointsNearThemAloneGetTheSameFloats) {
+  const PointCloud reference = corner(6);
+  PointCloud samples;
+  std::mt19937 rng(21);
+  std::uniform_int_distribution<std::size_t> pick(0, reference.size() - 1);
+  std::normal_distribution<float> jitter(0.f, 0.004f);
+  for (int k = 0; k < 300; ++k)
+    samples.xyz.push_back(reference.xyz[pick(rng)] +
+                          Eigen::Vector3f(jitter(rng), jitter(rng), jitter(rng)));
+  const auto params = measured();
+  PointCloud whole = samples, near = samples;
+  std::vector<char> moved_whole, moved_near;
+  ASSERT_TRUE(project_onto_local_planes(reference, whole, all(samples), params, &moved_whole).ok);
+  const PointCloud cropped =
+      metaroom::select(reference, metaroom::indices_near(reference, samples, params.radius));
+  ASSERT_LT(cropped.size(), reference.size());
+  ASSERT_TRUE(project_onto_local_planes(cropped, near, all(samples), params, &moved_near).ok);
+  EXPECT_EQ(moved_near, moved_whole);
+  EXPECT_GT(std::count(moved_whole.begin(), moved_whole.end(), 1), 100);
+  expect_bitwise_equal(near, whole);
+}
+
 // Adds, removes, both, at random, and the cloud reordered (as a store reload reorders the core):
 // the incremental projection equals the full one bit for bit, and fits only a part again.
 TEST(Surface, AnIncrementalProjectionEqualsTheFullOneBitForBitAfterRandomAddsAndRemoves) {
