@@ -469,13 +469,13 @@ int run_child(const std::string& mode, const fs::path& dir, std::size_t size, in
         "publish_refit=%zu publish_incremental=%d peak_mb=%.0f | s1 %zu s2 %zu c1 %zu c2 %zu "
         "removed %zu added "
         "%zu (window %zu) dynamic %zu | wall: crop %.2f reg %.2f diff %.2f clust %.2f occl %.2f "
-        "apply %.2f window %.2f dyn %.2f | %s\n",
+        "apply %.2f window %.2f dyn %.2f report %.2f surface %.2f total %.2f | %s\n",
         mode.c_str(), tag.c_str(), u.observation_points, u.metaroom_points_before, cpu, wall,
         obs_cpu, obs_wall, publish_cpu, publish_inc_cpu, inc.changed, inc.reprojected,
         inc.incremental ? 1 : 0, peak_mb(), u.s1_points, u.s2_points, u.c1_clusters, u.c2_clusters,
         u.points_removed, u.points_added, u.points_added_window, u.dynamic.clusters.size(), s.crop,
         s.registration, s.difference, s.clustering, s.occlusion, s.apply, s.sliding_window,
-        s.dynamic_clusters, breakdown.c_str());
+        s.dynamic_clusters, s.report, s.surface, s.total, breakdown.c_str());
     return 0;
   }
   if (mode == "reference") {

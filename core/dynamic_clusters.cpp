@@ -787,7 +787,10 @@ void join_pieces(DynamicClustersResult& result, const PointCloud& observation,
   std::vector<std::size_t> pieces(result.clusters.size(), 0);
   std::vector<int> nn;
   std::vector<float> d2;
-  for (const std::vector<std::size_t>& piece : result.refused) {
+  std::vector<std::pair<std::size_t, std::size_t>> near_pieces;  // (refused piece, its cluster)
+  PointCloud near_points;                                        // their points
+  for (std::size_t j = 0; j < result.refused.size(); ++j) {
+    const std::vector<std::size_t>& piece = result.refused[j];
     // The piece's nearest cluster: the one of the nearest cluster point to any of its points.
     float best = std::numeric_limits<float>::infinity();
     std::size_t k = 0;
@@ -798,7 +801,18 @@ void join_pieces(DynamicClustersResult& result, const PointCloud& observation,
       if (d2[0] < best) best = d2[0], k = member_of[static_cast<std::size_t>(nn[0])];
     }
     if (!(static_cast<double>(best) <= reach * reach)) continue;
-    if (along_metaroom_surface(select(observation, piece), metaroom, params.piece_surface_reach))
+    near_pieces.emplace_back(j, k);
+    append(near_points, select(observation, piece));
+  }
+  // The surface test reads the meta-room within piece_surface_reach of a piece only: one pass
+  // over the meta-room for all of them (indices_near), not one per piece; the same verdicts.
+  const PointCloud around =
+      near_pieces.empty()
+          ? PointCloud{}
+          : select(metaroom, indices_near(metaroom, near_points, params.piece_surface_reach));
+  for (const auto& [j, k] : near_pieces) {
+    const std::vector<std::size_t>& piece = result.refused[j];
+    if (along_metaroom_surface(select(observation, piece), around, params.piece_surface_reach))
       continue;
     joined[k].insert(joined[k].end(), piece.begin(), piece.end());
     ++pieces[k];

@@ -1870,6 +1870,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // (colour_split_distance), and with colour_split_history_share only where one of them was here
   // in an earlier view of the window and the other not. After every use of the clusters above,
   // so the meta-room is the same.
+  t0 = Clock::now();
   const DynamicClusterParams& dcp = params.dynamic_clusters;
   const bool split_by_history = dcp.colour_split_distance > 0.0 &&
                                 dcp.colour_split_history_share > 0.0 && r.dynamic.ok &&
@@ -1892,6 +1893,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // the edges: a desk sliver joined to a cup would give the cup's edge a plane that explains
   // the desk around it (seed 3 obs 13).
   join_pieces(r.dynamic, obs, room.cloud, dcp);
+  r.seconds.report = since(t0);
   r.ok = true;
   r.version = room.version;
   r.seconds.total = since(t_start);

@@ -136,6 +136,9 @@ struct UpdateSeconds {
   double room_bounds = 0, crop = 0, registration = 0, difference = 0, clustering = 0, occlusion = 0,
          apply = 0, sliding_window = 0, dynamic_clusters = 0, total = 0;
   double surface = 0;  ///< projecting the added points onto their local planes (in total)
+  /// The dynamic clusters' report after the update: colour splits, edges grown, pieces joined
+  /// (in total) [s]
+  double report = 0;
 };
 
 struct UpdateResult {
