@@ -529,6 +529,7 @@ void split_by_colour(DynamicClustersResult& result, const DynamicClusterParams& 
     dc.present_before = c.present_before;
     dc.mover_here = c.mover_here;
     dc.needs_free_before = c.needs_free_before;
+    dc.horizontal_top = c.horizontal_top;
     return dc;
   };
   std::vector<DynamicCluster> out;
@@ -644,6 +645,7 @@ DynamicCluster grown_by(const DynamicCluster& c, const std::vector<std::size_t>&
   dc.present_before = c.present_before;
   dc.mover_here = c.mover_here;
   dc.needs_free_before = c.needs_free_before;
+  dc.horizontal_top = c.horizontal_top;
   return dc;
 }
 
@@ -967,7 +969,8 @@ DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
       if (!small_and_inside(dc, params, bounds, params.planar_floor_keep) && !mover_like()) {
         // A horizontal patch off the floor may be a chair's seat seen from above: kept for the
         // change evidence to confirm (planar_top_needs_free), not a sliver yet.
-        if (!params.planar_top_needs_free || !small_and_inside(dc, params, bounds, false, true)) {
+        const bool tops = params.planar_top_needs_free || params.planar_top_in_arrival;
+        if (!tops || !small_and_inside(dc, params, bounds, false, true)) {
           ++r.planar;
           // A cup on a desk-top sliver is one component with it: judged apart
           // (objects_on_slivers).
@@ -989,7 +992,8 @@ DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
           }
           continue;
         }
-        dc.needs_free_before = true;
+        dc.needs_free_before = params.planar_top_needs_free;
+        dc.horizontal_top = true;
       }
       ++r.planar_kept;
     }

@@ -47,6 +47,9 @@ struct DynamicCluster {
   /// A horizontal planar patch kept only if an earlier view saw free space there
   /// (DynamicClusterParams::planar_top_needs_free; update_metaroom decides)
   bool needs_free_before = false;
+  /// A horizontal planar patch kept through planar_top_needs_free or planar_top_in_arrival
+  /// (update_metaroom asks the evidence: confirm_planar_tops)
+  bool horizontal_top = false;
 };
 
 struct DynamicClustersResult {

@@ -1147,14 +1147,28 @@ void remember_shrunk_candidates(MetaRoom& room, const SlidingWindowResult& windo
 /// from above, or a table top the meta-room lacks) stays a dynamic cluster only when an earlier
 /// view of the window saw free space there (the C1 test asked of an earlier view, as
 /// mover_needs_free_space): something arrived there. Without an earlier view it is dropped.
+/// DynamicClusterParams::planar_top_in_arrival: a horizontal planar patch stays one only when it
+/// fits in a moved mover's shape seen arriving at its place (rule 4c's arrival_of_a_mover, asked
+/// of `arrivals`: MetaRoom::arrivals before this update, so a patch is not its own evidence); with
+/// planar_top_needs_free too, either test keeps it.
 void confirm_planar_tops(DynamicClustersResult& dynamic,
                          const std::function<const std::vector<SphericalRangeImage>&()>& earlier,
-                         const CoreParams& params) {
+                         const CoreParams& params, const MetaRoom& room,
+                         const std::vector<Mover>& arrivals) {
+  const DynamicClusterParams& dp = params.dynamic_clusters;
   std::vector<DynamicCluster> kept;
   kept.reserve(dynamic.clusters.size());
   for (DynamicCluster& c : dynamic.clusters) {
-    if (c.needs_free_before && !seen_free_before(c.points, earlier(), params.occlusion.range_margin,
-                                                 params.occlusion.min_free_fraction)) {
+    bool keep = !c.needs_free_before ||
+                seen_free_before(c.points, earlier(), params.occlusion.range_margin,
+                                 params.occlusion.min_free_fraction);
+    if (c.horizontal_top && dp.planar_top_in_arrival) {
+      const bool arrived =
+          arrival_of_a_mover(c.points, room.movers, arrivals, params.sliding_window, &room.bounds,
+                             params.occlusion.structure_distance);
+      keep = dp.planar_top_needs_free ? keep || arrived : keep && arrived;
+    }
+    if (!keep) {
       ++dynamic.planar_top_unconfirmed;
       continue;
     }
@@ -1639,6 +1653,9 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     }
     return earlier;
   };
+  // planar_top_in_arrival asks the arrivals earlier updates saw, not the ones this update adds.
+  const std::vector<Mover> arrivals_before =
+      params.dynamic_clusters.planar_top_in_arrival ? room.arrivals : std::vector<Mover>{};
   if (r.dynamic.ok && room.history.size() > 1 && !r.dynamic.clusters.empty()) {
     const std::vector<Mover> removals =
         params.dynamic_clusters.change_from_removal
@@ -1651,8 +1668,9 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // Horizontal planar patches (planar_top_needs_free) and components through a fraction of the
   // size gate (protruding_gate_fraction) need an earlier view that saw free space there.
   if (r.dynamic.ok && (params.dynamic_clusters.planar_top_needs_free ||
+                       params.dynamic_clusters.planar_top_in_arrival ||
                        params.dynamic_clusters.protruding_gate_fraction > 0.0))
-    confirm_planar_tops(r.dynamic, earlier_views, params);
+    confirm_planar_tops(r.dynamic, earlier_views, params, room, arrivals_before);
   // Movers seen where they arrived (SlidingWindowParams::mover_from_dynamic): an object-sized,
   // non-planar dynamic cluster is something that is not part of the room; if it stands still
   // there, the window must not take it for new furniture (issue 4 counts it as dynamic once it

@@ -514,6 +514,17 @@ struct DynamicClusterParams {
   /// lacks was seen there before and never through, so it stays rejected. false: every
   /// horizontal planar cluster is a sliver
   bool planar_top_needs_free = false;
+  /// A horizontal planar patch inside the room (as planar_top_needs_free selects it) is kept
+  /// when it fits in something of a moved mover's shape seen arriving at its place in an
+  /// earlier update (rule 4c's test, SlidingWindowParams::mover_arrived_here, asked of
+  /// MetaRoom::arrivals as they were before this update): a chair's seat seen from above where
+  /// the chair arrived whole. The window's views stop reaching back to before the chair came once
+  /// it stands still through them, so the free-space test holds one view at most; the arrival is
+  /// remembered beyond them (office-week seed 3, chair 1018: arrived at obs 3, seen whole at obs
+  /// 5, its seat 92-95 % planar at obs 6, 7, 9, 10 refused as a table top). A desk top the
+  /// meta-room lacks has no arrival of a mover's shape at its place. With planar_top_needs_free
+  /// too, either evidence keeps it. false: off [bool]
+  bool planar_top_in_arrival = false;
   /// need_change_evidence's "present": an earlier view's return at most this far beyond the
   /// cluster (along its ray) is the cluster's surface seen before; one farther (but within
   /// occlusion.range_margin) is a surface the cluster now covers (a jacket laid on a chair

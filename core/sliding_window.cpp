@@ -183,11 +183,8 @@ bool lying_or_standing(const PointCloud& plane, const SlidingWindowParams& param
   return box.valid && std::abs(box.axes.col(2).z()) >= std::sqrt(0.5f);
 }
 
-/// Rule 4c for one candidate (SlidingWindowParams::mover_arrived_here): its points off the
-/// room's shell (at least min_points: a floor patch a chair uncovered is the room's) fit in
-/// something of a moved mover's shape that arrived at its place. A plane longer than
-/// mover_planar_extent is a surface (a cupboard's face), never asked, as in rule 4; with
-/// mover_arrival_planes_standing, nor an upright plane off the floor (a desk's rail).
+}  // namespace
+
 bool arrival_of_a_mover(const PointCloud& points, const std::vector<Mover>& movers,
                         const std::vector<Mover>& arrivals, const SlidingWindowParams& params,
                         const RoomBounds* bounds, double shell_distance) {
@@ -221,6 +218,8 @@ bool arrival_of_a_mover(const PointCloud& points, const std::vector<Mover>& move
       asked.push_back(a);
   return arrived_mover_here(d, movers, asked, params.mover_tolerance, params.mover_arrival_span);
 }
+
+namespace {
 
 /// Rule 2b asks only objects, as the movers from dynamic clusters are: at least min_points off
 /// the room's shell, at most mover_max_extent across (horizontal diagonal) and not planar. A

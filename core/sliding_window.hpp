@@ -130,6 +130,18 @@ std::vector<Mover> arrived_by(const std::vector<Mover>& arrivals, std::uint64_t 
 bool arrived_mover_here(const Mover& candidate, const std::vector<Mover>& movers,
                         const std::vector<Mover>& arrivals, double tolerance, bool span = false);
 
+/// Rule 4c for one candidate (SlidingWindowParams::mover_arrived_here): its points off the
+/// room's shell (within `shell_distance` of it, with `bounds`; at least min_points: a floor patch
+/// a chair uncovered is the room's) fit in something of a moved mover's shape that arrived at its
+/// place (arrived_mover_here; with mover_arrival_object_sized only arrivals at least
+/// mover_tolerance across and not wholly above it). A plane longer than mover_planar_extent is a
+/// surface (a cupboard's face), never asked, as in rule 4; with mover_arrival_planes_standing,
+/// nor an upright plane off the floor (a desk's rail). Also asked of horizontal planar dynamic
+/// clusters (DynamicClusterParams::planar_top_in_arrival: a chair's seat seen from above).
+bool arrival_of_a_mover(const PointCloud& points, const std::vector<Mover>& movers,
+                        const std::vector<Mover>& arrivals, const SlidingWindowParams& params,
+                        const RoomBounds* bounds, double shell_distance);
+
 /// True when the cluster stands on the room's floor: its lowest points (1st percentile of z)
 /// within `tolerance` of bounds.floor_z, as a chair's legs or a box are (not a desk's rail).
 bool stands_on_floor(const PointCloud& cluster, const RoomBounds& bounds, double tolerance);

@@ -216,7 +216,8 @@ TEST(DynamicClusters, KeepsAChairSeenFromBehindOnTheFloorButNotAWidePanelOrOneOn
 TEST(DynamicClusters, AHorizontalPatchOffTheFloorIsKeptForTheChangeEvidenceOnlyWithPlanarTops) {
   // A 3 cm slab 0.55 x 0.5 m at seat height (a chair's seat seen from above) is planar and
   // horizontal: a sliver by default; with planar_top_needs_free it is kept, marked for
-  // update_metaroom's free-space test. The same slab on the floor stays a sliver.
+  // update_metaroom's free-space test (with planar_top_in_arrival, for its arrival test). The
+  // same slab on the floor stays a sliver.
   const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
   const Eigen::Vector3f origin(-1.f, 0.f, 1.2f);
   const PointCloud metaroom_cloud = metaroom::test::observe(room, {}, origin, 0.01f);
@@ -233,8 +234,18 @@ TEST(DynamicClusters, AHorizontalPatchOffTheFloorIsKeptForTheChangeEvidenceOnlyW
   ASSERT_TRUE(on.ok) << on.failure;
   ASSERT_EQ(on.clusters.size(), 1u);
   EXPECT_TRUE(on.clusters[0].needs_free_before);
+  EXPECT_TRUE(on.clusters[0].horizontal_top);
   EXPECT_GT(on.clusters[0].planar_fraction, 0.9);
   for (auto l : on.clusters[0].points.label) EXPECT_EQ(l, 11u);
+  // planar_top_in_arrival alone keeps the same patch for its own evidence (an arrival there,
+  // update_metaroom's confirm_planar_tops), not the free-space test's.
+  p.planar_top_needs_free = false;
+  p.planar_top_in_arrival = true;
+  const auto arrival = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  ASSERT_TRUE(arrival.ok) << arrival.failure;
+  ASSERT_EQ(arrival.clusters.size(), 1u);
+  EXPECT_TRUE(arrival.clusters[0].horizontal_top);
+  EXPECT_FALSE(arrival.clusters[0].needs_free_before);
 }
 
 TEST(DynamicClusters, AJacketLyingOnAChairSeatIsSplitOffWhereTheColourChangesNotTheShading) {

@@ -716,6 +716,53 @@ TEST(MetaRoom, WithChangeEvidenceAChairStandingWhereItArrivedStaysDynamicByItsAr
   EXPECT_GE(unchanged_forgotten, 1u);
 }
 
+TEST(MetaRoom, ASeatSeenFromAboveWhereAMovedChairArrivedIsADynamicClusterWithPlanarTopInArrival) {
+  // planar_top_in_arrival, need_change_evidence, a window of 2. The chair (8) stands in the first
+  // observation and moves at the second (the occlusion rule removes it: a moved mover of its
+  // shape), where it arrives at a place the first view saw empty (9: an arrival). The third view
+  // sees only its seat there (11, a 3 cm slab at seat height: planar and horizontal, the planar
+  // test's "table top"), and a slab of the same size arrives where nothing arrived before (12).
+  // The window's only earlier view (the second) saw the chair at the seat's place, not free space,
+  // so the free-space test of planar_top_needs_free cannot keep the seat; its arrival does. The
+  // other slab stays a sliver: nothing of a mover's shape arrived there (office-week seed 3,
+  // chair 1018's seat at obs 6-10).
+  const Box chair_b{{0.4f, -1.6f, 0.f}, {0.8f, -1.2f, 0.9f}, 9};
+  const Box seat{{0.4f, -1.6f, 0.45f}, {0.8f, -1.2f, 0.48f}, 11};
+  const Box slab{{-1.0f, 0.8f, 0.45f}, {-0.6f, 1.2f, 0.48f}, 12};
+  auto run = [&](bool on) {
+    auto p = params();
+    p.dynamic_clusters.need_change_evidence = true;
+    p.dynamic_clusters.planar_top_in_arrival = on;
+    // objects_on_slivers would judge the slabs' side faces (off their tops' plane) as objects
+    // standing on a sliver: this test is about the tops alone.
+    p.dynamic_clusters.objects_on_slivers = false;
+    p.sliding_window.window = 2;
+    MetaRoom room;
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet, kChair}), p).ok);
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet, chair_b}), p).ok);
+    EXPECT_GE(room.arrivals.size(), 1u);
+    const auto r = metaroom::update_metaroom(room, observe({kCabinet, seat, slab}), p);
+    EXPECT_TRUE(r.ok) << r.failure;
+    std::size_t seat_n = 0, slab_n = 0;
+    for (const auto& c : r.dynamic.clusters) {
+      seat_n += count_label(c.points, 11);
+      slab_n += count_label(c.points, 12);
+    }
+    return std::make_tuple(seat_n, slab_n, r.dynamic.planar_top_unconfirmed,
+                           count_label(room.cloud, 11));
+  };
+  const auto [seat_on, slab_on, unconfirmed_on, absorbed_on] = run(true);
+  EXPECT_GT(seat_on, 300u);
+  EXPECT_EQ(slab_on, 0u);
+  EXPECT_EQ(unconfirmed_on, 1u);  // the slab
+  EXPECT_EQ(absorbed_on, 0u);     // rule 4c keeps the seat out of the meta-room, on or off
+  const auto [seat_off, slab_off, unconfirmed_off, absorbed_off] = run(false);
+  EXPECT_EQ(seat_off, 0u);
+  EXPECT_EQ(slab_off, 0u);
+  EXPECT_EQ(unconfirmed_off, 0u);
+  EXPECT_EQ(absorbed_off, 0u);
+}
+
 TEST(MetaRoom, WithChangeEvidenceFromRemovalsABinThatMovedALittleStaysDynamic) {
   // need_change_evidence: the bin (11) of the first observation is replaced by a narrower, lower
   // one (12) 2 cm nearer the sensor, in front of its middle. The new bin is the dynamic cluster;
