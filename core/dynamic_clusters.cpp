@@ -853,13 +853,11 @@ std::vector<int> plane_inliers(const PointCloud& cloud, double distance) {
   return inliers.indices;
 }
 
-DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
-                                               const PointCloud& metaroom,
-                                               const DifferenceParams& difference_params,
-                                               const DynamicClusterParams& params,
-                                               const RoomBounds* bounds,
-                                               const std::vector<Mover>* movers,
-                                               double mover_tolerance, double full_density_range) {
+DynamicClustersResult extract_dynamic_clusters(
+    const PointCloud& observation, const PointCloud& metaroom,
+    const DifferenceParams& difference_params, const DynamicClusterParams& params,
+    const RoomBounds* bounds, const std::vector<Mover>* movers, double mover_tolerance,
+    double full_density_range, const std::function<bool(const PointCloud&)>& arrived_top) {
   DynamicClustersResult r;
   if (!(params.max_range > 0.0) || !(params.plane_distance > 0.0) ||
       !(params.max_planar_fraction > 0.0 && params.max_planar_fraction <= 1.0) ||
@@ -969,8 +967,13 @@ DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
       if (!small_and_inside(dc, params, bounds, params.planar_floor_keep) && !mover_like()) {
         // A horizontal patch off the floor may be a chair's seat seen from above: kept for the
         // change evidence to confirm (planar_top_needs_free), not a sliver yet.
-        const bool tops = params.planar_top_needs_free || params.planar_top_in_arrival;
-        if (!tops || !small_and_inside(dc, params, bounds, false, true)) {
+        // planar_top_in_arrival: a seat where a chair was seen arriving is kept at once; refused
+        // here, not later, so a refused top keeps its pieces and the objects on it.
+        const bool top = (params.planar_top_needs_free || params.planar_top_in_arrival) &&
+                         small_and_inside(dc, params, bounds, false, true);
+        const bool arrived =
+            top && params.planar_top_in_arrival && arrived_top && arrived_top(dc.points);
+        if (!arrived && (!params.planar_top_needs_free || !top)) {
           ++r.planar;
           // A cup on a desk-top sliver is one component with it: judged apart
           // (objects_on_slivers).
@@ -992,7 +995,7 @@ DynamicClustersResult extract_dynamic_clusters(const PointCloud& observation,
           }
           continue;
         }
-        dc.needs_free_before = params.planar_top_needs_free;
+        dc.needs_free_before = !arrived;
         dc.horizontal_top = true;
       }
       ++r.planar_kept;

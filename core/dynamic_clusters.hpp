@@ -23,6 +23,7 @@
 
 #include <cstddef>
 #include <deque>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -47,8 +48,8 @@ struct DynamicCluster {
   /// A horizontal planar patch kept only if an earlier view saw free space there
   /// (DynamicClusterParams::planar_top_needs_free; update_metaroom decides)
   bool needs_free_before = false;
-  /// A horizontal planar patch kept through planar_top_needs_free or planar_top_in_arrival
-  /// (update_metaroom asks the evidence: confirm_planar_tops)
+  /// A horizontal planar patch kept through planar_top_needs_free (needs_free_before) or
+  /// planar_top_in_arrival (it fits in an arrival there)
   bool horizontal_top = false;
 };
 
@@ -95,12 +96,16 @@ struct DynamicClustersResult {
 /// Dynamic clusters of `observation` against `metaroom` (same frame); distances are measured
 /// from observation.sensor_origin. `full_density_range` [m]: beyond it the size gate falls as
 /// min_points (full_density_range / r)^2 (with params.range_scaled_min_points; 0: min_points
-/// at every range; full_density_range() gives it for an observation's camera).
+/// at every range; full_density_range() gives it for an observation's camera). `arrived_top`
+/// (DynamicClusterParams::planar_top_in_arrival): true when a horizontal planar patch's points
+/// fit in something seen arriving there (update_metaroom: rule 4c's arrival_of_a_mover); such a
+/// patch is kept, the others are judged as without the key (empty: none is).
 DynamicClustersResult extract_dynamic_clusters(
     const PointCloud& observation, const PointCloud& metaroom, const DifferenceParams& difference,
     const DynamicClusterParams& params, const RoomBounds* bounds = nullptr,
     const std::vector<Mover>* movers = nullptr, double mover_tolerance = 0.1,
-    double full_density_range = 0.0);
+    double full_density_range = 0.0,
+    const std::function<bool(const PointCloud&)>& arrived_top = {});
 
 /// DynamicClusterParams::colour_split_distance: each cluster of `result` that holds two parts of
 /// distinct chromaticity (each at least min_points) is replaced by its parts, each with its own

@@ -1103,7 +1103,17 @@ void weigh_change_evidence(DynamicClustersResult& dynamic, MetaRoom& room,
                     std::any_of(removed.begin(), removed.end(), here));
     const bool seen_free = c.free_before > 0.0 && c.free_before >= fraction;
     const bool rule = params.dynamic_clusters.need_change_evidence;
-    if (rule && seen_free) {  // it arrived here
+    // arrival_where_unseen: no earlier view had a return in any of its bins (both shares
+    // unknown), and it has the shape of something that moved: it came to a place the window never
+    // saw, where the next update's views will see it "present" and nothing else says it came.
+    const bool unseen_mover =
+        params.dynamic_clusters.arrival_where_unseen && c.free_before < 0.0 &&
+        c.present_before < 0.0 &&
+        c.point_count >= static_cast<std::size_t>(std::max(1, swp.min_points)) &&
+        std::any_of(room.movers.begin(), room.movers.end(), [&](const Mover& o) {
+          return o.moved && matches_mover(m, o, swp.mover_tolerance);
+        });
+    if (rule && (seen_free || unseen_mover)) {  // it arrived here
       Mover a = m;
       // Rule 4c asks what arrived, not what it stands beside; and nothing of a cluster an earlier
       // view also saw there (present_before: a far desk front seen free by one view and present
@@ -1147,28 +1157,14 @@ void remember_shrunk_candidates(MetaRoom& room, const SlidingWindowResult& windo
 /// from above, or a table top the meta-room lacks) stays a dynamic cluster only when an earlier
 /// view of the window saw free space there (the C1 test asked of an earlier view, as
 /// mover_needs_free_space): something arrived there. Without an earlier view it is dropped.
-/// DynamicClusterParams::planar_top_in_arrival: a horizontal planar patch stays one only when it
-/// fits in a moved mover's shape seen arriving at its place (rule 4c's arrival_of_a_mover, asked
-/// of `arrivals`: MetaRoom::arrivals before this update, so a patch is not its own evidence); with
-/// planar_top_needs_free too, either test keeps it.
 void confirm_planar_tops(DynamicClustersResult& dynamic,
                          const std::function<const std::vector<SphericalRangeImage>&()>& earlier,
-                         const CoreParams& params, const MetaRoom& room,
-                         const std::vector<Mover>& arrivals) {
-  const DynamicClusterParams& dp = params.dynamic_clusters;
+                         const CoreParams& params) {
   std::vector<DynamicCluster> kept;
   kept.reserve(dynamic.clusters.size());
   for (DynamicCluster& c : dynamic.clusters) {
-    bool keep = !c.needs_free_before ||
-                seen_free_before(c.points, earlier(), params.occlusion.range_margin,
-                                 params.occlusion.min_free_fraction);
-    if (c.horizontal_top && dp.planar_top_in_arrival) {
-      const bool arrived =
-          arrival_of_a_mover(c.points, room.movers, arrivals, params.sliding_window, &room.bounds,
-                             params.occlusion.structure_distance);
-      keep = dp.planar_top_needs_free ? keep || arrived : keep && arrived;
-    }
-    if (!keep) {
+    if (c.needs_free_before && !seen_free_before(c.points, earlier(), params.occlusion.range_margin,
+                                                 params.occlusion.min_free_fraction)) {
       ++dynamic.planar_top_unconfirmed;
       continue;
     }
@@ -1634,11 +1630,17 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   t0 = Clock::now();
   remember_shrunk_candidates(room, r.sliding_window, swp);
   active = moved_movers(room.movers);
+  // planar_top_in_arrival: a horizontal planar patch that fits in a moved mover's shape seen
+  // arriving at its place (rule 4c's test, asked of the arrivals earlier updates remembered).
+  const auto arrived_top = [&](const PointCloud& top) {
+    return arrival_of_a_mover(top, room.movers, room.arrivals, swp, &room.bounds,
+                              params.occlusion.structure_distance);
+  };
   // The size gate follows the observation's camera (its samples vs the voxel grid).
   r.dynamic = extract_dynamic_clusters(
       obs, room.cloud, params.difference, params.dynamic_clusters, &room.bounds, &active,
       swp.mover_tolerance,
-      full_density_range(observation.pixel_pitch, params.observation.voxel_leaf));
+      full_density_range(observation.pixel_pitch, params.observation.voxel_leaf), arrived_top);
   // The earlier observations of the window (room.history ends with this one), each as seen
   // from its own sensor origin; built on the first cluster that needs them.
   std::vector<SphericalRangeImage> earlier;
@@ -1653,9 +1655,6 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     }
     return earlier;
   };
-  // planar_top_in_arrival asks the arrivals earlier updates saw, not the ones this update adds.
-  const std::vector<Mover> arrivals_before =
-      params.dynamic_clusters.planar_top_in_arrival ? room.arrivals : std::vector<Mover>{};
   if (r.dynamic.ok && room.history.size() > 1 && !r.dynamic.clusters.empty()) {
     const std::vector<Mover> removals =
         params.dynamic_clusters.change_from_removal
@@ -1668,9 +1667,8 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // Horizontal planar patches (planar_top_needs_free) and components through a fraction of the
   // size gate (protruding_gate_fraction) need an earlier view that saw free space there.
   if (r.dynamic.ok && (params.dynamic_clusters.planar_top_needs_free ||
-                       params.dynamic_clusters.planar_top_in_arrival ||
                        params.dynamic_clusters.protruding_gate_fraction > 0.0))
-    confirm_planar_tops(r.dynamic, earlier_views, params, room, arrivals_before);
+    confirm_planar_tops(r.dynamic, earlier_views, params);
   // Movers seen where they arrived (SlidingWindowParams::mover_from_dynamic): an object-sized,
   // non-planar dynamic cluster is something that is not part of the room; if it stands still
   // there, the window must not take it for new furniture (issue 4 counts it as dynamic once it

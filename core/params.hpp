@@ -494,6 +494,16 @@ struct DynamicClusterParams {
   /// (its footprint, any shape: a chair back, a cup where it arrived). A place no earlier
   /// view saw keeps its cluster (no evidence either way). false: every cluster is kept
   bool need_change_evidence = true;
+  /// need_change_evidence's arrivals (MetaRoom::arrivals) also take a dynamic cluster (at least
+  /// sliding_window.min_points) at a place no earlier view of the window had a return in (its
+  /// free and present shares both unknown) when it has the shape of a moved mover
+  /// (matches_mover with a Mover::moved entry): a chair that came to a corner the window never
+  /// saw. Without it the next update's views see it "present", nothing says it came, and it is
+  /// dropped as a surface the meta-room lacks, then absorbed by the window (office-week seed 2,
+  /// chair 1015 at (-2.6 -2.7), 3.9 m: found at obs 12, dropped at obs 13, absorbed at obs 14,
+  /// held by the meta-room at obs 16 and 17). A new cupboard has no moved mover's shape. false:
+  /// only clusters seen arriving (free space seen there) [bool]
+  bool arrival_where_unseen = false;
   /// With need_change_evidence: a cluster within the footprint of meta-room content the
   /// occlusion rule removed this update (a C1 cluster of at least min_points, Algorithm 1) is a
   /// change: an earlier view's "present" there was that content, and it has gone (a jacket that
@@ -516,8 +526,8 @@ struct DynamicClusterParams {
   bool planar_top_needs_free = false;
   /// A horizontal planar patch inside the room (as planar_top_needs_free selects it) is kept
   /// when it fits in something of a moved mover's shape seen arriving at its place in an
-  /// earlier update (rule 4c's test, SlidingWindowParams::mover_arrived_here, asked of
-  /// MetaRoom::arrivals as they were before this update): a chair's seat seen from above where
+  /// earlier update (rule 4c's arrival_of_a_mover, asked of MetaRoom::arrivals as earlier
+  /// updates left them; others stay slivers): a chair's seat seen from above where
   /// the chair arrived whole. The window's views stop reaching back to before the chair came once
   /// it stands still through them, so the free-space test holds one view at most; the arrival is
   /// remembered beyond them (office-week seed 3, chair 1018: arrived at obs 3, seen whole at obs

@@ -425,6 +425,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.boolean("planar_mover_keep", p.planar_mover_keep);
     b.boolean("planar_floor_keep", p.planar_floor_keep);
     b.boolean("need_change_evidence", p.need_change_evidence);
+    b.boolean("arrival_where_unseen", p.arrival_where_unseen);
     b.boolean("change_from_removal", p.change_from_removal);
     b.boolean("range_scaled_min_points", p.range_scaled_min_points);
     b.boolean("planar_top_needs_free", p.planar_top_needs_free);

@@ -237,15 +237,24 @@ TEST(DynamicClusters, AHorizontalPatchOffTheFloorIsKeptForTheChangeEvidenceOnlyW
   EXPECT_TRUE(on.clusters[0].horizontal_top);
   EXPECT_GT(on.clusters[0].planar_fraction, 0.9);
   for (auto l : on.clusters[0].points.label) EXPECT_EQ(l, 11u);
-  // planar_top_in_arrival alone keeps the same patch for its own evidence (an arrival there,
-  // update_metaroom's confirm_planar_tops), not the free-space test's.
+  // planar_top_in_arrival alone keeps the same patch where it fits in an arrival (the caller's
+  // arrived_top, rule 4c's test in update_metaroom), with no free-space test to follow; where it
+  // fits in none it is a sliver, as without the key.
   p.planar_top_needs_free = false;
   p.planar_top_in_arrival = true;
-  const auto arrival = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
+  const auto arrival =
+      metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds, nullptr, 0.1, 0.0,
+                                         [](const PointCloud& top) { return top.size() > 100; });
   ASSERT_TRUE(arrival.ok) << arrival.failure;
   ASSERT_EQ(arrival.clusters.size(), 1u);
   EXPECT_TRUE(arrival.clusters[0].horizontal_top);
   EXPECT_FALSE(arrival.clusters[0].needs_free_before);
+  for (auto l : arrival.clusters[0].points.label) EXPECT_EQ(l, 11u);
+  const auto none =
+      metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds, nullptr, 0.1, 0.0,
+                                         [](const PointCloud&) { return false; });
+  ASSERT_TRUE(none.ok) << none.failure;
+  EXPECT_TRUE(none.clusters.empty());
 }
 
 TEST(DynamicClusters, AJacketLyingOnAChairSeatIsSplitOffWhereTheColourChangesNotTheShading) {

@@ -748,19 +748,61 @@ TEST(MetaRoom, ASeatSeenFromAboveWhereAMovedChairArrivedIsADynamicClusterWithPla
       seat_n += count_label(c.points, 11);
       slab_n += count_label(c.points, 12);
     }
-    return std::make_tuple(seat_n, slab_n, r.dynamic.planar_top_unconfirmed,
-                           count_label(room.cloud, 11));
+    return std::make_tuple(seat_n, slab_n, count_label(room.cloud, 11));
   };
-  const auto [seat_on, slab_on, unconfirmed_on, absorbed_on] = run(true);
+  const auto [seat_on, slab_on, absorbed_on] = run(true);
   EXPECT_GT(seat_on, 300u);
   EXPECT_EQ(slab_on, 0u);
-  EXPECT_EQ(unconfirmed_on, 1u);  // the slab
-  EXPECT_EQ(absorbed_on, 0u);     // rule 4c keeps the seat out of the meta-room, on or off
-  const auto [seat_off, slab_off, unconfirmed_off, absorbed_off] = run(false);
+  EXPECT_EQ(absorbed_on, 0u);  // rule 4c keeps the seat out of the meta-room, on or off
+  const auto [seat_off, slab_off, absorbed_off] = run(false);
   EXPECT_EQ(seat_off, 0u);
   EXPECT_EQ(slab_off, 0u);
-  EXPECT_EQ(unconfirmed_off, 0u);
   EXPECT_EQ(absorbed_off, 0u);
+}
+
+TEST(MetaRoom, AChairThatMovedToAPlaceNoViewSawStaysDynamicWithArrivalWhereUnseen) {
+  // need_change_evidence, a window of 2. The chair (8) stands in the first observation, which has
+  // no return at all towards the place it moves to (every ray through that place dropped, as
+  // beyond the depth range); at the second it stands there (9) and the occlusion rule removes it
+  // where it stood (a moved mover of its shape). No earlier view could judge the new place, so
+  // nothing records an arrival; at the third observation the second view saw the chair present
+  // and nothing says it came: dropped like a surface the meta-room lacks. With
+  // arrival_where_unseen the chair's shape (a moved mover's) at an unseen place is an arrival,
+  // and it stays a dynamic cluster (office-week seed 2, chair 1015 at 3.9 m, obs 12-17).
+  const Box chair_b{{0.4f, -1.6f, 0.f}, {0.8f, -1.2f, 0.9f}, 9};
+  const Box around{chair_b.lo - Eigen::Vector3f::Constant(0.08f),
+                   chair_b.hi + Eigen::Vector3f::Constant(0.08f), 0};
+  const Region through_new_place = [&](const Eigen::Vector3f& p) {
+    const float d = (p - kOrigin).norm();
+    return metaroom::test::ray_hits(around, kOrigin, (p - kOrigin) / d, d + 0.01f);
+  };
+  auto run = [&](bool on) {
+    auto p = params();
+    p.dynamic_clusters.need_change_evidence = true;
+    p.dynamic_clusters.arrival_where_unseen = on;
+    p.sliding_window.window = 2;
+    MetaRoom room;
+    EXPECT_TRUE(
+        metaroom::update_metaroom(room, without(observe({kCabinet, kChair}), through_new_place), p)
+            .ok);
+    const auto second = metaroom::update_metaroom(room, observe({kCabinet, chair_b}), p);
+    EXPECT_TRUE(second.ok) << second.failure;
+    EXPECT_GE(second.occlusion.c1_removed, 1u);  // the chair left its first place
+    const std::size_t arrivals = room.arrivals.size();
+    const auto r = metaroom::update_metaroom(room, observe({kCabinet, chair_b}), p);
+    EXPECT_TRUE(r.ok) << r.failure;
+    std::size_t chair = 0;
+    for (const auto& c : r.dynamic.clusters) chair += count_label(c.points, 9);
+    return std::make_tuple(chair, r.dynamic.unchanged, arrivals);
+  };
+  const auto [kept, unchanged_on, arrivals_on] = run(true);
+  (void)unchanged_on;  // another piece of the scene may be dropped so too
+  EXPECT_GT(kept, 1000u);
+  EXPECT_GE(arrivals_on, 1u);
+  const auto [dropped, unchanged_off, arrivals_off] = run(false);
+  EXPECT_LT(dropped, 50u);
+  EXPECT_GE(unchanged_off, 1u);  // the chair, dropped without its arrival
+  EXPECT_EQ(arrivals_off, 0u);
 }
 
 TEST(MetaRoom, WithChangeEvidenceFromRemovalsABinThatMovedALittleStaysDynamic) {
