@@ -769,10 +769,64 @@ bool along_metaroom_surface(const PointCloud& piece, const PointCloud& metaroom,
   return 2 * (piece.size() - far.indices.size()) > piece.size();
 }
 
+namespace {
+/// planar_top_in_arrival: a top kept for its arrival (horizontal_top, no free-space test left) is
+/// a piece of the cluster beside it when one lies within `reach` and holds at least twice its
+/// points (a box's top beside its sides, a chair's seat beside its back): it goes back to
+/// result.refused, as the sliver it was without the key, and join_pieces judges it as one. A
+/// top with no such cluster beside it (a seat seen alone from above) stays a cluster.
+void tops_beside_clusters_to_pieces(DynamicClustersResult& result, const PointCloud& observation,
+                                    double reach) {
+  const std::size_t n = observation.size();
+  const auto arrived_top = [](const DynamicCluster& c) {
+    return c.horizontal_top && !c.needs_free_before;
+  };
+  PointCloud members;
+  std::vector<std::size_t> member_of;
+  for (std::size_t k = 0; k < result.clusters.size(); ++k)
+    if (!arrived_top(result.clusters[k]))
+      for (std::size_t i : result.clusters[k].indices)
+        if (i < n) {
+          members.xyz.push_back(observation.xyz[i]);
+          member_of.push_back(k);
+        }
+  if (members.empty()) return;
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  tree.setInputCloud(to_pcl_xyz(members));
+  std::vector<int> nn;
+  std::vector<float> d2;
+  std::vector<std::size_t> count(result.clusters.size());
+  for (std::size_t k = 0; k < result.clusters.size(); ++k)
+    count[k] = result.clusters[k].point_count;
+  std::vector<DynamicCluster> kept;
+  kept.reserve(result.clusters.size());
+  for (DynamicCluster& c : result.clusters) {
+    if (arrived_top(c)) {
+      float best = std::numeric_limits<float>::infinity();
+      std::size_t k = 0;
+      for (std::size_t i : c.indices) {
+        if (i >= n || !observation.xyz[i].allFinite()) continue;
+        const Eigen::Vector3f& p = observation.xyz[i];
+        if (tree.nearestKSearch(pcl::PointXYZ(p.x(), p.y(), p.z()), 1, nn, d2) < 1) continue;
+        if (d2[0] < best) best = d2[0], k = member_of[static_cast<std::size_t>(nn[0])];
+      }
+      if (static_cast<double>(best) <= reach * reach && 2 * c.point_count <= count[k]) {
+        result.refused.push_back(c.indices);
+        continue;
+      }
+    }
+    kept.push_back(std::move(c));
+  }
+  result.clusters = std::move(kept);
+}
+}  // namespace
+
 void join_pieces(DynamicClustersResult& result, const PointCloud& observation,
                  const PointCloud& metaroom, const DynamicClusterParams& params) {
   const double reach = params.piece_join_distance;
-  if (!(reach > 0.0) || !result.ok || result.clusters.empty() || result.refused.empty()) return;
+  if (!(reach > 0.0) || !result.ok || result.clusters.empty()) return;
+  if (params.planar_top_in_arrival) tops_beside_clusters_to_pieces(result, observation, reach);
+  if (result.clusters.empty() || result.refused.empty()) return;
   const std::size_t n = observation.size();
   PointCloud members;
   std::vector<std::size_t> member_of;

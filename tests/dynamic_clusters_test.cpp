@@ -257,6 +257,52 @@ TEST(DynamicClusters, AHorizontalPatchOffTheFloorIsKeptForTheChangeEvidenceOnlyW
   EXPECT_TRUE(none.clusters.empty());
 }
 
+TEST(DynamicClusters, ATopKeptForItsArrivalJoinsTheClusterBesideItAsAPieceAndStaysAloneElsewhere) {
+  // planar_top_in_arrival keeps horizontal tops that fit in an arrival (here every top: the
+  // caller's test says yes). A top 5 cm beside a box (its own 3 cm component, as a chair's seat
+  // beside its back or a box's lid beside its sides) is a piece of that box: without the key it
+  // was a refused sliver that join_pieces gave to the box, and so it is with the key (one object,
+  // one cluster). A seat far from any cluster stays a cluster of its own.
+  const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
+  const Eigen::Vector3f origin(-1.f, 0.f, 1.2f);
+  const PointCloud metaroom_cloud = metaroom::test::observe(room, {}, origin, 0.01f);
+  const Box body{{0.5f, -0.2f, 0.f}, {0.9f, 0.2f, 0.5f}, 21};
+  const Box lid{{0.95f, -0.2f, 0.45f}, {1.25f, 0.1f, 0.48f}, 23};
+  const Box seat{{-0.5f, 2.0f, 0.45f}, {-0.2f, 2.3f, 0.48f}, 24};
+  const PointCloud obs = metaroom::test::observe(room, {body, lid, seat}, origin, 0.01f);
+  const metaroom::RoomBounds bounds = room_bounds_4x12();
+  metaroom::DynamicClusterParams p;
+  p.planar_top_in_arrival = true;
+  p.objects_on_slivers = false;  // the tops alone
+  const auto every_top = [](const PointCloud&) { return true; };
+  const auto clusters_with = [&](std::uint32_t label, const metaroom::DynamicClustersResult& r) {
+    std::vector<std::size_t> out;  // per cluster holding the label: its size
+    for (const auto& c : r.clusters) {
+      std::size_t n = 0;
+      for (std::size_t i : c.indices) n += obs.label[i] == label;
+      if (n) out.push_back(c.point_count);
+    }
+    return out;
+  };
+  auto r = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds, nullptr, 0.1,
+                                              0.0, every_top);
+  ASSERT_TRUE(r.ok) << r.failure;
+  ASSERT_EQ(r.clusters.size(), 3u);  // the body and the two tops, kept for their arrival
+  auto plain = r;
+  metaroom::join_pieces(r, obs, metaroom_cloud, p);
+  ASSERT_EQ(r.clusters.size(), 2u);
+  const auto lid_in = clusters_with(23, r), body_in = clusters_with(21, r);
+  ASSERT_EQ(lid_in.size(), 1u);
+  ASSERT_EQ(body_in.size(), 1u);
+  EXPECT_EQ(lid_in[0], body_in[0]);  // the lid is in the body's cluster
+  EXPECT_EQ(r.pieces_joined, 1u);
+  EXPECT_EQ(clusters_with(24, r).size(), 1u);  // the seat alone
+  // The pieces step without the key's part: the lid stays a cluster beside the body.
+  p.planar_top_in_arrival = false;
+  metaroom::join_pieces(plain, obs, metaroom_cloud, p);
+  EXPECT_EQ(plain.clusters.size(), 3u);
+}
+
 TEST(DynamicClusters, AJacketLyingOnAChairSeatIsSplitOffWhereTheColourChangesNotTheShading) {
   // A red jacket (12) lying on a brown seat (11): one 3 cm component, so one cluster, which the
   // harness counts for the seat only. Each point's intensity is shaded by a random factor
