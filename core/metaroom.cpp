@@ -1134,7 +1134,17 @@ void weigh_change_evidence(DynamicClustersResult& dynamic, MetaRoom& room,
                     std::any_of(removed.begin(), removed.end(), here));
     const bool seen_free = c.free_before > 0.0 && c.free_before >= fraction;
     const bool rule = params.dynamic_clusters.need_change_evidence;
-    if (rule && seen_free) {  // it arrived here
+    // arrival_where_unseen: no earlier view had a return in any of its bins (both shares
+    // unknown), and it has the shape of something that moved: it came to a place the window never
+    // saw, where the next update's views will see it "present" and nothing else says it came.
+    const bool unseen_mover =
+        params.dynamic_clusters.arrival_where_unseen && c.free_before < 0.0 &&
+        c.present_before < 0.0 &&
+        c.point_count >= static_cast<std::size_t>(std::max(1, swp.min_points)) &&
+        std::any_of(room.movers.begin(), room.movers.end(), [&](const Mover& o) {
+          return o.moved && matches_mover(m, o, swp.mover_tolerance);
+        });
+    if (rule && (seen_free || unseen_mover)) {  // it arrived here
       Mover a = m;
       // Rule 4c asks what arrived, not what it stands beside; and nothing of a cluster an earlier
       // view also saw there (present_before: a far desk front seen free by one view and present
@@ -1651,11 +1661,17 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   t0 = Clock::now();
   remember_shrunk_candidates(room, r.sliding_window, swp);
   active = moved_movers(room.movers);
+  // planar_top_in_arrival: a horizontal planar patch that fits in a moved mover's shape seen
+  // arriving at its place (rule 4c's test, asked of the arrivals earlier updates remembered).
+  const auto arrived_top = [&](const PointCloud& top) {
+    return arrival_of_a_mover(top, room.movers, room.arrivals, swp, &room.bounds,
+                              params.occlusion.structure_distance);
+  };
   // The size gate follows the observation's camera (its samples vs the voxel grid).
   r.dynamic = extract_dynamic_clusters(
       obs, room.cloud, params.difference, params.dynamic_clusters, &room.bounds, &active,
       swp.mover_tolerance,
-      full_density_range(observation.pixel_pitch, params.observation.voxel_leaf));
+      full_density_range(observation.pixel_pitch, params.observation.voxel_leaf), arrived_top);
   // The earlier observations of the window (room.history ends with this one), each as seen
   // from its own sensor origin; built on the first cluster that needs them.
   std::vector<SphericalRangeImage> earlier;

@@ -216,7 +216,8 @@ TEST(DynamicClusters, KeepsAChairSeenFromBehindOnTheFloorButNotAWidePanelOrOneOn
 TEST(DynamicClusters, AHorizontalPatchOffTheFloorIsKeptForTheChangeEvidenceOnlyWithPlanarTops) {
   // A 3 cm slab 0.55 x 0.5 m at seat height (a chair's seat seen from above) is planar and
   // horizontal: a sliver by default; with planar_top_needs_free it is kept, marked for
-  // update_metaroom's free-space test. The same slab on the floor stays a sliver.
+  // update_metaroom's free-space test (with planar_top_in_arrival, for its arrival test). The
+  // same slab on the floor stays a sliver.
   const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
   const Eigen::Vector3f origin(-1.f, 0.f, 1.2f);
   const PointCloud metaroom_cloud = metaroom::test::observe(room, {}, origin, 0.01f);
@@ -233,8 +234,73 @@ TEST(DynamicClusters, AHorizontalPatchOffTheFloorIsKeptForTheChangeEvidenceOnlyW
   ASSERT_TRUE(on.ok) << on.failure;
   ASSERT_EQ(on.clusters.size(), 1u);
   EXPECT_TRUE(on.clusters[0].needs_free_before);
+  EXPECT_TRUE(on.clusters[0].horizontal_top);
   EXPECT_GT(on.clusters[0].planar_fraction, 0.9);
   for (auto l : on.clusters[0].points.label) EXPECT_EQ(l, 11u);
+  // planar_top_in_arrival alone keeps the same patch where it fits in an arrival (the caller's
+  // arrived_top, rule 4c's test in update_metaroom), with no free-space test to follow; where it
+  // fits in none it is a sliver, as without the key.
+  p.planar_top_needs_free = false;
+  p.planar_top_in_arrival = true;
+  const auto arrival =
+      metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds, nullptr, 0.1, 0.0,
+                                         [](const PointCloud& top) { return top.size() > 100; });
+  ASSERT_TRUE(arrival.ok) << arrival.failure;
+  ASSERT_EQ(arrival.clusters.size(), 1u);
+  EXPECT_TRUE(arrival.clusters[0].horizontal_top);
+  EXPECT_FALSE(arrival.clusters[0].needs_free_before);
+  for (auto l : arrival.clusters[0].points.label) EXPECT_EQ(l, 11u);
+  const auto none =
+      metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds, nullptr, 0.1, 0.0,
+                                         [](const PointCloud&) { return false; });
+  ASSERT_TRUE(none.ok) << none.failure;
+  EXPECT_TRUE(none.clusters.empty());
+}
+
+TEST(DynamicClusters, ATopKeptForItsArrivalJoinsTheClusterBesideItAsAPieceAndStaysAloneElsewhere) {
+  // planar_top_in_arrival keeps horizontal tops that fit in an arrival (here every top: the
+  // caller's test says yes). A top 5 cm beside a box (its own 3 cm component, as a chair's seat
+  // beside its back or a box's lid beside its sides) is a piece of that box: without the key it
+  // was a refused sliver that join_pieces gave to the box, and so it is with the key (one object,
+  // one cluster). A seat far from any cluster stays a cluster of its own.
+  const Box room{{-2.f, -6.f, 0.f}, {2.f, 6.f, 2.5f}, 0};
+  const Eigen::Vector3f origin(-1.f, 0.f, 1.2f);
+  const PointCloud metaroom_cloud = metaroom::test::observe(room, {}, origin, 0.01f);
+  const Box body{{0.5f, -0.2f, 0.f}, {0.9f, 0.2f, 0.5f}, 21};
+  const Box lid{{0.95f, -0.2f, 0.45f}, {1.25f, 0.1f, 0.48f}, 23};
+  const Box seat{{-0.5f, 2.0f, 0.45f}, {-0.2f, 2.3f, 0.48f}, 24};
+  const PointCloud obs = metaroom::test::observe(room, {body, lid, seat}, origin, 0.01f);
+  const metaroom::RoomBounds bounds = room_bounds_4x12();
+  metaroom::DynamicClusterParams p;
+  p.planar_top_in_arrival = true;
+  p.objects_on_slivers = false;  // the tops alone
+  const auto every_top = [](const PointCloud&) { return true; };
+  const auto clusters_with = [&](std::uint32_t label, const metaroom::DynamicClustersResult& r) {
+    std::vector<std::size_t> out;  // per cluster holding the label: its size
+    for (const auto& c : r.clusters) {
+      std::size_t n = 0;
+      for (std::size_t i : c.indices) n += obs.label[i] == label;
+      if (n) out.push_back(c.point_count);
+    }
+    return out;
+  };
+  auto r = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds, nullptr, 0.1,
+                                              0.0, every_top);
+  ASSERT_TRUE(r.ok) << r.failure;
+  ASSERT_EQ(r.clusters.size(), 3u);  // the body and the two tops, kept for their arrival
+  auto plain = r;
+  metaroom::join_pieces(r, obs, metaroom_cloud, p);
+  ASSERT_EQ(r.clusters.size(), 2u);
+  const auto lid_in = clusters_with(23, r), body_in = clusters_with(21, r);
+  ASSERT_EQ(lid_in.size(), 1u);
+  ASSERT_EQ(body_in.size(), 1u);
+  EXPECT_EQ(lid_in[0], body_in[0]);  // the lid is in the body's cluster
+  EXPECT_EQ(r.pieces_joined, 1u);
+  EXPECT_EQ(clusters_with(24, r).size(), 1u);  // the seat alone
+  // The pieces step without the key's part: the lid stays a cluster beside the body.
+  p.planar_top_in_arrival = false;
+  metaroom::join_pieces(plain, obs, metaroom_cloud, p);
+  EXPECT_EQ(plain.clusters.size(), 3u);
 }
 
 TEST(DynamicClusters, AJacketLyingOnAChairSeatIsSplitOffWhereTheColourChangesNotTheShading) {
