@@ -770,6 +770,48 @@ bool along_metaroom_surface(const PointCloud& piece, const PointCloud& metaroom,
 }
 
 namespace {
+/// The points of some of a result's clusters in a kd-tree: which cluster lies nearest to a set
+/// of observation points (tops_beside_clusters_to_pieces, join_pieces). Read-only after
+/// construction; one instance must not be queried from two threads (the tree's search buffers).
+class NearestCluster {
+ public:
+  template <typename Included>
+  NearestCluster(const DynamicClustersResult& result, const PointCloud& observation,
+                 Included included)
+      : observation_(observation) {
+    PointCloud members;
+    for (std::size_t k = 0; k < result.clusters.size(); ++k)
+      if (included(result.clusters[k]))
+        for (std::size_t i : result.clusters[k].indices)
+          if (i < observation.size()) {
+            members.xyz.push_back(observation.xyz[i]);
+            member_of_.push_back(k);
+          }
+    if (!members.empty()) tree_.setInputCloud(to_pcl_xyz(members));
+  }
+  bool empty() const { return member_of_.empty(); }
+  /// The squared distance [m^2] from the nearest finite point of `indices` to a cluster point,
+  /// and that point's cluster (infinity and 0 when there is none).
+  std::pair<float, std::size_t> nearest(const std::vector<std::size_t>& indices) {
+    float best = std::numeric_limits<float>::infinity();
+    std::size_t k = 0;
+    for (std::size_t i : indices) {
+      if (i >= observation_.size() || !observation_.xyz[i].allFinite()) continue;
+      const Eigen::Vector3f& p = observation_.xyz[i];
+      if (tree_.nearestKSearch(pcl::PointXYZ(p.x(), p.y(), p.z()), 1, nn_, d2_) < 1) continue;
+      if (d2_[0] < best) best = d2_[0], k = member_of_[static_cast<std::size_t>(nn_[0])];
+    }
+    return {best, k};
+  }
+
+ private:
+  const PointCloud& observation_;
+  std::vector<std::size_t> member_of_;
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree_;
+  std::vector<int> nn_;
+  std::vector<float> d2_;
+};
+
 /// planar_top_in_arrival: a top kept for its arrival (horizontal_top, no free-space test left) is
 /// a piece of the cluster beside it when one lies within `reach` and holds at least twice its
 /// points (a box's top beside its sides, a chair's seat beside its back): it goes back to
@@ -777,24 +819,12 @@ namespace {
 /// top with no such cluster beside it (a seat seen alone from above) stays a cluster.
 void tops_beside_clusters_to_pieces(DynamicClustersResult& result, const PointCloud& observation,
                                     double reach) {
-  const std::size_t n = observation.size();
   const auto arrived_top = [](const DynamicCluster& c) {
     return c.horizontal_top && !c.needs_free_before;
   };
-  PointCloud members;
-  std::vector<std::size_t> member_of;
-  for (std::size_t k = 0; k < result.clusters.size(); ++k)
-    if (!arrived_top(result.clusters[k]))
-      for (std::size_t i : result.clusters[k].indices)
-        if (i < n) {
-          members.xyz.push_back(observation.xyz[i]);
-          member_of.push_back(k);
-        }
-  if (members.empty()) return;
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
-  tree.setInputCloud(to_pcl_xyz(members));
-  std::vector<int> nn;
-  std::vector<float> d2;
+  NearestCluster others(result, observation,
+                        [&](const DynamicCluster& c) { return !arrived_top(c); });
+  if (others.empty()) return;
   std::vector<std::size_t> count(result.clusters.size());
   for (std::size_t k = 0; k < result.clusters.size(); ++k)
     count[k] = result.clusters[k].point_count;
@@ -802,14 +832,7 @@ void tops_beside_clusters_to_pieces(DynamicClustersResult& result, const PointCl
   kept.reserve(result.clusters.size());
   for (DynamicCluster& c : result.clusters) {
     if (arrived_top(c)) {
-      float best = std::numeric_limits<float>::infinity();
-      std::size_t k = 0;
-      for (std::size_t i : c.indices) {
-        if (i >= n || !observation.xyz[i].allFinite()) continue;
-        const Eigen::Vector3f& p = observation.xyz[i];
-        if (tree.nearestKSearch(pcl::PointXYZ(p.x(), p.y(), p.z()), 1, nn, d2) < 1) continue;
-        if (d2[0] < best) best = d2[0], k = member_of[static_cast<std::size_t>(nn[0])];
-      }
+      const auto [best, k] = others.nearest(c.indices);
       if (static_cast<double>(best) <= reach * reach && 2 * c.point_count <= count[k]) {
         result.refused.push_back(c.indices);
         continue;
@@ -827,35 +850,16 @@ void join_pieces(DynamicClustersResult& result, const PointCloud& observation,
   if (!(reach > 0.0) || !result.ok || result.clusters.empty()) return;
   if (params.planar_top_in_arrival) tops_beside_clusters_to_pieces(result, observation, reach);
   if (result.clusters.empty() || result.refused.empty()) return;
-  const std::size_t n = observation.size();
-  PointCloud members;
-  std::vector<std::size_t> member_of;
-  for (std::size_t k = 0; k < result.clusters.size(); ++k)
-    for (std::size_t i : result.clusters[k].indices)
-      if (i < n) {
-        members.xyz.push_back(observation.xyz[i]);
-        member_of.push_back(k);
-      }
-  if (members.empty()) return;
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
-  tree.setInputCloud(to_pcl_xyz(members));
+  NearestCluster clusters(result, observation, [](const DynamicCluster&) { return true; });
+  if (clusters.empty()) return;
   std::vector<std::vector<std::size_t>> joined(result.clusters.size());
   std::vector<std::size_t> pieces(result.clusters.size(), 0);
-  std::vector<int> nn;
-  std::vector<float> d2;
   std::vector<std::pair<std::size_t, std::size_t>> near_pieces;  // (refused piece, its cluster)
   PointCloud near_points;                                        // their points
   for (std::size_t j = 0; j < result.refused.size(); ++j) {
     const std::vector<std::size_t>& piece = result.refused[j];
     // The piece's nearest cluster: the one of the nearest cluster point to any of its points.
-    float best = std::numeric_limits<float>::infinity();
-    std::size_t k = 0;
-    for (std::size_t i : piece) {
-      if (i >= n || !observation.xyz[i].allFinite()) continue;
-      const Eigen::Vector3f& p = observation.xyz[i];
-      if (tree.nearestKSearch(pcl::PointXYZ(p.x(), p.y(), p.z()), 1, nn, d2) < 1) continue;
-      if (d2[0] < best) best = d2[0], k = member_of[static_cast<std::size_t>(nn[0])];
-    }
+    const auto [best, k] = clusters.nearest(piece);
     if (!(static_cast<double>(best) <= reach * reach)) continue;
     near_pieces.emplace_back(j, k);
     append(near_points, select(observation, piece));
