@@ -49,12 +49,12 @@ PointCloud select(const PointCloud& cloud, const std::vector<std::size_t>& indic
 
 std::vector<std::size_t> indices_near(const PointCloud& cloud, const PointCloud& around,
                                       double reach) {
-  std::vector<std::size_t> out;
-  const auto every = [&]() {
-    out.resize(cloud.size());
-    std::iota(out.begin(), out.end(), std::size_t{0});
-    return out;
+  const auto every = [&cloud]() {
+    std::vector<std::size_t> all(cloud.size());
+    std::iota(all.begin(), all.end(), std::size_t{0});
+    return all;
   };
+  std::vector<std::size_t> out;
   if (!(reach > 0.0) || !std::isfinite(reach)) return every();
   // Coordinates beyond what a cell index holds (a far point at a tiny reach) would overflow the
   // cast; they only occur far outside any room: such a point of `cloud` is kept, and such a point

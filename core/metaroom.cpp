@@ -1,5 +1,6 @@
 #include "core/metaroom.hpp"
 
+#include "core/cell_set.hpp"
 #include "core/clustering.hpp"
 #include "core/difference.hpp"
 #include "core/dynamic_clusters.hpp"
@@ -315,12 +316,8 @@ PointCloud shell_samples_outside_clusters(const PointCloud& obs,
 /// The layer's cube of `p`: 21 bits per axis (+-10 km at 1 cm), a fixed map-frame grid, the same
 /// for every order of the observations.
 std::uint64_t cube_key(const Eigen::Vector3f& p, double voxel) {
-  auto c = [&](float v) {
-    return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v / voxel)) +
-                                      (std::int64_t{1} << 20)) &
-           0x1fffffull;
-  };
-  return (c(p.x()) << 42) | (c(p.y()) << 21) | c(p.z());
+  auto c = [&](float v) { return static_cast<std::int64_t>(std::floor(v / voxel)); };
+  return cell_key(c(p.x()), c(p.y()), c(p.z()));
 }
 
 /// OcclusionParams::shell_layer_view_cell: the shell samples of `obs` outside every dynamic
@@ -541,12 +538,7 @@ std::vector<char> on_furniture_sized(const PointCloud& core, const RoomBounds& b
                 static_cast<std::int64_t>(std::floor(p.y() / cube)),
                 static_cast<std::int64_t>(std::floor(p.z() / cube))};
   };
-  auto key = [](const Cube& c) {
-    auto k = [](std::int64_t v) {
-      return static_cast<std::uint64_t>(v + (std::int64_t{1} << 20)) & 0x1fffffull;
-    };
-    return (k(c[0]) << 42) | (k(c[1]) << 21) | k(c[2]);
-  };
+  auto key = [](const Cube& c) { return cell_key(c[0], c[1], c[2]); };
   std::unordered_map<std::uint64_t, std::size_t> index;  // occupied cube -> its slot
   std::vector<Cube> cubes;
   for (const Eigen::Vector3f& p : core.xyz) {
@@ -908,11 +900,8 @@ constexpr float kNormalCell = 0.1f;               // [m]
 /// eigenvector of their covariance); zero where the cell holds fewer than 5 points.
 std::vector<Eigen::Vector3f> cell_normals(const PointCloud& cloud, float leaf) {
   const auto key = [leaf](const Eigen::Vector3f& p) {
-    const auto c = [leaf](float v) {
-      return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v / leaf)) + 1048576) &
-             0x1fffff;
-    };
-    return (c(p.x()) << 42) | (c(p.y()) << 21) | c(p.z());
+    const auto c = [leaf](float v) { return static_cast<std::int64_t>(std::floor(v / leaf)); };
+    return cell_key(c(p.x()), c(p.y()), c(p.z()));
   };
   std::unordered_map<std::uint64_t, std::vector<std::size_t>> cells;
   for (std::size_t i = 0; i < cloud.size(); ++i) cells[key(cloud.xyz[i])].push_back(i);
