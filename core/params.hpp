@@ -502,8 +502,9 @@ struct DynamicClusterParams {
   /// dropped as a surface the meta-room lacks, then absorbed by the window (office-week seed 2,
   /// chair 1015 at (-2.6 -2.7), 3.9 m: found at obs 12, dropped at obs 13, absorbed at obs 14,
   /// held by the meta-room at obs 16 and 17). A new cupboard has no moved mover's shape. false:
-  /// only clusters seen arriving (free space seen there) [bool]
-  bool arrival_where_unseen = false;
+  /// only clusters seen arriving (free space seen there). On since session 19 (six orders:
+  /// consistency unchanged on every seed, recall met on seed 2) [bool]
+  bool arrival_where_unseen = true;
   /// With need_change_evidence: a cluster within the footprint of meta-room content the
   /// occlusion rule removed this update (a C1 cluster of at least min_points, Algorithm 1) is a
   /// change: an earlier view's "present" there was that content, and it has gone (a jacket that
@@ -533,8 +534,9 @@ struct DynamicClusterParams {
   /// remembered beyond them (office-week seed 3, chair 1018: arrived at obs 3, seen whole at obs
   /// 5, its seat 92-95 % planar at obs 6, 7, 9, 10 refused as a table top). A desk top the
   /// meta-room lacks has no arrival of a mover's shape at its place. With planar_top_needs_free
-  /// too, either evidence keeps it. false: off [bool]
-  bool planar_top_in_arrival = false;
+  /// too, either evidence keeps it. false: off. On since session 19 (six orders: consistency
+  /// unchanged on every seed, recall met on seed 3) [bool]
+  bool planar_top_in_arrival = true;
   /// need_change_evidence's "present": an earlier view's return at most this far beyond the
   /// cluster (along its ray) is the cluster's surface seen before; one farther (but within
   /// occlusion.range_margin) is a surface the cluster now covers (a jacket laid on a chair

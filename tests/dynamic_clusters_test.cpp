@@ -226,6 +226,7 @@ TEST(DynamicClusters, AHorizontalPatchOffTheFloorIsKeptForTheChangeEvidenceOnlyW
   const PointCloud obs = metaroom::test::observe(room, {seat, on_floor}, origin, 0.01f);
   const metaroom::RoomBounds bounds = room_bounds_4x12();
   metaroom::DynamicClusterParams p;
+  p.planar_top_in_arrival = false;  // on by default: judged alone below
   const auto off = metaroom::extract_dynamic_clusters(obs, metaroom_cloud, {}, p, &bounds);
   ASSERT_TRUE(off.ok) << off.failure;
   EXPECT_TRUE(off.clusters.empty());
