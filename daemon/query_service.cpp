@@ -172,9 +172,32 @@ void QueryService::run() {
   if (options_.answer_in_listener) return run_handed_over();
   while (!stop_) {
     dds_attach_t triggered[2];
-    dds_waitset_wait(waitset_.get(), triggered, 2, DDS_SECS(1));
+    // Held requests are polled every millisecond (discovery gives this waitset no event).
+    dds_waitset_wait(waitset_.get(), triggered, 2, held_.empty() ? DDS_SECS(1) : DDS_MSECS(1));
     if (stop_) break;
     take_requests(false);
+    release_held(held_);
+  }
+}
+
+void QueryService::release_held(std::deque<Request>& waiting) {
+  for (auto it = waiting.begin(); it != waiting.end() && !stop_;) {
+    // The slow lane writes on writer_ as this thread does.
+    if (!reply_can_go(writer_.get(), *it)) {
+      ++it;
+      continue;
+    }
+    Request rq = std::move(*it);
+    it = waiting.erase(it);
+    if (slow_engine_ && is_slow(rq.kind, rq.params_json)) {
+      {
+        std::lock_guard<std::mutex> lock(slow_mutex_);
+        slow_queue_.push_back(std::move(rq));
+      }
+      slow_cv_.notify_one();
+    } else {
+      dispatch(std::move(rq));
+    }
   }
 }
 
@@ -195,25 +218,7 @@ void QueryService::run_handed_over() {
       batch.swap(handed_over_);
     }
     for (Request& rq : batch) waiting.push_back(std::move(rq));
-    for (auto it = waiting.begin(); it != waiting.end();) {
-      const bool slow = slow_engine_ && is_slow(it->kind, it->params_json);
-      // The slow lane writes on writer_ as this thread does.
-      if (!reply_can_go(writer_.get(), *it)) {
-        ++it;
-        continue;
-      }
-      Request rq = std::move(*it);
-      it = waiting.erase(it);
-      if (slow) {
-        {
-          std::lock_guard<std::mutex> lock(slow_mutex_);
-          slow_queue_.push_back(std::move(rq));
-        }
-        slow_cv_.notify_one();
-      } else {
-        dispatch(std::move(rq));
-      }
-    }
+    release_held(waiting);
   }
 }
 
@@ -245,9 +250,16 @@ bool QueryService::participant_of(dds_entity_t entity, dds_instance_handle_t han
 
 bool QueryService::reply_reader_matched(dds_entity_t writer, const Request& rq) const {
   if (!rq.has_participant) return true;  // nothing to wait for
-  dds_instance_handle_t handles[64];
-  const dds_return_t n = dds_get_matched_subscriptions(writer, handles, 64);
-  if (n < 0 || n > 64) return true;  // an error, or too many readers to look through: write
+  // Every matched reader is looked through, however many clients there are: the array grows
+  // to the count the call reports (readers may match between two calls: asked again).
+  std::vector<dds_instance_handle_t> handles(64);
+  dds_return_t n = 0;
+  for (;;) {
+    n = dds_get_matched_subscriptions(writer, handles.data(), handles.size());
+    if (n < 0) return true;  // an error: written, as without the hold
+    if (static_cast<std::size_t>(n) <= handles.size()) break;
+    handles.resize(static_cast<std::size_t>(n) + 16);
+  }
   for (dds_return_t i = 0; i < n; ++i) {
     dds_guid_t p{};
     if (participant_of(writer, handles[i], true, p) &&
@@ -308,8 +320,9 @@ void QueryService::take_requests(bool in_listener) {
             if (stop_) break;
             continue;
           }
-          while (!stop_ && !reply_can_go(writer, rq))
-            std::this_thread::sleep_for(std::chrono::milliseconds(1));
+          held_.push_back(std::move(rq));  // run() answers it once it can go, others meanwhile
+          if (stop_) break;
+          continue;
         }
         if (to_slow_lane) {
           {

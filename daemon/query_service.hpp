@@ -94,9 +94,9 @@ struct QueryServiceOptions {
   /// to that reader for good and the client times out (bench/BENCHMARKS.md, "Query API",
   /// session 17). Such a request is held (off the receive thread) until the reader is matched,
   /// its client is gone, or this much time has passed since it was taken; then it is answered.
-  /// With answer_in_listener the service thread polls the held requests every 1 ms and answers
-  /// the others meanwhile; without it the service thread waits for each inline. A writer with
-  /// over 64 matched readers is not looked through (no hold). 0: answer at once, as before
+  /// The service thread polls the held requests every 1 ms and answers the others meanwhile
+  /// (with or without answer_in_listener; before session 19 it waited for each inline without
+  /// it); every matched reader is looked through, however many. 0: answer at once, as before
   /// session 17.
   int reply_match_wait_ms = 5000;
 };
@@ -177,10 +177,13 @@ class QueryService {
   /// Whether `rq` can be answered on `writer` now: its reply reader is matched, its client is
   /// gone, or it has waited reply_match_wait_ms.
   bool reply_can_go(dds_entity_t writer, Request& rq) const;
-  /// Queues `rq` for the slow lane or answers it with the service thread's engine and writer.
+  /// Answers `rq` with the service thread's engine (under engine_mutex_) and writer.
   void dispatch(Request rq);
   void run();
   void run_handed_over();
+  /// Answers (or queues for the slow lane) each of `waiting` that can go now, in order, and
+  /// leaves the others; service thread only.
+  void release_held(std::deque<Request>& waiting);
   void run_slow();
   /// Takes every request waiting in the reader and answers or queues each; `in_listener`: on
   /// Cyclone's receive thread (answer_in_listener).
@@ -204,6 +207,7 @@ class QueryService {
   dds::Entity listener_writer_;      // answer_in_listener: max_blocking_time 0
   std::mutex engine_mutex_;          // engine_: the listener and the service thread's hand-overs
   std::deque<Request> handed_over_;  // under slow_mutex_: listener writes that would block
+  std::deque<Request> held_;  // service thread only (no listener): reply reader not matched yet
   std::condition_variable handed_cv_;
   std::atomic<int> in_listener_{0};
   std::thread thread_, slow_thread_;

@@ -949,8 +949,8 @@ TEST_F(QueryServiceTest, ARequestIsHeldUntilItsClientsReplyReaderIsMatched) {
     client.send(2, "status", "{}");  // the slow lane's
     std::this_thread::sleep_for(milliseconds(300));
     EXPECT_EQ(service.served(), 0u);
-    // The service-thread path holds the first and takes the second once the reader is there.
-    EXPECT_EQ(service.held_for_match(), in_listener ? 2u : 1u);
+    // Both paths hold both (the service thread no longer waits for the first inline).
+    EXPECT_EQ(service.held_for_match(), 2u);
     client.create_reader();
     const auto got = client.replies(2, kTimeout);
     ASSERT_EQ(got.size(), 2u);
@@ -959,11 +959,7 @@ TEST_F(QueryServiceTest, ARequestIsHeldUntilItsClientsReplyReaderIsMatched) {
     ASSERT_EQ(served_soon(service, 2), 2u);
     const auto times = service.answer_times();
     ASSERT_EQ(times.size(), 2u);
-    for (const auto& t : times) {
-      if (in_listener || t.kind == "rooms") {
-        EXPECT_GE(t.match_wait_ms, 250.0) << t.kind;
-      }
-    }
+    for (const auto& t : times) EXPECT_GE(t.match_wait_ms, 250.0) << t.kind;
   }
   daemon::QueryServiceOptions off;
   off.reply_match_wait_ms = 0;
@@ -978,25 +974,64 @@ TEST_F(QueryServiceTest, ARequestIsHeldUntilItsClientsReplyReaderIsMatched) {
   EXPECT_EQ(service.held_for_match(), 0u);
 }
 
-// A client whose reply reader never comes costs one bounded wait: its request is answered (to
-// no one) after reply_match_wait_ms, and the service goes on answering others meanwhile.
-TEST_F(QueryServiceTest, ARequestWhoseReplyReaderNeverComesIsAnsweredAfterTheWait) {
-  daemon::QueryServiceOptions options;
-  options.reply_match_wait_ms = 1500;
-  daemon::QueryService service(domain, storage::Store::open_read_only(*path_), {}, options);
+// The hold looks through every reader the reply writer has matched, however many: with 70 other
+// clients' reply readers on the topic (more than one call's first array of 64), a new client's
+// request is still held until its own reader is there, not answered into the void.
+TEST_F(QueryServiceTest, ARequestIsHeldWhenTheReplyWriterHasMatchedManyOtherReaders) {
+  daemon::QueryService service(domain, storage::Store::open_read_only(*path_), {});
   service.start();
-  LateReaderClient mute(212);
-  ASSERT_TRUE(mute.wait_for_service());
-  const auto t0 = std::chrono::steady_clock::now();
-  mute.send(1, "rooms", "{}");
-  client::QueryClient other(domain);
-  ASSERT_TRUE(other.wait_for_service(kTimeout));
-  const auto r = other.query("rooms", json::object(), kTimeout);
-  EXPECT_EQ(r.status, query::Status::ok);
-  EXPECT_LT(std::chrono::steady_clock::now() - t0, milliseconds(1500));  // not behind the mute
-  ASSERT_EQ(served_soon(service, 2), 2u);
-  EXPECT_GE(std::chrono::steady_clock::now() - t0, milliseconds(1500));
+  dds::Domain crowd(212, "");
+  const auto reply_topic = dds::create_topic(crowd, &metaroom_msgs_msg_dds__QueryReply__desc,
+                                             METAROOM_TOPIC_QUERY_REPLIES);
+  std::vector<dds::Entity> readers;
+  for (int i = 0; i < 70; ++i)
+    readers.push_back(dds::create_reader(crowd, reply_topic, dds::TopicKind::queries));
+  // Every crowd reader has matched the service's reply writer (discovery is symmetric here).
+  const auto deadline = std::chrono::steady_clock::now() + kTimeout;
+  for (const auto& r : readers) {
+    dds_instance_handle_t h = 0;
+    while (dds_get_matched_publications(r.get(), &h, 1) < 1 &&
+           std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(milliseconds(5));
+    ASSERT_GE(dds_get_matched_publications(r.get(), &h, 1), 1);
+  }
+  std::this_thread::sleep_for(milliseconds(200));
+  LateReaderClient client(212);
+  ASSERT_TRUE(client.wait_for_service());
+  client.send(1, "rooms", "{}");
+  std::this_thread::sleep_for(milliseconds(300));
+  EXPECT_EQ(service.served(), 0u);
   EXPECT_EQ(service.held_for_match(), 1u);
+  client.create_reader();
+  const auto got = client.replies(1, kTimeout);
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(got.at(1), static_cast<int>(query::Status::ok));
+}
+
+// A client whose reply reader never comes costs one bounded wait: its request is answered (to
+// no one) after reply_match_wait_ms, and the service goes on answering others meanwhile, on the
+// listener path and on the service-thread path alike.
+TEST_F(QueryServiceTest, ARequestWhoseReplyReaderNeverComesIsAnsweredAfterTheWait) {
+  for (const bool in_listener : {true, false}) {
+    SCOPED_TRACE(in_listener ? "answer_in_listener" : "service thread");
+    daemon::QueryServiceOptions options;
+    options.reply_match_wait_ms = 1500;
+    options.answer_in_listener = in_listener;
+    daemon::QueryService service(domain, storage::Store::open_read_only(*path_), {}, options);
+    service.start();
+    LateReaderClient mute(212);
+    ASSERT_TRUE(mute.wait_for_service());
+    const auto t0 = std::chrono::steady_clock::now();
+    mute.send(1, "rooms", "{}");
+    client::QueryClient other(domain);
+    ASSERT_TRUE(other.wait_for_service(kTimeout));
+    const auto r = other.query("rooms", json::object(), kTimeout);
+    EXPECT_EQ(r.status, query::Status::ok);
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, milliseconds(1500));  // not behind the mute
+    ASSERT_EQ(served_soon(service, 2), 2u);
+    EXPECT_GE(std::chrono::steady_clock::now() - t0, milliseconds(1500));
+    EXPECT_EQ(service.held_for_match(), 1u);
+  }
 }
 
 // A reply that does not come names which side failed: here a "service" takes the request (its
