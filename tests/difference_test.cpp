@@ -168,6 +168,36 @@ TEST(Difference, KeepsChannelsInTheDifferenceCloud) {
   EXPECT_EQ(s.sensor_origin, p.sensor_origin);
 }
 
+// The hole rules ask a few thousand samples against a whole meta-room: a small P inside, across
+// the edge of, just beyond (within the distance of Q's points) and far from a large Q gives the
+// set brute force gives, as does a large P against a small Q. Non-finite points on either side
+// change nothing.
+TEST(Difference, ASmallCloudAgainstALargeOneMatchesBruteForceWhereverItLies) {
+  const PointCloud q = random_cloud(20000, 1.0f, 7);
+  DifferenceParams params;
+  params.distance = 0.02;
+  for (const Eigen::Vector3f& shift :
+       {Eigen::Vector3f(0.4f, 0.4f, 0.4f), Eigen::Vector3f(0.95f, 0.5f, 0.5f),
+        Eigen::Vector3f(1.0f, 1.0f, 0.5f), Eigen::Vector3f(-0.1f, 0.5f, 0.5f),
+        Eigen::Vector3f(3.f, 0.f, 0.f)}) {
+    PointCloud p = random_cloud(500, 0.1f, 11);
+    for (auto& x : p.xyz) x += shift;
+    // A few points of P on Q's last cells, from outside it: within the distance of Q's points.
+    for (std::size_t i = 0; i < 20; ++i) p.xyz.push_back(q.xyz[i] + Eigen::Vector3f(0.015f, 0, 0));
+    p.xyz.push_back(Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
+    PointCloud qn = q;
+    qn.xyz.push_back(Eigen::Vector3f::Constant(std::numeric_limits<float>::infinity()));
+    const auto r = metaroom::difference(p, qn, params);
+    ASSERT_TRUE(r.ok) << r.failure;
+    EXPECT_EQ(r.indices, brute_force(p, qn, params.distance)) << shift.transpose();
+    EXPECT_EQ(r.p_non_finite, 1u);
+    EXPECT_EQ(r.q_non_finite, 1u);
+    const auto back = metaroom::difference(qn, p, params);
+    ASSERT_TRUE(back.ok) << back.failure;
+    EXPECT_EQ(back.indices, brute_force(qn, p, params.distance)) << shift.transpose();
+  }
+}
+
 TEST(Difference, RejectsBadThresholdsAndHugeExtentsWithAClearError) {
   PointCloud p = random_cloud(10, 1.f, 1);
   DifferenceParams params;
