@@ -53,6 +53,13 @@ std::size_t count_label(const PointCloud& c, std::uint32_t label) {
   return n;
 }
 
+/// Points of `label` over all dynamic clusters of an update.
+std::size_t in_clusters(const metaroom::DynamicClustersResult& dynamic, std::uint32_t label) {
+  std::size_t n = 0;
+  for (const auto& c : dynamic.clusters) n += count_label(c.points, label);
+  return n;
+}
+
 /// A part of the room in the map frame (a patch, a strip of a face).
 using Region = std::function<bool(const Eigen::Vector3f&)>;
 
@@ -582,12 +589,8 @@ TEST(MetaRoom, WithChangeEvidenceAStaticBoxTheMetaRoomLacksIsNoDynamicClusterBut
     }
     const auto r = metaroom::update_metaroom(room, observe({kCabinet, kChair, chair_b}), p);
     EXPECT_TRUE(r.ok) << r.failure;
-    std::size_t box = 0, chair = 0;
-    for (const auto& c : r.dynamic.clusters) {
-      box += count_label(c.points, 8);
-      chair += count_label(c.points, 9);
-    }
-    return std::make_tuple(box, chair, r.dynamic.unchanged);
+    return std::make_tuple(in_clusters(r.dynamic, 8), in_clusters(r.dynamic, 9),
+                           r.dynamic.unchanged);
   };
   auto on = params();
   on.dynamic_clusters.need_change_evidence = true;
@@ -636,8 +639,7 @@ TEST(MetaRoom, TheSizeGateOfAFarSmallObjectFollowsTheObservationsCamera) {
     o.pixel_pitch = pitch;
     const auto r = metaroom::update_metaroom(room, o, p);
     EXPECT_TRUE(r.ok) << r.failure;
-    std::size_t n = 0;
-    for (const auto& c : r.dynamic.clusters) n += count_label(c.points, 10);
+    const std::size_t n = in_clusters(r.dynamic, 10);
     return n;
   };
   const double leaf = params().observation.voxel_leaf;
@@ -670,8 +672,7 @@ TEST(MetaRoom, AHorizontalPatchIsADynamicClusterOnlyWhereAnEarlierViewSawFreeSpa
     }
     const auto r = metaroom::update_metaroom(room, observe({kCabinet, seat}), p);
     EXPECT_TRUE(r.ok) << r.failure;
-    std::size_t n = 0;
-    for (const auto& c : r.dynamic.clusters) n += count_label(c.points, 11);
+    const std::size_t n = in_clusters(r.dynamic, 11);
     return std::make_pair(n, r.dynamic.planar_top_unconfirmed);
   };
   const auto [arrived, arrived_dropped] = run(true, false);
@@ -704,8 +705,7 @@ TEST(MetaRoom, WithChangeEvidenceAChairStandingWhereItArrivedStaysDynamicByItsAr
     }
     const auto r = metaroom::update_metaroom(room, observe({kCabinet, chair_b}), p);
     EXPECT_TRUE(r.ok) << r.failure;
-    std::size_t chair = 0;
-    for (const auto& c : r.dynamic.clusters) chair += count_label(c.points, 9);
+    const std::size_t chair = in_clusters(r.dynamic, 9);
     return std::make_pair(chair, r.dynamic.unchanged);
   };
   const auto [kept, unchanged_kept] = run(false);
@@ -743,12 +743,8 @@ TEST(MetaRoom, ASeatSeenFromAboveWhereAMovedChairArrivedIsADynamicClusterWithPla
     EXPECT_GE(room.arrivals.size(), 1u);
     const auto r = metaroom::update_metaroom(room, observe({kCabinet, seat, slab}), p);
     EXPECT_TRUE(r.ok) << r.failure;
-    std::size_t seat_n = 0, slab_n = 0;
-    for (const auto& c : r.dynamic.clusters) {
-      seat_n += count_label(c.points, 11);
-      slab_n += count_label(c.points, 12);
-    }
-    return std::make_tuple(seat_n, slab_n, count_label(room.cloud, 11));
+    return std::make_tuple(in_clusters(r.dynamic, 11), in_clusters(r.dynamic, 12),
+                           count_label(room.cloud, 11));
   };
   const auto [seat_on, slab_on, absorbed_on] = run(true);
   EXPECT_GT(seat_on, 300u);
@@ -791,8 +787,7 @@ TEST(MetaRoom, AChairThatMovedToAPlaceNoViewSawStaysDynamicWithArrivalWhereUnsee
     const std::size_t arrivals = room.arrivals.size();
     const auto r = metaroom::update_metaroom(room, observe({kCabinet, chair_b}), p);
     EXPECT_TRUE(r.ok) << r.failure;
-    std::size_t chair = 0;
-    for (const auto& c : r.dynamic.clusters) chair += count_label(c.points, 9);
+    const std::size_t chair = in_clusters(r.dynamic, 9);
     return std::make_tuple(chair, r.dynamic.unchanged, arrivals);
   };
   const auto [kept, unchanged_on, arrivals_on] = run(true);
@@ -827,8 +822,7 @@ TEST(MetaRoom, WithChangeEvidenceFromRemovalsABinThatMovedALittleStaysDynamic) {
     EXPECT_TRUE(r.ok) << r.failure;
     EXPECT_GE(r.occlusion.c1_removed, 1u);
     EXPECT_TRUE(room.movers.empty());
-    std::size_t bin = 0;
-    for (const auto& c : r.dynamic.clusters) bin += count_label(c.points, 12);
+    const std::size_t bin = in_clusters(r.dynamic, 12);
     return std::make_pair(bin, r.dynamic.unchanged);
   };
   const auto [kept, unchanged_kept] = run(true);
@@ -854,8 +848,7 @@ TEST(MetaRoom, WithChangeEvidenceAJacketLaidOnACabinetFaceIsNoSurfaceSeenThereBe
     EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
     const auto r = metaroom::update_metaroom(room, observe({kCabinet, jacket}), p);
     EXPECT_TRUE(r.ok) << r.failure;
-    std::size_t n = 0;
-    for (const auto& c : r.dynamic.clusters) n += count_label(c.points, 13);
+    const std::size_t n = in_clusters(r.dynamic, 13);
     return std::make_pair(n, r.dynamic.unchanged);
   };
   const auto [kept, unchanged_kept] = run(0.02);
