@@ -1173,6 +1173,30 @@ void remember_shrunk_candidates(MetaRoom& room, const SlidingWindowResult& windo
   }
 }
 
+/// DynamicClusterParams::planar_top_held_face_reach: whether at least `min_points` points of
+/// `metaroom` lie within `reach` of `top`'s box (laterally; the box grown by reach in every
+/// direction) and within `distance` of `top`'s plane: the held face `top` continues.
+bool continues_held_face(const PointCloud& top, const PointCloud& metaroom, double reach,
+                         double distance, std::size_t min_points) {
+  if (top.size() < 3) return false;
+  const PlaneFit plane = fit_plane(top.xyz);
+  if (!plane.ok) return false;
+  Eigen::Vector3f lo = top.xyz.front(), hi = top.xyz.front();
+  for (const Eigen::Vector3f& x : top.xyz) {
+    lo = lo.cwiseMin(x);
+    hi = hi.cwiseMax(x);
+  }
+  lo.array() -= static_cast<float>(reach);
+  hi.array() += static_cast<float>(reach);
+  std::size_t held = 0;
+  for (const Eigen::Vector3f& x : metaroom.xyz)
+    if ((x.array() >= lo.array()).all() && (x.array() <= hi.array()).all() &&
+        std::abs(plane.normal.dot(x.cast<double>() - plane.centre)) <= distance &&
+        ++held >= min_points)
+      return true;
+  return false;
+}
+
 /// DynamicClusterParams::planar_top_needs_free: a horizontal planar patch (a chair's seat seen
 /// from above, or a table top the meta-room lacks) stays a dynamic cluster only when an earlier
 /// view of the window saw free space there (the C1 test asked of an earlier view, as
@@ -1653,6 +1677,11 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // planar_top_in_arrival: a horizontal planar patch that fits in a moved mover's shape seen
   // arriving at its place (rule 4c's test, asked of the arrivals earlier updates remembered).
   const auto arrived_top = [&](const PointCloud& top) {
+    const DynamicClusterParams& dcp = params.dynamic_clusters;
+    if (dcp.planar_top_held_face_reach > 0.0 &&
+        continues_held_face(top, room.cloud, dcp.planar_top_held_face_reach, dcp.plane_distance,
+                            static_cast<std::size_t>(std::max(1, dcp.min_points))))
+      return false;
     return arrival_of_a_mover(top, room.movers, room.arrivals, swp, &room.bounds,
                               params.occlusion.structure_distance);
   };

@@ -430,6 +430,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.boolean("range_scaled_min_points", p.range_scaled_min_points);
     b.boolean("planar_top_needs_free", p.planar_top_needs_free);
     b.boolean("planar_top_in_arrival", p.planar_top_in_arrival);
+    b.real("planar_top_held_face_reach", p.planar_top_held_face_reach, 0.0, 1.0);
     b.real("present_margin", p.present_margin, -1.0, 10.0);
     b.real("colour_split_distance", p.colour_split_distance, 0.0, 2.0);
     b.real("colour_split_history_share", p.colour_split_history_share, 0.0, 1.0);

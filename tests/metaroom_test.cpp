@@ -756,6 +756,39 @@ TEST(MetaRoom, ASeatSeenFromAboveWhereAMovedChairArrivedIsADynamicClusterWithPla
   EXPECT_EQ(absorbed_off, 0u);
 }
 
+TEST(MetaRoom, ATopThatContinuesAFaceTheMetaRoomHoldsIsNoArrivalWithPlanarTopHeldFaceReach) {
+  // The seat test above with a bench (13) the meta-room holds from the first view, its top at
+  // the seat's height 3 cm beside it: the seat (11) continues a held face. With
+  // planar_top_held_face_reach it is that face's uncovered part, no arrival's top, and stays a
+  // sliver; without it the chair's arrival keeps it (office-week seed 2 with desk-top patches:
+  // a desk top uncovered where a laptop stood fits in the laptop's footprint, obs 13 and 20).
+  const Box chair_b{{0.4f, -1.6f, 0.f}, {0.8f, -1.2f, 0.9f}, 9};
+  const Box seat{{0.4f, -1.6f, 0.45f}, {0.8f, -1.2f, 0.48f}, 11};
+  const Box bench{{0.83f, -1.6f, 0.45f}, {1.2f, -1.2f, 0.48f}, 13};
+  auto run = [&](double reach) {
+    auto p = params();
+    p.dynamic_clusters.need_change_evidence = true;
+    p.dynamic_clusters.planar_top_in_arrival = true;
+    p.dynamic_clusters.planar_top_held_face_reach = reach;
+    p.dynamic_clusters.objects_on_slivers = false;  // the tops alone, as above
+    p.sliding_window.window = 2;
+    MetaRoom room;
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet, kChair, bench}), p).ok);
+    EXPECT_GT(count_label(room.cloud, 13), 300u);
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet, chair_b, bench}), p).ok);
+    EXPECT_GE(room.arrivals.size(), 1u);
+    const auto r = metaroom::update_metaroom(room, observe({kCabinet, seat, bench}), p);
+    EXPECT_TRUE(r.ok) << r.failure;
+    return std::make_pair(in_clusters(r.dynamic, 11), count_label(room.cloud, 11));
+  };
+  const auto [seat_off, absorbed_off] = run(0.0);
+  EXPECT_GT(seat_off, 300u);
+  EXPECT_EQ(absorbed_off, 0u);
+  const auto [seat_on, absorbed_on] = run(0.05);
+  EXPECT_EQ(seat_on, 0u);
+  EXPECT_EQ(absorbed_on, 0u);  // rule 4c still keeps it out of the meta-room
+}
+
 TEST(MetaRoom, AChairThatMovedToAPlaceNoViewSawStaysDynamicWithArrivalWhereUnseen) {
   // need_change_evidence, a window of 2. The chair (8) stands in the first observation, which has
   // no return at all towards the place it moves to (every ray through that place dropped, as
