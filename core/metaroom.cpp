@@ -1173,9 +1173,12 @@ void remember_shrunk_candidates(MetaRoom& room, const SlidingWindowResult& windo
   }
 }
 
-/// DynamicClusterParams::planar_top_held_face_reach: whether at least `min_points` points of
-/// `metaroom` lie within `reach` of `top`'s box (laterally; the box grown by reach in every
-/// direction) and within `distance` of `top`'s plane: the held face `top` continues.
+/// DynamicClusterParams::planar_top_held_face_reach: whether `metaroom` holds a face that `top`
+/// continues: points within `reach` of `top`'s box (the box grown by reach) and within
+/// `distance` of `top`'s plane, at least `min_points` in all and a quarter of that in each of
+/// three of the four quadrants around `top`'s centre (in its plane). A desk top uncovered where
+/// a laptop stood has the desk's top around it; a chair that moved a little has its old seat on
+/// one side only.
 bool continues_held_face(const PointCloud& top, const PointCloud& metaroom, double reach,
                          double distance, std::size_t min_points) {
   if (top.size() < 3) return false;
@@ -1188,13 +1191,21 @@ bool continues_held_face(const PointCloud& top, const PointCloud& metaroom, doub
   }
   lo.array() -= static_cast<float>(reach);
   hi.array() += static_cast<float>(reach);
-  std::size_t held = 0;
-  for (const Eigen::Vector3f& x : metaroom.xyz)
-    if ((x.array() >= lo.array()).all() && (x.array() <= hi.array()).all() &&
-        std::abs(plane.normal.dot(x.cast<double>() - plane.centre)) <= distance &&
-        ++held >= min_points)
-      return true;
-  return false;
+  // Two in-plane axes; the quadrants are the signs of a held point's offset along them.
+  const Eigen::Vector3d u = plane.normal.unitOrthogonal();
+  const Eigen::Vector3d v = plane.normal.cross(u);
+  std::size_t quadrant[4] = {0, 0, 0, 0};
+  for (const Eigen::Vector3f& x : metaroom.xyz) {
+    if (!(x.array() >= lo.array()).all() || !(x.array() <= hi.array()).all()) continue;
+    const Eigen::Vector3d d = x.cast<double>() - plane.centre;
+    if (std::abs(plane.normal.dot(d)) > distance) continue;
+    ++quadrant[(u.dot(d) >= 0.0 ? 0 : 1) + (v.dot(d) >= 0.0 ? 0 : 2)];
+  }
+  const std::size_t each = std::max<std::size_t>(1, min_points / 4);
+  const std::size_t total = quadrant[0] + quadrant[1] + quadrant[2] + quadrant[3];
+  const auto sides = std::count_if(std::begin(quadrant), std::end(quadrant),
+                                   [&](std::size_t n) { return n >= each; });
+  return total >= min_points && sides >= 3;
 }
 
 /// DynamicClusterParams::planar_top_needs_free: a horizontal planar patch (a chair's seat seen

@@ -537,11 +537,12 @@ struct DynamicClusterParams {
   /// too, either evidence keeps it. false: off. On since session 19 (six orders: consistency
   /// unchanged on every seed, recall met on seed 3) [bool]
   bool planar_top_in_arrival = true;
-  /// planar_top_in_arrival: a top that continues a horizontal face the meta-room holds beside
-  /// it (at least min_points meta-room points within this of the top's box, laterally, and
-  /// within plane_distance of the top's plane) is that face, not an arrival's top: a desk top
-  /// uncovered where a laptop stood, which fits in the laptop's footprint; a chair's seat
-  /// stands at no held face's height. 0: no such test [m]
+  /// planar_top_in_arrival: a top that continues a horizontal face the meta-room holds around
+  /// it (at least min_points meta-room points within this of the top's box and within
+  /// plane_distance of the top's plane, on three sides of it at least) is that face, not an
+  /// arrival's top: a desk top uncovered where a laptop stood, which fits in the laptop's
+  /// footprint. A chair's seat stands at no held face's height, or (a chair that moved a
+  /// little) has its old seat on one side. 0: no such test [m]
   double planar_top_held_face_reach = 0.0;
   /// need_change_evidence's "present": an earlier view's return at most this far beyond the
   /// cluster (along its ray) is the cluster's surface seen before; one farther (but within

@@ -756,37 +756,48 @@ TEST(MetaRoom, ASeatSeenFromAboveWhereAMovedChairArrivedIsADynamicClusterWithPla
   EXPECT_EQ(absorbed_off, 0u);
 }
 
-TEST(MetaRoom, ATopThatContinuesAFaceTheMetaRoomHoldsIsNoArrivalWithPlanarTopHeldFaceReach) {
-  // The seat test above with a bench (13) the meta-room holds from the first view, its top at
-  // the seat's height 3 cm beside it: the seat (11) continues a held face. With
-  // planar_top_held_face_reach it is that face's uncovered part, no arrival's top, and stays a
-  // sliver; without it the chair's arrival keeps it (office-week seed 2 with desk-top patches:
-  // a desk top uncovered where a laptop stood fits in the laptop's footprint, obs 13 and 20).
+TEST(MetaRoom, ATopThatContinuesAFaceTheMetaRoomHoldsAroundItIsNoArrivalWithHeldFaceReach) {
+  // The seat test above with a counter (13) the meta-room holds from the first view, its top at
+  // the seat's height, 3 cm from the seat on three sides: the seat (11) continues a held face.
+  // With planar_top_held_face_reach it is that face's uncovered part, no arrival's top, and
+  // stays a sliver; without it the chair's arrival keeps it (office-week seed 2 with desk-top
+  // patches: a desk top uncovered where a laptop stood fits in the laptop's footprint, obs 13
+  // and 20). A held face on one side only (a chair that moved a little, its old seat beside the
+  // new one: seed 3, chair 1015 at obs 5) keeps the seat.
   const Box chair_b{{0.4f, -1.6f, 0.f}, {0.8f, -1.2f, 0.9f}, 9};
   const Box seat{{0.4f, -1.6f, 0.45f}, {0.8f, -1.2f, 0.48f}, 11};
-  const Box bench{{0.83f, -1.6f, 0.45f}, {1.2f, -1.2f, 0.48f}, 13};
-  auto run = [&](double reach) {
+  const std::vector<Box> around{{{0.83f, -1.9f, 0.45f}, {1.1f, -1.1f, 0.48f}, 13},
+                                {{0.1f, -1.9f, 0.45f}, {0.37f, -1.1f, 0.48f}, 13},
+                                {{0.4f, -1.9f, 0.45f}, {0.8f, -1.63f, 0.48f}, 13}};
+  auto run = [&](double reach, std::size_t sides) {
     auto p = params();
     p.dynamic_clusters.need_change_evidence = true;
     p.dynamic_clusters.planar_top_in_arrival = true;
     p.dynamic_clusters.planar_top_held_face_reach = reach;
     p.dynamic_clusters.objects_on_slivers = false;  // the tops alone, as above
     p.sliding_window.window = 2;
+    auto with = [&](std::vector<Box> boxes) {
+      boxes.insert(boxes.end(), around.begin(), around.begin() + static_cast<long>(sides));
+      return observe(boxes);
+    };
     MetaRoom room;
-    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet, kChair, bench}), p).ok);
+    EXPECT_TRUE(metaroom::update_metaroom(room, with({kCabinet, kChair}), p).ok);
     EXPECT_GT(count_label(room.cloud, 13), 300u);
-    EXPECT_TRUE(metaroom::update_metaroom(room, observe({kCabinet, chair_b, bench}), p).ok);
+    EXPECT_TRUE(metaroom::update_metaroom(room, with({kCabinet, chair_b}), p).ok);
     EXPECT_GE(room.arrivals.size(), 1u);
-    const auto r = metaroom::update_metaroom(room, observe({kCabinet, seat, bench}), p);
+    const auto r = metaroom::update_metaroom(room, with({kCabinet, seat}), p);
     EXPECT_TRUE(r.ok) << r.failure;
     return std::make_pair(in_clusters(r.dynamic, 11), count_label(room.cloud, 11));
   };
-  const auto [seat_off, absorbed_off] = run(0.0);
+  const auto [seat_off, absorbed_off] = run(0.0, 3);
   EXPECT_GT(seat_off, 300u);
   EXPECT_EQ(absorbed_off, 0u);
-  const auto [seat_on, absorbed_on] = run(0.05);
+  // The seat is now a hole in the counter's top, which the furniture-hole rule may fill.
+  const std::size_t seat_on = run(0.05, 3).first;
   EXPECT_EQ(seat_on, 0u);
-  EXPECT_EQ(absorbed_on, 0u);  // rule 4c still keeps it out of the meta-room
+  const auto [seat_one_side, absorbed_one_side] = run(0.05, 1);
+  EXPECT_GT(seat_one_side, 300u);
+  EXPECT_EQ(absorbed_one_side, 0u);
 }
 
 TEST(MetaRoom, AChairThatMovedToAPlaceNoViewSawStaysDynamicWithArrivalWhereUnseen) {
