@@ -1173,6 +1173,46 @@ void remember_shrunk_candidates(MetaRoom& room, const SlidingWindowResult& windo
   }
 }
 
+/// RegistrationParams::shell_refine_distance: point-to-plane ICP of `source` (at
+/// `T_target_source`) onto the meta-room on the room's shell alone (floor, ceiling, bounding
+/// walls; paper IV-A's primitives), which no furniture move shifts. Runs only when the source's
+/// shell holds the floor and two walls at least 45 degrees apart with shell_refine_min_points
+/// each: fewer planes leave a motion free that ICP would fill with noise.
+RegistrationResult refine_on_shell(const PointCloud& source, const MetaRoom& room,
+                                   const Eigen::Isometry3d& T_target_source,
+                                   const RegistrationParams& rp) {
+  const double d = rp.shell_refine_distance;
+  const RoomBounds& b = room.bounds;
+  const Eigen::Isometry3f T = T_target_source.cast<float>();
+  PointCloud src;
+  std::size_t floor = 0;
+  std::vector<std::size_t> per_wall(b.walls.size(), 0);
+  for (std::size_t i = 0; i < source.size(); ++i) {
+    const Eigen::Vector3f x = T * source.xyz[i];
+    if (!on_room_shell(x, b, d)) continue;
+    src.xyz.push_back(source.xyz[i]);
+    floor += std::abs(static_cast<double>(x.z()) - b.floor_z) < d;
+    for (std::size_t w = 0; w < b.walls.size(); ++w)
+      per_wall[w] += std::abs(b.walls[w].head<3>().dot(x.cast<double>()) + b.walls[w].w()) < d;
+  }
+  RegistrationResult out;
+  out.T_target_source = T_target_source;
+  const std::size_t need = static_cast<std::size_t>(std::max(1, rp.shell_refine_min_points));
+  bool two_walls = false;
+  for (std::size_t i = 0; i < b.walls.size() && !two_walls; ++i)
+    for (std::size_t j = i + 1; j < b.walls.size() && !two_walls; ++j)
+      two_walls = per_wall[i] >= need && per_wall[j] >= need &&
+                  std::abs(b.walls[i].head<3>().dot(b.walls[j].head<3>())) < std::sqrt(0.5);
+  if (floor < need || !two_walls) {
+    out.failure = "the observation's shell holds too few planes to fix the pose";
+    return out;
+  }
+  PointCloud tgt;
+  for (const Eigen::Vector3f& x : room.cloud.xyz)
+    if (on_room_shell(x, b, d)) tgt.xyz.push_back(x);
+  return refine_point_to_plane(src, tgt, T_target_source, rp, rp.shell_refine_voxel);
+}
+
 /// DynamicClusterParams::planar_top_held_face_reach: whether `metaroom` holds a face that `top`
 /// continues: points within `reach` of `top`'s box (the box grown by reach) and within
 /// `distance` of `top`'s plane, at least `min_points` in all and a quarter of that in each of
@@ -1453,6 +1493,13 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     r.version = room.version;
     r.seconds.total = since(t_start);
     return r;
+  }
+  if (params.registration.shell_refine_distance > 0.0 && room.bounds.from_walls) {
+    t0 = Clock::now();
+    r.shell_refine = refine_on_shell(crop.inside, room, r.registration.T_target_source,
+                                     params.registration);
+    if (r.shell_refine.converged) r.registration.T_target_source = r.shell_refine.T_target_source;
+    r.seconds.registration += since(t0);
   }
   // Crop again at the registered pose: the correction can move points cropped at the prior
   // across the margin, and the meta-room must hold nothing outside its bounds (on the real hall

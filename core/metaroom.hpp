@@ -149,6 +149,10 @@ struct UpdateResult {
 
   RoomBoundsResult room_bounds;  ///< at initialisation only
   RegistrationResult registration;
+  /// The shell polish (RegistrationParams::shell_refine_distance): converged when it was kept
+  /// (then `registration.T_target_source` is its result); failure says why not. Empty (not
+  /// converged, no failure) when it did not run.
+  RegistrationResult shell_refine;
 
   std::size_t observation_points = 0;  ///< [count]
   std::size_t cropped_outside = 0;     ///< observation points outside the room bounds [count]

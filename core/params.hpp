@@ -93,6 +93,17 @@ struct RegistrationParams {
   /// polish only re-sampled the walls (consistency 1.35 -> 1.39 %, 2.74 -> 2.85 % on seeds 1 and
   /// 2), while the one it should fix is a 21.5 mm slip (seed 3). 0: keep every polish [m]
   double refine_min_correction = 0.01;
+  /// After the method and the polish, point-to-plane ICP on the room's shell alone: the
+  /// observation's and the meta-room's points within this of the floor, the ceiling or a
+  /// bounding wall (at the pose found; pairs within refine_correspondence, both clouds at
+  /// shell_refine_voxel). Furniture moves between the views (a desk moved, a cupboard came) and pulls
+  /// a fit over every point a few mm off; the shell does not move. Runs only when the
+  /// observation's shell holds the floor and two walls that are not parallel (at least
+  /// shell_refine_min_points each), so that it fixes every degree of freedom; kept when it
+  /// converged within refine_correspondence of the result (update_metaroom). 0: off [m]
+  double shell_refine_distance = 0.0;
+  int shell_refine_min_points = 500;  ///< ... points on the floor and on each of two walls [count]
+  double shell_refine_voxel = 0.1;     ///< ... both clouds downsampled at this first [m]
 };
 
 /// Stage 4: the difference operator S = P (-) Q, eq. (1).

@@ -145,6 +145,52 @@ bool finite_isometry(const Eigen::Isometry3d& T) { return T.matrix().allFinite()
 
 }  // namespace
 
+RegistrationResult refine_point_to_plane(const PointCloud& source, const PointCloud& target,
+                                         const Eigen::Isometry3d& T_target_source_start,
+                                         const RegistrationParams& params, double voxel) {
+  const auto t0 = Clock::now();
+  RegistrationResult r;
+  r.method = "icp_plane";
+  r.T_target_source = T_target_source_start;
+  auto fail = [&](std::string why) {
+    r.failure = std::move(why);
+    r.seconds = seconds_since(t0);
+    return r;
+  };
+  if (!finite_isometry(T_target_source_start)) return fail("the start is not finite");
+  if (!(params.refine_correspondence > 0.0) || !(voxel > 0.0))
+    return fail("refine_correspondence and the voxel must be positive");
+  if (!source.consistent() || !target.consistent()) return fail("inconsistent cloud channels");
+  const PointCloud src_ds = voxel_downsample(source, voxel);
+  const PointCloud tgt_ds = voxel_downsample(target, voxel);
+  r.source_points = src_ds.size();
+  r.target_points = tgt_ds.size();
+  if (src_ds.size() < kMinPoints || tgt_ds.size() < kMinPoints)
+    return fail("too few points to refine (" + std::to_string(src_ds.size()) + " / " +
+                std::to_string(tgt_ds.size()) + ")");
+  const MethodOutcome m = refine_point_to_plane(to_pcl_xyz(src_ds), to_pcl_xyz(tgt_ds),
+                                                T_target_source_start, params);
+  r.iterations = m.iterations;
+  r.method_converged = m.converged;
+  if (!m.converged || !m.T.allFinite())
+    return fail(m.failure.empty() ? "point-to-plane ICP failed" : m.failure);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.matrix() = m.T.cast<double>();
+  T.linear() = Eigen::Quaterniond(T.linear()).normalized().toRotationMatrix();
+  r.refine_translation = (T_target_source_start.inverse() * T).translation().norm();
+  if (!(r.refine_translation < params.refine_correspondence))
+    return fail("the refinement moved " + std::to_string(r.refine_translation) +
+                " m, not less than refine_correspondence");
+  r.T_target_source = T;
+  const Eigen::Isometry3d correction = T_target_source_start.inverse() * T;
+  r.correction_translation = correction.translation().norm();
+  r.correction_rotation = rotation_angle(correction.linear());
+  r.converged = true;
+  r.refined = true;
+  r.seconds = seconds_since(t0);
+  return r;
+}
+
 RegistrationResult register_clouds(const PointCloud& source, const PointCloud& target,
                                    const Eigen::Isometry3d& T_target_source_guess,
                                    const RegistrationParams& params) {

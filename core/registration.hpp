@@ -45,4 +45,13 @@ RegistrationResult register_clouds(const PointCloud& source, const PointCloud& t
                                    const Eigen::Isometry3d& T_target_source_guess,
                                    const RegistrationParams& params);
 
+/// Point-to-plane ICP from `T_target_source_start` with pairs within params.refine_correspondence,
+/// on `source` and `target` downsampled at `voxel`: the shell polish of
+/// update_metaroom (RegistrationParams::shell_refine_distance). `converged`: ICP converged and
+/// moved the start less than refine_correspondence; then T_target_source is its result and
+/// refine_translation how far it moved the start. Otherwise T_target_source is the start.
+RegistrationResult refine_point_to_plane(const PointCloud& source, const PointCloud& target,
+                                         const Eigen::Isometry3d& T_target_source_start,
+                                         const RegistrationParams& params, double voxel);
+
 }  // namespace metaroom

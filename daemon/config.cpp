@@ -328,6 +328,9 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("ndt_coarse_resolution", p.ndt_coarse_resolution, 0.0, 100.0);
     b.real("refine_correspondence", p.refine_correspondence, 0.0, 10.0);
     b.real("refine_min_correction", p.refine_min_correction, 0.0, 10.0);
+    b.real("shell_refine_distance", p.shell_refine_distance, 0.0, 1.0);
+    b.integer("shell_refine_min_points", p.shell_refine_min_points, 1, 100000000);
+    b.real("shell_refine_voxel", p.shell_refine_voxel, 0.001, 1.0);
   });
   b.section("difference", [&] { b.real("distance", core.difference.distance, 1e-4, 1.0); });
   b.section("clustering", [&] {

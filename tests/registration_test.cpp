@@ -234,6 +234,43 @@ TEST(Registration, OnlyAPolishThatMovesTheResultAtLeastTheMinimumCorrectionIsKep
   EXPECT_LT(after.translation, 0.002);
 }
 
+// refine_point_to_plane (the shell polish of update_metaroom): from a start a few mm off, as
+// NDT leaves some random-order updates (office-week seed 2: 5-8 mm), onto the truth.
+TEST(Registration, RefinePointToPlaneTakesAStartAFewMillimetresOffOntoTheTruth) {
+  const DisplacedRoom room = displaced_room();
+  RegistrationParams p;
+  const Eigen::Isometry3d start = room.T_target_source * pose(0.006, -0.003, 0.002, 0.002);
+  const RegistrationResult r = refine_point_to_plane(room.source, room.target, start, p, 0.05);
+  ASSERT_TRUE(r.converged) << r.failure;
+  EXPECT_TRUE(r.refined);
+  const Errors before = errors(room.T_target_source, start);
+  const Errors after = errors(room.T_target_source, r.T_target_source);
+  EXPECT_GT(before.translation, 0.006);
+  EXPECT_LT(after.translation, 0.001);
+  EXPECT_LT(after.rotation, 0.0005);
+  EXPECT_NEAR(r.refine_translation, (start.inverse() * r.T_target_source).translation().norm(),
+              1e-9);
+}
+
+TEST(Registration, RefinePointToPlaneReportsBadInputAndKeepsTheStart) {
+  const DisplacedRoom room = displaced_room();
+  const Eigen::Isometry3d start = room.T_target_source * pose(0.006, 0.0, 0.0, 0.0);
+  RegistrationParams p;
+  const RegistrationResult empty = refine_point_to_plane(PointCloud{}, room.target, start, p, 0.05);
+  EXPECT_FALSE(empty.converged);
+  EXPECT_NE(empty.failure.find("too few points"), std::string::npos) << empty.failure;
+  EXPECT_TRUE(empty.T_target_source.isApprox(start));
+  Eigen::Isometry3d nan = start;
+  nan.translation().x() = std::numeric_limits<double>::quiet_NaN();
+  const RegistrationResult bad = refine_point_to_plane(room.source, room.target, nan, p, 0.05);
+  EXPECT_FALSE(bad.converged);
+  EXPECT_FALSE(bad.failure.empty());
+  p.refine_correspondence = 0.0;
+  const RegistrationResult off = refine_point_to_plane(room.source, room.target, start, p, 0.05);
+  EXPECT_FALSE(off.converged);
+  EXPECT_TRUE(off.T_target_source.isApprox(start));
+}
+
 TEST(Registration, ReportsAnUnknownMethod) {
   RegistrationParams p;
   p.method = "magic";
