@@ -176,6 +176,35 @@ TEST(MetaRoom, InitialisesFromTheFirstObservationWithRoomBounds) {
   EXPECT_GT(room.cloud.size(), o.cloud.size() * 9 / 10);
 }
 
+TEST(MetaRoom, TheShellPolishFitsAViewToTheRoomsShellAndSaysWhenTooFewPlanesAreSeen) {
+  // registration.shell_refine_distance: a second view displaced 6 mm / -4 mm is taken onto the
+  // meta-room by its floor and walls; a view that holds one wall alone leaves the pose free
+  // along that wall, and the polish says so and leaves the method's result.
+  auto p = params();
+  p.registration.shell_refine_distance = 0.05;
+  p.registration.shell_refine_voxel = 0.05;
+  MetaRoom room;
+  ASSERT_TRUE(metaroom::update_metaroom(room, observe({kCabinet}), p).ok);
+  const Eigen::Isometry3d shift(Eigen::Translation3d(0.006, -0.004, 0.0));
+  Observation o = observe({kCabinet});
+  o.cloud = metaroom::transformed(o.cloud, shift);
+  const auto r = metaroom::update_metaroom(room, o, p);
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_TRUE(r.shell_refine.converged) << r.shell_refine.failure;
+  EXPECT_TRUE(r.shell_refine.T_target_source.isApprox(r.registration.T_target_source));
+  EXPECT_LT((shift * r.registration.T_target_source).translation().norm(), 0.002);
+
+  // Only the wall at x = 2.5 m and the floor: nothing fixes y.
+  const Observation one_wall = without(observe({kCabinet}), [](const Eigen::Vector3f& x) {
+    return x.x() < -2.4f || std::abs(x.y()) > 1.9f;
+  });
+  const auto r1 = metaroom::update_metaroom(room, one_wall, p);
+  ASSERT_TRUE(r1.ok) << r1.failure;
+  EXPECT_FALSE(r1.shell_refine.converged);
+  EXPECT_NE(r1.shell_refine.failure.find("too few planes"), std::string::npos)
+      << r1.shell_refine.failure;
+}
+
 TEST(MetaRoom, RemovesAPersonWhoLeftAddsWhatTheyHidAndFindsANewChairAsDynamic) {
   MetaRoom room;
   const auto p = params();
