@@ -6,6 +6,7 @@
 #include "core/dynamic_clusters.hpp"
 #include "core/oriented_box.hpp"
 #include "core/plane_fit.hpp"
+#include "core/voxel_grid.hpp"
 
 #include <Eigen/Eigenvalues>
 
@@ -1210,7 +1211,29 @@ RegistrationResult refine_on_shell(const PointCloud& source, const MetaRoom& roo
   PointCloud tgt;
   for (const Eigen::Vector3f& x : room.cloud.xyz)
     if (on_room_shell(x, b, d)) tgt.xyz.push_back(x);
-  return refine_point_to_plane(src, tgt, T_target_source, rp, rp.shell_refine_voxel);
+  src = voxel_downsample(src, rp.shell_refine_voxel);
+  tgt = voxel_downsample(tgt, rp.target_voxel);
+  // The target's normals are its planes' (the bounds, IV-A), not estimated: exact on the shell,
+  // and the estimate from 15 neighbours was most of the polish's time.
+  std::vector<Eigen::Vector3f> normals;
+  normals.reserve(tgt.size());
+  for (const Eigen::Vector3f& x : tgt.xyz) {
+    if (!rp.shell_refine_plane_normals) break;
+    const Eigen::Vector3d p = x.cast<double>();
+    double best = std::abs(p.z() - b.floor_z);
+    Eigen::Vector3d n = Eigen::Vector3d::UnitZ();
+    if (std::abs(p.z() - b.ceiling_z) < best) {
+      best = std::abs(p.z() - b.ceiling_z);
+      n = -Eigen::Vector3d::UnitZ();
+    }
+    for (const Eigen::Vector4d& w : b.walls)
+      if (std::abs(w.head<3>().dot(p) + w.w()) < best) {
+        best = std::abs(w.head<3>().dot(p) + w.w());
+        n = w.head<3>().normalized();
+      }
+    normals.push_back(n.cast<float>());
+  }
+  return refine_point_to_plane(src, tgt, normals, T_target_source, rp);
 }
 
 /// DynamicClusterParams::planar_top_held_face_reach: whether `metaroom` holds a face that `top`

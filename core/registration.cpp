@@ -92,12 +92,12 @@ MethodOutcome run_gicp(const pcl::PointCloud<pcl::PointXYZ>::Ptr& source,
 
 constexpr int kNormalNeighbours = 15;  // PCA normals from the 15 nearest points
 
-MethodOutcome run_icp_plane(const pcl::PointCloud<pcl::PointXYZ>::Ptr& source,
-                            const pcl::PointCloud<pcl::PointXYZ>::Ptr& target,
-                            const Eigen::Matrix4f& guess, const RegistrationParams& p) {
+/// Point-to-plane ICP on clouds that carry their normals (the target's are the planes; the
+/// source's are not read: the objective is not the symmetric one).
+MethodOutcome run_icp_with_normals(const pcl::PointCloud<pcl::PointNormal>::Ptr& src,
+                                   const pcl::PointCloud<pcl::PointNormal>::Ptr& tgt,
+                                   const Eigen::Matrix4f& guess, const RegistrationParams& p) {
   MethodOutcome out;
-  auto src = with_normals(source, kNormalNeighbours);
-  auto tgt = with_normals(target, kNormalNeighbours);
   if (src->size() < kMinPoints || tgt->size() < kMinPoints) {
     out.failure = "too few points with normals";
     return out;
@@ -124,6 +124,33 @@ MethodOutcome run_icp_plane(const pcl::PointCloud<pcl::PointXYZ>::Ptr& source,
   return out;
 }
 
+MethodOutcome run_icp_plane(const pcl::PointCloud<pcl::PointXYZ>::Ptr& source,
+                            const pcl::PointCloud<pcl::PointXYZ>::Ptr& target,
+                            const Eigen::Matrix4f& guess, const RegistrationParams& p) {
+  return run_icp_with_normals(with_normals(source, kNormalNeighbours),
+                              with_normals(target, kNormalNeighbours), guess, p);
+}
+
+/// `cloud` as PCL points with the given unit normals (zero when `normals` is empty).
+pcl::PointCloud<pcl::PointNormal>::Ptr as_point_normals(const PointCloud& cloud,
+                                                        const std::vector<Eigen::Vector3f>& normals) {
+  auto out = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+  out->reserve(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    pcl::PointNormal q;
+    q.x = cloud.xyz[i].x();
+    q.y = cloud.xyz[i].y();
+    q.z = cloud.xyz[i].z();
+    const Eigen::Vector3f n = normals.empty() ? Eigen::Vector3f::Zero() : normals[i];
+    q.normal_x = n.x();
+    q.normal_y = n.y();
+    q.normal_z = n.z();
+    q.curvature = 0.f;
+    out->push_back(q);
+  }
+  return out;
+}
+
 /// The polish after the method (RegistrationParams::refine_correspondence): point-to-plane ICP
 /// from the method's result with pairs only within refine_correspondence, so that it moves the
 /// result within the basin it is in. NDT scores a point against the Gaussians of 0.5 m cells,
@@ -146,8 +173,9 @@ bool finite_isometry(const Eigen::Isometry3d& T) { return T.matrix().allFinite()
 }  // namespace
 
 RegistrationResult refine_point_to_plane(const PointCloud& source, const PointCloud& target,
+                                         const std::vector<Eigen::Vector3f>& target_normals,
                                          const Eigen::Isometry3d& T_target_source_start,
-                                         const RegistrationParams& params, double voxel) {
+                                         const RegistrationParams& params) {
   const auto t0 = Clock::now();
   RegistrationResult r;
   r.method = "icp_plane";
@@ -158,18 +186,23 @@ RegistrationResult refine_point_to_plane(const PointCloud& source, const PointCl
     return r;
   };
   if (!finite_isometry(T_target_source_start)) return fail("the start is not finite");
-  if (!(params.refine_correspondence > 0.0) || !(voxel > 0.0))
-    return fail("refine_correspondence and the voxel must be positive");
+  if (!(params.refine_correspondence > 0.0))
+    return fail("refine_correspondence must be positive");
   if (!source.consistent() || !target.consistent()) return fail("inconsistent cloud channels");
-  const PointCloud src_ds = voxel_downsample(source, voxel);
-  const PointCloud tgt_ds = voxel_downsample(target, voxel);
-  r.source_points = src_ds.size();
-  r.target_points = tgt_ds.size();
-  if (src_ds.size() < kMinPoints || tgt_ds.size() < kMinPoints)
-    return fail("too few points to refine (" + std::to_string(src_ds.size()) + " / " +
-                std::to_string(tgt_ds.size()) + ")");
-  const MethodOutcome m = refine_point_to_plane(to_pcl_xyz(src_ds), to_pcl_xyz(tgt_ds),
-                                                T_target_source_start, params);
+  if (!target_normals.empty() && target_normals.size() != target.size())
+    return fail("the target's normals do not match its points");
+  r.source_points = source.size();
+  r.target_points = target.size();
+  if (source.size() < kMinPoints || target.size() < kMinPoints)
+    return fail("too few points to refine (" + std::to_string(source.size()) + " / " +
+                std::to_string(target.size()) + ")");
+  RegistrationParams fine = params;
+  fine.max_correspondence = params.refine_correspondence;
+  const MethodOutcome m =
+      run_icp_with_normals(as_point_normals(source, {}),
+                           target_normals.empty() ? with_normals(to_pcl_xyz(target), kNormalNeighbours)
+                                                  : as_point_normals(target, target_normals),
+                           T_target_source_start.matrix().cast<float>(), fine);
   r.iterations = m.iterations;
   r.method_converged = m.converged;
   if (!m.converged || !m.T.allFinite())

@@ -12,6 +12,7 @@
 
 #include <cstddef>
 #include <string>
+#include <vector>
 
 namespace metaroom {
 
@@ -46,12 +47,15 @@ RegistrationResult register_clouds(const PointCloud& source, const PointCloud& t
                                    const RegistrationParams& params);
 
 /// Point-to-plane ICP from `T_target_source_start` with pairs within params.refine_correspondence,
-/// on `source` and `target` downsampled at `voxel`: the shell polish of
-/// update_metaroom (RegistrationParams::shell_refine_distance). `converged`: ICP converged and
-/// moved the start less than refine_correspondence; then T_target_source is its result and
-/// refine_translation how far it moved the start. Otherwise T_target_source is the start.
+/// on `source` and `target` as given (downsample them first): the shell polish of update_metaroom
+/// (RegistrationParams::shell_refine_distance). `target_normals[i]` is target.xyz[i]'s unit
+/// normal (the shell's: its plane's); empty: PCA normals of the 15 nearest target points.
+/// `converged`: ICP converged and moved the start less than refine_correspondence; then
+/// T_target_source is its result and refine_translation how far it moved the start. Otherwise
+/// T_target_source is the start and `failure` says why.
 RegistrationResult refine_point_to_plane(const PointCloud& source, const PointCloud& target,
+                                         const std::vector<Eigen::Vector3f>& target_normals,
                                          const Eigen::Isometry3d& T_target_source_start,
-                                         const RegistrationParams& params, double voxel);
+                                         const RegistrationParams& params);
 
 }  // namespace metaroom

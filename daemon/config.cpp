@@ -331,6 +331,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("shell_refine_distance", p.shell_refine_distance, 0.0, 1.0);
     b.integer("shell_refine_min_points", p.shell_refine_min_points, 1, 100000000);
     b.real("shell_refine_voxel", p.shell_refine_voxel, 0.001, 1.0);
+    b.boolean("shell_refine_plane_normals", p.shell_refine_plane_normals);
   });
   b.section("difference", [&] { b.real("distance", core.difference.distance, 1e-4, 1.0); });
   b.section("clustering", [&] {

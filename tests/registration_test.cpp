@@ -7,6 +7,7 @@
 #include <iostream>
 #include <limits>
 #include <random>
+#include <vector>
 
 namespace metaroom {
 namespace {
@@ -240,7 +241,7 @@ TEST(Registration, RefinePointToPlaneTakesAStartAFewMillimetresOffOntoTheTruth) 
   const DisplacedRoom room = displaced_room();
   RegistrationParams p;
   const Eigen::Isometry3d start = room.T_target_source * pose(0.006, -0.003, 0.002, 0.002);
-  const RegistrationResult r = refine_point_to_plane(room.source, room.target, start, p, 0.05);
+  const RegistrationResult r = refine_point_to_plane(room.source, room.target, {}, start, p);
   ASSERT_TRUE(r.converged) << r.failure;
   EXPECT_TRUE(r.refined);
   const Errors before = errors(room.T_target_source, start);
@@ -252,21 +253,63 @@ TEST(Registration, RefinePointToPlaneTakesAStartAFewMillimetresOffOntoTheTruth) 
               1e-9);
 }
 
+// The same with the target's normals given: its shell alone (the room box's structure points),
+// each with its face's normal, as update_metaroom passes the bounds' planes.
+TEST(Registration, RefinePointToPlaneWithTheShellsPlaneNormalsTakesTheStartOntoTheTruth) {
+  const DisplacedRoom room = displaced_room();
+  const RoomSpec spec;
+  PointCloud shell;
+  std::vector<Eigen::Vector3f> normals;
+  for (std::size_t i = 0; i < room.target.size(); ++i) {
+    if (room.target.label[i] != testing::kStructure) continue;
+    const Eigen::Vector3d x = room.target.xyz[i].cast<double>();
+    // The nearest face of the box [min, max] and its inward normal.
+    double best = std::numeric_limits<double>::infinity();
+    Eigen::Vector3d n = Eigen::Vector3d::Zero();
+    for (int a = 0; a < 3; ++a)
+      for (const bool high : {false, true}) {
+        const double d = std::abs(x[a] - (high ? spec.max[a] : spec.min[a]));
+        if (d < best) {
+          best = d;
+          n = Eigen::Vector3d::Unit(a) * (high ? -1.0 : 1.0);
+        }
+      }
+    if (best > 0.05) continue;  // the wall beyond the door
+    shell.xyz.push_back(room.target.xyz[i]);
+    normals.push_back(n.cast<float>());
+  }
+  ASSERT_GT(shell.size(), 10000u);
+  RegistrationParams p;
+  const Eigen::Isometry3d start = room.T_target_source * pose(0.006, -0.003, 0.002, 0.002);
+  const RegistrationResult r = refine_point_to_plane(room.source, shell, normals, start, p);
+  ASSERT_TRUE(r.converged) << r.failure;
+  const Errors after = errors(room.T_target_source, r.T_target_source);
+  EXPECT_LT(after.translation, 0.001);
+  EXPECT_LT(after.rotation, 0.0005);
+  EXPECT_EQ(r.target_points, shell.size());
+  // Normals that do not match the points are refused, and the start is kept.
+  normals.pop_back();
+  const RegistrationResult bad = refine_point_to_plane(room.source, shell, normals, start, p);
+  EXPECT_FALSE(bad.converged);
+  EXPECT_NE(bad.failure.find("normals"), std::string::npos) << bad.failure;
+  EXPECT_TRUE(bad.T_target_source.isApprox(start));
+}
+
 TEST(Registration, RefinePointToPlaneReportsBadInputAndKeepsTheStart) {
   const DisplacedRoom room = displaced_room();
   const Eigen::Isometry3d start = room.T_target_source * pose(0.006, 0.0, 0.0, 0.0);
   RegistrationParams p;
-  const RegistrationResult empty = refine_point_to_plane(PointCloud{}, room.target, start, p, 0.05);
+  const RegistrationResult empty = refine_point_to_plane(PointCloud{}, room.target, {}, start, p);
   EXPECT_FALSE(empty.converged);
   EXPECT_NE(empty.failure.find("too few points"), std::string::npos) << empty.failure;
   EXPECT_TRUE(empty.T_target_source.isApprox(start));
   Eigen::Isometry3d nan = start;
   nan.translation().x() = std::numeric_limits<double>::quiet_NaN();
-  const RegistrationResult bad = refine_point_to_plane(room.source, room.target, nan, p, 0.05);
+  const RegistrationResult bad = refine_point_to_plane(room.source, room.target, {}, nan, p);
   EXPECT_FALSE(bad.converged);
   EXPECT_FALSE(bad.failure.empty());
   p.refine_correspondence = 0.0;
-  const RegistrationResult off = refine_point_to_plane(room.source, room.target, start, p, 0.05);
+  const RegistrationResult off = refine_point_to_plane(room.source, room.target, {}, start, p);
   EXPECT_FALSE(off.converged);
   EXPECT_TRUE(off.T_target_source.isApprox(start));
 }
