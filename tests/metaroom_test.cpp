@@ -8,6 +8,7 @@
 #include <pcl/io/pcd_io.h>
 
 #include <algorithm>
+#include <limits>
 #include <cmath>
 #include <cstring>
 #include <functional>
@@ -51,6 +52,14 @@ std::size_t count_label(const PointCloud& c, std::uint32_t label) {
   std::size_t n = 0;
   for (auto l : c.label) n += l == label;
   return n;
+}
+
+/// The highest point of `label` in `c` (-inf when it has none) [m].
+float top_of_label(const PointCloud& c, std::uint32_t label) {
+  float z = -std::numeric_limits<float>::infinity();
+  for (std::size_t i = 0; i < c.size(); ++i)
+    if (c.label[i] == label) z = std::max(z, c.xyz[i].z());
+  return z;
 }
 
 /// Points of `label` over all dynamic clusters of an update.
@@ -1242,7 +1251,10 @@ TEST(MetaRoom, DensifiesTheShellWithANewSamplingButAddsNothingOfANewPerson) {
   ASSERT_TRUE(r.ok) << r.failure;
   EXPECT_GT(r.points_added_densify, 1000u);
   EXPECT_GT(shell_share(room, p.occlusion.structure_densify + 0.001), 0.99);
-  EXPECT_LT(count_label(room.cloud, 7), 30u);  // at most its feet on the floor
+  // At most its feet on the floor, its lowest 2 cm of 1.75 m (50 points with the pose exact, as
+  // the shell polish leaves it; none 0.5 mm higher, as NDT alone did).
+  EXPECT_LT(count_label(room.cloud, 7), 100u);
+  EXPECT_LT(top_of_label(room.cloud, 7), 0.02f);
   auto off = params();
   off.occlusion.structure_densify = 0.0;
   MetaRoom plain;
@@ -1498,7 +1510,9 @@ TEST(MetaRoom, KeepsANewShellSamplingInALayerApartFromTheCoreOnceSeenTwice) {
   EXPECT_LT(room.cloud.size(), core_before + 100);
   EXPECT_EQ(metaroom::published_cloud(room, kUndenoised).size(),
             room.cloud.size() + room.shell_layer.points.size());
-  EXPECT_LT(count_label(room.shell_layer.points, 7), 30u);  // at most its feet on the floor
+  // At most its feet on the floor (its lowest 2 cm, as above).
+  EXPECT_LT(count_label(room.shell_layer.points, 7), 100u);
+  EXPECT_LT(top_of_label(room.shell_layer.points, 7), 0.02f);
   // Saturated: the same sampling again publishes nothing new.
   const auto again = metaroom::update_metaroom(room, second, p);
   ASSERT_TRUE(again.ok) << again.failure;
