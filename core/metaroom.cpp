@@ -1174,6 +1174,25 @@ void remember_shrunk_candidates(MetaRoom& room, const SlidingWindowResult& windo
   }
 }
 
+/// The unit normal of the bound plane (floor, ceiling or a bounding wall) nearest to `x`.
+Eigen::Vector3f nearest_shell_normal(const Eigen::Vector3f& x, const RoomBounds& b) {
+  const Eigen::Vector3d p = x.cast<double>();
+  double best = std::abs(p.z() - b.floor_z);
+  Eigen::Vector3d n = Eigen::Vector3d::UnitZ();
+  if (std::abs(p.z() - b.ceiling_z) < best) {
+    best = std::abs(p.z() - b.ceiling_z);
+    n = -Eigen::Vector3d::UnitZ();
+  }
+  for (const Eigen::Vector4d& w : b.walls) {
+    const double d = std::abs(w.head<3>().dot(p) + w.w());
+    if (d < best) {
+      best = d;
+      n = w.head<3>().normalized();
+    }
+  }
+  return n.cast<float>();
+}
+
 /// RegistrationParams::shell_refine_distance: point-to-plane ICP of `source` (at
 /// `T_target_source`) onto the meta-room on the room's shell alone (floor, ceiling, bounding
 /// walls; paper IV-A's primitives), which no furniture move shifts. Runs only when the source's
@@ -1216,22 +1235,9 @@ RegistrationResult refine_on_shell(const PointCloud& source, const MetaRoom& roo
   // The target's normals are its planes' (the bounds, IV-A), not estimated: exact on the shell,
   // and the estimate from 15 neighbours was most of the polish's time.
   std::vector<Eigen::Vector3f> normals;
-  normals.reserve(tgt.size());
-  for (const Eigen::Vector3f& x : tgt.xyz) {
-    if (!rp.shell_refine_plane_normals) break;
-    const Eigen::Vector3d p = x.cast<double>();
-    double best = std::abs(p.z() - b.floor_z);
-    Eigen::Vector3d n = Eigen::Vector3d::UnitZ();
-    if (std::abs(p.z() - b.ceiling_z) < best) {
-      best = std::abs(p.z() - b.ceiling_z);
-      n = -Eigen::Vector3d::UnitZ();
-    }
-    for (const Eigen::Vector4d& w : b.walls)
-      if (std::abs(w.head<3>().dot(p) + w.w()) < best) {
-        best = std::abs(w.head<3>().dot(p) + w.w());
-        n = w.head<3>().normalized();
-      }
-    normals.push_back(n.cast<float>());
+  if (rp.shell_refine_plane_normals) {
+    normals.reserve(tgt.size());
+    for (const Eigen::Vector3f& x : tgt.xyz) normals.push_back(nearest_shell_normal(x, b));
   }
   return refine_point_to_plane(src, tgt, normals, T_target_source, rp);
 }
@@ -1519,8 +1525,8 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   }
   if (params.registration.shell_refine_distance > 0.0 && room.bounds.from_walls) {
     t0 = Clock::now();
-    r.shell_refine = refine_on_shell(crop.inside, room, r.registration.T_target_source,
-                                     params.registration);
+    r.shell_refine =
+        refine_on_shell(crop.inside, room, r.registration.T_target_source, params.registration);
     if (r.shell_refine.converged) r.registration.T_target_source = r.shell_refine.T_target_source;
     r.seconds.registration += since(t0);
   }

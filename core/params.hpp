@@ -96,15 +96,15 @@ struct RegistrationParams {
   /// After the method and the polish, point-to-plane ICP on the room's shell alone: the
   /// observation's and the meta-room's points within this of the floor, the ceiling or a
   /// bounding wall (at the pose found; pairs within refine_correspondence, the observation at
-  /// shell_refine_voxel and the meta-room at target_voxel, its normals its planes'). Furniture moves between the views (a desk moved, a cupboard came) and pulls
-  /// a fit over every point a few mm off; the shell does not move. Runs only when the
-  /// observation's shell holds the floor and two walls that are not parallel (at least
-  /// shell_refine_min_points each), so that it fixes every degree of freedom; kept when it
-  /// converged within refine_correspondence of the result (update_metaroom). 0: off; on since
-  /// session 21 (docs/observation.md "Shell polish") [m]
+  /// shell_refine_voxel and the meta-room at target_voxel, its normals its planes'). Furniture
+  /// moves between the views (a desk moved, a cupboard came) and pulls a fit over every point a few
+  /// mm off; the shell does not move. Runs only when the observation's shell holds the floor and
+  /// two walls that are not parallel (at least shell_refine_min_points each), so that it fixes
+  /// every degree of freedom; kept when it converged within refine_correspondence of the result
+  /// (update_metaroom). 0: off; on since session 21 (docs/observation.md "Shell polish") [m]
   double shell_refine_distance = 0.05;
   int shell_refine_min_points = 500;  ///< ... points on the floor and on each of two walls [count]
-  double shell_refine_voxel = 0.05;    ///< ... the observation's shell downsampled at this [m]
+  double shell_refine_voxel = 0.05;   ///< ... the observation's shell downsampled at this [m]
   /// ... the meta-room's normals are its planes' (the bounds); false: PCA normals of its 15
   /// nearest shell points [bool]
   bool shell_refine_plane_normals = true;

@@ -132,8 +132,8 @@ MethodOutcome run_icp_plane(const pcl::PointCloud<pcl::PointXYZ>::Ptr& source,
 }
 
 /// `cloud` as PCL points with the given unit normals (zero when `normals` is empty).
-pcl::PointCloud<pcl::PointNormal>::Ptr as_point_normals(const PointCloud& cloud,
-                                                        const std::vector<Eigen::Vector3f>& normals) {
+pcl::PointCloud<pcl::PointNormal>::Ptr as_point_normals(
+    const PointCloud& cloud, const std::vector<Eigen::Vector3f>& normals) {
   auto out = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
   out->reserve(cloud.size());
   for (std::size_t i = 0; i < cloud.size(); ++i) {
@@ -186,8 +186,7 @@ RegistrationResult refine_point_to_plane(const PointCloud& source, const PointCl
     return r;
   };
   if (!finite_isometry(T_target_source_start)) return fail("the start is not finite");
-  if (!(params.refine_correspondence > 0.0))
-    return fail("refine_correspondence must be positive");
+  if (!(params.refine_correspondence > 0.0)) return fail("refine_correspondence must be positive");
   if (!source.consistent() || !target.consistent()) return fail("inconsistent cloud channels");
   if (!target_normals.empty() && target_normals.size() != target.size())
     return fail("the target's normals do not match its points");
@@ -198,11 +197,11 @@ RegistrationResult refine_point_to_plane(const PointCloud& source, const PointCl
                 std::to_string(target.size()) + ")");
   RegistrationParams fine = params;
   fine.max_correspondence = params.refine_correspondence;
-  const MethodOutcome m =
-      run_icp_with_normals(as_point_normals(source, {}),
-                           target_normals.empty() ? with_normals(to_pcl_xyz(target), kNormalNeighbours)
-                                                  : as_point_normals(target, target_normals),
-                           T_target_source_start.matrix().cast<float>(), fine);
+  const MethodOutcome m = run_icp_with_normals(
+      as_point_normals(source, {}),
+      target_normals.empty() ? with_normals(to_pcl_xyz(target), kNormalNeighbours)
+                             : as_point_normals(target, target_normals),
+      T_target_source_start.matrix().cast<float>(), fine);
   r.iterations = m.iterations;
   r.method_converged = m.converged;
   if (!m.converged || !m.T.allFinite())

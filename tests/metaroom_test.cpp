@@ -8,10 +8,10 @@
 #include <pcl/io/pcd_io.h>
 
 #include <algorithm>
-#include <limits>
 #include <cmath>
 #include <cstring>
 #include <functional>
+#include <limits>
 #include <random>
 #include <tuple>
 
