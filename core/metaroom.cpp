@@ -1246,8 +1246,9 @@ RegistrationResult refine_on_shell(const PointCloud& source, const MetaRoom& roo
 /// continues: points within `reach` of `top`'s box (the box grown by reach) and within
 /// `distance` of `top`'s plane, at least `min_points` in all and a quarter of that in each of
 /// three of the four quadrants around `top`'s centre (in its plane). A desk top uncovered where
-/// a laptop stood has the desk's top around it; a chair that moved a little has its old seat on
-/// one side only.
+/// a laptop stood has the desk's top around it. But a chair that moved a little can have its old
+/// seat, still held, on every side of the new seat's uncovered part (office-week seed 3, chair
+/// 1015 at obs 5), which is why the key is off (BENCHMARKS.md issue 4, "Session 20 (lead)").
 bool continues_held_face(const PointCloud& top, const PointCloud& metaroom, double reach,
                          double distance, std::size_t min_points) {
   if (top.size() < 3) return false;

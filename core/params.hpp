@@ -556,8 +556,9 @@ struct DynamicClusterParams {
   /// it (at least min_points meta-room points within this of the top's box and within
   /// plane_distance of the top's plane, on three sides of it at least) is that face, not an
   /// arrival's top: a desk top uncovered where a laptop stood, which fits in the laptop's
-  /// footprint. A chair's seat stands at no held face's height, or (a chair that moved a
-  /// little) has its old seat on one side. 0: no such test [m]
+  /// footprint. A chair's seat stands at no held face's height, but a chair that moved a little
+  /// can have its old seat, still held, on every side (office-week seed 3, chair 1015: quiet
+  /// target lost), so it is off. 0: no such test; measured at 0.05 [m]
   double planar_top_held_face_reach = 0.0;
   /// need_change_evidence's "present": an earlier view's return at most this far beyond the
   /// cluster (along its ray) is the cluster's surface seen before; one farther (but within
