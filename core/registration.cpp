@@ -131,20 +131,18 @@ MethodOutcome run_icp_plane(const pcl::PointCloud<pcl::PointXYZ>::Ptr& source,
                               with_normals(target, kNormalNeighbours), guess, p);
 }
 
-/// `cloud` as PCL points with the given unit normals (zero when `normals` is empty).
+/// `cloud` as PCL points with the given unit normals (zero when `normals` is empty). Points or
+/// normals that are not finite are left out, as with_normals does: PCL's kd-tree asserts on them.
 pcl::PointCloud<pcl::PointNormal>::Ptr as_point_normals(
     const PointCloud& cloud, const std::vector<Eigen::Vector3f>& normals) {
   auto out = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
   out->reserve(cloud.size());
   for (std::size_t i = 0; i < cloud.size(); ++i) {
-    pcl::PointNormal q;
-    q.x = cloud.xyz[i].x();
-    q.y = cloud.xyz[i].y();
-    q.z = cloud.xyz[i].z();
     const Eigen::Vector3f n = normals.empty() ? Eigen::Vector3f::Zero() : normals[i];
-    q.normal_x = n.x();
-    q.normal_y = n.y();
-    q.normal_z = n.z();
+    if (!cloud.xyz[i].allFinite() || !n.allFinite()) continue;
+    pcl::PointNormal q;
+    q.getVector3fMap() = cloud.xyz[i];
+    q.getNormalVector3fMap() = n;
     q.curvature = 0.f;
     out->push_back(q);
   }
@@ -158,17 +156,26 @@ pcl::PointCloud<pcl::PointNormal>::Ptr as_point_normals(
 /// the minimum with a fit no gate tells from a good one (BENCHMARKS.md issue 4, sessions 10
 /// (thick) and 12 (cons)); point-to-plane residuals pull each plane of the observation onto its
 /// own plane of the meta-room (Chen and Medioni 1992), which is what the 1 cm difference needs.
-MethodOutcome refine_point_to_plane(const pcl::PointCloud<pcl::PointXYZ>::Ptr& source,
-                                    const pcl::PointCloud<pcl::PointXYZ>::Ptr& target,
+MethodOutcome refine_point_to_plane(const pcl::PointCloud<pcl::PointNormal>::Ptr& source,
+                                    const pcl::PointCloud<pcl::PointNormal>::Ptr& target,
                                     const Eigen::Isometry3d& start, const RegistrationParams& p) {
   RegistrationParams fine = p;
   fine.max_correspondence = p.refine_correspondence;
-  return run_icp_plane(source, target, start.matrix().cast<float>(), fine);
+  return run_icp_with_normals(source, target, start.matrix().cast<float>(), fine);
 }
 
 double rotation_angle(const Eigen::Matrix3d& R) { return Eigen::AngleAxisd(R).angle(); }
 
 bool finite_isometry(const Eigen::Isometry3d& T) { return T.matrix().allFinite(); }
+
+/// A method's transform as a proper isometry (the float round trip leaves the rotation
+/// slightly non-orthogonal: re-orthonormalise).
+Eigen::Isometry3d isometry(const Eigen::Matrix4f& M) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.matrix() = M.cast<double>();
+  T.linear() = Eigen::Quaterniond(T.linear()).normalized().toRotationMatrix();
+  return T;
+}
 
 }  // namespace
 
@@ -195,27 +202,23 @@ RegistrationResult refine_point_to_plane(const PointCloud& source, const PointCl
   if (source.size() < kMinPoints || target.size() < kMinPoints)
     return fail("too few points to refine (" + std::to_string(source.size()) + " / " +
                 std::to_string(target.size()) + ")");
-  RegistrationParams fine = params;
-  fine.max_correspondence = params.refine_correspondence;
-  const MethodOutcome m = run_icp_with_normals(
+  const MethodOutcome m = refine_point_to_plane(
       as_point_normals(source, {}),
       target_normals.empty() ? with_normals(to_pcl_xyz(target), kNormalNeighbours)
                              : as_point_normals(target, target_normals),
-      T_target_source_start.matrix().cast<float>(), fine);
+      T_target_source_start, params);
   r.iterations = m.iterations;
   r.method_converged = m.converged;
   if (!m.converged || !m.T.allFinite())
     return fail(m.failure.empty() ? "point-to-plane ICP failed" : m.failure);
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.matrix() = m.T.cast<double>();
-  T.linear() = Eigen::Quaterniond(T.linear()).normalized().toRotationMatrix();
-  r.refine_translation = (T_target_source_start.inverse() * T).translation().norm();
+  const Eigen::Isometry3d T = isometry(m.T);
+  const Eigen::Isometry3d correction = T_target_source_start.inverse() * T;
+  r.refine_translation = correction.translation().norm();
   if (!(r.refine_translation < params.refine_correspondence))
     return fail("the refinement moved " + std::to_string(r.refine_translation) +
                 " m, not less than refine_correspondence");
   r.T_target_source = T;
-  const Eigen::Isometry3d correction = T_target_source_start.inverse() * T;
-  r.correction_translation = correction.translation().norm();
+  r.correction_translation = r.refine_translation;
   r.correction_rotation = rotation_angle(correction.linear());
   r.converged = true;
   r.refined = true;
@@ -265,16 +268,6 @@ RegistrationResult register_clouds(const PointCloud& source, const PointCloud& t
     if (params.method == "gicp") return run_gicp(src, tgt, guess, params);
     return run_icp_plane(src, tgt, guess, params);
   };
-  // A method's transform as a proper isometry (the float round trip leaves the rotation
-  // slightly non-orthogonal: re-orthonormalise).
-  auto isometry = [](const Eigen::Matrix4f& M) {
-    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-    T.matrix() = M.cast<double>();
-    const Eigen::Quaterniond q(T.linear());
-    T.linear() = q.normalized().toRotationMatrix();
-    return T;
-  };
-
   // Our own fitness, the same for every method: nearest target point of each transformed source
   // point; inliers are within max_correspondence. `score` counts an outlier at max_correspondence^2
   // (a truncated mean over all points), so that fewer inliers cannot look like a better fit.
@@ -355,7 +348,8 @@ RegistrationResult register_clouds(const PointCloud& source, const PointCloud& t
   // point-to-point score against 5 cm voxel centroids cannot rank two poses a few mm apart (its
   // floor, v^2 / 6 = 4.2 cm^2, is the sampling), and the plausibility checks below still apply.
   if (params.refine_correspondence > 0.0 && m.converged) {
-    const MethodOutcome polish = refine_point_to_plane(src, tgt, T, params);
+    const MethodOutcome polish = refine_point_to_plane(
+        with_normals(src, kNormalNeighbours), with_normals(tgt, kNormalNeighbours), T, params);
     if (polish.converged && polish.T.allFinite()) {
       const Eigen::Isometry3d T_polish = isometry(polish.T);
       r.refine_translation = (T.inverse() * T_polish).translation().norm();

@@ -287,6 +287,15 @@ TEST(Registration, RefinePointToPlaneWithTheShellsPlaneNormalsTakesTheStartOntoT
   EXPECT_LT(after.translation, 0.001);
   EXPECT_LT(after.rotation, 0.0005);
   EXPECT_EQ(r.target_points, shell.size());
+  // A point or a normal that is not finite is left out, not passed to PCL's kd-tree.
+  PointCloud damaged = shell;
+  std::vector<Eigen::Vector3f> damaged_normals = normals;
+  damaged.xyz[0].x() = std::numeric_limits<float>::quiet_NaN();
+  damaged_normals[1].z() = std::numeric_limits<float>::infinity();
+  const RegistrationResult nan_in =
+      refine_point_to_plane(room.source, damaged, damaged_normals, start, p);
+  ASSERT_TRUE(nan_in.converged) << nan_in.failure;
+  EXPECT_LT(errors(room.T_target_source, nan_in.T_target_source).translation, 0.001);
   // Normals that do not match the points are refused, and the start is kept.
   normals.pop_back();
   const RegistrationResult bad = refine_point_to_plane(room.source, shell, normals, start, p);
