@@ -2145,7 +2145,8 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
           std::printf(
               "        reg upd %zu (obs %d): err %.1f mm, corr %.1f mm, it %d, inl %.3f -> "
               "%.3f, fit %.2f -> %.2f cm^2, S1 %zu S2 %zu of %zu/%zu; +%zu -%zu, window +%zu "
-              "(overlap %zu, guarded %zu); polish %.1f mm%s\n",
+              "(overlap %zu, guarded %zu); polish %.1f mm%s; newer views %zu: kept %zu, "
+              "refused %zu (%zu pts)\n",
               k, obs[order[k]].gt.observation, 1000 * err.translation().norm(),
               1000 * r.registration.correction_translation, r.registration.iterations,
               r.registration.initial_inlier_fraction, r.registration.inlier_fraction,
@@ -2153,7 +2154,8 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
               r.s2_points, r.metaroom_points_before, r.observation_points, r.points_added,
               r.points_removed, r.points_added_window, r.sliding_window.overlap_matches,
               r.sliding_window.overlap_guarded, 1000 * r.registration.refine_translation,
-              r.registration.refined ? " kept" : "");
+              r.registration.refined ? " kept" : "", r.newer_views, r.out_of_order_kept,
+              r.out_of_order_refused, r.points_out_of_order_refused);
       };
       const MetaRoom m = build(obs, order, params, scratch, each);
       if (opt.consistency_detail)

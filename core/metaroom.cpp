@@ -31,10 +31,47 @@ double since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-void remember(MetaRoom& room, PointCloud observation, int window) {
+void remember(MetaRoom& room, PointCloud observation, std::int64_t stamp_ns, int window) {
   room.history.push_back(std::move(observation));
-  while (room.history.size() > static_cast<std::size_t>(std::max(1, window)))
+  room.history_stamp_ns.push_back(stamp_ns);
+  while (room.history.size() > static_cast<std::size_t>(std::max(1, window))) {
     room.history.pop_front();
+    room.history_stamp_ns.pop_front();
+  }
+}
+
+/// The history's stamps, or all unknown (0: never newer) when they do not match it.
+std::deque<std::int64_t> history_stamps(const MetaRoom& room) {
+  if (room.history_stamp_ns.size() == room.history.size()) return room.history_stamp_ns;
+  return std::deque<std::int64_t>(room.history.size(), 0);
+}
+
+/// The window after merging `obs` (SlidingWindowParams::window, stamp_order): the history and
+/// `obs`, `obs` last; with stamp_order the others in stamp order (stable: ties keep the order they
+/// were merged in) and the oldest by stamp dropped first, else the oldest merged.
+void next_window(std::deque<PointCloud>& clouds, std::deque<std::int64_t>& stamps,
+                 const PointCloud& obs, std::int64_t stamp_ns, const SlidingWindowParams& swp) {
+  const std::size_t n = static_cast<std::size_t>(std::max(1, swp.window));
+  if (swp.stamp_order && clouds.size() > 1) {
+    std::vector<std::size_t> order(clouds.size());
+    std::iota(order.begin(), order.end(), std::size_t{0});
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t a, std::size_t b) { return stamps[a] < stamps[b]; });
+    std::deque<PointCloud> c;
+    std::deque<std::int64_t> t;
+    for (std::size_t i : order) {
+      c.push_back(std::move(clouds[i]));
+      t.push_back(stamps[i]);
+    }
+    clouds = std::move(c);
+    stamps = std::move(t);
+  }
+  clouds.push_back(obs);
+  stamps.push_back(stamp_ns);
+  while (clouds.size() > n) {
+    clouds.pop_front();
+    stamps.pop_front();
+  }
 }
 
 /// On the room's floor, ceiling or a bounding wall plane (within `d`).
@@ -1004,6 +1041,106 @@ std::function<bool(const PointCloud&, std::size_t)> window_seen_through(
   };
 }
 
+/// SlidingWindowParams::stamp_order: the views of the window newer (by stamp) than the
+/// observation being merged, for the out-of-order rules. Holds pointers into room.history, which
+/// the update leaves alone until its commit. Their merged points and range images are built on
+/// first use.
+class NewerViews {
+ public:
+  NewerViews(const MetaRoom& room, std::int64_t stamp_ns, bool on, const OcclusionParams& op)
+      : op_(op) {
+    if (!on) return;
+    const std::deque<std::int64_t> stamps = history_stamps(room);
+    for (std::size_t j = 0; j < room.history.size(); ++j)
+      if (stamps[j] > stamp_ns) views_.push_back(&room.history[j]);
+    images_.resize(views_.size());
+  }
+  std::size_t size() const { return views_.size(); }
+  bool empty() const { return views_.empty(); }
+  /// Every point of the newer views, in one cloud.
+  const PointCloud& points() const {
+    if (!merged_) {
+      for (const PointCloud* v : views_) append(points_, *v);
+      merged_ = true;
+    }
+    return points_;
+  }
+  /// True when one of the newer views saw free space through `cluster` (seen_free_in: the
+  /// occlusion rule's C1 test, asked of that view).
+  bool saw_through(const PointCloud& cluster) const {
+    for (std::size_t j = 0; j < views_.size(); ++j) {
+      if (!images_[j]) {
+        images_[j] =
+            std::make_unique<SphericalRangeImage>(views_[j]->sensor_origin, op_.angular_bin);
+        images_[j]->insert(*views_[j]);
+      }
+      if (seen_free_in(cluster, *images_[j], op_.range_margin, op_.min_free_fraction)) return true;
+    }
+    return false;
+  }
+
+ private:
+  OcclusionParams op_;
+  std::vector<const PointCloud*> views_;
+  mutable PointCloud points_;
+  mutable bool merged_ = false;
+  mutable std::vector<std::unique_ptr<SphericalRangeImage>> images_;
+};
+
+/// stamp_order: the C1 clusters flagged for removal of which at least half the points lie within
+/// the difference distance of a newer view's point are kept (unflagged): a newer view saw them
+/// there, so an older view's free space is no longer the room's state. Returns how many.
+std::size_t keep_what_newer_views_hold(const PointCloud& s1,
+                                       const std::vector<std::vector<std::size_t>>& clusters,
+                                       OcclusionResult& occlusion, const NewerViews& newer,
+                                       const DifferenceParams& dp) {
+  PointCloud flagged;
+  std::vector<std::size_t> owner;
+  for (std::size_t k = 0; k < clusters.size(); ++k)
+    if (occlusion.remove[k])
+      for (std::size_t i : clusters[k]) {
+        flagged.xyz.push_back(s1.xyz[i]);
+        owner.push_back(k);
+      }
+  if (flagged.empty()) return 0;
+  const DifferenceResult d = difference(flagged, newer.points(), dp);
+  if (!d.ok) return 0;
+  std::vector<std::size_t> unmatched(clusters.size(), 0);
+  for (std::size_t i : d.indices) ++unmatched[owner[i]];
+  std::size_t kept = 0;
+  for (std::size_t k = 0; k < clusters.size(); ++k) {
+    if (!occlusion.remove[k]) continue;
+    const std::size_t matched = clusters[k].size() - unmatched[k];
+    if (2 * matched < clusters[k].size()) continue;
+    occlusion.remove[k] = 0;
+    --occlusion.c1_removed;
+    ++kept;
+  }
+  return kept;
+}
+
+/// stamp_order: `added` without its components (clustering tolerance) that a newer view saw free
+/// space through; `refused` and `points` count what was left out.
+PointCloud without_what_newer_views_saw_through(const PointCloud& added, const NewerViews& newer,
+                                                const ClusteringParams& cp, std::size_t& refused,
+                                                std::size_t& points) {
+  const ClusteringResult c = cluster_euclidean(
+      added, cp.tolerance, 1, static_cast<int>(std::max<std::size_t>(1, added.size())));
+  if (!c.ok) return added;
+  std::vector<char> drop(added.size(), 0);
+  for (const std::vector<std::size_t>& cluster : c.clusters) {
+    if (!newer.saw_through(select(added, cluster))) continue;
+    for (std::size_t i : cluster) drop[i] = 1;
+    ++refused;
+    points += cluster.size();
+  }
+  std::vector<std::size_t> keep;
+  keep.reserve(added.size());
+  for (std::size_t i = 0; i < added.size(); ++i)
+    if (!drop[i]) keep.push_back(i);
+  return keep.size() == added.size() ? added : select(added, keep);
+}
+
 /// The entries the movers rules read: those with evidence that they moved (Mover::moved). A
 /// sighting of something that only arrived (SlidingWindowParams::mover_needs_seen_elsewhere) is
 /// kept in MetaRoom::movers as evidence for a later sighting elsewhere, nothing more.
@@ -1488,7 +1625,8 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
                         shell_samples_seen(crop.inside, nullptr, room.bounds,
                                            params.occlusion.structure_distance),
                         params.occlusion.shell_layer_view_cell, room.version);
-    remember(room, std::move(crop.inside), params.sliding_window.window);
+    room.history_stamp_ns.clear();
+    remember(room, std::move(crop.inside), observation.stamp_ns, params.sliding_window.window);
     r.ok = true;
     r.initialised = true;
     r.version = room.version;
@@ -1585,11 +1723,29 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     return r;
   }
 
+  // ---- Out of order (stamp_order): an observation older than views of the window overrules
+  // none of what they saw. Their content stays; what they saw through is not added (below).
+  const SlidingWindowParams& swp = params.sliding_window;
+  const NewerViews newer(room, observation.stamp_ns, swp.stamp_order, params.occlusion);
+  r.newer_views = newer.size();
+  if (!newer.empty()) {
+    t0 = Clock::now();
+    r.out_of_order_kept =
+        keep_what_newer_views_hold(s1, c1.clusters, r.occlusion, newer, params.difference);
+    for (std::size_t k = 0; k < c2.clusters.size(); ++k)
+      if (r.occlusion.add[k] && newer.saw_through(select(s2, c2.clusters[k]))) {
+        r.occlusion.add[k] = 0;
+        --r.occlusion.c2_added;
+        ++r.out_of_order_refused;
+        r.points_out_of_order_refused += c2.clusters[k].size();
+      }
+    r.seconds.occlusion += since(t0);
+  }
+
   // ---- Movers: what the occlusion rule removed left its place; remember its shape so that the
   // window does not take it for new furniture where it stands next (docs/metaroom.md "Movers").
   t0 = Clock::now();
   std::vector<Mover> movers = room.movers;
-  const SlidingWindowParams& swp = params.sliding_window;
   // What the rules below read: every entry, or (mover_needs_seen_elsewhere) those that moved.
   std::vector<Mover> active;
   for (std::size_t k = 0; k < c1.clusters.size() && swp.mover_memory > 0; ++k) {
@@ -1676,9 +1832,8 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   // ---- IV-C: the sliding window re-adds static clusters that keep recurring.
   t0 = Clock::now();
   std::deque<PointCloud> window = room.history;
-  window.push_back(obs);
-  while (window.size() > static_cast<std::size_t>(std::max(1, params.sliding_window.window)))
-    window.pop_front();
+  std::deque<std::int64_t> window_stamps = history_stamps(room);
+  next_window(window, window_stamps, obs, observation.stamp_ns, swp);
   // Movers rule only where the candidate's place was seen empty by an earlier observation
   // (mover_needs_seen_empty): range images of the history (the observations before this one),
   // built on the first candidate that needs them.
@@ -1730,6 +1885,11 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
         r.sliding_window.to_add, room.bounds, op, params.clustering.tolerance, room.cloud,
         room.shell_layer, obs.sensor_origin, swp.window, r.window_band_trace,
         r.window_layer_band_clusters, r.points_window_layer_band);
+  // Nor, for an observation that came out of order, what a newer view saw free space through.
+  if (!newer.empty() && !r.sliding_window.to_add.empty())
+    r.sliding_window.to_add =
+        without_what_newer_views_saw_through(r.sliding_window.to_add, newer, params.clustering,
+                                             r.out_of_order_refused, r.points_out_of_order_refused);
   r.points_added_window = r.sliding_window.to_add.size();
   append(updated, r.sliding_window.to_add);
   r.sliding_window.to_add.clear();
@@ -1749,6 +1909,7 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   room.cloud.sensor_origin = obs.sensor_origin;
   ++room.version;
   room.history = std::move(window);
+  room.history_stamp_ns = std::move(window_stamps);
   room.movers = std::move(movers);
   // The bounds (IV-A) on everything the meta-room now holds, not on its first observation alone.
   if (params.room_bounds.refine_distance > 0.0)

@@ -71,6 +71,11 @@ struct MetaRoom {
   /// The last observations registered into the meta-room frame and cropped, oldest first: the
   /// sliding window of paper IV-C (at most SlidingWindowParams::window kept).
   std::deque<PointCloud> history;
+  /// Per `history` entry: its observation's stamp [ns since the Unix epoch, UTC]. With
+  /// SlidingWindowParams::stamp_order the entries before the last are in stamp order (the last is
+  /// the observation merged last); when this does not match `history` in length no entry counts as
+  /// newer than an observation.
+  std::deque<std::int64_t> history_stamp_ns;
   /// What the occlusion rule removed (things that left their place), newest last: the sliding
   /// window adds no candidate that matches one (docs/metaroom.md "Movers").
   std::vector<Mover> movers;
@@ -174,7 +179,12 @@ struct UpdateResult {
   /// shape was seen elsewhere before) [count]
   std::size_t sightings_arrived = 0;
   std::size_t occlusion_mover_rejected = 0;  ///< C2 additions undone: they match a mover [count]
-  std::size_t points_added_structure = 0;    ///< holes in the room's shell filled [count]
+  /// SlidingWindowParams::stamp_order, for an observation older than a window view: C1 removals
+  /// undone (a newer view holds the content), C2 and window additions undone (a newer view saw
+  /// free space through them), and the window views newer than it [count]
+  std::size_t out_of_order_kept = 0, out_of_order_refused = 0, points_out_of_order_refused = 0;
+  std::size_t newer_views = 0;
+  std::size_t points_added_structure = 0;  ///< holes in the room's shell filled [count]
   /// Occlusion and window additions left out as the shell's noise band
   /// (OcclusionParams::structure_band) [count]
   std::size_t points_shell_band = 0;

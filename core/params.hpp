@@ -302,7 +302,17 @@ struct OcclusionParams {
 
 /// Stage 7: the sliding-window analyser for static clusters left out (paper IV-C).
 struct SlidingWindowParams {
-  int window = 5;                   ///< past observations considered [count]
+  int window = 5;  ///< past observations considered [count]
+  /// Out-of-order observations (docs/metaroom.md "Out of order"): the window is the newest
+  /// `window` views by acquisition time (Observation::stamp_ns), the one being merged last; and an
+  /// observation older than a view of the window overrules none of it: no C1 removal of content
+  /// that a newer view holds (half its points within the difference distance of one), no
+  /// occlusion or window addition that a newer view saw free space through. Observations that
+  /// arrive in time order are merged exactly as without it (no view is newer). The merged
+  /// meta-room then follows the room's latest state whatever the order of arrival (paper Table I:
+  /// a new cupboard is in every order's meta-room, a moved desk at its new place only). false:
+  /// the window is the last `window` merged, every observation judged as the newest
+  bool stamp_order = false;
   double min_fraction = 0.6;        ///< share of the window a cluster must recur in [0,1]
   double centroid_distance = 0.05;  ///< recurring clusters' centroids are this close [m]
   double max_vfh_distance =

@@ -402,6 +402,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.boolean("mover_per_place", p.mover_per_place);
     b.boolean("mover_needs_seen_elsewhere", p.mover_needs_seen_elsewhere);
     b.boolean("refuse_came_and_went", p.refuse_came_and_went);
+    b.boolean("stamp_order", p.stamp_order);
     b.boolean("mover_from_small_planes", p.mover_from_small_planes);
     b.boolean("mover_part_here", p.mover_part_here);
     b.boolean("mover_refresh_standing", p.mover_refresh_standing);

@@ -201,19 +201,34 @@ LoadedRoom load_room_state(storage::Store& store, storage::Id room_id, int gener
     note(error);
   }
 
-  // The sliding window: the last `window` registered observations of this generation.
-  const int window = std::max(1, params.sliding_window.window);
-  std::vector<storage::Id> ids;
+  // The sliding window: the last `window` registered observations of this generation, or with
+  // sliding_window.stamp_order the last one merged after the newest others by stamp, in stamp
+  // order (as update_metaroom leaves it).
+  const std::size_t window = static_cast<std::size_t>(std::max(1, params.sliding_window.window));
+  std::vector<std::pair<std::int64_t, storage::Id>> merged;  // (stamp, id), in merge order
   for (const storage::ObservationRecord& o : store.observations(room_id, 0, 0, 1000000, false)) {
     if (o.generation != generation || o.status != storage::ObservationStatus::processed) continue;
     if (!o.registration.converged) continue;
-    ids.push_back(o.id);
+    merged.emplace_back(o.stamp_ns, o.id);
   }
-  const std::size_t first = ids.size() > static_cast<std::size_t>(window) ? ids.size() - window : 0;
-  for (std::size_t i = first; i < ids.size(); ++i)
-    if (auto o = store.observation(ids[i], true)) {
+  std::vector<std::pair<std::int64_t, storage::Id>> chosen;
+  if (params.sliding_window.stamp_order && !merged.empty()) {
+    const auto last = merged.back();
+    merged.pop_back();
+    std::stable_sort(merged.begin(), merged.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
+    const std::size_t first = merged.size() > window - 1 ? merged.size() - (window - 1) : 0;
+    chosen.assign(merged.begin() + static_cast<std::ptrdiff_t>(first), merged.end());
+    chosen.push_back(last);
+  } else {
+    const std::size_t first = merged.size() > window ? merged.size() - window : 0;
+    chosen.assign(merged.begin() + static_cast<std::ptrdiff_t>(first), merged.end());
+  }
+  for (const auto& [stamp_ns, id] : chosen)
+    if (auto o = store.observation(id, true)) {
       o->cloud.sensor_origin = o->sensor_origin;
       room.history.push_back(std::move(o->cloud));
+      room.history_stamp_ns.push_back(stamp_ns);
     }
   return out;
 }

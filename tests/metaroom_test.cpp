@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <functional>
 #include <limits>
@@ -582,6 +583,96 @@ TEST(MetaRoom,
   EXPECT_GT(run(on, room), 500u);
   EXPECT_LT(count_label(room.cloud, 11), 50u);
   EXPECT_GT(count_label(room.cloud, 10), 2000u);  // arrived at 1 and stayed: joins
+}
+
+/// A view of `boxes` taken at `second` [s] (Observation::stamp_ns).
+Observation observe_at(const std::vector<Box>& boxes, int second) {
+  Observation o = observe(boxes);
+  o.stamp_ns = static_cast<std::int64_t>(second) * 1'000'000'000;
+  return o;
+}
+
+TEST(MetaRoom, WithStampOrderAViewMergedLateRemovesNoCupboardThatNewerViewsHold) {
+  // The cupboard (10) arrives at second 3. Merged as 1, 4, 5, 6 the window adds it; then the
+  // view of second 2, which saw the wall through its place, arrives late. Judged as the newest
+  // it removes the cupboard; with stamp_order the newer views that hold it keep it.
+  const Box cupboard{{-0.5f, 1.5f, 0.f}, {0.5f, 1.95f, 1.9f}, 10};
+  auto run = [&](const metaroom::CoreParams& p, MetaRoom& room) {
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe_at({kCabinet}, 1), p).ok);
+    for (int t : {4, 5, 6})
+      EXPECT_TRUE(metaroom::update_metaroom(room, observe_at({kCabinet, cupboard}, t), p).ok);
+    EXPECT_GT(count_label(room.cloud, 10), 2000u);
+    const auto late = metaroom::update_metaroom(room, observe_at({kCabinet}, 2), p);
+    EXPECT_TRUE(late.ok) << late.failure;
+    return late;
+  };
+  MetaRoom plain;
+  const auto judged_newest = run(params(), plain);
+  EXPECT_EQ(judged_newest.newer_views, 0u);
+  EXPECT_LT(count_label(plain.cloud, 10), 200u);
+
+  auto on = params();
+  on.sliding_window.stamp_order = true;
+  MetaRoom room;
+  const auto late = run(on, room);
+  EXPECT_EQ(late.newer_views, 3u);
+  EXPECT_GE(late.out_of_order_kept, 1u);
+  EXPECT_GT(count_label(room.cloud, 10), 2000u);
+  // The window is in stamp order, the view merged last at its end.
+  ASSERT_EQ(room.history_stamp_ns.size(), room.history.size());
+  EXPECT_EQ(std::vector<std::int64_t>(room.history_stamp_ns.begin(), room.history_stamp_ns.end()),
+            (std::vector<std::int64_t>{1'000'000'000, 4'000'000'000, 5'000'000'000, 6'000'000'000,
+                                       2'000'000'000}));
+}
+
+TEST(MetaRoom, WithStampOrderOldViewsOfABoxThatANewerViewSawGoneDoNotAddIt) {
+  // A box (12) stood by the wall at seconds 1-3 and was gone at 6. The view of second 6 comes
+  // first; the three old ones then find the box in 3 of the 5 window views and IV-C adds it.
+  // With stamp_order the newer view, which saw the wall through the box's place, refuses it.
+  const Box box{{-0.4f, -1.95f, 0.f}, {0.4f, -1.5f, 0.8f}, 12};
+  auto run = [&](const metaroom::CoreParams& p, MetaRoom& room) {
+    EXPECT_TRUE(metaroom::update_metaroom(room, observe_at({kCabinet}, 6), p).ok);
+    metaroom::UpdateResult last;
+    for (int t : {1, 2, 3}) {
+      last = metaroom::update_metaroom(room, observe_at({kCabinet, box}, t), p);
+      EXPECT_TRUE(last.ok) << last.failure;
+    }
+    return last;
+  };
+  MetaRoom plain;
+  run(params(), plain);
+  EXPECT_GT(count_label(plain.cloud, 12), 1000u);
+
+  auto on = params();
+  on.sliding_window.stamp_order = true;
+  MetaRoom room;
+  const auto last = run(on, room);
+  EXPECT_EQ(last.newer_views, 1u);
+  EXPECT_GE(last.out_of_order_refused, 1u);
+  EXPECT_LT(count_label(room.cloud, 12), 50u);
+}
+
+TEST(MetaRoom, WithStampOrderViewsMergedInTimeOrderGiveTheSameMetaRoomBitForBit) {
+  // In time order no view is newer than the one merged: the rule changes nothing.
+  const Box cupboard{{-0.5f, 1.5f, 0.f}, {0.5f, 1.95f, 1.9f}, 10};
+  auto run = [&](const metaroom::CoreParams& p) {
+    MetaRoom room;
+    for (int t = 1; t <= 7; ++t) {
+      std::vector<Box> boxes{kCabinet};
+      if (t >= 3) boxes.push_back(cupboard);
+      if (t % 2) boxes.push_back(kPerson);
+      const auto r = metaroom::update_metaroom(room, observe_at(boxes, t), p);
+      EXPECT_TRUE(r.ok) << r.failure;
+      EXPECT_EQ(r.newer_views, 0u);
+    }
+    return room;
+  };
+  auto on = params();
+  on.sliding_window.stamp_order = true;
+  const MetaRoom a = run(params()), b = run(on);
+  ASSERT_EQ(a.cloud.size(), b.cloud.size());
+  EXPECT_TRUE(std::equal(a.cloud.xyz.begin(), a.cloud.xyz.end(), b.cloud.xyz.begin()));
+  EXPECT_GT(count_label(b.cloud, 10), 2000u);
 }
 
 TEST(MetaRoom, AStaticBoxTheMetaRoomLacksIsADynamicClusterButNoMoverWithoutFreeSpaceSeenThere) {
