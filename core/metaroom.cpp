@@ -1041,9 +1041,15 @@ std::function<bool(const PointCloud&, std::size_t)> window_seen_through(
   };
 }
 
+/// The views a window candidate needs (paper IV-C): ceil(min_fraction * window), at least 1.
+std::size_t window_support(const SlidingWindowParams& swp) {
+  return std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(
+                                      swp.min_fraction * static_cast<double>(swp.window) - 1e-9)));
+}
+
 /// SlidingWindowParams::stamp_order: the views of the window newer (by stamp) than the
 /// observation being merged, for the out-of-order rules. Holds pointers into room.history, which
-/// the update leaves alone until its commit. Their merged points and range images are built on
+/// the update leaves alone until its commit. Their range images are built on
 /// first use.
 class NewerViews {
  public:
@@ -1057,14 +1063,7 @@ class NewerViews {
   }
   std::size_t size() const { return views_.size(); }
   bool empty() const { return views_.empty(); }
-  /// Every point of the newer views, in one cloud.
-  const PointCloud& points() const {
-    if (!merged_) {
-      for (const PointCloud* v : views_) append(points_, *v);
-      merged_ = true;
-    }
-    return points_;
-  }
+  const PointCloud& view(std::size_t j) const { return *views_[j]; }
   /// True when one of the newer views saw free space through `cluster` (seen_free_in: the
   /// occlusion rule's C1 test, asked of that view).
   bool saw_through(const PointCloud& cluster) const {
@@ -1082,18 +1081,19 @@ class NewerViews {
  private:
   OcclusionParams op_;
   std::vector<const PointCloud*> views_;
-  mutable PointCloud points_;
-  mutable bool merged_ = false;
   mutable std::vector<std::unique_ptr<SphericalRangeImage>> images_;
 };
 
-/// stamp_order: the C1 clusters flagged for removal of which at least half the points lie within
-/// the difference distance of a newer view's point are kept (unflagged): a newer view saw them
-/// there, so an older view's free space is no longer the room's state. Returns how many.
+/// stamp_order: the C1 clusters flagged for removal that at least `views` of the newer views
+/// hold (half the cluster's points within the difference distance of that view's points) are
+/// kept (unflagged): views enough after this one saw them there, as many as the window needs to
+/// add a cluster (paper IV-C), so this older view's free space is not the room's state. One newer
+/// view is not enough: a person it saw is not static structure. Returns how many were kept.
 std::size_t keep_what_newer_views_hold(const PointCloud& s1,
                                        const std::vector<std::vector<std::size_t>>& clusters,
                                        OcclusionResult& occlusion, const NewerViews& newer,
-                                       const DifferenceParams& dp) {
+                                       std::size_t views, const DifferenceParams& dp) {
+  if (newer.size() < views) return 0;
   PointCloud flagged;
   std::vector<std::size_t> owner;
   for (std::size_t k = 0; k < clusters.size(); ++k)
@@ -1103,15 +1103,19 @@ std::size_t keep_what_newer_views_hold(const PointCloud& s1,
         owner.push_back(k);
       }
   if (flagged.empty()) return 0;
-  const DifferenceResult d = difference(flagged, newer.points(), dp);
-  if (!d.ok) return 0;
-  std::vector<std::size_t> unmatched(clusters.size(), 0);
-  for (std::size_t i : d.indices) ++unmatched[owner[i]];
+  std::vector<std::size_t> holding(clusters.size(), 0);  // newer views that hold the cluster
+  for (std::size_t j = 0; j < newer.size(); ++j) {
+    const DifferenceResult d = difference(flagged, newer.view(j), dp);
+    if (!d.ok) return 0;
+    std::vector<std::size_t> unmatched(clusters.size(), 0);
+    for (std::size_t i : d.indices) ++unmatched[owner[i]];
+    for (std::size_t k = 0; k < clusters.size(); ++k)
+      if (occlusion.remove[k] && 2 * (clusters[k].size() - unmatched[k]) >= clusters[k].size())
+        ++holding[k];
+  }
   std::size_t kept = 0;
   for (std::size_t k = 0; k < clusters.size(); ++k) {
-    if (!occlusion.remove[k]) continue;
-    const std::size_t matched = clusters[k].size() - unmatched[k];
-    if (2 * matched < clusters[k].size()) continue;
+    if (!occlusion.remove[k] || holding[k] < views) continue;
     occlusion.remove[k] = 0;
     --occlusion.c1_removed;
     ++kept;
@@ -1730,8 +1734,8 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   r.newer_views = newer.size();
   if (!newer.empty()) {
     t0 = Clock::now();
-    r.out_of_order_kept =
-        keep_what_newer_views_hold(s1, c1.clusters, r.occlusion, newer, params.difference);
+    r.out_of_order_kept = keep_what_newer_views_hold(s1, c1.clusters, r.occlusion, newer,
+                                                     window_support(swp), params.difference);
     for (std::size_t k = 0; k < c2.clusters.size(); ++k)
       if (r.occlusion.add[k] && newer.saw_through(select(s2, c2.clusters[k]))) {
         r.occlusion.add[k] = 0;

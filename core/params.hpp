@@ -305,9 +305,10 @@ struct SlidingWindowParams {
   int window = 5;  ///< past observations considered [count]
   /// Out-of-order observations (docs/metaroom.md "Out of order"): the window is the newest
   /// `window` views by acquisition time (Observation::stamp_ns), the one being merged last; and an
-  /// observation older than a view of the window overrules none of it: no C1 removal of content
-  /// that a newer view holds (half its points within the difference distance of one), no
-  /// occlusion or window addition that a newer view saw free space through. Observations that
+  /// observation older than views of the window does not overrule them: no C1 removal of content
+  /// that as many newer views hold as the window needs to add a cluster (ceil(min_fraction *
+  /// window); half its points within the difference distance of each), no occlusion or window
+  /// addition that a newer view saw free space through. Observations that
   /// arrive in time order are merged exactly as without it (no view is newer). The merged
   /// meta-room then follows the room's latest state whatever the order of arrival (paper Table I:
   /// a new cupboard is in every order's meta-room, a moved desk at its new place only). false:

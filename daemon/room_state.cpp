@@ -201,8 +201,8 @@ LoadedRoom load_room_state(storage::Store& store, storage::Id room_id, int gener
     note(error);
   }
 
-  // The sliding window: the last `window` registered observations of this generation, or with
-  // sliding_window.stamp_order the last one merged after the newest others by stamp, in stamp
+  // The sliding window: the last `window` registered observations of this generation merged, or
+  // with sliding_window.stamp_order the last one merged after the newest others by stamp, in stamp
   // order (as update_metaroom leaves it).
   const std::size_t window = static_cast<std::size_t>(std::max(1, params.sliding_window.window));
   std::vector<std::pair<std::int64_t, storage::Id>> merged;  // (stamp, id), in merge order
@@ -211,6 +211,9 @@ LoadedRoom load_room_state(storage::Store& store, storage::Id room_id, int gener
     if (!o.registration.converged) continue;
     merged.emplace_back(o.stamp_ns, o.id);
   }
+  // The store lists them by stamp; ids follow the order they were merged in.
+  std::sort(merged.begin(), merged.end(),
+            [](const auto& a, const auto& b) { return a.second < b.second; });
   std::vector<std::pair<std::int64_t, storage::Id>> chosen;
   if (params.sliding_window.stamp_order && !merged.empty()) {
     const auto last = merged.back();

@@ -20,6 +20,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cstdint>
 #include <filesystem>
 #include <map>
 #include <optional>
@@ -234,6 +235,38 @@ TEST(Pipeline, ARestartRebuildsTheTracksFromTheStoreAndContinuesThem) {
   int continued = 0;
   for (const auto& t : tracks_b) continued += t.times_seen > 1;
   EXPECT_GT(continued, 0) << "no track was matched again after a restart";
+}
+
+TEST(Pipeline, WithStampOrderSweepsStoredOutOfOrderGiveTheSameMetaRoomAcrossRestarts) {
+  // Sweeps arriving out of time order: one pipeline throughout vs. a new one before every sweep,
+  // which restores the window from the store. Both must hold the same window (the newest views by
+  // stamp, the sweep merged last at its end), so every version is the same.
+  metaroom::CoreParams p;
+  p.sliding_window.stamp_order = true;
+  Store a = Store::open(fresh_db("stamp_a").string());
+  Store b = Store::open(fresh_db("stamp_b").string());
+  Pipeline continuous(p);
+  const std::vector<int> order{2, 4, 0, 3, 1};
+  for (int k : order) {
+    const PipelineOutcome oa = store_and_process(a, continuous, sweep_dirs()[k]);
+    Pipeline restarted(p);
+    const PipelineOutcome ob = store_and_process(b, restarted, sweep_dirs()[k]);
+    ASSERT_TRUE(oa.processed && ob.processed) << k;
+    EXPECT_EQ(oa.metaroom_points, ob.metaroom_points) << k;
+  }
+  const Id room = b.rooms().at(0).id;
+  const auto state = metaroom::daemon::load_room_state(b, room, 0, p);
+  const auto& stamps = state.room.history_stamp_ns;
+  ASSERT_EQ(stamps.size(), state.room.history.size());
+  ASSERT_EQ(stamps.size(), static_cast<std::size_t>(kObservations));
+  std::vector<std::int64_t> by_time;
+  for (const auto& o : b.observations(room, 0, 0, 100, false)) by_time.push_back(o.stamp_ns);
+  std::sort(by_time.begin(), by_time.end());
+  ASSERT_EQ(by_time.size(), static_cast<std::size_t>(kObservations));
+  // The last merged (sweep 1, the second oldest) is at the end, the others in stamp order.
+  EXPECT_EQ(stamps.back(), by_time[1]);
+  EXPECT_TRUE(std::is_sorted(stamps.begin(), stamps.end() - 1));
+  EXPECT_EQ(stamps.front(), by_time[0]);
 }
 
 TEST(Pipeline, TheShellLayerIsStoredApartFromTheCoreAndEveryUpdateResumesItsCounts) {
