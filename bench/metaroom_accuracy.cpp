@@ -962,13 +962,21 @@ void consistency_detail(const std::vector<PointCloud>& rooms, const std::vector<
       for (std::size_t i : difference(s, rooms[b], d3).indices) beyond3[i] = 1;
       for (std::size_t i : difference(s, firsts[a], d0).indices) own[i] = 0;
       std::map<std::string, std::size_t> far_by;
+      std::map<std::string, Eigen::Vector3f> far_at;  // their centroid
       for (std::size_t i = 0; i < s.size(); ++i)
-        if (beyond3[i]) ++far_by[kind_of(s.label[i])];
+        if (beyond3[i]) {
+          const std::string k = kind_of(s.label[i]);
+          ++far_by[k];
+          far_at.emplace(k, Eigen::Vector3f::Zero()).first->second += s.xyz[i];
+        }
       std::printf("      pair %zu-%zu: %zu (%.2f %%), beyond 3 cm %zu:", a, b, s.size(),
                   100.0 * s.size() / std::max<std::size_t>(1, rooms[a].size()),
                   static_cast<std::size_t>(std::count(beyond3.begin(), beyond3.end(), 1)));
       for (const auto& [k, n] : far_by)
-        if (n >= 2000) std::printf(" %s %zu", k.c_str(), n);
+        if (n >= 2000) {
+          const Eigen::Vector3f c = far_at[k] / static_cast<float>(n);
+          std::printf(" %s %zu @(%.2f %.2f %.2f)", k.c_str(), n, c.x(), c.y(), c.z());
+        }
       std::printf("\n");
       for (std::size_t i = 0; i < s.size(); ++i) {
         const double r = (s.xyz[i] - centre).norm();

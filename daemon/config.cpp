@@ -186,6 +186,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.integer("max_width", c.ingest.max_width, 1, 8192);
     b.integer("max_height", c.ingest.max_height, 1, 8192);
     b.integer("max_pending_sweeps", c.ingest.max_pending_sweeps, 1, 1024);
+    b.real("max_stamp_lead", c.ingest.max_stamp_lead, 0.0, 1e9);
   });
   b.section("processing", [&] {
     b.integer("queue_capacity", c.processing.queue_capacity, 1, 100000);
@@ -384,6 +385,7 @@ void bind(Binder& b, DaemonConfig& c) {
   b.section("sliding_window", [&] {
     auto& p = core.sliding_window;
     b.integer("window", p.window, 1, 1000);
+    b.boolean("stamp_order", p.stamp_order);
     b.real("min_fraction", p.min_fraction, 0.0, 1.0);
     b.real("centroid_distance", p.centroid_distance, 0.0, 10.0);
     b.real("max_vfh_distance", p.max_vfh_distance, 0.0, 2.0);
@@ -402,7 +404,6 @@ void bind(Binder& b, DaemonConfig& c) {
     b.boolean("mover_per_place", p.mover_per_place);
     b.boolean("mover_needs_seen_elsewhere", p.mover_needs_seen_elsewhere);
     b.boolean("refuse_came_and_went", p.refuse_came_and_went);
-    b.boolean("stamp_order", p.stamp_order);
     b.boolean("mover_from_small_planes", p.mover_from_small_planes);
     b.boolean("mover_part_here", p.mover_part_here);
     b.boolean("mover_refresh_standing", p.mover_refresh_standing);

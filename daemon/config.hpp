@@ -38,6 +38,10 @@ struct IngestParams {
   int max_width = 1920;         ///< frame width at most [px]
   int max_height = 1080;        ///< frame height at most [px]
   int max_pending_sweeps = 8;   ///< sweeps being assembled at once at most [count]
+  /// A frame stamped more than this ahead of this machine's clock is refused: with
+  /// sliding_window.stamp_order a sweep from the future would stay the window's newest view and
+  /// overrule every later one (a robot whose clock is wrong). 0: off [s]
+  double max_stamp_lead = 3600.0;
 };
 
 /// [processing]

@@ -1,5 +1,6 @@
 #include "daemon/ingest_validate.hpp"
 
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -112,6 +113,18 @@ std::string validate_frame(const FrameMessage& f, const IngestParams& limits) {
     return "frame_index " + std::to_string(f.frame_index) + " is not below frame_count " +
            std::to_string(f.frame_count);
   if (f.stamp_ns <= 0) return "stamp is not set";
+  if (limits.max_stamp_lead > 0.0) {
+    const double lead =
+        (static_cast<double>(f.stamp_ns) -
+         static_cast<double>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                 std::chrono::system_clock::now().time_since_epoch())
+                                 .count())) *
+        1e-9;
+    if (lead > limits.max_stamp_lead)
+      return "stamp is " + std::to_string(static_cast<long long>(lead)) +
+             " s ahead of this machine's clock (ingest.max_stamp_lead " +
+             std::to_string(static_cast<long long>(limits.max_stamp_lead)) + " s)";
+  }
   if (!(e = check_rigid(f.t_map_camera, "t_map_camera")).empty()) return e;
   if (f.odometry && !(e = check_rigid(f.odometry->t_odom_base, "odometry t_odom_base")).empty())
     return e;

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -73,6 +74,14 @@ const BadCase kBadCases[] = {
     {"huge frame count", [](FrameMessage& f) { f.frame_count = 1000; }, "exceeds the limit of 64"},
     {"index beyond count", [](FrameMessage& f) { f.frame_index = 3; }, "not below frame_count 3"},
     {"no stamp", [](FrameMessage& f) { f.stamp_ns = 0; }, "stamp is not set"},
+    {"stamp a day ahead",
+     [](FrameMessage& f) {
+       f.stamp_ns =
+           std::chrono::duration_cast<std::chrono::nanoseconds>(
+               (std::chrono::system_clock::now() + std::chrono::hours(24)).time_since_epoch())
+               .count();
+     },
+     "s ahead of this machine's clock"},
     {"NaN pose",
      [](FrameMessage& f) { f.t_map_camera[3] = std::numeric_limits<double>::quiet_NaN(); },
      "t_map_camera has a NaN or Inf"},
