@@ -1047,6 +1047,12 @@ std::size_t window_support(const SlidingWindowParams& swp) {
                                       swp.min_fraction * static_cast<double>(swp.window) - 1e-9)));
 }
 
+/// The difference that asks whether a newer view holds a point (stamp_order_hold_distance).
+DifferenceParams hold_params(DifferenceParams dp, const SlidingWindowParams& swp) {
+  if (swp.stamp_order_hold_distance > 0.0) dp.distance = swp.stamp_order_hold_distance;
+  return dp;
+}
+
 /// SlidingWindowParams::stamp_order: the views of the window newer (by stamp) than the
 /// observation being merged, for the out-of-order rules. Holds pointers into room.history, which
 /// the update leaves alone until its commit. Their range images are built on
@@ -1734,8 +1740,9 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
   r.newer_views = newer.size();
   if (!newer.empty()) {
     t0 = Clock::now();
-    r.out_of_order_kept = keep_what_newer_views_hold(s1, c1.clusters, r.occlusion, newer,
-                                                     window_support(swp), params.difference);
+    r.out_of_order_kept =
+        keep_what_newer_views_hold(s1, c1.clusters, r.occlusion, newer, window_support(swp),
+                                   hold_params(params.difference, swp));
     for (std::size_t k = 0; k < c2.clusters.size(); ++k)
       if (r.occlusion.add[k] && newer.saw_through(select(s2, c2.clusters[k]))) {
         r.occlusion.add[k] = 0;

@@ -312,8 +312,13 @@ struct SlidingWindowParams {
   /// arrive in time order are merged exactly as without it (no view is newer). The merged
   /// meta-room then follows the room's latest state whatever the order of arrival (paper Table I:
   /// a new cupboard is in every order's meta-room, a moved desk at its new place only). false:
-  /// the window is the last `window` merged, every observation judged as the newest
-  bool stamp_order = false;
+  /// the window is the last `window` merged, every observation judged as the newest. On since
+  /// session 22: six orders' consistency 1.23 / 2.45 -> 0.69 / 1.08 % on seed 2 (BENCHMARKS.md
+  /// issue 4, "Session 22 (lead)")
+  bool stamp_order = true;
+  /// ... a newer view holds a C1 cluster when half the cluster's points lie within this of its
+  /// points: the same surface in another view's depth noise. 0: the difference distance [m]
+  double stamp_order_hold_distance = 0.0;
   double min_fraction = 0.6;        ///< share of the window a cluster must recur in [0,1]
   double centroid_distance = 0.05;  ///< recurring clusters' centroids are this close [m]
   double max_vfh_distance =

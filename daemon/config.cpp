@@ -386,6 +386,7 @@ void bind(Binder& b, DaemonConfig& c) {
     auto& p = core.sliding_window;
     b.integer("window", p.window, 1, 1000);
     b.boolean("stamp_order", p.stamp_order);
+    b.real("stamp_order_hold_distance", p.stamp_order_hold_distance, 0.0, 1.0);
     b.real("min_fraction", p.min_fraction, 0.0, 1.0);
     b.real("centroid_distance", p.centroid_distance, 0.0, 10.0);
     b.real("max_vfh_distance", p.max_vfh_distance, 0.0, 2.0);

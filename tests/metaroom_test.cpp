@@ -606,13 +606,15 @@ TEST(MetaRoom, WithStampOrderAViewMergedLateRemovesNoCupboardThatNewerViewsHold)
     EXPECT_TRUE(late.ok) << late.failure;
     return late;
   };
+  auto off = params();
+  off.sliding_window.stamp_order = false;
   MetaRoom plain;
-  const auto judged_newest = run(params(), plain);
+  const auto judged_newest = run(off, plain);
   EXPECT_EQ(judged_newest.newer_views, 0u);
   EXPECT_LT(count_label(plain.cloud, 10), 200u);
 
-  auto on = params();
-  on.sliding_window.stamp_order = true;
+  auto on = params();  // the default
+  ASSERT_TRUE(on.sliding_window.stamp_order);
   MetaRoom room;
   const auto late = run(on, room);
   EXPECT_EQ(late.newer_views, 3u);
@@ -639,12 +641,14 @@ TEST(MetaRoom, WithStampOrderOldViewsOfABoxThatANewerViewSawGoneDoNotAddIt) {
     }
     return last;
   };
+  auto off = params();
+  off.sliding_window.stamp_order = false;
   MetaRoom plain;
-  run(params(), plain);
+  run(off, plain);
   EXPECT_GT(count_label(plain.cloud, 12), 1000u);
 
-  auto on = params();
-  on.sliding_window.stamp_order = true;
+  auto on = params();  // the default
+  ASSERT_TRUE(on.sliding_window.stamp_order);
   MetaRoom room;
   const auto last = run(on, room);
   EXPECT_EQ(last.newer_views, 1u);
@@ -667,9 +671,10 @@ TEST(MetaRoom, WithStampOrderViewsMergedInTimeOrderGiveTheSameMetaRoomBitForBit)
     }
     return room;
   };
-  auto on = params();
+  auto on = params(), off = params();
   on.sliding_window.stamp_order = true;
-  const MetaRoom a = run(params()), b = run(on);
+  off.sliding_window.stamp_order = false;
+  const MetaRoom a = run(off), b = run(on);
   ASSERT_EQ(a.cloud.size(), b.cloud.size());
   EXPECT_TRUE(std::equal(a.cloud.xyz.begin(), a.cloud.xyz.end(), b.cloud.xyz.begin()));
   EXPECT_GT(count_label(b.cloud, 10), 2000u);
