@@ -317,8 +317,10 @@ struct SlidingWindowParams {
   /// issue 4, "Session 22 (lead)")
   bool stamp_order = true;
   /// ... a newer view holds a C1 cluster when half the cluster's points lie within this of its
-  /// points: the same surface in another view's depth noise. 0: the difference distance [m]
-  double stamp_order_hold_distance = 0.0;
+  /// points: the same surface in another view's depth noise (at 1 cm a desk top seen at a
+  /// grazing angle was held by too few newer views: seed 1's moved desk, six orders 0.63 -> 0.54
+  /// %). 0: the difference distance [m]
+  double stamp_order_hold_distance = 0.03;
   double min_fraction = 0.6;        ///< share of the window a cluster must recur in [0,1]
   double centroid_distance = 0.05;  ///< recurring clusters' centroids are this close [m]
   double max_vfh_distance =
