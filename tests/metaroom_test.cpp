@@ -592,6 +592,13 @@ Observation observe_at(const std::vector<Box>& boxes, int second) {
   return o;
 }
 
+/// The test parameters with every observation judged as the newest (stamp_order off).
+metaroom::CoreParams judged_as_newest() {
+  metaroom::CoreParams p = params();
+  p.sliding_window.stamp_order = false;
+  return p;
+}
+
 TEST(MetaRoom, WithStampOrderAViewMergedLateRemovesNoCupboardThatNewerViewsHold) {
   // The cupboard (10) arrives at second 3. Merged as 1, 4, 5, 6 the window adds it; then the
   // view of second 2, which saw the wall through its place, arrives late. Judged as the newest
@@ -606,17 +613,14 @@ TEST(MetaRoom, WithStampOrderAViewMergedLateRemovesNoCupboardThatNewerViewsHold)
     EXPECT_TRUE(late.ok) << late.failure;
     return late;
   };
-  auto off = params();
-  off.sliding_window.stamp_order = false;
   MetaRoom plain;
-  const auto judged_newest = run(off, plain);
+  const auto judged_newest = run(judged_as_newest(), plain);
   EXPECT_EQ(judged_newest.newer_views, 0u);
   EXPECT_LT(count_label(plain.cloud, 10), 200u);
 
-  auto on = params();  // the default
-  ASSERT_TRUE(on.sliding_window.stamp_order);
+  ASSERT_TRUE(params().sliding_window.stamp_order);  // the default
   MetaRoom room;
-  const auto late = run(on, room);
+  const auto late = run(params(), room);
   EXPECT_EQ(late.newer_views, 3u);
   EXPECT_GE(late.out_of_order_kept, 1u);
   EXPECT_GT(count_label(room.cloud, 10), 2000u);
@@ -641,16 +645,12 @@ TEST(MetaRoom, WithStampOrderOldViewsOfABoxThatANewerViewSawGoneDoNotAddIt) {
     }
     return last;
   };
-  auto off = params();
-  off.sliding_window.stamp_order = false;
   MetaRoom plain;
-  run(off, plain);
+  run(judged_as_newest(), plain);
   EXPECT_GT(count_label(plain.cloud, 12), 1000u);
 
-  auto on = params();  // the default
-  ASSERT_TRUE(on.sliding_window.stamp_order);
   MetaRoom room;
-  const auto last = run(on, room);
+  const auto last = run(params(), room);
   EXPECT_EQ(last.newer_views, 1u);
   EXPECT_GE(last.out_of_order_refused, 1u);
   EXPECT_LT(count_label(room.cloud, 12), 50u);
@@ -671,10 +671,7 @@ TEST(MetaRoom, WithStampOrderViewsMergedInTimeOrderGiveTheSameMetaRoomBitForBit)
     }
     return room;
   };
-  auto on = params(), off = params();
-  on.sliding_window.stamp_order = true;
-  off.sliding_window.stamp_order = false;
-  const MetaRoom a = run(off), b = run(on);
+  const MetaRoom a = run(judged_as_newest()), b = run(params());
   ASSERT_EQ(a.cloud.size(), b.cloud.size());
   EXPECT_TRUE(std::equal(a.cloud.xyz.begin(), a.cloud.xyz.end(), b.cloud.xyz.begin()));
   EXPECT_GT(count_label(b.cloud, 10), 2000u);
