@@ -69,7 +69,9 @@ struct MetaRoom {
   RoomBounds bounds;          ///< found at initialisation (paper IV-A)
   std::uint64_t version = 0;  ///< 1 after initialisation, +1 per applied update
   /// The last observations registered into the meta-room frame and cropped, oldest first: the
-  /// sliding window of paper IV-C (at most SlidingWindowParams::window kept).
+  /// sliding window of paper IV-C (at most SlidingWindowParams::window kept). With
+  /// SlidingWindowParams::stamp_order the newest by stamp, in stamp order, and the observation
+  /// merged last at the end whatever its stamp (the daemon stores that one from here).
   std::deque<PointCloud> history;
   /// Per `history` entry: its observation's stamp [ns since the Unix epoch, UTC]. With
   /// SlidingWindowParams::stamp_order the entries before the last are in stamp order (the last is
