@@ -1041,12 +1041,6 @@ std::function<bool(const PointCloud&, std::size_t)> window_seen_through(
   };
 }
 
-/// The views a window candidate needs (paper IV-C): ceil(min_fraction * window), at least 1.
-std::size_t window_support(const SlidingWindowParams& swp) {
-  return std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(
-                                      swp.min_fraction * static_cast<double>(swp.window) - 1e-9)));
-}
-
 /// The difference that asks whether a newer view holds a point (stamp_order_hold_distance).
 DifferenceParams hold_params(DifferenceParams dp, const SlidingWindowParams& swp) {
   if (swp.stamp_order_hold_distance > 0.0) dp.distance = swp.stamp_order_hold_distance;

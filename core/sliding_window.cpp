@@ -429,6 +429,12 @@ bool came_and_went(const PointCloud& points, const std::vector<bool>& supported,
   return false;
 }
 
+std::size_t window_support(const SlidingWindowParams& params) {
+  return std::max<std::size_t>(
+      1, static_cast<std::size_t>(
+             std::ceil(params.min_fraction * static_cast<double>(params.window) - 1e-9)));
+}
+
 SlidingWindowResult analyse_sliding_window(
     const std::deque<PointCloud>& window, const PointCloud& metaroom,
     const DifferenceParams& difference_params, const ClusteringParams& clustering,
@@ -460,9 +466,7 @@ SlidingWindowResult analyse_sliding_window(
   }
   const std::size_t n = std::min(window.size(), static_cast<std::size_t>(params.window));
   r.window_size = n;
-  r.required_support = static_cast<std::size_t>(
-      std::ceil(params.min_fraction * static_cast<double>(params.window) - 1e-9));
-  r.required_support = std::max<std::size_t>(1, r.required_support);
+  r.required_support = window_support(params);
   if (n == 0 || n < r.required_support) {  // cannot reach the support: skip the work
     r.ok = true;
     r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

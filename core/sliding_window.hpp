@@ -164,6 +164,10 @@ void remember_mover(std::vector<Mover>& movers, const Mover& m, double tolerance
 /// nothing would remain or d <= 0.
 PointCloud off_room_shell(const PointCloud& cluster, const RoomBounds& bounds, double d);
 
+/// The views a candidate needs (paper IV-C): ceil(min_fraction * window), at least 1; counted
+/// against the configured window, not the history held so far.
+std::size_t window_support(const SlidingWindowParams& params);
+
 struct SlidingWindowResult {
   bool ok = false;
   std::string failure;
