@@ -1049,8 +1049,7 @@ DifferenceParams hold_params(DifferenceParams dp, const SlidingWindowParams& swp
 
 /// SlidingWindowParams::stamp_order: the views of the window newer (by stamp) than the
 /// observation being merged, for the out-of-order rules. Holds pointers into room.history, which
-/// the update leaves alone until its commit. Their range images are built on
-/// first use.
+/// the update leaves alone until its commit. Their range images are built on first use.
 class NewerViews {
  public:
   NewerViews(const MetaRoom& room, std::int64_t stamp_ns, bool on, const OcclusionParams& op)
@@ -1085,7 +1084,7 @@ class NewerViews {
 };
 
 /// stamp_order: the C1 clusters flagged for removal that at least `views` of the newer views
-/// hold (half the cluster's points within the difference distance of that view's points) are
+/// hold (half the cluster's points within `dp`'s distance of that view's points) are
 /// kept (unflagged): views enough after this one saw them there, as many as the window needs to
 /// add a cluster (paper IV-C), so this older view's free space is not the room's state. One newer
 /// view is not enough: a person it saw is not static structure. Returns how many were kept.

@@ -307,9 +307,9 @@ struct SlidingWindowParams {
   /// `window` views by acquisition time (Observation::stamp_ns), the one being merged last; and an
   /// observation older than views of the window does not overrule them: no C1 removal of content
   /// that as many newer views hold as the window needs to add a cluster (ceil(min_fraction *
-  /// window); half its points within the difference distance of each), no occlusion or window
-  /// addition that a newer view saw free space through. Observations that
-  /// arrive in time order are merged exactly as without it (no view is newer). The merged
+  /// window); half its points within stamp_order_hold_distance of each), no occlusion or window
+  /// addition that a newer view saw free space through. Observations that arrive in time order
+  /// are merged exactly as without it (no view is newer). The merged
   /// meta-room then follows the room's latest state whatever the order of arrival (paper Table I:
   /// a new cupboard is in every order's meta-room, a moved desk at its new place only). false:
   /// the window is the last `window` merged, every observation judged as the newest. On since
