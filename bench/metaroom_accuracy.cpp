@@ -1112,6 +1112,53 @@ const char* const kProvRule[] = {"first view",     "occlusion add",  "shell hole
                                  "window",         "densify",        "fill",
                                  "furniture hole", "coplanar patch", "?"};
 
+/// --trace in the random orders: after update k of order `order`, each traced label's points in
+/// the meta-room, in the observation, and how the observation's range image (around its sensor
+/// origin, the occlusion rule's bins and margin) judges the meta-room's points of it: free (seen
+/// through), present, occluded (something nearer) or no return. Why a label stays or goes.
+void order_trace(const std::set<std::uint32_t>& ids, int order, std::size_t k, const RoomObs& o,
+                 const UpdateResult& r, const MetaRoom& room, const CoreParams& params) {
+  const PointCloud view =
+      transformed(o.obs.cloud, r.initialised ? Eigen::Isometry3d::Identity()
+                                             : r.registration.T_target_source);
+  SphericalRangeImage image(view.sensor_origin, params.occlusion.angular_bin);
+  image.insert(view);
+  const auto m = static_cast<float>(params.occlusion.range_margin);
+  for (std::uint32_t id : ids) {
+    std::size_t in_view = 0, in_room = 0, free = 0, present = 0, occluded = 0, none = 0;
+    Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+    double range_sum = 0.0;
+    for (std::uint32_t l : view.label) in_view += l == id;
+    for (std::size_t i = 0; i < room.cloud.size(); ++i) {
+      if (room.cloud.label[i] != id) continue;
+      ++in_room;
+      sum += room.cloud.xyz[i];
+      std::uint32_t b = 0;
+      float range = 0.f;
+      if (!image.bin_of(room.cloud.xyz[i], b, range)) continue;
+      range_sum += range;
+      const float n = image.nearest(b);
+      if (std::isinf(n))
+        ++none;
+      else if (n < range - m)
+        ++occluded;
+      else if (n > range + m)
+        ++free;
+      else
+        ++present;
+    }
+    if (!in_room && !in_view) continue;
+    const Eigen::Vector3f c = in_room ? Eigen::Vector3f(sum / static_cast<float>(in_room))
+                                      : Eigen::Vector3f::Zero();
+    std::printf(
+        "      otrace order %d upd %zu (obs %d) label %u: view %zu, meta-room %zu at (%.2f %.2f "
+        "%.2f) range %.2f m: free %zu present %zu occluded %zu no return %zu; newer views %zu\n",
+        order, k, o.gt.observation, id, in_view, in_room, c.x(), c.y(), c.z(),
+        in_room ? range_sum / static_cast<double>(in_room) : 0.0, free, present, occluded, none,
+        r.newer_views);
+  }
+}
+
 void track_provenance(Provenance& p, const UpdateResult& r, const MetaRoom& room, int obs_id) {
   const PointCloud& now = room.cloud;
   std::vector<std::uint8_t> rule;
@@ -2129,6 +2176,7 @@ void run_room(const std::string& name, const std::vector<RoomObs>& obs, const Co
                       params);
         for (LayerRule& rule : order_rules) rule.update(room.shell_layer, room.version);
         if (opt.furniture_detail) track_provenance(prov, r, room, obs[order[k]].gt.observation);
+        if (!opt.trace.empty()) order_trace(opt.trace, s, k, obs[order[k]], r, room, params);
         if (r.initialised) return;
         const Eigen::Isometry3d ideal = obs[order.front()].C.inverse() * obs[order[k]].C;
         const Eigen::Isometry3d err = ideal.inverse() * r.registration.T_target_source;

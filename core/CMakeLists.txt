@@ -30,6 +30,7 @@ add_library(metaroom_core
   vfh.cpp
   sliding_window.cpp
   surface.cpp
+  shell_lattice.cpp
   metaroom.cpp
 )
 target_include_directories(metaroom_core PUBLIC ${PROJECT_SOURCE_DIR})

@@ -6,6 +6,7 @@
 #include "core/dynamic_clusters.hpp"
 #include "core/oriented_box.hpp"
 #include "core/plane_fit.hpp"
+#include "core/shell_lattice.hpp"
 #include "core/voxel_grid.hpp"
 
 #include <Eigen/Eigenvalues>
@@ -933,6 +934,9 @@ std::pair<double, double> polar_span(const PointCloud& view, const Eigen::Vector
 constexpr int kNoReturnReach = 2;  // bins (0.5 degrees each by default) around an empty bin
 constexpr double kGrazing = 70.0 * M_PI / 180.0;  // depth dropouts start (simulator and Kinect)
 constexpr float kNormalCell = 0.1f;               // [m]
+/// The dropout guard of no_return_bins_seen_through: at most this share of the empty bins around
+/// a cluster may be due a return from the meta-room's surfaces there.
+constexpr double kDropoutShare = 0.25;
 
 /// Per point of `cloud`, the PCA normal of the points in its cell of a `leaf` grid (smallest
 /// eigenvector of their covariance); zero where the cell holds fewer than 5 points.
@@ -958,11 +962,19 @@ std::vector<Eigen::Vector3f> cell_normals(const PointCloud& cloud, float leaf) {
   return normals;
 }
 
-bool seen_free_or_no_return_in(const PointCloud& cluster, const SphericalRangeImage& image,
-                               const Eigen::Vector3f& origin, std::pair<double, double> span,
-                               double depth, double margin, double fraction,
-                               const RoomBounds& bounds, double shell_distance) {
-  const ViewTally t = view_tally(cluster, image, margin);
+/// Of `cluster`'s bins with no return in `image`, those that count as seen through (the rule
+/// above seen_free_or_no_return_in). With `expected` (the meta-room's range image around the same
+/// origin; OcclusionParams::no_return_seen_through), none at all when more than kDropoutShare
+/// of the bins around the cluster's own (within kNoReturnReach) that have no return hold a
+/// meta-room point within `depth` - `margin`: those surfaces did not return either, so the view
+/// has a dropout there (a missing region), no evidence.
+std::size_t no_return_bins_seen_through(const PointCloud& cluster,
+                                        const SphericalRangeImage& image,
+                                        const Eigen::Vector3f& origin,
+                                        std::pair<double, double> span, double depth,
+                                        double margin, const RoomBounds& bounds,
+                                        double shell_distance,
+                                        const SphericalRangeImage* expected = nullptr) {
   const std::vector<Eigen::Vector3f> normals = cell_normals(cluster, kNormalCell);
   const auto grazing_cos = static_cast<float>(std::cos(kGrazing));
   struct Empty {
@@ -972,11 +984,14 @@ bool seen_free_or_no_return_in(const PointCloud& cluster, const SphericalRangeIm
   };
   std::vector<Empty> bins;
   bins.reserve(cluster.size());
+  std::vector<std::uint32_t> own;  // every bin of the cluster (expected only)
   for (std::size_t i = 0; i < cluster.size(); ++i) {
     const Eigen::Vector3f& p = cluster.xyz[i];
     std::uint32_t b = 0;
     float range = 0.f;
-    if (!image.bin_of(p, b, range) || !std::isinf(image.nearest(b))) continue;
+    if (!image.bin_of(p, b, range)) continue;
+    if (expected) own.push_back(b);
+    if (!std::isinf(image.nearest(b))) continue;
     const double pol =
         std::acos(std::clamp(static_cast<double>((p - origin).z()) / range, -1.0, 1.0));
     // No normal (a sparse cell): no evidence either.
@@ -986,8 +1001,10 @@ bool seen_free_or_no_return_in(const PointCloud& cluster, const SphericalRangeIm
                         !grazing && !on_room_shell(p, bounds, shell_distance)});
   }
   std::sort(bins.begin(), bins.end(), [](const Empty& x, const Empty& y) { return x.bin < y.bin; });
+  std::sort(own.begin(), own.end());
   const int n_az = image.azimuth_bins(), n_pol = image.polar_bins();
   const auto m = static_cast<float>(margin);
+  const auto due = static_cast<float>(depth - margin);  // a surface this near returns
   std::size_t beyond = 0;  // empty bins within reach, nothing short of them around
   for (std::size_t i = 0; i < bins.size();) {
     std::size_t j = i;
@@ -1009,8 +1026,77 @@ bool seen_free_or_no_return_in(const PointCloud& cluster, const SphericalRangeIm
     beyond += reach;
     i = j;
   }
-  const std::size_t free = t.free + beyond;
+  if (!expected || beyond == 0) return beyond;
+  // The dropout guard, over the cluster's ring: the bins within kNoReturnReach of its own.
+  own.erase(std::unique(own.begin(), own.end()), own.end());
+  std::vector<std::uint32_t> ring;
+  for (std::uint32_t b : own) {
+    const int ip = static_cast<int>(b) / n_az, ia = static_cast<int>(b) % n_az;
+    for (int dp = -kNoReturnReach; dp <= kNoReturnReach; ++dp)
+      for (int da = -kNoReturnReach; da <= kNoReturnReach; ++da) {
+        const int q = ip + dp;
+        if (q < 0 || q >= n_pol) continue;
+        const auto bq = static_cast<std::uint32_t>(q * n_az + ((ia + da) % n_az + n_az) % n_az);
+        if (!std::binary_search(own.begin(), own.end(), bq)) ring.push_back(bq);
+      }
+  }
+  std::sort(ring.begin(), ring.end());
+  ring.erase(std::unique(ring.begin(), ring.end()), ring.end());
+  std::size_t empty = 0, dropout = 0;  // ring bins without a return; of those, due ones
+  for (std::uint32_t bq : ring) {
+    if (!std::isinf(image.nearest(bq))) continue;
+    ++empty;
+    dropout += expected->nearest(bq) < due;  // the meta-room's surface there did not return
+  }
+  return static_cast<double>(dropout) > kDropoutShare * static_cast<double>(empty) ? 0 : beyond;
+}
+
+bool seen_free_or_no_return_in(const PointCloud& cluster, const SphericalRangeImage& image,
+                               const Eigen::Vector3f& origin, std::pair<double, double> span,
+                               double depth, double margin, double fraction,
+                               const RoomBounds& bounds, double shell_distance) {
+  const ViewTally t = view_tally(cluster, image, margin);
+  const std::size_t free = t.free + no_return_bins_seen_through(cluster, image, origin, span, depth,
+                                                                margin, bounds, shell_distance);
   return free > 0 && static_cast<double>(free) >= fraction * static_cast<double>(free + t.present);
+}
+
+/// OcclusionParams::no_return_seen_through: the occlusion rule's C1 test again for each cluster
+/// it kept, with the bins no_return_bins_seen_through counts (against the meta-room's range
+/// image, for the dropout guard) moved from unobserved to free. Flags them in `occ` (counts
+/// kept consistent) and returns how many it removed.
+std::size_t remove_where_no_return_was_due(const PointCloud& s1,
+                                           const std::vector<std::vector<std::size_t>>& c1,
+                                           const PointCloud& view, const MetaRoom& room,
+                                           double depth, const OcclusionParams& op,
+                                           OcclusionResult& occ) {
+  std::unique_ptr<SphericalRangeImage> image, expected;
+  std::pair<double, double> span;
+  std::size_t removed = 0;
+  for (std::size_t k = 0; k < c1.size(); ++k) {
+    const OcclusionBins& b = occ.c1_bins[k];
+    if (occ.remove[k] || b.unobserved == 0) continue;
+    if (!image) {  // built on first use: most updates keep no cluster with empty bins
+      image = std::make_unique<SphericalRangeImage>(view.sensor_origin, op.angular_bin);
+      image->insert(view);
+      expected = std::make_unique<SphericalRangeImage>(view.sensor_origin, op.angular_bin);
+      expected->insert(room.cloud);
+      span = polar_span(view, view.sensor_origin);
+    }
+    const std::size_t beyond = no_return_bins_seen_through(
+        select(s1, c1[k]), *image, view.sensor_origin, span, depth, op.range_margin, room.bounds,
+        op.structure_distance, expected.get());
+    const std::size_t free = b.free_or_behind + beyond;
+    const std::size_t counted = b.free_or_behind + b.present + b.unobserved;
+    if (beyond == 0 ||
+        static_cast<double>(free) < op.min_free_fraction * static_cast<double>(counted))
+      continue;
+    occ.remove[k] = 1;
+    ++occ.c1_removed;
+    --(b.free_or_behind + b.present == 0 ? occ.c1_kept_undecidable : occ.c1_kept_present);
+    ++removed;
+  }
+  return removed;
 }
 
 /// The sliding window's came-and-went test (SlidingWindowParams::refuse_came_and_went):
@@ -1517,6 +1603,17 @@ std::size_t add_to_core(MetaRoom& room, const PointCloud& points, UpdateResult& 
 
 }  // namespace
 
+namespace {
+/// PublishParams::shell_lattice, after the projection (the incremental path keeps the projected
+/// positions for the next publication, so the lattice is laid over the whole cloud each time).
+PointCloud on_lattice(PointCloud projected, const RoomBounds& bounds, const PublishParams& p) {
+  if (!(p.shell_lattice > 0.0)) return projected;
+  return shell_on_lattice(
+      projected, bounds,
+      ShellLatticeParams{p.shell_lattice, p.shell_lattice_distance, p.shell_lattice_gap});
+}
+}  // namespace
+
 PointCloud published_cloud(const MetaRoom& room, const PublishParams& publish,
                            SurfaceProjectionResult* result) {
   PointCloud out = core_and_layer(room);
@@ -1534,7 +1631,7 @@ PointCloud published_cloud(const MetaRoom& room, const PublishParams& publish,
   // points only after fitting every plane).
   const SurfaceProjectionResult r = project_onto_local_planes(out, out, all, sp);
   if (result) *result = r;
-  return out;
+  return on_lattice(std::move(out), room.bounds, publish);
 }
 
 PointCloud published_cloud_incremental(const MetaRoom& room, const PublishParams& publish,
@@ -1564,7 +1661,7 @@ PointCloud published_cloud_incremental(const MetaRoom& room, const PublishParams
   last.raw = std::move(raw);
   last.published = out.xyz;
   if (result) *result = r;
-  return out;
+  return on_lattice(std::move(out), room.bounds, publish);
 }
 
 UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
@@ -1724,6 +1821,15 @@ UpdateResult update_metaroom(MetaRoom& room, const Observation& observation,
     r.failure = "occlusion: " + r.occlusion.failure;
     r.version = room.version;
     return r;
+  }
+
+  // ---- No return where one was due (no_return_seen_through): a kept C1 cluster whose empty
+  // bins the view should have filled had it still been there counts them as seen through.
+  if (params.occlusion.no_return_seen_through) {
+    t0 = Clock::now();
+    r.no_return_removed = remove_where_no_return_was_due(
+        s1, c1.clusters, obs, room, params.observation.max_range, params.occlusion, r.occlusion);
+    r.seconds.occlusion += since(t0);
   }
 
   // ---- Out of order (stamp_order): an observation older than views of the window overrules

@@ -186,6 +186,9 @@ struct UpdateResult {
   /// free space through them), and the window views newer than it [count]
   std::size_t out_of_order_kept = 0, out_of_order_refused = 0, points_out_of_order_refused = 0;
   std::size_t newer_views = 0;
+  /// C1 clusters removed on missing returns where one was due
+  /// (OcclusionParams::no_return_seen_through) [count]
+  std::size_t no_return_removed = 0;
   std::size_t points_added_structure = 0;  ///< holes in the room's shell filled [count]
   /// Occlusion and window additions left out as the shell's noise band
   /// (OcclusionParams::structure_band) [count]

@@ -234,6 +234,16 @@ struct OcclusionParams {
   /// and the wall behind it (seed 2 obs 13: 8,068 shell points removed, re-added at obs 16;
   /// BENCHMARKS.md issue 4, "Session 17 (lead)"). false: off
   bool removal_keeps_shell = true;
+  /// No return where one was due: a C1 cluster the rule above keeps is removed when it passes
+  /// the rule counting, as seen through, its bins with no return at all whose points lie within
+  /// observation.max_range - range_margin of the view's origin, off the room's shell, not grazing,
+  /// inside the view's polar span, with no return short of them in the bins within 2 (1 degree)
+  /// and no meta-room surface within that depth in the empty ones among those: the sensor looked,
+  /// and a surface there would have returned (a dropout region leaves the meta-room's surfaces
+  /// around without returns too). Without it an object in the first observation with nothing
+  /// within range behind it (a person at 4.3 m before a far corner) is undecidable in every
+  /// later view and stays for good in the orders that start with it. false: off
+  bool no_return_seen_through = false;
   /// Shell-layer holes: a layer candidate of this update that the count and share rules hold
   /// back enters at once when it lies a lateral hole of the published sheet: this far or more
   /// from every core and layer point both as sampled and once moved onto the published cloud's
@@ -954,6 +964,13 @@ struct PublishParams {
   /// (published_cloud_incremental: the same cloud bit for bit, BENCHMARKS.md issue 4, "Session
   /// 12 (incpub)"). The first publication, and one after a restart, fit every point. [bool]
   bool incremental = true;
+  /// After the projection, the shell's points (within shell_lattice_distance of the floor, the
+  /// ceiling or a bounding wall) are published as the cells of a lattice of this side on their
+  /// plane, anchored at the room polygon's corners (core/shell_lattice.hpp): every order samples
+  /// a wall alike where it saw it. 0: off [m]
+  double shell_lattice = 0.0;
+  double shell_lattice_distance = 0.02;  ///< ... points this near a plane are its shell [m]
+  double shell_lattice_gap = 0.04;  ///< ... gaps between sampled cells narrower than this fill [m]
 };
 
 /// Every core stage's parameters together, as the pipeline takes them.

@@ -369,6 +369,7 @@ void bind(Binder& b, DaemonConfig& c) {
     b.real("occlusion_band_share", p.occlusion_band_share, 0.0, 1.0);
     b.real("band_cluster_distance", p.band_cluster_distance, 0.0, 1.0);
     b.boolean("removal_keeps_shell", p.removal_keeps_shell);
+    b.boolean("no_return_seen_through", p.no_return_seen_through);
     b.real("shell_layer_hole", p.shell_layer_hole, 0.0, 1.0);
     b.real("window_layer_band", p.window_layer_band, 0.0, 1.0);
     b.real("window_layer_band_share", p.window_layer_band_share, 0.0, 2.0);
@@ -533,6 +534,9 @@ void bind(Binder& b, DaemonConfig& c) {
     b.integer("surface_min_neighbours", p.surface_min_neighbours, 1, 100000);
     b.real("surface_max_shift", p.surface_max_shift, 0.0, 1.0);
     b.boolean("incremental", p.incremental);
+    b.real("shell_lattice", p.shell_lattice, 0.0, 0.5);
+    b.real("shell_lattice_distance", p.shell_lattice_distance, 0.0, 0.5);
+    b.real("shell_lattice_gap", p.shell_lattice_gap, 0.0, 0.5);
   });
   b.finish();
 }

@@ -84,3 +84,4 @@ metaroom_test(dynamic_clusters_test SOURCES dynamic_clusters_test.cpp LIBS metar
 metaroom_test(sliding_window_test SOURCES sliding_window_test.cpp LIBS metaroom_core)
 metaroom_test(metaroom_test SOURCES metaroom_test.cpp LIBS metaroom_core)
 metaroom_test(surface_test SOURCES surface_test.cpp LIBS metaroom_core)
+metaroom_test(shell_lattice_test SOURCES shell_lattice_test.cpp LIBS metaroom_core)

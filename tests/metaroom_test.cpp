@@ -540,6 +540,67 @@ TEST(MetaRoom, WithWentNoReturnAThingSeenInThreeOfFiveViewsAtTheDepthRangesEdgeI
   EXPECT_GT(count_label(room.cloud, 10), 2000u);  // arrived at 1 and stayed: joins
 }
 
+// The no-return scenes: a person sitting 2.0-2.4 m from the sensor (11, on a stool), in the
+// first view only, which initialises the meta-room (an order that starts with the one view of
+// them: office-week seed 2's person 1025 at 4.3 m, BENCHMARKS.md issue 4, "Session 23").
+const Box kFarPerson{{1.7f, 1.0f, 0.4f}, {2.0f, 1.4f, 1.2f}, 11};
+
+/// Merges the first view (the person and the cabinet) and then `later` three times; returns
+/// the clusters the no-return rule removed.
+std::size_t person_then(const Observation& first, const Observation& later,
+                        const metaroom::CoreParams& p, MetaRoom& room) {
+  EXPECT_TRUE(metaroom::update_metaroom(room, first, p).ok);
+  std::size_t removed = 0;
+  for (int k = 0; k < 3; ++k) {
+    const auto r = metaroom::update_metaroom(room, later, p);
+    EXPECT_TRUE(r.ok) << r.failure;
+    removed += r.no_return_removed;
+  }
+  return removed;
+}
+
+TEST(MetaRoom, WithNoReturnSeenThroughAPersonBeforeWallsBeyondTheDepthRangeIsRemovedOnceGone) {
+  // Depth range 2.6 m: the walls behind the person lie beyond it, so a view without them has no
+  // return at all in their directions. The occlusion rule has no evidence (undecidable: kept
+  // for good); with the rule those bins are seen through, and the cabinet stays.
+  const float depth = 2.6f;
+  auto base = params();
+  base.observation.max_range = depth;
+  const Observation first = observe_within({kCabinet, kFarPerson}, depth);
+  const Observation later = observe_within({kCabinet}, depth);
+  MetaRoom plain;  // the default: off
+  EXPECT_EQ(person_then(first, later, base, plain), 0u);
+  EXPECT_GT(count_label(plain.cloud, 11), 500u);
+
+  auto on = base;
+  on.occlusion.no_return_seen_through = true;
+  MetaRoom room;
+  EXPECT_GE(person_then(first, later, on, room), 1u);
+  EXPECT_LT(count_label(room.cloud, 11), 20u);
+  EXPECT_EQ(count_label(room.cloud, 3), count_label(plain.cloud, 3));
+}
+
+TEST(MetaRoom, WithNoReturnSeenThroughADropoutOverAPersonAndTheWallsAroundIsNoEvidence) {
+  // Every surface within range (4 m): the later view lost all returns within 12 degrees of the
+  // person's direction (a missing region), the walls around them too, which the meta-room holds
+  // within range. No evidence: the person stays, with or without the rule.
+  const Eigen::Vector3f towards = (Eigen::Vector3f(1.85f, 1.2f, 0.8f) - kOrigin).normalized();
+  const Region dropout = [&](const Eigen::Vector3f& q) {
+    return (q - kOrigin).normalized().dot(towards) > std::cos(12.f * static_cast<float>(M_PI) / 180.f);
+  };
+  const Observation first = observe({kCabinet, kFarPerson});
+  const Observation later = without(observe({kCabinet}), dropout);
+  auto on = params();
+  on.occlusion.no_return_seen_through = true;
+  MetaRoom room;
+  EXPECT_EQ(person_then(first, later, on, room), 0u);
+  EXPECT_GT(count_label(room.cloud, 11), 500u);
+  // The same view without the dropout saw the walls through their place: removed as usual.
+  MetaRoom seen;
+  EXPECT_EQ(person_then(first, observe({kCabinet}), on, seen), 0u);
+  EXPECT_LT(count_label(seen.cloud, 11), 20u);
+}
+
 TEST(MetaRoom,
      WithMinShareAfterWholeAPersonGoneFromTheStoolInOneViewIsNotAbsorbedButADynamicCluster) {
   // Office-week seed 2, person 1025 on chair 1015 (BENCHMARKS.md issue 4, "Session 14
