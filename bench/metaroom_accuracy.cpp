@@ -1118,9 +1118,8 @@ const char* const kProvRule[] = {"first view",     "occlusion add",  "shell hole
 /// through), present, occluded (something nearer) or no return. Why a label stays or goes.
 void order_trace(const std::set<std::uint32_t>& ids, int order, std::size_t k, const RoomObs& o,
                  const UpdateResult& r, const MetaRoom& room, const CoreParams& params) {
-  const PointCloud view =
-      transformed(o.obs.cloud, r.initialised ? Eigen::Isometry3d::Identity()
-                                             : r.registration.T_target_source);
+  const PointCloud view = transformed(
+      o.obs.cloud, r.initialised ? Eigen::Isometry3d::Identity() : r.registration.T_target_source);
   SphericalRangeImage image(view.sensor_origin, params.occlusion.angular_bin);
   image.insert(view);
   const auto m = static_cast<float>(params.occlusion.range_margin);
@@ -1148,8 +1147,8 @@ void order_trace(const std::set<std::uint32_t>& ids, int order, std::size_t k, c
         ++present;
     }
     if (!in_room && !in_view) continue;
-    const Eigen::Vector3f c = in_room ? Eigen::Vector3f(sum / static_cast<float>(in_room))
-                                      : Eigen::Vector3f::Zero();
+    const Eigen::Vector3f c =
+        in_room ? Eigen::Vector3f(sum / static_cast<float>(in_room)) : Eigen::Vector3f::Zero();
     std::printf(
         "      otrace order %d upd %zu (obs %d) label %u: view %zu, meta-room %zu at (%.2f %.2f "
         "%.2f) range %.2f m: free %zu present %zu occluded %zu no return %zu; newer views %zu\n",

@@ -968,12 +968,10 @@ std::vector<Eigen::Vector3f> cell_normals(const PointCloud& cloud, float leaf) {
 /// of the bins around the cluster's own (within kNoReturnReach) that have no return hold a
 /// meta-room point within `depth` - `margin`: those surfaces did not return either, so the view
 /// has a dropout there (a missing region), no evidence.
-std::size_t no_return_bins_seen_through(const PointCloud& cluster,
-                                        const SphericalRangeImage& image,
+std::size_t no_return_bins_seen_through(const PointCloud& cluster, const SphericalRangeImage& image,
                                         const Eigen::Vector3f& origin,
-                                        std::pair<double, double> span, double depth,
-                                        double margin, const RoomBounds& bounds,
-                                        double shell_distance,
+                                        std::pair<double, double> span, double depth, double margin,
+                                        const RoomBounds& bounds, double shell_distance,
                                         const SphericalRangeImage* expected = nullptr) {
   const std::vector<Eigen::Vector3f> normals = cell_normals(cluster, kNormalCell);
   const auto grazing_cos = static_cast<float>(std::cos(kGrazing));

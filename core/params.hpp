@@ -242,8 +242,10 @@ struct OcclusionParams {
   /// and a surface there would have returned (a dropout region leaves the meta-room's surfaces
   /// around without returns too). Without it an object in the first observation with nothing
   /// within range behind it (a person at 4.3 m before a far corner) is undecidable in every
-  /// later view and stays for good in the orders that start with it. false: off
-  bool no_return_seen_through = false;
+  /// later view and stays for good in the orders that start with it (office-week seed 2: person
+  /// 1025 at 4.3 m; six orders' consistency 0.69 -> 0.50 %, BENCHMARKS.md issue 4, "Session 23
+  /// (lead)"). On since session 23. false: off
+  bool no_return_seen_through = true;
   /// Shell-layer holes: a layer candidate of this update that the count and share rules hold
   /// back enters at once when it lies a lateral hole of the published sheet: this far or more
   /// from every core and layer point both as sampled and once moved onto the published cloud's

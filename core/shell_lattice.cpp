@@ -85,8 +85,8 @@ std::vector<char> morph(const std::vector<char>& in, int nu, int nv,
       bool any = false, all = true;
       for (const auto& [du, dv] : d) {
         const int a = u + du, b = v + dv;
-        const bool set = a >= 0 && a < nu && b >= 0 && b < nv &&
-                         in[static_cast<std::size_t>(b) * nu + a];
+        const bool set =
+            a >= 0 && a < nu && b >= 0 && b < nv && in[static_cast<std::size_t>(b) * nu + a];
         any = any || set;
         all = all && set;
         if (dilate ? any : !all) break;

@@ -30,7 +30,7 @@ struct ShellLatticeResult {
   std::size_t planes = 0;        ///< planes with a lattice [count]
   std::size_t shell_points = 0;  ///< input points replaced by the lattice [count]
   std::size_t samples = 0;       ///< lattice samples published [count]
-  std::size_t filled = 0;        ///< of those, cells of a closed gap (no point of their own) [count]
+  std::size_t filled = 0;  ///< of those, cells of a closed gap (no point of their own) [count]
 };
 
 /// `cloud` with its points within `distance` of the floor, the ceiling or a bounding wall of
@@ -49,7 +49,6 @@ struct ShellLatticeResult {
 /// `cloud` is returned as it is when spacing is not > 0 or `bounds` has no walls; a wall with
 /// no polygon edge along it keeps its points.
 PointCloud shell_on_lattice(const PointCloud& cloud, const RoomBounds& bounds,
-                            const ShellLatticeParams& params,
-                            ShellLatticeResult* result = nullptr);
+                            const ShellLatticeParams& params, ShellLatticeResult* result = nullptr);
 
 }  // namespace metaroom

@@ -566,14 +566,15 @@ TEST(MetaRoom, WithNoReturnSeenThroughAPersonBeforeWallsBeyondTheDepthRangeIsRem
   const float depth = 2.6f;
   auto base = params();
   base.observation.max_range = depth;
+  base.occlusion.no_return_seen_through = false;
   const Observation first = observe_within({kCabinet, kFarPerson}, depth);
   const Observation later = observe_within({kCabinet}, depth);
-  MetaRoom plain;  // the default: off
+  MetaRoom plain;
   EXPECT_EQ(person_then(first, later, base, plain), 0u);
   EXPECT_GT(count_label(plain.cloud, 11), 500u);
 
   auto on = base;
-  on.occlusion.no_return_seen_through = true;
+  on.occlusion.no_return_seen_through = true;  // the default
   MetaRoom room;
   EXPECT_GE(person_then(first, later, on, room), 1u);
   EXPECT_LT(count_label(room.cloud, 11), 20u);
@@ -586,7 +587,8 @@ TEST(MetaRoom, WithNoReturnSeenThroughADropoutOverAPersonAndTheWallsAroundIsNoEv
   // within range. No evidence: the person stays, with or without the rule.
   const Eigen::Vector3f towards = (Eigen::Vector3f(1.85f, 1.2f, 0.8f) - kOrigin).normalized();
   const Region dropout = [&](const Eigen::Vector3f& q) {
-    return (q - kOrigin).normalized().dot(towards) > std::cos(12.f * static_cast<float>(M_PI) / 180.f);
+    return (q - kOrigin).normalized().dot(towards) >
+           std::cos(12.f * static_cast<float>(M_PI) / 180.f);
   };
   const Observation first = observe({kCabinet, kFarPerson});
   const Observation later = without(observe({kCabinet}), dropout);

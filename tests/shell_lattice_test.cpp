@@ -28,7 +28,8 @@ RoomBounds room(const Eigen::Isometry3d& T = Eigen::Isometry3d::Identity()) {
   b.ceiling_z = 2.5 + T.translation().z();
   b.from_walls = true;
   const std::vector<Eigen::Vector2d> corners = {{-2.5, -2.0}, {2.5, -2.0}, {2.5, 2.0}, {-2.5, 2.0}};
-  for (const auto& c : corners) b.polygon.push_back((T * Eigen::Vector3d(c.x(), c.y(), 0)).head<2>());
+  for (const auto& c : corners)
+    b.polygon.push_back((T * Eigen::Vector3d(c.x(), c.y(), 0)).head<2>());
   for (std::size_t i = 0; i < b.polygon.size(); ++i) {
     const Eigen::Vector2d d = (b.polygon[(i + 1) % 4] - b.polygon[i]).normalized();
     const Eigen::Vector2d n(-d.y(), d.x());  // inward for a counter-clockwise polygon
@@ -71,7 +72,7 @@ TEST(ShellLatticeTest, TwoSamplingsOfAWallPublishTheSameSamplesWhereBothSawIt) {
   EXPECT_EQ(ra.planes, 6u);
   EXPECT_GT(ra.filled, 0u);
   EXPECT_EQ(ra.samples, la.size());
-  EXPECT_LT(missing(la, lb), la.size() / 100);  // the edges of the sampled patch
+  EXPECT_LT(missing(la, lb), la.size() / 100);                  // the edges of the sampled patch
   for (const auto& q : la.xyz) EXPECT_NEAR(q.y(), -2.0, 0.01);  // 5 sigma
   for (auto l : la.label) EXPECT_EQ(l, 5u);
 }
