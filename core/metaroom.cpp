@@ -1074,7 +1074,8 @@ std::size_t remove_where_no_return_was_due(const PointCloud& s1,
   for (std::size_t k = 0; k < c1.size(); ++k) {
     const OcclusionBins& b = occ.c1_bins[k];
     if (occ.remove[k] || b.unobserved == 0) continue;
-    if (!image) {  // built on first use: most updates keep no cluster with empty bins
+    // Built once, when a kept cluster has empty bins (check_occlusions does not return its own).
+    if (!image) {
       image = std::make_unique<SphericalRangeImage>(view.sensor_origin, op.angular_bin);
       image->insert(view);
       expected = std::make_unique<SphericalRangeImage>(view.sensor_origin, op.angular_bin);
