@@ -1078,18 +1078,27 @@ std::size_t remove_where_no_return_was_due(const PointCloud& s1,
     if (!image) {
       image = std::make_unique<SphericalRangeImage>(view.sensor_origin, op.angular_bin);
       image->insert(view);
-      expected = std::make_unique<SphericalRangeImage>(view.sensor_origin, op.angular_bin);
-      expected->insert(room.cloud);
       span = polar_span(view, view.sensor_origin);
     }
-    const std::size_t beyond = no_return_bins_seen_through(
-        select(s1, c1[k]), *image, view.sensor_origin, span, depth, op.range_margin, room.bounds,
-        op.structure_distance, expected.get());
+    const PointCloud pts = select(s1, c1[k]);
+    const auto seen_through = [&](const SphericalRangeImage* guard) {
+      return no_return_bins_seen_through(pts, *image, view.sensor_origin, span, depth,
+                                         op.range_margin, room.bounds, op.structure_distance,
+                                         guard);
+    };
+    // The guard gives the same count or none, so the meta-room's image (the whole core) is
+    // built only for a cluster the count alone would remove.
+    const std::size_t beyond = seen_through(nullptr);
     const std::size_t free = b.free_or_behind + beyond;
     const std::size_t counted = b.free_or_behind + b.present + b.unobserved;
     if (beyond == 0 ||
         static_cast<double>(free) < op.min_free_fraction * static_cast<double>(counted))
       continue;
+    if (!expected) {
+      expected = std::make_unique<SphericalRangeImage>(view.sensor_origin, op.angular_bin);
+      expected->insert(room.cloud);
+    }
+    if (seen_through(expected.get()) == 0) continue;  // a dropout
     occ.remove[k] = 1;
     ++occ.c1_removed;
     --(b.free_or_behind + b.present == 0 ? occ.c1_kept_undecidable : occ.c1_kept_present);

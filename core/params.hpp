@@ -237,14 +237,14 @@ struct OcclusionParams {
   /// No return where one was due: a C1 cluster the rule above keeps is removed when it passes
   /// the rule counting, as seen through, its bins with no return at all whose points lie within
   /// observation.max_range - range_margin of the view's origin, off the room's shell, not grazing,
-  /// inside the view's polar span, with no return short of them in the bins within 2 (1 degree)
-  /// and no meta-room surface within that depth in the empty ones among those: the sensor looked,
-  /// and a surface there would have returned (a dropout region leaves the meta-room's surfaces
-  /// around without returns too). Without it an object in the first observation with nothing
-  /// within range behind it (a person at 4.3 m before a far corner) is undecidable in every
-  /// later view and stays for good in the orders that start with it (office-week seed 2: person
-  /// 1025 at 4.3 m; six orders' consistency 0.69 -> 0.50 %, BENCHMARKS.md issue 4, "Session 23
-  /// (lead)"). On since session 23. false: off
+  /// inside the view's polar span, with no return short of them in the bins within 2 (1 degree):
+  /// the sensor looked, and a surface there would have returned. None counts when more than a
+  /// quarter of the empty bins within 2 of the cluster's own hold meta-room surface within that
+  /// depth: a dropout region leaves the meta-room's surfaces around without returns too. Without it
+  /// an object in the first observation with nothing within range behind it (a person at 4.3 m
+  /// before a far corner) is undecidable in every later view and stays for good in the orders that
+  /// start with it (office-week seed 2: person 1025 at 4.3 m; six orders' consistency 0.69 -> 0.50
+  /// %, BENCHMARKS.md issue 4, "Session 23 (lead)"). On since session 23. false: off
   bool no_return_seen_through = true;
   /// Shell-layer holes: a layer candidate of this update that the count and share rules hold
   /// back enters at once when it lies a lateral hole of the published sheet: this far or more
